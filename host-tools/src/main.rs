@@ -1,0 +1,5 @@
+//! `toptrack`: offline tools for time-optimal path tracking.
+
+fn main() -> anyhow::Result<()> {
+    Ok(())
+}

@@ -1,0 +1,1 @@
+//! Shared helpers of the integration tests: where the anchors are, and the tolerance table.
