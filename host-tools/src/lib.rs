@@ -1,2 +1,6 @@
-//! Library side of the `toptrack` host tools: instance loading and the commands, so that
-//! integration tests can call them without spawning the binary.
+//! Library side of the `toptrack` host tools: one module per subcommand, plus the loaders
+//! they share, so integration tests can call them without spawning the binary.
+
+pub mod bench;
+pub mod rnea;
+pub mod solve;

@@ -1,5 +1,29 @@
 //! `toptrack`: offline tools for time-optimal path tracking.
 
+use clap::{Parser, Subcommand};
+
+/// Offline tools of toptrack: solve and benchmark TOPP-RA instances, robot dynamics.
+#[derive(Parser)]
+#[command(name = "toptrack", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Time-parameterize an anchor instance (toppra-anchor-instance/1 JSON).
+    Solve(toptrack_tools::solve::SolveArgs),
+    /// Benchmark the core on a directory of instances.
+    Bench(toptrack_tools::bench::BenchArgs),
+    /// Inverse/forward dynamics of a URDF robot at given samples.
+    Rnea(toptrack_tools::rnea::RneaArgs),
+}
+
 fn main() -> anyhow::Result<()> {
-    Ok(())
+    match Cli::parse().command {
+        Command::Solve(args) => toptrack_tools::solve::run(&args),
+        Command::Bench(args) => toptrack_tools::bench::run(&args),
+        Command::Rnea(args) => toptrack_tools::rnea::run(&args),
+    }
 }

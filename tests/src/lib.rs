@@ -1,1 +1,25 @@
-//! Shared helpers of the integration tests: where the anchors are, and the tolerance table.
+//! Shared helpers of the integration tests: where the shared anchors are, and the one
+//! tolerance table every golden test takes its bounds from.
+
+pub mod tolerances;
+
+use std::path::PathBuf;
+
+/// `../shared` next to the workspace (the layout of the developers' machines and of CI), or
+/// `$TOPTRACK_SHARED` when set.
+pub fn shared_dir() -> PathBuf {
+    if let Ok(dir) = std::env::var("TOPTRACK_SHARED") {
+        return PathBuf::from(dir);
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared")
+}
+
+/// The TOPP-RA anchor instances (`shared/anchors/instances`).
+pub fn anchor_instances_dir() -> PathBuf {
+    shared_dir().join("anchors/instances")
+}
+
+/// The Pinocchio dynamics references (`shared/reference/dynamics`).
+pub fn dynamics_reference_dir() -> PathBuf {
+    shared_dir().join("reference/dynamics")
+}
