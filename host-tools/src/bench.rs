@@ -1,11 +1,214 @@
-//! `toptrack bench` (to be implemented).
+//! `toptrack bench --instances <dir>`: time every phase of the core on each instance, with
+//! fresh objects per repetition and a warm-up first; medians and worst cases.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+
+use crate::anchor::{AnchorInstance, Family};
+use crate::problem::{Buffers, Problem};
+use crate::solve::SchemeArg;
+use crate::with_dof_capacity;
 
 /// Arguments of `toptrack bench`.
 #[derive(clap::Args, Debug)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// Directory of instance files (`*.json`, reference files `*.toppra.json` are skipped).
+    #[arg(long)]
+    pub instances: PathBuf,
+    /// Only instances whose name contains this.
+    #[arg(long)]
+    pub filter: Option<String>,
+    /// Schemes to run (default: both for kin instances, collocation for torq).
+    #[arg(long, value_enum)]
+    pub scheme: Option<SchemeArg>,
+    /// Timed repetitions per instance (after as many warm-up runs, at most 20).
+    #[arg(long, default_value_t = 200)]
+    pub repeats: usize,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Median and worst of one phase [µs].
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Stat {
+    /// Median.
+    pub median: f64,
+    /// Worst.
+    pub max: f64,
+}
+
+impl Stat {
+    fn of(mut v: Vec<f64>) -> Stat {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        let median = if n == 0 {
+            f64::NAN
+        } else if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        };
+        Stat {
+            median,
+            max: v.last().copied().unwrap_or(f64::NAN),
+        }
+    }
+}
+
+/// Timings of one instance under one scheme.
+#[derive(Debug, Clone, Serialize)]
+pub struct InstanceBench {
+    /// Instance name.
+    pub name: String,
+    /// Joints.
+    pub dof: usize,
+    /// Stages.
+    #[serde(rename = "N")]
+    pub n_stages: usize,
+    /// Scheme.
+    pub scheme: &'static str,
+    /// Constraint coefficients at the gridpoints.
+    pub setup_us: Stat,
+    /// Backward + forward pass.
+    pub solve_us: Stat,
+    /// Stage durations.
+    pub extract_us: Stat,
+    /// q, q̇, q̈ at 1 ms over the whole trajectory.
+    pub sample_us: Stat,
+    /// Median solve time per stage [µs].
+    pub solve_us_per_stage: f64,
+}
+
+/// The report of `toptrack bench --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct BenchReport {
+    /// One entry per instance and scheme.
+    pub instances: Vec<InstanceBench>,
+}
+
+fn bench_sized<const D: usize>(
+    inst: &AnchorInstance,
+    scheme: SchemeArg,
+    repeats: usize,
+) -> Result<InstanceBench> {
+    let warmup = repeats.min(20);
+    let mut t = [const { Vec::new() }; 4];
+    for rep in 0..warmup + repeats {
+        // Fresh objects every repetition: nothing carries over but the caches.
+        let problem = Problem::<D>::from_anchor(inst, scheme.into())?;
+        let bounds = problem.row_bounds();
+        let mut buf = Buffers::new(&problem);
+        let t0 = Instant::now();
+        problem.setup(black_box(&mut buf.grid));
+        let t1 = Instant::now();
+        problem
+            .solve_into(&bounds, black_box(&mut buf))
+            .with_context(|| format!("instance {}", inst.name))?;
+        let t2 = Instant::now();
+        black_box(problem.extract_into(&mut buf)?);
+        let t3 = Instant::now();
+        let mut acc = 0.0;
+        for smp in problem.sampler(&buf)? {
+            acc += smp.qdd[0];
+        }
+        black_box(acc);
+        let t4 = Instant::now();
+        if rep >= warmup {
+            for (k, (a, b)) in [(t0, t1), (t1, t2), (t2, t3), (t3, t4)].into_iter().enumerate() {
+                t[k].push((b - a).as_secs_f64() * 1e6);
+            }
+        }
+    }
+    let [setup, solve, extract, sample] = t.map(Stat::of);
+    Ok(InstanceBench {
+        name: inst.name.clone(),
+        dof: inst.dof,
+        n_stages: inst.n_stages,
+        scheme: scheme.name(),
+        solve_us_per_stage: solve.median / inst.n_stages as f64,
+        setup_us: setup,
+        solve_us: solve,
+        extract_us: extract,
+        sample_us: sample,
+    })
+}
+
+/// The instance files of `dir` (sorted, reference files skipped).
+pub fn instance_files(dir: &std::path::Path, filter: Option<&str>) -> Result<Vec<PathBuf>> {
+    let entries = std::fs::read_dir(dir)
+        .with_context(|| format!("cannot list instance directory {}", dir.display()))?;
+    let mut files = Vec::new();
+    for entry in entries {
+        let path = entry?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        if !name.ends_with(".json") || name.ends_with(".toppra.json") {
+            continue;
+        }
+        if filter.is_some_and(|f| !name.contains(f)) {
+            continue;
+        }
+        files.push(path);
+    }
+    files.sort();
+    Ok(files)
+}
 
 /// Run `toptrack bench`.
-pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
-    let _ = args;
-    anyhow::bail!("toptrack bench: not implemented yet")
+pub fn run(args: &BenchArgs) -> Result<()> {
+    let files = instance_files(&args.instances, args.filter.as_deref())?;
+    if files.is_empty() {
+        bail!(
+            "no instance files (*.json) in {}{}",
+            args.instances.display(),
+            args.filter.as_ref().map(|f| format!(" matching {f:?}")).unwrap_or_default()
+        );
+    }
+    let mut report = BenchReport { instances: Vec::new() };
+    for (i, file) in files.iter().enumerate() {
+        let inst = AnchorInstance::load(file)?;
+        let schemes: Vec<SchemeArg> = match (args.scheme, inst.family) {
+            (Some(s), _) => vec![s],
+            (None, Family::Kin) => vec![SchemeArg::Collocation, SchemeArg::Interpolation],
+            (None, Family::Torq) => vec![SchemeArg::Collocation],
+        };
+        for scheme in schemes {
+            if !args.json {
+                eprint!("[{}/{}] {} {} …\r", i + 1, files.len(), inst.name, scheme.name());
+            }
+            let b = with_dof_capacity!(inst.dof, D => bench_sized::<D>(&inst, scheme, args.repeats.max(1)),
+                else bail!("instance {} has {} joints; at most 32 are supported", inst.name, inst.dof))?;
+            report.instances.push(b);
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        eprintln!();
+        println!(
+            "{:<18} {:>3} {:>5} {:<13} {:>17} {:>17} {:>17} {:>17} {:>9}",
+            "instance", "dof", "N", "scheme", "setup µs med/max", "solve µs med/max",
+            "extract µs", "sample 1ms µs", "solve/stg"
+        );
+        for b in &report.instances {
+            let f = |s: Stat| format!("{:.1}/{:.1}", s.median, s.max);
+            println!(
+                "{:<18} {:>3} {:>5} {:<13} {:>17} {:>17} {:>17} {:>17} {:>9.3}",
+                b.name,
+                b.dof,
+                b.n_stages,
+                b.scheme,
+                f(b.setup_us),
+                f(b.solve_us),
+                f(b.extract_us),
+                f(b.sample_us),
+                b.solve_us_per_stage
+            );
+        }
+    }
+    Ok(())
 }

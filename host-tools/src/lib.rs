@@ -1,6 +1,9 @@
 //! Library side of the `toptrack` host tools: one module per subcommand, plus the loaders
 //! they share, so integration tests can call them without spawning the binary.
 
+pub mod anchor;
 pub mod bench;
+pub mod dispatch;
+pub mod problem;
 pub mod rnea;
 pub mod solve;

@@ -1,18 +1,145 @@
-//! TOPP-RA (thesis Chapter 3).
+//! TOPP-RA: time-optimal path parameterization by reachability analysis (thesis Chapter 3).
+//!
+//! The problem, discretized on gridpoints `s_0 < … < s_N` (thesis §3.2.2): find squared path
+//! velocities `x_i = ṡ_i²` and piecewise-constant path accelerations `u_i` with
+//! `x_{i+1} = x_i + 2Δ_i u_i` (thesis Eq. 3.4) that keep every constraint
+//! `lo ≤ a u + b x + c ≤ hi` (thesis Eq. 3.3) and `0 ≤ x ≤ x_max` satisfied and reach the end in
+//! the least time.
+//!
+//! The algorithm (thesis Algorithm 1) is two passes, each a sequence of 2-variable LPs solved by
+//! [`crate::lp2d`]:
+//!
+//! 1. [`controllable_sets`] — backward: `K_N` is the terminal set, `K_i` is the set of `x_i` from
+//!    which some admissible `u_i` reaches `K_{i+1}` (thesis Def. 3, Eq. 3.8);
+//! 2. [`forward_pass`] — greedy: from `x_0`, take the largest admissible `u_i` that stays in
+//!    `K_{i+1}` (thesis Alg. 1, lines 7–10).
+//!
+//! [`reachable_sets`] is the forward counterpart of (1), the admissible velocity propagation of
+//! thesis §3.6.1. [`profile`] turns `(x, u)` into time and samples the trajectory.
+//!
+//! Every stage LP is written in the variables `(x, y)` with `y = x_{i+1} = x + 2Δu`, so that the
+//! controllable set `K_{i+1}` becomes a box bound on `y` instead of two extra rows: see
+//! [`constraints`].
+//!
+//! Symbols: [`crate::notation`].
 
-use core::fmt;
+pub mod constraints;
+pub mod profile;
 
-/// Why time-parameterization failed.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ToppError {
-    /// Placeholder.
-    Placeholder,
+mod backward_pass;
+mod error;
+mod forward_pass;
+mod reachable;
+
+pub use backward_pass::controllable_sets;
+pub use constraints::{Gridpoint, KinematicLimits, RowBounds, Scheme};
+pub use error::{Buffer, ToppError};
+pub use forward_pass::forward_pass;
+pub use reachable::reachable_sets;
+
+/// TOPP-RA in one call (thesis Alg. 1): [`controllable_sets`] into `k`, then
+/// [`forward_pass`] from `start` into `x` and `u`.
+pub fn solve<const R: usize>(
+    instance: &Instance<'_, R>,
+    start: Interval,
+    terminal: Interval,
+    k: &mut [Interval],
+    x: &mut [f64],
+    u: &mut [f64],
+) -> Result<(), ToppError> {
+    controllable_sets(instance, terminal, k)?;
+    forward_pass(instance, k, start, x, u)
 }
 
-impl fmt::Display for ToppError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{self:?}")
+/// A closed interval `[lo, hi]` of squared path velocities `x = ṡ²`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    /// Lower end.
+    pub lo: f64,
+    /// Upper end (may be `+∞` where nothing bounds the velocity).
+    pub hi: f64,
+}
+
+impl Interval {
+    /// The empty-looking placeholder `[0, 0]`, for initializing output buffers.
+    pub const ZERO: Interval = Interval { lo: 0.0, hi: 0.0 };
+
+    /// `[lo, hi]`.
+    pub const fn new(lo: f64, hi: f64) -> Self {
+        Interval { lo, hi }
+    }
+
+    /// The single point `[x, x]`, e.g. a start or end velocity `x = ṡ²`.
+    pub const fn point(x: f64) -> Self {
+        Interval { lo: x, hi: x }
+    }
+
+    /// Whether `x` lies in the interval, allowing a relative slack of [`X_TOL`].
+    pub fn contains(&self, x: f64) -> bool {
+        let slack = X_TOL * (1.0 + libm::fabs(self.hi));
+        x >= self.lo - slack && x <= self.hi + slack
     }
 }
 
-impl core::error::Error for ToppError {}
+/// Slack on squared path velocities when checking membership in a set (relative to the set's
+/// size, at least absolute): LP vertices are intersections of two rows and carry a few ulp of
+/// rounding; 1e-9 is far above that and far below anything physically meaningful.
+pub const X_TOL: f64 = 1e-9;
+
+/// One TOPP-RA instance: constraint coefficients at every gridpoint and how to discretize.
+#[derive(Debug, Clone, Copy)]
+pub struct Instance<'a, const R: usize> {
+    /// The N + 1 gridpoints with their constraint coefficients, `s` strictly increasing.
+    pub grid: &'a [Gridpoint<R>],
+    /// Bounds `lo ≤ a u + b x + c ≤ hi` of the R rows (the same at every gridpoint).
+    pub bounds: &'a RowBounds<R>,
+    /// Collocation or first-order interpolation (thesis §3.2.3, §3.8.4).
+    pub scheme: Scheme,
+}
+
+impl<'a, const R: usize> Instance<'a, R> {
+    /// Number of stages N (gridpoints − 1).
+    pub fn n_stages(&self) -> usize {
+        self.grid.len().saturating_sub(1)
+    }
+
+    /// Check the grid (≥ 2 gridpoints, finite, strictly increasing `s`, `x_max ≥ 0`) and the
+    /// bounds (`lo ≤ hi`, no NaN). Every pass calls this first.
+    pub fn validate(&self) -> Result<(), ToppError> {
+        if self.grid.len() < 2 {
+            return Err(ToppError::GridTooShort {
+                gridpoints: self.grid.len(),
+            });
+        }
+        for (row, (lo, hi)) in self.bounds.lo.iter().zip(&self.bounds.hi).enumerate() {
+            if lo.is_nan() || hi.is_nan() || lo > hi {
+                return Err(ToppError::InvalidBounds { row });
+            }
+        }
+        let mut prev = f64::NEG_INFINITY;
+        for (i, gp) in self.grid.iter().enumerate() {
+            if !gp.s.is_finite() || gp.s <= prev {
+                return Err(ToppError::GridNotIncreasing { gridpoint: i });
+            }
+            prev = gp.s;
+            let finite = gp.a.iter().chain(&gp.b).chain(&gp.c).all(|v| v.is_finite());
+            if !finite || gp.x_max.is_nan() || gp.x_max < 0.0 {
+                return Err(ToppError::NonFinite { gridpoint: i });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Check that an output buffer has the length the instance needs.
+pub(crate) fn check_len(what: Buffer, expected: usize, given: usize) -> Result<(), ToppError> {
+    if expected == given {
+        Ok(())
+    } else {
+        Err(ToppError::BufferLength {
+            buffer: what,
+            expected,
+            given,
+        })
+    }
+}

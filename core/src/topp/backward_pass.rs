@@ -1,0 +1,116 @@
+//! Backward pass: the controllable sets `K_N, K_{N−1}, …, K_0` (thesis Alg. 1, lines 2–5;
+//! Def. 3 and Eq. 3.8: `K_i = Q_i(K_{i+1})`, the one-step set of `K_{i+1}`).
+
+use super::constraints::stage_rows;
+use super::{Buffer, Instance, Interval, ToppError, check_len};
+use crate::lp2d::{self, Bounds, LpOutcome, Row};
+
+/// Compute the controllable sets `K_i` (N + 1 of them, written into `k`) of the squared path
+/// velocity: the `x_i` from which an admissible sequence of path accelerations reaches the
+/// `terminal` set at the last gridpoint.
+///
+/// Each `K_i` takes two 2-variable LPs in `(x, y = x_{i+1})` (thesis Eq. 3.8): `max x` and
+/// `min x` over the stage constraints with `y ∈ K_{i+1}`, `0 ≤ x ≤ x_max`. Each LP is warm-started
+/// with the active rows of the previous stage's, and `min x` is skipped when `x = 0` is
+/// controllable (the usual case), found by a 1-D check.
+///
+/// Errors: [`ToppError::ControllableSetEmpty`] with the gridpoint whose set became empty, and
+/// the validation errors of [`Instance::validate`].
+pub fn controllable_sets<const R: usize>(
+    instance: &Instance<'_, R>,
+    terminal: Interval,
+    k: &mut [Interval],
+) -> Result<(), ToppError> {
+    instance.validate()?;
+    let n = instance.n_stages();
+    check_len(Buffer::ControllableSets, n + 1, k.len())?;
+    if terminal.lo.is_nan() || terminal.hi.is_nan() || terminal.lo > terminal.hi || terminal.hi < 0.0
+    {
+        return Err(ToppError::InvalidTerminalSet);
+    }
+    let grid = instance.grid;
+    let last = grid.get(n).map_or(f64::INFINITY, |g| g.x_max);
+    let k_n = Interval::new(terminal.lo.max(0.0), terminal.hi.min(last));
+    if k_n.lo > k_n.hi {
+        return Err(ToppError::ControllableSetEmpty { gridpoint: n });
+    }
+    if let Some(slot) = k.get_mut(n) {
+        *slot = k_n;
+    }
+
+    let mut buf = [[Row::ZERO; 4]; R];
+    let mut warm_max = [u16::MAX; 2];
+    let mut warm_min = [u16::MAX; 2];
+    let mut k_next = k_n;
+    for i in (0..n).rev() {
+        let (Some(here), Some(next)) = (grid.get(i), grid.get(i + 1)) else {
+            break;
+        };
+        let m = stage_rows(here, next, instance.bounds, instance.scheme, &mut buf);
+        let rows = buf.as_flattened().get(..m).unwrap_or(&[]);
+        let bounds = Bounds {
+            lo: [0.0, k_next.lo],
+            hi: [here.x_max, k_next.hi],
+        };
+        let hi = match lp2d::maximize([1.0, 0.0], rows, &bounds, warm_max) {
+            LpOutcome::Optimal(sol) => {
+                warm_max = warm_start_of(&sol.active);
+                sol.v[0]
+            }
+            LpOutcome::Unbounded => f64::INFINITY,
+            LpOutcome::Infeasible { .. } => {
+                debug!("K_{} empty", i);
+                return Err(ToppError::ControllableSetEmpty { gridpoint: i });
+            }
+        };
+        let lo = if y_interval(rows, 0.0, k_next.lo, k_next.hi).is_some() {
+            0.0
+        } else {
+            match lp2d::minimize([1.0, 0.0], rows, &bounds, warm_min) {
+                LpOutcome::Optimal(sol) => {
+                    warm_min = warm_start_of(&sol.active);
+                    sol.v[0].max(0.0)
+                }
+                // A maximum exists, so the minimum over the same set (x ≥ 0) does too; treat
+                // anything else as an empty set.
+                _ => return Err(ToppError::ControllableSetEmpty { gridpoint: i }),
+            }
+        };
+        k_next = Interval::new(lo, hi.max(lo));
+        if let Some(slot) = k.get_mut(i) {
+            *slot = k_next;
+        }
+    }
+    Ok(())
+}
+
+/// The rows of an optimum as a warm start for the next stage's LP.
+pub(crate) fn warm_start_of(active: &[lp2d::Active; 2]) -> [u16; 2] {
+    active.map(|a| match a {
+        lp2d::Active::Row(r) => r,
+        _ => u16::MAX,
+    })
+}
+
+/// The interval of `y` that the stage rows allow at a fixed `x`, intersected with
+/// `[y_lo, y_hi]`; `None` when it is empty beyond rounding (relative slack
+/// [`crate::lp2d::ROW_TOL`]-scaled per row, [`super::X_TOL`] on the interval).
+///
+/// A row `cx x + cy y + c ≤ 0` with `cy > 0` bounds y above by `−(cx x + c) / cy`, with `cy < 0`
+/// below; with `cy = 0` it holds or not for every y.
+#[inline]
+pub(crate) fn y_interval(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
+    let (mut lo, mut hi) = (y_lo, y_hi);
+    for row in rows {
+        let rest = row.a * x + row.c;
+        if row.b > 0.0 {
+            hi = hi.min(-rest / row.b);
+        } else if row.b < 0.0 {
+            lo = lo.max(-rest / row.b);
+        } else if rest > lp2d::ROW_TOL * (1.0 + libm::fabs(row.c) + libm::fabs(row.a * x)) {
+            return None;
+        }
+    }
+    let slack = super::X_TOL * (1.0 + libm::fabs(hi));
+    if lo <= hi + slack { Some((lo, hi)) } else { None }
+}

@@ -1,0 +1,165 @@
+//! Why a TOPP-RA pass failed. Each variant names the step and the gridpoint or stage.
+
+use core::fmt;
+
+/// Which caller-owned buffer had the wrong length.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Buffer {
+    /// Controllable sets `K` (N + 1 entries).
+    ControllableSets,
+    /// Reachable sets `L` (N + 1 entries).
+    ReachableSets,
+    /// Squared path velocities `x` (N + 1 entries).
+    X,
+    /// Path accelerations `u` (N entries).
+    U,
+}
+
+/// Why time-parameterization failed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ToppError {
+    /// A TOPP-RA instance needs at least two gridpoints.
+    GridTooShort {
+        /// How many were given.
+        gridpoints: usize,
+    },
+    /// `s` must be finite and strictly increasing.
+    GridNotIncreasing {
+        /// The first gridpoint that is not after the one before.
+        gridpoint: usize,
+    },
+    /// A constraint coefficient is NaN or infinite, or `x_max` is NaN or negative.
+    NonFinite {
+        /// The gridpoint.
+        gridpoint: usize,
+    },
+    /// A row's bounds are NaN or `lo > hi`.
+    InvalidBounds {
+        /// The row.
+        row: usize,
+    },
+    /// A caller-owned buffer does not have the length the instance needs.
+    BufferLength {
+        /// Which buffer.
+        buffer: Buffer,
+        /// The length needed.
+        expected: usize,
+        /// The length given.
+        given: usize,
+    },
+    /// The terminal set is empty, NaN or below zero.
+    InvalidTerminalSet,
+    /// The start set is empty, NaN or below zero.
+    InvalidStartSet,
+    /// Backward pass: no `x_i` can reach `K_{i+1}` under the constraints of stage i, so `K_i`
+    /// is empty (thesis Alg. 1, line 5).
+    ControllableSetEmpty {
+        /// The gridpoint i whose set became empty.
+        gridpoint: usize,
+    },
+    /// The start velocity is outside `K_0`: no admissible motion from it reaches the end
+    /// (thesis Alg. 1, line 6).
+    StartNotControllable {
+        /// The start `x_0 = ṡ_0²` (or the upper end of the start set).
+        x0: f64,
+        /// `K_0`, lower end.
+        k0_lo: f64,
+        /// `K_0`, upper end.
+        k0_hi: f64,
+    },
+    /// Forward propagation: no admissible motion from `L_{i−1}` arrives at gridpoint i.
+    ReachableSetEmpty {
+        /// The gridpoint whose reachable set became empty.
+        gridpoint: usize,
+    },
+    /// The reachable set at the last gridpoint misses the terminal set.
+    TerminalNotReachable {
+        /// `L_N`, lower end.
+        l_lo: f64,
+        /// `L_N`, upper end.
+        l_hi: f64,
+    },
+    /// Forward pass: `x_i` left `K_i` by more than rounding (the sets were not computed for this
+    /// instance, or it was changed in between).
+    NotInControllableSet {
+        /// The stage.
+        stage: usize,
+        /// The offending `x_i`.
+        x: f64,
+    },
+    /// Nothing bounds the path velocity here (no velocity limit and no constraint involving
+    /// x), so the time-optimal velocity is infinite.
+    UnboundedVelocity {
+        /// The gridpoint.
+        gridpoint: usize,
+    },
+    /// `x_i = x_{i+1} = 0`: the path stops inside the stage, whose duration is infinite.
+    ZeroVelocityStage {
+        /// The stage.
+        stage: usize,
+    },
+}
+
+impl fmt::Display for ToppError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            ToppError::GridTooShort { gridpoints } => {
+                write!(f, "the grid has {gridpoints} gridpoints; at least 2 are needed")
+            }
+            ToppError::GridNotIncreasing { gridpoint } => write!(
+                f,
+                "gridpoint {gridpoint}: s is not finite or not greater than at the gridpoint before"
+            ),
+            ToppError::NonFinite { gridpoint } => write!(
+                f,
+                "gridpoint {gridpoint}: a constraint coefficient is not finite or x_max is negative"
+            ),
+            ToppError::InvalidBounds { row } => {
+                write!(f, "constraint row {row}: bounds are NaN or lower > upper")
+            }
+            ToppError::BufferLength {
+                buffer,
+                expected,
+                given,
+            } => write!(f, "output buffer {buffer:?} has length {given}, needs {expected}"),
+            ToppError::InvalidTerminalSet => {
+                write!(f, "the terminal set is empty, NaN or negative")
+            }
+            ToppError::InvalidStartSet => write!(f, "the start set is empty, NaN or negative"),
+            ToppError::ControllableSetEmpty { gridpoint } => write!(
+                f,
+                "infeasible: controllable set K_{gridpoint} is empty (no admissible path \
+                 velocity at gridpoint {gridpoint} reaches the end)"
+            ),
+            ToppError::StartNotControllable { x0, k0_lo, k0_hi } => write!(
+                f,
+                "infeasible: start sd_0^2 = {x0:e} is outside K_0 = [{k0_lo:e}, {k0_hi:e}] at \
+                 gridpoint 0"
+            ),
+            ToppError::ReachableSetEmpty { gridpoint } => write!(
+                f,
+                "infeasible: reachable set L_{gridpoint} is empty (gridpoint {gridpoint} cannot \
+                 be reached from the start)"
+            ),
+            ToppError::TerminalNotReachable { l_lo, l_hi } => write!(
+                f,
+                "infeasible: the reachable set at the last gridpoint [{l_lo:e}, {l_hi:e}] misses \
+                 the terminal set"
+            ),
+            ToppError::NotInControllableSet { stage, x } => write!(
+                f,
+                "forward pass, stage {stage}: x = {x:e} is outside K_{stage} (sets stale?)"
+            ),
+            ToppError::UnboundedVelocity { gridpoint } => write!(
+                f,
+                "gridpoint {gridpoint}: nothing bounds the path velocity (add a velocity limit)"
+            ),
+            ToppError::ZeroVelocityStage { stage } => write!(
+                f,
+                "stage {stage}: path velocity is zero at both ends, the motion stops inside the path"
+            ),
+        }
+    }
+}
+
+impl core::error::Error for ToppError {}

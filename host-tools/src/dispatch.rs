@@ -1,0 +1,54 @@
+//! From a runtime joint count to the core's const generics.
+//!
+//! The core sizes everything at compile time. The host tools instantiate it for a list of
+//! capacities and pick the smallest that fits; extra joints are padded with zero path
+//! coefficients and unbounded limits, which the core treats as inert rows.
+
+/// The capacities instantiated (joint counts); a problem with `dof` joints runs in the
+/// smallest capacity ≥ `dof`.
+pub const CAPACITIES: [usize; 11] = [1, 2, 3, 4, 5, 6, 7, 8, 14, 16, 32];
+
+/// Evaluate `$body` with `const $D: usize` set to the smallest capacity ≥ `$dof`, or `$none`
+/// when the largest is too small.
+#[macro_export]
+macro_rules! with_dof_capacity {
+    ($dof:expr, $D:ident => $body:expr, else $none:expr) => {{
+        let dof: usize = $dof;
+        if dof <= 1 {
+            const $D: usize = 1;
+            $body
+        } else if dof <= 2 {
+            const $D: usize = 2;
+            $body
+        } else if dof <= 3 {
+            const $D: usize = 3;
+            $body
+        } else if dof <= 4 {
+            const $D: usize = 4;
+            $body
+        } else if dof <= 5 {
+            const $D: usize = 5;
+            $body
+        } else if dof <= 6 {
+            const $D: usize = 6;
+            $body
+        } else if dof <= 7 {
+            const $D: usize = 7;
+            $body
+        } else if dof <= 8 {
+            const $D: usize = 8;
+            $body
+        } else if dof <= 14 {
+            const $D: usize = 14;
+            $body
+        } else if dof <= 16 {
+            const $D: usize = 16;
+            $body
+        } else if dof <= 32 {
+            const $D: usize = 32;
+            $body
+        } else {
+            $none
+        }
+    }};
+}
