@@ -13,6 +13,8 @@
 //! | [`path`] | the geometric path `p(s)`, `p'(s)`, `p''(s)`: cubic splines and piecewise polynomials |
 //! | [`topp`] | TOPP-RA (thesis Alg. 1): constraints per gridpoint, controllable and reachable sets, greedy forward pass, time profiles |
 //! | [`dynamics`] | serial-chain rigid-body dynamics (RNEA, mass matrix, forward dynamics) |
+//! | [`robust`] | robust controllable sets under bounded coefficient perturbations (thesis §6.3) |
+//! | [`table`] | the `.topt` table file: writer and validated zero-copy view |
 #![no_std]
 #![forbid(unsafe_code)]
 #![deny(missing_docs)]
@@ -31,6 +33,8 @@ pub mod error;
 pub mod lp2d;
 pub mod notation;
 pub mod path;
+pub mod robust;
+pub mod table;
 pub mod topp;
 
 pub use error::Error;

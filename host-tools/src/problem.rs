@@ -209,10 +209,11 @@ impl<const D: usize> Problem<D> {
             );
             ratio = ratio.max(r);
         }
-        if let (Some(gp), Some(&x)) = (buf.grid.last(), buf.x.last()) {
-            if gp.x_max.is_finite() && gp.x_max > 0.0 {
-                ratio = ratio.max((x / gp.x_max).sqrt());
-            }
+        if let (Some(gp), Some(&x)) = (buf.grid.last(), buf.x.last())
+            && gp.x_max.is_finite()
+            && gp.x_max > 0.0
+        {
+            ratio = ratio.max((x / gp.x_max).sqrt());
         }
         ratio
     }

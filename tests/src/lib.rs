@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests: where the shared anchors are, and the one
 //! tolerance table every golden test takes its bounds from.
 
+pub mod rng;
 pub mod tolerances;
 
 use std::path::PathBuf;
@@ -22,4 +23,13 @@ pub fn anchor_instances_dir() -> PathBuf {
 /// The Pinocchio dynamics references (`shared/reference/dynamics`).
 pub fn dynamics_reference_dir() -> PathBuf {
     shared_dir().join("reference/dynamics")
+}
+
+/// A random-case count: `$TOPTRACK_TORTURE_CASES` when set (CI sets a large count), else
+/// `default` (kept small for `cargo test`).
+pub fn torture_cases(default: usize) -> usize {
+    std::env::var("TOPTRACK_TORTURE_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(default)
 }
