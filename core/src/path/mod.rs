@@ -86,6 +86,27 @@ pub enum PathError {
         /// What was given.
         given: usize,
     },
+    /// A clamped end derivative is NaN or infinite.
+    NonFiniteEndCondition {
+        /// The knot it is imposed at (0 or the last).
+        knot: usize,
+        /// Joint index.
+        joint: usize,
+    },
+    /// The spline's tridiagonal system had a zero pivot (cannot happen for valid knots unless
+    /// their spacing underflows).
+    SingularSystem {
+        /// Row of the zero pivot.
+        row: usize,
+    },
+    /// The spline construction produced a NaN or infinite coefficient: knot spacings or
+    /// waypoint differences overflow `f64`.
+    NonFiniteResult {
+        /// Segment of the coefficient.
+        segment: usize,
+        /// Joint index.
+        joint: usize,
+    },
 }
 
 impl fmt::Display for PathError {
@@ -98,13 +119,31 @@ impl fmt::Display for PathError {
                 write!(f, "{given} knots given, capacity is {capacity}")
             }
             PathError::KnotsNotIncreasing { index } => {
-                write!(f, "knot {index} is not finite or not greater than the one before")
+                write!(
+                    f,
+                    "knot {index} is not finite or not greater than the one before"
+                )
             }
             PathError::NonFinite { index, joint } => {
                 write!(f, "value {index} of joint {joint} is not finite")
             }
             PathError::LengthMismatch { expected, given } => {
                 write!(f, "expected {expected} entries, got {given}")
+            }
+            PathError::NonFiniteEndCondition { knot, joint } => {
+                write!(
+                    f,
+                    "end derivative at knot {knot} of joint {joint} is not finite"
+                )
+            }
+            PathError::SingularSystem { row } => {
+                write!(f, "spline system singular: zero pivot in row {row}")
+            }
+            PathError::NonFiniteResult { segment, joint } => {
+                write!(
+                    f,
+                    "spline coefficient of segment {segment}, joint {joint} overflowed"
+                )
             }
         }
     }
