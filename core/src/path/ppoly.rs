@@ -199,6 +199,8 @@ impl<const DOF: usize, const K: usize> PiecewiseCubic<DOF, K> {
     /// p, p', p'' of segment `k` at `s` (Horner, see the module docs). `k` out of range (never
     /// the case for the indices this type computes) gives [`PathPoint::ZERO`].
     #[inline]
+    // Seven arrays indexed in lock-step read best (and vectorize) as one index loop.
+    #[allow(clippy::needless_range_loop)]
     fn eval_segment(&self, k: usize, s: f64) -> PathPoint<DOF> {
         let (Some(&s_k), Some(c)) = (self.breakpoints.get(k), self.coef.get(k)) else {
             return PathPoint::ZERO;

@@ -104,6 +104,8 @@ impl CubicSpline {
     /// assert!((p.eval(0.5).q[0] - 0.5).abs() < 1e-15);
     /// # Ok::<(), toptrack_core::path::PathError>(())
     /// ```
+    // The fixed API: `CubicSpline` is a namespace of constructors of `PiecewiseCubic`.
+    #[allow(clippy::new_ret_no_self)]
     pub fn new<const DOF: usize, const K: usize>(
         knots: &[f64],
         waypoints: &[[f64; DOF]],
