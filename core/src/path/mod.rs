@@ -4,7 +4,10 @@
 //! - [`PiecewiseCubic`]: piecewise polynomials of degree ≤ 3 from coefficients (scipy's `PPoly`
 //!   convention), fixed capacity.
 //! - [`CubicSpline`]: constructors of a [`PiecewiseCubic`] through waypoints with not-a-knot,
-//!   natural or clamped end conditions.
+//!   natural or clamped end conditions, equal to scipy's `CubicSpline` up to rounding.
+//!
+//! Evaluation beyond `[s_0, s_m]` extends the end segments (scipy's `extrapolate=True`); the
+//! constraints of thesis Eq. (3.5) only sample inside the range. Symbols: [`crate::notation`].
 
 mod ppoly;
 mod spline;
@@ -39,7 +42,9 @@ pub trait Path<const DOF: usize> {
     /// The parameter interval `(s_start, s_end)`.
     fn s_range(&self) -> (f64, f64);
 
-    /// p, p', p'' at `s` (clamped into the range: outside it the end segments extend).
+    /// p, p', p'' at `s`. `s` is not clamped: outside [`Path::s_range`] the end pieces are
+    /// extended (for [`PiecewiseCubic`], the end polynomials, like scipy's
+    /// `extrapolate=True`). Callers that need the range clamp `s` themselves.
     fn eval(&self, s: f64) -> PathPoint<DOF>;
 
     /// Like [`Path::eval`] but with a cursor the implementation may use to find the segment of
