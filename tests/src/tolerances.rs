@@ -21,3 +21,18 @@ pub const DURATION_NOT_SLOWER_REL: f64 = 1e-12;
 /// Largest |usage / limit| at the gridpoints may exceed 1 by this: the LP accepts rows violated
 /// by up to `ROW_TOL` (1e-12) relative; 1e-9 is the bound.
 pub const GRIDPOINT_RATIO_EXCESS: f64 = 1e-9;
+
+// --- Paths against scipy's CubicSpline ----------------------------------------------------
+
+/// Our not-a-knot spline coefficients vs scipy's `CubicSpline`, relative to the largest
+/// |coefficient| of the instance. Both solve the same tridiagonal system with the same pivoting
+/// (LAPACK `dgtsv`) and the same formulas, so they differ by a few roundings: the 5-knot
+/// systems of the anchors are well conditioned (κ ≈ 10), so ≈ 10 ε ≈ 2e-15 is expected and
+/// 1e-12 leaves room for other platforms' BLAS/LAPACK builds without hiding a formula error
+/// (which shows at 1e-3 or worse).
+pub const SPLINE_COEF_REL: f64 = 1e-12;
+
+/// A `PiecewiseCubic` built from scipy's coefficients against the waypoints, relative to the
+/// largest |coefficient|: Horner at the segment end is 3 multiply-adds of terms ≤ max|c|, and
+/// scipy's coefficients themselves were rounded, so a few ε; 1e-13 keeps a margin.
+pub const SPLINE_INTERP_REL: f64 = 1e-13;

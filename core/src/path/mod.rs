@@ -4,7 +4,10 @@
 //! - [`PiecewiseCubic`]: piecewise polynomials of degree ≤ 3 from coefficients (scipy's `PPoly`
 //!   convention), fixed capacity.
 //! - [`CubicSpline`]: constructors of a [`PiecewiseCubic`] through waypoints with not-a-knot,
-//!   natural or clamped end conditions.
+//!   natural or clamped end conditions, equal to scipy's `CubicSpline` up to rounding.
+//!
+//! Evaluation beyond `[s_0, s_m]` extends the end segments (scipy's `extrapolate=True`); the
+//! constraints of thesis Eq. (3.5) only sample inside the range. Symbols: [`crate::notation`].
 
 mod ppoly;
 mod spline;
@@ -39,7 +42,9 @@ pub trait Path<const DOF: usize> {
     /// The parameter interval `(s_start, s_end)`.
     fn s_range(&self) -> (f64, f64);
 
-    /// p, p', p'' at `s` (clamped into the range: outside it the end segments extend).
+    /// p, p', p'' at `s`. `s` is not clamped: outside [`Path::s_range`] the end pieces are
+    /// extended (for [`PiecewiseCubic`], the end polynomials, like scipy's
+    /// `extrapolate=True`). Callers that need the range clamp `s` themselves.
     fn eval(&self, s: f64) -> PathPoint<DOF>;
 
     /// Like [`Path::eval`] but with a cursor the implementation may use to find the segment of
@@ -86,6 +91,27 @@ pub enum PathError {
         /// What was given.
         given: usize,
     },
+    /// A clamped end derivative is NaN or infinite.
+    NonFiniteEndCondition {
+        /// The knot it is imposed at (0 or the last).
+        knot: usize,
+        /// Joint index.
+        joint: usize,
+    },
+    /// The spline's tridiagonal system had a zero pivot (cannot happen for valid knots unless
+    /// their spacing underflows).
+    SingularSystem {
+        /// Row of the zero pivot.
+        row: usize,
+    },
+    /// The spline construction produced a NaN or infinite coefficient: knot spacings or
+    /// waypoint differences overflow `f64`.
+    NonFiniteResult {
+        /// Segment of the coefficient.
+        segment: usize,
+        /// Joint index.
+        joint: usize,
+    },
 }
 
 impl fmt::Display for PathError {
@@ -98,13 +124,31 @@ impl fmt::Display for PathError {
                 write!(f, "{given} knots given, capacity is {capacity}")
             }
             PathError::KnotsNotIncreasing { index } => {
-                write!(f, "knot {index} is not finite or not greater than the one before")
+                write!(
+                    f,
+                    "knot {index} is not finite or not greater than the one before"
+                )
             }
             PathError::NonFinite { index, joint } => {
                 write!(f, "value {index} of joint {joint} is not finite")
             }
             PathError::LengthMismatch { expected, given } => {
                 write!(f, "expected {expected} entries, got {given}")
+            }
+            PathError::NonFiniteEndCondition { knot, joint } => {
+                write!(
+                    f,
+                    "end derivative at knot {knot} of joint {joint} is not finite"
+                )
+            }
+            PathError::SingularSystem { row } => {
+                write!(f, "spline system singular: zero pivot in row {row}")
+            }
+            PathError::NonFiniteResult { segment, joint } => {
+                write!(
+                    f,
+                    "spline coefficient of segment {segment}, joint {joint} overflowed"
+                )
             }
         }
     }
