@@ -2,6 +2,7 @@
 
 use core::fmt;
 
+use crate::dynamics::DynamicsError;
 use crate::path::PathError;
 use crate::topp::ToppError;
 
@@ -12,6 +13,8 @@ pub enum Error {
     Path(PathError),
     /// Time-parameterization failed.
     Topp(ToppError),
+    /// Building a robot model or evaluating its dynamics failed.
+    Dynamics(DynamicsError),
 }
 
 impl fmt::Display for Error {
@@ -19,6 +22,7 @@ impl fmt::Display for Error {
         match self {
             Error::Path(e) => write!(f, "path: {e}"),
             Error::Topp(e) => write!(f, "TOPP-RA: {e}"),
+            Error::Dynamics(e) => write!(f, "dynamics: {e}"),
         }
     }
 }
@@ -34,5 +38,11 @@ impl From<PathError> for Error {
 impl From<ToppError> for Error {
     fn from(e: ToppError) -> Self {
         Error::Topp(e)
+    }
+}
+
+impl From<DynamicsError> for Error {
+    fn from(e: DynamicsError) -> Self {
+        Error::Dynamics(e)
     }
 }

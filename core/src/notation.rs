@@ -18,3 +18,9 @@
 //! | C(q, q̇)q̇ | `c_qd` | Coriolis and centrifugal torques | N·m | thesis Eq. (3.5) |
 //! | g(q) | `g` | gravity torques | N·m | thesis Eq. (3.5) |
 //! | τ | `tau` | joint torques | N·m | thesis Eq. (3.5) |
+//! | q, q̇, q̈ | `q`, `qd`, `qdd` | joint positions, velocities, accelerations | rad (m), rad/s, rad/s² | thesis Eq. (3.4) |
+//! | n(q, q̇) | `nle` | nonlinear effects `C(q, q̇)q̇ + g(q)` | N·m | RBDA §5.1 |
+//! | ⁱX_{i−1} | `x[i]` | Plücker transform parent link → link i, `(E, r)` | – | RBDA Eq. (2.24), Table 2.8 |
+//! | v, a, f | `v`, `a`, `f` | spatial velocity, acceleration, force of a link | – | RBDA Table 5.1 |
+//! | S_i | `motion_subspace()` | joint motion subspace | – | RBDA Table 4.1 |
+//! | I, Iᶜ | `inertia`, `composite` | spatial (composite) rigid-body inertia `(m, h, Ī)` | kg, kg·m, kg·m² | RBDA Table 2.8, Table 6.2 |
