@@ -4,3 +4,4 @@
 pub mod bench;
 pub mod rnea;
 pub mod solve;
+pub mod urdf;

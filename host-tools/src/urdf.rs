@@ -1,0 +1,455 @@
+//! URDF loading into the core's serial-chain model ([`toptrack_core::dynamics::Robot`]).
+//!
+//! The URDF root link is the fixed base. Links joined by `fixed` joints form one rigid body:
+//! their inertias are combined in the frame of the body's first link and the origin of the next
+//! moving joint is composed through the fixed transforms. The moving joints must then form a
+//! single chain; fixed side branches (sensor frames, `tool0`, `flange`) are merged like any
+//! other fixed link. Anything else the model cannot represent is an error naming the joint or
+//! link: branching chains, mimic joints, floating/planar/spherical joints, moving links without
+//! mass, missing limits. `continuous` joints are revolute joints without position limits.
+
+use std::collections::HashMap;
+use std::fmt;
+use std::path::Path;
+
+use toptrack_core::dynamics::{
+    DynamicsError, Inertia, JointKind, JointLimits, Mat3, Robot, Segment, Transform, Vec3,
+};
+
+/// A URDF reduced to a serial chain of moving joints, before the dof is fixed at compile time.
+#[derive(Debug, Clone)]
+pub struct UrdfChain {
+    /// The `<robot name>`.
+    pub robot_name: String,
+    /// The root (base) link.
+    pub base_link: String,
+    /// Moving joints, base to tip (the order of q).
+    pub joint_names: Vec<String>,
+    /// The child link of each moving joint (the first link of the rigid body it moves).
+    pub link_names: Vec<String>,
+    /// The core segments, one per moving joint.
+    pub segments: Vec<Segment>,
+}
+
+/// Why a URDF could not be turned into a serial-chain model.
+#[derive(Debug, Clone, PartialEq)]
+pub enum UrdfError {
+    /// The file could not be read or parsed as URDF.
+    Parse(String),
+    /// A joint names a parent or child link that the file does not define.
+    UnknownLink {
+        /// The joint.
+        joint: String,
+        /// The missing link.
+        link: String,
+    },
+    /// A link is the child of two joints (a closed loop).
+    TwoParents {
+        /// The link.
+        link: String,
+        /// Its parent joints.
+        joints: [String; 2],
+    },
+    /// Every link is some joint's child (a cycle), so there is no base.
+    NoRoot,
+    /// More than one link has no parent joint: the tree is not connected.
+    MultipleRoots {
+        /// The parentless links.
+        links: Vec<String>,
+    },
+    /// Two moving joints hang off the same rigid body: a tree, not a serial chain.
+    Branch {
+        /// The (first) link of the rigid body that branches.
+        link: String,
+        /// Two of its moving child joints.
+        joints: [String; 2],
+    },
+    /// A `<mimic>` joint: its position is not an independent coordinate.
+    Mimic {
+        /// The joint.
+        joint: String,
+    },
+    /// A joint type a fixed-base chain of 1-dof joints cannot represent.
+    UnsupportedJoint {
+        /// The joint.
+        joint: String,
+        /// Its URDF type.
+        kind: &'static str,
+    },
+    /// A moving joint moves a body without mass (no `<inertial>` on the link or on anything fixed
+    /// to it).
+    MissingInertial {
+        /// The moving joint.
+        joint: String,
+        /// Its child link.
+        link: String,
+    },
+    /// A revolute or prismatic joint without a `<limit>` with positive effort and velocity.
+    MissingLimits {
+        /// The joint.
+        joint: String,
+    },
+    /// The chain has no moving joint.
+    NoMovingJoints,
+    /// The core rejected a segment's data.
+    Model {
+        /// The joint of the offending segment.
+        joint: String,
+        /// What the core found.
+        error: DynamicsError,
+    },
+    /// The chain's dof differs from the compile-time `DOF` asked for.
+    DofMismatch {
+        /// `DOF`.
+        expected: usize,
+        /// Moving joints in the URDF.
+        found: usize,
+    },
+}
+
+impl fmt::Display for UrdfError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            UrdfError::Parse(msg) => write!(f, "cannot parse URDF: {msg}"),
+            UrdfError::UnknownLink { joint, link } => {
+                write!(f, "joint '{joint}' refers to undefined link '{link}'")
+            }
+            UrdfError::TwoParents {
+                link,
+                joints: [a, b],
+            } => write!(
+                f,
+                "link '{link}' is the child of two joints ('{a}' and '{b}'): closed chains are \
+                 not supported"
+            ),
+            UrdfError::NoRoot => write!(f, "no root link: the joints form a cycle"),
+            UrdfError::MultipleRoots { links } => write!(
+                f,
+                "several links have no parent joint ({}): the model is not one connected tree",
+                links.join(", ")
+            ),
+            UrdfError::Branch {
+                link,
+                joints: [a, b],
+            } => write!(
+                f,
+                "the chain branches at link '{link}': moving joints '{a}' and '{b}' both hang \
+                 off it (only serial chains are supported)"
+            ),
+            UrdfError::Mimic { joint } => write!(
+                f,
+                "joint '{joint}' is a mimic joint, which a serial chain of independent joints \
+                 cannot represent"
+            ),
+            UrdfError::UnsupportedJoint { joint, kind } => write!(
+                f,
+                "joint '{joint}' has type '{kind}': only revolute, continuous, prismatic and \
+                 fixed joints are supported (fixed base)"
+            ),
+            UrdfError::MissingInertial { joint, link } => write!(
+                f,
+                "link '{link}' (moved by joint '{joint}') has no mass: add an <inertial>"
+            ),
+            UrdfError::MissingLimits { joint } => write!(
+                f,
+                "joint '{joint}' needs a <limit> with positive effort and velocity"
+            ),
+            UrdfError::NoMovingJoints => write!(f, "the model has no moving joint"),
+            UrdfError::Model { joint, error } => write!(f, "joint '{joint}': {error}"),
+            UrdfError::DofMismatch { expected, found } => write!(
+                f,
+                "the URDF chain has {found} moving joints, the caller expects {expected}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for UrdfError {}
+
+/// Loads the serial chain of a URDF file.
+pub fn load_file(path: &Path) -> Result<UrdfChain, UrdfError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UrdfError::Parse(format!("{}: {e}", path.display())))?;
+    parse_str(&text).map_err(|e| match e {
+        UrdfError::Parse(msg) => UrdfError::Parse(format!("{}: {msg}", path.display())),
+        other => other,
+    })
+}
+
+/// Parses the serial chain of a URDF document.
+pub fn parse_str(text: &str) -> Result<UrdfChain, UrdfError> {
+    let urdf = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
+    chain_from_urdf(&urdf)
+}
+
+impl UrdfChain {
+    /// Number of moving joints.
+    pub fn dof(&self) -> usize {
+        self.segments.len()
+    }
+
+    /// The core model with gravity `gravity` [m/s²] in the base frame; fails when the chain's
+    /// dof is not `DOF` or the core rejects a segment.
+    pub fn robot<const DOF: usize>(&self, gravity: [f64; 3]) -> Result<Robot<DOF>, UrdfError> {
+        let segments: [Segment; DOF] =
+            self.segments
+                .as_slice()
+                .try_into()
+                .map_err(|_| UrdfError::DofMismatch {
+                    expected: DOF,
+                    found: self.dof(),
+                })?;
+        Robot::new(segments, gravity).map_err(|error| {
+            let index = match error {
+                DynamicsError::InvalidAxis { joint }
+                | DynamicsError::InvalidOrigin { joint }
+                | DynamicsError::InvalidLimits { joint }
+                | DynamicsError::MassMatrixSingular { joint } => Some(joint),
+                DynamicsError::InvalidInertia { link } => Some(link),
+                DynamicsError::InvalidGravity => None,
+            };
+            UrdfError::Model {
+                joint: index
+                    .and_then(|i| self.joint_names.get(i).cloned())
+                    .unwrap_or_else(|| "(gravity)".into()),
+                error,
+            }
+        })
+    }
+}
+
+fn joint_kind_name(kind: &urdf_rs::JointType) -> &'static str {
+    match kind {
+        urdf_rs::JointType::Revolute => "revolute",
+        urdf_rs::JointType::Continuous => "continuous",
+        urdf_rs::JointType::Prismatic => "prismatic",
+        urdf_rs::JointType::Fixed => "fixed",
+        urdf_rs::JointType::Floating => "floating",
+        urdf_rs::JointType::Planar => "planar",
+        urdf_rs::JointType::Spherical => "spherical",
+    }
+}
+
+fn origin_transform(pose: &urdf_rs::Pose) -> Transform {
+    Transform::from_origin(pose.xyz.0, pose.rpy.0)
+}
+
+fn link_inertia(link: &urdf_rs::Link) -> Inertia {
+    let inertial = &link.inertial;
+    let t = &inertial.inertia;
+    let tensor = Mat3([
+        [t.ixx, t.ixy, t.ixz],
+        [t.ixy, t.iyy, t.iyz],
+        [t.ixz, t.iyz, t.izz],
+    ]);
+    Inertia::from_urdf(
+        inertial.mass.value,
+        inertial.origin.xyz.0,
+        inertial.origin.rpy.0,
+        tensor,
+    )
+}
+
+fn joint_limits(joint: &urdf_rs::Joint) -> Result<JointLimits, UrdfError> {
+    let limit = &joint.limit;
+    let positive_or_inf = |v: f64| if v > 0.0 { v } else { f64::INFINITY };
+    match joint.joint_type {
+        urdf_rs::JointType::Continuous => Ok(JointLimits {
+            lower: f64::NEG_INFINITY,
+            upper: f64::INFINITY,
+            velocity: positive_or_inf(limit.velocity),
+            effort: positive_or_inf(limit.effort),
+        }),
+        _ if limit.effort > 0.0 && limit.velocity > 0.0 => Ok(JointLimits {
+            lower: limit.lower,
+            upper: limit.upper,
+            velocity: limit.velocity,
+            effort: limit.effort,
+        }),
+        _ => Err(UrdfError::MissingLimits {
+            joint: joint.name.clone(),
+        }),
+    }
+}
+
+/// One rigid body of fixed-joined links: its inertia in the frame of its first link and the
+/// moving joint (if any) that carries the next body, with that joint's origin composed through
+/// the fixed transforms.
+struct Body<'a> {
+    inertia: Inertia,
+    next: Option<(&'a urdf_rs::Joint, Transform)>,
+}
+
+/// Collects the rigid body starting at `first` (depth-first over fixed joints).
+fn collect_body<'a>(
+    first: &'a str,
+    links: &HashMap<&'a str, &'a urdf_rs::Link>,
+    children: &HashMap<&'a str, Vec<&'a urdf_rs::Joint>>,
+) -> Result<Body<'a>, UrdfError> {
+    let mut inertia = Inertia::ZERO;
+    let mut next: Option<(&urdf_rs::Joint, Transform)> = None;
+    // (link, transform from the body's first link frame to this link's frame)
+    let mut stack = vec![(first, Transform::IDENTITY)];
+    while let Some((name, x_link)) = stack.pop() {
+        inertia += link_inertia(links[name]).to_parent(&x_link);
+        for joint in children.get(name).map(Vec::as_slice).unwrap_or_default() {
+            let x_child = origin_transform(&joint.origin).compose(&x_link);
+            if joint.joint_type == urdf_rs::JointType::Fixed {
+                stack.push((joint.child.link.as_str(), x_child));
+            } else if let Some((other, _)) = next {
+                return Err(UrdfError::Branch {
+                    link: first.to_owned(),
+                    joints: [other.name.clone(), joint.name.clone()],
+                });
+            } else {
+                next = Some((joint, x_child));
+            }
+        }
+    }
+    Ok(Body { inertia, next })
+}
+
+fn chain_from_urdf(urdf: &urdf_rs::Robot) -> Result<UrdfChain, UrdfError> {
+    let links: HashMap<&str, &urdf_rs::Link> =
+        urdf.links.iter().map(|l| (l.name.as_str(), l)).collect();
+    let mut parent_joint: HashMap<&str, &urdf_rs::Joint> = HashMap::new();
+    let mut children: HashMap<&str, Vec<&urdf_rs::Joint>> = HashMap::new();
+    for joint in &urdf.joints {
+        for link in [&joint.parent.link, &joint.child.link] {
+            if !links.contains_key(link.as_str()) {
+                return Err(UrdfError::UnknownLink {
+                    joint: joint.name.clone(),
+                    link: link.clone(),
+                });
+            }
+        }
+        match joint.joint_type {
+            urdf_rs::JointType::Floating
+            | urdf_rs::JointType::Planar
+            | urdf_rs::JointType::Spherical => {
+                return Err(UrdfError::UnsupportedJoint {
+                    joint: joint.name.clone(),
+                    kind: joint_kind_name(&joint.joint_type),
+                });
+            }
+            _ => {}
+        }
+        if joint.mimic.is_some() {
+            return Err(UrdfError::Mimic {
+                joint: joint.name.clone(),
+            });
+        }
+        if let Some(first) = parent_joint.insert(joint.child.link.as_str(), joint) {
+            return Err(UrdfError::TwoParents {
+                link: joint.child.link.clone(),
+                joints: [first.name.clone(), joint.name.clone()],
+            });
+        }
+        children
+            .entry(joint.parent.link.as_str())
+            .or_default()
+            .push(joint);
+    }
+    let roots: Vec<&str> = urdf
+        .links
+        .iter()
+        .map(|l| l.name.as_str())
+        .filter(|name| !parent_joint.contains_key(name))
+        .collect();
+    let base_link = match roots.as_slice() {
+        [] => return Err(UrdfError::NoRoot),
+        [root] => *root,
+        many => {
+            return Err(UrdfError::MultipleRoots {
+                links: many.iter().map(|s| (*s).to_owned()).collect(),
+            });
+        }
+    };
+
+    let mut joint_names = Vec::new();
+    let mut link_names = Vec::new();
+    let mut segments: Vec<Segment> = Vec::new();
+    // The base body's inertia does not matter for a fixed base.
+    let mut body = collect_body(base_link, &links, &children)?;
+    while let Some((joint, origin)) = body.next {
+        let link = joint.child.link.as_str();
+        body = collect_body(link, &links, &children)?;
+        if !(body.inertia.mass > 0.0) {
+            return Err(UrdfError::MissingInertial {
+                joint: joint.name.clone(),
+                link: link.to_owned(),
+            });
+        }
+        let kind = match joint.joint_type {
+            urdf_rs::JointType::Prismatic => JointKind::Prismatic,
+            _ => JointKind::Revolute,
+        };
+        segments.push(Segment {
+            kind,
+            origin,
+            axis: Vec3(joint.axis.xyz.0),
+            inertia: body.inertia,
+            limits: joint_limits(joint)?,
+        });
+        joint_names.push(joint.name.clone());
+        link_names.push(link.to_owned());
+    }
+    if segments.is_empty() {
+        return Err(UrdfError::NoMovingJoints);
+    }
+    Ok(UrdfChain {
+        robot_name: urdf.name.clone(),
+        base_link: base_link.to_owned(),
+        joint_names,
+        link_names,
+        segments,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const LINK: &str = r#"<inertial><mass value="1"/><origin xyz="0 0 0.1"/>
+        <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+
+    fn two_link(extra: &str) -> String {
+        format!(
+            r#"<robot name="t">
+              <link name="base"/>
+              <link name="l1">{LINK}</link>
+              <link name="l2">{LINK}</link>
+              <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+                <axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="10" velocity="1"/></joint>
+              <joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/>
+                <origin xyz="0 0 0.5" rpy="0.1 0.2 0.3"/><axis xyz="0 1 0"/></joint>
+              {extra}
+            </robot>"#
+        )
+    }
+
+    #[test]
+    fn fixed_link_merges_into_its_parent_and_continuous_is_unlimited() {
+        let tool = r#"<link name="tool">
+              <inertial><mass value="2"/><origin xyz="0 0 0"/>
+              <inertia ixx="0.02" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial></link>
+            <joint name="tool_joint" type="fixed"><parent link="l2"/><child link="tool"/>
+              <origin xyz="0 0 0.3" rpy="0 1.5707963267948966 0"/></joint>"#;
+        let chain = parse_str(&two_link(tool)).expect("valid URDF");
+        assert_eq!(chain.joint_names, ["j1", "j2"]);
+        let last = chain.segments[1];
+        assert_eq!(last.inertia.mass, 3.0);
+        // Combined centre of mass: (1 · 0.1 + 2 · 0.3) / 3 on z.
+        assert!((last.inertia.com().0[2] - 0.7 / 3.0).abs() < 1e-15);
+        assert_eq!(last.limits.upper, f64::INFINITY);
+        assert_eq!(last.limits.effort, f64::INFINITY);
+        assert!(chain.robot::<2>([0.0, 0.0, -9.81]).is_ok());
+        assert_eq!(
+            chain.robot::<3>([0.0, 0.0, -9.81]),
+            Err(UrdfError::DofMismatch {
+                expected: 3,
+                found: 2
+            })
+        );
+    }
+}
