@@ -23,3 +23,8 @@ pub fn anchor_instances_dir() -> PathBuf {
 pub fn dynamics_reference_dir() -> PathBuf {
     shared_dir().join("reference/dynamics")
 }
+
+/// The robot models shipped with the host tools (`host-tools/models`).
+pub fn models_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../host-tools/models")
+}
