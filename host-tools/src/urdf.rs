@@ -374,7 +374,8 @@ fn chain_from_urdf(urdf: &urdf_rs::Robot) -> Result<UrdfChain, UrdfError> {
     while let Some((joint, origin)) = body.next {
         let link = joint.child.link.as_str();
         body = collect_body(link, &links, &children)?;
-        if !(body.inertia.mass > 0.0) {
+        let has_mass = body.inertia.mass > 0.0;
+        if !has_mass {
             return Err(UrdfError::MissingInertial {
                 joint: joint.name.clone(),
                 link: link.to_owned(),

@@ -80,9 +80,9 @@ fn cholesky_pivots<const DOF: usize>(m: &[[f64; DOF]; DOF]) -> [f64; DOF] {
 fn check_identities<const DOF: usize>(robot: &Robot<DOF>, u: &[f64]) -> Result<(), TestCaseError> {
     let (q, qd, qdd) = state(robot, u);
     let m = robot.mass_matrix(&q);
-    for i in 0..DOF {
-        for j in 0..i {
-            prop_assert_eq!(m[i][j], m[j][i], "M not symmetric at ({}, {})", i, j);
+    for (i, row) in m.iter().enumerate() {
+        for (j, &m_ij) in row.iter().enumerate().take(i) {
+            prop_assert_eq!(m_ij, m[j][i], "M not symmetric at ({}, {})", i, j);
         }
     }
     let pivots = cholesky_pivots(&m);

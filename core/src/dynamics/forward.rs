@@ -33,26 +33,25 @@ impl<const DOF: usize> Robot<DOF> {
 /// as it was and never read again).
 fn cholesky_in_place<const DOF: usize>(m: &mut [[f64; DOF]; DOF]) -> Result<(), DynamicsError> {
     for j in 0..DOF {
-        let diag = m[j][j];
-        let mut d = diag;
-        for k in 0..j {
-            d -= m[j][k] * m[j][k];
-        }
-        if !(d > MASS_MATRIX_PIVOT_MIN_REL * diag) || !d.is_finite() {
+        let row_j = m[j];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
+        let positive = d > MASS_MATRIX_PIVOT_MIN_REL * row_j[j];
+        if !positive || !d.is_finite() {
             return Err(DynamicsError::MassMatrixSingular { joint: j });
         }
         let l_jj = libm::sqrt(d);
         m[j][j] = l_jj;
         let inv = 1.0 / l_jj;
-        for i in (j + 1)..DOF {
-            let mut s = m[i][j];
-            for k in 0..j {
-                s -= m[i][k] * m[j][k];
-            }
-            m[i][j] = s * inv;
+        for row_i in m.iter_mut().skip(j + 1) {
+            row_i[j] = (row_i[j] - dot(&row_i[..j], &row_j[..j])) * inv;
         }
     }
     Ok(())
+}
+
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Solves `L Lᵀ y = b` in place (`b` becomes `y`) with the factor of [`cholesky_in_place`].

@@ -12,9 +12,9 @@ use super::{AXIS_MIN_NORM, DynamicsError, INERTIA_PSD_TOL_REL};
 /// How a joint moves.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum JointKind {
-    /// Rotation about the axis, q in [rad] (URDF `revolute` and `continuous`).
+    /// Rotation about the axis, q in rad (URDF `revolute` and `continuous`).
     Revolute,
-    /// Translation along the axis, q in [m] (URDF `prismatic`).
+    /// Translation along the axis, q in m (URDF `prismatic`).
     Prismatic,
 }
 
@@ -112,7 +112,7 @@ impl Segment {
 /// A fixed-base serial chain with `DOF` joints.
 ///
 /// Build it with [`Robot::new`], which validates and normalizes the data; the algorithms are in
-/// [`super::rnea`], [`super::crba`] and [`super::forward`].
+/// the `rnea`, `crba` and `forward` files of [`crate::dynamics`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct Robot<const DOF: usize> {
     segments: [Segment; DOF],
@@ -133,7 +133,8 @@ impl<const DOF: usize> Robot<DOF> {
         let mut segments = segments;
         for (joint, seg) in segments.iter_mut().enumerate() {
             let norm = seg.axis.norm();
-            if !seg.axis.is_finite() || !(norm >= AXIS_MIN_NORM) {
+            let long_enough = norm >= AXIS_MIN_NORM;
+            if !seg.axis.is_finite() || !long_enough {
                 return Err(DynamicsError::InvalidAxis { joint });
             }
             seg.axis = seg.axis * (1.0 / norm);
@@ -180,7 +181,8 @@ impl<const DOF: usize> Robot<DOF> {
 /// Finite, `m ≥ 0`, and the rotational inertia about the centre of mass positive semi-definite:
 /// every principal minor ≥ −tol (Sylvester's criterion for semi-definiteness needs all of them).
 fn inertia_is_valid(inertia: &Inertia) -> bool {
-    if !(inertia.mass >= 0.0) || !inertia.h.is_finite() || !inertia.ibar.is_finite() {
+    let mass_ok = inertia.mass >= 0.0 && inertia.mass.is_finite();
+    if !mass_ok || !inertia.h.is_finite() || !inertia.ibar.is_finite() {
         return false;
     }
     let i = inertia.i_com().0;

@@ -396,9 +396,9 @@ impl Transform {
 /// frame origin, `I = [Ī  h×; h×ᵀ  m 1]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Inertia {
-    /// Mass m [kg].
+    /// Mass m, in kg.
     pub mass: f64,
-    /// First moment of mass h = m c [kg·m].
+    /// First moment of mass h = m c, in kg·m.
     pub h: Vec3,
     /// Rotational inertia Ī about the frame origin [kg·m²].
     pub ibar: Mat3,
@@ -508,6 +508,8 @@ fn scale(m: &Mat3, k: f64) -> Mat3 {
 }
 
 #[cfg(test)]
+// The 6×6 reference matrices read most plainly with index loops.
+#[allow(clippy::needless_range_loop)]
 mod tests {
     extern crate std;
     use super::*;
