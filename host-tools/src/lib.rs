@@ -7,3 +7,4 @@ pub mod dispatch;
 pub mod problem;
 pub mod rnea;
 pub mod solve;
+pub mod urdf;

@@ -33,3 +33,8 @@ pub fn torture_cases(default: usize) -> usize {
         .and_then(|v| v.parse().ok())
         .unwrap_or(default)
 }
+
+/// The robot models shipped with the host tools (`host-tools/models`).
+pub fn models_dir() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../host-tools/models")
+}

@@ -106,6 +106,7 @@ impl CubicSpline {
     /// ```
     // The fixed API: `CubicSpline` is a namespace of constructors of `PiecewiseCubic`.
     #[allow(clippy::new_ret_no_self)]
+    #[allow(clippy::new_ret_no_self)] // a constructor namespace: it builds a PiecewiseCubic
     pub fn new<const DOF: usize, const K: usize>(
         knots: &[f64],
         waypoints: &[[f64; DOF]],
