@@ -58,6 +58,28 @@ pub(super) struct Vertex {
     pub active: [Active; 2],
     /// The optimum is held by a virtual bound with a positive multiplier (⇒ unbounded).
     pub virt: bool,
+    /// `v` lies on the virtual box: `v = anchor + τ·dir` with `anchor` of ordinary magnitude
+    /// and `τ ~ VIRTUAL_BOUND`. Row checks then also test rows parallel to `dir` at `anchor`,
+    /// because at `v` their huge cancelling terms swamp the relative tolerance.
+    pub far: bool,
+    pub anchor: [f64; 2],
+    pub dir: [f64; 2],
+}
+
+impl Vertex {
+    /// Is row `r` violated at this vertex? See [`violated`]; for a vertex on the virtual box,
+    /// a row parallel to the ray (within `ROW_TOL`) is decided at the anchor instead.
+    #[inline(always)]
+    pub fn violates(&self, r: &Row) -> bool {
+        violated(r.a, r.b, r.c, self.v[0], self.v[1]) || (self.far && self.violates_far(r))
+    }
+
+    #[inline(never)]
+    fn violates_far(&self, r: &Row) -> bool {
+        let (ad, bd) = (r.a * self.dir[0], r.b * self.dir[1]);
+        (ad + bd).abs() <= ROW_TOL * (ad.abs() + bd.abs())
+            && violated(r.a, r.b, r.c, self.anchor[0], self.anchor[1])
+    }
 }
 
 /// `true` if `a·v0 + b·v1 + c` exceeds `ROW_TOL` times the magnitude of its terms (NaN counts as
@@ -233,12 +255,24 @@ pub(super) fn solve_on_line<const SWAP: bool>(
     }
 
     if iv.lo.t > iv.hi.t {
-        // Empty in floating point: accept if the midpoint satisfies both bounding
+        // Empty in floating point: accept if a point in the gap satisfies both bounding
         // constraints within tolerance (degenerate vertex), else the LP is infeasible.
-        let t = 0.5 * (iv.lo.t + iv.hi.t);
+        // A bound of the parameter itself is exact; otherwise take the midpoint.
+        let t = if iv.lo.q == 0.0 && iv.lo.p == -1.0 {
+            iv.lo.t
+        } else if iv.hi.q == 0.0 && iv.hi.p == 1.0 {
+            iv.hi.t
+        } else {
+            0.5 * (iv.lo.t + iv.hi.t)
+        };
+        // Scale: the products that form p·t + q·w + c with w = −(r_p·t + r_c), because w
+        // carries the absolute error of that sum (w ≈ 0 by cancellation is common here).
         let w = iv.w(t);
+        let rpt = iv.r_p * t;
         for e in [iv.lo, iv.hi] {
-            if violated(e.p, e.q, e.c, t, w) {
+            let s = e.p * t + e.q * w + e.c;
+            let scale = (e.p * t).abs() + e.q.abs() * (rpt.abs() + iv.r_c.abs()) + e.c.abs();
+            if !(s <= ROW_TOL * scale) {
                 return None;
             }
         }
@@ -273,8 +307,10 @@ pub(super) fn solve_on_line<const SWAP: bool>(
     let mut w = iv.w(t);
     let mut tag = Active::None;
     let mut virt = false;
+    let mut far = false;
     if let Some(e) = end {
         tag = e.tag;
+        far = e.virt;
         // The end's multiplier is positive only if the objective moves along the line.
         virt = e.virt && !flat;
         // Land exactly on a bound of the dependent variable.
@@ -284,10 +320,18 @@ pub(super) fn solve_on_line<const SWAP: bool>(
             w = lo_l;
         }
     }
-    let v = if SWAP { [w, t] } else { [t, w] };
+    // Anchor: the line's point at t = 0; direction: along the line (t, w) = (1, −r_p).
+    let (v, anchor, dir) = if SWAP {
+        ([w, t], [-iv.r_c, 0.0], [-iv.r_p, 1.0])
+    } else {
+        ([t, w], [0.0, -iv.r_c], [1.0, -iv.r_p])
+    };
     Some(Vertex {
         v,
         active: [Active::Row(h_id), tag],
         virt,
+        far,
+        anchor,
+        dir,
     })
 }

@@ -30,9 +30,14 @@
 //! - on the boundary line of a violated row, another row is *parallel* when its coefficient
 //!   along the line is below `ROW_TOL` times the magnitude of the products forming it; it is
 //!   then either satisfied along the whole line (ignored) or the LP is infeasible;
-//! - a 1-D interval that comes out empty is accepted (collapsed to its midpoint) when that
-//!   midpoint violates neither of the two rows bounding it by the row test above: this is what
-//!   makes three rows through one vertex (degenerate vertices) robust;
+//! - a 1-D interval that comes out empty is accepted (collapsed to a point of the gap: the
+//!   parameter's own bound if it is one of the two ends, else the midpoint) when that point
+//!   violates neither of the two constraints bounding it, by the row test with the scale of the
+//!   products that form the row on the line (`|p·t| + |q|·(|r_p·t| + |r_c|) + |c|`, see
+//!   `halfplane.rs`): this makes degenerate vertices (three rows through one point) robust;
+//! - at a point on the virtual box (`v = anchor + τ·dir`, τ huge), a row parallel to the ray
+//!   `dir` within `ROW_TOL` is checked at the anchor, since at `v` its cancelling terms of size
+//!   τ would swamp the relative tolerance;
 //! - a 1-D objective slope below `ROW_TOL` times the magnitude of its products is zero; then the
 //!   point of the line closest to parameter 0 is picked (deterministic and finite).
 //!

@@ -9,7 +9,7 @@
 //!    that 1-D LP is empty the LP is infeasible, and this row is the culprit.
 //! 3. The optimum is unbounded iff it is held by a virtual bound with positive multiplier.
 
-use super::halfplane::{Frame, Vertex, row_id, solve_on_line, violated};
+use super::halfplane::{Frame, Vertex, row_id, solve_on_line};
 use super::{Active, Bounds, LpOutcome, LpSolution, Row};
 
 /// Maximize `obj · v` subject to `rows` and `bounds`; `warm_start` rows (indices into `rows`,
@@ -52,7 +52,7 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
 
     // Warm-start rows: the second one's 1-D LP sees only the first.
     if let Some((id, r)) = warm0 {
-        if violated(r.a, r.b, r.c, cur.v[0], cur.v[1]) {
+        if cur.violates(r) {
             match step(obj, r, id, &[], [None, None], &frame) {
                 Some(next) => cur = next,
                 None => return LpOutcome::Infeasible { row: Some(id) },
@@ -60,7 +60,7 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
         }
     }
     if let Some((id, r)) = warm1 {
-        if violated(r.a, r.b, r.c, cur.v[0], cur.v[1]) {
+        if cur.violates(r) {
             match step(obj, r, id, &[], [warm0, None], &frame) {
                 Some(next) => cur = next,
                 None => return LpOutcome::Infeasible { row: Some(id) },
@@ -73,7 +73,7 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
     let (s0, s1) = (w0.unwrap_or(usize::MAX), w1.unwrap_or(usize::MAX));
     let extra = [warm0, warm1];
     for (i, r) in rows.iter().enumerate() {
-        if !violated(r.a, r.b, r.c, cur.v[0], cur.v[1]) || i == s0 || i == s1 {
+        if !cur.violates(r) || i == s0 || i == s1 {
             continue;
         }
         let id = row_id(i);
@@ -125,24 +125,44 @@ fn initial_vertex(obj: [f64; 2], frame: &Frame) -> Vertex {
         v: [0.0; 2],
         active: [Active::None; 2],
         virt: false,
+        far: false,
+        anchor: [0.0; 2],
+        dir: [0.0; 2],
     };
     for k in 0..2 {
         let var = k as u8;
         let (lo, hi) = (frame.lo[k], frame.hi[k]);
-        let (v, act, virt) = if obj[k] > 0.0 {
-            (hi, Active::Bound { var, upper: true }, frame.hi_virt[k])
+        let (v, act, virt, dir) = if obj[k] > 0.0 {
+            (
+                hi,
+                Active::Bound { var, upper: true },
+                frame.hi_virt[k],
+                1.0,
+            )
         } else if obj[k] < 0.0 {
-            (lo, Active::Bound { var, upper: false }, frame.lo_virt[k])
+            (
+                lo,
+                Active::Bound { var, upper: false },
+                frame.lo_virt[k],
+                -1.0,
+            )
         } else if lo > 0.0 {
-            (lo, Active::Bound { var, upper: false }, false)
+            (lo, Active::Bound { var, upper: false }, false, 0.0)
         } else if hi < 0.0 {
-            (hi, Active::Bound { var, upper: true }, false)
+            (hi, Active::Bound { var, upper: true }, false, 0.0)
         } else {
-            (0.0, Active::None, false)
+            (0.0, Active::None, false, 0.0)
         };
         cur.v[k] = v;
         cur.active[k] = act;
         cur.virt |= virt;
+        // On the virtual box: v = anchor + VIRTUAL_BOUND·dir.
+        if virt {
+            cur.far = true;
+            cur.dir[k] = dir;
+        } else {
+            cur.anchor[k] = v;
+        }
     }
     cur
 }
