@@ -1,8 +1,92 @@
-//! Benchmarks of the `lp2d` module (criterion).
+//! Benchmarks of the `lp2d` module (criterion): TOPP-RA-like stage LPs (thesis §3.4) in the
+//! variables (x, y), y = x + 2Δu, box x ∈ [0, x_max], y ∈ [K_lo, K_hi], with m = 2·dof + 2
+//! rows (torque bounds of `dof` joints and two velocity-type rows), as in thesis §3.5.1.
+//!
+//! Each iteration solves a batch of `BATCH` different LPs (max and min of x, as the backward
+//! pass does); criterion's time is divided by the batch size in the printed `ns/solve`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use toptrack_core::lp2d::{Bounds, Row, maximize, minimize};
 
-fn bench(_c: &mut Criterion) {}
+const BATCH: usize = 64;
+
+/// SplitMix64 for reproducible instances.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// One stage LP with `dof` joints: `|m_j u + d_j x + g_j| ≤ τ_j`, `u = (y − x)/(2Δ)`, plus
+/// `x ≤ x_vel` and `y − x ≤ 2Δ·u_max`. The origin is feasible (|g_j| < τ_j).
+fn stage(rng: &mut Rng, dof: usize, rows: &mut Vec<Row>) -> Bounds {
+    let delta = 0.002;
+    let s = 1.0 / (2.0 * delta);
+    rows.clear();
+    for _ in 0..dof {
+        let m = rng.range(-2.0, 2.0);
+        let d = rng.range(-1.0, 1.0);
+        let tau = rng.range(5.0, 50.0);
+        let g = rng.range(-0.8, 0.8) * tau;
+        // m (y − x) s + d x + g ∓ τ
+        rows.push(Row::new(d - m * s, m * s, g - tau));
+        rows.push(Row::new(m * s - d, -m * s, -g - tau));
+    }
+    rows.push(Row::new(1.0, 0.0, -rng.range(5.0, 50.0)));
+    rows.push(Row::new(-s, s, -rng.range(5.0, 20.0)));
+    let k_hi = rng.range(1.0, 30.0);
+    Bounds {
+        lo: [0.0, 0.0],
+        hi: [100.0, k_hi],
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    for dof in [6usize, 12] {
+        let m = 2 * dof + 2;
+        let mut rng = Rng(0x5eed ^ m as u64);
+        let mut lps = Vec::new();
+        for _ in 0..BATCH {
+            let mut rows = Vec::new();
+            let b = stage(&mut rng, dof, &mut rows);
+            let hi = maximize([1.0, 0.0], &rows, &b, [u16::MAX; 2])
+                .optimal()
+                .expect("feasible by construction");
+            let lo = minimize([1.0, 0.0], &rows, &b, [u16::MAX; 2])
+                .optimal()
+                .expect("feasible by construction");
+            lps.push((rows, b, hi.warm_start(), lo.warm_start()));
+        }
+        let mut group = c.benchmark_group(format!("lp2d/m={m}"));
+        group.throughput(criterion::Throughput::Elements(2 * BATCH as u64));
+        group.bench_function("cold", |bch| {
+            bch.iter(|| {
+                for (rows, b, _, _) in &lps {
+                    black_box(maximize(black_box([1.0, 0.0]), rows, b, [u16::MAX; 2]));
+                    black_box(minimize(black_box([1.0, 0.0]), rows, b, [u16::MAX; 2]));
+                }
+            })
+        });
+        group.bench_function("warm", |bch| {
+            bch.iter(|| {
+                for (rows, b, wh, wl) in &lps {
+                    black_box(maximize(black_box([1.0, 0.0]), rows, b, *wh));
+                    black_box(minimize(black_box([1.0, 0.0]), rows, b, *wl));
+                }
+            })
+        });
+        group.finish();
+    }
+}
 
 criterion_group!(benches, bench);
 criterion_main!(benches);

@@ -310,9 +310,7 @@ fn case() -> impl Strategy<Value = Case> {
             // Mostly a valid box; sometimes an empty one.
             for k in 0..2 {
                 if bounds.lo[k] > bounds.hi[k] && (bnd[0].unwrap_or(0.0) * 7.0) as i64 % 5 != 0 {
-                    let t = bounds.lo[k];
-                    bounds.lo[k] = bounds.hi[k];
-                    bounds.hi[k] = t;
+                    std::mem::swap(&mut bounds.lo[k], &mut bounds.hi[k]);
                 }
             }
             Case {
@@ -338,7 +336,6 @@ fn run(c: &Case, minimize_it: bool) -> Result<(), TestCaseError> {
         c.obj
     };
     let bf = brute(obj, &c.rows, &c.bounds);
-    let sign = if minimize_it { -1.0 } else { 1.0 };
     let negate = |o: LpOutcome| match o {
         LpOutcome::Optimal(mut s) => {
             s.value = -s.value;
@@ -382,7 +379,6 @@ fn run(c: &Case, minimize_it: bool) -> Result<(), TestCaseError> {
             prop_assert!((a - b).abs() <= VALUE_TOL * scale, "hint {h:?}: {a} vs {b}");
         }
     }
-    let _ = sign;
     Ok(())
 }
 

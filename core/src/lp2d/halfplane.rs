@@ -8,6 +8,9 @@
 //! larger coefficient keeps the substitution well conditioned. Every constraint
 //! `p·t + q·w + c ≤ 0` becomes `α·t + β ≤ 0` with `α = p − q·r_p`, `β = c − q·r_c`.
 
+// `!(x <= tol)` is deliberate throughout: NaN must land on the "violated"/"empty" side.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::{Active, Bounds, ROW_TOL, Row, VIRTUAL_BOUND};
 
 /// The box with infinite bounds replaced by the virtual box `±VIRTUAL_BOUND`.

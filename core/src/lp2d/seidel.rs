@@ -9,6 +9,9 @@
 //!    that 1-D LP is empty the LP is infeasible, and this row is the culprit.
 //! 3. The optimum is unbounded iff it is held by a virtual bound with positive multiplier.
 
+// `!(x > 0)` is deliberate: NaN must land on the "no boundary line" side.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::halfplane::{Frame, Vertex, row_id, solve_on_line};
 use super::{Active, Bounds, LpOutcome, LpSolution, Row};
 
@@ -51,20 +54,20 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
     let (warm0, warm1) = (warm(w0), warm(w1));
 
     // Warm-start rows: the second one's 1-D LP sees only the first.
-    if let Some((id, r)) = warm0 {
-        if cur.violates(r) {
-            match step(obj, r, id, &[], [None, None], &frame) {
-                Some(next) => cur = next,
-                None => return LpOutcome::Infeasible { row: Some(id) },
-            }
+    if let Some((id, r)) = warm0
+        && cur.violates(r)
+    {
+        match step(obj, r, id, &[], [None, None], &frame) {
+            Some(next) => cur = next,
+            None => return LpOutcome::Infeasible { row: Some(id) },
         }
     }
-    if let Some((id, r)) = warm1 {
-        if cur.violates(r) {
-            match step(obj, r, id, &[], [warm0, None], &frame) {
-                Some(next) => cur = next,
-                None => return LpOutcome::Infeasible { row: Some(id) },
-            }
+    if let Some((id, r)) = warm1
+        && cur.violates(r)
+    {
+        match step(obj, r, id, &[], [warm0, None], &frame) {
+            Some(next) => cur = next,
+            None => return LpOutcome::Infeasible { row: Some(id) },
         }
     }
 
@@ -72,7 +75,13 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
     // (a warm-start row inside rows[..i] is seen twice, which changes nothing).
     let (s0, s1) = (w0.unwrap_or(usize::MAX), w1.unwrap_or(usize::MAX));
     let extra = [warm0, warm1];
+    let [mut v0, mut v1] = cur.v;
+    let mut far = cur.far;
     for (i, r) in rows.iter().enumerate() {
+        // Fast path: strictly satisfied (the vertex is never far in a bounded box).
+        if r.a * v0 + r.b * v1 + r.c <= 0.0 && !far {
+            continue;
+        }
         if !cur.violates(r) || i == s0 || i == s1 {
             continue;
         }
@@ -82,6 +91,8 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
             Some(next) => cur = next,
             None => return LpOutcome::Infeasible { row: Some(id) },
         }
+        [v0, v1] = cur.v;
+        far = cur.far;
     }
 
     if cur.virt {
@@ -129,17 +140,17 @@ fn initial_vertex(obj: [f64; 2], frame: &Frame) -> Vertex {
         anchor: [0.0; 2],
         dir: [0.0; 2],
     };
-    for k in 0..2 {
+    for (k, &o) in obj.iter().enumerate() {
         let var = k as u8;
         let (lo, hi) = (frame.lo[k], frame.hi[k]);
-        let (v, act, virt, dir) = if obj[k] > 0.0 {
+        let (v, act, virt, dir) = if o > 0.0 {
             (
                 hi,
                 Active::Bound { var, upper: true },
                 frame.hi_virt[k],
                 1.0,
             )
-        } else if obj[k] < 0.0 {
+        } else if o < 0.0 {
             (
                 lo,
                 Active::Bound { var, upper: false },
@@ -179,7 +190,7 @@ fn step(
 ) -> Option<Vertex> {
     let (aa, ab) = (h.a.abs(), h.b.abs());
     // a = b = 0 (violated ⇒ c > 0), or a non-finite row: no usable boundary line.
-    if !(aa.max(ab) > 0.0) || !(aa.is_finite() && ab.is_finite() && h.c.is_finite()) {
+    if !(aa.max(ab) > 0.0 && aa.is_finite() && ab.is_finite() && h.c.is_finite()) {
         return None;
     }
     if ab >= aa {
