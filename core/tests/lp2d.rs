@@ -453,3 +453,71 @@ fn topp_stage_lp() {
         LpOutcome::Infeasible { row: Some(_) }
     ));
 }
+
+const NONE: [u16; 2] = [u16::MAX; 2];
+
+/// Hand-written edge cases with their expected answers.
+#[test]
+fn edge_cases() {
+    // Empty box ⇒ Infeasible { row: None }.
+    let b = Bounds {
+        lo: [1.0, 0.0],
+        hi: [0.0, 1.0],
+    };
+    assert_eq!(
+        maximize([1.0, 0.0], &[], &b, NONE),
+        LpOutcome::Infeasible { row: None }
+    );
+    // 0·v + 1 ≤ 0 is infeasible, 0·v − 1 ≤ 0 is not.
+    let unit = Bounds {
+        lo: [0.0; 2],
+        hi: [1.0; 2],
+    };
+    let rows = [Row::new(0.0, 0.0, -1.0), Row::new(0.0, 0.0, 1.0)];
+    assert_eq!(
+        maximize([1.0, 1.0], &rows, &unit, NONE),
+        LpOutcome::Infeasible { row: Some(1) }
+    );
+    // max v0 over v0 ∈ [0, ∞), v1 ∈ (−∞, 0], v0 + v1 ≤ 0: unbounded along (1, −1).
+    let b = Bounds {
+        lo: [0.0, f64::NEG_INFINITY],
+        hi: [f64::INFINITY, 0.0],
+    };
+    let rows = [Row::new(2.0, 2.0, 0.0)];
+    assert_eq!(maximize([1.0, 0.0], &rows, &b, NONE), LpOutcome::Unbounded);
+    // ... and adding v0 + v1 ≥ 2.47 (parallel, checked at the far vertex's anchor) empties it.
+    let rows = [Row::new(2.0, 2.0, 0.0), Row::new(-2.0, -2.0, 4.94)];
+    assert_eq!(
+        maximize([1.0, 0.0], &rows, &b, NONE),
+        LpOutcome::Infeasible { row: Some(1) }
+    );
+    // Zero objective component with a free variable: max v0 s.t. v0 ≤ 5 has v1 = 0 (the
+    // deterministic pick closest to 0), value 5.
+    let s = maximize([1.0, 0.0], &[Row::new(1.0, 0.0, -5.0)], &Bounds::FREE, NONE)
+        .optimal()
+        .unwrap();
+    assert_eq!((s.v, s.value), ([5.0, 0.0], 5.0));
+    // Objective parallel to a row: max v0 + v1 s.t. v0 + v1 ≤ 1, free box: bounded, value 1,
+    // point (0, 1) (line parameter v0 picked at 0).
+    let s = maximize([1.0, 1.0], &[Row::new(1.0, 1.0, -1.0)], &Bounds::FREE, NONE)
+        .optimal()
+        .unwrap();
+    assert_eq!((s.v, s.value), ([0.0, 1.0], 1.0));
+    // Three rows through (1, 1) (degenerate vertex) in the box [0, 2]²: v1 ≤ 1, v0 + v1 ≤ 2,
+    // v0 ≤ 1; max v0 + 2 v1 is at (1, 1), value 3.
+    let b2 = Bounds {
+        lo: [0.0; 2],
+        hi: [2.0; 2],
+    };
+    let rows = [
+        Row::new(0.0, 1.0, -1.0),
+        Row::new(1.0, 1.0, -2.0),
+        Row::new(1.0, 0.0, -1.0),
+    ];
+    let s = maximize([1.0, 2.0], &rows, &b2, NONE).optimal().unwrap();
+    assert_eq!(s.v, [1.0, 1.0]);
+    assert_eq!(s.value, 3.0);
+    // Warm hints out of range or repeated are ignored.
+    let s2 = maximize([1.0, 2.0], &rows, &b2, [7, 7]).optimal().unwrap();
+    assert_eq!(s2.value, 3.0);
+}
