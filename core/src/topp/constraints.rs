@@ -16,6 +16,7 @@
 //!
 //! and `K_{i+1}` is the box `y ∈ [K_lo, K_hi]`.
 
+use crate::dynamics::{InverseDynamics, torque_coefficients};
 use crate::lp2d::Row;
 use crate::path::PathPoint;
 
@@ -106,6 +107,46 @@ impl<const DOF: usize> KinematicLimits<DOF> {
         gp.a = pt.dq;
         gp.b = pt.ddq;
         gp.c = [0.0; DOF];
+        gp.x_max = joint_velocity_x_max(&pt.dq, &self.v_lo, &self.v_hi);
+    }
+}
+
+/// Joint torque and velocity limits: `τ_lo ≤ τ ≤ τ_hi` in the canonical form of
+/// thesis Eq. (3.5), `τ = a u + b x + c` with `a = M(p) p'`, `b = M(p) p'' + C(p, p') p'`,
+/// `c = g(p)` ([`crate::dynamics::torque_coefficients`]), and `v_lo ≤ p' ṡ ≤ v_hi`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointTorqueLimits<const DOF: usize> {
+    /// Joint velocity lower limits [rad/s] (≤ 0).
+    pub v_lo: [f64; DOF],
+    /// Joint velocity upper limits [rad/s] (≥ 0).
+    pub v_hi: [f64; DOF],
+    /// Joint torque lower limits [N·m].
+    pub tau_lo: [f64; DOF],
+    /// Joint torque upper limits [N·m].
+    pub tau_hi: [f64; DOF],
+}
+
+impl<const DOF: usize> JointTorqueLimits<DOF> {
+    /// The torque rows' bounds (row j = joint j).
+    pub fn row_bounds(&self) -> RowBounds<DOF> {
+        RowBounds {
+            lo: self.tau_lo,
+            hi: self.tau_hi,
+        }
+    }
+
+    /// Fill gridpoint `gp` from the path point `pt` with the torque coefficients of `dynamics`
+    /// (three inverse-dynamics calls) and the velocity bound.
+    pub fn fill<D: InverseDynamics<DOF>>(
+        &self,
+        dynamics: &D,
+        pt: &PathPoint<DOF>,
+        gp: &mut Gridpoint<DOF>,
+    ) {
+        let coef = torque_coefficients(dynamics, &pt.q, &pt.dq, &pt.ddq);
+        gp.a = coef.a;
+        gp.b = coef.b;
+        gp.c = coef.c;
         gp.x_max = joint_velocity_x_max(&pt.dq, &self.v_lo, &self.v_hi);
     }
 }

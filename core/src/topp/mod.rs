@@ -32,7 +32,7 @@ mod forward_pass;
 mod reachable;
 
 pub use backward_pass::controllable_sets;
-pub use constraints::{Gridpoint, KinematicLimits, RowBounds, Scheme};
+pub use constraints::{Gridpoint, JointTorqueLimits, KinematicLimits, RowBounds, Scheme};
 pub use error::{Buffer, ToppError};
 pub use forward_pass::forward_pass;
 pub use reachable::reachable_sets;
