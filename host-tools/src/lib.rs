@@ -4,6 +4,8 @@
 pub mod anchor;
 pub mod bench;
 pub mod dispatch;
+pub mod pathfile;
+pub mod planar;
 pub mod problem;
 pub mod rnea;
 pub mod solve;

@@ -1,5 +1,7 @@
 //! `toptrack`: offline tools for time-optimal path tracking.
 
+use std::process::ExitCode;
+
 use clap::{Parser, Subcommand};
 
 /// Offline tools of toptrack: solve and benchmark TOPP-RA instances, robot dynamics.
@@ -20,10 +22,18 @@ enum Command {
     Rnea(toptrack_tools::rnea::RneaArgs),
 }
 
-fn main() -> anyhow::Result<()> {
-    match Cli::parse().command {
+fn main() -> ExitCode {
+    let result = match Cli::parse().command {
         Command::Solve(args) => toptrack_tools::solve::run(&args),
         Command::Bench(args) => toptrack_tools::bench::run(&args),
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // The whole chain of context, one cause per line: what failed, where, why.
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
     }
 }

@@ -4,13 +4,16 @@
 //! 1 ms).
 
 use anyhow::{Result, bail};
+use toptrack_core::dynamics::{InverseDynamics, Robot};
 use toptrack_core::path::{Path, PiecewiseCubic};
 use toptrack_core::topp::profile::{self, Sampler};
 use toptrack_core::topp::{
-    self, Gridpoint, Instance, Interval, KinematicLimits, RowBounds, Scheme, ToppError,
+    self, Gridpoint, Instance, Interval, JointTorqueLimits, KinematicLimits, RowBounds, Scheme,
+    ToppError,
 };
 
 use crate::anchor::{AnchorInstance, Family};
+use crate::planar::PlanarChainModel;
 
 /// Capacity of path breakpoints on the host.
 pub const MAX_KNOTS: usize = 64;
@@ -21,11 +24,36 @@ pub type HostPath<const D: usize> = PiecewiseCubic<D, MAX_KNOTS>;
 /// Sampling period of trajectories and of the between-gridpoint checks [s].
 pub const SAMPLE_DT_S: f64 = 1e-3;
 
+/// Where joint torques come from.
+#[derive(Debug, Clone)]
+pub enum TorqueModel<const D: usize> {
+    /// The anchor set's planar point-mass chain.
+    Planar(PlanarChainModel<D>),
+    /// A serial-chain robot (from a URDF).
+    Robot(Box<Robot<D>>),
+}
+
+impl<const D: usize> InverseDynamics<D> for TorqueModel<D> {
+    fn inverse_dynamics(&self, q: &[f64; D], qd: &[f64; D], qdd: &[f64; D]) -> [f64; D] {
+        match self {
+            TorqueModel::Planar(m) => m.inverse_dynamics(q, qd, qdd),
+            TorqueModel::Robot(r) => r.inverse_dynamics(q, qd, qdd),
+        }
+    }
+}
+
 /// What limits the motion.
 #[derive(Debug, Clone)]
 pub enum Constraints<const D: usize> {
     /// Joint velocity and acceleration limits.
     Kinematic(KinematicLimits<D>),
+    /// Joint velocity and torque limits of a dynamic model (thesis Eq. 3.5).
+    Torque {
+        /// The limits.
+        limits: JointTorqueLimits<D>,
+        /// The inverse dynamics.
+        model: TorqueModel<D>,
+    },
 }
 
 /// One problem, sized for capacity `D` joints (`dof ≤ D`; the rest padded).
@@ -77,11 +105,21 @@ impl<const D: usize> Problem<D> {
                     a_hi,
                 })
             }
-            Family::Torq => bail!(
-                "instance {}: the torq family needs joint torque constraints, which come with \
-                 the dynamics issue",
-                inst.name
-            ),
+            Family::Torq => {
+                let (tau_lo, tau_hi) = padded::<D>(inst.tau_lim.as_deref().unwrap_or(&[]));
+                let Some(model) = &inst.model else {
+                    bail!("instance {}: torq family without a model", inst.name)
+                };
+                Constraints::Torque {
+                    limits: JointTorqueLimits {
+                        v_lo,
+                        v_hi,
+                        tau_lo,
+                        tau_hi,
+                    },
+                    model: TorqueModel::Planar(PlanarChainModel::new(model)),
+                }
+            }
         };
         Ok(Problem {
             dof: inst.dof,
@@ -103,6 +141,7 @@ impl<const D: usize> Problem<D> {
     pub fn row_bounds(&self) -> RowBounds<D> {
         match &self.constraints {
             Constraints::Kinematic(lim) => lim.row_bounds(),
+            Constraints::Torque { limits, .. } => limits.row_bounds(),
         }
     }
 
@@ -122,7 +161,73 @@ impl<const D: usize> Problem<D> {
                     lim.fill(&pt, gp);
                 }
             }
+            Constraints::Torque { limits, model } => {
+                for (gp, &s) in grid.iter_mut().zip(&self.s) {
+                    let pt = self.path.eval_with_cursor(s, &mut cursor);
+                    gp.s = s;
+                    limits.fill(model, &pt, gp);
+                }
+            }
         }
+    }
+}
+
+impl<const D: usize> Problem<D> {
+    /// Torque-limited planning for a URDF robot along a path file: the URDF's joint torque
+    /// (`effort`) and velocity limits, `n_stages` uniform stages.
+    pub fn for_robot(
+        robot: Robot<D>,
+        dof: usize,
+        path_file: &crate::pathfile::PathFile,
+        n_stages: usize,
+        scheme: Scheme,
+    ) -> Result<Self> {
+        if path_file.dof() != dof {
+            bail!(
+                "the path has {} joints but the robot has {dof}: give one waypoint value per \
+                 robot joint",
+                path_file.dof()
+            );
+        }
+        if n_stages == 0 {
+            bail!("--N must be at least 1");
+        }
+        let path = path_file.spline::<D>()?;
+        let (s0, s1) = path.s_range();
+        let mut limits = JointTorqueLimits {
+            v_lo: [f64::NEG_INFINITY; D],
+            v_hi: [f64::INFINITY; D],
+            tau_lo: [f64::NEG_INFINITY; D],
+            tau_hi: [f64::INFINITY; D],
+        };
+        for (j, lim) in robot.limits().iter().enumerate().take(dof) {
+            limits.v_lo[j] = -lim.velocity;
+            limits.v_hi[j] = lim.velocity;
+            limits.tau_lo[j] = -lim.effort;
+            limits.tau_hi[j] = lim.effort;
+        }
+        let s = (0..=n_stages)
+            .map(|i| {
+                if i == n_stages {
+                    s1
+                } else {
+                    s0 + (s1 - s0) * i as f64 / n_stages as f64
+                }
+            })
+            .collect();
+        let m = path_file.motion;
+        Ok(Problem {
+            dof,
+            path,
+            s,
+            constraints: Constraints::Torque {
+                limits,
+                model: TorqueModel::Robot(Box::new(robot)),
+            },
+            scheme,
+            start: Interval::point(m.sd_start * m.sd_start),
+            terminal: Interval::point(m.sd_end * m.sd_end),
+        })
     }
 }
 
@@ -237,6 +342,16 @@ impl<const D: usize> Problem<D> {
                         ratio = ratio
                             .max(limit_ratio(smp.qd[j], lim.v_lo[j], lim.v_hi[j]))
                             .max(limit_ratio(smp.qdd[j], lim.a_lo[j], lim.a_hi[j]));
+                    }
+                }
+            }
+            Constraints::Torque { limits, model } => {
+                for smp in self.sampler(buf)? {
+                    let tau = model.inverse_dynamics(&smp.q, &smp.qd, &smp.qdd);
+                    for j in 0..self.dof {
+                        ratio = ratio
+                            .max(limit_ratio(smp.qd[j], limits.v_lo[j], limits.v_hi[j]))
+                            .max(limit_ratio(tau[j], limits.tau_lo[j], limits.tau_hi[j]));
                     }
                 }
             }

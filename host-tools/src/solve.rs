@@ -42,9 +42,22 @@ impl SchemeArg {
 
 /// Arguments of `toptrack solve`.
 #[derive(clap::Args, Debug)]
+#[command(group(clap::ArgGroup::new("input").required(true).args(["instance", "robot"])))]
 pub struct SolveArgs {
     /// Instance file (toppra-anchor-instance/1 JSON, e.g. shared/anchors/instances/*.json).
-    pub instance: PathBuf,
+    pub instance: Option<PathBuf>,
+    /// Robot URDF: plan under its joint torque (effort) and velocity limits, along --path.
+    #[arg(long, requires = "path", conflicts_with = "instance")]
+    pub robot: Option<PathBuf>,
+    /// Path file (TOML; see host-tools/paths/) for --robot.
+    #[arg(long, requires = "robot")]
+    pub path: Option<PathBuf>,
+    /// Number of stages (with --robot).
+    #[arg(long = "N", default_value_t = 100)]
+    pub n_stages: usize,
+    /// Gravity magnitude along −z of the robot base [m/s²] (with --robot).
+    #[arg(long, default_value_t = 9.81)]
+    pub gravity: f64,
     /// Discretization scheme.
     #[arg(long, value_enum, default_value = "collocation")]
     pub scheme: SchemeArg,
@@ -95,12 +108,49 @@ pub struct SolveReport {
 
 /// Solve `inst` under `scheme`.
 pub fn solve_instance(inst: &AnchorInstance, scheme: SchemeArg) -> Result<SolveReport> {
-    with_dof_capacity!(inst.dof, D => solve_sized::<D>(inst, scheme),
+    with_dof_capacity!(inst.dof, D => {
+            let problem = Problem::<D>::from_anchor(inst, scheme.into())?;
+            solve_problem(&problem, &inst.name, scheme)
+        },
         else anyhow::bail!("instance {} has {} joints; at most 32 are supported", inst.name, inst.dof))
 }
 
-fn solve_sized<const D: usize>(inst: &AnchorInstance, scheme: SchemeArg) -> Result<SolveReport> {
-    let problem = Problem::<D>::from_anchor(inst, scheme.into())?;
+/// Solve the torque-limited problem of a URDF robot along a path file.
+pub fn solve_robot(
+    urdf: &std::path::Path,
+    path: &std::path::Path,
+    n_stages: usize,
+    gravity: f64,
+    scheme: SchemeArg,
+) -> Result<SolveReport> {
+    let chain = crate::urdf::load_file(urdf)
+        .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?;
+    let path_file = crate::pathfile::PathFile::load(path)?;
+    let name = path_file.name.clone().unwrap_or_else(|| path.display().to_string());
+    let dof = chain.dof();
+    anyhow::ensure!(
+        gravity.is_finite(),
+        "--gravity must be a finite number of m/s², is {gravity}"
+    );
+    if dof > 8 {
+        anyhow::bail!("robot {} has {dof} moving joints; at most 8 are supported", urdf.display());
+    }
+    with_dof_capacity!(dof, D => {
+            let robot = chain
+                .robot::<D>([0.0, 0.0, -gravity])
+                .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?;
+            let problem = Problem::<D>::for_robot(robot, dof, &path_file, n_stages, scheme.into())?;
+            solve_problem(&problem, &name, scheme)
+        },
+        else unreachable!("dof ≤ 8 checked above"))
+}
+
+/// Setup, solve and extract one problem, timing each phase.
+pub fn solve_problem<const D: usize>(
+    problem: &Problem<D>,
+    name: &str,
+    scheme: SchemeArg,
+) -> Result<SolveReport> {
     let bounds = problem.row_bounds();
     let mut buf = crate::problem::Buffers::new(&problem);
     let t0 = Instant::now();
@@ -108,15 +158,15 @@ fn solve_sized<const D: usize>(inst: &AnchorInstance, scheme: SchemeArg) -> Resu
     let t1 = Instant::now();
     problem
         .solve_into(&bounds, &mut buf)
-        .with_context(|| format!("instance {} ({})", inst.name, scheme.name()))?;
+        .with_context(|| format!("{name} ({})", scheme.name()))?;
     let t2 = Instant::now();
     let duration = problem.extract_into(&mut buf)?;
     let t3 = Instant::now();
     let us = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
     Ok(SolveReport {
-        instance: inst.name.clone(),
+        instance: name.to_string(),
         scheme: scheme.name(),
-        dof: inst.dof,
+        dof: problem.dof,
         n_stages: problem.n_stages(),
         max_constraint_ratio: problem.max_ratio_at_gridpoints(&bounds, &buf),
         max_constraint_ratio_sampled: problem.max_ratio_sampled(&buf)?,
@@ -134,8 +184,13 @@ fn solve_sized<const D: usize>(inst: &AnchorInstance, scheme: SchemeArg) -> Resu
 
 /// Run `toptrack solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
-    let inst = AnchorInstance::load(&args.instance)?;
-    let report = solve_instance(&inst, args.scheme)?;
+    let report = match (&args.instance, &args.robot, &args.path) {
+        (Some(instance), _, _) => solve_instance(&AnchorInstance::load(instance)?, args.scheme)?,
+        (None, Some(robot), Some(path)) => {
+            solve_robot(robot, path, args.n_stages, args.gravity, args.scheme)?
+        }
+        _ => anyhow::bail!("give an instance file, or --robot <urdf> with --path <path.toml>"),
+    };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {

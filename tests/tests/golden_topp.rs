@@ -100,19 +100,21 @@ fn every_anchor_instance_matches_toppra() {
     );
     let mut failures = Vec::new();
     let mut compared = 0;
+    let mut torq = 0;
     for file in &files {
         let inst = AnchorInstance::load(file).expect("instance loads");
         let reference =
             Reference::load(&file.with_extension("toppra.json")).expect("reference loads");
         assert_eq!(reference.instance, inst.name);
         if inst.family == Family::Torq {
-            continue;
+            torq += 1;
         }
         compared += reference.outputs.len();
         failures.extend(check_instance(&inst, &reference));
     }
+    assert!(torq >= 3, "expected the torq instances too, found {torq}");
     assert!(
-        compared >= 36,
+        compared >= 39,
         "only {compared} instance/scheme pairs compared"
     );
     assert!(

@@ -1,0 +1,230 @@
+//! Path files (TOML): the geometric path a user plans along.
+//!
+//! ```toml
+//! [spline]
+//! end = "not-a-knot"                  # "not-a-knot" (default) | "natural" | "clamped"
+//! knots = [0.0, 0.25, 0.5, 0.75, 1.0] # optional; default: chord length, scaled to [0, 1]
+//! waypoints = [[0, 0, 0], [1, 0.5, 0.2], [0, 0, 0]]   # rad (or m), one row per knot
+//! start_derivative = [0, 0, 0]        # clamped only: p'(s_0)
+//! end_derivative = [0, 0, 0]          # clamped only: p'(s_end)
+//!
+//! [motion]                            # optional
+//! sd_start = 0.0                      # path velocity at the start
+//! sd_end = 0.0                        # path velocity at the end
+//! ```
+
+use std::path::Path;
+
+use anyhow::{Context, Result, bail, ensure};
+use serde::Deserialize;
+use toptrack_core::path::{CubicSpline, EndCondition};
+
+use crate::problem::{HostPath, MAX_KNOTS};
+
+/// Spline end condition in a path file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum EndKind {
+    /// scipy's default.
+    #[default]
+    NotAKnot,
+    /// Zero second derivative at both ends.
+    Natural,
+    /// Given first derivatives.
+    Clamped,
+}
+
+/// The `[spline]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SplineSpec {
+    /// End condition.
+    #[serde(default)]
+    pub end: EndKind,
+    /// Knots; chord length when absent.
+    pub knots: Option<Vec<f64>>,
+    /// Waypoints, one row per knot.
+    pub waypoints: Vec<Vec<f64>>,
+    /// p'(s_0) for clamped ends.
+    pub start_derivative: Option<Vec<f64>>,
+    /// p'(s_end) for clamped ends.
+    pub end_derivative: Option<Vec<f64>>,
+}
+
+/// The `[motion]` table.
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MotionSpec {
+    /// Path velocity at the start (≥ 0).
+    #[serde(default)]
+    pub sd_start: f64,
+    /// Path velocity at the end (≥ 0).
+    #[serde(default)]
+    pub sd_end: f64,
+}
+
+impl Default for MotionSpec {
+    fn default() -> Self {
+        MotionSpec {
+            sd_start: 0.0,
+            sd_end: 0.0,
+        }
+    }
+}
+
+/// A parsed path file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PathFile {
+    /// Optional name.
+    pub name: Option<String>,
+    /// The spline.
+    pub spline: SplineSpec,
+    /// Start and end velocities.
+    #[serde(default)]
+    pub motion: MotionSpec,
+}
+
+impl PathFile {
+    /// Read, parse and check a path file; errors name the file, the key and what to change.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read path file {}", path.display()))?;
+        Self::parse(&text).with_context(|| format!("path file {}", path.display()))
+    }
+
+    /// Parse and check path-file text.
+    pub fn parse(text: &str) -> Result<Self> {
+        let file: PathFile = toml::from_str(text)?;
+        file.check()?;
+        Ok(file)
+    }
+
+    /// Joint count (the waypoints' width).
+    pub fn dof(&self) -> usize {
+        self.spline.waypoints.first().map_or(0, Vec::len)
+    }
+
+    fn check(&self) -> Result<()> {
+        let sp = &self.spline;
+        let n = self.dof();
+        ensure!(n >= 1, "spline.waypoints: give at least two waypoints of at least one joint");
+        ensure!(
+            sp.waypoints.len() >= 2,
+            "spline.waypoints: {} waypoint given, at least 2 are needed",
+            sp.waypoints.len()
+        );
+        ensure!(
+            sp.waypoints.len() <= MAX_KNOTS,
+            "spline.waypoints: {} waypoints, at most {MAX_KNOTS} are supported",
+            sp.waypoints.len()
+        );
+        for (k, w) in sp.waypoints.iter().enumerate() {
+            ensure!(
+                w.len() == n,
+                "spline.waypoints[{k}] has {} joints, waypoints[0] has {n}: every row needs one \
+                 value per joint",
+                w.len()
+            );
+            if let Some(j) = w.iter().position(|v| !v.is_finite()) {
+                bail!("spline.waypoints[{k}][{j}] is not a finite number");
+            }
+        }
+        if let Some(knots) = &sp.knots {
+            ensure!(
+                knots.len() == sp.waypoints.len(),
+                "spline.knots has {} entries but there are {} waypoints (one knot per waypoint)",
+                knots.len(),
+                sp.waypoints.len()
+            );
+            for k in 1..knots.len() {
+                ensure!(
+                    knots[k].is_finite() && knots[k - 1].is_finite() && knots[k] > knots[k - 1],
+                    "spline.knots[{k}] = {} is not greater than spline.knots[{}] = {}: knots must \
+                     increase strictly",
+                    knots[k],
+                    k - 1,
+                    knots[k - 1]
+                );
+            }
+        }
+        match sp.end {
+            EndKind::Clamped => {
+                for (key, d) in [
+                    ("start_derivative", &sp.start_derivative),
+                    ("end_derivative", &sp.end_derivative),
+                ] {
+                    let Some(d) = d else {
+                        bail!("spline.end = \"clamped\" needs spline.{key} ({n} values)")
+                    };
+                    ensure!(
+                        d.len() == n && d.iter().all(|v| v.is_finite()),
+                        "spline.{key} needs {n} finite values, has {}",
+                        d.len()
+                    );
+                }
+            }
+            _ => ensure!(
+                sp.start_derivative.is_none() && sp.end_derivative.is_none(),
+                "spline.start_derivative/end_derivative apply only to end = \"clamped\""
+            ),
+        }
+        let m = self.motion;
+        ensure!(
+            m.sd_start.is_finite() && m.sd_start >= 0.0,
+            "motion.sd_start must be ≥ 0, is {}",
+            m.sd_start
+        );
+        ensure!(
+            m.sd_end.is_finite() && m.sd_end >= 0.0,
+            "motion.sd_end must be ≥ 0, is {}",
+            m.sd_end
+        );
+        Ok(())
+    }
+
+    /// The knots: given, or by chord length (cumulative joint-space distance) scaled to [0, 1].
+    pub fn knots(&self) -> Result<Vec<f64>> {
+        if let Some(k) = &self.spline.knots {
+            return Ok(k.clone());
+        }
+        let w = &self.spline.waypoints;
+        let mut knots = vec![0.0];
+        for k in 1..w.len() {
+            let d: f64 = w[k].iter().zip(&w[k - 1]).map(|(a, b)| (a - b) * (a - b)).sum();
+            knots.push(knots[k - 1] + d.sqrt());
+        }
+        let total = *knots.last().unwrap_or(&0.0);
+        for k in 1..w.len() {
+            ensure!(
+                knots[k] > knots[k - 1],
+                "spline.waypoints[{k}] repeats waypoints[{}]: chord-length knots need distinct \
+                 consecutive waypoints (or give spline.knots)",
+                k - 1
+            );
+        }
+        Ok(knots.iter().map(|k| k / total).collect())
+    }
+
+    /// The spline, padded with zero joints to capacity `D` (`dof ≤ D`).
+    pub fn spline<const D: usize>(&self) -> Result<HostPath<D>> {
+        let n = self.dof();
+        ensure!(n <= D, "the path has {n} joints, capacity is {D}");
+        let pad = |v: &[f64]| {
+            let mut a = [0.0; D];
+            a[..n].copy_from_slice(&v[..n]);
+            a
+        };
+        let waypoints: Vec<[f64; D]> = self.spline.waypoints.iter().map(|w| pad(w)).collect();
+        let end = match self.spline.end {
+            EndKind::NotAKnot => EndCondition::NotAKnot,
+            EndKind::Natural => EndCondition::Natural,
+            EndKind::Clamped => EndCondition::Clamped {
+                start: pad(self.spline.start_derivative.as_deref().unwrap_or(&[])),
+                end: pad(self.spline.end_derivative.as_deref().unwrap_or(&[])),
+            },
+        };
+        CubicSpline::new::<D, MAX_KNOTS>(&self.knots()?, &waypoints, end)
+            .map_err(|e| anyhow::anyhow!("spline: {e}"))
+    }
+}
