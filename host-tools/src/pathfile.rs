@@ -108,7 +108,10 @@ impl PathFile {
     fn check(&self) -> Result<()> {
         let sp = &self.spline;
         let n = self.dof();
-        ensure!(n >= 1, "spline.waypoints: give at least two waypoints of at least one joint");
+        ensure!(
+            n >= 1,
+            "spline.waypoints: give at least two waypoints of at least one joint"
+        );
         ensure!(
             sp.waypoints.len() >= 2,
             "spline.waypoints: {} waypoint given, at least 2 are needed",
@@ -169,6 +172,7 @@ impl PathFile {
                 "spline.start_derivative/end_derivative apply only to end = \"clamped\""
             ),
         }
+        self.knots()?;
         let m = self.motion;
         ensure!(
             m.sd_start.is_finite() && m.sd_start >= 0.0,
@@ -191,7 +195,11 @@ impl PathFile {
         let w = &self.spline.waypoints;
         let mut knots = vec![0.0];
         for k in 1..w.len() {
-            let d: f64 = w[k].iter().zip(&w[k - 1]).map(|(a, b)| (a - b) * (a - b)).sum();
+            let d: f64 = w[k]
+                .iter()
+                .zip(&w[k - 1])
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
             knots.push(knots[k - 1] + d.sqrt());
         }
         let total = *knots.last().unwrap_or(&0.0);
@@ -226,5 +234,87 @@ impl PathFile {
         };
         CubicSpline::new::<D, MAX_KNOTS>(&self.knots()?, &waypoints, end)
             .map_err(|e| anyhow::anyhow!("spline: {e}"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const THESIS: &str = include_str!("../paths/thesis_ch6.toml");
+
+    #[test]
+    fn shipped_thesis_path_parses_and_interpolates() {
+        let f = PathFile::parse(THESIS).unwrap();
+        assert_eq!(f.dof(), 6);
+        let p = f.spline::<6>().unwrap();
+        use toptrack_core::path::Path as _;
+        let q = p.eval(0.5).q;
+        assert_eq!(q, [1.0, 0.8, 1.3, 0.4, 1.0, 1.2]);
+    }
+
+    #[test]
+    fn chord_length_knots_are_normalized_distances() {
+        let f = PathFile::parse("[spline]\nwaypoints = [[0, 0], [3, 4], [3, 5]]\n").unwrap();
+        let k = f.knots().unwrap();
+        assert_eq!(k, vec![0.0, 5.0 / 6.0, 1.0]);
+    }
+
+    fn err(text: &str) -> String {
+        format!("{:#}", PathFile::parse(text).unwrap_err())
+    }
+
+    #[test]
+    fn bad_files_name_the_key_and_the_fix() {
+        assert!(err("[spline]\nwaypoints = [[0, 0], [1]]\n").contains("spline.waypoints[1]"));
+        assert!(err("[spline]\nwaypoints = [[0.0]]\n").contains("at least 2"));
+        assert!(
+            err("[spline]\nknots = [0, 0.5]\nwaypoints = [[0], [1], [2]]\n")
+                .contains("one knot per waypoint")
+        );
+        assert!(
+            err("[spline]\nknots = [0, 0.5, 0.5]\nwaypoints = [[0], [1], [2]]\n")
+                .contains("spline.knots[2]")
+        );
+        assert!(
+            err("[spline]\nend = \"clamped\"\nwaypoints = [[0], [1]]\n")
+                .contains("start_derivative")
+        );
+        assert!(err("[spline]\nwaypoints = [[0], [0]]\n").contains("repeats"));
+        assert!(
+            err("[spline]\nwaypoints = [[0], [1]]\n[motion]\nsd_end = -1\n").contains("sd_end")
+        );
+        assert!(err("[spline]\nwaypoint = [[0], [1]]\n").contains("waypoint"));
+        assert!(err("[spline]\nend = \"bezier\"\nwaypoints = [[0], [1]]\n").contains("bezier"));
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig {
+            cases: 2000, failure_persistence: None, ..Default::default()
+        })]
+        /// Arbitrary text never panics the parser (an error or a valid path).
+        #[test]
+        fn arbitrary_text_never_panics(text in "\\PC{0,200}") {
+            if let Ok(f) = PathFile::parse(&text) {
+                let _ = f.spline::<8>();
+            }
+        }
+
+        /// Near-valid files with random numbers never panic and valid ones build a spline.
+        #[test]
+        fn random_waypoints_build_or_explain(
+            w in proptest::collection::vec(proptest::collection::vec(-1e3f64..1e3, 3), 0..10),
+            end in 0usize..3,
+        ) {
+            let rows: Vec<String> = w.iter().map(|r| format!("{r:?}")).collect();
+            let end = ["not-a-knot", "natural", "clamped"][end];
+            let extra = if end == "clamped" {
+                "start_derivative = [0.0, 0.0, 0.0]\nend_derivative = [0.0, 0.0, 0.0]\n"
+            } else { "" };
+            let text = format!("[spline]\nend = \"{end}\"\nwaypoints = [{}]\n{extra}", rows.join(", "));
+            if let Ok(f) = PathFile::parse(&text) {
+                let _ = f.spline::<3>();
+            }
+        }
     }
 }

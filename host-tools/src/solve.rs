@@ -126,14 +126,20 @@ pub fn solve_robot(
     let chain = crate::urdf::load_file(urdf)
         .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?;
     let path_file = crate::pathfile::PathFile::load(path)?;
-    let name = path_file.name.clone().unwrap_or_else(|| path.display().to_string());
+    let name = path_file
+        .name
+        .clone()
+        .unwrap_or_else(|| path.display().to_string());
     let dof = chain.dof();
     anyhow::ensure!(
         gravity.is_finite(),
         "--gravity must be a finite number of m/s², is {gravity}"
     );
     if dof > 8 {
-        anyhow::bail!("robot {} has {dof} moving joints; at most 8 are supported", urdf.display());
+        anyhow::bail!(
+            "robot {} has {dof} moving joints; at most 8 are supported",
+            urdf.display()
+        );
     }
     with_dof_capacity!(dof, D => {
             let robot = chain

@@ -58,3 +58,14 @@ pub const DYN_FD_ROUNDTRIP_REL: f64 = 1e-8;
 /// Energy balance `E(T) − E(0) = ∫ q̇·τ dt` of an RK4 free motion, relative to the energy scale
 /// of the motion: RK4 truncation error at the step sizes of the test.
 pub const DYN_ENERGY_REL: f64 = 1e-7;
+
+// --- Torque-limited TOPP-RA on the shipped robots (host-tools/models, host-tools/paths) ------
+
+/// First-order interpolation enforces the torque rows at both ends of every stage, not in
+/// between; the violation there shrinks as Δ² (measured on the three shipped robots and paths:
+/// 1.7 %, 1.2 %, 1.0 % at N = 100; 0.56 %, 0.35 %, 0.30 % at N = 200; < 0.1 % at N = 500).
+/// Sampled at 1 ms, |τ / τ_max| may exceed 1 by this much at N = 100 …
+pub const TORQUE_INTERP_SAMPLED_EXCESS_N100: f64 = 0.02;
+
+/// … and by this much at N = 200.
+pub const TORQUE_INTERP_SAMPLED_EXCESS_N200: f64 = 0.007;
