@@ -348,10 +348,10 @@ impl<const D: usize> Problem<D> {
             Constraints::Torque { limits, model } => {
                 for smp in self.sampler(buf)? {
                     let tau = model.inverse_dynamics(&smp.q, &smp.qd, &smp.qdd);
-                    for j in 0..self.dof {
+                    for (j, tau_j) in tau.iter().enumerate().take(self.dof) {
                         ratio = ratio
                             .max(limit_ratio(smp.qd[j], limits.v_lo[j], limits.v_hi[j]))
-                            .max(limit_ratio(tau[j], limits.tau_lo[j], limits.tau_hi[j]));
+                            .max(limit_ratio(*tau_j, limits.tau_lo[j], limits.tau_hi[j]));
                     }
                 }
             }

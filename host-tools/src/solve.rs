@@ -158,7 +158,7 @@ pub fn solve_problem<const D: usize>(
     scheme: SchemeArg,
 ) -> Result<SolveReport> {
     let bounds = problem.row_bounds();
-    let mut buf = crate::problem::Buffers::new(&problem);
+    let mut buf = crate::problem::Buffers::new(problem);
     let t0 = Instant::now();
     problem.setup(&mut buf.grid);
     let t1 = Instant::now();
