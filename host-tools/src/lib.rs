@@ -3,6 +3,7 @@
 
 pub mod anchor;
 pub mod bench;
+pub mod defaults;
 pub mod dispatch;
 pub mod pathfile;
 pub mod planar;

@@ -42,15 +42,16 @@ impl SchemeArg {
 
 /// Arguments of `toptrack solve`.
 #[derive(clap::Args, Debug)]
-#[command(group(clap::ArgGroup::new("input").required(true).args(["instance", "robot"])))]
 pub struct SolveArgs {
     /// Instance file (toppra-anchor-instance/1 JSON, e.g. shared/anchors/instances/*.json).
+    /// Without it (and without --robot/--path): the built-in Denso VS-060 on the thesis path.
     pub instance: Option<PathBuf>,
-    /// Robot URDF: plan under its joint torque (effort) and velocity limits, along --path.
-    #[arg(long, requires = "path", conflicts_with = "instance")]
+    /// Robot URDF: plan under its joint torque (effort) and velocity limits (default: the
+    /// built-in Denso VS-060).
+    #[arg(long, conflicts_with = "instance")]
     pub robot: Option<PathBuf>,
-    /// Path file (TOML; see host-tools/paths/) for --robot.
-    #[arg(long, requires = "robot")]
+    /// Path file (TOML; see host-tools/paths/) (default: the built-in thesis path).
+    #[arg(long, conflicts_with = "instance")]
     pub path: Option<PathBuf>,
     /// Number of stages (with --robot).
     #[arg(long = "N", default_value_t = 100)]
@@ -130,23 +131,41 @@ pub fn solve_robot(
         .name
         .clone()
         .unwrap_or_else(|| path.display().to_string());
+    solve_chain(
+        &chain,
+        &urdf.display().to_string(),
+        &path_file,
+        &name,
+        n_stages,
+        gravity,
+        scheme,
+    )
+}
+
+/// Solve along a loaded robot chain and path file (`robot` and `name` label messages).
+pub fn solve_chain(
+    chain: &crate::urdf::UrdfChain,
+    robot: &str,
+    path_file: &crate::pathfile::PathFile,
+    name: &str,
+    n_stages: usize,
+    gravity: f64,
+    scheme: SchemeArg,
+) -> Result<SolveReport> {
     let dof = chain.dof();
     anyhow::ensure!(
         gravity.is_finite(),
         "--gravity must be a finite number of m/s², is {gravity}"
     );
     if dof > 8 {
-        anyhow::bail!(
-            "robot {} has {dof} moving joints; at most 8 are supported",
-            urdf.display()
-        );
+        anyhow::bail!("robot {robot} has {dof} moving joints; at most 8 are supported");
     }
     with_dof_capacity!(dof, D => {
-            let robot = chain
+            let model = chain
                 .robot::<D>([0.0, 0.0, -gravity])
-                .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?;
-            let problem = Problem::<D>::for_robot(robot, dof, &path_file, n_stages, scheme.into())?;
-            solve_problem(&problem, &name, scheme)
+                .map_err(|e| anyhow::anyhow!("robot {robot}: {e}"))?;
+            let problem = Problem::<D>::for_robot(model, dof, path_file, n_stages, scheme.into())?;
+            solve_problem(&problem, name, scheme)
         },
         else unreachable!("dof ≤ 8 checked above"))
 }
@@ -190,12 +209,38 @@ pub fn solve_problem<const D: usize>(
 
 /// Run `toptrack solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
-    let report = match (&args.instance, &args.robot, &args.path) {
-        (Some(instance), _, _) => solve_instance(&AnchorInstance::load(instance)?, args.scheme)?,
-        (None, Some(robot), Some(path)) => {
-            solve_robot(robot, path, args.n_stages, args.gravity, args.scheme)?
-        }
-        _ => anyhow::bail!("give an instance file, or --robot <urdf> with --path <path.toml>"),
+    let report = if let Some(instance) = &args.instance {
+        solve_instance(&AnchorInstance::load(instance)?, args.scheme)?
+    } else {
+        let (chain, robot) = match &args.robot {
+            Some(urdf) => (
+                crate::urdf::load_file(urdf)
+                    .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?,
+                urdf.display().to_string(),
+            ),
+            None => (
+                crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
+                    .map_err(|e| anyhow::anyhow!("built-in robot: {e}"))?,
+                crate::defaults::ROBOT_NAME.to_string(),
+            ),
+        };
+        let (path_file, label) = match &args.path {
+            Some(p) => (crate::pathfile::PathFile::load(p)?, p.display().to_string()),
+            None => (
+                crate::pathfile::PathFile::parse(crate::defaults::PATH_TOML)?,
+                "built-in thesis path".to_string(),
+            ),
+        };
+        let name = path_file.name.clone().unwrap_or(label);
+        solve_chain(
+            &chain,
+            &robot,
+            &path_file,
+            &name,
+            args.n_stages,
+            args.gravity,
+            args.scheme,
+        )?
     };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
