@@ -3,6 +3,7 @@
 use core::fmt;
 
 use crate::path::PathError;
+use crate::table::TableError;
 use crate::topp::ToppError;
 
 /// Any error of the core, with the context its module gave.
@@ -12,6 +13,8 @@ pub enum Error {
     Path(PathError),
     /// Time-parameterization failed.
     Topp(ToppError),
+    /// A table file was rejected, could not be written or does not fit this controller.
+    Table(TableError),
 }
 
 impl fmt::Display for Error {
@@ -19,6 +22,7 @@ impl fmt::Display for Error {
         match self {
             Error::Path(e) => write!(f, "path: {e}"),
             Error::Topp(e) => write!(f, "TOPP-RA: {e}"),
+            Error::Table(e) => write!(f, "table: {e}"),
         }
     }
 }
@@ -34,5 +38,11 @@ impl From<PathError> for Error {
 impl From<ToppError> for Error {
     fn from(e: ToppError) -> Self {
         Error::Topp(e)
+    }
+}
+
+impl From<TableError> for Error {
+    fn from(e: TableError) -> Self {
+        Error::Table(e)
     }
 }

@@ -1,0 +1,173 @@
+//! Byte layout of format version 1: header offsets, flags, sections and their sizes.
+
+/// The section directory starts here: 16 bytes (offset `u64`, length `u64`) per [`Section`].
+pub(super) const DIRECTORY_OFFSET: usize = 128;
+
+pub(super) const OFF_MAGIC: usize = 0;
+pub(super) const OFF_VERSION: usize = 8;
+pub(super) const OFF_SCALAR: usize = 12;
+pub(super) const OFF_HEADER_LEN: usize = 16;
+pub(super) const OFF_FLAGS: usize = 20;
+pub(super) const OFF_DOF: usize = 24;
+pub(super) const OFF_STAGES: usize = 28;
+pub(super) const OFF_SEGMENTS: usize = 32;
+pub(super) const OFF_SECTION_COUNT: usize = 36;
+pub(super) const OFF_TOTAL_LEN: usize = 40;
+/// Offset of the CRC-32C field (4 bytes), which counts as zero in its own checksum.
+pub const CRC_OFFSET: usize = 48;
+pub(super) const OFF_RESERVED: usize = 52;
+pub(super) const OFF_DURATION: usize = 56;
+pub(super) const OFF_MODEL_HASH: usize = 64;
+pub(super) const OFF_INPUTS_HASH: usize = 96;
+
+/// Flag bit: the stage constraints use first-order interpolation (thesis §3.8.4); clear:
+/// collocation (thesis §3.2.3).
+pub const FLAG_INTERPOLATION: u32 = 1 << 0;
+/// Flag bit: the [`Section::RobustSets`] section is present (non-empty).
+pub const FLAG_ROBUST_SETS: u32 = 1 << 1;
+/// Flag bit: the [`Section::AccelerationLimits`] section is present (non-empty).
+pub const FLAG_ACCELERATION_LIMITS: u32 = 1 << 2;
+/// Flag bit: the header's nominal duration field holds a value.
+pub const FLAG_DURATION: u32 = 1 << 3;
+/// Every flag bit format version 1 defines; others must be zero.
+pub const FLAGS_KNOWN: u32 =
+    FLAG_INTERPOLATION | FLAG_ROBUST_SETS | FLAG_ACCELERATION_LIMITS | FLAG_DURATION;
+
+/// A fixed header field whose value is prescribed by the format version.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum HeaderField {
+    /// The header length (must be [`super::HEADER_LEN`]).
+    HeaderLen,
+    /// The number of directory entries (must be [`SECTION_COUNT`]).
+    SectionCount,
+    /// The reserved word after the CRC (must be 0).
+    Reserved,
+}
+
+impl HeaderField {
+    /// Name as printed in messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            HeaderField::HeaderLen => "header length",
+            HeaderField::SectionCount => "section count",
+            HeaderField::Reserved => "reserved",
+        }
+    }
+
+    /// The value it must have.
+    pub const fn required(self) -> u64 {
+        match self {
+            HeaderField::HeaderLen => super::HEADER_LEN as u64,
+            HeaderField::SectionCount => SECTION_COUNT as u64,
+            HeaderField::Reserved => 0,
+        }
+    }
+}
+
+/// The sections of a table file, in directory (and file) order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Section {
+    /// Gridpoints `s_0 < … < s_N`: N + 1 f64.
+    Grid,
+    /// Path breakpoints `b_0 < … < b_m`: m + 1 f64.
+    Breakpoints,
+    /// Path coefficients `coef[k][d][j]`, highest power first: m · 4 · dof f64.
+    Coefficients,
+    /// Joint torque limits: dof lower bounds then dof upper bounds [N·m or N].
+    TorqueLimits,
+    /// Joint velocity limits: dof lower then dof upper [rad/s or m/s].
+    VelocityLimits,
+    /// Joint acceleration limits: dof lower then dof upper [rad/s² or m/s²], or empty.
+    AccelerationLimits,
+    /// Feedback gains: dof K_p [1/s²] then dof K_d [1/s].
+    Gains,
+    /// Perturbation radius R of each torque row (one per joint, thesis Eq. 6.18).
+    Radius,
+    /// Nominal squared path velocities `x*_i = ṡ*_i²`: N + 1 f64.
+    XNominal,
+    /// Nominal path accelerations `u*_i = s̈*_i`: N f64.
+    UNominal,
+    /// Nominal controllable sets `K_i`: N + 1 pairs `(lo, hi)` interleaved.
+    ControllableSets,
+    /// Robust controllable sets: N + 1 pairs `(lo, hi)` interleaved, or empty.
+    RobustSets,
+}
+
+/// Number of sections (directory entries).
+pub const SECTION_COUNT: usize = 12;
+
+impl Section {
+    /// All sections in directory order.
+    pub const ALL: [Section; SECTION_COUNT] = [
+        Section::Grid,
+        Section::Breakpoints,
+        Section::Coefficients,
+        Section::TorqueLimits,
+        Section::VelocityLimits,
+        Section::AccelerationLimits,
+        Section::Gains,
+        Section::Radius,
+        Section::XNominal,
+        Section::UNominal,
+        Section::ControllableSets,
+        Section::RobustSets,
+    ];
+
+    /// Name as printed in messages.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Section::Grid => "grid",
+            Section::Breakpoints => "path breakpoints",
+            Section::Coefficients => "path coefficients",
+            Section::TorqueLimits => "torque limits",
+            Section::VelocityLimits => "velocity limits",
+            Section::AccelerationLimits => "acceleration limits",
+            Section::Gains => "gains",
+            Section::Radius => "perturbation radius",
+            Section::XNominal => "nominal x*",
+            Section::UNominal => "nominal u*",
+            Section::ControllableSets => "controllable sets",
+            Section::RobustSets => "robust controllable sets",
+        }
+    }
+
+    /// Number of f64 the section holds for the given counts and flags (u64: no overflow for
+    /// counts within the caps).
+    pub const fn scalars(self, dof: u64, n_stages: u64, n_segments: u64, flags: u32) -> u64 {
+        match self {
+            Section::Grid | Section::XNominal => n_stages + 1,
+            Section::UNominal => n_stages,
+            Section::Breakpoints => n_segments + 1,
+            Section::Coefficients => n_segments * 4 * dof,
+            Section::TorqueLimits | Section::VelocityLimits | Section::Gains => 2 * dof,
+            Section::AccelerationLimits => {
+                if flags & FLAG_ACCELERATION_LIMITS != 0 {
+                    2 * dof
+                } else {
+                    0
+                }
+            }
+            Section::Radius => dof,
+            Section::ControllableSets => 2 * (n_stages + 1),
+            Section::RobustSets => {
+                if flags & FLAG_ROBUST_SETS != 0 {
+                    2 * (n_stages + 1)
+                } else {
+                    0
+                }
+            }
+        }
+    }
+}
+
+/// Total file length of format version 1 with the sections stored contiguously in directory
+/// order after the header (what [`super::write`] produces), in bytes.
+pub const fn canonical_len(dof: u64, n_stages: u64, n_segments: u64, flags: u32) -> u64 {
+    let mut total = super::HEADER_LEN as u64;
+    let mut i = 0;
+    while i < SECTION_COUNT {
+        total += 8 * Section::ALL[i].scalars(dof, n_stages, n_segments, flags);
+        i += 1;
+    }
+    total
+}

@@ -1,0 +1,196 @@
+//! The writer: [`TableData`] into a caller buffer, validated by the parser before it returns.
+
+use super::error::{Count, TableError};
+use super::layout::*;
+use super::view::{TableView, file_crc};
+use super::{FORMAT_VERSION, HASH_LEN, HEADER_LEN, MAGIC, MAX_DOF, MAX_SEGMENTS, MAX_STAGES};
+use super::{SCALAR_F64, TableData};
+
+/// dof, N, m and flags of `data`, with every slice length checked against them.
+fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> {
+    let dof = data.dof;
+    if dof == 0 || dof > MAX_DOF {
+        return Err(TableError::CountOutOfRange {
+            count: Count::Dof,
+            found: dof as u64,
+            max: MAX_DOF as u64,
+        });
+    }
+    let n = data.grid.len().saturating_sub(1);
+    if n == 0 || n > MAX_STAGES {
+        return Err(TableError::CountOutOfRange {
+            count: Count::Stages,
+            found: n as u64,
+            max: MAX_STAGES as u64,
+        });
+    }
+    let m = data.breakpoints.len().saturating_sub(1);
+    if m == 0 || m > MAX_SEGMENTS {
+        return Err(TableError::CountOutOfRange {
+            count: Count::Segments,
+            found: m as u64,
+            max: MAX_SEGMENTS as u64,
+        });
+    }
+    let mut flags = 0;
+    if data.scheme == crate::topp::Scheme::Interpolation {
+        flags |= FLAG_INTERPOLATION;
+    }
+    if data.robust_k.is_some() {
+        flags |= FLAG_ROBUST_SETS;
+    }
+    if data.acceleration_limits.is_some() {
+        flags |= FLAG_ACCELERATION_LIMITS;
+    }
+    if data.duration_s.is_some() {
+        flags |= FLAG_DURATION;
+    }
+    let check = |section: Section, expected: usize, given: usize| {
+        if expected == given {
+            Ok(())
+        } else {
+            Err(TableError::DataLength {
+                section,
+                expected,
+                given,
+            })
+        }
+    };
+    check(Section::Coefficients, m * 4 * dof, data.coefficients.len())?;
+    let limits = [
+        (Section::TorqueLimits, Some(data.torque_limits)),
+        (Section::VelocityLimits, Some(data.velocity_limits)),
+        (Section::AccelerationLimits, data.acceleration_limits),
+    ];
+    for (section, l) in limits.iter() {
+        if let Some(l) = l {
+            check(*section, dof, l.lo.len())?;
+            check(*section, dof, l.hi.len())?;
+        }
+    }
+    check(Section::Gains, dof, data.kp.len())?;
+    check(Section::Gains, dof, data.kd.len())?;
+    check(Section::Radius, dof, data.radius.len())?;
+    check(Section::XNominal, n + 1, data.x_nominal.len())?;
+    check(Section::UNominal, n, data.u_nominal.len())?;
+    check(Section::ControllableSets, n + 1, data.k.len())?;
+    if let Some(r) = data.robust_k {
+        check(Section::RobustSets, n + 1, r.len())?;
+    }
+    Ok((dof, n, m, flags))
+}
+
+/// Bytes [`write`] needs for `data` (the file length), or why `data` cannot be written.
+pub fn encoded_len(data: &TableData<'_>) -> Result<usize, TableError> {
+    let (dof, n, m, flags) = dims(data)?;
+    let len = canonical_len(dof as u64, n as u64, m as u64, flags);
+    usize::try_from(len).map_err(|_| TableError::BufferTooSmall {
+        needed: usize::MAX,
+        len: 0,
+    })
+}
+
+fn put_bytes(file: &mut [u8], off: usize, src: &[u8]) {
+    if let Some(dst) = file.get_mut(off..off + src.len()) {
+        dst.copy_from_slice(src);
+    }
+}
+
+fn cp<'a>(l: &super::Limits<'a>) -> impl Iterator<Item = f64> + 'a {
+    l.lo.iter().chain(l.hi).copied()
+}
+
+fn put_f64s(dst: &mut [u8], src: impl Iterator<Item = f64>) {
+    for (d, v) in dst.as_chunks_mut::<8>().0.iter_mut().zip(src) {
+        *d = v.to_le_bytes();
+    }
+}
+
+/// Encode `data` into `out` (format version 1, sections contiguous in directory order) and
+/// return the number of bytes written, [`encoded_len`].
+///
+/// The written bytes are then validated with [`TableView::parse`]; if the parser rejects them
+/// (a NaN, a non-increasing grid, `x*` outside K, …) the written bytes are zeroed and its error
+/// is returned, so a writer never leaves a file the parser would refuse.
+pub fn write(data: &TableData<'_>, out: &mut [u8]) -> Result<usize, TableError> {
+    let (dof, n, m, flags) = dims(data)?;
+    let total = encoded_len(data)?;
+    let len = out.len();
+    let Some(file) = out.get_mut(..total) else {
+        return Err(TableError::BufferTooSmall { needed: total, len });
+    };
+    file.fill(0);
+
+    // Header.
+    put_bytes(file, OFF_MAGIC, &MAGIC);
+    for (off, v) in [
+        (OFF_VERSION, FORMAT_VERSION),
+        (OFF_SCALAR, SCALAR_F64),
+        (OFF_HEADER_LEN, HEADER_LEN as u32),
+        (OFF_FLAGS, flags),
+        (OFF_DOF, dof as u32),
+        (OFF_STAGES, n as u32),
+        (OFF_SEGMENTS, m as u32),
+        (OFF_SECTION_COUNT, SECTION_COUNT as u32),
+    ] {
+        put_bytes(file, off, &v.to_le_bytes());
+    }
+    put_bytes(file, OFF_TOTAL_LEN, &(total as u64).to_le_bytes());
+    let duration_bits = data.duration_s.map_or(0, f64::to_bits);
+    put_bytes(file, OFF_DURATION, &duration_bits.to_le_bytes());
+    let hashes: [(usize, &[u8; HASH_LEN]); 2] = [
+        (OFF_MODEL_HASH, &data.model_hash),
+        (OFF_INPUTS_HASH, &data.inputs_hash),
+    ];
+    for (off, h) in hashes {
+        put_bytes(file, off, h);
+    }
+
+    // Directory and sections.
+    let mut offset = HEADER_LEN;
+    for (i, section) in Section::ALL.into_iter().enumerate() {
+        let bytes = 8 * section.scalars(dof as u64, n as u64, m as u64, flags) as usize;
+        let entry = DIRECTORY_OFFSET + 16 * i;
+        put_bytes(file, entry, &(offset as u64).to_le_bytes());
+        put_bytes(file, entry + 8, &(bytes as u64).to_le_bytes());
+        let Some(dst) = file.get_mut(offset..offset + bytes) else {
+            return Err(TableError::BufferTooSmall { needed: total, len });
+        };
+        match section {
+            Section::Grid => put_f64s(dst, data.grid.iter().copied()),
+            Section::Breakpoints => put_f64s(dst, data.breakpoints.iter().copied()),
+            Section::Coefficients => put_f64s(dst, data.coefficients.iter().copied()),
+            Section::TorqueLimits => put_f64s(dst, cp(&data.torque_limits)),
+            Section::VelocityLimits => put_f64s(dst, cp(&data.velocity_limits)),
+            Section::AccelerationLimits => {
+                if let Some(a) = &data.acceleration_limits {
+                    put_f64s(dst, cp(a));
+                }
+            }
+            Section::Gains => put_f64s(dst, data.kp.iter().chain(data.kd).copied()),
+            Section::Radius => put_f64s(dst, data.radius.iter().copied()),
+            Section::XNominal => put_f64s(dst, data.x_nominal.iter().copied()),
+            Section::UNominal => put_f64s(dst, data.u_nominal.iter().copied()),
+            Section::ControllableSets => {
+                put_f64s(dst, data.k.iter().flat_map(|i| [i.lo, i.hi]));
+            }
+            Section::RobustSets => {
+                if let Some(r) = data.robust_k {
+                    put_f64s(dst, r.iter().flat_map(|i| [i.lo, i.hi]));
+                }
+            }
+        }
+        offset += bytes;
+    }
+
+    let crc = file_crc(file);
+    put_bytes(file, CRC_OFFSET, &crc.to_le_bytes());
+
+    match TableView::parse(file) {
+        Ok(_) => Ok(total),
+        Err(e) => {
+            file.fill(0);
+            Err(e)
+        }
+    }
+}
