@@ -316,6 +316,69 @@ fn check_sets(v: F64s<'_>, section: Section) -> Result<Intervals<'_>, TableError
     Ok(Intervals { raw: pairs })
 }
 
+/// `x ∈ K` within [`SET_TOL`] (false for NaN).
+#[inline]
+fn in_set(x: f64, set: Interval) -> bool {
+    let slack = set_slack(set.hi);
+    (x >= set.lo - slack) & (x <= set.hi + slack)
+}
+
+/// Robust set inside the nominal one within [`SET_TOL`].
+#[inline]
+fn robust_in_set(r: Interval, k: Interval) -> bool {
+    let slack = set_slack(k.hi);
+    (r.lo >= k.lo - slack) & (r.hi <= k.hi + slack)
+}
+
+/// A valid set: finite, `0 ≤ lo ≤ hi`.
+#[inline]
+fn set_ok(set: Interval) -> bool {
+    set.lo.is_finite() & set.hi.is_finite() & (set.lo >= 0.0) & (set.lo <= set.hi)
+}
+
+fn increasing_ok(v: F64s<'_>) -> bool {
+    let mut ok = true;
+    let mut prev = f64::NEG_INFINITY;
+    for x in v.iter() {
+        ok &= x.is_finite() & (x > prev);
+        prev = x;
+    }
+    ok
+}
+
+fn finite_ok(v: F64s<'_>) -> bool {
+    v.raw.iter().fold(true, |ok, r| ok & f(r).is_finite())
+}
+
+/// The conjunction of every check on the large sections, without early exit or error
+/// context (it vectorizes): `true` exactly when the precise checks in
+/// [`TableView::parse`] pass.
+fn bulk_values_ok(
+    grid: F64s<'_>,
+    breakpoints: F64s<'_>,
+    coefficients: F64s<'_>,
+    x_nominal: F64s<'_>,
+    u_nominal: F64s<'_>,
+    k: Intervals<'_>,
+    robust: Option<Intervals<'_>>,
+) -> bool {
+    let mut ok = increasing_ok(grid) & increasing_ok(breakpoints);
+    ok &= finite_ok(coefficients) & finite_ok(x_nominal) & finite_ok(u_nominal);
+    ok &= k.len() == x_nominal.len();
+    ok &= k
+        .iter()
+        .zip(x_nominal.iter())
+        .fold(true, |ok, (set, x)| ok & set_ok(set) & in_set(x, set));
+    if let Some(r) = robust {
+        ok &= r.len() == k.len();
+        ok &= r
+            .iter()
+            .zip(k.iter())
+            .fold(true, |ok, (rs, ks)| ok & set_ok(rs) & robust_in_set(rs, ks));
+    }
+    ok
+}
+
 impl<'a> TableView<'a> {
     /// The length of the table file at the start of `bytes` (from its header), after checking
     /// magic, version, scalar type and header fields: for tables stored in a larger region
@@ -441,14 +504,47 @@ impl<'a> TableView<'a> {
             None
         };
 
-        // Values.
-        check_increasing(grid, Section::Grid, |index| {
-            TableError::GridNotIncreasing { index }
-        })?;
-        check_increasing(breakpoints, Section::Breakpoints, |index| {
-            TableError::BreakpointsNotIncreasing { index }
-        })?;
-        check_finite(coefficients, Section::Coefficients)?;
+        // Values. The large sections first get one branch-free pass (it vectorizes); only if
+        // it finds a problem do the precise checks below run, to name the first bad value.
+        let k_sets = Intervals {
+            raw: k.raw.as_chunks::<2>().0,
+        };
+        let r_sets = (flags & FLAG_ROBUST_SETS != 0).then_some(Intervals {
+            raw: robust_k.raw.as_chunks::<2>().0,
+        });
+        if !bulk_values_ok(
+            grid,
+            breakpoints,
+            coefficients,
+            x_nominal,
+            u_nominal,
+            k_sets,
+            r_sets,
+        ) {
+            check_increasing(grid, Section::Grid, |index| {
+                TableError::GridNotIncreasing { index }
+            })?;
+            check_increasing(breakpoints, Section::Breakpoints, |index| {
+                TableError::BreakpointsNotIncreasing { index }
+            })?;
+            check_finite(coefficients, Section::Coefficients)?;
+            check_finite(x_nominal, Section::XNominal)?;
+            check_finite(u_nominal, Section::UNominal)?;
+            let k = check_sets(k, Section::ControllableSets)?;
+            for (index, (set, x)) in k.iter().zip(x_nominal.iter()).enumerate() {
+                if !in_set(x, set) {
+                    return Err(TableError::NominalOutsideK { index });
+                }
+            }
+            if flags & FLAG_ROBUST_SETS != 0 {
+                let r = check_sets(robust_k, Section::RobustSets)?;
+                for (index, (rs, ks)) in r.iter().zip(k.iter()).enumerate() {
+                    if !robust_in_set(rs, ks) {
+                        return Err(TableError::RobustOutsideNominal { index });
+                    }
+                }
+            }
+        }
         if let (Some(s0), Some(b0)) = (grid.first(), breakpoints.first()) {
             if b0 > s0 + S_TOL * (1.0 + s0.abs()) {
                 return Err(TableError::PathDoesNotCoverGrid { gridpoint: 0 });
@@ -481,28 +577,8 @@ impl<'a> TableView<'a> {
         if let Some(row) = radius.iter().position(|r| !(r >= 0.0)) {
             return Err(TableError::NegativeRadius { row });
         }
-
-        check_finite(x_nominal, Section::XNominal)?;
-        check_finite(u_nominal, Section::UNominal)?;
-        let k = check_sets(k, Section::ControllableSets)?;
-        for (index, (set, x)) in k.iter().zip(x_nominal.iter()).enumerate() {
-            let slack = set_slack(set.hi);
-            if !(x >= set.lo - slack && x <= set.hi + slack) {
-                return Err(TableError::NominalOutsideK { index });
-            }
-        }
-        let robust_k = if flags & FLAG_ROBUST_SETS != 0 {
-            let r = check_sets(robust_k, Section::RobustSets)?;
-            for (index, (rs, ks)) in r.iter().zip(k.iter()).enumerate() {
-                let slack = set_slack(ks.hi);
-                if !(rs.lo >= ks.lo - slack && rs.hi <= ks.hi + slack) {
-                    return Err(TableError::RobustOutsideNominal { index });
-                }
-            }
-            Some(r)
-        } else {
-            None
-        };
+        let k = k_sets;
+        let robust_k = r_sets;
 
         let model_hash = bytes
             .get(OFF_MODEL_HASH..)
