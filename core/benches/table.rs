@@ -28,18 +28,21 @@ fn bench(c: &mut Criterion) {
     let (s0, s1) = p.s_range();
     let mut s = s0;
     let mut cursor = 0;
-    c.bench_function("table/tick_lookup(gridpoint_after+K+robust+path_cursor)", |b| {
-        b.iter(|| {
-            s += (s1 - s0) * 1e-4;
-            if s > s1 {
-                s = s0;
-            }
-            let j = v.gridpoint_after(black_box(s)).unwrap_or(v.n_stages());
-            let k = v.k(j).map_or(0.0, |k| k.hi) + v.robust_k(j).map_or(0.0, |k| k.lo);
-            let pt = p.eval_with_cursor(s, &mut cursor);
-            k + pt.q[0] + pt.ddq[5]
-        })
-    });
+    c.bench_function(
+        "table/tick_lookup(gridpoint_after+K+robust+path_cursor)",
+        |b| {
+            b.iter(|| {
+                s += (s1 - s0) * 1e-4;
+                if s > s1 {
+                    s = s0;
+                }
+                let j = v.gridpoint_after(black_box(s)).unwrap_or(v.n_stages());
+                let k = v.k(j).map_or(0.0, |k| k.hi) + v.robust_k(j).map_or(0.0, |k| k.lo);
+                let pt = p.eval_with_cursor(s, &mut cursor);
+                k + pt.q[0] + pt.ddq[5]
+            })
+        },
+    );
     c.bench_function("table/path_eval_binary_search", |b| {
         b.iter(|| p.eval(black_box(0.5 * (s0 + s1))))
     });

@@ -55,36 +55,68 @@ fn assert_same(v: &TableView<'_>, t: &OwnedTable) {
     assert_eq!(v.scheme(), t.scheme);
     assert_eq!(v.model_hash(), &t.model_hash);
     assert_eq!(v.inputs_hash(), &t.inputs_hash);
-    assert_eq!(v.duration_s().map(f64::to_bits), t.duration_s.map(f64::to_bits));
+    assert_eq!(
+        v.duration_s().map(f64::to_bits),
+        t.duration_s.map(f64::to_bits)
+    );
     assert_eq!(bits(v.grid().iter()), bits(t.grid.iter().copied()));
-    assert_eq!(bits(v.breakpoints().iter()), bits(t.breakpoints.iter().copied()));
-    assert_eq!(bits(v.coefficients().iter()), bits(t.coefficients.iter().copied()));
+    assert_eq!(
+        bits(v.breakpoints().iter()),
+        bits(t.breakpoints.iter().copied())
+    );
+    assert_eq!(
+        bits(v.coefficients().iter()),
+        bits(t.coefficients.iter().copied())
+    );
     let lim = |l: table::LimitsView<'_>| (bits(l.lo.iter()), bits(l.hi.iter()));
     let own = |l: &(Vec<f64>, Vec<f64>)| (bits(l.0.iter().copied()), bits(l.1.iter().copied()));
     assert_eq!(lim(v.torque_limits()), own(&t.torque));
     assert_eq!(lim(v.velocity_limits()), own(&t.velocity));
-    assert_eq!(v.acceleration_limits().map(lim), t.acceleration.as_ref().map(own));
+    assert_eq!(
+        v.acceleration_limits().map(lim),
+        t.acceleration.as_ref().map(own)
+    );
     assert_eq!(bits(v.kp().iter()), bits(t.kp.iter().copied()));
     assert_eq!(bits(v.kd().iter()), bits(t.kd.iter().copied()));
     assert_eq!(bits(v.radius().iter()), bits(t.radius.iter().copied()));
-    assert_eq!(bits(v.section(Section::XNominal).iter()), bits(t.x_nominal.iter().copied()));
-    assert_eq!(bits(v.section(Section::UNominal).iter()), bits(t.u_nominal.iter().copied()));
-    assert_eq!(interval_bits(v.controllable_sets().iter()), interval_bits(t.k.iter().copied()));
+    assert_eq!(
+        bits(v.section(Section::XNominal).iter()),
+        bits(t.x_nominal.iter().copied())
+    );
+    assert_eq!(
+        bits(v.section(Section::UNominal).iter()),
+        bits(t.u_nominal.iter().copied())
+    );
+    assert_eq!(
+        interval_bits(v.controllable_sets().iter()),
+        interval_bits(t.k.iter().copied())
+    );
     assert_eq!(
         v.robust_sets().map(|r| interval_bits(r.iter())),
-        t.robust_k.as_ref().map(|r| interval_bits(r.iter().copied()))
+        t.robust_k
+            .as_ref()
+            .map(|r| interval_bits(r.iter().copied()))
     );
     for i in 0..=v.n_stages() {
         assert_eq!(v.s(i).map(f64::to_bits), Some(t.grid[i].to_bits()));
-        assert_eq!(v.x_nominal(i).map(f64::to_bits), Some(t.x_nominal[i].to_bits()));
+        assert_eq!(
+            v.x_nominal(i).map(f64::to_bits),
+            Some(t.x_nominal[i].to_bits())
+        );
         assert_eq!(v.k(i), Some(t.k[i]));
         assert_eq!(v.robust_k(i), t.robust_k.as_ref().map(|r| r[i]));
     }
     for i in 0..v.n_stages() {
-        assert_eq!(v.u_nominal(i).map(f64::to_bits), Some(t.u_nominal[i].to_bits()));
+        assert_eq!(
+            v.u_nominal(i).map(f64::to_bits),
+            Some(t.u_nominal[i].to_bits())
+        );
     }
     let n = v.n_stages();
-    assert_eq!((v.s(n + 1), v.k(n + 1), v.robust_k(n + 1)), (None, None, None));
+    assert_eq!(
+        (v.s(n + 1), v.k(n + 1), v.robust_k(n + 1)),
+        (None, None, None)
+    );
     assert_eq!((v.x_nominal(n + 1), v.u_nominal(n)), (None, None));
     v.check_model_hash(&t.model_hash).unwrap();
     v.check_inputs_hash(&t.inputs_hash).unwrap();
@@ -97,16 +129,33 @@ fn exercise(v: &TableView<'_>) -> f64 {
         acc += v.section(s).iter().sum::<f64>();
     }
     for i in 0..=v.n_stages() + 1 {
-        acc += v.s(i).unwrap_or(0.0) + v.x_nominal(i).unwrap_or(0.0) + v.u_nominal(i).unwrap_or(0.0);
+        acc +=
+            v.s(i).unwrap_or(0.0) + v.x_nominal(i).unwrap_or(0.0) + v.u_nominal(i).unwrap_or(0.0);
         acc += v.k(i).map_or(0.0, |k| k.hi) + v.robust_k(i).map_or(0.0, |k| k.lo);
     }
     let (s0, s1) = (v.s(0).unwrap_or(0.0), v.s(v.n_stages()).unwrap_or(1.0));
-    for s in [f64::NAN, f64::NEG_INFINITY, s0 - 1.0, s0, 0.5 * (s0 + s1), s1, s1 + 1.0] {
+    for s in [
+        f64::NAN,
+        f64::NEG_INFINITY,
+        s0 - 1.0,
+        s0,
+        0.5 * (s0 + s1),
+        s1,
+        s1 + 1.0,
+    ] {
         acc += v.gridpoint_after(s).unwrap_or(0) as f64;
     }
     if let Ok(p) = v.path::<6>() {
         let mut cursor = usize::MAX;
-        for s in [f64::NAN, s0 - 1.0, s0, 0.3 * (s0 + s1), s1, s1 + 1.0, f64::INFINITY] {
+        for s in [
+            f64::NAN,
+            s0 - 1.0,
+            s0,
+            0.3 * (s0 + s1),
+            s1,
+            s1 + 1.0,
+            f64::INFINITY,
+        ] {
             acc += p.eval(s).q[0] + p.eval_with_cursor(s, &mut cursor).ddq[5];
         }
     }
@@ -235,8 +284,14 @@ fn targeted_corruptions_give_their_error() {
             found: *b"XOPTRACK"
         }
     );
-    assert_eq!(case(&|b| set_u32(b, 8, 2)), TableError::UnsupportedVersion { found: 2 });
-    assert_eq!(case(&|b| set_u32(b, 12, 2)), TableError::UnsupportedScalar { found: 2 });
+    assert_eq!(
+        case(&|b| set_u32(b, 8, 2)),
+        TableError::UnsupportedVersion { found: 2 }
+    );
+    assert_eq!(
+        case(&|b| set_u32(b, 12, 2)),
+        TableError::UnsupportedScalar { found: 2 }
+    );
     assert_eq!(
         case(&|b| set_u32(b, 16, 256)),
         TableError::BadHeader {
@@ -259,7 +314,9 @@ fn targeted_corruptions_give_their_error() {
     assert!(matches!(e, TableError::BadCrc { expected, found } if expected != found));
     assert_eq!(
         case(&|b| set_u32(b, 20, 0b1110 | 1 << 7)),
-        TableError::UnknownFlags { flags: 0b1110 | 1 << 7 }
+        TableError::UnknownFlags {
+            flags: 0b1110 | 1 << 7
+        }
     );
     assert_eq!(
         case(&|b| set_u32(b, 24, 0)),
@@ -478,7 +535,10 @@ fn writer_refuses_what_the_parser_refuses() {
         table::write(&bad.data(), &mut buf),
         Err(TableError::NominalOutsideK { index: 5 })
     );
-    assert!(buf[..bytes.len()].iter().all(|&b| b == 0), "rejected output is zeroed");
+    assert!(
+        buf[..bytes.len()].iter().all(|&b| b == 0),
+        "rejected output is zeroed"
+    );
 
     let mut bad = t.clone();
     bad.grid[3] = f64::NAN;

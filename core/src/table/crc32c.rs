@@ -78,23 +78,26 @@ impl Crc32c {
         let mut crc = self.state;
         let (words, rest) = bytes.as_chunks::<16>();
         for w in words {
-            let a = crc ^ u32::from_le_bytes([w[0], w[1], w[2], w[3]]);
-            crc = TABLES[15][(a & 0xFF) as usize]
-                ^ TABLES[14][((a >> 8) & 0xFF) as usize]
-                ^ TABLES[13][((a >> 16) & 0xFF) as usize]
-                ^ TABLES[12][(a >> 24) as usize]
-                ^ TABLES[11][w[4] as usize]
-                ^ TABLES[10][w[5] as usize]
-                ^ TABLES[9][w[6] as usize]
-                ^ TABLES[8][w[7] as usize]
-                ^ TABLES[7][w[8] as usize]
-                ^ TABLES[6][w[9] as usize]
-                ^ TABLES[5][w[10] as usize]
-                ^ TABLES[4][w[11] as usize]
-                ^ TABLES[3][w[12] as usize]
-                ^ TABLES[2][w[13] as usize]
-                ^ TABLES[1][w[14] as usize]
-                ^ TABLES[0][w[15] as usize];
+            // Four word loads, bytes by shifts: fewer loads than indexing each byte.
+            let word = |i: usize| u32::from_le_bytes([w[i], w[i + 1], w[i + 2], w[i + 3]]);
+            let (a, b, c, d) = (crc ^ word(0), word(4), word(8), word(12));
+            let t = |k: usize, v: u32, sh: u32| TABLES[k][((v >> sh) & 0xFF) as usize];
+            crc = t(15, a, 0)
+                ^ t(14, a, 8)
+                ^ t(13, a, 16)
+                ^ t(12, a, 24)
+                ^ t(11, b, 0)
+                ^ t(10, b, 8)
+                ^ t(9, b, 16)
+                ^ t(8, b, 24)
+                ^ t(7, c, 0)
+                ^ t(6, c, 8)
+                ^ t(5, c, 16)
+                ^ t(4, c, 24)
+                ^ t(3, d, 0)
+                ^ t(2, d, 8)
+                ^ t(1, d, 16)
+                ^ t(0, d, 24);
         }
         for &b in rest {
             crc = (crc >> 8) ^ TABLES[0][((crc ^ u32::from(b)) & 0xFF) as usize];

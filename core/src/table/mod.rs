@@ -31,7 +31,7 @@
 //! | 40 | 8 | `u64` | total length | bytes in the file, header included |
 //! | 48 | 4 | `u32` | CRC-32C | Castagnoli, over bytes `0 .. total length` with these 4 bytes counted as zero |
 //! | 52 | 4 | `u32` | reserved | `0` |
-//! | 56 | 8 | `f64` | nominal duration | time-optimal duration [s] when flag bit 3 is set (finite, > 0); otherwise all-zero bytes |
+//! | 56 | 8 | `f64` | nominal duration | time-optimal duration \[s\] when flag bit 3 is set (finite, > 0); otherwise all-zero bytes |
 //! | 64 | 32 | `[u8; 32]` | robot model hash | computed by the host (SHA-256 of the canonical robot model); compared, never computed, by the core |
 //! | 96 | 32 | `[u8; 32]` | planning inputs hash | computed by the host (SHA-256 of path, limits and options) |
 //! | 128 | 192 | `[(u64, u64); 12]` | section directory | per section in the order below: byte offset, byte length |
@@ -189,6 +189,6 @@ pub struct TableData<'a> {
     pub k: &'a [Interval],
     /// Robust controllable sets, N + 1, optional.
     pub robust_k: Option<&'a [Interval]>,
-    /// Nominal duration [s], optional.
+    /// Nominal duration \[s\], optional.
     pub duration_s: Option<f64>,
 }

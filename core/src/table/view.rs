@@ -443,7 +443,8 @@ impl<'a> TableView<'a> {
             let entry = DIRECTORY_OFFSET + 16 * i;
             let offset = u64_at(bytes, entry);
             let length = u64_at(bytes, entry + 8);
-            let expected = 8 * section.scalars(dof as u64, n_stages as u64, n_segments as u64, flags);
+            let expected =
+                8 * section.scalars(dof as u64, n_stages as u64, n_segments as u64, flags);
             if length != expected {
                 return Err(TableError::SectionLength {
                     section,
@@ -451,7 +452,7 @@ impl<'a> TableView<'a> {
                     found: length,
                 });
             }
-            if offset % 8 != 0 {
+            if !offset.is_multiple_of(8) {
                 return Err(TableError::SectionMisaligned { section, offset });
             }
             if offset < prev_end {
@@ -521,8 +522,8 @@ impl<'a> TableView<'a> {
             k_sets,
             r_sets,
         ) {
-            check_increasing(grid, Section::Grid, |index| {
-                TableError::GridNotIncreasing { index }
+            check_increasing(grid, Section::Grid, |index| TableError::GridNotIncreasing {
+                index,
             })?;
             check_increasing(breakpoints, Section::Breakpoints, |index| {
                 TableError::BreakpointsNotIncreasing { index }
@@ -545,23 +546,28 @@ impl<'a> TableView<'a> {
                 }
             }
         }
-        if let (Some(s0), Some(b0)) = (grid.first(), breakpoints.first()) {
-            if b0 > s0 + S_TOL * (1.0 + s0.abs()) {
-                return Err(TableError::PathDoesNotCoverGrid { gridpoint: 0 });
-            }
+        // (Values are finite here.)
+        if let (Some(s0), Some(b0)) = (grid.first(), breakpoints.first())
+            && b0 > s0 + S_TOL * (1.0 + s0.abs())
+        {
+            return Err(TableError::PathDoesNotCoverGrid { gridpoint: 0 });
         }
-        if let (Some(sn), Some(bm)) = (grid.last(), breakpoints.last()) {
-            if bm < sn - S_TOL * (1.0 + sn.abs()) {
-                return Err(TableError::PathDoesNotCoverGrid {
-                    gridpoint: n_stages,
-                });
-            }
+        if let (Some(sn), Some(bm)) = (grid.last(), breakpoints.last())
+            && bm < sn - S_TOL * (1.0 + sn.abs())
+        {
+            return Err(TableError::PathDoesNotCoverGrid {
+                gridpoint: n_stages,
+            });
         }
 
         let torque = check_limits(torque, dof, Section::TorqueLimits)?;
         let velocity = check_limits(velocity, dof, Section::VelocityLimits)?;
         let acceleration = if flags & FLAG_ACCELERATION_LIMITS != 0 {
-            Some(check_limits(acceleration, dof, Section::AccelerationLimits)?)
+            Some(check_limits(
+                acceleration,
+                dof,
+                Section::AccelerationLimits,
+            )?)
         } else {
             None
         };
@@ -569,12 +575,12 @@ impl<'a> TableView<'a> {
         check_finite(gains, Section::Gains)?;
         let (kp, kd) = halves(gains, dof);
         for (gain, v) in [(Gain::Kp, kp), (Gain::Kd, kd)] {
-            if let Some(joint) = v.iter().position(|g| !(g > 0.0)) {
+            if let Some(joint) = v.iter().position(|g| g <= 0.0) {
                 return Err(TableError::BadGain { gain, joint });
             }
         }
         check_finite(radius, Section::Radius)?;
-        if let Some(row) = radius.iter().position(|r| !(r >= 0.0)) {
+        if let Some(row) = radius.iter().position(|r| r < 0.0) {
             return Err(TableError::NegativeRadius { row });
         }
         let k = k_sets;
@@ -665,7 +671,7 @@ impl<'a> TableView<'a> {
         }
     }
 
-    /// Nominal (time-optimal) duration [s], if the planner stored it.
+    /// Nominal (time-optimal) duration \[s\], if the planner stored it.
     pub const fn duration_s(&self) -> Option<f64> {
         self.duration_s
     }

@@ -103,7 +103,9 @@ impl OwnedTable {
             breakpoints.push(last + rng.range(0.05, 1.0));
         }
         let (b0, bm) = (breakpoints[0], breakpoints[m]);
-        let mut grid: Vec<f64> = (0..=n).map(|i| b0 + (bm - b0) * i as f64 / n as f64).collect();
+        let mut grid: Vec<f64> = (0..=n)
+            .map(|i| b0 + (bm - b0) * i as f64 / n as f64)
+            .collect();
         grid[n] = bm;
         let coefficients = (0..m * 4 * dof).map(|_| rng.range(-5.0, 5.0)).collect();
         let torque = limits(rng, dof, 300.0);
@@ -172,10 +174,7 @@ impl OwnedTable {
                 lo: &self.velocity.0,
                 hi: &self.velocity.1,
             },
-            acceleration_limits: self
-                .acceleration
-                .as_ref()
-                .map(|(lo, hi)| Limits { lo, hi }),
+            acceleration_limits: self.acceleration.as_ref().map(|(lo, hi)| Limits { lo, hi }),
             kp: &self.kp,
             kd: &self.kd,
             radius: &self.radius,
