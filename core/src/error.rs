@@ -4,6 +4,7 @@ use core::fmt;
 
 use crate::dynamics::DynamicsError;
 use crate::path::PathError;
+use crate::table::TableError;
 use crate::topp::ToppError;
 
 /// Any error of the core, with the context its module gave.
@@ -15,6 +16,8 @@ pub enum Error {
     Topp(ToppError),
     /// Building a robot model or evaluating its dynamics failed.
     Dynamics(DynamicsError),
+    /// A table file was rejected, could not be written or does not fit this controller.
+    Table(TableError),
 }
 
 impl fmt::Display for Error {
@@ -23,6 +26,7 @@ impl fmt::Display for Error {
             Error::Path(e) => write!(f, "path: {e}"),
             Error::Topp(e) => write!(f, "TOPP-RA: {e}"),
             Error::Dynamics(e) => write!(f, "dynamics: {e}"),
+            Error::Table(e) => write!(f, "table: {e}"),
         }
     }
 }
@@ -44,5 +48,11 @@ impl From<ToppError> for Error {
 impl From<DynamicsError> for Error {
     fn from(e: DynamicsError) -> Self {
         Error::Dynamics(e)
+    }
+}
+
+impl From<TableError> for Error {
+    fn from(e: TableError) -> Self {
+        Error::Table(e)
     }
 }
