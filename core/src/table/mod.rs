@@ -12,7 +12,7 @@
 //!
 //! Little-endian throughout. Scalars are IEEE-754 binary64 (`f64`). The file is a fixed
 //! 320-byte header followed by 12 sections, each starting on an 8-byte boundary (offsets are
-//! relative to the start of the file), in directory order, without overlap. [`write`] stores
+//! relative to the start of the file), in directory order, without overlap. [`write()`] stores
 //! them contiguously, so the file length is exactly `320 + 8 × (number of f64)`.
 //!
 //! ## Header

@@ -80,7 +80,7 @@ fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> 
     Ok((dof, n, m, flags))
 }
 
-/// Bytes [`write`] needs for `data` (the file length), or why `data` cannot be written.
+/// Bytes [`write()`] needs for `data` (the file length), or why `data` cannot be written.
 pub fn encoded_len(data: &TableData<'_>) -> Result<usize, TableError> {
     let (dof, n, m, flags) = dims(data)?;
     let len = canonical_len(dof as u64, n as u64, m as u64, flags);

@@ -10,7 +10,7 @@ use super::{Buffer, ToppError, check_len};
 use crate::path::Path;
 
 /// Durations of the N stages into `dt` (`dt[i] = 2Δ_i / (√x_i + √x_{i+1})`) and their sum,
-/// the trajectory's duration [s].
+/// the trajectory's duration \[s\].
 ///
 /// Errors: [`ToppError::ZeroVelocityStage`] when both ends of a stage have zero velocity, and
 /// buffer-length errors (`s` and `x` N + 1, `dt` N).
@@ -33,7 +33,7 @@ pub fn stage_durations(s: &[f64], x: &[f64], dt: &mut [f64]) -> Result<f64, Topp
     Ok(total)
 }
 
-/// Total duration [s] of the profile `x` on gridpoints `s`, without storing stage durations.
+/// Total duration \[s\] of the profile `x` on gridpoints `s`, without storing stage durations.
 pub fn duration(s: &[f64], x: &[f64]) -> Result<f64, ToppError> {
     check_len(Buffer::X, s.len(), x.len())?;
     let mut total = 0.0;
@@ -53,7 +53,7 @@ pub fn duration(s: &[f64], x: &[f64]) -> Result<f64, ToppError> {
 /// One sample of a time-parameterized trajectory.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Sample<const DOF: usize> {
-    /// Time since the start [s].
+    /// Time since the start \[s\].
     pub t: f64,
     /// Path parameter s(t).
     pub s: f64,
@@ -93,7 +93,7 @@ pub struct Sampler<'a, const DOF: usize, P: Path<DOF>> {
 }
 
 impl<'a, const DOF: usize, P: Path<DOF>> Sampler<'a, DOF, P> {
-    /// A sampler at period `dt` [s] (> 0). Checks buffer lengths (`s`, `x`: N + 1, `u`: N) and
+    /// A sampler at period `dt` \[s\] (> 0). Checks buffer lengths (`s`, `x`: N + 1, `u`: N) and
     /// that no stage has zero velocity at both ends.
     pub fn new(
         path: &'a P,
