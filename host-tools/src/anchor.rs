@@ -30,11 +30,11 @@ pub struct Spline {
 /// The planar point-mass chain of the `torq` family.
 #[derive(Debug, Clone, Deserialize)]
 pub struct PlanarChain {
-    /// Link lengths [m].
+    /// Link lengths \[m\].
     pub link_lengths: Vec<f64>,
-    /// Point masses at the link tips [kg].
+    /// Point masses at the link tips \[kg\].
     pub masses: Vec<f64>,
-    /// Gravity [m/s²], acting along −y.
+    /// Gravity \[m/s²\], acting along −y.
     pub gravity: f64,
 }
 
@@ -202,7 +202,7 @@ pub struct ReferenceOutput {
     /// Controllable sets (N + 1 × [lo, hi]).
     #[serde(rename = "K")]
     pub k: Vec<[f64; 2]>,
-    /// Trajectory duration [s].
+    /// Trajectory duration \[s\].
     pub duration: f64,
 }
 

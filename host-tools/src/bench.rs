@@ -33,7 +33,7 @@ pub struct BenchArgs {
     pub json: bool,
 }
 
-/// Median and worst of one phase [µs].
+/// Median and worst of one phase \[µs\].
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct Stat {
     /// Median.
@@ -80,7 +80,7 @@ pub struct InstanceBench {
     pub extract_us: Stat,
     /// q, q̇, q̈ at 1 ms over the whole trajectory.
     pub sample_us: Stat,
-    /// Median solve time per stage [µs].
+    /// Median solve time per stage \[µs\].
     pub solve_us_per_stage: f64,
 }
 

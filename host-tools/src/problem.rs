@@ -21,7 +21,7 @@ pub const MAX_KNOTS: usize = 64;
 /// The path type of the host tools.
 pub type HostPath<const D: usize> = PiecewiseCubic<D, MAX_KNOTS>;
 
-/// Sampling period of trajectories and of the between-gridpoint checks [s].
+/// Sampling period of trajectories and of the between-gridpoint checks \[s\].
 pub const SAMPLE_DT_S: f64 = 1e-3;
 
 /// Where joint torques come from.
@@ -240,9 +240,9 @@ pub struct Solution {
     pub x: Vec<f64>,
     /// Path accelerations.
     pub u: Vec<f64>,
-    /// Stage durations [s].
+    /// Stage durations \[s\].
     pub stage_dt: Vec<f64>,
-    /// Total duration [s].
+    /// Total duration \[s\].
     pub duration: f64,
 }
 

@@ -15,7 +15,7 @@ use toptrack_core::dynamics::Robot;
 
 use crate::urdf::{self, UrdfChain};
 
-/// Gravity used when `--gravity` is not given [m/s²] (that of the Pinocchio references).
+/// Gravity used when `--gravity` is not given \[m/s²\] (that of the Pinocchio references).
 pub const DEFAULT_GRAVITY: f64 = 9.81;
 
 /// Largest dof the command dispatches to a compile-time model.
@@ -30,7 +30,7 @@ pub struct RneaArgs {
     /// JSON file with `{"samples": [{"q", "qd", "qdd", "tau_fd"?}, ...]}`.
     #[arg(long)]
     pub samples: PathBuf,
-    /// Gravity magnitude [m/s²], acting along −z of the base frame.
+    /// Gravity magnitude \[m/s²\], acting along −z of the base frame.
     #[arg(long, default_value_t = DEFAULT_GRAVITY)]
     pub gravity: f64,
     /// Print JSON instead of a table.

@@ -56,7 +56,7 @@ pub struct SolveArgs {
     /// Number of stages (with --robot).
     #[arg(long = "N", default_value_t = 100)]
     pub n_stages: usize,
-    /// Gravity magnitude along −z of the robot base [m/s²] (with --robot).
+    /// Gravity magnitude along −z of the robot base \[m/s²\] (with --robot).
     #[arg(long, default_value_t = 9.81)]
     pub gravity: f64,
     /// Discretization scheme.
@@ -67,7 +67,7 @@ pub struct SolveArgs {
     pub json: bool,
 }
 
-/// Wall-clock time of each phase [µs].
+/// Wall-clock time of each phase \[µs\].
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct PhaseTimes {
     /// Constraint coefficients at the gridpoints.
@@ -97,13 +97,13 @@ pub struct SolveReport {
     /// Controllable sets (N + 1 × [lo, hi]).
     #[serde(rename = "K")]
     pub k: Vec<[f64; 2]>,
-    /// Trajectory duration [s].
+    /// Trajectory duration \[s\].
     pub duration: f64,
     /// Largest |usage / limit| at the gridpoints.
     pub max_constraint_ratio: f64,
     /// Largest |usage / limit| sampled every 1 ms along the trajectory.
     pub max_constraint_ratio_sampled: f64,
-    /// Phase timings [µs].
+    /// Phase timings \[µs\].
     pub timing_us: PhaseTimes,
 }
 

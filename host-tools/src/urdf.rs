@@ -188,7 +188,7 @@ impl UrdfChain {
         self.segments.len()
     }
 
-    /// The core model with gravity `gravity` [m/s²] in the base frame; fails when the chain's
+    /// The core model with gravity `gravity` \[m/s²\] in the base frame; fails when the chain's
     /// dof is not `DOF` or the core rejects a segment.
     pub fn robot<const DOF: usize>(&self, gravity: [f64; 3]) -> Result<Robot<DOF>, UrdfError> {
         let segments: [Segment; DOF] =

@@ -1,4 +1,4 @@
-//! The binary table file (`.topt`): the writer [`write`] and the validated zero-copy view
+//! The binary table file (`.topt`): the writer [`write()`] and the validated zero-copy view
 //! [`TableView`].
 //!
 //! The host plans offline (TOPP-RA, robust controllable sets, thesis §6.3) and writes a table;
