@@ -1,6 +1,6 @@
 //! Benchmarks of the `dynamics` module (criterion).
 
-use criterion::{criterion_group, criterion_main, Criterion};
+use criterion::{Criterion, criterion_group, criterion_main};
 
 fn bench(_c: &mut Criterion) {}
 

@@ -3,6 +3,7 @@
 use core::fmt;
 
 use crate::path::PathError;
+use crate::robust::RobustError;
 use crate::topp::ToppError;
 
 /// Any error of the core, with the context its module gave.
@@ -12,6 +13,8 @@ pub enum Error {
     Path(PathError),
     /// Time-parameterization failed.
     Topp(ToppError),
+    /// Robust controllable sets failed.
+    Robust(RobustError),
 }
 
 impl fmt::Display for Error {
@@ -19,6 +22,7 @@ impl fmt::Display for Error {
         match self {
             Error::Path(e) => write!(f, "path: {e}"),
             Error::Topp(e) => write!(f, "TOPP-RA: {e}"),
+            Error::Robust(e) => write!(f, "robust sets: {e}"),
         }
     }
 }
@@ -34,5 +38,11 @@ impl From<PathError> for Error {
 impl From<ToppError> for Error {
     fn from(e: ToppError) -> Self {
         Error::Topp(e)
+    }
+}
+
+impl From<RobustError> for Error {
+    fn from(e: RobustError) -> Self {
+        Error::Robust(e)
     }
 }

@@ -101,7 +101,11 @@ impl AnchorInstance {
         let n = self.dof;
         ensure!(n >= 1, "dof must be at least 1");
         ensure!(self.n_stages >= 1, "N must be at least 1");
-        ensure!(self.vlim.len() == n, "vlim has {} rows, dof is {n}", self.vlim.len());
+        ensure!(
+            self.vlim.len() == n,
+            "vlim has {} rows, dof is {n}",
+            self.vlim.len()
+        );
         let limits = match self.family {
             Family::Kin => ("alim", self.alim.as_ref()),
             Family::Torq => ("tau_lim", self.tau_lim.as_ref()),
@@ -109,7 +113,12 @@ impl AnchorInstance {
         let Some(lim) = limits.1 else {
             bail!("family {:?} needs the field {}", self.family, limits.0)
         };
-        ensure!(lim.len() == n, "{} has {} rows, dof is {n}", limits.0, lim.len());
+        ensure!(
+            lim.len() == n,
+            "{} has {} rows, dof is {n}",
+            limits.0,
+            lim.len()
+        );
         for (name, rows) in [("vlim", &self.vlim), (limits.0, lim)] {
             for (j, [lo, hi]) in rows.iter().enumerate() {
                 ensure!(

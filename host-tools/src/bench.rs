@@ -119,7 +119,10 @@ fn bench_sized<const D: usize>(
         black_box(acc);
         let t4 = Instant::now();
         if rep >= warmup {
-            for (k, (a, b)) in [(t0, t1), (t1, t2), (t2, t3), (t3, t4)].into_iter().enumerate() {
+            for (k, (a, b)) in [(t0, t1), (t1, t2), (t2, t3), (t3, t4)]
+                .into_iter()
+                .enumerate()
+            {
                 t[k].push((b - a).as_secs_f64() * 1e6);
             }
         }
@@ -145,7 +148,10 @@ pub fn instance_files(dir: &std::path::Path, filter: Option<&str>) -> Result<Vec
     let mut files = Vec::new();
     for entry in entries {
         let path = entry?.path();
-        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or_default();
+        let name = path
+            .file_name()
+            .and_then(|n| n.to_str())
+            .unwrap_or_default();
         if !name.ends_with(".json") || name.ends_with(".toppra.json") {
             continue;
         }
@@ -165,10 +171,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         bail!(
             "no instance files (*.json) in {}{}",
             args.instances.display(),
-            args.filter.as_ref().map(|f| format!(" matching {f:?}")).unwrap_or_default()
+            args.filter
+                .as_ref()
+                .map(|f| format!(" matching {f:?}"))
+                .unwrap_or_default()
         );
     }
-    let mut report = BenchReport { instances: Vec::new() };
+    let mut report = BenchReport {
+        instances: Vec::new(),
+    };
     for (i, file) in files.iter().enumerate() {
         let inst = AnchorInstance::load(file)?;
         let schemes: Vec<SchemeArg> = match (args.scheme, inst.family) {
@@ -178,7 +189,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         };
         for scheme in schemes {
             if !args.json {
-                eprint!("[{}/{}] {} {} …\r", i + 1, files.len(), inst.name, scheme.name());
+                eprint!(
+                    "[{}/{}] {} {} …\r",
+                    i + 1,
+                    files.len(),
+                    inst.name,
+                    scheme.name()
+                );
             }
             let b = with_dof_capacity!(inst.dof, D => bench_sized::<D>(&inst, scheme, args.repeats.max(1)),
                 else bail!("instance {} has {} joints; at most 32 are supported", inst.name, inst.dof))?;
@@ -191,8 +208,15 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         eprintln!();
         println!(
             "{:<18} {:>3} {:>5} {:<13} {:>17} {:>17} {:>17} {:>17} {:>9}",
-            "instance", "dof", "N", "scheme", "setup µs med/max", "solve µs med/max",
-            "extract µs", "sample 1ms µs", "solve/stg"
+            "instance",
+            "dof",
+            "N",
+            "scheme",
+            "setup µs med/max",
+            "solve µs med/max",
+            "extract µs",
+            "sample 1ms µs",
+            "solve/stg"
         );
         for b in &report.instances {
             let f = |s: Stat| format!("{:.1}/{:.1}", s.median, s.max);

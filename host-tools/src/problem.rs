@@ -195,7 +195,10 @@ impl<const D: usize> Problem<D> {
     }
 
     /// Sampler of q, q̇, q̈ at [`SAMPLE_DT_S`] over the solved profile in `buf`.
-    pub fn sampler<'a>(&'a self, buf: &'a Buffers<D>) -> Result<Sampler<'a, D, HostPath<D>>, ToppError> {
+    pub fn sampler<'a>(
+        &'a self,
+        buf: &'a Buffers<D>,
+    ) -> Result<Sampler<'a, D, HostPath<D>>, ToppError> {
         Sampler::new(&self.path, &self.s, &buf.x, &buf.u, SAMPLE_DT_S)
     }
 
@@ -205,7 +208,12 @@ impl<const D: usize> Problem<D> {
         let mut ratio: f64 = 0.0;
         for (i, w) in buf.grid.windows(2).enumerate() {
             let r = topp::constraints::stage_constraint_ratio(
-                &w[0], &w[1], bounds, self.scheme, buf.u[i], buf.x[i],
+                &w[0],
+                &w[1],
+                bounds,
+                self.scheme,
+                buf.u[i],
+                buf.x[i],
             );
             ratio = ratio.max(r);
         }

@@ -111,6 +111,14 @@ fn every_anchor_instance_matches_toppra() {
         compared += reference.outputs.len();
         failures.extend(check_instance(&inst, &reference));
     }
-    assert!(compared >= 40, "only {compared} instance/scheme pairs compared");
-    assert!(failures.is_empty(), "{} mismatches:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        compared >= 40,
+        "only {compared} instance/scheme pairs compared"
+    );
+    assert!(
+        failures.is_empty(),
+        "{} mismatches:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }

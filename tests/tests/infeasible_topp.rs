@@ -20,14 +20,36 @@ fn line(n: usize, a: f64, x_max: f64) -> (Vec<Gridpoint<R>>, RowBounds<R>) {
             x_max,
         })
         .collect();
-    (grid, RowBounds { lo: [-a, -a], hi: [a, a] })
+    (
+        grid,
+        RowBounds {
+            lo: [-a, -a],
+            hi: [a, a],
+        },
+    )
 }
 
-fn solve(grid: &[Gridpoint<R>], bounds: &RowBounds<R>, start: f64, end: f64) -> Result<(), ToppError> {
+fn solve(
+    grid: &[Gridpoint<R>],
+    bounds: &RowBounds<R>,
+    start: f64,
+    end: f64,
+) -> Result<(), ToppError> {
     let n = grid.len() - 1;
     let (mut k, mut x, mut u) = (vec![Interval::ZERO; n + 1], vec![0.0; n + 1], vec![0.0; n]);
-    let inst = Instance { grid, bounds, scheme: Scheme::Collocation };
-    topp::solve(&inst, Interval::point(start), Interval::point(end), &mut k, &mut x, &mut u)?;
+    let inst = Instance {
+        grid,
+        bounds,
+        scheme: Scheme::Collocation,
+    };
+    topp::solve(
+        &inst,
+        Interval::point(start),
+        Interval::point(end),
+        &mut k,
+        &mut x,
+        &mut u,
+    )?;
     let s: Vec<f64> = grid.iter().map(|g| g.s).collect();
     topp::profile::duration(&s, &x).map(|_| ())
 }
@@ -86,11 +108,19 @@ fn constraint_violated_at_one_gridpoint_names_it() {
         grid[37].a[1] = 0.0;
         grid[37].c[1] = 5.0;
         let n = grid.len() - 1;
-        let inst = Instance { grid: &grid, bounds: &bounds, scheme };
+        let inst = Instance {
+            grid: &grid,
+            bounds: &bounds,
+            scheme,
+        };
         let mut k = vec![Interval::ZERO; n + 1];
         let got = topp::controllable_sets(&inst, Interval::point(0.0), &mut k);
         // The backward pass meets gridpoint 37 first in stage 37 (both schemes).
-        assert_eq!(got, Err(ToppError::ControllableSetEmpty { gridpoint: 37 }), "{scheme:?}");
+        assert_eq!(
+            got,
+            Err(ToppError::ControllableSetEmpty { gridpoint: 37 }),
+            "{scheme:?}"
+        );
         let mut l = vec![Interval::ZERO; n + 1];
         let got = topp::reachable_sets(&inst, Interval::point(0.0), &mut l);
         // Forward: collocation sees gridpoint 37 in stage 37 (arriving at 38), interpolation
@@ -99,7 +129,13 @@ fn constraint_violated_at_one_gridpoint_names_it() {
             Scheme::Collocation => 38,
             Scheme::Interpolation => 37,
         };
-        assert_eq!(got, Err(ToppError::ReachableSetEmpty { gridpoint: expected }), "{scheme:?}");
+        assert_eq!(
+            got,
+            Err(ToppError::ReachableSetEmpty {
+                gridpoint: expected
+            }),
+            "{scheme:?}"
+        );
     }
 }
 
@@ -108,24 +144,41 @@ fn malformed_instances_are_rejected() {
     let (grid, bounds) = line(10, 1.0, 0.25);
     let mut bad = grid.clone();
     bad[4].b[0] = f64::NAN;
-    assert_eq!(solve(&bad, &bounds, 0.0, 0.0), Err(ToppError::NonFinite { gridpoint: 4 }));
+    assert_eq!(
+        solve(&bad, &bounds, 0.0, 0.0),
+        Err(ToppError::NonFinite { gridpoint: 4 })
+    );
     let mut bad = grid.clone();
     bad[6].s = bad[5].s;
     assert_eq!(
         solve(&bad, &bounds, 0.0, 0.0),
         Err(ToppError::GridNotIncreasing { gridpoint: 6 })
     );
-    let bad_bounds = RowBounds { lo: [1.0, -1.0], hi: [-1.0, 1.0] };
-    assert_eq!(solve(&grid, &bad_bounds, 0.0, 0.0), Err(ToppError::InvalidBounds { row: 0 }));
+    let bad_bounds = RowBounds {
+        lo: [1.0, -1.0],
+        hi: [-1.0, 1.0],
+    };
+    assert_eq!(
+        solve(&grid, &bad_bounds, 0.0, 0.0),
+        Err(ToppError::InvalidBounds { row: 0 })
+    );
     assert_eq!(
         solve(&grid[..1], &bounds, 0.0, 0.0),
         Err(ToppError::GridTooShort { gridpoints: 1 })
     );
-    let inst = Instance { grid: &grid, bounds: &bounds, scheme: Scheme::Collocation };
+    let inst = Instance {
+        grid: &grid,
+        bounds: &bounds,
+        scheme: Scheme::Collocation,
+    };
     let mut k = vec![Interval::ZERO; 5];
     assert_eq!(
         topp::controllable_sets(&inst, Interval::point(0.0), &mut k),
-        Err(ToppError::BufferLength { buffer: Buffer::ControllableSets, expected: 11, given: 5 })
+        Err(ToppError::BufferLength {
+            buffer: Buffer::ControllableSets,
+            expected: 11,
+            given: 5
+        })
     );
     let mut k = vec![Interval::ZERO; 11];
     assert_eq!(
@@ -140,14 +193,36 @@ fn malformed_instances_are_rejected() {
 fn profile_lies_in_controllable_and_reachable_sets() {
     let (grid, bounds) = line(200, 1.0, 0.25);
     let n = grid.len() - 1;
-    let inst = Instance { grid: &grid, bounds: &bounds, scheme: Scheme::Collocation };
+    let inst = Instance {
+        grid: &grid,
+        bounds: &bounds,
+        scheme: Scheme::Collocation,
+    };
     let (mut k, mut l) = (vec![Interval::ZERO; n + 1], vec![Interval::ZERO; n + 1]);
     let (mut x, mut u) = (vec![0.0; n + 1], vec![0.0; n]);
-    topp::solve(&inst, Interval::point(0.0), Interval::point(0.0), &mut k, &mut x, &mut u).unwrap();
+    topp::solve(
+        &inst,
+        Interval::point(0.0),
+        Interval::point(0.0),
+        &mut k,
+        &mut x,
+        &mut u,
+    )
+    .unwrap();
     topp::reachable_sets(&inst, Interval::point(0.0), &mut l).unwrap();
     for i in 0..=n {
-        assert!(k[i].contains(x[i]), "x_{i} = {} not in K_{i} = {:?}", x[i], k[i]);
-        assert!(l[i].contains(x[i]), "x_{i} = {} not in L_{i} = {:?}", x[i], l[i]);
+        assert!(
+            k[i].contains(x[i]),
+            "x_{i} = {} not in K_{i} = {:?}",
+            x[i],
+            k[i]
+        );
+        assert!(
+            l[i].contains(x[i]),
+            "x_{i} = {} not in L_{i} = {:?}",
+            x[i],
+            l[i]
+        );
     }
     // Bang-bang on joint 1 (|a| = 2 per unit u): accelerate at u = 0.5 until x = 0.25, cruise,
     // brake. x_i = 2 s_i u = s_i while below the velocity bound.

@@ -14,7 +14,9 @@ fn run_case<const D: usize>(seed: u64, dof: usize, rng: &mut SplitMix64) -> Resu
     let n_stages = rng.int(50, 2000);
     let n_knots = rng.int(2, 8);
     // Random increasing knots on [0, 1] (not too close), random waypoints in ±π.
-    let mut knots: Vec<f64> = (0..n_knots).map(|k| k as f64 + rng.range(-0.3, 0.3)).collect();
+    let mut knots: Vec<f64> = (0..n_knots)
+        .map(|k| k as f64 + rng.range(-0.3, 0.3))
+        .collect();
     knots[0] = 0.0;
     *knots.last_mut().unwrap() = (n_knots - 1) as f64;
     let span = knots[n_knots - 1];
@@ -22,7 +24,9 @@ fn run_case<const D: usize>(seed: u64, dof: usize, rng: &mut SplitMix64) -> Resu
     let waypoints: Vec<[f64; D]> = (0..n_knots)
         .map(|_| {
             let mut w = [0.0; D];
-            w.iter_mut().take(dof).for_each(|v| *v = rng.range(-3.0, 3.0));
+            w.iter_mut()
+                .take(dof)
+                .for_each(|v| *v = rng.range(-3.0, 3.0));
             w
         })
         .collect();

@@ -34,7 +34,11 @@ pub struct Row {
 
 impl Row {
     /// The row `0·v0 + 0·v1 + 0 ≤ 0`, always satisfied (for initializing buffers).
-    pub const ZERO: Row = Row { a: 0.0, b: 0.0, c: 0.0 };
+    pub const ZERO: Row = Row {
+        a: 0.0,
+        b: 0.0,
+        c: 0.0,
+    };
 
     /// `a·v0 + b·v1 + c ≤ 0`.
     pub const fn new(a: f64, b: f64, c: f64) -> Self {

@@ -98,7 +98,10 @@ impl fmt::Display for PathError {
                 write!(f, "{given} knots given, capacity is {capacity}")
             }
             PathError::KnotsNotIncreasing { index } => {
-                write!(f, "knot {index} is not finite or not greater than the one before")
+                write!(
+                    f,
+                    "knot {index} is not finite or not greater than the one before"
+                )
             }
             PathError::NonFinite { index, joint } => {
                 write!(f, "value {index} of joint {joint} is not finite")

@@ -16,7 +16,10 @@ impl<const DOF: usize, const K: usize> PiecewiseCubic<DOF, K> {
     /// (m segments). Validates counts, monotonicity and finiteness.
     pub fn new(breakpoints: &[f64], coef: &[[[f64; DOF]; 4]]) -> Result<Self, PathError> {
         let _ = (breakpoints, coef);
-        Err(PathError::TooFewKnots { given: 0, needed: 2 })
+        Err(PathError::TooFewKnots {
+            given: 0,
+            needed: 2,
+        })
     }
 
     /// The breakpoints.

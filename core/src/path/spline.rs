@@ -29,6 +29,9 @@ impl CubicSpline {
         end: EndCondition<DOF>,
     ) -> Result<PiecewiseCubic<DOF, K>, PathError> {
         let _ = (knots, waypoints, end);
-        Err(PathError::TooFewKnots { given: 0, needed: 2 })
+        Err(PathError::TooFewKnots {
+            given: 0,
+            needed: 2,
+        })
     }
 }

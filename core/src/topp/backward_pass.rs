@@ -24,7 +24,10 @@ pub fn controllable_sets<const R: usize>(
     instance.validate()?;
     let n = instance.n_stages();
     check_len(Buffer::ControllableSets, n + 1, k.len())?;
-    if terminal.lo.is_nan() || terminal.hi.is_nan() || terminal.lo > terminal.hi || terminal.hi < 0.0
+    if terminal.lo.is_nan()
+        || terminal.hi.is_nan()
+        || terminal.lo > terminal.hi
+        || terminal.hi < 0.0
     {
         return Err(ToppError::InvalidTerminalSet);
     }
@@ -112,5 +115,9 @@ pub(crate) fn y_interval(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(
         }
     }
     let slack = super::X_TOL * (1.0 + libm::fabs(hi));
-    if lo <= hi + slack { Some((lo, hi)) } else { None }
+    if lo <= hi + slack {
+        Some((lo, hi))
+    } else {
+        None
+    }
 }

@@ -195,12 +195,20 @@ pub fn stage_constraint_ratio<const R: usize>(
     let y = x + 2.0 * (next.s - here.s) * u;
     let mut ratio = velocity_ratio(here.x_max, x);
     for k in 0..R {
-        ratio = ratio.max(row_ratio(here.a[k] * u + here.b[k] * x + here.c[k], bounds, k));
+        ratio = ratio.max(row_ratio(
+            here.a[k] * u + here.b[k] * x + here.c[k],
+            bounds,
+            k,
+        ));
     }
     if scheme == Scheme::Interpolation {
         ratio = ratio.max(velocity_ratio(next.x_max, y));
         for k in 0..R {
-            ratio = ratio.max(row_ratio(next.a[k] * u + next.b[k] * y + next.c[k], bounds, k));
+            ratio = ratio.max(row_ratio(
+                next.a[k] * u + next.b[k] * y + next.c[k],
+                bounds,
+                k,
+            ));
         }
     }
     ratio

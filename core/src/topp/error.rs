@@ -104,7 +104,10 @@ impl fmt::Display for ToppError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match *self {
             ToppError::GridTooShort { gridpoints } => {
-                write!(f, "the grid has {gridpoints} gridpoints; at least 2 are needed")
+                write!(
+                    f,
+                    "the grid has {gridpoints} gridpoints; at least 2 are needed"
+                )
             }
             ToppError::GridNotIncreasing { gridpoint } => write!(
                 f,
@@ -121,7 +124,10 @@ impl fmt::Display for ToppError {
                 buffer,
                 expected,
                 given,
-            } => write!(f, "output buffer {buffer:?} has length {given}, needs {expected}"),
+            } => write!(
+                f,
+                "output buffer {buffer:?} has length {given}, needs {expected}"
+            ),
             ToppError::InvalidTerminalSet => {
                 write!(f, "the terminal set is empty, NaN or negative")
             }

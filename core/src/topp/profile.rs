@@ -20,8 +20,7 @@ pub fn stage_durations(s: &[f64], x: &[f64], dt: &mut [f64]) -> Result<f64, Topp
     check_len(Buffer::U, n, dt.len())?;
     let mut total = 0.0;
     for (i, ((win_s, win_x), out)) in s.windows(2).zip(x.windows(2)).zip(dt).enumerate() {
-        let (Some(&[s0, s1]), Some(&[x0, x1])) = (win_s.first_chunk(), win_x.first_chunk())
-        else {
+        let (Some(&[s0, s1]), Some(&[x0, x1])) = (win_s.first_chunk(), win_x.first_chunk()) else {
             break;
         };
         let mean2 = libm::sqrt(x0.max(0.0)) + libm::sqrt(x1.max(0.0));
@@ -39,8 +38,7 @@ pub fn duration(s: &[f64], x: &[f64]) -> Result<f64, ToppError> {
     check_len(Buffer::X, s.len(), x.len())?;
     let mut total = 0.0;
     for (i, (win_s, win_x)) in s.windows(2).zip(x.windows(2)).enumerate() {
-        let (Some(&[s0, s1]), Some(&[x0, x1])) = (win_s.first_chunk(), win_x.first_chunk())
-        else {
+        let (Some(&[s0, s1]), Some(&[x0, x1])) = (win_s.first_chunk(), win_x.first_chunk()) else {
             break;
         };
         let mean2 = libm::sqrt(x0.max(0.0)) + libm::sqrt(x1.max(0.0));
