@@ -6,4 +6,5 @@ pub mod bench;
 pub mod dispatch;
 pub mod problem;
 pub mod rnea;
+pub mod socp;
 pub mod solve;

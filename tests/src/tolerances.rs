@@ -21,3 +21,18 @@ pub const DURATION_NOT_SLOWER_REL: f64 = 1e-12;
 /// Largest |usage / limit| at the gridpoints may exceed 1 by this: the LP accepts rows violated
 /// by up to `ROW_TOL` (1e-12) relative; 1e-9 is the bound.
 pub const GRIDPOINT_RATIO_EXCESS: f64 = 1e-9;
+
+// --- robust sets (core::robust vs Clarabel SOCPs, tests/tests/robust_sets.rs) -----------------
+
+/// Conservative: ours may exceed Clarabel's interval by this, relative to max(1, |K_hi|). Ours
+/// is inner by construction (ends are verified-feasible points); this only absorbs Clarabel's
+/// own error (tolerances 1e-12, ~1e-11 relative achieved on torque-scale data).
+pub const ROBUST_OUTSIDE_REL: f64 = 1e-9;
+
+/// Accuracy: |ours − Clarabel| per end, relative to max(1, |K_hi|). Ours is within 1e-12 of
+/// exact (bracket tolerance of core::robust), so this is the bound with a wide margin.
+pub const ROBUST_GAP_REL: f64 = 1e-3;
+
+/// A set this thin (relative to max(1, |x|)) may be reported empty by one side and a sliver by
+/// the other: below both solvers' resolution.
+pub const ROBUST_SLIVER_REL: f64 = 1e-8;
