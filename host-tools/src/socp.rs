@@ -1,7 +1,10 @@
 //! Exact reference for the robust one-step and controllable sets (thesis §6.3.2, Prop. 7):
 //! the two second-order cone programs `max x` / `min x` per stage, solved with Clarabel.
 //!
-//! Variables `z = (u, x)`. Constraints, in Clarabel's form `A z + s = b`, `s ∈ K`:
+//! Constraints are written for `(u, x)` below; each program is solved twice, in `z = (u, x)`
+//! and in `z = (x, y)`, `y = x + 2Δu` (better conditioned when the target is tiny), and the
+//! more extreme answer is kept (Clarabel's interior iterates err inwards).
+//! In Clarabel's form `A z + s = b`, `s ∈ K`:
 //!
 //! * nonnegative cone: the target `T_lo ≤ x + 2Δu ≤ T_hi` (target intersected with
 //!   `[0, x_max,i+1]`, as in the core), the box `0 ≤ x ≤ x_max,i`, and rows with `R_k = 0`
@@ -137,6 +140,8 @@ struct Socp {
     b: Vec<f64>,
     n_nonneg: usize,
     n_soc: usize,
+    /// Which variable is x.
+    x_index: usize,
 }
 
 impl Socp {
@@ -155,6 +160,7 @@ fn build<const R: usize>(
     scheme: Scheme,
     p: &Perturbation<R>,
     target: Interval,
+    vars: Vars,
 ) -> Socp {
     let two_delta = 2.0 * (next.s - here.s);
     let mut lin = Socp {
@@ -162,6 +168,7 @@ fn build<const R: usize>(
         b: Vec::new(),
         n_nonneg: 0,
         n_soc: 0,
+        x_index: 1,
     };
     // (A_lin, c, t_k) of every row side: `s0 = rhs − sign (A_lin z + c)`.
     struct Side {
@@ -244,7 +251,27 @@ fn build<const R: usize>(
         lin.b.push(r * w1);
         lin.n_soc += 1;
     }
+    // Change of variables (u, x) → (x, y), y = x + 2Δu, u = (y − x) / 2Δ: a form
+    // p_u u + p_x x becomes (p_x − p_u / 2Δ) x + (p_u / 2Δ) y. The target becomes a plain bound
+    // on y, which keeps Clarabel accurate when the target is tiny (a terminal set [0, 1e-8]).
+    if vars == Vars::XY {
+        let inv = 1.0 / two_delta;
+        for row in &mut lin.a {
+            let [pu, px] = *row;
+            *row = [px - pu * inv, pu * inv];
+        }
+    }
+    lin.x_index = if vars == Vars::XY { 0 } else { 1 };
     lin
+}
+
+/// The variables the program is solved in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Vars {
+    /// `(u, x)`, the thesis' form.
+    UX,
+    /// `(x, y)`, `y = x + 2Δu`.
+    XY,
 }
 
 /// Solve `max x` (`sense = −1`) or `min x` (`sense = +1`): `Ok(Some(x))`, `Ok(None)` when
@@ -264,7 +291,8 @@ fn solve_x_with(socp: &Socp, sense: f64, attempt: Attempt) -> Result<Option<f64>
     let tol = attempt.tol;
     let program = if sense < 0.0 { "max x" } else { "min x" };
     let p = CscMatrix::<f64>::zeros((2, 2));
-    let q = [0.0, sense];
+    let mut q = [0.0, 0.0];
+    q[socp.x_index] = sense;
     let m = socp.a.len();
     let mut ii = Vec::new();
     let mut jj = Vec::new();
@@ -316,7 +344,7 @@ fn solve_x_with(socp: &Socp, sense: f64, attempt: Attempt) -> Result<Option<f64>
         );
     }
     match sol.status {
-        SolverStatus::Solved => Ok(sol.x.get(1).copied()),
+        SolverStatus::Solved => Ok(sol.x.get(socp.x_index).copied()),
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Ok(None),
         SolverStatus::DualInfeasible | SolverStatus::AlmostDualInfeasible => {
             Ok(Some(-sense * f64::INFINITY))
@@ -341,12 +369,24 @@ pub fn exact_robust_one_step_set<const R: usize>(
     if target.lo.max(0.0) > target.hi.min(next.x_max) {
         return Ok(None);
     }
-    let socp = build(here, next, bounds, scheme, p, target);
-    let Some(hi) = solve_x(&socp, -1.0)? else {
-        return Ok(None);
-    };
-    let Some(lo) = solve_x(&socp, 1.0)? else {
-        // max found but min infeasible: only possible at the edge of numerical feasibility.
+    // Both variable sets; Clarabel's primal iterates are interior (s ∈ int K), so its errors
+    // point inwards and the more extreme of the two answers is the more accurate one.
+    let mut ends: Option<(f64, f64)> = None;
+    for vars in [Vars::UX, Vars::XY] {
+        let socp = build(here, next, bounds, scheme, p, target, vars);
+        let Some(hi) = solve_x(&socp, -1.0)? else {
+            return Ok(None);
+        };
+        let Some(lo) = solve_x(&socp, 1.0)? else {
+            // max found but min infeasible: only at the edge of numerical feasibility.
+            return Ok(None);
+        };
+        ends = Some(match ends {
+            None => (lo, hi),
+            Some((l, h)) => (l.min(lo), h.max(hi)),
+        });
+    }
+    let Some((lo, hi)) = ends else {
         return Ok(None);
     };
     Ok(Some(Interval::new(lo.max(0.0), hi.max(lo.max(0.0)))))

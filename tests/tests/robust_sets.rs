@@ -226,6 +226,12 @@ fn backward_passes_match_clarabel() {
         } else {
             Interval::new(0.0, 1e-8)
         };
+        let only = std::env::var("ROBUST_ONLY_PASS")
+            .ok()
+            .and_then(|v| v.parse::<usize>().ok());
+        if only.is_some_and(|o| o != case) {
+            continue;
+        }
         let inst = Instance {
             grid: &grid,
             bounds: &bounds,
@@ -235,6 +241,22 @@ fn backward_passes_match_clarabel() {
         let mut exact = vec![Interval::ZERO; n + 1];
         let r_ours = robust_controllable_sets(&inst, &p, terminal, &mut ours);
         let r_exact = exact_robust_controllable_sets(&inst, &p, terminal, &mut exact);
+        if only.is_some() {
+            debug_case(
+                &grid[n - 1],
+                &grid[n],
+                &bounds,
+                scheme,
+                &p,
+                ours[n],
+                Some(ours[n - 1]),
+                Some(exact[n - 1]),
+            );
+            for i in 0..=n {
+                let d = deviations(ours[i], exact[i]);
+                eprintln!("K_{i}: ours {:?} exact {:?} dev {d:?}", ours[i], exact[i]);
+            }
+        }
         match (r_ours, r_exact) {
             (Ok(()), Ok(())) => {
                 for i in 0..=n {

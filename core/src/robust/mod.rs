@@ -63,7 +63,7 @@ mod row;
 use core::fmt;
 
 pub use backward_pass::robust_controllable_sets;
-pub use one_step::RobustStage;
+pub use one_step::{GAP_EVALS, RobustStage};
 
 use crate::topp::{Gridpoint, Interval, RowBounds, Scheme, ToppError};
 

@@ -18,6 +18,8 @@ use crate::topp::{Gridpoint, Interval, RowBounds, Scheme};
 /// Root-finder iterations per end; the bisection safeguard reaches [`X_REL_TOL`] from a
 /// bracket of relative width 1 in ≈ 80, so this cap is only hit on absurd brackets (and then
 /// the inner, verified end is returned).
+/// TEMP
+pub static GAP_EVALS: core::sync::atomic::AtomicUsize = core::sync::atomic::AtomicUsize::new(0);
 const MAX_ROOT_ITERS: usize = 200;
 
 /// Golden-section iterations when no candidate point is feasible (shrinks the bracket by
@@ -150,6 +152,7 @@ impl<const R: usize> RobustStage<R> {
     /// `gap(x) = max lower − min upper` (≤ 0 ⇔ feasible); +∞ where a row is empty, NaN → +∞.
     #[inline]
     fn gap(&self, x: f64, target: Interval) -> f64 {
+        GAP_EVALS.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
         match self.bracket_u(x, target) {
             Some((lo, hi)) => {
                 let g = lo - hi;
