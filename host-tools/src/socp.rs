@@ -331,18 +331,6 @@ fn solve_x_with(socp: &Socp, sense: f64, attempt: Attempt) -> Result<Option<f64>
         .map_err(|e| SocpError::Setup(format!("{e:?}")))?;
     solver.solve();
     let sol = &solver.solution;
-    if std::env::var("SOCP_DEBUG").is_ok() {
-        eprintln!(
-            "{program} {attempt:?}: {:?} x={:?} iters {} r_prim {:e} r_dual {:e} obj {} dual {}",
-            sol.status,
-            sol.x,
-            sol.iterations,
-            sol.r_prim,
-            sol.r_dual,
-            sol.obj_val,
-            sol.obj_val_dual
-        );
-    }
     match sol.status {
         SolverStatus::Solved => Ok(sol.x.get(socp.x_index).copied()),
         SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => Ok(None),

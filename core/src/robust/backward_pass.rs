@@ -66,6 +66,7 @@ pub fn robust_controllable_sets<const R: usize>(
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::panic)]
 mod tests {
     extern crate std;
     use std::vec::Vec;

@@ -63,7 +63,7 @@ mod row;
 use core::fmt;
 
 pub use backward_pass::robust_controllable_sets;
-pub use one_step::{GAP_EVALS, RobustStage};
+pub use one_step::RobustStage;
 
 use crate::topp::{Gridpoint, Interval, RowBounds, Scheme, ToppError};
 
@@ -224,5 +224,5 @@ pub fn robust_u_interval<const R: usize>(
     x: f64,
     target: Interval,
 ) -> Option<Interval> {
-    RobustStage::with_delta(here, next, bounds, scheme, p, delta).u_interval(x, target)
+    RobustStage::build(here, next, bounds, scheme, p, delta, false).u_interval(x, target)
 }

@@ -18,8 +18,6 @@ use crate::topp::{Gridpoint, Interval, RowBounds, Scheme};
 /// Root-finder iterations per end; the bisection safeguard reaches [`X_REL_TOL`] from a
 /// bracket of relative width 1 in ≈ 80, so this cap is only hit on absurd brackets (and then
 /// the inner, verified end is returned).
-/// TEMP
-pub static GAP_EVALS: core::sync::atomic::AtomicUsize = core::sync::atomic::AtomicUsize::new(0);
 const MAX_ROOT_ITERS: usize = 200;
 
 /// Golden-section iterations when no candidate point is feasible (shrinks the bracket by
@@ -48,6 +46,8 @@ pub struct RobustStage<const R: usize> {
     x_max: f64,
     /// `x_max` of gridpoint i + 1 (bounds the target).
     next_x_max: f64,
+    /// Rows carry their precomputed constants.
+    precomputed: bool,
 }
 
 impl<const R: usize> RobustStage<R> {
@@ -75,6 +75,20 @@ impl<const R: usize> RobustStage<R> {
         p: &Perturbation<R>,
         delta: f64,
     ) -> Self {
+        Self::build(here, next, bounds, scheme, p, delta, true)
+    }
+
+    /// The rows; `precompute` the per-row constants for repeated evaluation (one-step sets)
+    /// or not (a single [`RobustStage::u_interval`] per control tick).
+    pub(crate) fn build(
+        here: &Gridpoint<R>,
+        next: &Gridpoint<R>,
+        bounds: &RowBounds<R>,
+        scheme: Scheme,
+        p: &Perturbation<R>,
+        delta: f64,
+        precompute: bool,
+    ) -> Self {
         let two_delta = 2.0 * delta;
         let mut rows = [[RobustRow::FREE; 4]; R];
         let mut m = 0;
@@ -82,7 +96,7 @@ impl<const R: usize> RobustStage<R> {
             let flat = rows.as_flattened_mut();
             let mut push = |row: RobustRow| {
                 if let Some(slot) = flat.get_mut(m) {
-                    *slot = row;
+                    *slot = if precompute { row.with_consts() } else { row };
                     m += 1;
                 }
             };
@@ -115,6 +129,7 @@ impl<const R: usize> RobustStage<R> {
             inv_2delta: 1.0 / two_delta,
             x_max: here.x_max,
             next_x_max: next.x_max,
+            precomputed: precompute,
         }
     }
 
@@ -142,7 +157,11 @@ impl<const R: usize> RobustStage<R> {
         let mut lo = (target.lo - x) * self.inv_2delta;
         let mut hi = (target.hi - x) * self.inv_2delta;
         for row in self.active_rows() {
-            let (l, h) = row.u_interval(x)?;
+            let (l, h) = if self.precomputed {
+                row.u_interval(x)?
+            } else {
+                row.u_interval_once(x)?
+            };
             lo = lo.max(l);
             hi = hi.min(h);
         }
@@ -152,7 +171,6 @@ impl<const R: usize> RobustStage<R> {
     /// `gap(x) = max lower − min upper` (≤ 0 ⇔ feasible); +∞ where a row is empty, NaN → +∞.
     #[inline]
     fn gap(&self, x: f64, target: Interval) -> f64 {
-        GAP_EVALS.fetch_add(1, core::sync::atomic::Ordering::Relaxed);
         match self.bracket_u(x, target) {
             Some((lo, hi)) => {
                 let g = lo - hi;
@@ -200,34 +218,33 @@ impl<const R: usize> RobustStage<R> {
             }
         };
 
-        // Upper end.
-        let hi = if xb.is_finite() {
-            let g_b = self.gap(xb, t);
-            if g_b <= 0.0 {
-                xb
-            } else {
-                self.boundary(t, x_f, g_f, xb, g_b)
-            }
+        // Upper end: bracket from the hint `t.hi` (K_{i+1}'s upper end; the sets change
+        // little from stage to stage), growing geometrically (×1.05, ×1.2, ×1.8, …) up to xb.
+        let (mut xi, mut gi) = (x_f, g_f);
+        let hint = if t.hi.is_finite() {
+            t.hi
         } else {
-            let (mut xi, mut gi) = (x_f, g_f);
-            let mut xo = (2.0 * xi)
-                .max(xi + 1.0)
-                .max(if t.hi.is_finite() { t.hi } else { 0.0 });
-            let mut found = None;
-            for _ in 0..GROWTH_STEPS {
-                let g = self.gap(xo, t);
-                if g > 0.0 {
-                    found = Some(self.boundary(t, xi, gi, xo, g));
-                    break;
-                }
-                (xi, gi) = (xo, g);
-                if xo >= X_HUGE {
-                    break;
-                }
-                xo = (4.0 * xo).min(X_HUGE);
-            }
-            found.unwrap_or(xi)
+            2.0 * xi + 1.0
         };
+        let mut trial = hint.min(xb).min(X_HUGE);
+        let mut factor = 0.05;
+        let mut hi = None;
+        for _ in 0..GROWTH_STEPS {
+            if trial > xi {
+                let g = self.gap(trial, t);
+                if g > 0.0 {
+                    hi = Some(self.boundary(t, xi, gi, trial, g));
+                    break;
+                }
+                (xi, gi) = (trial, g);
+            }
+            if xi >= xb || xi >= X_HUGE {
+                break; // feasible at the domain's end (or at the cap)
+            }
+            trial = (xi * (1.0 + factor) + X_ABS_TOL).min(xb).min(X_HUGE);
+            factor *= 4.0;
+        }
+        let hi = hi.unwrap_or(xi);
         Some(Interval::new(lo, hi.max(lo)))
     }
 
@@ -311,7 +328,7 @@ impl<const R: usize> RobustStage<R> {
         for it in 0..MAX_ROOT_ITERS {
             let w = libm::fabs(xo - xi);
             let tol = X_REL_TOL * libm::fabs(xi).max(libm::fabs(xo)) + X_ABS_TOL;
-            if !(w > tol) {
+            if w.is_nan() || w <= tol {
                 break;
             }
             let mut bisect = !(gi.is_finite() && go.is_finite() && go > gi);
@@ -363,6 +380,7 @@ impl<const R: usize> RobustStage<R> {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::panic)]
 mod tests {
     extern crate std;
     use super::*;

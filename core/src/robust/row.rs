@@ -97,6 +97,90 @@ pub(crate) fn sublevel(alpha: f64, r: f64, rho_sq: f64, h: f64) -> Option<(f64, 
     }
 }
 
+/// Constants of [`sublevel`] that do not depend on x, precomputed per row.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SublevelConsts {
+    alpha: f64,
+    abs_a: f64,
+    r: f64,
+    /// `κ = (r − |α|)(r + |α|)`.
+    kappa: f64,
+    /// `√κ` for `κ > 0`.
+    sqrt_kappa: f64,
+    /// `1 / κ` (for `κ > 0`) or `1 / (−κ)` (for `κ < 0`), 0 for `κ = 0`.
+    inv_abs_kappa: f64,
+}
+
+impl SublevelConsts {
+    pub(crate) fn new(alpha: f64, r: f64) -> Self {
+        let abs_a = libm::fabs(alpha);
+        let kappa = (r - abs_a) * (r + abs_a);
+        SublevelConsts {
+            alpha,
+            abs_a,
+            r,
+            kappa,
+            sqrt_kappa: if kappa > 0.0 { libm::sqrt(kappa) } else { 0.0 },
+            inv_abs_kappa: if kappa != 0.0 {
+                1.0 / libm::fabs(kappa)
+            } else {
+                0.0
+            },
+        }
+    }
+
+    /// [`sublevel`] with the x-independent constants precomputed (same cases, same formulas).
+    #[inline]
+    pub(crate) fn eval(&self, rho_sq: f64, h: f64) -> Option<(f64, f64)> {
+        const INF: f64 = f64::INFINITY;
+        let (alpha, abs_a, r, kappa) = (self.alpha, self.abs_a, self.r, self.kappa);
+        if r == 0.0 {
+            return sublevel(alpha, 0.0, 0.0, h);
+        }
+        let rho = libm::sqrt(rho_sq);
+        let near_num = (h - r * rho) * (h + r * rho);
+        if kappa > 0.0 {
+            if h < 0.0 {
+                return None;
+            }
+            let sk_rho = self.sqrt_kappa * rho;
+            let d = (h - sk_rho) * (h + sk_rho);
+            if d < 0.0 {
+                return None;
+            }
+            let den = abs_a * h + r * libm::sqrt(d);
+            if den <= 0.0 {
+                return Some((0.0, 0.0));
+            }
+            let far = den * self.inv_abs_kappa;
+            let near = near_num / den;
+            if alpha >= 0.0 {
+                Some((-far, near))
+            } else {
+                Some((-near, far))
+            }
+        } else {
+            let sign = if alpha > 0.0 { 1.0 } else { -1.0 };
+            let root = if h > 0.0 {
+                let d = h * h - kappa * rho_sq;
+                sign * near_num / (abs_a * h + r * libm::sqrt(d))
+            } else if kappa < 0.0 {
+                let d = h * h - kappa * rho_sq;
+                sign * (abs_a * h - r * libm::sqrt(d)) * self.inv_abs_kappa
+            } else if h == 0.0 && rho_sq == 0.0 {
+                0.0
+            } else {
+                return None;
+            };
+            if alpha > 0.0 {
+                Some((-INF, root))
+            } else {
+                Some((root, INF))
+            }
+        }
+    }
+}
+
 /// One robust row of a stage, precomputed for fast evaluation at many x (see the module doc):
 /// `α v + R √(v² + ρ²) ≤ h₀ + h₁ x` with `ρ² = r₂ x² + r₀` and `u = v / √p₂ − e x`.
 /// For `p₂ = 0` (a weighting without u) the row is linear in u: `A u ≤ h − R ρ`.
@@ -104,6 +188,7 @@ pub(crate) fn sublevel(alpha: f64, r: f64, rho_sq: f64, h: f64) -> Option<(f64, 
 pub(crate) struct RobustRow {
     alpha: f64,
     r: f64,
+    consts: SublevelConsts,
     h0: f64,
     h1: f64,
     r2: f64,
@@ -119,6 +204,14 @@ impl RobustRow {
     pub(crate) const FREE: Self = RobustRow {
         alpha: 0.0,
         r: 0.0,
+        consts: SublevelConsts {
+            alpha: 0.0,
+            abs_a: 0.0,
+            r: 0.0,
+            kappa: 0.0,
+            sqrt_kappa: 0.0,
+            inv_abs_kappa: 0.0,
+        },
         h0: 0.0,
         h1: 0.0,
         r2: 0.0,
@@ -136,12 +229,13 @@ impl RobustRow {
         let (wu2, wx2) = (wu * wu, wx * wx);
         // ‖·‖² = p₂ u² + 2 p₁ u + p₀ with p₂ = w_u² + t² w_x², p₁ = t w_x² x, p₀ = w_x² x² + w_1².
         let p2 = wu2 + t * t * wx2;
-        if !(r > 0.0) || p2 == 0.0 {
+        if r.is_nan() || r <= 0.0 || p2 == 0.0 {
             // Linear in u: A u + B x + C + R √(w_x² x² + w_1²) ≤ 0 (for R = 0 the root vanishes).
             let r = if r > 0.0 { r } else { 0.0 };
             return RobustRow {
                 alpha: a,
                 r,
+                consts: SublevelConsts::new(a, 0.0),
                 h0: -c,
                 h1: -b,
                 r2: wx2,
@@ -156,6 +250,7 @@ impl RobustRow {
         RobustRow {
             alpha: a / s2,
             r,
+            consts: SublevelConsts::new(0.0, 0.0),
             // h = −(A u₀ + B x + C) = −C − (B − A e) x
             h0: -c,
             h1: -(b - a * e),
@@ -166,6 +261,20 @@ impl RobustRow {
             inv_s2: 1.0 / s2,
             linear: false,
         }
+    }
+
+    /// The u-interval of the row at `x` for a single use: [`sublevel`] directly, without the
+    /// precomputed constants (same result as [`RobustRow::u_interval`] up to rounding).
+    #[inline]
+    pub(crate) fn u_interval_once(&self, x: f64) -> Option<(f64, f64)> {
+        if self.linear {
+            return self.u_interval(x);
+        }
+        let h = self.h0 + self.h1 * x;
+        let rho_sq = self.r2 * x * x + self.r0;
+        let (lo, hi) = sublevel(self.alpha, self.r, rho_sq, h)?;
+        let u0 = -self.e * x;
+        Some((u0 + lo * self.inv_s2, u0 + hi * self.inv_s2))
     }
 
     /// The u-interval of the row at `x`: `Some((lo, hi))` (ends may be infinite) or `None` when
@@ -182,9 +291,17 @@ impl RobustRow {
             };
             return sublevel(self.alpha, 0.0, 0.0, h);
         }
-        let (lo, hi) = sublevel(self.alpha, self.r, rho_sq, h)?;
+        let (lo, hi) = self.consts.eval(rho_sq, h)?;
         let u0 = -self.e * x;
         Some((u0 + lo * self.inv_s2, u0 + hi * self.inv_s2))
+    }
+
+    /// Precompute the x-independent constants for repeated [`RobustRow::u_interval`] calls.
+    pub(crate) fn with_consts(mut self) -> Self {
+        if !self.linear {
+            self.consts = SublevelConsts::new(self.alpha, self.r);
+        }
+        self
     }
 
     /// The x for which the row's u-set is non-empty (its domain), in closed form: an interval
@@ -220,6 +337,7 @@ impl RobustRow {
 }
 
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::panic)]
 mod tests {
     extern crate std;
     use super::*;
@@ -272,11 +390,11 @@ mod tests {
     fn domain_matches_u_interval() {
         // Rows with R > |α| have a bounded domain in x; compare with u_interval.
         let rows = [
-            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0),
-            RobustRow::new(0.3, -2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0),
-            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.02),
-            RobustRow::new(0.0, 2.0, -5.0, 1.0, [0.0, 1.0, 1.0], 0.0),
-            RobustRow::new(1.0, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0),
+            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0).with_consts(),
+            RobustRow::new(0.3, -2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0).with_consts(),
+            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.02).with_consts(),
+            RobustRow::new(0.0, 2.0, -5.0, 1.0, [0.0, 1.0, 1.0], 0.0).with_consts(),
+            RobustRow::new(1.0, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0).with_consts(),
         ];
         for row in rows {
             let dom = row.x_domain();
