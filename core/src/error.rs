@@ -5,6 +5,7 @@ use core::fmt;
 use crate::dynamics::DynamicsError;
 use crate::path::PathError;
 use crate::table::TableError;
+use crate::robust::RobustError;
 use crate::topp::ToppError;
 
 /// Any error of the core, with the context its module gave.
@@ -18,6 +19,8 @@ pub enum Error {
     Dynamics(DynamicsError),
     /// A table file was rejected, could not be written or does not fit this controller.
     Table(TableError),
+    /// Robust controllable sets failed.
+    Robust(RobustError),
 }
 
 impl fmt::Display for Error {
@@ -27,6 +30,7 @@ impl fmt::Display for Error {
             Error::Topp(e) => write!(f, "TOPP-RA: {e}"),
             Error::Dynamics(e) => write!(f, "dynamics: {e}"),
             Error::Table(e) => write!(f, "table: {e}"),
+            Error::Robust(e) => write!(f, "robust sets: {e}"),
         }
     }
 }
@@ -54,5 +58,11 @@ impl From<DynamicsError> for Error {
 impl From<TableError> for Error {
     fn from(e: TableError) -> Self {
         Error::Table(e)
+    }
+}
+
+impl From<RobustError> for Error {
+    fn from(e: RobustError) -> Self {
+        Error::Robust(e)
     }
 }

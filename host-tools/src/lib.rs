@@ -9,5 +9,6 @@ pub mod pathfile;
 pub mod planar;
 pub mod problem;
 pub mod rnea;
+pub mod socp;
 pub mod solve;
 pub mod urdf;
