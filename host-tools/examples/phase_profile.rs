@@ -38,14 +38,18 @@ fn phase_solve(problem: &Problem<D>, buf: &mut Buffers<D>) -> Result<()> {
 }
 
 #[inline(never)]
-fn phase_sample(problem: &Problem<D>, buf: &Buffers<D>) -> Result<usize> {
-    // Every sample is observed whole (black_box), so nothing of it can be optimized away.
+fn phase_sample(problem: &Problem<D>, buf: &Buffers<D>) -> Result<(usize, f64)> {
+    // Every field of every sample is used, so nothing of it can be optimized away.
     let mut n = 0;
+    let mut acc = 0.0;
     for smp in problem.sampler(buf)? {
-        black_box(&smp);
+        acc += smp.t + smp.s + smp.sd + smp.sdd;
+        for j in 0..D {
+            acc += smp.q[j] + smp.qd[j] + smp.qdd[j];
+        }
         n += 1;
     }
-    Ok(n)
+    Ok((n, black_box(acc)))
 }
 
 /// The exact bits of every field of every sample, hashed (outside the counted phases).
@@ -74,7 +78,7 @@ fn main() -> Result<()> {
     let mut buf = Buffers::new(&problem);
     phase_setup(&problem, &mut buf);
     phase_solve(&problem, &mut buf)?;
-    let n = phase_sample(&problem, &buf)?;
+    let (n, _) = phase_sample(&problem, &buf)?;
     let acc = sample_hash(&problem, &buf)?;
     let solved = buf
         .k

@@ -184,6 +184,14 @@ impl<const DOF: usize, const K: usize> PiecewiseCubic<DOF, K> {
         }
     }
 
+    /// [`Self::segment_near`] out of line: the rare case of [`Path::eval_with_cursor`] (`s` left
+    /// the cursor's segment), kept out of the sampling loop that the fast path is inlined into.
+    #[cold]
+    #[inline(never)]
+    fn segment_near_cold(&self, s: f64, hint: usize) -> usize {
+        self.segment_near(s, hint)
+    }
+
     /// Whether [`Self::segment_of`]`(s) == k` (false for `k ≥ m`).
     #[inline]
     fn contains(&self, k: usize, s: f64) -> bool {
@@ -198,7 +206,7 @@ impl<const DOF: usize, const K: usize> PiecewiseCubic<DOF, K> {
 
     /// p, p', p'' of segment `k` at `s` (Horner, see the module docs). `k` out of range (never
     /// the case for the indices this type computes) gives [`PathPoint::ZERO`].
-    #[inline]
+    #[inline(always)]
     // Seven arrays indexed in lock-step read best (and vectorize) as one index loop.
     #[allow(clippy::needless_range_loop)]
     fn eval_segment(&self, k: usize, s: f64) -> PathPoint<DOF> {
@@ -266,9 +274,19 @@ impl<const DOF: usize, const K: usize> Path<DOF> for PiecewiseCubic<DOF, K> {
     /// assert_eq!(cursor, 1);
     /// # Ok::<(), toptrack_core::path::PathError>(())
     /// ```
-    #[inline]
+    #[inline(always)]
     fn eval_with_cursor(&self, s: f64, cursor: &mut usize) -> PathPoint<DOF> {
-        let k = self.segment_near(s, *cursor);
+        // Fast path, the usual case while sampling: `s_k ≤ s < s_{k+1}` for the cursor's k < m
+        // means exactly k interior breakpoints are ≤ s, i.e. `segment_of(s) == k`.
+        let k = *cursor;
+        let inside = k < self.coef.len()
+            && self.breakpoints.get(k).is_some_and(|&lo| lo <= s)
+            && self.breakpoints.get(k + 1).is_some_and(|&hi| s < hi);
+        let k = if inside {
+            k
+        } else {
+            self.segment_near_cold(s, k)
+        };
         *cursor = k;
         self.eval_segment(k, s)
     }

@@ -81,15 +81,57 @@ pub struct Sampler<'a, const DOF: usize, P: Path<DOF>> {
     x: &'a [f64],
     u: &'a [f64],
     dt: f64,
-    /// Index of the next sample.
-    k: u64,
-    /// Current stage and the time at which it starts.
+    /// Index of the next sample (signed: `i64 as f64` is one instruction, `u64 as f64` several).
+    k: i64,
+    /// Current stage and its constants.
     stage: usize,
-    t_stage: f64,
-    /// Duration of the current stage.
-    stage_len: f64,
+    cur: StageConsts,
     path_cursor: usize,
     done: bool,
+}
+
+/// What every sample of one stage needs, computed once when the sampler enters the stage
+/// (the per-sample work is then the two polynomials in τ and the path evaluation).
+#[derive(Clone, Copy)]
+struct StageConsts {
+    /// Time at which the stage starts, its duration and their sum (the end time).
+    t0: f64,
+    len: f64,
+    t_end: f64,
+    /// `s_i`, `s_{i+1}`, `ṡ_i = √x_i`, `u_i` and `u_i / 2`.
+    s0: f64,
+    s1: f64,
+    sd0: f64,
+    u: f64,
+    half_u: f64,
+}
+
+impl StageConsts {
+    /// Stage `i` starting at `t0`; a stage index past the data gives zeros (an empty profile).
+    fn of(s: &[f64], x: &[f64], u: &[f64], i: usize, t0: f64) -> Self {
+        let (s0, s1, sd0, len) = match (s.get(i..i + 2), x.get(i..i + 2)) {
+            (Some(&[s0, s1]), Some(&[x0, x1])) => {
+                let (sd0, sd1) = (libm::sqrt(x0.max(0.0)), libm::sqrt(x1.max(0.0)));
+                (s0, s1, sd0, 2.0 * (s1 - s0) / (sd0 + sd1))
+            }
+            _ => {
+                let s0 = s.get(i).copied().unwrap_or(0.0);
+                let x0 = x.get(i).copied().unwrap_or(0.0);
+                (s0, s0, libm::sqrt(x0.max(0.0)), 0.0)
+            }
+        };
+        let u = u.get(i).copied().unwrap_or(0.0);
+        StageConsts {
+            t0,
+            len,
+            t_end: t0 + len,
+            s0,
+            s1,
+            sd0,
+            u,
+            half_u: 0.5 * u,
+        }
+    }
 }
 
 impl<'a, const DOF: usize, P: Path<DOF>> Sampler<'a, DOF, P> {
@@ -106,7 +148,7 @@ impl<'a, const DOF: usize, P: Path<DOF>> Sampler<'a, DOF, P> {
         check_len(Buffer::X, s.len(), x.len())?;
         check_len(Buffer::U, n, u.len())?;
         duration(s, x)?;
-        let mut sampler = Sampler {
+        Ok(Sampler {
             path,
             s,
             x,
@@ -114,53 +156,51 @@ impl<'a, const DOF: usize, P: Path<DOF>> Sampler<'a, DOF, P> {
             dt: if dt > 0.0 { dt } else { f64::INFINITY },
             k: 0,
             stage: 0,
-            t_stage: 0.0,
-            stage_len: 0.0,
+            cur: StageConsts::of(s, x, u, 0, 0.0),
             path_cursor: 0,
             done: n == 0,
-        };
-        sampler.stage_len = sampler.len_of(0);
-        Ok(sampler)
+        })
     }
 
-    fn len_of(&self, i: usize) -> f64 {
-        match (self.s.get(i..i + 2), self.x.get(i..i + 2)) {
-            (Some(&[s0, s1]), Some(&[x0, x1])) => {
-                2.0 * (s1 - s0) / (libm::sqrt(x0.max(0.0)) + libm::sqrt(x1.max(0.0)))
-            }
-            _ => 0.0,
-        }
-    }
-
+    /// The sample at time `t`, `tau = t − t_i` into the current stage (thesis §3.2.2 and
+    /// Eq. 3.2; see the module docs).
+    #[inline(always)]
     fn sample_at(&mut self, t: f64, tau: f64) -> Sample<DOF> {
-        let i = self.stage;
-        let s_i = self.s.get(i).copied().unwrap_or(0.0);
-        let s_next = self.s.get(i + 1).copied().unwrap_or(s_i);
-        let sd_i = libm::sqrt(self.x.get(i).copied().unwrap_or(0.0).max(0.0));
-        let u = self.u.get(i).copied().unwrap_or(0.0);
-        let s = (s_i + sd_i * tau + 0.5 * u * tau * tau).clamp(s_i, s_next);
-        let sd = (sd_i + u * tau).max(0.0);
+        let c = self.cur;
+        // Clamped into the stage against rounding (as `f64::clamp`, without its panic on a
+        // decreasing grid).
+        let s = c.s0 + c.sd0 * tau + c.half_u * tau * tau;
+        let s = if s < c.s0 {
+            c.s0
+        } else if s > c.s1 {
+            c.s1
+        } else {
+            s
+        };
+        let sd = (c.sd0 + c.u * tau).max(0.0);
         let pt = self.path.eval_with_cursor(s, &mut self.path_cursor);
-        let mut sample = Sample {
+        let mut qd = [0.0; DOF];
+        let mut qdd = [0.0; DOF];
+        for (((qd, qdd), dq), ddq) in qd.iter_mut().zip(&mut qdd).zip(&pt.dq).zip(&pt.ddq) {
+            *qd = dq * sd;
+            *qdd = dq * c.u + ddq * sd * sd;
+        }
+        Sample {
             t,
             s,
             sd,
-            sdd: u,
+            sdd: c.u,
             q: pt.q,
-            qd: [0.0; DOF],
-            qdd: [0.0; DOF],
-        };
-        for j in 0..DOF {
-            sample.qd[j] = pt.dq[j] * sd;
-            sample.qdd[j] = pt.dq[j] * u + pt.ddq[j] * sd * sd;
+            qd,
+            qdd,
         }
-        sample
     }
 }
 
 impl<const DOF: usize, P: Path<DOF>> Iterator for Sampler<'_, DOF, P> {
     type Item = Sample<DOF>;
 
+    #[inline]
     fn next(&mut self) -> Option<Sample<DOF>> {
         if self.done {
             return None;
@@ -168,17 +208,15 @@ impl<const DOF: usize, P: Path<DOF>> Iterator for Sampler<'_, DOF, P> {
         let n = self.u.len();
         let t = self.k as f64 * self.dt;
         // Advance to the stage containing t; past the last one, emit the end point once.
-        while t > self.t_stage + self.stage_len && self.stage + 1 < n {
-            self.t_stage += self.stage_len;
+        while t > self.cur.t_end && self.stage + 1 < n {
             self.stage += 1;
-            self.stage_len = self.len_of(self.stage);
+            self.cur = StageConsts::of(self.s, self.x, self.u, self.stage, self.cur.t_end);
         }
-        let t_end = self.t_stage + self.stage_len;
-        if t >= t_end && self.stage + 1 >= n {
+        if t >= self.cur.t_end && self.stage + 1 >= n {
             self.done = true;
-            return Some(self.sample_at(t_end, self.stage_len));
+            return Some(self.sample_at(self.cur.t_end, self.cur.len));
         }
         self.k += 1;
-        Some(self.sample_at(t, t - self.t_stage))
+        Some(self.sample_at(t, t - self.cur.t0))
     }
 }
