@@ -1,8 +1,113 @@
-//! Benchmarks of the `topp` module (criterion).
+//! Benchmarks of the `topp` module (criterion): the backward pass (controllable sets, thesis
+//! Alg. 1 lines 2–5), the forward pass (lines 6–10) and sampling q, q̇, q̈ at 1 ms, on a
+//! synthetic kinematic instance of the size of the issue-2 figures: n = 6 joints, N = 500
+//! stages, a not-a-knot cubic spline through 5 waypoints, asymmetric random-ish joint velocity
+//! and acceleration limits (the `kin` family of the TOPP-RA paper, thesis §3.5).
+//!
+//! `cargo bench -p toptrack-core --bench topp`
 
 use criterion::{Criterion, criterion_group, criterion_main};
+use std::hint::black_box;
+use toptrack_core::path::{CubicSpline, EndCondition, Path, PiecewiseCubic};
+use toptrack_core::topp::profile::Sampler;
+use toptrack_core::topp::{
+    Gridpoint, Instance, Interval, KinematicLimits, Scheme, controllable_sets, forward_pass,
+};
 
-fn bench(_c: &mut Criterion) {}
+const DOF: usize = 6;
+const N: usize = 500;
+const KNOTS: usize = 5;
+const SAMPLE_DT: f64 = 1e-3;
+
+/// SplitMix64 for a reproducible instance.
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, lo: f64, hi: f64) -> f64 {
+        lo + (hi - lo) * self.next()
+    }
+}
+
+/// The path, the gridpoints with their constraint coefficients and the limits.
+fn instance() -> (
+    PiecewiseCubic<DOF, KNOTS>,
+    Vec<Gridpoint<DOF>>,
+    KinematicLimits<DOF>,
+) {
+    let mut rng = Rng(0x70b7_2ac6);
+    let knots: Vec<f64> = (0..KNOTS).map(|k| k as f64 / (KNOTS - 1) as f64).collect();
+    let waypoints: Vec<[f64; DOF]> = (0..KNOTS)
+        .map(|_| [(); DOF].map(|()| rng.range(-2.0, 2.0)))
+        .collect();
+    let path = CubicSpline::new::<DOF, KNOTS>(&knots, &waypoints, EndCondition::NotAKnot)
+        .expect("valid spline");
+    let lim = KinematicLimits {
+        v_lo: [(); DOF].map(|()| -rng.range(0.5, 2.0)),
+        v_hi: [(); DOF].map(|()| rng.range(0.5, 2.0)),
+        a_lo: [(); DOF].map(|()| -rng.range(1.0, 5.0)),
+        a_hi: [(); DOF].map(|()| rng.range(1.0, 5.0)),
+    };
+    let mut cursor = 0;
+    let grid = (0..=N)
+        .map(|i| {
+            let s = i as f64 / N as f64;
+            let mut gp = Gridpoint::new(s);
+            lim.fill(&path.eval_with_cursor(s, &mut cursor), &mut gp);
+            gp
+        })
+        .collect();
+    (path, grid, lim)
+}
+
+fn bench(c: &mut Criterion) {
+    let (path, grid, lim) = instance();
+    let bounds = lim.row_bounds();
+    let rest = Interval::point(0.0);
+    for scheme in [Scheme::Collocation, Scheme::Interpolation] {
+        let inst = Instance {
+            grid: &grid,
+            bounds: &bounds,
+            scheme,
+        };
+        let mut k = vec![Interval::ZERO; N + 1];
+        let mut x = vec![0.0; N + 1];
+        let mut u = vec![0.0; N];
+        controllable_sets(&inst, rest, &mut k).expect("controllable");
+        forward_pass(&inst, &k, rest, &mut x, &mut u).expect("forward pass");
+
+        let mut group = c.benchmark_group(format!("topp/n={DOF},N={N}/{scheme:?}"));
+        group.bench_function("backward_pass", |b| {
+            b.iter(|| controllable_sets(black_box(&inst), rest, black_box(&mut k)))
+        });
+        group.bench_function("forward_pass", |b| {
+            b.iter(|| forward_pass(black_box(&inst), &k, rest, black_box(&mut x), &mut u))
+        });
+        if scheme == Scheme::Collocation {
+            let s: Vec<f64> = grid.iter().map(|g| g.s).collect();
+            // Every field of every sample is used, so none of the work is optimized away.
+            group.bench_function("sample_1ms", |b| {
+                b.iter(|| {
+                    let sampler = Sampler::new(&path, &s, &x, &u, SAMPLE_DT).expect("sampler");
+                    let mut acc = 0.0;
+                    for smp in sampler {
+                        acc += smp.t + smp.s + smp.sd + smp.sdd;
+                        for j in 0..DOF {
+                            acc += smp.q[j] + smp.qd[j] + smp.qdd[j];
+                        }
+                    }
+                    black_box(acc)
+                })
+            });
+        }
+        group.finish();
+    }
+}
 
 criterion_group!(benches, bench);
 criterion_main!(benches);

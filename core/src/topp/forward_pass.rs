@@ -26,6 +26,18 @@ pub fn forward_pass<const R: usize>(
     u: &mut [f64],
 ) -> Result<(), ToppError> {
     instance.validate()?;
+    forward_pass_validated(instance, k, start, x, u)
+}
+
+/// [`forward_pass`] of an instance that has passed [`Instance::validate`] (as in
+/// [`super::solve`], after [`super::controllable_sets`]).
+pub(crate) fn forward_pass_validated<const R: usize>(
+    instance: &Instance<'_, R>,
+    k: &[Interval],
+    start: Interval,
+    x: &mut [f64],
+    u: &mut [f64],
+) -> Result<(), ToppError> {
     let n = instance.n_stages();
     check_len(Buffer::ControllableSets, n + 1, k.len())?;
     check_len(Buffer::X, n + 1, x.len())?;

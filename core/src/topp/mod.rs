@@ -48,7 +48,8 @@ pub fn solve<const R: usize>(
     u: &mut [f64],
 ) -> Result<(), ToppError> {
     controllable_sets(instance, terminal, k)?;
-    forward_pass(instance, k, start, x, u)
+    // `controllable_sets` has validated the instance.
+    forward_pass::forward_pass_validated(instance, k, start, x, u)
 }
 
 /// A closed interval `[lo, hi]` of squared path velocities `x = ṡ²`.
@@ -122,7 +123,9 @@ impl<'a, const R: usize> Instance<'a, R> {
                 return Err(ToppError::GridNotIncreasing { gridpoint: i });
             }
             prev = gp.s;
-            let finite = gp.a.iter().chain(&gp.b).chain(&gp.c).all(|v| v.is_finite());
+            // Non-short-circuiting (`fold` with `&`): branch-free, so it vectorizes.
+            let coefficients = gp.a.iter().chain(&gp.b).chain(&gp.c);
+            let finite = coefficients.fold(true, |ok, v| ok & v.is_finite());
             if !finite || gp.x_max.is_nan() || gp.x_max < 0.0 {
                 return Err(ToppError::NonFinite { gridpoint: i });
             }
