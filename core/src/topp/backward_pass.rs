@@ -66,7 +66,9 @@ pub fn controllable_sets<const R: usize>(
                 return Err(ToppError::ControllableSetEmpty { gridpoint: i });
             }
         };
-        let lo = if y_interval(rows, 0.0, k_next.lo, k_next.hi).is_some() {
+        let zero_controllable = clearly_feasible_at(rows, 0.0, k_next.lo)
+            || y_interval(rows, 0.0, k_next.lo, k_next.hi).is_some();
+        let lo = if zero_controllable {
             0.0
         } else {
             match lp2d::minimize([1.0, 0.0], rows, &bounds, warm_min) {
@@ -92,6 +94,28 @@ pub(crate) fn warm_start_of(active: &[lp2d::Active; 2]) -> [u16; 2] {
     active.map(|a| match a {
         lp2d::Active::Row(r) => r,
         _ => u16::MAX,
+    })
+}
+
+/// Relative margin of [`clearly_feasible_at`]: far above the rounding of a row's evaluation
+/// and of the quotients of [`y_interval`] (a few ulp), far below anything physical.
+const CLEAR_MARGIN: f64 = 1e-6;
+
+/// A sufficient condition, without divisions, for [`y_interval`]`(rows, x, y, y_hi)` to be
+/// `Some` when `y ≤ y_hi`: every row holds at `(x, y)` with the relative margin
+/// [`CLEAR_MARGIN`], `cx x + cy y + c ≤ −CLEAR_MARGIN·(|cx x| + |cy y| + |c|)`.
+///
+/// Why it implies `Some`: for a row with `cy > 0` the exact `cy y ≤ −(cx x + c) − margin +
+/// rounding`, and the margin exceeds the rounding of the row and of the quotient
+/// `−(cx x + c)/cy`, so `y` is below that computed upper bound; likewise above every computed
+/// lower bound of a row with `cy < 0`; a row with `cy = 0` has `cx x + c ≤ 0`. So `y` lies
+/// in the computed interval and in `[y, y_hi]`. When the test fails, call [`y_interval`].
+#[inline]
+fn clearly_feasible_at(rows: &[Row], x: f64, y: f64) -> bool {
+    rows.iter().fold(y.is_finite(), |ok, r| {
+        let (ax, by) = (r.a * x, r.b * y);
+        let s = ax + by + r.c;
+        ok & (s <= -CLEAR_MARGIN * (ax.abs() + by.abs() + r.c.abs()))
     })
 }
 
