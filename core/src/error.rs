@@ -5,6 +5,7 @@ use core::fmt;
 use crate::dynamics::DynamicsError;
 use crate::path::PathError;
 use crate::topp::ToppError;
+use crate::tracking::TrackingError;
 
 /// Any error of the core, with the context its module gave.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -15,6 +16,8 @@ pub enum Error {
     Topp(ToppError),
     /// Building a robot model or evaluating its dynamics failed.
     Dynamics(DynamicsError),
+    /// Setting up a tracking controller failed.
+    Tracking(TrackingError),
 }
 
 impl fmt::Display for Error {
@@ -23,6 +26,7 @@ impl fmt::Display for Error {
             Error::Path(e) => write!(f, "path: {e}"),
             Error::Topp(e) => write!(f, "TOPP-RA: {e}"),
             Error::Dynamics(e) => write!(f, "dynamics: {e}"),
+            Error::Tracking(e) => write!(f, "tracking: {e}"),
         }
     }
 }
@@ -44,5 +48,11 @@ impl From<ToppError> for Error {
 impl From<DynamicsError> for Error {
     fn from(e: DynamicsError) -> Self {
         Error::Dynamics(e)
+    }
+}
+
+impl From<TrackingError> for Error {
+    fn from(e: TrackingError) -> Self {
+        Error::Tracking(e)
     }
 }

@@ -14,6 +14,7 @@
 //! | [`topp`] | TOPP-RA (thesis Alg. 1): constraints per gridpoint, controllable and reachable sets, greedy forward pass, time profiles |
 //! | [`dynamics`] | serial-chain rigid-body dynamics (RNEA, mass matrix, forward dynamics) |
 //! | [`robust`] | robust controllable sets under bounded coefficient perturbations (thesis §6.3) |
+//! | [`tracking`] | the TOPT tracking law (thesis §6.3.3), Online Scaling and trajectory-tracking baselines, safe stop |
 //! | [`table`] | the `.topt` table file: writer and validated zero-copy view |
 #![no_std]
 #![forbid(unsafe_code)]
@@ -36,5 +37,6 @@ pub mod path;
 pub mod robust;
 pub mod table;
 pub mod topp;
+pub mod tracking;
 
 pub use error::Error;

@@ -1,0 +1,167 @@
+//! Path-preserving safe stop: decelerate along the path as hard as the torque bounds allow
+//! under the computed-torque controller, then hold position on the path (ARCHITECTURE.md,
+//! rt-runner watchdog).
+//!
+//! The lowest admissible `u` is taken: `max(u_lo, −ṡ/dt)` (the torque-feasible lower end, but
+//! not below what stops within this tick), kept under the upper end of the set interval
+//! `(K_hi,j − x)/(2δ)`. The sets' *lower* ends are not imposed: they are the velocities from
+//! which the path can still be *finished*; a stop between gridpoints is a rest state from which
+//! holding is all that is asked (at `ṡ = 0` the computed torque is `g(q)` plus PD terms).
+
+use super::{
+    ComputedTorque, Gains, JointState, PathState, StepOutput, StepStatus, TorqueBounds,
+    TrackingDynamics, TrackingError, clip, next_gridpoint, set_interval, validate,
+};
+use crate::path::Path;
+use crate::topp::Interval;
+
+/// The safe-stop controller. [`SafeStop::step`] sets `status.done` once the path velocity is
+/// zero: from then on it holds (`u = 0`, `ṡ = 0`, `τ = F` of the computed torque, clamped).
+pub struct SafeStop<'a, const DOF: usize, P, D> {
+    path: &'a P,
+    dynamics: &'a D,
+    grid: &'a [f64],
+    k: &'a [Interval],
+    bounds: TorqueBounds<DOF>,
+    gains: Gains<DOF>,
+    dt_s: f64,
+}
+
+impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, DOF, P, D> {
+    /// Same inputs as [`super::Topt::new`], same checks.
+    pub fn new(
+        path: &'a P,
+        dynamics: &'a D,
+        grid: &'a [f64],
+        k: &'a [Interval],
+        bounds: TorqueBounds<DOF>,
+        gains: Gains<DOF>,
+        dt_s: f64,
+    ) -> Result<Self, TrackingError> {
+        validate(grid, k, &bounds, &gains, dt_s)?;
+        Ok(SafeStop {
+            path,
+            dynamics,
+            grid,
+            k,
+            bounds,
+            gains,
+            dt_s,
+        })
+    }
+
+    /// One tick: the strongest admissible deceleration while `ṡ > 0`, then hold.
+    /// `status.fallback` when no `u` met the torque bounds and the set's upper end (then
+    /// `u = clip(−ṡ/dt, u_lo, u_hi)`); `status.done` when at rest after the tick.
+    pub fn step(&self, state: &PathState, meas: &JointState<DOF>) -> StepOutput<DOF> {
+        let (s0, s1) = self.path.s_range();
+        let pt = self.path.eval(state.s.max(s0).min(s1));
+        let sd = state.sd.max(0.0);
+        let ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, sd, meas);
+        let mut status = StepStatus::default();
+        let (u, next) = if sd > 0.0 {
+            let (u_lo, u_hi) = ct.feasible_u(&self.bounds);
+            let (j, delta) = next_gridpoint(self.grid, state.s);
+            let k_j = self.k.get(j).copied().unwrap_or(Interval::ZERO);
+            let (_, r_hi) = set_interval(k_j, state.x(), delta);
+            let u_stop = -sd / self.dt_s;
+            let lo = u_lo.max(u_stop);
+            let hi = u_hi.min(r_hi);
+            let u = if lo <= hi {
+                lo
+            } else {
+                status.fallback = true;
+                clip(u_stop, u_lo, u_hi)
+            };
+            (u, state.advance(u, self.dt_s))
+        } else {
+            (
+                0.0,
+                PathState {
+                    s: state.s,
+                    sd: 0.0,
+                },
+            )
+        };
+        let tau_unclamped = ct.torque(u);
+        let (tau, clamped) = self.bounds.clamp(&tau_unclamped);
+        status.clamped = clamped;
+        status.done = next.sd <= 0.0;
+        StepOutput {
+            tau,
+            tau_unclamped,
+            u,
+            next,
+            error_norm: ct.error_norm(),
+            status,
+        }
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::panic, clippy::needless_range_loop)] // tests fail by panicking
+mod tests {
+    extern crate std;
+    use super::super::test_support::{G, TwoMasses};
+    use super::*;
+    use crate::path::{CubicSpline, EndCondition, PiecewiseCubic};
+
+    #[test]
+    fn stops_with_the_strongest_deceleration_then_holds() {
+        let p: PiecewiseCubic<2, 4> = CubicSpline::new(
+            &[0.0, 0.5, 1.0],
+            &[[0.0, 0.0], [0.4, -0.3], [1.0, 0.2]],
+            EndCondition::NotAKnot,
+        )
+        .unwrap_or_else(|e| std::panic!("{e}"));
+        let grid = [0.0, 0.25, 0.5, 0.75, 1.0];
+        let k = [Interval::new(0.0, 100.0); 5];
+        let b = TorqueBounds::symmetric([5.0, 80.0]);
+        let stop = SafeStop::new(
+            &p,
+            &TwoMasses,
+            &grid,
+            &k,
+            b,
+            Gains::uniform(900.0, 60.0),
+            1e-3,
+        )
+        .unwrap_or_else(|e| std::panic!("{e}"));
+        let mut state = PathState { s: 0.2, sd: 2.0 };
+        let mut ticks = 0;
+        let mut last = None;
+        while ticks < 10_000 {
+            let pt = p.eval(state.s);
+            let meas = JointState {
+                q: pt.q,
+                qd: pt.dq.map(|d| d * state.sd),
+            };
+            let out = stop.step(&state, &meas);
+            assert!(!out.status.clamped && !out.status.fallback, "{out:?}");
+            if !out.status.done {
+                // Some joint is at a torque bound, or the stop completes within the tick.
+                let at_bound = (b.ratio(&out.tau) - 1.0).abs() < 1e-9;
+                assert!(at_bound || out.next.sd == 0.0, "{out:?}");
+            }
+            state = out.next;
+            ticks += 1;
+            if out.status.done {
+                last = Some(out);
+                break;
+            }
+        }
+        let out = last.unwrap_or_else(|| std::panic!("never stopped"));
+        assert!(state.s < 1.0 && state.sd == 0.0);
+        // Holding: the gravity torque of joint 1, u = 0.
+        let pt = p.eval(state.s);
+        let meas = JointState {
+            q: pt.q,
+            qd: [0.0; 2],
+        };
+        let hold = stop.step(&state, &meas);
+        assert_eq!(hold.u, 0.0);
+        assert_eq!(hold.next, state);
+        assert!((hold.tau[1] - 2.0 * G).abs() < 1e-9 && hold.tau[0].abs() < 1e-12);
+        assert!(out.status.done && hold.status.done);
+    }
+}
