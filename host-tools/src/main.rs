@@ -20,6 +20,8 @@ enum Command {
     Bench(toptrack_tools::bench::BenchArgs),
     /// Inverse/forward dynamics of a URDF robot at given samples.
     Rnea(toptrack_tools::rnea::RneaArgs),
+    /// Closed-loop simulation of the tracking controllers (thesis §6.4).
+    Simulate(toptrack_tools::simulate::SimulateArgs),
 }
 
 fn main() -> ExitCode {
@@ -27,6 +29,7 @@ fn main() -> ExitCode {
         Command::Solve(args) => toptrack_tools::solve::run(&args),
         Command::Bench(args) => toptrack_tools::bench::run(&args),
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
+        Command::Simulate(args) => toptrack_tools::simulate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -10,7 +10,7 @@
 use super::law::finish;
 use super::{
     ComputedTorque, Gains, JointState, PathState, Slice, StepOutput, StepStatus, TorqueBounds,
-    TrackingDynamics, TrackingError, clip, validate_grid, validate_params,
+    TrackingDynamics, TrackingError, DELTA_MIN, clip, validate_grid, validate_params,
 };
 use crate::path::Path;
 use crate::topp::Interval;
@@ -88,6 +88,12 @@ impl<'a> NominalProfile<'a> {
     /// The end of the grid `s_N`.
     pub fn s_end(&self) -> f64 {
         self.grid.last().copied().unwrap_or(1.0)
+    }
+
+    /// `s_{N−1}`, where the last stage starts.
+    pub fn s_last_stage(&self) -> f64 {
+        let n = self.grid.len();
+        self.grid.get(n.saturating_sub(2)).copied().unwrap_or(0.0)
     }
 
     /// The terminal point `[x*_N, x*_N]`.
@@ -201,12 +207,24 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> OnlineScaling
         let ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, state.sd, meas);
         let (u_lo, u_hi) = ct.feasible_u(&self.bounds);
         let (x_star, u_star) = self.profile.at_s(state.s);
-        let u_des = u_star + self.k_x * (x_star - state.x());
+        let x = state.x();
+        let mut u_des = u_star + self.k_x * (x_star - x);
+        // Terminal guard, last stage only: never decelerate harder than what reaches x*_N
+        // exactly at s_N (the proportional term vanishes with ṡ, so a small lag would
+        // otherwise stall short of the end).
+        if state.s >= self.profile.s_last_stage() {
+            let remaining = (self.profile.s_end() - state.s).max(DELTA_MIN);
+            u_des = u_des.max((self.profile.terminal().hi - x) / (2.0 * remaining));
+        }
         let status = StepStatus {
             fallback: u_lo > u_hi,
             ..StepStatus::default()
         };
-        let u = clip(u_des, u_lo, u_hi);
+        let u = if status.fallback {
+            u_des
+        } else {
+            clip(u_des, u_lo, u_hi)
+        };
         finish(
             &ct,
             &self.bounds,

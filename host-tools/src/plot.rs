@@ -1,0 +1,241 @@
+//! Plots of `toptrack simulate` (plotters): the (s, ṡ²) plane with the nominal and robust
+//! controllable sets and the controllers' paths (thesis Fig. 6.3B), and the joint position error
+//! norm against time (thesis Fig. 6.3A). SVG or PNG by the file's extension.
+//!
+//! Text is laid out with ab_glyph from a TrueType font read at run time: `$TOPTRACK_FONT`, or
+//! the first of [`FONT_CANDIDATES`] that exists (DejaVu Sans ships with the Debian package
+//! `fonts-dejavu-core`). No fontconfig is involved.
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use anyhow::{Context, Result, anyhow, bail};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+
+use crate::simulate::{Controller, SimOutcome};
+
+/// TrueType fonts tried in order when `$TOPTRACK_FONT` is not set.
+pub const FONT_CANDIDATES: [&str; 4] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+];
+
+/// Font family name the plots use.
+const FAMILY: &str = "sans-serif";
+
+static FONT: OnceLock<Result<(), String>> = OnceLock::new();
+
+/// Register the plot font once (the bytes are kept for the life of the process, as plotters'
+/// registry needs `'static` data).
+pub fn ensure_font() -> Result<()> {
+    FONT.get_or_init(|| {
+        let candidates: Vec<String> = match std::env::var("TOPTRACK_FONT") {
+            Ok(p) => vec![p],
+            Err(_) => FONT_CANDIDATES.iter().map(|s| s.to_string()).collect(),
+        };
+        for c in &candidates {
+            if let Ok(bytes) = std::fs::read(c) {
+                let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+                return plotters::style::register_font(FAMILY, FontStyle::Normal, bytes)
+                    .map_err(|_| format!("{c} is not a usable TrueType font"));
+            }
+        }
+        Err(format!(
+            "no TrueType font for the plot labels: tried {}; set TOPTRACK_FONT to a .ttf \
+             file or install fonts-dejavu-core",
+            candidates.join(", ")
+        ))
+    })
+    .clone()
+    .map_err(|e| anyhow!(e))
+}
+
+fn color(kind: Controller) -> RGBColor {
+    match kind {
+        Controller::Topt => RGBColor(0, 114, 178),
+        Controller::Os => RGBColor(213, 94, 0),
+        Controller::Tt => RGBColor(0, 158, 115),
+    }
+}
+
+fn label(kind: Controller) -> &'static str {
+    match kind {
+        Controller::Topt => "TOPT",
+        Controller::Os => "OS",
+        Controller::Tt => "TT (reference s(t))",
+    }
+}
+
+/// Write both panels to `file` (`.svg` or `.png`).
+pub fn plot_simulation(file: &Path, out: &SimOutcome) -> Result<()> {
+    ensure_font()?;
+    let ext = file
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase);
+    let size = (1400, 600);
+    match ext.as_deref() {
+        Some("svg") => {
+            let root = SVGBackend::new(file, size).into_drawing_area();
+            draw(&root, out)?;
+            root.present().map_err(|e| anyhow!("{e}"))?;
+        }
+        Some("png") => {
+            let root = BitMapBackend::new(file, size).into_drawing_area();
+            draw(&root, out)?;
+            root.present().map_err(|e| anyhow!("{e}"))?;
+        }
+        _ => bail!(
+            "--plot {}: give a .svg or .png file name",
+            file.display()
+        ),
+    }
+    Ok(())
+}
+
+fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, out: &SimOutcome) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+    root.fill(&WHITE).map_err(e)?;
+    let (left, right) = root.split_horizontally(700);
+
+    // (s, ṡ²) plane.
+    let x_top = out
+        .traces
+        .values()
+        .flat_map(|t| t.x.iter())
+        .chain(&out.x_nominal)
+        .fold(0.0f64, |a, &b| a.max(b))
+        * 1.3;
+    let x_top = if x_top > 0.0 { x_top } else { 1.0 };
+    let s_end = out.grid.last().copied().unwrap_or(1.0);
+    let mut chart = ChartBuilder::on(&left)
+        .caption("path velocity: (s, ṡ²)", (FAMILY, 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(out.grid[0]..s_end, 0.0..x_top)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("s")
+        .y_desc("ṡ² [1/s²]")
+        .label_style((FAMILY, 14))
+        .draw()
+        .map_err(e)?;
+    let clip = |v: f64| v.min(x_top);
+    chart
+        .draw_series(LineSeries::new(
+            out.grid.iter().zip(&out.k_nominal).map(|(&s, k)| (s, clip(k.hi))),
+            BLACK.mix(0.6).stroke_width(2),
+        ))
+        .map_err(e)?
+        .label("K nominal (upper end)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.6)));
+    chart
+        .draw_series(DashedLineSeries::new(
+            out.grid.iter().zip(&out.k_robust).map(|(&s, k)| (s, clip(k.hi))),
+            6,
+            4,
+            RGBColor(120, 0, 160).stroke_width(2),
+        ))
+        .map_err(e)?
+        .label("K robust (upper end)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RGBColor(120, 0, 160)));
+    chart
+        .draw_series(LineSeries::new(
+            out.grid.iter().zip(&out.x_nominal).map(|(&s, &x)| (s, x)),
+            BLACK.stroke_width(1),
+        ))
+        .map_err(e)?
+        .label("nominal TOPP profile")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    for (&kind, tr) in &out.traces {
+        let c = color(kind);
+        chart
+            .draw_series(LineSeries::new(
+                tr.s.iter().zip(&tr.x).map(|(&s, &x)| (s, clip(x))),
+                c.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(label(kind))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
+
+    // Error norm against time.
+    let t_end = out
+        .traces
+        .values()
+        .filter_map(|t| t.t.last().copied())
+        .fold(0.0f64, f64::max)
+        .max(1e-3);
+    let e_top = out
+        .traces
+        .values()
+        .flat_map(|t| t.error.iter())
+        .fold(0.0f64, |a, &b| a.max(b))
+        .max(1e-3)
+        * 1.1;
+    let mut chart = ChartBuilder::on(&right)
+        .caption("joint position error ‖e‖", (FAMILY, 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(0.0..t_end, 0.0..e_top)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("t [s]")
+        .y_desc("‖e‖ [rad]")
+        .label_style((FAMILY, 14))
+        .draw()
+        .map_err(e)?;
+    for (&kind, tr) in &out.traces {
+        let c = color(kind);
+        let name = match kind {
+            Controller::Tt => "TT",
+            k => label(k),
+        };
+        chart
+            .draw_series(LineSeries::new(
+                tr.t.iter().zip(&tr.error).map(|(&t, &v)| (t, v)),
+                c.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    chart
+        .configure_series_labels()
+        .label_font((FAMILY, 14))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::UpperRight)
+        .draw()
+        .map_err(e)?;
+    Ok(())
+}
+
+/// Render a one-line text into a small PNG (`file`): a check that fonts work on this machine.
+pub fn text_check(file: &Path, text: &str) -> Result<()> {
+    ensure_font()?;
+    let root = BitMapBackend::new(file, (300, 60)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+    root.draw(&Text::new(text.to_string(), (10, 20), (FAMILY, 20)))
+        .map_err(|e| anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow!("{e}")).context("text check")
+}

@@ -1,0 +1,662 @@
+//! `toptrack simulate`: the closed loop of thesis §6.4 — a controller of
+//! [`toptrack_core::tracking`] at 1 kHz against a simulated robot.
+//!
+//! * **Controller**: TOPT, Online Scaling or computed-torque trajectory tracking, one core
+//!   `step` per 1 ms tick on the *nominal* model; it holds its torque over the tick
+//!   (zero-order hold).
+//! * **Plant**: the robot's forward dynamics `q̈ = M⁻¹(τ − C q̇ − g)` (core
+//!   `Robot::forward_dynamics`) integrated by classical RK4 with [`PLANT_SUBSTEPS`] sub-steps
+//!   of 0.1 ms per tick; optionally with a point-mass payload at the flange that the
+//!   controller does not know (`--plant-payload-kg`). The integration error is measured in
+//!   `tests/tests/simulate_thesis.rs` against 100 sub-steps.
+//! * **Sets**: the nominal profile and controllable sets from TOPP-RA; the robust sets
+//!   through [`robust_sets_for`].
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail, ensure};
+use serde::Serialize;
+use toptrack_core::dynamics::{Inertia, Mat3, Robot, Vec3};
+use toptrack_core::path::Path;
+use toptrack_core::topp::{
+    self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme, ToppError,
+};
+use toptrack_core::tracking::{
+    Gains, JointState, NominalProfile, OnlineScaling, PathState, StepOutput, TorqueBounds, Topt,
+    TrajectoryTracking,
+};
+
+use crate::pathfile::PathFile;
+use crate::problem::HostPath;
+use crate::solve::SchemeArg;
+use crate::with_dof_capacity;
+
+/// Control period [s]: 1 kHz.
+pub const TICK_S: f64 = 1e-3;
+
+/// RK4 sub-steps of the plant per tick (0.1 ms each).
+pub const PLANT_SUBSTEPS: usize = 10;
+
+/// The gravity of the thesis experiment (OpenRAVE's) [m/s²].
+pub const THESIS_GRAVITY: f64 = 9.797930195020351;
+
+/// Torque bounds of the thesis experiment, ±τ_max [N·m].
+pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
+
+/// Initial joint error of the scenario (norm 0.1 rad).
+pub const THESIS_INITIAL_ERROR: [f64; 6] =
+    [-0.012415, -0.025610, 0.011590, 0.046835, -0.048375, 0.067245];
+
+/// Terminal set of the scenario, `ṡ² ∈ [0, 1e-8]`.
+pub const THESIS_TERMINAL: Interval = Interval { lo: 0.0, hi: 1e-8 };
+
+/// A run that has not finished after this many seconds of simulated time is stopped and
+/// reported as not done.
+pub const MAX_SIM_TIME_S: f64 = 10.0;
+
+/// Which controllers to run.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ControllerArg {
+    /// Time-optimal path tracking (robust sets).
+    Topt,
+    /// Online Scaling of the nominal profile.
+    Os,
+    /// Computed-torque tracking of the nominal trajectory.
+    Tt,
+    /// All three.
+    All,
+}
+
+/// A controller kind.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Controller {
+    /// TOPT.
+    Topt,
+    /// Online Scaling.
+    Os,
+    /// Trajectory tracking.
+    Tt,
+}
+
+impl Controller {
+    /// Key in the JSON report.
+    pub fn key(self) -> &'static str {
+        match self {
+            Controller::Topt => "topt",
+            Controller::Os => "os",
+            Controller::Tt => "tt",
+        }
+    }
+}
+
+/// Built-in scenarios.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ScenarioArg {
+    /// Thesis §6.4: Denso VS-060, Table 6.1.
+    #[value(name = "thesis-ch6")]
+    ThesisCh6,
+}
+
+/// Arguments of `toptrack simulate`.
+#[derive(clap::Args, Debug, Default)]
+pub struct SimulateArgs {
+    /// Built-in scenario; explicit options override its settings.
+    #[arg(long, value_enum)]
+    pub scenario: Option<ScenarioArg>,
+    /// Robot URDF [default: host-tools/models/denso_vs060.urdf].
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Path file (TOML) [default: host-tools/paths/thesis_ch6.toml].
+    #[arg(long)]
+    pub path: Option<PathBuf>,
+    /// Controller(s) to run [default: all].
+    #[arg(long, value_enum)]
+    pub controller: Option<ControllerArg>,
+    /// Perturbation radius R of the robust sets (thesis Eq. 6.16) [default: 0.5].
+    #[arg(long = "R")]
+    pub radius: Option<f64>,
+    /// Number of stages N [default: 100].
+    #[arg(long = "N")]
+    pub n_stages: Option<usize>,
+    /// Initial joint error e₀ = q(0) − p(0) [rad], one value per joint, comma separated
+    /// [default: zero; thesis-ch6: the thesis's error of norm 0.1].
+    #[arg(long, value_delimiter = ',', num_args = 1.., allow_negative_numbers = true)]
+    pub initial_error: Option<Vec<f64>>,
+    /// Position gain K_p [1/s²] [default: 900].
+    #[arg(long)]
+    pub kp: Option<f64>,
+    /// Velocity gain K_d [1/s] [default: 60].
+    #[arg(long)]
+    pub kd: Option<f64>,
+    /// Point mass [kg] added at the flange (last link frame origin) of the plant only.
+    #[arg(long, default_value_t = 0.0)]
+    pub plant_payload_kg: f64,
+    /// Gravity along −z [m/s²] [default: 9.81; thesis-ch6: 9.797930195020351].
+    #[arg(long)]
+    pub gravity: Option<f64>,
+    /// Discretization scheme of the sets [default: interpolation].
+    #[arg(long, value_enum)]
+    pub scheme: Option<SchemeArg>,
+    /// Online Scaling gain k_x on ṡ² [default: 10].
+    #[arg(long)]
+    pub os_kx: Option<f64>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the plots (.svg or .png by extension).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+/// A fully resolved simulation set-up.
+#[derive(Debug, Clone)]
+pub struct SimConfig {
+    /// Robot URDF.
+    pub robot: PathBuf,
+    /// Path file.
+    pub path: PathBuf,
+    /// Controllers to run.
+    pub controllers: Vec<Controller>,
+    /// Perturbation radius R.
+    pub radius: f64,
+    /// Stages N.
+    pub n_stages: usize,
+    /// e₀ (empty: zero).
+    pub initial_error: Vec<f64>,
+    /// K_p.
+    pub kp: f64,
+    /// K_d.
+    pub kd: f64,
+    /// Payload of the plant [kg].
+    pub plant_payload_kg: f64,
+    /// Gravity magnitude [m/s²].
+    pub gravity: f64,
+    /// ±τ_max; `None`: the URDF's effort limits.
+    pub tau_max: Option<Vec<f64>>,
+    /// Terminal set of ṡ².
+    pub terminal: Interval,
+    /// Discretization scheme.
+    pub scheme: Scheme,
+    /// Online Scaling gain.
+    pub os_kx: f64,
+    /// RK4 sub-steps per tick.
+    pub substeps: usize,
+}
+
+/// Where a file shipped with the host tools is: relative to the current directory (the repo
+/// root or host-tools/) when it is there, else next to this crate's manifest.
+pub fn shipped_file(rel: &str) -> PathBuf {
+    for base in [PathBuf::from("host-tools"), PathBuf::from(".")] {
+        let p = base.join(rel);
+        if p.is_file() {
+            return p;
+        }
+    }
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel)
+}
+
+impl SimConfig {
+    /// The thesis §6.4 scenario.
+    pub fn thesis_ch6() -> Self {
+        SimConfig {
+            robot: shipped_file("models/denso_vs060.urdf"),
+            path: shipped_file("paths/thesis_ch6.toml"),
+            controllers: vec![Controller::Topt, Controller::Os, Controller::Tt],
+            radius: 0.5,
+            n_stages: 100,
+            initial_error: THESIS_INITIAL_ERROR.to_vec(),
+            kp: 900.0,
+            kd: 60.0,
+            plant_payload_kg: 0.0,
+            gravity: THESIS_GRAVITY,
+            tau_max: Some(THESIS_TAU_MAX.to_vec()),
+            terminal: THESIS_TERMINAL,
+            // First-order interpolation reproduces the thesis's nominal duration (1.0164 s vs
+            // "about 1.016 s"); collocation gives 0.995 s and violates the bounds in between.
+            scheme: Scheme::Interpolation,
+            // k_x = 10 reproduces the thesis's OS row (0.491 rad, 1.017 s); 20 gives 0.21 rad,
+            // ≥ 50 keeps the error at its initial 0.1 rad (see README).
+            os_kx: 10.0,
+            substeps: PLANT_SUBSTEPS,
+        }
+    }
+
+    /// From the command line: scenario settings (if any), then explicit options.
+    pub fn from_args(args: &SimulateArgs) -> Self {
+        let mut cfg = match args.scenario {
+            Some(ScenarioArg::ThesisCh6) => Self::thesis_ch6(),
+            None => SimConfig {
+                initial_error: Vec::new(),
+                gravity: 9.81,
+                tau_max: None,
+                ..Self::thesis_ch6()
+            },
+        };
+        if let Some(r) = &args.robot {
+            cfg.robot = r.clone();
+        }
+        if let Some(p) = &args.path {
+            cfg.path = p.clone();
+        }
+        if let Some(c) = args.controller {
+            cfg.controllers = match c {
+                ControllerArg::Topt => vec![Controller::Topt],
+                ControllerArg::Os => vec![Controller::Os],
+                ControllerArg::Tt => vec![Controller::Tt],
+                ControllerArg::All => vec![Controller::Topt, Controller::Os, Controller::Tt],
+            };
+        }
+        macro_rules! set {
+            ($($field:ident <- $opt:expr),*) => { $(if let Some(v) = $opt { cfg.$field = v; })* };
+        }
+        set!(radius <- args.radius, n_stages <- args.n_stages, kp <- args.kp, kd <- args.kd,
+             gravity <- args.gravity, os_kx <- args.os_kx,
+             initial_error <- args.initial_error.clone(),
+             scheme <- args.scheme.map(Scheme::from));
+        cfg.plant_payload_kg = args.plant_payload_kg;
+        cfg
+    }
+}
+
+/// The per-controller results of `--json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct ControllerReport {
+    /// Ticks × 1 ms until done (or until [`MAX_SIM_TIME_S`]) [s].
+    pub duration_s: f64,
+    /// Whether the controller reported done (path end reached) within [`MAX_SIM_TIME_S`].
+    pub done: bool,
+    /// Whether the final path velocity landed in the terminal set.
+    pub in_terminal_set: bool,
+    /// Max over time of ‖q − p(s)‖ (TOPT, OS) or ‖q − q_d(t)‖ (TT) [rad].
+    pub max_error_rad: f64,
+    /// The same at the end [rad].
+    pub final_error_rad: f64,
+    /// Ticks whose torque-feasible interval missed the set interval (TOPT) or was empty
+    /// (OS, TT): the fallback `u` was used.
+    pub infeasible_ticks: usize,
+    /// Ticks whose torque had to be clamped to the bounds.
+    pub clamped_ticks: usize,
+    /// Max over ticks and joints of |τ_cmd / τ_max| of the commanded (unclamped) torque.
+    pub max_torque_ratio: f64,
+    /// Wall time of the controller step [µs].
+    pub tick_us: TickTimes,
+}
+
+/// Percentiles of the controller step's wall time [µs].
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct TickTimes {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Worst tick.
+    pub max: f64,
+}
+
+/// The report of `toptrack simulate --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimReport {
+    /// Duration of the nominal time-optimal profile (TOPP-RA) [s].
+    pub topp_duration_s: f64,
+    /// Per controller ("topt", "os", "tt").
+    pub controllers: BTreeMap<String, ControllerReport>,
+}
+
+/// One controller's run over time, for the plots.
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// Time [s].
+    pub t: Vec<f64>,
+    /// Path position s.
+    pub s: Vec<f64>,
+    /// ṡ².
+    pub x: Vec<f64>,
+    /// Position error norm [rad].
+    pub error: Vec<f64>,
+}
+
+/// Everything a run produces.
+#[derive(Debug, Clone)]
+pub struct SimOutcome {
+    /// The numbers.
+    pub report: SimReport,
+    /// Per controller, its trace.
+    pub traces: BTreeMap<Controller, Trace>,
+    /// Gridpoints.
+    pub grid: Vec<f64>,
+    /// Nominal controllable sets.
+    pub k_nominal: Vec<Interval>,
+    /// The sets TOPT used (robust, or the stand-in).
+    pub k_robust: Vec<Interval>,
+    /// Nominal profile x*_i.
+    pub x_nominal: Vec<f64>,
+}
+
+/// The robust controllable sets `K_i` for perturbations of radius `radius` on every torque row
+/// (thesis Eq. 6.18–6.20), written into `k` (N + 1).
+pub fn robust_sets_for<const D: usize>(
+    instance: &Instance<'_, D>,
+    radius: f64,
+    terminal: Interval,
+    k: &mut [Interval],
+) -> Result<(), ToppError> {
+    let _ = radius;
+    // INTEGRATION: replace by `toptrack_core::robust::robust_controllable_sets(instance,
+    // &Perturbation { radius: [radius; D], .. }, terminal, k)` once core/src/robust lands; until
+    // then the nominal controllable sets stand in (R is ignored), so TOPT behaves much like OS.
+    topp::controllable_sets(instance, terminal, k)
+}
+
+/// The plant: a robot integrated by RK4 with a zero-order-hold torque.
+#[derive(Debug, Clone)]
+pub struct Plant<const D: usize> {
+    robot: Robot<D>,
+    /// Joint positions.
+    pub q: [f64; D],
+    /// Joint velocities.
+    pub qd: [f64; D],
+}
+
+impl<const D: usize> Plant<D> {
+    /// A plant at `(q, q̇)`.
+    pub fn new(robot: Robot<D>, q: [f64; D], qd: [f64; D]) -> Self {
+        Plant { robot, q, qd }
+    }
+
+    /// Advance by `dt` under constant `tau` with `substeps` RK4 steps.
+    pub fn step(&mut self, tau: &[f64; D], dt: f64, substeps: usize) -> Result<()> {
+        let h = dt / substeps.max(1) as f64;
+        for _ in 0..substeps.max(1) {
+            let f = |q: &[f64; D], qd: &[f64; D]| self.robot.forward_dynamics(q, qd, tau);
+            let add = |a: &[f64; D], b: &[f64; D], k: f64| -> [f64; D] {
+                std::array::from_fn(|i| a[i] + k * b[i])
+            };
+            let (q, qd) = (self.q, self.qd);
+            let a1 = f(&q, &qd)?;
+            let v1 = qd;
+            let (q2, qd2) = (add(&q, &v1, h / 2.0), add(&qd, &a1, h / 2.0));
+            let a2 = f(&q2, &qd2)?;
+            let v2 = qd2;
+            let (q3, qd3) = (add(&q, &v2, h / 2.0), add(&qd, &a2, h / 2.0));
+            let a3 = f(&q3, &qd3)?;
+            let v3 = qd3;
+            let (q4, qd4) = (add(&q, &v3, h), add(&qd, &a3, h));
+            let a4 = f(&q4, &qd4)?;
+            let v4 = qd4;
+            for i in 0..D {
+                self.q[i] = q[i] + h / 6.0 * (v1[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
+                self.qd[i] = qd[i] + h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
+            }
+        }
+        Ok(())
+    }
+
+    /// The measurement.
+    pub fn state(&self) -> JointState<D> {
+        JointState {
+            q: self.q,
+            qd: self.qd,
+        }
+    }
+}
+
+/// `robot` with a point mass `mass_kg` at the origin of its last link frame (the flange).
+pub fn with_payload<const D: usize>(robot: &Robot<D>, mass_kg: f64) -> Result<Robot<D>> {
+    let mut segments = *robot.segments();
+    if let Some(last) = segments.last_mut() {
+        last.inertia += Inertia::from_com(mass_kg, Vec3::ZERO, Mat3::ZERO);
+    }
+    Robot::new(segments, robot.gravity_vector()).map_err(|e| anyhow::anyhow!("payload: {e}"))
+}
+
+/// Run the configured simulation.
+pub fn simulate(cfg: &SimConfig) -> Result<SimOutcome> {
+    let chain = crate::urdf::load_file(&cfg.robot)
+        .map_err(|e| anyhow::anyhow!("robot {}: {e}", cfg.robot.display()))?;
+    let dof = chain.dof();
+    ensure!(dof <= 8, "robot has {dof} joints; simulate supports at most 8");
+    with_dof_capacity!(dof, D => {
+        // D == dof for dof ≤ 8 (capacities 1..=8 are consecutive).
+        ensure!(D == dof, "no exact capacity for {dof} joints");
+        let robot = chain
+            .robot::<D>([0.0, 0.0, -cfg.gravity])
+            .map_err(|e| anyhow::anyhow!("robot {}: {e}", cfg.robot.display()))?;
+        simulate_robot::<D>(cfg, robot)
+    }, else bail!("robot has {dof} joints"))
+}
+
+/// [`simulate`] for a model with D joints.
+pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Result<SimOutcome> {
+    let path_file = PathFile::load(&cfg.path)?;
+    ensure!(
+        path_file.dof() == D,
+        "the path has {} joints, the robot {D}",
+        path_file.dof()
+    );
+    ensure!(cfg.n_stages >= 1, "--N must be at least 1");
+    ensure!(
+        cfg.initial_error.is_empty() || cfg.initial_error.len() == D,
+        "--initial-error needs {D} values, {} given",
+        cfg.initial_error.len()
+    );
+    let path: HostPath<D> = path_file.spline::<D>()?;
+    let tau_max: [f64; D] = match &cfg.tau_max {
+        Some(t) => t
+            .as_slice()
+            .try_into()
+            .map_err(|_| anyhow::anyhow!("{} torque bounds for {D} joints", t.len()))?,
+        None => robot.limits().map(|l| l.effort),
+    };
+    let limits = JointTorqueLimits {
+        v_lo: [f64::NEG_INFINITY; D],
+        v_hi: [f64::INFINITY; D],
+        tau_lo: tau_max.map(|t| -t),
+        tau_hi: tau_max,
+    };
+    // Nominal TOPP-RA: grid, controllable sets, greedy profile.
+    let (s0, s1) = path.s_range();
+    let n = cfg.n_stages;
+    let grid_s: Vec<f64> = (0..=n)
+        .map(|i| {
+            if i == n {
+                s1
+            } else {
+                s0 + (s1 - s0) * i as f64 / n as f64
+            }
+        })
+        .collect();
+    let mut grid: Vec<Gridpoint<D>> = grid_s.iter().map(|&s| Gridpoint::new(s)).collect();
+    for gp in &mut grid {
+        limits.fill(&robot, &path.eval(gp.s), gp);
+    }
+    let bounds: RowBounds<D> = limits.row_bounds();
+    let instance = Instance {
+        grid: &grid,
+        bounds: &bounds,
+        scheme: cfg.scheme,
+    };
+    let start = Interval::point(path_file.motion.sd_start.powi(2));
+    let mut k_nominal = vec![Interval::ZERO; n + 1];
+    let mut x_nominal = vec![0.0; n + 1];
+    let mut u_nominal = vec![0.0; n];
+    topp::solve(
+        &instance,
+        start,
+        cfg.terminal,
+        &mut k_nominal,
+        &mut x_nominal,
+        &mut u_nominal,
+    )
+    .context("nominal TOPP-RA")?;
+    let mut t_nominal = vec![0.0; n + 1];
+    let topp_duration_s = NominalProfile::fill_times(&grid_s, &x_nominal, &mut t_nominal);
+    let mut k_robust = vec![Interval::ZERO; n + 1];
+    robust_sets_for(&instance, cfg.radius, cfg.terminal, &mut k_robust)
+        .context("robust controllable sets")?;
+
+    let profile = NominalProfile::new(&grid_s, &x_nominal, &u_nominal, &t_nominal)?;
+    let tb = TorqueBounds {
+        lo: limits.tau_lo,
+        hi: limits.tau_hi,
+    };
+    let gains = Gains::uniform(cfg.kp, cfg.kd);
+    let plant_robot = with_payload(&robot, cfg.plant_payload_kg)?;
+    let p0 = path.eval(s0);
+    let q0: [f64; D] =
+        std::array::from_fn(|j| p0.q[j] + cfg.initial_error.get(j).copied().unwrap_or(0.0));
+    let sd0 = path_file.motion.sd_start;
+
+    let topt = Topt::new(&path, &robot, &grid_s, &k_robust, tb, gains, TICK_S)?;
+    let os = OnlineScaling::new(&path, &robot, profile, tb, gains, cfg.os_kx, TICK_S)?;
+    let tt = TrajectoryTracking::new(&path, &robot, profile, tb, gains, TICK_S)?;
+
+    let mut controllers = BTreeMap::new();
+    let mut traces = BTreeMap::new();
+    for &kind in &cfg.controllers {
+        let mut plant = Plant::new(plant_robot.clone(), q0, [0.0; D]);
+        let mut state = PathState { s: s0, sd: sd0 };
+        let mut trace = Trace::default();
+        let mut times = Vec::with_capacity(2000);
+        let (mut infeasible, mut clamped, mut ratio, mut max_err) = (0, 0, 0.0f64, 0.0f64);
+        let mut ticks = 0usize;
+        let mut last: Option<StepOutput<D>> = None;
+        let max_ticks = (MAX_SIM_TIME_S / TICK_S) as usize;
+        while ticks < max_ticks {
+            let meas = plant.state();
+            let t = ticks as f64 * TICK_S;
+            let t0 = Instant::now();
+            let out = match kind {
+                Controller::Topt => topt.step(&state, &meas),
+                Controller::Os => os.step(&state, &meas),
+                Controller::Tt => tt.step(t, &meas),
+            };
+            times.push(t0.elapsed().as_secs_f64() * 1e6);
+            let (s_shown, x_shown) = match kind {
+                Controller::Tt => {
+                    let (r, _) = profile.at_time(t);
+                    (r.s, r.x())
+                }
+                _ => (state.s, state.x()),
+            };
+            trace.t.push(t);
+            trace.s.push(s_shown);
+            trace.x.push(x_shown);
+            trace.error.push(out.error_norm);
+            max_err = max_err.max(out.error_norm);
+            infeasible += usize::from(out.status.fallback);
+            clamped += usize::from(out.status.clamped);
+            ratio = ratio.max(tb.ratio(&out.tau_unclamped));
+            plant
+                .step(&out.tau, TICK_S, cfg.substeps)
+                .with_context(|| format!("{} plant at t = {t:.3} s", kind.key()))?;
+            state = out.next;
+            ticks += 1;
+            last = Some(out);
+            if out.status.done {
+                break;
+            }
+        }
+        // Final error: against p(s) of the final path state (TT: the reference at the end).
+        let p_end = path.eval(state.s.min(s1));
+        let final_err = plant
+            .q
+            .iter()
+            .zip(&p_end.q)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        max_err = max_err.max(final_err);
+        trace.t.push(ticks as f64 * TICK_S);
+        trace.s.push(state.s);
+        trace.x.push(state.x());
+        trace.error.push(final_err);
+        let status = last.map(|o| o.status).unwrap_or_default();
+        controllers.insert(
+            kind.key().to_string(),
+            ControllerReport {
+                duration_s: ticks as f64 * TICK_S,
+                done: status.done,
+                in_terminal_set: status.in_terminal_set,
+                max_error_rad: max_err,
+                final_error_rad: final_err,
+                infeasible_ticks: infeasible,
+                clamped_ticks: clamped,
+                max_torque_ratio: ratio,
+                tick_us: percentiles(&mut times),
+            },
+        );
+        traces.insert(kind, trace);
+    }
+    Ok(SimOutcome {
+        report: SimReport {
+            topp_duration_s,
+            controllers,
+        },
+        traces,
+        grid: grid_s,
+        k_nominal,
+        k_robust,
+        x_nominal,
+    })
+}
+
+fn percentiles(v: &mut [f64]) -> TickTimes {
+    v.sort_by(f64::total_cmp);
+    let at = |q: f64| {
+        if v.is_empty() {
+            0.0
+        } else {
+            v[((v.len() - 1) as f64 * q).round() as usize]
+        }
+    };
+    TickTimes {
+        p50: at(0.5),
+        p99: at(0.99),
+        max: at(1.0),
+    }
+}
+
+/// Run `toptrack simulate`.
+pub fn run(args: &SimulateArgs) -> Result<()> {
+    let cfg = SimConfig::from_args(args);
+    let outcome = simulate(&cfg)?;
+    if let Some(plot) = &args.plot {
+        crate::plot::plot_simulation(plot, &outcome)?;
+    }
+    let r = &outcome.report;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(r)?);
+        return Ok(());
+    }
+    println!(
+        "nominal time-optimal duration {:.4} s ({} stages, R = {})",
+        r.topp_duration_s, cfg.n_stages, cfg.radius
+    );
+    println!(
+        "{:<6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>8} {:>7} {:>17}",
+        "ctrl", "dur [s]", "max e", "final e", "infeas.", "clamped", "τ ratio", "done", "tick µs p50/p99"
+    );
+    for kind in [Controller::Topt, Controller::Os, Controller::Tt] {
+        if let Some(c) = r.controllers.get(kind.key()) {
+            println!(
+                "{:<6} {:>9.3} {:>10.4} {:>10.2e} {:>10} {:>8} {:>8.3} {:>7} {:>8.2}/{:<8.2}",
+                kind.key(),
+                c.duration_s,
+                c.max_error_rad,
+                c.final_error_rad,
+                c.infeasible_ticks,
+                c.clamped_ticks,
+                c.max_torque_ratio,
+                c.done,
+                c.tick_us.p50,
+                c.tick_us.p99
+            );
+        }
+    }
+    if let Some(plot) = &args.plot {
+        println!("plots written to {}", plot.display());
+    }
+    Ok(())
+}
