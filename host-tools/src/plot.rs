@@ -127,6 +127,7 @@ where
         .x_desc("s")
         .y_desc("ṡ² [1/s²]")
         .label_style((FAMILY, 14))
+        .light_line_style(WHITE)
         .draw()
         .map_err(e)?;
     let clip = |v: f64| v.min(x_top);
@@ -202,6 +203,7 @@ where
         .x_desc("t [s]")
         .y_desc("‖e‖ [rad]")
         .label_style((FAMILY, 14))
+        .light_line_style(WHITE)
         .draw()
         .map_err(e)?;
     for (&kind, tr) in &out.traces {
@@ -230,12 +232,29 @@ where
     Ok(())
 }
 
-/// Render a one-line text into a small PNG (`file`): a check that fonts work on this machine.
-pub fn text_check(file: &Path, text: &str) -> Result<()> {
+/// Render `text` into a 300 × 60 RGB buffer and count the pixels it darkened: a check that
+/// the font is found and glyphs are drawn (0 means text does not render).
+pub fn text_pixels(text: &str) -> Result<usize> {
     ensure_font()?;
-    let root = BitMapBackend::new(file, (300, 60)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-    root.draw(&Text::new(text.to_string(), (10, 20), (FAMILY, 20)))
-        .map_err(|e| anyhow!("{e}"))?;
-    root.present().map_err(|e| anyhow!("{e}")).context("text check")
+    let (w, h) = (300u32, 60u32);
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+        root.draw(&Text::new(text.to_string(), (10, 20), (FAMILY, 20)))
+            .map_err(|e| anyhow!("{e}"))?;
+        root.present().map_err(|e| anyhow!("{e}")).context("text check")?;
+    }
+    Ok(buf.chunks(3).filter(|p| p.iter().all(|&c| c < 128)).count())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_renders_with_the_runtime_font() {
+        let dark = text_pixels("TOPT 0.10 rad").unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(dark > 50, "only {dark} dark pixels: glyphs are not drawn");
+        assert_eq!(text_pixels("").unwrap_or(1), 0);
+    }
 }

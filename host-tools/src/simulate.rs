@@ -332,6 +332,8 @@ pub struct SimOutcome {
     pub k_robust: Vec<Interval>,
     /// Nominal profile x*_i.
     pub x_nominal: Vec<f64>,
+    /// Nominal profile u*_i.
+    pub u_nominal: Vec<f64>,
 }
 
 /// The robust controllable sets `K_i` for perturbations of radius `radius` on every torque row
@@ -599,6 +601,7 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
         k_nominal,
         k_robust,
         x_nominal,
+        u_nominal,
     })
 }
 

@@ -69,3 +69,39 @@ pub const TORQUE_INTERP_SAMPLED_EXCESS_N100: f64 = 0.02;
 
 /// … and by this much at N = 200.
 pub const TORQUE_INTERP_SAMPLED_EXCESS_N200: f64 = 0.007;
+
+// --- closed loop (thesis Ch. 6) ---------------------------------------------------------------
+
+/// TOPT's max joint error in the thesis scenario (Table 6.1: 0.10 rad; the initial error has
+/// norm 0.1 rad exactly, so TOPT must not let it grow): 0.101 rad is the bound, 1 %
+/// above the initial error for the 1e-3 printed digits of e₀ and the plant's integration.
+pub const TOPT_MAX_ERROR_RAD: f64 = 0.101;
+
+/// TOPT's tracking duration against Table 6.1's 1.021 s, relative: the 1 % (the tick
+/// is 1 ms = 0.1 % of it; the rest is the thesis's unstated set details).
+pub const TOPT_DURATION_REL: f64 = 0.01;
+
+/// The thesis's TOPT duration [s] (Table 6.1).
+pub const TOPT_THESIS_DURATION_S: f64 = 1.021;
+
+/// Both baselines saturate and lose the path: Table 6.1 gives 0.491 (OS) and 0.493 rad (TT);
+/// ≥ 0.4 rad says they do, with room for the unstated plant and OS gain details.
+pub const BASELINE_MIN_ERROR_RAD: f64 = 0.4;
+
+/// Robustness (thesis Prop. 4): over random initial errors and payloads TOPT's error may exceed
+/// its initial norm by at most 5 % (the bound; the computed-torque loop at K_p = 900,
+/// K_d = 60 is critically damped, so a feasible loop never overshoots the initial error).
+pub const TOPT_ROBUST_ERROR_GROWTH: f64 = 1.05;
+
+/// Plant accuracy: RK4 with 10 sub-steps (0.1 ms) per 1 ms tick against 100 sub-steps, max
+/// joint position difference after one tick from the same state, over the scenario's motion
+/// [rad]. Measured 2.3e-9 rad (the wrist joints at their fastest); RK4's error scales as h⁴, so
+/// the 100-step reference is 1e4 times closer to exact. 1e-8 leaves room for other platforms'
+/// libm; over the 1016 ticks this bounds the drift at ~1e-5 rad, 4 orders below the 0.1 rad
+/// the tests compare, and the closed loop does not let it accumulate (next entry).
+pub const PLANT_SUBSTEP_Q_ABS: f64 = 1e-8;
+
+/// The closed-loop max error of each controller with 10 against 100 plant sub-steps [rad]: the
+/// feedback keeps the integrator's per-tick error from growing, so the reported numbers do not
+/// depend on the sub-step count beyond this.
+pub const CLOSED_LOOP_SUBSTEP_ERROR_ABS: f64 = 1e-6;

@@ -96,9 +96,10 @@ impl<'a> NominalProfile<'a> {
         self.grid.get(n.saturating_sub(2)).copied().unwrap_or(0.0)
     }
 
-    /// The terminal point `[x*_N, x*_N]`.
+    /// The terminal set the profile ends in, `[0, x*_N]` (the greedy forward pass ends at the
+    /// top of `K_N`).
     pub fn terminal(&self) -> Interval {
-        Interval::point(self.x.last().copied().unwrap_or(0.0))
+        Interval::new(0.0, self.x.last().copied().unwrap_or(0.0).max(0.0))
     }
 
     /// `(x*(s), u*(s))`: the nominal squared path velocity and acceleration at path position

@@ -1,0 +1,138 @@
+//! The closed loop of thesis §6.4 (`toptrack simulate --scenario thesis-ch6`): Table 6.1 and the
+//! robustness claims of issue 4, and the accuracy of the simulated plant.
+
+use toptrack_core::dynamics::Robot;
+use toptrack_core::path::Path;
+use toptrack_core::tracking::NominalProfile;
+use toptrack_tests::rng::SplitMix64;
+use toptrack_tests::tolerances::{
+    BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL, TOPT_MAX_ERROR_RAD,
+    TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,
+};
+use toptrack_tools::pathfile::PathFile;
+use toptrack_tools::simulate::{
+    Controller, Plant, SimConfig, SimOutcome, THESIS_GRAVITY, TICK_S, simulate,
+};
+
+fn thesis() -> SimOutcome {
+    simulate(&SimConfig::thesis_ch6()).unwrap_or_else(|e| panic!("{e:#}"))
+}
+
+#[test]
+fn scenario_runs_to_completion_for_all_three_controllers() {
+    let out = thesis();
+    let r = &out.report;
+    assert!((r.topp_duration_s - 1.016).abs() < 1e-3, "{}", r.topp_duration_s);
+    for key in ["topt", "os", "tt"] {
+        let c = r
+            .controllers
+            .get(key)
+            .unwrap_or_else(|| panic!("no {key} in the report"));
+        assert!(c.done, "{key} did not finish: {c:?}");
+        assert!(c.duration_s < 1.1 * r.topp_duration_s + TICK_S, "{key}: {c:?}");
+        assert!(c.duration_s >= r.topp_duration_s - TICK_S, "{key} beat TOPP: {c:?}");
+        assert!(c.final_error_rad < 0.01, "{key} did not converge: {c:?}");
+    }
+}
+
+#[test]
+fn baselines_saturate_and_lose_the_path() {
+    let out = thesis();
+    for key in ["os", "tt"] {
+        let c = &out.report.controllers[key];
+        assert!(c.max_error_rad >= BASELINE_MIN_ERROR_RAD, "{key}: {c:?}");
+        assert!(c.clamped_ticks > 0, "{key}: {c:?}");
+    }
+}
+
+#[test]
+#[ignore = "needs robust sets (INTEGRATION)"]
+fn topt_reproduces_table_6_1() {
+    let out = thesis();
+    let c = &out.report.controllers["topt"];
+    assert!(c.max_error_rad <= TOPT_MAX_ERROR_RAD, "{c:?}");
+    let rel = (c.duration_s - TOPT_THESIS_DURATION_S).abs() / TOPT_THESIS_DURATION_S;
+    assert!(rel <= TOPT_DURATION_REL, "{c:?}");
+    assert_eq!(c.clamped_ticks, 0, "{c:?}");
+}
+
+#[test]
+#[ignore = "needs robust sets (INTEGRATION)"]
+fn topt_is_robust_to_random_initial_errors_and_payloads() {
+    let mut rng = SplitMix64::new(0x70_97_c6);
+    for case in 0..20 {
+        let mut e: Vec<f64> = (0..6).map(|_| rng.range(-1.0, 1.0)).collect();
+        let norm = e.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let target = rng.range(0.0, 0.1);
+        e.iter_mut().for_each(|v| *v *= target / norm);
+        let mut cfg = SimConfig::thesis_ch6();
+        cfg.controllers = vec![Controller::Topt];
+        cfg.initial_error = e.clone();
+        cfg.plant_payload_kg = rng.range(0.0, 1.0);
+        let out = simulate(&cfg).unwrap_or_else(|err| panic!("case {case}: {err:#}"));
+        let c = &out.report.controllers["topt"];
+        assert!(c.done, "case {case} ({e:?}, {} kg): {c:?}", cfg.plant_payload_kg);
+        assert_eq!(c.clamped_ticks, 0, "case {case} ({e:?}, {} kg): {c:?}", cfg.plant_payload_kg);
+        assert!(
+            c.max_error_rad <= TOPT_ROBUST_ERROR_GROWTH * target.max(1e-3),
+            "case {case} (‖e₀‖ = {target}, {} kg): {c:?}",
+            cfg.plant_payload_kg
+        );
+    }
+}
+
+/// RK4 with 10 sub-steps per tick against 100, on the scenario's motion: the feed-forward
+/// torques of the nominal trajectory, held over each 1 ms tick, from the path start. Compared
+/// per tick (both from the same state): the open loop is unstable, so a global comparison would
+/// measure its divergence, not the integrator.
+#[test]
+fn plant_integration_with_10_substeps_matches_100() {
+    let out = thesis();
+    let cfg = SimConfig::thesis_ch6();
+    let chain = toptrack_tools::urdf::load_file(&cfg.robot).unwrap_or_else(|e| panic!("{e}"));
+    let robot: Robot<6> = chain
+        .robot([0.0, 0.0, -THESIS_GRAVITY])
+        .unwrap_or_else(|e| panic!("{e}"));
+    let path = PathFile::load(&cfg.path)
+        .and_then(|p| p.spline::<6>())
+        .unwrap_or_else(|e| panic!("{e:#}"));
+    let mut t = vec![0.0; out.grid.len()];
+    NominalProfile::fill_times(&out.grid, &out.x_nominal, &mut t);
+    let profile = NominalProfile::new(&out.grid, &out.x_nominal, &out.u_nominal, &t)
+        .unwrap_or_else(|e| panic!("{e}"));
+    let q0 = path.eval(0.0).q;
+    let mut coarse = Plant::new(robot.clone(), q0, [0.0; 6]);
+    let mut fine = Plant::new(robot.clone(), q0, [0.0; 6]);
+    let ticks = (profile.duration() / TICK_S) as usize;
+    let mut worst: f64 = 0.0;
+    for k in 0..ticks {
+        let (st, u) = profile.at_time(k as f64 * TICK_S);
+        let pt = path.eval(st.s);
+        let qd: [f64; 6] = std::array::from_fn(|j| pt.dq[j] * st.sd);
+        let qdd: [f64; 6] = std::array::from_fn(|j| pt.dq[j] * u + pt.ddq[j] * st.x());
+        let tau = robot.inverse_dynamics(&pt.q, &qd, &qdd);
+        fine.clone_from(&coarse);
+        coarse.step(&tau, TICK_S, 10).unwrap_or_else(|e| panic!("{e:#}"));
+        fine.step(&tau, TICK_S, 100).unwrap_or_else(|e| panic!("{e:#}"));
+        for j in 0..6 {
+            worst = worst.max((coarse.q[j] - fine.q[j]).abs());
+        }
+    }
+    println!("plant: max per-tick |q(10 sub-steps) − q(100 sub-steps)| = {worst:.3e} rad over {ticks} ticks");
+    assert!(worst <= PLANT_SUBSTEP_Q_ABS, "{worst:e}");
+}
+
+#[test]
+fn closed_loop_is_insensitive_to_the_plant_substeps() {
+    let mut cfg = SimConfig::thesis_ch6();
+    let a = simulate(&cfg).unwrap_or_else(|e| panic!("{e:#}"));
+    cfg.substeps = 100;
+    let b = simulate(&cfg).unwrap_or_else(|e| panic!("{e:#}"));
+    for key in ["topt", "os", "tt"] {
+        let (ca, cb) = (&a.report.controllers[key], &b.report.controllers[key]);
+        let d = (ca.max_error_rad - cb.max_error_rad).abs();
+        println!("closed loop {key}: max error {:.9} vs {:.9} rad (10 vs 100 sub-steps)", ca.max_error_rad, cb.max_error_rad);
+        assert!(d <= CLOSED_LOOP_SUBSTEP_ERROR_ABS, "{key}: {ca:?} vs {cb:?}");
+        assert_eq!(ca.duration_s, cb.duration_s, "{key}");
+    }
+}
