@@ -89,10 +89,7 @@ pub fn plot_simulation(file: &Path, out: &SimOutcome) -> Result<()> {
             draw(&root, out)?;
             root.present().map_err(|e| anyhow!("{e}"))?;
         }
-        _ => bail!(
-            "--plot {}: give a .svg or .png file name",
-            file.display()
-        ),
+        _ => bail!("--plot {}: give a .svg or .png file name", file.display()),
     }
     Ok(())
 }
@@ -133,7 +130,10 @@ where
     let clip = |v: f64| v.min(x_top);
     chart
         .draw_series(LineSeries::new(
-            out.grid.iter().zip(&out.k_nominal).map(|(&s, k)| (s, clip(k.hi))),
+            out.grid
+                .iter()
+                .zip(&out.k_nominal)
+                .map(|(&s, k)| (s, clip(k.hi))),
             BLACK.mix(0.6).stroke_width(2),
         ))
         .map_err(e)?
@@ -141,7 +141,10 @@ where
         .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.mix(0.6)));
     chart
         .draw_series(DashedLineSeries::new(
-            out.grid.iter().zip(&out.k_robust).map(|(&s, k)| (s, clip(k.hi))),
+            out.grid
+                .iter()
+                .zip(&out.k_robust)
+                .map(|(&s, k)| (s, clip(k.hi))),
             6,
             4,
             RGBColor(120, 0, 160).stroke_width(2),
@@ -242,7 +245,9 @@ pub fn text_pixels(text: &str) -> Result<usize> {
         let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
         root.draw(&Text::new(text.to_string(), (10, 20), (FAMILY, 20)))
             .map_err(|e| anyhow!("{e}"))?;
-        root.present().map_err(|e| anyhow!("{e}")).context("text check")?;
+        root.present()
+            .map_err(|e| anyhow!("{e}"))
+            .context("text check")?;
     }
     Ok(buf.chunks(3).filter(|p| p.iter().all(|&c| c < 128)).count())
 }

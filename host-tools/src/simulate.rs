@@ -24,7 +24,7 @@ use toptrack_core::topp::{
     self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme, ToppError,
 };
 use toptrack_core::tracking::{
-    Gains, JointState, NominalProfile, OnlineScaling, PathState, StepOutput, TorqueBounds, Topt,
+    Gains, JointState, NominalProfile, OnlineScaling, PathState, StepOutput, Topt, TorqueBounds,
     TrajectoryTracking,
 };
 
@@ -46,8 +46,9 @@ pub const THESIS_GRAVITY: f64 = 9.797930195020351;
 pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
 
 /// Initial joint error of the scenario (norm 0.1 rad).
-pub const THESIS_INITIAL_ERROR: [f64; 6] =
-    [-0.012415, -0.025610, 0.011590, 0.046835, -0.048375, 0.067245];
+pub const THESIS_INITIAL_ERROR: [f64; 6] = [
+    -0.012415, -0.025610, 0.011590, 0.046835, -0.048375, 0.067245,
+];
 
 /// Terminal set of the scenario, `ṡ² ∈ [0, 1e-8]`.
 pub const THESIS_TERMINAL: Interval = Interval { lo: 0.0, hi: 1e-8 };
@@ -418,7 +419,10 @@ pub fn simulate(cfg: &SimConfig) -> Result<SimOutcome> {
     let chain = crate::urdf::load_file(&cfg.robot)
         .map_err(|e| anyhow::anyhow!("robot {}: {e}", cfg.robot.display()))?;
     let dof = chain.dof();
-    ensure!(dof <= 8, "robot has {dof} joints; simulate supports at most 8");
+    ensure!(
+        dof <= 8,
+        "robot has {dof} joints; simulate supports at most 8"
+    );
     with_dof_capacity!(dof, D => {
         // D == dof for dof ≤ 8 (capacities 1..=8 are consecutive).
         ensure!(D == dof, "no exact capacity for {dof} joints");
@@ -639,7 +643,15 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     );
     println!(
         "{:<6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>8} {:>7} {:>17}",
-        "ctrl", "dur [s]", "max e", "final e", "infeas.", "clamped", "τ ratio", "done", "tick µs p50/p99"
+        "ctrl",
+        "dur [s]",
+        "max e",
+        "final e",
+        "infeas.",
+        "clamped",
+        "τ ratio",
+        "done",
+        "tick µs p50/p99"
     );
     for kind in [Controller::Topt, Controller::Os, Controller::Tt] {
         if let Some(c) = r.controllers.get(kind.key()) {

@@ -6,8 +6,8 @@ use toptrack_core::path::Path;
 use toptrack_core::tracking::NominalProfile;
 use toptrack_tests::rng::SplitMix64;
 use toptrack_tests::tolerances::{
-    BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL, TOPT_MAX_ERROR_RAD,
-    TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,
+    BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL,
+    TOPT_MAX_ERROR_RAD, TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,
 };
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::simulate::{
@@ -22,15 +22,25 @@ fn thesis() -> SimOutcome {
 fn scenario_runs_to_completion_for_all_three_controllers() {
     let out = thesis();
     let r = &out.report;
-    assert!((r.topp_duration_s - 1.016).abs() < 1e-3, "{}", r.topp_duration_s);
+    assert!(
+        (r.topp_duration_s - 1.016).abs() < 1e-3,
+        "{}",
+        r.topp_duration_s
+    );
     for key in ["topt", "os", "tt"] {
         let c = r
             .controllers
             .get(key)
             .unwrap_or_else(|| panic!("no {key} in the report"));
         assert!(c.done, "{key} did not finish: {c:?}");
-        assert!(c.duration_s < 1.1 * r.topp_duration_s + TICK_S, "{key}: {c:?}");
-        assert!(c.duration_s >= r.topp_duration_s - TICK_S, "{key} beat TOPP: {c:?}");
+        assert!(
+            c.duration_s < 1.1 * r.topp_duration_s + TICK_S,
+            "{key}: {c:?}"
+        );
+        assert!(
+            c.duration_s >= r.topp_duration_s - TICK_S,
+            "{key} beat TOPP: {c:?}"
+        );
         assert!(c.final_error_rad < 0.01, "{key} did not converge: {c:?}");
     }
 }
@@ -71,8 +81,16 @@ fn topt_is_robust_to_random_initial_errors_and_payloads() {
         cfg.plant_payload_kg = rng.range(0.0, 1.0);
         let out = simulate(&cfg).unwrap_or_else(|err| panic!("case {case}: {err:#}"));
         let c = &out.report.controllers["topt"];
-        assert!(c.done, "case {case} ({e:?}, {} kg): {c:?}", cfg.plant_payload_kg);
-        assert_eq!(c.clamped_ticks, 0, "case {case} ({e:?}, {} kg): {c:?}", cfg.plant_payload_kg);
+        assert!(
+            c.done,
+            "case {case} ({e:?}, {} kg): {c:?}",
+            cfg.plant_payload_kg
+        );
+        assert_eq!(
+            c.clamped_ticks, 0,
+            "case {case} ({e:?}, {} kg): {c:?}",
+            cfg.plant_payload_kg
+        );
         assert!(
             c.max_error_rad <= TOPT_ROBUST_ERROR_GROWTH * target.max(1e-3),
             "case {case} (‖e₀‖ = {target}, {} kg): {c:?}",
@@ -112,13 +130,18 @@ fn plant_integration_with_10_substeps_matches_100() {
         let qdd: [f64; 6] = std::array::from_fn(|j| pt.dq[j] * u + pt.ddq[j] * st.x());
         let tau = robot.inverse_dynamics(&pt.q, &qd, &qdd);
         fine.clone_from(&coarse);
-        coarse.step(&tau, TICK_S, 10).unwrap_or_else(|e| panic!("{e:#}"));
-        fine.step(&tau, TICK_S, 100).unwrap_or_else(|e| panic!("{e:#}"));
+        coarse
+            .step(&tau, TICK_S, 10)
+            .unwrap_or_else(|e| panic!("{e:#}"));
+        fine.step(&tau, TICK_S, 100)
+            .unwrap_or_else(|e| panic!("{e:#}"));
         for j in 0..6 {
             worst = worst.max((coarse.q[j] - fine.q[j]).abs());
         }
     }
-    println!("plant: max per-tick |q(10 sub-steps) − q(100 sub-steps)| = {worst:.3e} rad over {ticks} ticks");
+    println!(
+        "plant: max per-tick |q(10 sub-steps) − q(100 sub-steps)| = {worst:.3e} rad over {ticks} ticks"
+    );
     assert!(worst <= PLANT_SUBSTEP_Q_ABS, "{worst:e}");
 }
 
@@ -131,8 +154,14 @@ fn closed_loop_is_insensitive_to_the_plant_substeps() {
     for key in ["topt", "os", "tt"] {
         let (ca, cb) = (&a.report.controllers[key], &b.report.controllers[key]);
         let d = (ca.max_error_rad - cb.max_error_rad).abs();
-        println!("closed loop {key}: max error {:.9} vs {:.9} rad (10 vs 100 sub-steps)", ca.max_error_rad, cb.max_error_rad);
-        assert!(d <= CLOSED_LOOP_SUBSTEP_ERROR_ABS, "{key}: {ca:?} vs {cb:?}");
+        println!(
+            "closed loop {key}: max error {:.9} vs {:.9} rad (10 vs 100 sub-steps)",
+            ca.max_error_rad, cb.max_error_rad
+        );
+        assert!(
+            d <= CLOSED_LOOP_SUBSTEP_ERROR_ABS,
+            "{key}: {ca:?} vs {cb:?}"
+        );
         assert_eq!(ca.duration_s, cb.duration_s, "{key}");
     }
 }

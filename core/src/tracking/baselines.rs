@@ -9,8 +9,8 @@
 
 use super::law::finish;
 use super::{
-    ComputedTorque, Gains, JointState, PathState, Slice, StepOutput, StepStatus, TorqueBounds,
-    TrackingDynamics, TrackingError, DELTA_MIN, clip, validate_grid, validate_params,
+    ComputedTorque, DELTA_MIN, Gains, JointState, PathState, Slice, StepOutput, StepStatus,
+    TorqueBounds, TrackingDynamics, TrackingError, clip, validate_grid, validate_params,
 };
 use crate::path::Path;
 use crate::topp::Interval;
