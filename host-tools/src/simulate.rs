@@ -33,16 +33,16 @@ use crate::problem::HostPath;
 use crate::solve::SchemeArg;
 use crate::with_dof_capacity;
 
-/// Control period [s]: 1 kHz.
+/// Control period \[s\]: 1 kHz.
 pub const TICK_S: f64 = 1e-3;
 
 /// RK4 sub-steps of the plant per tick (0.1 ms each).
 pub const PLANT_SUBSTEPS: usize = 10;
 
-/// The gravity of the thesis experiment (OpenRAVE's) [m/s²].
+/// The gravity of the thesis experiment (OpenRAVE's) \[m/s²\].
 pub const THESIS_GRAVITY: f64 = 9.797930195020351;
 
-/// Torque bounds of the thesis experiment, ±τ_max [N·m].
+/// Torque bounds of the thesis experiment, ±τ_max \[N·m\].
 pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
 
 /// Initial joint error of the scenario (norm 0.1 rad).
@@ -106,41 +106,41 @@ pub struct SimulateArgs {
     /// Built-in scenario; explicit options override its settings.
     #[arg(long, value_enum)]
     pub scenario: Option<ScenarioArg>,
-    /// Robot URDF [default: host-tools/models/denso_vs060.urdf].
+    /// Robot URDF (default: host-tools/models/denso_vs060.urdf).
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Path file (TOML) [default: host-tools/paths/thesis_ch6.toml].
+    /// Path file (TOML) (default: host-tools/paths/thesis_ch6.toml).
     #[arg(long)]
     pub path: Option<PathBuf>,
-    /// Controller(s) to run [default: all].
+    /// Controller(s) to run (default: all).
     #[arg(long, value_enum)]
     pub controller: Option<ControllerArg>,
-    /// Perturbation radius R of the robust sets (thesis Eq. 6.16) [default: 0.5].
+    /// Perturbation radius R of the robust sets (thesis Eq. 6.16) (default: 0.5).
     #[arg(long = "R")]
     pub radius: Option<f64>,
-    /// Number of stages N [default: 100].
+    /// Number of stages N (default: 100).
     #[arg(long = "N")]
     pub n_stages: Option<usize>,
-    /// Initial joint error e₀ = q(0) − p(0) [rad], one value per joint, comma separated
-    /// [default: zero; thesis-ch6: the thesis's error of norm 0.1].
+    /// Initial joint error e₀ = q(0) − p(0) (rad), one value per joint, comma separated
+    /// (default: zero; thesis-ch6: the thesis's error of norm 0.1).
     #[arg(long, value_delimiter = ',', num_args = 1.., allow_negative_numbers = true)]
     pub initial_error: Option<Vec<f64>>,
-    /// Position gain K_p [1/s²] [default: 900].
+    /// Position gain K_p (1/s²) (default: 900).
     #[arg(long)]
     pub kp: Option<f64>,
-    /// Velocity gain K_d [1/s] [default: 60].
+    /// Velocity gain K_d (1/s) (default: 60).
     #[arg(long)]
     pub kd: Option<f64>,
-    /// Point mass [kg] added at the flange (last link frame origin) of the plant only.
+    /// Point mass (kg) added at the flange (last link frame origin) of the plant only.
     #[arg(long, default_value_t = 0.0)]
     pub plant_payload_kg: f64,
-    /// Gravity along −z [m/s²] [default: 9.81; thesis-ch6: 9.797930195020351].
+    /// Gravity along −z (m/s²) (default: 9.81; thesis-ch6: 9.797930195020351).
     #[arg(long)]
     pub gravity: Option<f64>,
-    /// Discretization scheme of the sets [default: interpolation].
+    /// Discretization scheme of the sets (default: interpolation).
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
-    /// Online Scaling gain k_x on ṡ² [default: 10].
+    /// Online Scaling gain k_x on ṡ² (default: 10).
     #[arg(long)]
     pub os_kx: Option<f64>,
     /// Print the report as JSON.
@@ -170,9 +170,9 @@ pub struct SimConfig {
     pub kp: f64,
     /// K_d.
     pub kd: f64,
-    /// Payload of the plant [kg].
+    /// Payload of the plant \[kg\].
     pub plant_payload_kg: f64,
-    /// Gravity magnitude [m/s²].
+    /// Gravity magnitude \[m/s²\].
     pub gravity: f64,
     /// ±τ_max; `None`: the URDF's effort limits.
     pub tau_max: Option<Vec<f64>>,
@@ -264,15 +264,15 @@ impl SimConfig {
 /// The per-controller results of `--json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllerReport {
-    /// Ticks × 1 ms until done (or until [`MAX_SIM_TIME_S`]) [s].
+    /// Ticks × 1 ms until done (or until [`MAX_SIM_TIME_S`]) \[s\].
     pub duration_s: f64,
     /// Whether the controller reported done (path end reached) within [`MAX_SIM_TIME_S`].
     pub done: bool,
     /// Whether the final path velocity landed in the terminal set.
     pub in_terminal_set: bool,
-    /// Max over time of ‖q − p(s)‖ (TOPT, OS) or ‖q − q_d(t)‖ (TT) [rad].
+    /// Max over time of ‖q − p(s)‖ (TOPT, OS) or ‖q − q_d(t)‖ (TT) \[rad\].
     pub max_error_rad: f64,
-    /// The same at the end [rad].
+    /// The same at the end \[rad\].
     pub final_error_rad: f64,
     /// Ticks whose torque-feasible interval missed the set interval (TOPT) or was empty
     /// (OS, TT): the fallback `u` was used.
@@ -281,11 +281,11 @@ pub struct ControllerReport {
     pub clamped_ticks: usize,
     /// Max over ticks and joints of |τ_cmd / τ_max| of the commanded (unclamped) torque.
     pub max_torque_ratio: f64,
-    /// Wall time of the controller step [µs].
+    /// Wall time of the controller step \[µs\].
     pub tick_us: TickTimes,
 }
 
-/// Percentiles of the controller step's wall time [µs].
+/// Percentiles of the controller step's wall time \[µs\].
 #[derive(Debug, Clone, Copy, Serialize)]
 pub struct TickTimes {
     /// Median.
@@ -299,7 +299,7 @@ pub struct TickTimes {
 /// The report of `toptrack simulate --json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct SimReport {
-    /// Duration of the nominal time-optimal profile (TOPP-RA) [s].
+    /// Duration of the nominal time-optimal profile (TOPP-RA) \[s\].
     pub topp_duration_s: f64,
     /// Per controller ("topt", "os", "tt").
     pub controllers: BTreeMap<String, ControllerReport>,
@@ -308,13 +308,13 @@ pub struct SimReport {
 /// One controller's run over time, for the plots.
 #[derive(Debug, Clone, Default)]
 pub struct Trace {
-    /// Time [s].
+    /// Time \[s\].
     pub t: Vec<f64>,
     /// Path position s.
     pub s: Vec<f64>,
     /// ṡ².
     pub x: Vec<f64>,
-    /// Position error norm [rad].
+    /// Position error norm \[rad\].
     pub error: Vec<f64>,
 }
 

@@ -1,10 +1,10 @@
 //! The two controllers TOPT is compared with in thesis §6.4 (Table 6.1), both on the nominal
 //! time-optimal profile `(x*_i, u*_i)` of TOPP-RA and the same computed-torque controller:
 //!
-//! * [`OnlineScaling`] (OS, thesis ref. [32]): track the nominal *parameterization* `ṡ²*(s)`
+//! * [`OnlineScaling`] (OS, thesis ref. \[32\]): track the nominal *parameterization* `ṡ²*(s)`
 //!   with a proportional law on `ṡ²`, `u = u*(s) + k_x (x*(s) − x)`, clipped to the online
 //!   torque-feasible interval of `τ(u) = E u + F`;
-//! * [`TrajectoryTracking`] (TT, thesis ref. [120]): computed torque (thesis Eq. 6.5) on the
+//! * [`TrajectoryTracking`] (TT, thesis ref. \[120\]): computed torque (thesis Eq. 6.5) on the
 //!   nominal time-optimal *trajectory* `q_d(t) = p(s*(t))`, clamped to the bounds.
 
 use super::law::finish;
@@ -80,7 +80,7 @@ impl<'a> NominalProfile<'a> {
         acc
     }
 
-    /// The nominal duration `t_N` [s].
+    /// The nominal duration `t_N` \[s\].
     pub fn duration(&self) -> f64 {
         self.t.last().copied().unwrap_or(0.0)
     }
@@ -122,8 +122,7 @@ impl<'a> NominalProfile<'a> {
         ((x_i + 2.0 * u_i * (s - s_i).max(0.0)).max(0.0), u_i)
     }
 
-    /// `(s*(t), ṡ*(t), u*(t))` at time `t` [s]; from `t_N` on, at rest at the end... or at
-    /// `(s_N, √x*_N, 0)` when the terminal velocity is not zero.
+    /// `(s*(t), ṡ*(t), u*(t))` at time `t` \[s\]; from `t_N` on `(s_N, √x*_N, 0)`.
     #[inline]
     pub fn at_time(&self, t: f64) -> (PathState, f64) {
         let n = self.u.len();
@@ -159,7 +158,7 @@ impl<'a> NominalProfile<'a> {
     }
 }
 
-/// Online Scaling (thesis ref. [32]): track the nominal `x*(s)` with
+/// Online Scaling (thesis ref. \[32\]): track the nominal `x*(s)` with
 /// `u = u*(s) + k_x (x*(s) − x)`, clipped to the torque-feasible interval of the computed
 /// torque; when that interval is empty `u = clip(u_des, u_lo, u_hi)` (its upper end, like the
 /// TOPT fallback without sets) and `status.fallback`.
@@ -174,9 +173,9 @@ pub struct OnlineScaling<'a, const DOF: usize, P, D> {
 }
 
 impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> OnlineScaling<'a, DOF, P, D> {
-    /// An OS controller with the proportional gain `k_x` on `ṡ²` [1/s² per 1/s² … i.e. 1/(unit
-    /// s)]: the error `x − x*` decays as `exp(−2 k_x ∫ṡ dt)` = `exp(−2 k_x Δs)`, so `k_x = 20`
-    /// halves it every 0.017 of the path.
+    /// An OS controller with the proportional gain `k_x` on `ṡ²` (per unit of s): the error
+    /// `x − x*` decays as `exp(−2 k_x Δs)` along the path, so `k_x = 10` divides it by e every
+    /// 0.05 of the path. Checks the bounds, `dt_s > 0` and finite gains.
     pub fn new(
         path: &'a P,
         dynamics: &'a D,
@@ -239,7 +238,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> OnlineScaling
     }
 }
 
-/// Computed-torque trajectory tracking (thesis ref. [120]) of the nominal time-optimal
+/// Computed-torque trajectory tracking (thesis ref. \[120\]) of the nominal time-optimal
 /// trajectory: `τ = M(q)(q̈_d − K_d ė − K_p e) + C q̇ + g`, `e = q − q_d(t)`, with
 /// `q_d = p(s*(t))`, `q̇_d = p' ṡ*`, `q̈_d = p' u* + p'' ṡ*²`, clamped to the bounds.
 ///
@@ -258,7 +257,7 @@ pub struct TrajectoryTracking<'a, const DOF: usize, P, D> {
 impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>>
     TrajectoryTracking<'a, DOF, P, D>
 {
-    /// A TT controller with tick `dt_s` [s].
+    /// A TT controller with tick `dt_s` \[s\].
     pub fn new(
         path: &'a P,
         dynamics: &'a D,
@@ -278,7 +277,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>>
         })
     }
 
-    /// One tick at time `t_s` since the start [s].
+    /// One tick at time `t_s` since the start \[s\].
     pub fn step(&self, t_s: f64, meas: &JointState<DOF>) -> StepOutput<DOF> {
         let (reference, u) = self.profile.at_time(t_s);
         let pt = self.path.eval(reference.s);

@@ -27,7 +27,7 @@ pub struct Topt<'a, const DOF: usize, P, D> {
 }
 
 impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF, P, D> {
-    /// A TOPT controller with tick `dt_s` [s]. Checks the grid (≥ 2 finite, strictly
+    /// A TOPT controller with tick `dt_s` \[s\]. Checks the grid (≥ 2 finite, strictly
     /// increasing), `k.len() == grid.len()` and `lo ≤ hi` for every set, the bounds, `dt_s > 0`
     /// and finite gains.
     pub fn new(
@@ -51,7 +51,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF,
         })
     }
 
-    /// The tick [s].
+    /// The tick \[s\].
     pub fn dt_s(&self) -> f64 {
         self.dt_s
     }

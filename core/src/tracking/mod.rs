@@ -4,7 +4,7 @@
 //! | file | controller | source |
 //! |---|---|---|
 //! | [`law`] | [`Topt`]: greedy path acceleration inside the robust controllable sets, computed torque | thesis §6.3.3, Conjecture 1; ARCHITECTURE.md "The TOPT control law" |
-//! | [`baselines`] | [`OnlineScaling`] (track the nominal `ṡ²*(s)`) and [`TrajectoryTracking`] (computed torque on `q_d(t)`) | thesis §6.4, refs [32], [120] |
+//! | [`baselines`] | [`OnlineScaling`] (track the nominal `ṡ²*(s)`) and [`TrajectoryTracking`] (computed torque on `q_d(t)`) | thesis §6.4, refs \[32\], \[120\] |
 //! | [`safe_stop`] | [`SafeStop`]: the strongest admissible deceleration along the path, then hold | ARCHITECTURE.md "rt-runner" |
 //!
 //! All controllers share the computed-torque tracking controller of thesis Eq. (6.5), written
@@ -38,7 +38,7 @@ use crate::dynamics::Robot;
 use crate::path::PathPoint;
 use crate::topp::Interval;
 
-/// `|E_j|` [N·m per unit s̈] at or below which joint j's torque does not depend on `u`: the
+/// `|E_j|` \[N·m per unit s̈\] at or below which joint j's torque does not depend on `u`: the
 /// bound `τ_min ≤ E_j u + F_j ≤ τ_max` is then checked on `F_j` alone. Far below any real
 /// `M p'` (≥ 1e-6 where the joint moves at all) and far above rounding of a zero `p'` (0).
 pub const E_ZERO: f64 = 1e-12;
@@ -57,7 +57,7 @@ pub const DELTA_MIN: f64 = 1e-12;
 /// `τ_max` only to a few ulp. The value is clamped into the bounds either way.
 pub const TAU_CLAMP_TOL_REL: f64 = 1e-9;
 
-/// Joint-state measurement: `q` [rad or m], `q̇` [rad/s or m/s].
+/// Joint-state measurement: `q` \[rad or m\], `q̇` \[rad/s or m/s\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointState<const DOF: usize> {
     /// Joint positions.
@@ -66,7 +66,7 @@ pub struct JointState<const DOF: usize> {
     pub qd: [f64; DOF],
 }
 
-/// The path-parameterization state: position `s` and velocity `ṡ ≥ 0` [1/s].
+/// The path-parameterization state: position `s` and velocity `ṡ ≥ 0` \[1/s\].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PathState {
     /// Path position s.
@@ -107,9 +107,9 @@ impl PathState {
 /// Diagonal PD gains of the computed-torque tracking controller (thesis Eq. 6.5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Gains<const DOF: usize> {
-    /// Position gains K_p [1/s²].
+    /// Position gains K_p \[1/s²\].
     pub kp: [f64; DOF],
-    /// Velocity gains K_d [1/s].
+    /// Velocity gains K_d \[1/s\].
     pub kd: [f64; DOF],
 }
 
@@ -124,7 +124,7 @@ impl<const DOF: usize> Gains<DOF> {
     }
 }
 
-/// Joint torque bounds `τ_min ≤ τ ≤ τ_max` [N·m or N] (thesis Eq. 6.2).
+/// Joint torque bounds `τ_min ≤ τ ≤ τ_max` \[N·m or N\] (thesis Eq. 6.2).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TorqueBounds<const DOF: usize> {
     /// τ_min.
@@ -208,9 +208,9 @@ impl<const DOF: usize> TrackingDynamics<DOF> for Robot<DOF> {
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[allow(non_snake_case)] // E and F are the matrix-style symbols of ARCHITECTURE.md
 pub struct ComputedTorque<const DOF: usize> {
-    /// Position error `e = q − p(s)` [rad].
+    /// Position error `e = q − p(s)` \[rad\].
     pub e: [f64; DOF],
-    /// Velocity error `ė = q̇ − p'(s) ṡ` [rad/s].
+    /// Velocity error `ė = q̇ − p'(s) ṡ` \[rad/s\].
     pub ed: [f64; DOF],
     /// `E = M(q) p'(s)` (the thesis's `â`).
     pub E: [f64; DOF],
@@ -302,7 +302,7 @@ impl<const DOF: usize> ComputedTorque<DOF> {
         (lo, hi)
     }
 
-    /// Norm of the position error `‖e‖₂` [rad].
+    /// Norm of the position error `‖e‖₂` \[rad\].
     pub fn error_norm(&self) -> f64 {
         libm::sqrt(self.e.iter().map(|v| v * v).sum())
     }
@@ -363,15 +363,15 @@ impl StepStatus {
 /// The result of one tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StepOutput<const DOF: usize> {
-    /// Joint torques to hold over the tick, within the bounds [N·m].
+    /// Joint torques to hold over the tick, within the bounds \[N·m\].
     pub tau: [f64; DOF],
-    /// `E u + F` before clamping [N·m] (equal to `tau` unless `status.clamped`).
+    /// `E u + F` before clamping \[N·m\] (equal to `tau` unless `status.clamped`).
     pub tau_unclamped: [f64; DOF],
-    /// The path acceleration used [1/s²].
+    /// The path acceleration used \[1/s²\].
     pub u: f64,
     /// Path state after the tick.
     pub next: PathState,
-    /// Position error norm `‖q − p(s)‖` at the start of the tick [rad] (for TT, `‖q − q_d‖`).
+    /// Position error norm `‖q − p(s)‖` at the start of the tick \[rad\] (for TT, `‖q − q_d‖`).
     pub error_norm: f64,
     /// Flags.
     pub status: StepStatus,
