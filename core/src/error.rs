@@ -4,9 +4,10 @@ use core::fmt;
 
 use crate::dynamics::DynamicsError;
 use crate::path::PathError;
-use crate::table::TableError;
 use crate::robust::RobustError;
+use crate::table::TableError;
 use crate::topp::ToppError;
+use crate::tracking::TrackingError;
 
 /// Any error of the core, with the context its module gave.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -21,6 +22,8 @@ pub enum Error {
     Table(TableError),
     /// Robust controllable sets failed.
     Robust(RobustError),
+    /// Setting up a tracking controller failed.
+    Tracking(TrackingError),
 }
 
 impl fmt::Display for Error {
@@ -31,6 +34,7 @@ impl fmt::Display for Error {
             Error::Dynamics(e) => write!(f, "dynamics: {e}"),
             Error::Table(e) => write!(f, "table: {e}"),
             Error::Robust(e) => write!(f, "robust sets: {e}"),
+            Error::Tracking(e) => write!(f, "tracking: {e}"),
         }
     }
 }
@@ -64,5 +68,11 @@ impl From<TableError> for Error {
 impl From<RobustError> for Error {
     fn from(e: RobustError) -> Self {
         Error::Robust(e)
+    }
+}
+
+impl From<TrackingError> for Error {
+    fn from(e: TrackingError) -> Self {
+        Error::Tracking(e)
     }
 }
