@@ -1,0 +1,1 @@
+//! Scripted transport for tests (filled in below).
