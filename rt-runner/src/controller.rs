@@ -76,7 +76,7 @@ impl<const DOF: usize> ControlOutput<DOF> {
 
 /// The control law the runner calls once per cycle. All methods are RT code: no allocation,
 /// no locks, no I/O, bounded time.
-pub trait Controller<const DOF: usize>: Send {
+pub trait Controller<const DOF: usize> {
     /// Called once, with the first valid state, on `Armed → Tracking`: initialise (s, ṡ) (usually
     /// s = 0, ṡ = 0, or the path point nearest `state.q`).
     fn start(&mut self, state: &JointSample<DOF>);

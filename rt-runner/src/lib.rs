@@ -8,5 +8,9 @@
 #![deny(unsafe_code)]
 
 pub mod bus;
+pub mod config;
 pub mod controller;
+pub mod cycle;
 pub mod messages;
+pub mod rt;
+pub mod telemetry;

@@ -103,8 +103,9 @@ impl std::error::Error for BusError {}
 
 /// A transport to the robot's drives. See the [module docs](self) for the full contract.
 ///
-/// `Send` because the runner constructs it on the main thread and moves it into the RT thread.
-pub trait Bus: Send {
+/// Not required to be `Send`: the runner constructs the transport inside the RT thread (iceoryx2
+/// ports are thread-bound), from a factory closure.
+pub trait Bus {
     /// Short name for logs and metrics (`"iceoryx2"`, `"can"`, `"replay"`).
     fn name(&self) -> &'static str;
 

@@ -1,0 +1,448 @@
+//! `runner.toml`: serde with `deny_unknown_fields`; [`Config::validate`] names the offending key.
+//!
+//! ```toml
+//! transport = "iceoryx2"        # or "can"
+//! period_us = 1000              # default 1000
+//! cpu = 2                       # optional: pin the RT thread
+//! priority = 80                 # SCHED_FIFO priority, 0 = normal scheduling; default 80
+//! lock_memory = true            # mlockall; default true
+//! log_level = "info"            # error | warn | info | debug | trace | off
+//! metrics = "metrics.json"      # optional
+//! max_cycles = 0                # optional: stop (path-preserving) after this many cycles; 0 = no limit
+//!
+//! [robot]
+//! name = "vs060"                # iceoryx2 services toptrack/<name>/state and …/command
+//! urdf = "robot.urdf"           # optional; recorded, dynamics for the law
+//! model_hash = "…64 hex…"       # optional; must equal the table's model hash when given
+//!
+//! [watchdog]
+//! stale_cycles = 3              # no fresh state for this many cycles → stop
+//! stop_stale_cycles = 3         # … and this many more while stopping → fault (safe state)
+//! arm_timeout_ms = 2000         # no first state within this → fault
+//! max_seq_gap = 0               # tolerated missing sequence numbers between fresh states
+//! q_min = [-3.1, …]             # optional, per joint, rad
+//! q_max = [3.1, …]
+//! qd_max = [4.0, …]             # optional, rad/s; default: table velocity limits × velocity_margin
+//! velocity_margin = 1.5
+//!
+//! [stop]
+//! hold_ms = 500                 # hold after the path end / a completed stop, then safe state and exit
+//!
+//! [can]                         # opaque here; parsed by the SocketCAN transport
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use serde::Deserialize;
+
+/// Which transport.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Transport {
+    /// iceoryx2 publish–subscribe.
+    Iceoryx2,
+    /// SocketCAN (CiA 402 / MIT), configured by `[can]`.
+    Can,
+    /// Scripted replay (tests only).
+    Replay,
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Robot {
+    /// Robot name; service names derive from it.
+    pub name: String,
+    /// URDF path.
+    #[serde(default)]
+    pub urdf: Option<PathBuf>,
+    /// Expected model hash (64 hex digits).
+    #[serde(default)]
+    pub model_hash: Option<String>,
+}
+
+/// `[watchdog]`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Watchdog {
+    /// Cycles without a fresh state before the stop.
+    pub stale_cycles: u32,
+    /// Further cycles without a fresh state during the stop before the fault.
+    pub stop_stale_cycles: u32,
+    /// Time allowed for the first state.
+    pub arm_timeout_ms: u64,
+    /// Tolerated gap in sequence numbers.
+    pub max_seq_gap: u64,
+    /// Position lower limits, rad.
+    pub q_min: Option<Vec<f64>>,
+    /// Position upper limits, rad.
+    pub q_max: Option<Vec<f64>>,
+    /// Velocity magnitude limits, rad/s.
+    pub qd_max: Option<Vec<f64>>,
+    /// Factor on the table's velocity limits when `qd_max` is absent.
+    pub velocity_margin: f64,
+}
+
+impl Default for Watchdog {
+    fn default() -> Self {
+        Self {
+            stale_cycles: 3,
+            stop_stale_cycles: 3,
+            arm_timeout_ms: 2000,
+            max_seq_gap: 0,
+            q_min: None,
+            q_max: None,
+            qd_max: None,
+            velocity_margin: 1.5,
+        }
+    }
+}
+
+/// `[stop]`.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Stop {
+    /// Hold time after the end of the path or a completed stop, ms.
+    pub hold_ms: u64,
+}
+
+impl Default for Stop {
+    fn default() -> Self {
+        Self { hold_ms: 500 }
+    }
+}
+
+/// The whole file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// Transport.
+    pub transport: Transport,
+    /// Loop period, µs.
+    #[serde(default = "default_period")]
+    pub period_us: u64,
+    /// CPU to pin the RT thread to.
+    #[serde(default)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority (0 = none).
+    #[serde(default = "default_priority")]
+    pub priority: i32,
+    /// `mlockall`.
+    #[serde(default = "default_true")]
+    pub lock_memory: bool,
+    /// Log level.
+    #[serde(default = "default_log_level")]
+    pub log_level: String,
+    /// Metrics JSON output path.
+    #[serde(default)]
+    pub metrics: Option<PathBuf>,
+    /// Stop after this many cycles (0 = unlimited).
+    #[serde(default)]
+    pub max_cycles: u64,
+    /// `[robot]`.
+    pub robot: Robot,
+    /// `[watchdog]`.
+    #[serde(default)]
+    pub watchdog: Watchdog,
+    /// `[stop]`.
+    #[serde(default)]
+    pub stop: Stop,
+    /// `[can]`, for the SocketCAN transport.
+    #[serde(default)]
+    pub can: Option<toml::Table>,
+}
+
+const fn default_period() -> u64 {
+    1000
+}
+const fn default_priority() -> i32 {
+    80
+}
+const fn default_true() -> bool {
+    true
+}
+fn default_log_level() -> String {
+    "info".into()
+}
+
+/// A configuration error, naming the key.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ConfigError {
+    /// Dotted key (`watchdog.stale_cycles`), or `""` for whole-file errors.
+    pub key: String,
+    /// What is wrong.
+    pub message: String,
+}
+
+impl core::fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.key.is_empty() {
+            write!(f, "config: {}", self.message)
+        } else {
+            write!(f, "config key `{}`: {}", self.key, self.message)
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+fn err(key: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+impl Config {
+    /// Parse and validate TOML text.
+    ///
+    /// # Errors
+    /// Syntax errors, unknown keys, wrong types (toml's message names the key and line), and
+    /// [`Config::validate`] failures.
+    pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let cfg: Self = toml::from_str(text).map_err(|e| {
+            let msg = e.message().to_string();
+            let key = match e.span() {
+                Some(span) => key_at(text, span.start),
+                None => String::new(),
+            };
+            err(&key, msg)
+        })?;
+        cfg.validate()?;
+        Ok(cfg)
+    }
+
+    /// Read a file.
+    ///
+    /// # Errors
+    /// I/O (key `""`) or parse errors.
+    pub fn load(path: &Path) -> Result<Self, ConfigError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| err("", format!("cannot read {}: {e}", path.display())))?;
+        Self::from_toml(&text)
+    }
+
+    /// Range checks that serde cannot express.
+    ///
+    /// # Errors
+    /// The first bad key.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if !(50..=1_000_000).contains(&self.period_us) {
+            return Err(err(
+                "period_us",
+                format!("{} µs is outside 50..=1000000", self.period_us),
+            ));
+        }
+        if !(0..=99).contains(&self.priority) {
+            return Err(err(
+                "priority",
+                format!("{} is outside 0..=99 (0 = no SCHED_FIFO)", self.priority),
+            ));
+        }
+        if parse_level(&self.log_level).is_none() {
+            return Err(err(
+                "log_level",
+                format!(
+                    "`{}` is not one of off|error|warn|info|debug|trace",
+                    self.log_level
+                ),
+            ));
+        }
+        if self.robot.name.is_empty()
+            || !self
+                .robot
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
+        {
+            return Err(err("robot.name", "must be non-empty [A-Za-z0-9_-]"));
+        }
+        if let Some(h) = &self.robot.model_hash
+            && parse_hash(h).is_none()
+        {
+            return Err(err("robot.model_hash", "must be 64 hex digits"));
+        }
+        let w = &self.watchdog;
+        if w.stale_cycles == 0 {
+            return Err(err("watchdog.stale_cycles", "must be ≥ 1"));
+        }
+        if w.stop_stale_cycles == 0 {
+            return Err(err("watchdog.stop_stale_cycles", "must be ≥ 1"));
+        }
+        if !(w.velocity_margin.is_finite() && w.velocity_margin > 0.0) {
+            return Err(err("watchdog.velocity_margin", "must be finite and > 0"));
+        }
+        for (key, v) in [
+            ("watchdog.q_min", &w.q_min),
+            ("watchdog.q_max", &w.q_max),
+            ("watchdog.qd_max", &w.qd_max),
+        ] {
+            if let Some(v) = v
+                && v.iter().any(|x| x.is_nan())
+            {
+                return Err(err(key, "NaN entry"));
+            }
+        }
+        if self.transport == Transport::Can && self.can.is_none() {
+            return Err(err("can", "transport = \"can\" needs a [can] section"));
+        }
+        Ok(())
+    }
+
+    /// Per-joint checks once the table's DOF is known.
+    ///
+    /// # Errors
+    /// A per-joint array of the wrong length, or `q_min > q_max`.
+    pub fn check_dof(&self, dof: usize) -> Result<(), ConfigError> {
+        let w = &self.watchdog;
+        for (key, v) in [
+            ("watchdog.q_min", &w.q_min),
+            ("watchdog.q_max", &w.q_max),
+            ("watchdog.qd_max", &w.qd_max),
+        ] {
+            if let Some(v) = v
+                && v.len() != dof
+            {
+                return Err(err(
+                    key,
+                    format!("has {} entries, the table has {dof} joints", v.len()),
+                ));
+            }
+        }
+        if let (Some(lo), Some(hi)) = (&w.q_min, &w.q_max)
+            && let Some(j) = (0..dof).find(|&j| lo[j] > hi[j])
+        {
+            return Err(err("watchdog.q_min", format!("joint {j}: q_min > q_max")));
+        }
+        Ok(())
+    }
+
+    /// The log level as a filter.
+    #[must_use]
+    pub fn level(&self) -> log::LevelFilter {
+        parse_level(&self.log_level).unwrap_or(log::LevelFilter::Info)
+    }
+}
+
+/// `off|error|warn|info|debug|trace`.
+#[must_use]
+pub fn parse_level(s: &str) -> Option<log::LevelFilter> {
+    s.parse().ok()
+}
+
+/// 64 hex digits → 32 bytes.
+#[must_use]
+pub fn parse_hash(s: &str) -> Option<[u8; 32]> {
+    let b = s.as_bytes();
+    if b.len() != 64 {
+        return None;
+    }
+    let mut out = [0u8; 32];
+    for (i, o) in out.iter_mut().enumerate() {
+        *o = u8::from_str_radix(s.get(2 * i..2 * i + 2)?, 16).ok()?;
+    }
+    Some(out)
+}
+
+/// Best-effort dotted key for a byte offset: the innermost `[table]` header above it plus the
+/// `key =` on its line.
+fn key_at(text: &str, offset: usize) -> String {
+    let upto = text.get(..offset.min(text.len())).unwrap_or("");
+    let mut table = "";
+    for line in upto.lines() {
+        let t = line.trim();
+        if t.starts_with('[') && t.ends_with(']') {
+            table = t.trim_matches(|c| c == '[' || c == ']').trim();
+        }
+    }
+    let line_start = upto.rfind('\n').map_or(0, |i| i + 1);
+    let line = text
+        .get(line_start..)
+        .and_then(|l| l.lines().next())
+        .unwrap_or("");
+    let key = line
+        .split('=')
+        .next()
+        .map(str::trim)
+        .filter(|k| !k.is_empty() && !k.starts_with('['));
+    match (table.is_empty(), key) {
+        (_, None) => table.to_string(),
+        (true, Some(k)) => k.to_string(),
+        (false, Some(k)) => format!("{table}.{k}"),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MIN: &str = "transport = \"iceoryx2\"\n[robot]\nname = \"vs060\"\n";
+
+    #[test]
+    fn minimal_has_defaults() {
+        let c = Config::from_toml(MIN).unwrap();
+        assert_eq!(c.period_us, 1000);
+        assert_eq!(c.watchdog.stale_cycles, 3);
+        assert_eq!(c.priority, 80);
+        assert_eq!(c.stop.hold_ms, 500);
+    }
+
+    #[test]
+    fn unknown_key_is_named() {
+        let e = Config::from_toml(&format!("{MIN}[watchdog]\nstale_cycle = 3\n")).unwrap_err();
+        assert!(e.to_string().contains("stale_cycle"), "{e}");
+        assert_eq!(e.key, "watchdog.stale_cycle");
+    }
+
+    #[test]
+    fn wrong_type_is_named() {
+        let e = Config::from_toml(
+            "transport = \"iceoryx2\"\nperiod_us = \"fast\"\n[robot]\nname = \"r\"\n",
+        )
+        .unwrap_err();
+        assert_eq!(e.key, "period_us", "{e}");
+    }
+
+    #[test]
+    fn bad_values_name_their_key() {
+        let cases = [
+            (
+                format!("{MIN}[watchdog]\nstale_cycles = 0\n"),
+                "watchdog.stale_cycles",
+            ),
+            (
+                MIN.replace("transport", "period_us = 10\ntransport"),
+                "period_us",
+            ),
+            (
+                MIN.replace("transport", "priority = 120\ntransport"),
+                "priority",
+            ),
+            (
+                MIN.replace("transport", "log_level = \"loud\"\ntransport"),
+                "log_level",
+            ),
+            (MIN.replace("vs060", "a/b"), "robot.name"),
+            (MIN.replace("iceoryx2", "can"), "can"),
+        ];
+        for (text, key) in cases {
+            let e = Config::from_toml(&text).unwrap_err();
+            assert_eq!(e.key, key, "{text}: {e}");
+        }
+        let c = Config::from_toml(&format!("{MIN}[watchdog]\nq_min = [0.0]\n")).unwrap();
+        assert_eq!(c.check_dof(2).unwrap_err().key, "watchdog.q_min");
+    }
+
+    #[test]
+    fn can_section_is_opaque() {
+        let c = Config::from_toml("transport = \"can\"\n[robot]\nname = \"r\"\n[can]\nbuses = [\"can0\"]\n[can.joint0]\nnode = 1\n")
+            .unwrap();
+        assert!(c.can.unwrap().contains_key("joint0"));
+    }
+
+    #[test]
+    fn hash_parses() {
+        assert_eq!(parse_hash(&"ab".repeat(32)), Some([0xab; 32]));
+        assert_eq!(parse_hash("ab"), None);
+    }
+}

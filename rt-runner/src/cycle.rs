@@ -1,0 +1,728 @@
+//! The loop: state machine, watchdog, torque clamp, timing. Generic over the transport
+//! ([`Bus`]), the law ([`Controller`]) and the [`Clock`] so that every safety case runs in unit
+//! tests with a [`MockClock`] and the replay bus, without sleeping.
+//!
+//! After [`Runner::new`] (which allocates everything) nothing in [`Runner::run`] /
+//! [`Runner::cycle`] allocates, locks or blocks except the clock's sleep (see
+//! `tests/no_alloc.rs`).
+
+use core::fmt;
+use core::sync::atomic::{AtomicBool, Ordering};
+
+use crate::bus::{Bus, BusError};
+use crate::controller::{ControlOutput, Controller, JointSample, StepStatus};
+use crate::messages::{CommandMode, JointCommand, JointState, MAX_DOF, status};
+use crate::telemetry::Metrics;
+
+/// Time source and pacing.
+pub trait Clock {
+    /// `CLOCK_MONOTONIC`-like now, ns.
+    fn now_ns(&mut self) -> u64;
+    /// Sleep until the absolute time `deadline_ns`.
+    fn sleep_until(&mut self, deadline_ns: u64);
+}
+
+/// The real clock (`clock_gettime` / `clock_nanosleep(TIMER_ABSTIME)`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MonotonicClock;
+
+impl Clock for MonotonicClock {
+    fn now_ns(&mut self) -> u64 {
+        crate::rt::now_ns()
+    }
+    fn sleep_until(&mut self, deadline_ns: u64) {
+        crate::rt::sleep_until_ns(deadline_ns);
+    }
+}
+
+/// A clock for tests: `sleep_until` jumps to the deadline plus `wake_latency_ns`; the second
+/// `now_ns` of a cycle (the runner's end-of-cycle reading) adds `compute_ns(cycle)`.
+#[derive(Debug, Clone)]
+pub struct MockClock {
+    /// Current time.
+    pub now: u64,
+    /// Added to every wake-up.
+    pub wake_latency_ns: u64,
+    /// Simulated compute time per cycle index.
+    pub compute_ns: fn(u64) -> u64,
+    cycle: u64,
+    reads: u32,
+}
+
+impl MockClock {
+    /// Starts at 1 s, 0 latency, 10 µs compute.
+    #[must_use]
+    pub fn new() -> Self {
+        Self {
+            now: 1_000_000_000,
+            wake_latency_ns: 0,
+            compute_ns: |_| 10_000,
+            cycle: 0,
+            reads: 0,
+        }
+    }
+}
+
+impl Default for MockClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clock for MockClock {
+    fn now_ns(&mut self) -> u64 {
+        self.reads += 1;
+        if self.reads == 2 {
+            self.now += (self.compute_ns)(self.cycle);
+        }
+        self.now
+    }
+    fn sleep_until(&mut self, deadline_ns: u64) {
+        self.now = self.now.max(deadline_ns) + self.wake_latency_ns;
+        self.cycle += 1;
+        self.reads = 0;
+    }
+}
+
+/// Runner states.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunState {
+    /// Constructed; the bus is not up.
+    Idle,
+    /// Bus up, waiting for the first valid joint state; nothing is sent.
+    Armed,
+    /// Following the path with `Controller::step`.
+    Tracking,
+    /// Path-preserving stop with `Controller::stop_step`.
+    Stopping,
+    /// At rest (path end or completed stop), holding for `hold_cycles`, then exit.
+    Done,
+    /// No safe torque can be computed: safe state sent, exit non-zero.
+    Fault,
+}
+
+/// Why a transition happened (also the stop trigger).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Reason {
+    /// `Bus::bring_up` succeeded.
+    BusUp,
+    /// `Bus::bring_up` failed.
+    BringUpFailed(BusError),
+    /// First valid joint state.
+    FirstState,
+    /// The controller reported the end of the path.
+    PathFinished,
+    /// `stop_step` reached ṡ = 0 and holds.
+    StopComplete,
+    /// The hold time elapsed (leaving the loop).
+    HoldElapsed,
+    /// SIGINT/SIGTERM.
+    Signal,
+    /// The configured cycle limit was reached.
+    CycleLimit,
+    /// No fresh joint state for `cycles` cycles.
+    StaleState {
+        /// Consecutive cycles without a fresh state.
+        cycles: u32,
+    },
+    /// A NaN/∞ in q or q̇.
+    NonFinite {
+        /// Joint index.
+        joint: u8,
+    },
+    /// q outside `[q_min, q_max]`.
+    PositionOutOfRange {
+        /// Joint index.
+        joint: u8,
+        /// Value, rad.
+        q: f64,
+    },
+    /// |q̇| above `qd_max`.
+    VelocityOutOfRange {
+        /// Joint index.
+        joint: u8,
+        /// Value, rad/s.
+        qd: f64,
+    },
+    /// Sequence numbers skipped.
+    SeqGap {
+        /// Expected next seq.
+        expected: u64,
+        /// Received seq.
+        got: u64,
+    },
+    /// An older sequence number after a newer one.
+    SeqReordered {
+        /// Last accepted seq.
+        last: u64,
+        /// Received seq.
+        got: u64,
+    },
+    /// The state's `dof` does not match the table.
+    DofMismatch {
+        /// Received dof.
+        got: u32,
+    },
+    /// A drive reports a fault.
+    DriveFault {
+        /// Faulted joints (bit i = joint i).
+        mask: u32,
+        /// Drive fault code.
+        code: u32,
+    },
+    /// The transport failed.
+    BusLost(BusError),
+    /// No joint state: neither tracking nor a path-preserving stop is possible.
+    NoState,
+    /// The controller returned `Failed` or a non-finite torque.
+    ControllerFailed,
+}
+
+impl fmt::Display for Reason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::BusUp => write!(f, "bus up"),
+            Self::BringUpFailed(e) => write!(f, "bring-up failed: {e}"),
+            Self::FirstState => write!(f, "first valid joint state"),
+            Self::PathFinished => write!(f, "path finished"),
+            Self::StopComplete => write!(f, "stop complete, holding"),
+            Self::HoldElapsed => write!(f, "hold time elapsed"),
+            Self::Signal => write!(f, "SIGINT/SIGTERM"),
+            Self::CycleLimit => write!(f, "cycle limit reached"),
+            Self::StaleState { cycles } => write!(f, "no fresh joint state for {cycles} cycles"),
+            Self::NonFinite { joint } => write!(f, "non-finite q/qd at joint {joint}"),
+            Self::PositionOutOfRange { joint, q } => {
+                write!(f, "joint {joint} position {q} rad out of range")
+            }
+            Self::VelocityOutOfRange { joint, qd } => {
+                write!(f, "joint {joint} velocity {qd} rad/s out of range")
+            }
+            Self::SeqGap { expected, got } => {
+                write!(f, "sequence gap: expected {expected}, got {got}")
+            }
+            Self::SeqReordered { last, got } => write!(f, "sequence reordered: {got} after {last}"),
+            Self::DofMismatch { got } => write!(f, "state has {got} joints"),
+            Self::DriveFault { mask, code } => {
+                write!(f, "drive fault (joints {mask:#b}, code {code:#x})")
+            }
+            Self::BusLost(e) => write!(f, "{e}"),
+            Self::NoState => write!(f, "no joint state: zero torque / safe state"),
+            Self::ControllerFailed => write!(f, "controller failed"),
+        }
+    }
+}
+
+/// One recorded transition.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// Cycle index (0-based) at which it happened.
+    pub cycle: u64,
+    /// From.
+    pub from: RunState,
+    /// To.
+    pub to: RunState,
+    /// Why.
+    pub reason: Reason,
+}
+
+/// Numeric parameters of the loop (from the config and the table).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Params<const DOF: usize> {
+    /// Period, ns.
+    pub period_ns: u64,
+    /// Cycles without a fresh state → stop.
+    pub stale_cycles: u32,
+    /// More cycles without a fresh state while stopping → fault.
+    pub stop_stale_cycles: u32,
+    /// Cycles to wait for the first state.
+    pub arm_timeout_cycles: u64,
+    /// Tolerated seq gap.
+    pub max_seq_gap: u64,
+    /// Position limits.
+    pub q_min: [f64; DOF],
+    /// Position limits.
+    pub q_max: [f64; DOF],
+    /// Velocity magnitude limits.
+    pub qd_max: [f64; DOF],
+    /// Torque limits from the table.
+    pub tau_min: [f64; DOF],
+    /// Torque limits from the table.
+    pub tau_max: [f64; DOF],
+    /// Hold cycles in `Done`.
+    pub hold_cycles: u64,
+    /// Stop after this many cycles (0 = never).
+    pub max_cycles: u64,
+}
+
+impl<const DOF: usize> Params<DOF> {
+    /// 1 ms, 3/3 stale cycles, wide ranges, ±`tau` torque limits, 10 hold cycles.
+    #[must_use]
+    pub const fn test_defaults(tau: f64) -> Self {
+        Self {
+            period_ns: 1_000_000,
+            stale_cycles: 3,
+            stop_stale_cycles: 3,
+            arm_timeout_cycles: 100,
+            max_seq_gap: 0,
+            q_min: [-10.0; DOF],
+            q_max: [10.0; DOF],
+            qd_max: [10.0; DOF],
+            tau_min: [-tau; DOF],
+            tau_max: [tau; DOF],
+            hold_cycles: 10,
+            max_cycles: 0,
+        }
+    }
+}
+
+/// How the run ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Outcome {
+    /// `Done` or `Fault`.
+    pub final_state: RunState,
+    /// What ended tracking (`PathFinished`, `Signal`, a safety reason …), if tracking started.
+    pub trigger: Option<Reason>,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Cycles in which at least one torque was clamped.
+    pub clamped_ticks: u64,
+    /// Controller fallback ticks.
+    pub fallback_ticks: u64,
+    /// Duplicate states ignored.
+    pub duplicates: u64,
+    /// Last path position reported by the controller.
+    pub s: f64,
+}
+
+impl Outcome {
+    /// 0: path finished and held; 1: stopped by a signal or the cycle limit (held);
+    /// 3: stopped by a safety trigger (held); 4: fault (safe state).
+    #[must_use]
+    pub fn exit_code(&self) -> u8 {
+        match (self.final_state, self.trigger) {
+            (RunState::Done, Some(Reason::PathFinished)) => 0,
+            (RunState::Done, Some(Reason::Signal | Reason::CycleLimit)) => 1,
+            (RunState::Done, _) => 3,
+            _ => 4,
+        }
+    }
+}
+
+/// Maximum transitions recorded for [`Runner::transitions`].
+pub const MAX_TRANSITIONS: usize = 16;
+
+enum Classified<const DOF: usize> {
+    Fresh(JointSample<DOF>, Option<Reason>),
+    Stale,
+    Bad(Reason),
+}
+
+/// The runner: owns the bus, the controller, the clock and the metrics.
+pub struct Runner<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> {
+    /// The transport.
+    pub bus: B,
+    /// The law.
+    pub ctrl: C,
+    /// The clock.
+    pub clock: K,
+    /// Parameters.
+    pub params: Params<DOF>,
+    /// Timing metrics.
+    pub metrics: Metrics,
+    stop_flag: &'f AtomicBool,
+    state: RunState,
+    trigger: Option<Reason>,
+    transitions: heapless::Vec<Transition, MAX_TRANSITIONS>,
+    cycle: u64,
+    last: Option<JointSample<DOF>>,
+    last_seq: Option<u64>,
+    stale: u32,
+    armed_cycles: u64,
+    hold: u64,
+    cmd_seq: u64,
+    last_state_seq: u64,
+    clamped_ticks: u64,
+    fallback_ticks: u64,
+    duplicates: u64,
+    s: f64,
+    last_cmd: JointCommand,
+}
+
+impl<const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> fmt::Debug
+    for Runner<'_, DOF, B, C, K>
+{
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Runner")
+            .field("state", &self.state)
+            .field("cycle", &self.cycle)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF, B, C, K> {
+    /// Everything is allocated here. `stop_flag` is polled every cycle (SIGINT/SIGTERM).
+    pub fn new(bus: B, ctrl: C, clock: K, params: Params<DOF>, stop_flag: &'f AtomicBool) -> Self {
+        const { assert!(DOF <= MAX_DOF && DOF > 0) };
+        Self {
+            bus,
+            ctrl,
+            clock,
+            params,
+            metrics: Metrics::new(),
+            stop_flag,
+            state: RunState::Idle,
+            trigger: None,
+            transitions: heapless::Vec::new(),
+            cycle: 0,
+            last: None,
+            last_seq: None,
+            stale: 0,
+            armed_cycles: 0,
+            hold: 0,
+            cmd_seq: 0,
+            last_state_seq: 0,
+            clamped_ticks: 0,
+            fallback_ticks: 0,
+            duplicates: 0,
+            s: 0.0,
+            last_cmd: JointCommand::safe(DOF as u32),
+        }
+    }
+
+    /// Current state.
+    pub const fn state(&self) -> RunState {
+        self.state
+    }
+
+    /// Transitions so far (the first [`MAX_TRANSITIONS`]).
+    pub fn transitions(&self) -> &[Transition] {
+        &self.transitions
+    }
+
+    /// The last command handed to the bus.
+    pub const fn last_command(&self) -> &JointCommand {
+        &self.last_cmd
+    }
+
+    /// Cycles run.
+    pub const fn cycles(&self) -> u64 {
+        self.cycle
+    }
+
+    fn transition(&mut self, to: RunState, reason: Reason) {
+        let from = self.state;
+        if from == to {
+            return;
+        }
+        let t = Transition {
+            cycle: self.cycle,
+            from,
+            to,
+            reason,
+        };
+        let _ = self.transitions.push(t);
+        match to {
+            RunState::Fault => log::error!("cycle {}: {from:?} -> {to:?}: {reason}", self.cycle),
+            RunState::Stopping if reason != Reason::PathFinished => {
+                log::warn!("cycle {}: {from:?} -> {to:?}: {reason}", self.cycle);
+            }
+            _ => log::info!("cycle {}: {from:?} -> {to:?}: {reason}", self.cycle),
+        }
+        if matches!(from, RunState::Tracking | RunState::Armed)
+            && self.trigger.is_none()
+            && !matches!(reason, Reason::FirstState)
+        {
+            self.trigger = Some(reason);
+        }
+        self.state = to;
+    }
+
+    /// Bring the bus up (`Idle → Armed`, or `Fault`). Non-RT; call before the loop.
+    pub fn bring_up(&mut self) {
+        match self.bus.bring_up() {
+            Ok(()) => self.transition(RunState::Armed, Reason::BusUp),
+            Err(e) => {
+                self.trigger = Some(Reason::BringUpFailed(e));
+                self.transition(RunState::Fault, Reason::BringUpFailed(e));
+            }
+        }
+    }
+
+    fn classify(&mut self, polled: Result<Option<JointState>, BusError>) -> Classified<DOF> {
+        let msg = match polled {
+            Err(e) => return Classified::Bad(Reason::BusLost(e)),
+            Ok(None) => return Classified::Stale,
+            Ok(Some(m)) => m,
+        };
+        if msg.dof as usize != DOF {
+            return Classified::Bad(Reason::DofMismatch { got: msg.dof });
+        }
+        let mut flag = None;
+        if let Some(last) = self.last_seq {
+            if msg.seq == last {
+                self.duplicates += 1;
+                return Classified::Stale;
+            }
+            if msg.seq < last {
+                return Classified::Bad(Reason::SeqReordered { last, got: msg.seq });
+            }
+            if msg.seq > last + 1 + self.params.max_seq_gap {
+                flag = Some(Reason::SeqGap {
+                    expected: last + 1,
+                    got: msg.seq,
+                });
+            }
+        }
+        let p = &self.params;
+        let mut sample = JointSample::<DOF>::ZERO;
+        for j in 0..DOF {
+            let (q, qd) = (msg.q[j], msg.qd[j]);
+            if !q.is_finite() || !qd.is_finite() {
+                return Classified::Bad(Reason::NonFinite { joint: j as u8 });
+            }
+            if flag.is_none() {
+                if q < p.q_min[j] || q > p.q_max[j] {
+                    flag = Some(Reason::PositionOutOfRange { joint: j as u8, q });
+                } else if qd.abs() > p.qd_max[j] {
+                    flag = Some(Reason::VelocityOutOfRange { joint: j as u8, qd });
+                }
+            }
+            sample.q[j] = q;
+            sample.qd[j] = qd;
+            let t = msg.tau_measured[j];
+            sample.tau_measured[j] = if t.is_finite() { t } else { 0.0 };
+        }
+        sample.stamp_ns = msg.stamp_ns;
+        if msg.status & status::STALE_JOINT != 0 {
+            return Classified::Stale;
+        }
+        if flag.is_none() && msg.status & status::DRIVE_FAULT != 0 {
+            flag = Some(Reason::DriveFault {
+                mask: msg.fault_mask,
+                code: msg.fault_code,
+            });
+        }
+        self.last_seq = Some(msg.seq);
+        self.last_state_seq = msg.seq;
+        Classified::Fresh(sample, flag)
+    }
+
+    fn send(&mut self, now: u64, out: Option<&ControlOutput<DOF>>) {
+        let mut cmd = JointCommand::safe(DOF as u32);
+        self.cmd_seq += 1;
+        cmd.seq = self.cmd_seq;
+        cmd.stamp_ns = now;
+        cmd.state_seq = self.last_state_seq;
+        match out {
+            Some(o) => {
+                let mut clamped = false;
+                for j in 0..DOF {
+                    let t = o.tau[j].clamp(self.params.tau_min[j], self.params.tau_max[j]);
+                    clamped |= t != o.tau[j];
+                    cmd.tau[j] = t;
+                }
+                if clamped {
+                    self.clamped_ticks += 1;
+                }
+                cmd.mode = CommandMode::Torque as u32;
+            }
+            None => cmd.mode = CommandMode::SafeState as u32,
+        }
+        self.last_cmd = cmd;
+        if let Err(e) = self.bus.send(&cmd)
+            && matches!(self.state, RunState::Tracking)
+        {
+            self.transition(RunState::Stopping, Reason::BusLost(e));
+        }
+    }
+
+    fn output_ok(out: &ControlOutput<DOF>) -> bool {
+        out.status != StepStatus::Failed && out.tau.iter().all(|t| t.is_finite())
+    }
+
+    /// One cycle at time `now` (poll → supervise → compute → send). Returns `true` when the run is
+    /// over (`Done` after the hold, or `Fault`). Never allocates.
+    pub fn cycle(&mut self, now: u64) -> bool {
+        if self.state == RunState::Idle {
+            self.bring_up();
+        }
+        if self.state == RunState::Fault {
+            self.send(now, None);
+            self.bus.safe_state();
+            return true;
+        }
+        let polled = self.bus.poll(now);
+        let classified = self.classify(polled);
+        let mut trigger = None;
+        let classified_fresh = matches!(classified, Classified::Fresh(..));
+        match classified {
+            Classified::Fresh(s, flag) => {
+                self.last = Some(s);
+                self.stale = 0;
+                trigger = flag;
+            }
+            Classified::Stale => self.stale = self.stale.saturating_add(1),
+            Classified::Bad(r) => {
+                self.stale = self.stale.saturating_add(1);
+                trigger = Some(r);
+            }
+        }
+        let dt = self.params.period_ns as f64 * 1e-9;
+        let signal = self.stop_flag.load(Ordering::Relaxed);
+        let limit = self.params.max_cycles > 0 && self.cycle + 1 >= self.params.max_cycles;
+
+        if self.state == RunState::Armed {
+            match (classified_fresh, trigger) {
+                (true, None) => {
+                    if let Some(s) = self.last {
+                        self.ctrl.start(&s);
+                    }
+                    self.transition(RunState::Tracking, Reason::FirstState);
+                }
+                // A bad or flagged first state: never arm on a broken robot.
+                (_, Some(r)) if !matches!(r, Reason::BusLost(_)) => {
+                    self.transition(RunState::Fault, r)
+                }
+                _ => {
+                    self.armed_cycles += 1;
+                    if signal {
+                        self.transition(RunState::Fault, Reason::Signal);
+                    } else if self.armed_cycles >= self.params.arm_timeout_cycles {
+                        self.transition(RunState::Fault, Reason::NoState);
+                    } else {
+                        return false;
+                    }
+                }
+            }
+        }
+
+        if self.state == RunState::Tracking {
+            let why = if let Some(r) = trigger {
+                Some(r)
+            } else if self.stale >= self.params.stale_cycles {
+                Some(Reason::StaleState { cycles: self.stale })
+            } else if signal {
+                Some(Reason::Signal)
+            } else if limit {
+                Some(Reason::CycleLimit)
+            } else {
+                None
+            };
+            if let Some(r) = why {
+                self.transition(RunState::Stopping, r);
+            } else if let Some(s) = self.last {
+                let out = self.ctrl.step(&s, dt);
+                if !Self::output_ok(&out) {
+                    self.transition(RunState::Fault, Reason::ControllerFailed);
+                } else {
+                    self.s = out.s;
+                    if out.status == StepStatus::Fallback {
+                        self.fallback_ticks += 1;
+                    }
+                    if out.status == StepStatus::Finished {
+                        self.transition(RunState::Stopping, Reason::PathFinished);
+                    }
+                    self.send(now, Some(&out));
+                    self.cycle += 1;
+                    return false;
+                }
+            }
+        }
+
+        if matches!(self.state, RunState::Stopping | RunState::Done) {
+            if self.stale >= self.params.stale_cycles + self.params.stop_stale_cycles {
+                self.transition(RunState::Fault, Reason::NoState);
+            } else if let Some(s) = self.last {
+                let out = self.ctrl.stop_step(&s, dt);
+                if Self::output_ok(&out) {
+                    self.s = out.s;
+                    if self.state == RunState::Stopping && out.status == StepStatus::Holding {
+                        self.transition(RunState::Done, Reason::StopComplete);
+                    }
+                    self.send(now, Some(&out));
+                    if self.state == RunState::Done {
+                        self.hold += 1;
+                        if self.hold >= self.params.hold_cycles
+                            || (signal && self.trigger != Some(Reason::Signal))
+                        {
+                            log::info!("cycle {}: leaving: {}", self.cycle, Reason::HoldElapsed);
+                            self.bus.safe_state();
+                            self.cycle += 1;
+                            return true;
+                        }
+                    }
+                    self.cycle += 1;
+                    return false;
+                }
+                self.transition(RunState::Fault, Reason::ControllerFailed);
+            } else {
+                self.transition(RunState::Fault, Reason::NoState);
+            }
+        }
+
+        // Fault.
+        self.send(now, None);
+        self.bus.safe_state();
+        self.cycle += 1;
+        true
+    }
+
+    /// Run to the end with absolute deadlines: sleep → cycle → metrics. Deadlines missed by an
+    /// overrun are skipped (counted), never bunched.
+    pub fn run(&mut self) -> Outcome {
+        if self.state == RunState::Idle {
+            self.bring_up();
+        }
+        let period = self.params.period_ns;
+        let start = self.clock.now_ns();
+        let mut deadline = start + period;
+        let mut last_wake = start;
+        loop {
+            self.clock.sleep_until(deadline);
+            let wake = self.clock.now_ns();
+            let done = self.cycle(wake);
+            let end = self.clock.now_ns();
+            let m = &mut self.metrics;
+            m.cycles += 1;
+            m.wakeup_jitter.record(wake.saturating_sub(deadline));
+            if m.cycles > 1 {
+                m.cycle_period.record(wake.saturating_sub(last_wake));
+            }
+            m.compute.record(end.saturating_sub(wake));
+            if self.stale == 0
+                && let Some(s) = self.last
+                && s.stamp_ns > 0
+            {
+                m.end_to_end.record(end.saturating_sub(s.stamp_ns));
+            }
+            last_wake = wake;
+            deadline += period;
+            if end > deadline {
+                m.overruns += 1;
+                let missed = (end - deadline).div_ceil(period);
+                m.missed_deadlines += missed;
+                deadline += missed * period;
+            }
+            if done {
+                break;
+            }
+        }
+        self.outcome()
+    }
+
+    /// The outcome so far.
+    pub fn outcome(&self) -> Outcome {
+        Outcome {
+            final_state: self.state,
+            trigger: self.trigger,
+            cycles: self.cycle,
+            clamped_ticks: self.clamped_ticks,
+            fallback_ticks: self.fallback_ticks,
+            duplicates: self.duplicates,
+            s: self.s,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

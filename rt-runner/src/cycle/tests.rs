@@ -1,0 +1,505 @@
+//! State machine, watchdog and every safety case against the replay bus and the mock clock.
+
+use core::sync::atomic::AtomicBool;
+
+use super::*;
+use crate::bus::replay::{Inject, ReplayBus};
+use crate::controller::PdHold;
+
+const DOF: usize = 2;
+type R<'f, C> = Runner<'f, DOF, ReplayBus, C, MockClock>;
+
+static NO_STOP: AtomicBool = AtomicBool::new(false);
+
+fn bus() -> ReplayBus {
+    let mut b = ReplayBus::new(DOF, &[0.1, -0.2], 1e-3, 10_000);
+    b.damping = 5.0;
+    b
+}
+
+fn runner(bus: ReplayBus, finish_after: u64) -> R<'static, PdHold<DOF>> {
+    Runner::new(
+        bus,
+        PdHold::new(100.0, 20.0, finish_after),
+        MockClock::new(),
+        Params::test_defaults(50.0),
+        &NO_STOP,
+    )
+}
+
+/// Step `r` cycle by cycle (1 ms apart) until it reports the end or `max` cycles.
+fn drive<C: Controller<DOF>>(r: &mut R<'_, C>, max: u64) -> Outcome {
+    let mut now = 1_000_000_000;
+    for _ in 0..max {
+        now += 1_000_000;
+        if r.cycle(now) {
+            break;
+        }
+    }
+    r.outcome()
+}
+
+fn states<C: Controller<DOF>>(r: &R<'_, C>) -> Vec<(RunState, Reason)> {
+    r.transitions().iter().map(|t| (t.to, t.reason)).collect()
+}
+
+fn first_stop<C: Controller<DOF>>(r: &R<'_, C>) -> Transition {
+    *r.transitions()
+        .iter()
+        .find(|t| t.from == RunState::Tracking)
+        .expect("left Tracking")
+}
+
+#[test]
+fn completion_goes_idle_armed_tracking_stopping_done_and_holds() {
+    let mut r = runner(bus(), 50);
+    let o = drive(&mut r, 1000);
+    assert_eq!(
+        states(&r),
+        vec![
+            (RunState::Armed, Reason::BusUp),
+            (RunState::Tracking, Reason::FirstState),
+            (RunState::Stopping, Reason::PathFinished),
+            (RunState::Done, Reason::StopComplete),
+        ]
+    );
+    assert_eq!(o.final_state, RunState::Done);
+    assert_eq!(o.trigger, Some(Reason::PathFinished));
+    assert_eq!(o.exit_code(), 0);
+    assert_eq!(o.cycles, 50 + 10); // tracking + hold cycles
+    assert_eq!(r.bus.safe_state_calls, 1);
+    assert!(
+        r.bus
+            .sent
+            .iter()
+            .all(|c| c.mode() == Some(CommandMode::Torque))
+    );
+    // Commands are numbered and refer to the state they answer.
+    assert!(
+        r.bus
+            .sent
+            .windows(2)
+            .all(|w| w[1].seq == w[0].seq + 1 && w[1].state_seq == w[0].state_seq + 1)
+    );
+}
+
+#[test]
+fn stale_state_stops_within_three_cycles_then_faults_without_state() {
+    let mut r = runner(bus().inject(20, Inject::Die), u64::MAX);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!(t.reason, Reason::StaleState { cycles: 3 });
+    // Polls 0..=19 fresh (poll i is cycle i); 20, 21, 22 empty → stop in cycle 22.
+    assert_eq!(t.cycle, 22);
+    assert!(t.cycle - 20 < 3);
+    // The stop runs on the last state for stop_stale_cycles, then no state at all → fault.
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(r.transitions().last().unwrap().reason, Reason::NoState);
+    assert_eq!(r.last_command().mode(), Some(CommandMode::SafeState));
+    assert!(r.bus.safe_state_calls >= 1);
+    assert_eq!(o.exit_code(), 4);
+}
+
+#[test]
+fn two_dropped_messages_are_tolerated() {
+    let mut r = runner(bus().inject(20, Inject::Drop).inject(21, Inject::Drop), 100);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.trigger, Some(Reason::PathFinished));
+    assert_eq!(o.exit_code(), 0);
+}
+
+#[test]
+fn non_finite_position_stops_along_the_path_and_holds() {
+    let mut r = runner(bus().inject(30, Inject::SetQ(1, f64::NAN)), u64::MAX);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!((t.cycle, t.reason), (30, Reason::NonFinite { joint: 1 }));
+    assert_eq!(o.final_state, RunState::Done);
+    assert_eq!(o.exit_code(), 3);
+    // The NaN sample never reached the controller or the bus.
+    assert!(
+        r.bus
+            .sent
+            .iter()
+            .all(|c| c.tau.iter().all(|t| t.is_finite()))
+    );
+}
+
+#[test]
+fn infinite_velocity_is_non_finite() {
+    let mut r = runner(bus().inject(5, Inject::SetQd(0, f64::INFINITY)), u64::MAX);
+    drive(&mut r, 1000);
+    assert_eq!(first_stop(&r).reason, Reason::NonFinite { joint: 0 });
+}
+
+#[test]
+fn out_of_range_position_and_velocity() {
+    let mut r = runner(bus().inject(12, Inject::SetQ(0, 11.0)), u64::MAX);
+    drive(&mut r, 1000);
+    assert_eq!(
+        first_stop(&r).reason,
+        Reason::PositionOutOfRange { joint: 0, q: 11.0 }
+    );
+    let mut r = runner(bus().inject(12, Inject::SetQd(1, -10.5)), u64::MAX);
+    drive(&mut r, 1000);
+    assert_eq!(
+        first_stop(&r).reason,
+        Reason::VelocityOutOfRange {
+            joint: 1,
+            qd: -10.5
+        }
+    );
+}
+
+#[test]
+fn sequence_gap_stops() {
+    let mut r = runner(bus().inject(15, Inject::SeqJump(2)), u64::MAX);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!(
+        (t.cycle, t.reason),
+        (
+            15,
+            Reason::SeqGap {
+                expected: 16,
+                got: 18
+            }
+        )
+    );
+    assert_eq!(o.exit_code(), 3);
+}
+
+#[test]
+fn tolerated_gap_does_not_stop() {
+    let mut r = runner(bus().inject(15, Inject::SeqJump(1)), 40);
+    r.params.max_seq_gap = 1;
+    assert_eq!(drive(&mut r, 1000).exit_code(), 0);
+}
+
+#[test]
+fn sequence_reordering_stops() {
+    let mut r = runner(bus().inject(15, Inject::SeqJump(-3)), u64::MAX);
+    drive(&mut r, 1000);
+    assert_eq!(
+        first_stop(&r).reason,
+        Reason::SeqReordered { last: 15, got: 13 }
+    );
+}
+
+#[test]
+fn duplicate_state_is_ignored_not_fatal() {
+    let mut r = runner(
+        bus().inject(10, Inject::Repeat).inject(11, Inject::Repeat),
+        40,
+    );
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.exit_code(), 0);
+    assert_eq!(o.duplicates, 2);
+}
+
+#[test]
+fn drive_fault_stops() {
+    let mut r = runner(
+        bus().inject(
+            25,
+            Inject::Status {
+                bits: status::DRIVE_FAULT,
+                mask: 0b10,
+                code: 0x7500,
+            },
+        ),
+        u64::MAX,
+    );
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!(
+        (t.cycle, t.reason),
+        (
+            25,
+            Reason::DriveFault {
+                mask: 0b10,
+                code: 0x7500
+            }
+        )
+    );
+    assert_eq!(o.exit_code(), 3);
+}
+
+#[test]
+fn lost_bus_stops_then_faults_to_safe_state() {
+    let mut r = runner(bus().inject(40, Inject::Lose(BusError::Lost)), u64::MAX);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!((t.cycle, t.reason), (40, Reason::BusLost(BusError::Lost)));
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(r.last_command().mode(), Some(CommandMode::SafeState));
+    assert!(r.bus.safe_state_calls >= 1);
+}
+
+#[test]
+fn transient_bus_error_stops_but_stop_completes() {
+    let mut r = runner(
+        bus().inject(40, Inject::Error(BusError::Io { errno: 105 })),
+        u64::MAX,
+    );
+    let o = drive(&mut r, 1000);
+    assert_eq!(
+        first_stop(&r).reason,
+        Reason::BusLost(BusError::Io { errno: 105 })
+    );
+    assert_eq!(o.final_state, RunState::Done);
+}
+
+#[test]
+fn signal_triggers_path_preserving_stop_then_hold() {
+    let flag = AtomicBool::new(false);
+    let mut r = Runner::new(
+        bus(),
+        PdHold::new(100.0, 20.0, u64::MAX),
+        MockClock::new(),
+        Params::test_defaults(50.0),
+        &flag,
+    );
+    let mut now = 0;
+    for i in 0..1000 {
+        now += 1_000_000;
+        if i == 30 {
+            flag.store(true, Ordering::SeqCst);
+        }
+        if r.cycle(now) {
+            break;
+        }
+    }
+    let o = r.outcome();
+    let t = first_stop(&r);
+    assert_eq!((t.cycle, t.reason), (30, Reason::Signal));
+    assert_eq!(o.final_state, RunState::Done);
+    assert_eq!(o.exit_code(), 1);
+    assert_eq!(r.bus.safe_state_calls, 1);
+}
+
+#[test]
+fn no_state_at_all_is_zero_torque_safe_state_and_nonzero_exit() {
+    let mut r = runner(bus().inject(0, Inject::Die), u64::MAX);
+    let o = drive(&mut r, 1000);
+    assert_eq!(
+        states(&r),
+        vec![
+            (RunState::Armed, Reason::BusUp),
+            (RunState::Fault, Reason::NoState)
+        ]
+    );
+    assert_eq!(r.bus.polls(), 100); // arm_timeout_cycles
+    assert!(
+        r.bus
+            .sent
+            .iter()
+            .all(|c| c.mode() == Some(CommandMode::SafeState) && c.tau == [0.0; MAX_DOF])
+    );
+    assert_eq!(r.bus.safe_state_calls, 1);
+    assert_eq!(o.exit_code(), 4);
+}
+
+#[test]
+fn bad_first_state_faults() {
+    let mut r = runner(bus().inject(0, Inject::SetQ(0, f64::NAN)), u64::MAX);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.final_state, RunState::Fault);
+}
+
+#[test]
+fn dof_mismatch_stops() {
+    let b = ReplayBus::new(3, &[0.0; 3], 1e-3, 100);
+    let mut r = Runner::new(
+        b,
+        PdHold::<DOF>::new(1.0, 1.0, u64::MAX),
+        MockClock::new(),
+        Params::test_defaults(5.0),
+        &NO_STOP,
+    );
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(
+        r.transitions().last().unwrap().reason,
+        Reason::DofMismatch { got: 3 }
+    );
+}
+
+#[test]
+fn torques_are_clamped_to_the_table_limits() {
+    // Huge gains against a 0.1 rad error: the raw PD torque is far above ±50.
+    let mut r = Runner::new(
+        bus(),
+        PdHold::<DOF>::new(1e6, 0.0, 20),
+        MockClock::new(),
+        Params::test_defaults(50.0),
+        &NO_STOP,
+    );
+    r.params.tau_min = [-50.0, -7.0];
+    r.params.tau_max = [50.0, 3.0];
+    // Move the plant so the hold target is off by a lot.
+    r.bus = r.bus.clone().inject(5, Inject::SetQ(0, 1.0));
+    let o = drive(&mut r, 1000);
+    assert!(o.clamped_ticks > 0);
+    for c in &r.bus.sent {
+        assert!(
+            (-50.0..=50.0).contains(&c.tau[0]) && (-7.0..=3.0).contains(&c.tau[1]),
+            "{:?}",
+            c.tau
+        );
+    }
+}
+
+struct Broken;
+impl Controller<DOF> for Broken {
+    fn start(&mut self, _: &JointSample<DOF>) {}
+    fn step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        ControlOutput {
+            tau: [f64::NAN, 0.0],
+            u: 0.0,
+            s: 0.0,
+            sd: 0.0,
+            status: StepStatus::Running,
+        }
+    }
+    fn stop_step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        ControlOutput::zero(0.0, StepStatus::Failed)
+    }
+}
+
+#[test]
+fn non_finite_controller_torque_faults_and_never_leaves() {
+    let mut r = Runner::new(
+        bus(),
+        Broken,
+        MockClock::new(),
+        Params::test_defaults(5.0),
+        &NO_STOP,
+    );
+    let o = drive(&mut r, 100);
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(
+        r.transitions().last().unwrap().reason,
+        Reason::ControllerFailed
+    );
+    assert!(
+        r.bus
+            .sent
+            .iter()
+            .all(|c| c.mode() == Some(CommandMode::SafeState))
+    );
+}
+
+/// A scripted law: decelerates ṡ by 0.1 per stop step, reports Holding at 0 (checks the
+/// runner keeps calling stop_step until then).
+struct Scripted {
+    sd: f64,
+    stop_calls: u32,
+}
+impl Controller<DOF> for Scripted {
+    fn start(&mut self, _: &JointSample<DOF>) {
+        self.sd = 0.5;
+    }
+    fn step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        ControlOutput {
+            tau: [0.0; DOF],
+            u: 0.0,
+            s: 0.1,
+            sd: self.sd,
+            status: StepStatus::Running,
+        }
+    }
+    fn stop_step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        self.stop_calls += 1;
+        self.sd = if self.sd < 0.1 + 1e-9 {
+            0.0
+        } else {
+            self.sd - 0.1
+        };
+        let status = if self.sd < 1e-9 {
+            StepStatus::Holding
+        } else {
+            StepStatus::Running
+        };
+        ControlOutput {
+            tau: [1.0; DOF],
+            u: -100.0,
+            s: 0.1,
+            sd: self.sd,
+            status,
+        }
+    }
+}
+
+#[test]
+fn stop_runs_until_the_controller_holds() {
+    let mut r = Runner::new(
+        bus().inject(10, Inject::SetQ(0, 20.0)),
+        Scripted {
+            sd: 0.0,
+            stop_calls: 0,
+        },
+        MockClock::new(),
+        Params::test_defaults(5.0),
+        &NO_STOP,
+    );
+    let o = drive(&mut r, 1000);
+    let done = r
+        .transitions()
+        .iter()
+        .find(|t| t.to == RunState::Done)
+        .unwrap();
+    assert_eq!(done.cycle, 10 + 4); // 0.5 → 0.4 … 0.0: five stop steps, cycles 10..=14
+    // The fifth stop step reaches Holding and is the first of the 10 hold cycles.
+    assert_eq!(r.ctrl.stop_calls, 5 + 9);
+    assert_eq!(o.exit_code(), 3);
+}
+
+#[test]
+fn run_paces_with_absolute_deadlines_and_counts_jitter() {
+    let mut r = runner(bus(), 200);
+    r.clock.wake_latency_ns = 7_000;
+    let o = r.run();
+    assert_eq!(o.exit_code(), 0);
+    let m = r.metrics.report();
+    assert_eq!(m.cycles, 210);
+    assert_eq!(m.overruns, 0);
+    assert!(
+        (m.jitter_us.p50 - 7.0).abs() < 0.06 && (m.jitter_us.max - 7.0).abs() < 1e-9,
+        "{m:?}"
+    );
+    // Absolute deadlines: latency does not accumulate into the period.
+    assert!((m.period_us.p50 - 1000.0).abs() < 10.01, "{m:?}");
+    assert!((m.compute_us.max - 10.0).abs() < 1e-9);
+    assert!(m.end_to_end_us.count > 0);
+}
+
+#[test]
+fn overruns_are_counted_and_missed_deadlines_skipped() {
+    let mut r = runner(bus(), 100);
+    r.params.stale_cycles = 100; // so a skipped deadline is not itself a stop reason here
+    r.clock.compute_ns = |c| {
+        if c == 20 || c == 50 {
+            2_500_000
+        } else {
+            10_000
+        }
+    };
+    let o = r.run();
+    assert_eq!(o.exit_code(), 0);
+    let m = r.metrics.report();
+    assert_eq!(m.overruns, 2);
+    assert_eq!(m.missed_deadlines, 4); // 2.5 ms of compute overruns two further deadlines each time
+    assert!(m.compute_us.max >= 2500.0);
+    // Wake-up after an overrun is on the next free deadline, not late.
+    assert_eq!(m.jitter_us.max, 0.0);
+}
+
+#[test]
+fn cycle_limit_stops_like_a_signal() {
+    let mut r = runner(bus(), u64::MAX);
+    r.params.max_cycles = 25;
+    let o = drive(&mut r, 1000);
+    assert_eq!(first_stop(&r).reason, Reason::CycleLimit);
+    assert_eq!(o.exit_code(), 1);
+}
