@@ -7,6 +7,7 @@
 //! histograms and the lock-free logger).
 #![deny(unsafe_code)]
 
+pub mod app;
 pub mod bus;
 pub mod config;
 pub mod controller;

@@ -1,0 +1,245 @@
+//! Start-up and shutdown around the loop (non-RT): table + config → [`Params`], logger, signals,
+//! `mlockall`, the RT thread, metrics output. `main.rs` only parses flags and calls [`run`].
+
+use std::path::Path;
+use std::sync::atomic::AtomicBool;
+
+use serde::Serialize;
+use toptrack_core::table::TableView;
+
+use crate::bus::Bus;
+use crate::bus::iceoryx2::Iceoryx2Bus;
+use crate::config::{Config, Transport, parse_hash};
+use crate::controller::Controller;
+use crate::cycle::{MonotonicClock, Outcome, Params, RunState, Runner};
+use crate::telemetry::{LogDrain, MetricsReport};
+use crate::{rt, telemetry};
+
+/// Start-up failure (before the loop), with a message for the operator.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AppError(pub String);
+
+impl core::fmt::Display for AppError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for AppError {}
+
+fn e(s: impl Into<String>) -> AppError {
+    AppError(s.into())
+}
+
+/// What `--metrics` writes and what is printed at exit.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunReport {
+    /// `"Done"` / `"Fault"`.
+    pub final_state: String,
+    /// What ended tracking.
+    pub trigger: Option<String>,
+    /// Process exit code.
+    pub exit_code: u8,
+    /// Whether the path end was reached.
+    pub completed: bool,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Ticks with a clamped torque.
+    pub clamped_ticks: u64,
+    /// Controller fallback ticks.
+    pub fallback_ticks: u64,
+    /// Last path position.
+    pub s: f64,
+    /// Whether the RT thread ran SCHED_FIFO.
+    pub sched_fifo: bool,
+    /// Whether memory was locked.
+    pub mlocked: bool,
+    /// Timing.
+    pub metrics: MetricsReport,
+}
+
+/// The loop parameters for a table and a config.
+///
+/// # Errors
+/// Table limits of the wrong size, or a per-joint config array of the wrong length.
+pub fn params<const DOF: usize>(
+    cfg: &Config,
+    table: &TableView<'_>,
+) -> Result<Params<DOF>, AppError> {
+    cfg.check_dof(DOF).map_err(|x| e(x.to_string()))?;
+    let arr = |v: &toptrack_core::table::F64s<'_>, what: &str| -> Result<[f64; DOF], AppError> {
+        v.to_array::<DOF>()
+            .ok_or_else(|| e(format!("table: {what} has the wrong length")))
+    };
+    let tl = table.torque_limits();
+    let vl = table.velocity_limits();
+    let (vlo, vhi) = (
+        arr(&vl.lo, "velocity limits")?,
+        arr(&vl.hi, "velocity limits")?,
+    );
+    let w = &cfg.watchdog;
+    let from_cfg = |v: &Option<Vec<f64>>, d: f64| -> [f64; DOF] {
+        let mut out = [d; DOF];
+        if let Some(v) = v {
+            out.copy_from_slice(v);
+        }
+        out
+    };
+    let mut qd_max = [0.0; DOF];
+    for j in 0..DOF {
+        qd_max[j] = vlo[j].abs().max(vhi[j].abs()) * w.velocity_margin;
+    }
+    if let Some(v) = &w.qd_max {
+        qd_max.copy_from_slice(v);
+    }
+    let period_ns = cfg.period_us * 1000;
+    Ok(Params {
+        period_ns,
+        stale_cycles: w.stale_cycles,
+        stop_stale_cycles: w.stop_stale_cycles,
+        arm_timeout_cycles: (w.arm_timeout_ms * 1_000_000).div_ceil(period_ns).max(1),
+        max_seq_gap: w.max_seq_gap,
+        q_min: from_cfg(&w.q_min, -1e3),
+        q_max: from_cfg(&w.q_max, 1e3),
+        qd_max,
+        tau_min: arr(&tl.lo, "torque limits")?,
+        tau_max: arr(&tl.hi, "torque limits")?,
+        hold_cycles: (cfg.stop.hold_ms * 1_000_000).div_ceil(period_ns).max(1),
+        max_cycles: cfg.max_cycles,
+    })
+}
+
+/// Parse the table and check it against the config (model hash).
+///
+/// # Errors
+/// Parse errors, a model mismatch, more joints than [`MAX_DOF`](crate::messages::MAX_DOF).
+pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, AppError> {
+    let t = TableView::parse(bytes).map_err(|x| e(format!("table: {x:?}")))?;
+    if let Some(h) = cfg.robot.model_hash.as_deref().and_then(parse_hash) {
+        t.check_model_hash(&h)
+            .map_err(|x| e(format!("table was planned for another robot: {x:?}")))?;
+    } else {
+        log::warn!("robot.model_hash not set: the table's robot model is not checked");
+    }
+    if t.dof() == 0 || t.dof() > crate::messages::MAX_DOF {
+        return Err(e(format!(
+            "table has {} joints; the runner supports 1..={}",
+            t.dof(),
+            crate::messages::MAX_DOF
+        )));
+    }
+    Ok(t)
+}
+
+/// Open the configured transport (inside the RT thread).
+///
+/// # Errors
+/// Transport creation failed or is not built.
+pub fn open_bus(cfg: &Config, dof: usize) -> Result<Box<dyn Bus>, AppError> {
+    match cfg.transport {
+        Transport::Iceoryx2 => Iceoryx2Bus::open(&cfg.robot.name, dof)
+            .map(|b| Box::new(b) as Box<dyn Bus>)
+            .map_err(|x| e(format!("iceoryx2: {x}"))),
+        Transport::Can => Err(e(
+            "transport = \"can\": the SocketCAN transport is not built into this binary yet",
+        )),
+        Transport::Replay => Err(e("transport = \"replay\" is for tests only")),
+    }
+}
+
+/// Run one table with controller `make_ctrl()` (constructed in the RT thread). Logger, signals,
+/// `mlockall`, RT thread, metrics.
+///
+/// # Errors
+/// Start-up failures; a run that ends in `Fault` is an `Ok` report with a non-zero exit code.
+pub fn run<const DOF: usize, C, F>(
+    cfg: &Config,
+    table: &TableView<'_>,
+    make_ctrl: F,
+) -> Result<RunReport, AppError>
+where
+    C: Controller<DOF>,
+    F: FnOnce() -> C + Send,
+{
+    let params = params::<DOF>(cfg, table)?;
+    if let Err(errno) = rt::install_stop_signals() {
+        log::warn!("cannot install SIGINT/SIGTERM handlers (errno {errno})");
+    }
+    let mlocked = if cfg.lock_memory {
+        match rt::lock_memory() {
+            Ok(()) => true,
+            Err(errno) => {
+                log::warn!(
+                    "mlockall failed (errno {errno}: needs CAP_IPC_LOCK / RLIMIT_MEMLOCK): running best-effort, page faults possible"
+                );
+                false
+            }
+        }
+    } else {
+        false
+    };
+    let stop: &'static AtomicBool = &rt::STOP_REQUESTED;
+    let (cpu, prio) = (cfg.cpu, cfg.priority);
+    let result = std::thread::scope(|scope| {
+        std::thread::Builder::new()
+            .name("toptrack-rt".into())
+            .stack_size(1 << 20)
+            .spawn_scoped(scope, move || -> Result<(Outcome, MetricsReport, bool), AppError> {
+                let rep = rt::setup_current_thread(cpu, prio);
+                if let Err(errno) = rep.fifo {
+                    log::warn!("SCHED_FIFO priority {prio} refused (errno {errno}: needs CAP_SYS_NICE / RLIMIT_RTPRIO): running best-effort at normal priority");
+                }
+                if let (Err(errno), Some(c)) = (rep.pinned, cpu) {
+                    log::warn!("cannot pin to CPU {c} (errno {errno}): running unpinned");
+                }
+                let fifo = rt::current_policy() == libc::SCHED_FIFO;
+                let bus = open_bus(cfg, DOF)?;
+                let ctrl = make_ctrl();
+                let mut runner = Runner::new(bus, ctrl, MonotonicClock, params, stop);
+                log::info!(
+                    "running {} joints over {} every {} µs (SCHED_FIFO: {fifo}, mlockall: {mlocked})",
+                    DOF,
+                    runner.bus.name(),
+                    cfg.period_us
+                );
+                let outcome = runner.run();
+                Ok((outcome, runner.metrics.report(), fifo))
+            })
+            .map_err(|x| e(format!("cannot spawn the RT thread: {x}")))?
+            .join()
+            .map_err(|_| e("the RT thread panicked"))?
+    });
+    let (outcome, metrics, fifo) = result?;
+    Ok(RunReport {
+        final_state: format!("{:?}", outcome.final_state),
+        trigger: outcome.trigger.map(|r| format!("{r}")),
+        exit_code: outcome.exit_code(),
+        completed: outcome.final_state == RunState::Done && outcome.exit_code() == 0,
+        cycles: outcome.cycles,
+        clamped_ticks: outcome.clamped_ticks,
+        fallback_ticks: outcome.fallback_ticks,
+        s: outcome.s,
+        sched_fifo: fifo,
+        mlocked,
+        metrics,
+    })
+}
+
+/// Start the logger thread at the config's level.
+///
+/// # Errors
+/// If the thread cannot be spawned.
+pub fn start_logging(cfg: &Config) -> Result<LogDrain, AppError> {
+    telemetry::init_logger(cfg.level());
+    LogDrain::spawn().map_err(|x| e(format!("cannot spawn the logger thread: {x}")))
+}
+
+/// Write the report as JSON.
+///
+/// # Errors
+/// I/O.
+pub fn write_report(path: &Path, report: &RunReport) -> Result<(), AppError> {
+    let text = serde_json::to_string_pretty(report).map_err(|x| e(x.to_string()))?;
+    std::fs::write(path, text + "\n")
+        .map_err(|x| e(format!("cannot write {}: {x}", path.display())))
+}

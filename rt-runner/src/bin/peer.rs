@@ -1,0 +1,115 @@
+//! `toptrack-rt-peer`: a tiny stand-in robot over iceoryx2 for the runner's end-to-end tests
+//! (the full simulated robot is `toptrack sim-robot` in host-tools). Unit-inertia, damped joints;
+//! lockstep: publishes state k+1 after integrating command k for one period.
+//!
+//! `toptrack-rt-peer --robot <name> --dof <n> [--dt 0.001] [--die-after <cmds>]
+//!  [--fault-after <cmds>] [--nan-after <cmds>] [--gap-after <cmds>] [--idle-ms 500]`
+//!
+//! Prints one JSON line at exit: commands received, the last mode, whether the runner's command
+//! stream stopped (`runner_gone`), final q.
+#![deny(unsafe_code)]
+
+use std::time::{Duration, Instant};
+
+use toptrack_rt::bus::iceoryx2::RobotPort;
+use toptrack_rt::messages::{CommandMode, JointState, MAX_DOF, status};
+use toptrack_rt::rt;
+
+fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .and_then(|v| v.parse().ok())
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let robot: String = arg(&args, "--robot").unwrap_or_else(|| "peer".into());
+    let dof: usize = arg(&args, "--dof").unwrap_or(2).min(MAX_DOF);
+    let dt: f64 = arg(&args, "--dt").unwrap_or(1e-3);
+    let die_after: u64 = arg(&args, "--die-after").unwrap_or(u64::MAX);
+    let fault_after: u64 = arg(&args, "--fault-after").unwrap_or(u64::MAX);
+    let nan_after: u64 = arg(&args, "--nan-after").unwrap_or(u64::MAX);
+    let gap_after: u64 = arg(&args, "--gap-after").unwrap_or(u64::MAX);
+    let idle = Duration::from_millis(arg(&args, "--idle-ms").unwrap_or(500));
+    let port = match RobotPort::open(&robot) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("peer: {e}");
+            std::process::exit(2);
+        }
+    };
+    let mut s = JointState {
+        seq: 1,
+        dof: dof as u32,
+        ..JointState::ZERO
+    };
+    for j in 0..dof {
+        s.q[j] = 0.1 * (j as f64 + 1.0);
+    }
+    let (mut commands, mut last_mode, mut safe_state, mut runner_gone) = (0u64, 0u32, false, false);
+    let start = Instant::now();
+    let mut last_cmd_at: Option<Instant> = None;
+    let mut last_publish = Instant::now() - Duration::from_secs(1);
+    loop {
+        match port.poll_command() {
+            Ok(Some(cmd)) if cmd.state_seq == s.seq || cmd.mode() != Some(CommandMode::Torque) => {
+                commands += 1;
+                last_mode = cmd.mode;
+                last_cmd_at = Some(Instant::now());
+                if cmd.mode() != Some(CommandMode::Torque) {
+                    safe_state = cmd.mode() == Some(CommandMode::SafeState);
+                    break;
+                }
+                if commands >= die_after {
+                    // Vanish without a goodbye, like a crashed robot process.
+                    std::process::exit(9);
+                }
+                for j in 0..dof {
+                    let acc = cmd.tau[j] - 2.0 * s.qd[j];
+                    s.qd[j] += acc * dt;
+                    s.q[j] += s.qd[j] * dt;
+                }
+                s.seq += if commands == gap_after { 3 } else { 1 };
+                if commands >= fault_after {
+                    s.status |= status::DRIVE_FAULT;
+                    s.fault_mask = 1;
+                    s.fault_code = 0x2310;
+                }
+                let mut out = s;
+                if commands == nan_after {
+                    out.q[0] = f64::NAN;
+                }
+                out.stamp_ns = rt::now_ns();
+                let _ = port.publish(&out);
+                last_publish = Instant::now();
+            }
+            Ok(_) => {}
+            Err(e) => {
+                eprintln!("peer: {e}");
+                break;
+            }
+        }
+        match last_cmd_at {
+            // Before the first command: a free-running sensor, same seq (the runner arms on it).
+            None if last_publish.elapsed() >= Duration::from_millis(1) => {
+                s.stamp_ns = rt::now_ns();
+                let _ = port.publish(&s);
+                last_publish = Instant::now();
+                if start.elapsed() > Duration::from_secs(10) {
+                    break;
+                }
+            }
+            Some(t) if t.elapsed() > idle => {
+                runner_gone = true;
+                break;
+            }
+            _ => {}
+        }
+        std::thread::sleep(Duration::from_micros(20));
+    }
+    let q: Vec<f64> = s.q[..dof].to_vec();
+    println!(
+        "{{\"commands\":{commands},\"last_mode\":{last_mode},\"safe_state\":{safe_state},\"runner_gone\":{runner_gone},\"q\":{q:?}}}"
+    );
+}
