@@ -1,6 +1,6 @@
 //! `toptrack-rt-peer`: a tiny stand-in robot over iceoryx2 for the runner's end-to-end tests
 //! (the full simulated robot is `toptrack sim-robot` in host-tools). Unit-inertia, damped joints;
-//! lockstep: publishes state k+1 after integrating command k for one period.
+//! lockstep: each new command is applied for one period, then the next state is published.
 //!
 //! `toptrack-rt-peer --robot <name> --dof <n> [--dt 0.001] [--die-after <cmds>]
 //!  [--fault-after <cmds>] [--nan-after <cmds>] [--gap-after <cmds>] [--idle-ms 500]`
@@ -32,6 +32,11 @@ fn main() {
     let nan_after: u64 = arg(&args, "--nan-after").unwrap_or(u64::MAX);
     let gap_after: u64 = arg(&args, "--gap-after").unwrap_or(u64::MAX);
     let idle = Duration::from_millis(arg(&args, "--idle-ms").unwrap_or(500));
+    // A robot answers in real time too: SCHED_FIFO just below the runner's default (best effort).
+    let prio: i32 = arg(&args, "--priority").unwrap_or(49);
+    if prio > 0 && rt::set_fifo(prio).is_err() {
+        eprintln!("peer: SCHED_FIFO refused, running at normal priority");
+    }
     let port = match RobotPort::open(&robot) {
         Ok(p) => p,
         Err(e) => {
@@ -50,10 +55,12 @@ fn main() {
     let (mut commands, mut last_mode, mut safe_state, mut runner_gone) = (0u64, 0u32, false, false);
     let start = Instant::now();
     let mut last_cmd_at: Option<Instant> = None;
+    let mut last_seq = 0u64;
     let mut last_publish = Instant::now() - Duration::from_secs(1);
     loop {
         match port.poll_command() {
-            Ok(Some(cmd)) if cmd.state_seq == s.seq || cmd.mode() != Some(CommandMode::Torque) => {
+            Ok(Some(cmd)) if cmd.seq != last_seq => {
+                last_seq = cmd.seq;
                 commands += 1;
                 last_mode = cmd.mode;
                 last_cmd_at = Some(Instant::now());

@@ -34,6 +34,8 @@ pub fn command_service(robot: &str) -> String {
 type Node = iceoryx2::node::Node<ipc::Service>;
 
 fn node() -> Result<Node, BusError> {
+    // iceoryx2 logs to stdout/stderr from whatever thread calls it: errors only.
+    iceoryx2::prelude::set_log_level(iceoryx2::prelude::LogLevel::Error);
     // Our own SIGINT/SIGTERM handler (rt.rs) must stay in charge.
     NodeBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)

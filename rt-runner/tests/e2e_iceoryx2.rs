@@ -1,0 +1,235 @@
+//! End-to-end over real iceoryx2 between processes: the runner binary and the test peer binary.
+
+mod common;
+
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// The processes are timing-sensitive (3-cycle watchdog at 1 kHz): one scenario at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn name(test: &str) -> String {
+    format!("e2e_{test}_{}", std::process::id())
+}
+
+fn peer(robot: &str, extra: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_toptrack-rt-peer"))
+        .args(["--robot", robot, "--dof", "2"])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .expect("peer")
+}
+
+fn runner(robot: &str, extra_cfg: &str, args: &[&str]) -> (Child, std::path::PathBuf) {
+    let (dir, t, c) = common::setup(robot, extra_cfg);
+    let m = dir.join("metrics.json");
+    let child = Command::new(env!("CARGO_BIN_EXE_toptrack-rt"))
+        .arg("--table")
+        .arg(&t)
+        .arg("--config")
+        .arg(&c)
+        .arg("--metrics")
+        .arg(&m)
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runner");
+    (child, m)
+}
+
+fn wait(mut c: Child, timeout: Duration) -> Output {
+    let t0 = Instant::now();
+    while c.try_wait().unwrap().is_none() {
+        if t0.elapsed() > timeout {
+            let _ = c.kill();
+            panic!("process timed out: {:?}", c.wait_with_output().unwrap());
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    c.wait_with_output().unwrap()
+}
+
+fn json(path: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).expect("metrics file")).unwrap()
+}
+
+fn peer_json(o: &Output) -> serde_json::Value {
+    let s = String::from_utf8_lossy(&o.stdout);
+    serde_json::from_str(s.lines().last().unwrap_or("{}"))
+        .unwrap_or_else(|_| panic!("peer output {s}"))
+}
+
+#[test]
+fn completion_then_hold_then_safe_state() {
+    let _g = serial();
+    let robot = name("complete");
+    let p = peer(&robot, &[]);
+    std::thread::sleep(Duration::from_millis(100));
+    let (r, m) = runner(&robot, "", &["--controller", "hold:300"]);
+    let ro = wait(r, Duration::from_secs(20));
+    let po = wait(p, Duration::from_secs(5));
+    let stderr = String::from_utf8_lossy(&ro.stderr);
+    assert_eq!(ro.status.code(), Some(0), "{stderr}");
+    let j = json(&m);
+    assert_eq!(j["final_state"], "Done");
+    assert_eq!(j["completed"], true);
+    assert_eq!(j["cycles"], 300 + 50);
+    assert_eq!(j["clamped_ticks"], 0);
+    assert!(
+        stderr.contains("Tracking -> Stopping: path finished"),
+        "{stderr}"
+    );
+    let pj = peer_json(&po);
+    assert_eq!(pj["safe_state"], true, "{pj}");
+    assert!(pj["commands"].as_u64().unwrap() >= 340, "{pj}");
+}
+
+#[test]
+fn killing_the_peer_stops_within_three_cycles_then_faults() {
+    let _g = serial();
+    let robot = name("kill_peer");
+    let p = peer(&robot, &["--die-after", "200"]);
+    std::thread::sleep(Duration::from_millis(100));
+    let (r, m) = runner(&robot, "", &[]);
+    let ro = wait(r, Duration::from_secs(20));
+    let _ = wait(p, Duration::from_secs(5));
+    let stderr = String::from_utf8_lossy(&ro.stderr);
+    assert_eq!(ro.status.code(), Some(4), "{stderr}");
+    let j = json(&m);
+    assert_eq!(j["final_state"], "Fault");
+    assert_eq!(
+        j["trigger"], "no fresh joint state for 3 cycles",
+        "{stderr}"
+    );
+    assert!(stderr.contains("-> Fault: no joint state"), "{stderr}");
+    // 200 commands answered (plus possibly a cycle or two without an answer), 3 stale cycles to the
+    // stop, 3 more to the fault.
+    let cycles = j["cycles"].as_u64().unwrap();
+    assert!((205..=212).contains(&cycles), "{cycles}");
+}
+
+#[test]
+fn drive_fault_stops_and_holds() {
+    let _g = serial();
+    let robot = name("fault");
+    let p = peer(&robot, &["--fault-after", "100"]);
+    std::thread::sleep(Duration::from_millis(100));
+    let (r, m) = runner(&robot, "", &[]);
+    let ro = wait(r, Duration::from_secs(20));
+    let po = wait(p, Duration::from_secs(5));
+    assert_eq!(
+        ro.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&ro.stderr)
+    );
+    assert!(
+        json(&m)["trigger"]
+            .as_str()
+            .unwrap()
+            .starts_with("drive fault")
+    );
+    assert_eq!(peer_json(&po)["safe_state"], true);
+}
+
+#[test]
+fn nan_and_sequence_gap_stop() {
+    let _g = serial();
+    for (flag, want) in [
+        ("--nan-after", "non-finite q/qd at joint 0"),
+        ("--gap-after", "sequence gap"),
+    ] {
+        let robot = name(&flag[2..5]);
+        let p = peer(&robot, &[flag, "50"]);
+        std::thread::sleep(Duration::from_millis(100));
+        let (r, m) = runner(&robot, "", &[]);
+        let ro = wait(r, Duration::from_secs(20));
+        let _ = wait(p, Duration::from_secs(5));
+        assert_eq!(
+            ro.status.code(),
+            Some(3),
+            "{}",
+            String::from_utf8_lossy(&ro.stderr)
+        );
+        assert!(
+            json(&m)["trigger"].as_str().unwrap().starts_with(want),
+            "{}",
+            json(&m)
+        );
+    }
+}
+
+#[test]
+fn sigterm_is_a_path_preserving_stop() {
+    let _g = serial();
+    let robot = name("sigterm");
+    let p = peer(&robot, &[]);
+    std::thread::sleep(Duration::from_millis(100));
+    let (r, m) = runner(&robot, "", &[]);
+    std::thread::sleep(Duration::from_millis(400));
+    let rc = Command::new("kill")
+        .args(["-TERM", &r.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(rc.success());
+    let ro = wait(r, Duration::from_secs(20));
+    let po = wait(p, Duration::from_secs(5));
+    assert_eq!(
+        ro.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&ro.stderr)
+    );
+    assert_eq!(json(&m)["trigger"], "SIGINT/SIGTERM");
+    assert_eq!(peer_json(&po)["safe_state"], true);
+}
+
+#[test]
+fn no_peer_at_all_is_a_fault_with_safe_state() {
+    let _g = serial();
+    let robot = name("nopeer");
+    let (r, m) = runner(&robot, "[watchdog]\narm_timeout_ms = 200\n", &[]);
+    let ro = wait(r, Duration::from_secs(20));
+    assert_eq!(
+        ro.status.code(),
+        Some(4),
+        "{}",
+        String::from_utf8_lossy(&ro.stderr)
+    );
+    assert_eq!(json(&m)["final_state"], "Fault");
+}
+
+#[test]
+fn killing_the_runner_is_seen_by_the_robot() {
+    let _g = serial();
+    let robot = name("kill_runner");
+    let p = peer(&robot, &["--idle-ms", "100"]);
+    std::thread::sleep(Duration::from_millis(100));
+    let (mut r, _) = runner(&robot, "", &[]);
+    std::thread::sleep(Duration::from_millis(400));
+    r.kill().unwrap(); // SIGKILL: no stop, no safe state
+    let _ = r.wait();
+    let po = wait(p, Duration::from_secs(5));
+    let pj = peer_json(&po);
+    assert_eq!(pj["runner_gone"], true, "{pj}");
+    assert_eq!(pj["safe_state"], false);
+}
+
+#[test]
+fn bad_config_names_the_key() {
+    let _g = serial();
+    let robot = name("badcfg");
+    let (r, _) = runner(&robot, "[watchdog]\nstale_cycles = 0\n", &[]);
+    let ro = wait(r, Duration::from_secs(10));
+    assert_eq!(ro.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&ro.stderr).contains("watchdog.stale_cycles"));
+}
