@@ -1,0 +1,3 @@
+//! Transports between the runner and the robot.
+
+pub mod can;
