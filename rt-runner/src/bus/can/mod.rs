@@ -12,6 +12,8 @@
 
 pub mod busload;
 pub mod cia402;
+pub mod emu_cia402;
+pub mod emu_mit;
 pub mod frames;
 pub mod mit;
 
