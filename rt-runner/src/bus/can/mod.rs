@@ -12,9 +12,16 @@
 
 pub mod busload;
 pub mod cia402;
+pub mod config;
 pub mod emu_cia402;
 pub mod emu_mit;
 pub mod frames;
+pub mod io;
 pub mod mit;
+pub mod socketcan;
+pub mod transport;
 
+pub use config::CanConfig;
 pub use frames::{CanError, CanFrame, RxFrame};
+pub use io::CanIo;
+pub use transport::CanBus;
