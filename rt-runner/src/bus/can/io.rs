@@ -155,6 +155,9 @@ pub struct EmulatedBus {
     pub fault: Injection,
     /// Everything sent by the master.
     pub log: Vec<CanFrame>,
+    /// When set, every frame on the wire (both directions) with the bus clock, for writing a
+    /// `candump -L` capture.
+    pub capture: Option<Vec<(u64, RxFrame)>>,
     rx: VecDeque<RxFrame>,
     scratch: Vec<CanFrame>,
 }
@@ -185,6 +188,11 @@ impl EmulatedBus {
     }
 
     fn deliver(&mut self, out: &[CanFrame]) {
+        if let Some(c) = self.capture.as_mut()
+            && !self.fault.mute
+        {
+            c.extend(out.iter().map(|f| (self.now_ns, RxFrame::Data(*f))));
+        }
         if !self.fault.mute {
             self.rx.extend(out.iter().map(|f| RxFrame::Data(*f)));
         }
@@ -202,6 +210,9 @@ impl CanIo for EmulatedBus {
             return Err(IoError::Down);
         }
         self.log.push(*f);
+        if let Some(c) = self.capture.as_mut() {
+            c.push((self.now_ns, RxFrame::Data(*f)));
+        }
         let mut out = core::mem::take(&mut self.scratch);
         out.clear();
         let now = self.now_ns;

@@ -11,6 +11,7 @@
 //! - [`socketcan`]: the Linux SocketCAN socket (the only OS code here).
 
 pub mod busload;
+pub mod capture;
 pub mod cia402;
 pub mod config;
 pub mod emu_cia402;
