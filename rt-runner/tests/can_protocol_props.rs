@@ -12,7 +12,10 @@ use toptrack_rt::bus::can::frames::{
 use toptrack_rt::bus::can::mit::{self, MitCommand, MitFrame, MitLimits, MitReply};
 
 fn cfg() -> Config {
-    let cases = std::env::var("TOPTRACK_PROPTEST_CASES").ok().and_then(|s| s.parse().ok()).unwrap_or(512);
+    let cases = std::env::var("TOPTRACK_PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(512);
     Config {
         cases,
         rng_seed: RngSeed::Fixed(0x7077_7ac4),

@@ -20,12 +20,22 @@ const LOG: &str = include_str!("data/cia402_two_buses.log");
 const MS: u64 = 1_000_000;
 
 fn config() -> CanConfig {
-    let bus = |n: &str, fd: bool| BusConfig { interface: n.into(), fd, bitrate: 1_000_000, data_bitrate: None };
+    let bus = |n: &str, fd: bool| BusConfig {
+        interface: n.into(),
+        fd,
+        bitrate: 1_000_000,
+        data_bitrate: None,
+    };
     let joint = |iface: &str, node: u8| JointConfig {
         interface: iface.into(),
         protocol: ProtocolKind::Cia402,
         node,
-        scaling: Scaling { counts_per_rad: 1000.0, rated_torque_nm: 10.0, direction: 1, offset_rad: 0.0 },
+        scaling: Scaling {
+            counts_per_rad: 1000.0,
+            rated_torque_nm: 10.0,
+            direction: 1,
+            offset_rad: 0.0,
+        },
         host_id: 0,
         mit_limits: None,
     };
@@ -46,7 +56,11 @@ fn config() -> CanConfig {
 fn every_line_parses() {
     let n = LOG.lines().filter(|l| !l.trim().is_empty()).count();
     assert!(n > 40, "{n}");
-    for (i, l) in LOG.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+    for (i, l) in LOG
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty())
+    {
         parse_candump_line(l).unwrap_or_else(|e| panic!("line {}: {e}", i + 1));
     }
 }
@@ -75,7 +89,11 @@ fn replay_through_the_transport() {
         // the recording's plant: joint j at (j+1)·100·cycle counts, velocity −(j+1)·10 counts/s
         for j in 0..3 {
             let c = (i as f64 + 1.0) * 100.0 * (j as f64 + 1.0);
-            assert!((s.q[j] - c / 1000.0).abs() < 1e-12, "cycle {i} joint {j}: {}", s.q[j]);
+            assert!(
+                (s.q[j] - c / 1000.0).abs() < 1e-12,
+                "cycle {i} joint {j}: {}",
+                s.q[j]
+            );
             assert!((s.qd[j] + (j as f64 + 1.0) * 0.01).abs() < 1e-12);
         }
     }
@@ -91,12 +109,19 @@ fn replay_through_the_transport() {
 
 #[test]
 fn capture_checks_on_the_recording() {
-    let recs: Vec<_> = LOG.lines().filter(|l| !l.trim().is_empty()).map(|l| parse_candump_line(l).unwrap()).collect();
+    let recs: Vec<_> = LOG
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| parse_candump_line(l).unwrap())
+        .collect();
     let r = capture::check_cia402(recs.iter().copied(), "vcan0", &[1, 2], &[200, 200]);
     assert_eq!((r.cycles, r.commands, r.violations), (5, 10, 0), "{r:?}");
     assert_eq!(r.max_abs_torque, 150);
     let r = capture::check_cia402(recs.iter().copied(), "vcan0", &[1, 2], &[100, 100]);
-    assert!(matches!(r.first, Some((_, Violation::TorqueOutOfLimit { value: 150, .. }))));
+    assert!(matches!(
+        r.first,
+        Some((_, Violation::TorqueOutOfLimit { value: 150, .. }))
+    ));
     let r = capture::check_cia402(recs.iter().copied(), "vcan1", &[3], &[200]);
     assert_eq!((r.cycles, r.commands, r.violations), (5, 5, 0));
 }
@@ -107,7 +132,13 @@ fn regenerate() {
     if std::env::var("TOPTRACK_REGEN_CAN_LOG").is_err() {
         return;
     }
-    let drive = |node, fd| EmulatedDevice::Cia402(EmulatedCia402Drive::new(DriveEmuConfig { node, rpdo_timeout_ns: 10 * MS, fd }));
+    let drive = |node, fd| {
+        EmulatedDevice::Cia402(EmulatedCia402Drive::new(DriveEmuConfig {
+            node,
+            rpdo_timeout_ns: 10 * MS,
+            fd,
+        }))
+    };
     let mut wires = [
         EmulatedBus::new(vec![drive(1, false), drive(2, false)]),
         EmulatedBus::new(vec![drive(3, true)]),
@@ -137,7 +168,14 @@ fn regenerate() {
         let mut tau = [0.0; MAX_DOF];
         tau[..3].copy_from_slice(&[1.5, -0.5, 1.0]);
         master
-            .send(&JointCommand { seq: k, stamp_ns: t, state_seq: 0, dof: 3, mode: CommandMode::Torque as u32, tau })
+            .send(&JointCommand {
+                seq: k,
+                stamp_ns: t,
+                state_seq: 0,
+                dof: 3,
+                mode: CommandMode::Torque as u32,
+                tau,
+            })
             .unwrap();
         master.poll(t).unwrap();
     }
@@ -158,7 +196,13 @@ fn regenerate() {
             k = 0;
         }
         let f = master.sockets_mut()[b].capture.as_ref().unwrap()[i].1;
-        write_candump_line(&mut out, 1_765_000_000_000_000 + t / 1000 + 10 * k, &format!("vcan{b}"), &f).unwrap();
+        write_candump_line(
+            &mut out,
+            1_765_000_000_000_000 + t / 1000 + 10 * k,
+            &format!("vcan{b}"),
+            &f,
+        )
+        .unwrap();
         out.push('\n');
         k += 1;
     }
@@ -167,5 +211,12 @@ fn regenerate() {
     out.push_str("(1765000000.005600) vcan0 3FF#DEADBEEF\n");
     out.push_str("(1765000000.005700) vcan0 20000004#0000000000000000\n");
     out.push_str("(1765000000.005800) vcan0 181#R\n");
-    std::fs::write(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/cia402_two_buses.log"), out).unwrap();
+    std::fs::write(
+        concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/cia402_two_buses.log"
+        ),
+        out,
+    )
+    .unwrap();
 }

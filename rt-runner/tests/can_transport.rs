@@ -3,6 +3,7 @@
 //! 402, MIT), and the safety-relevant cases: EMCY fault, bus-off, interface down, heartbeat loss,
 //! malformed traffic (counted, ignored), NaN torque, safe state, the drives' own timeout.
 
+use toptrack_rt::bus::can::CanBus;
 use toptrack_rt::bus::can::cia402::{Cia402State, Scaling};
 use toptrack_rt::bus::can::config::{BusConfig, CanConfig, JointConfig, ProtocolKind};
 use toptrack_rt::bus::can::emu_cia402::{DriveEmuConfig, EmulatedCia402Drive};
@@ -10,7 +11,6 @@ use toptrack_rt::bus::can::emu_mit::EmulatedMitActuator;
 use toptrack_rt::bus::can::frames::{CanFrame, ERR_CLASS_BUSOFF, ERR_CLASS_CRTL, RxFrame};
 use toptrack_rt::bus::can::io::{EmulatedBus, EmulatedDevice, SharedBus};
 use toptrack_rt::bus::can::mit::MitLimits;
-use toptrack_rt::bus::can::CanBus;
 use toptrack_rt::bus::{Bus, BusError};
 use toptrack_rt::messages::{CommandMode, JointCommand, MAX_DOF, status};
 
@@ -24,14 +24,24 @@ fn joint(iface: &str, protocol: ProtocolKind, node: u8, i: usize) -> JointConfig
         interface: iface.into(),
         protocol,
         node,
-        scaling: Scaling { counts_per_rad: CPR[i], rated_torque_nm: RATED[i], direction: DIR[i], offset_rad: 0.1 * i as f64 },
+        scaling: Scaling {
+            counts_per_rad: CPR[i],
+            rated_torque_nm: RATED[i],
+            direction: DIR[i],
+            offset_rad: 0.1 * i as f64,
+        },
         host_id: 0,
         mit_limits: None,
     }
 }
 
 fn config() -> CanConfig {
-    let bus = |n: &str, fd: bool| BusConfig { interface: n.into(), fd, bitrate: 1_000_000, data_bitrate: None };
+    let bus = |n: &str, fd: bool| BusConfig {
+        interface: n.into(),
+        fd,
+        bitrate: 1_000_000,
+        data_bitrate: None,
+    };
     CanConfig {
         buses: vec![bus("vcan0", false), bus("vcan1", true), bus("vcan2", false)],
         joints: vec![
@@ -52,7 +62,11 @@ fn config() -> CanConfig {
 }
 
 fn drive(node: u8, fd: bool) -> EmulatedDevice {
-    EmulatedDevice::Cia402(EmulatedCia402Drive::new(DriveEmuConfig { node, rpdo_timeout_ns: 10 * MS, fd }))
+    EmulatedDevice::Cia402(EmulatedCia402Drive::new(DriveEmuConfig {
+        node,
+        rpdo_timeout_ns: 10 * MS,
+        fd,
+    }))
 }
 
 struct Rig {
@@ -66,8 +80,18 @@ fn rig() -> Rig {
         EmulatedBus::new(vec![drive(1, false), drive(2, false)]).shared(),
         EmulatedBus::new(vec![drive(3, true)]).shared(),
         EmulatedBus::new(vec![
-            EmulatedDevice::Mit(EmulatedMitActuator::new(1, 0, MitLimits::MINI_CHEETAH, 10 * MS)),
-            EmulatedDevice::Mit(EmulatedMitActuator::new(2, 0, MitLimits::MINI_CHEETAH, 10 * MS)),
+            EmulatedDevice::Mit(EmulatedMitActuator::new(
+                1,
+                0,
+                MitLimits::MINI_CHEETAH,
+                10 * MS,
+            )),
+            EmulatedDevice::Mit(EmulatedMitActuator::new(
+                2,
+                0,
+                MitLimits::MINI_CHEETAH,
+                10 * MS,
+            )),
         ])
         .shared(),
     ];
@@ -83,12 +107,22 @@ fn rig() -> Rig {
 fn cmd(tau: [f64; 5], mode: CommandMode) -> JointCommand {
     let mut t = [0.0; MAX_DOF];
     t[..5].copy_from_slice(&tau);
-    JointCommand { seq: 1, stamp_ns: 0, state_seq: 0, dof: 5, mode: mode as u32, tau: t }
+    JointCommand {
+        seq: 1,
+        stamp_ns: 0,
+        state_seq: 0,
+        dof: 5,
+        mode: mode as u32,
+        tau: t,
+    }
 }
 
 impl Rig {
     /// One 1 ms cycle: devices tick, command out (RPDOs/commands + SYNC), state in.
-    fn cycle(&mut self, c: &JointCommand) -> Result<Option<toptrack_rt::messages::JointState>, BusError> {
+    fn cycle(
+        &mut self,
+        c: &JointCommand,
+    ) -> Result<Option<toptrack_rt::messages::JointState>, BusError> {
         self.t += MS;
         for w in &self.wires {
             w.with(|b| b.tick(self.t));
@@ -144,7 +178,10 @@ fn cyclic_exchange_scales_and_orders_frames() {
     });
     let tau = [12.3, -4.0, 1.5, 0.9, -0.3];
     // first cycle: the TPDOs answer this cycle's SYNC, MIT answers each command
-    let s = r.cycle(&cmd(tau, CommandMode::Torque)).unwrap().expect("state assembled");
+    let s = r
+        .cycle(&cmd(tau, CommandMode::Torque))
+        .unwrap()
+        .expect("state assembled");
     assert_eq!((s.seq, s.dof, s.status), (1, 5, 0));
     assert!((s.q[0] - (-0.5 + 0.0)).abs() < 1e-12, "{}", s.q[0]); // dir −1 · 500/1000 + 0
     assert!((s.qd[0] - 1.0).abs() < 1e-12);
@@ -154,12 +191,18 @@ fn cyclic_exchange_scales_and_orders_frames() {
     // torques on the wire: joint torque = dir · applied drive torque
     for (bus, k, j) in [(0, 0, 0), (0, 1, 1), (1, 0, 2)] {
         let applied = r.cia(bus, k).applied_torque_nm() * f64::from(DIR[j]);
-        assert!((applied - tau[j]).abs() <= RATED[j] / 1000.0 * 0.5 + 1e-9, "joint {j}: {applied}");
+        assert!(
+            (applied - tau[j]).abs() <= RATED[j] / 1000.0 * 0.5 + 1e-9,
+            "joint {j}: {applied}"
+        );
     }
     for (k, j) in [(0, 3), (1, 4)] {
         let motor = r.mit(k).applied_torque_nm(r.t);
         let joint_tau = motor * f64::from(DIR[j]) * CPR[j];
-        assert!((joint_tau - tau[j]).abs() < 0.01 * CPR[j], "joint {j}: {joint_tau}");
+        assert!(
+            (joint_tau - tau[j]).abs() < 0.01 * CPR[j],
+            "joint {j}: {joint_tau}"
+        );
     }
     // frame order on a CiA 402 bus: RPDOs, then SYNC, once per cycle
     let log = r.wires[0].with(|b| b.log.clone());
@@ -167,7 +210,9 @@ fn cyclic_exchange_scales_and_orders_frames() {
     assert_eq!(last, vec![0x201, 0x202, 0x080]);
     // FD bus sent FD frames
     assert!(r.wires[1].with(|b| b.log.last().copied()).unwrap().id == 0x080);
-    let fd_rpdo = r.wires[1].with(|b| b.log.iter().rev().find(|f| f.id == 0x203).copied()).unwrap();
+    let fd_rpdo = r.wires[1]
+        .with(|b| b.log.iter().rev().find(|f| f.id == 0x203).copied())
+        .unwrap();
     assert!(fd_rpdo.fd);
     for _ in 0..10 {
         assert!(r.cycle(&cmd(tau, CommandMode::Torque)).unwrap().is_some());
@@ -183,22 +228,35 @@ fn malformed_traffic_is_counted_and_ignored() {
         b.inject(RxFrame::Data(CanFrame::new(0x181, &[1, 2, 3]).unwrap())); // TPDO1, wrong DLC
         b.inject(RxFrame::Data(CanFrame::new(0x123, &[0; 8]).unwrap())); // unknown id
         b.inject(RxFrame::Remote { id: 0x181, len: 6 });
-        b.inject(RxFrame::Error { class: ERR_CLASS_CRTL, data: [0; 8] }); // not bus-off
+        b.inject(RxFrame::Error {
+            class: ERR_CLASS_CRTL,
+            data: [0; 8],
+        }); // not bus-off
         for i in 0..100u32 {
-            b.inject(RxFrame::Data(CanFrame::new(0x400 + (i % 64), &[0xAA; 8]).unwrap())); // flood
+            b.inject(RxFrame::Data(
+                CanFrame::new(0x400 + (i % 64), &[0xAA; 8]).unwrap(),
+            )); // flood
         }
     });
-    let s = r.cycle(&cmd(tau, CommandMode::Torque)).unwrap().expect("tracking unaffected");
+    let s = r
+        .cycle(&cmd(tau, CommandMode::Torque))
+        .unwrap()
+        .expect("tracking unaffected");
     assert_eq!(s.status, 0);
     let c = r.bus.counters(0);
-    assert_eq!((c.bad_dlc, c.unknown_ids, c.remote_frames, c.error_frames), (1, 101, 1, 1));
+    assert_eq!(
+        (c.bad_dlc, c.unknown_ids, c.remote_frames, c.error_frames),
+        (1, 101, 1, 1)
+    );
     assert!(r.cycle(&cmd(tau, CommandMode::Torque)).unwrap().is_some());
 }
 
 #[test]
 fn emcy_fault_is_reported_with_code_and_mask() {
     let mut r = rig();
-    r.cycle(&cmd([0.0; 5], CommandMode::Torque)).unwrap().unwrap();
+    r.cycle(&cmd([0.0; 5], CommandMode::Torque))
+        .unwrap()
+        .unwrap();
     r.wires[0].with(|b| {
         let mut out = Vec::new();
         if let EmulatedDevice::Cia402(d) = &mut b.devices[1] {
@@ -208,7 +266,10 @@ fn emcy_fault_is_reported_with_code_and_mask() {
             b.inject(RxFrame::Data(f));
         }
     });
-    let s = r.cycle(&cmd([0.0; 5], CommandMode::Torque)).unwrap().unwrap();
+    let s = r
+        .cycle(&cmd([0.0; 5], CommandMode::Torque))
+        .unwrap()
+        .unwrap();
     assert_ne!(s.status & status::DRIVE_FAULT, 0);
     assert_eq!(s.fault_mask, 0b10);
     assert_eq!(s.fault_code, 0x2310);
@@ -220,21 +281,38 @@ fn emcy_fault_is_reported_with_code_and_mask() {
 #[test]
 fn bus_off_and_interface_down_are_a_lost_bus() {
     let mut r = rig();
-    r.cycle(&cmd([0.0; 5], CommandMode::Torque)).unwrap().unwrap();
-    r.wires[1].with(|b| b.inject(RxFrame::Error { class: ERR_CLASS_BUSOFF, data: [0; 8] }));
-    assert_eq!(r.cycle(&cmd([0.0; 5], CommandMode::Torque)), Err(BusError::Lost));
+    r.cycle(&cmd([0.0; 5], CommandMode::Torque))
+        .unwrap()
+        .unwrap();
+    r.wires[1].with(|b| {
+        b.inject(RxFrame::Error {
+            class: ERR_CLASS_BUSOFF,
+            data: [0; 8],
+        })
+    });
+    assert_eq!(
+        r.cycle(&cmd([0.0; 5], CommandMode::Torque)),
+        Err(BusError::Lost)
+    );
 
     let mut r = rig();
-    r.cycle(&cmd([0.0; 5], CommandMode::Torque)).unwrap().unwrap();
+    r.cycle(&cmd([0.0; 5], CommandMode::Torque))
+        .unwrap()
+        .unwrap();
     r.wires[2].with(|b| b.fault.down = true);
-    assert_eq!(r.cycle(&cmd([0.0; 5], CommandMode::Torque)), Err(BusError::Lost));
+    assert_eq!(
+        r.cycle(&cmd([0.0; 5], CommandMode::Torque)),
+        Err(BusError::Lost)
+    );
 }
 
 #[test]
 fn silent_drive_starves_state_then_heartbeat_loss_is_a_lost_bus() {
     let mut r = rig();
     for _ in 0..20 {
-        r.cycle(&cmd([0.0; 5], CommandMode::Torque)).unwrap().unwrap();
+        r.cycle(&cmd([0.0; 5], CommandMode::Torque))
+            .unwrap()
+            .unwrap();
     }
     r.wires[1].with(|b| b.fault.mute = true);
     let mut lost_at = None;
@@ -256,9 +334,20 @@ fn silent_drive_starves_state_then_heartbeat_loss_is_a_lost_bus() {
 #[test]
 fn nan_torque_and_safe_state() {
     let mut r = rig();
-    r.cycle(&cmd([f64::NAN, 1.0, 1.0, f64::INFINITY, 0.0], CommandMode::Torque)).unwrap();
-    assert_eq!(r.cia(0, 0).applied_torque_permille(), 0, "NaN → zero torque");
-    assert!(r.mit(0).applied_torque_nm(r.t).abs() < 0.01, "∞ → zero torque");
+    r.cycle(&cmd(
+        [f64::NAN, 1.0, 1.0, f64::INFINITY, 0.0],
+        CommandMode::Torque,
+    ))
+    .unwrap();
+    assert_eq!(
+        r.cia(0, 0).applied_torque_permille(),
+        0,
+        "NaN → zero torque"
+    );
+    assert!(
+        r.mit(0).applied_torque_nm(r.t).abs() < 0.01,
+        "∞ → zero torque"
+    );
     r.cycle(&cmd([5.0; 5], CommandMode::ZeroTorque)).unwrap();
     assert_eq!(r.cia(0, 1).applied_torque_permille(), 0);
     assert_eq!(r.cia(0, 1).state(), Cia402State::OperationEnabled);
@@ -273,7 +362,8 @@ fn nan_torque_and_safe_state() {
 #[test]
 fn runner_gone_drives_time_out_to_their_safe_state() {
     let mut r = rig();
-    r.cycle(&cmd([10.0, 10.0, 10.0, 0.5, 0.5], CommandMode::Torque)).unwrap();
+    r.cycle(&cmd([10.0, 10.0, 10.0, 0.5, 0.5], CommandMode::Torque))
+        .unwrap();
     assert_ne!(r.cia(0, 0).applied_torque_permille(), 0);
     // no more commands; the devices keep ticking
     let t = r.t + 11 * MS;

@@ -27,7 +27,10 @@ pub struct FrameBits {
 impl core::ops::Add for FrameBits {
     type Output = Self;
     fn add(self, o: Self) -> Self {
-        Self { nominal: self.nominal + o.nominal, data: self.data + o.data }
+        Self {
+            nominal: self.nominal + o.nominal,
+            data: self.data + o.data,
+        }
     }
 }
 
@@ -37,8 +40,15 @@ pub fn classic_frame_bits(n: usize, extended: bool, worst_stuffing: bool) -> Fra
     let n = n.min(8) as u32;
     let ext = if extended { 20 } else { 0 };
     let stuffed_region = 34 + ext + 8 * n;
-    let stuff = if worst_stuffing { (stuffed_region - 1) / 4 } else { 0 };
-    FrameBits { nominal: 47 + ext + 8 * n + stuff, data: 0 }
+    let stuff = if worst_stuffing {
+        (stuffed_region - 1) / 4
+    } else {
+        0
+    };
+    FrameBits {
+        nominal: 47 + ext + 8 * n + stuff,
+        data: 0,
+    }
 }
 
 /// Bits of a CAN FD frame carrying `n` bytes (rounded up to a valid FD length). With
@@ -59,9 +69,15 @@ pub fn fd_frame_bits(n: usize, extended: bool, worst_stuffing: bool, brs: bool) 
         (0, 0)
     };
     if brs {
-        FrameBits { nominal: arb + arb_stuff + tail, data: data_phase + data_stuff }
+        FrameBits {
+            nominal: arb + arb_stuff + tail,
+            data: data_phase + data_stuff,
+        }
     } else {
-        FrameBits { nominal: arb + arb_stuff + tail + data_phase + data_stuff, data: 0 }
+        FrameBits {
+            nominal: arb + arb_stuff + tail + data_phase + data_stuff,
+            data: 0,
+        }
     }
 }
 
@@ -76,9 +92,15 @@ pub struct BusRate {
 
 impl BusRate {
     /// Classic 1 Mbit/s.
-    pub const CLASSIC_1M: Self = Self { nominal_bps: 1_000_000, data_bps: None };
+    pub const CLASSIC_1M: Self = Self {
+        nominal_bps: 1_000_000,
+        data_bps: None,
+    };
     /// CAN FD 1 Mbit/s arbitration, 5 Mbit/s data.
-    pub const FD_1M_5M: Self = Self { nominal_bps: 1_000_000, data_bps: Some(5_000_000) };
+    pub const FD_1M_5M: Self = Self {
+        nominal_bps: 1_000_000,
+        data_bps: Some(5_000_000),
+    };
 
     /// Time on the wire of `bits` [s].
     pub fn seconds(&self, bits: FrameBits) -> f64 {
@@ -153,7 +175,12 @@ pub fn bus_load(p: LoadProtocol, joints: usize, bus: BusRate, rate_hz: f64) -> (
 
 /// Worst bus of a mapping: `joints_per_bus[b]` joints on bus `b` (all of rate `bus`); returns the
 /// highest `(no stuffing, worst-case stuffing)` load over the buses.
-pub fn mapping_load(p: LoadProtocol, joints_per_bus: &[usize], bus: BusRate, rate_hz: f64) -> (f64, f64) {
+pub fn mapping_load(
+    p: LoadProtocol,
+    joints_per_bus: &[usize],
+    bus: BusRate,
+    rate_hz: f64,
+) -> (f64, f64) {
     joints_per_bus.iter().fold((0.0, 0.0), |(a, b), &j| {
         let (lo, hi) = bus_load(p, j, bus, rate_hz);
         (f64::max(a, lo), f64::max(b, hi))
@@ -187,13 +214,21 @@ mod tests {
     fn six_joints_cst_do_not_fit_one_classic_bus() {
         let (lo, hi) = bus_load(LoadProtocol::Cia402, 6, BusRate::CLASSIC_1M, 1000.0);
         // SYNC 47 + 6·(79 + 95 + 79) = 1565 bits/ms; worst stuffing 55 + 6·(95 + 115 + 95) = 1885
-        assert!((lo - 1.565).abs() < 1e-9 && (hi - 1.885).abs() < 1e-9, "{lo} {hi}");
+        assert!(
+            (lo - 1.565).abs() < 1e-9 && (hi - 1.885).abs() < 1e-9,
+            "{lo} {hi}"
+        );
         assert!(lo > 1.0);
         // two buses of three joints fit (≤ 100 % even with worst-case stuffing), three buses of two
         // leave margin
         let (lo2, hi2) = mapping_load(LoadProtocol::Cia402, &[3, 3], BusRate::CLASSIC_1M, 1000.0);
         assert!(hi2 < 1.0, "{lo2} {hi2}");
-        let (_, hi3) = mapping_load(LoadProtocol::Cia402, &[2, 2, 2], BusRate::CLASSIC_1M, 1000.0);
+        let (_, hi3) = mapping_load(
+            LoadProtocol::Cia402,
+            &[2, 2, 2],
+            BusRate::CLASSIC_1M,
+            1000.0,
+        );
         assert!(hi3 < 0.7);
         // CAN FD 1/5 Mbit/s carries all six on one bus (the 1 Mbit/s arbitration phase dominates)
         let (_, hi_fd) = bus_load(LoadProtocol::Cia402, 6, BusRate::FD_1M_5M, 1000.0);
@@ -206,11 +241,21 @@ mod tests {
     /// The table in rt-runner/CAN.md: `cargo test -p toptrack-rt busload_table -- --nocapture`.
     #[test]
     fn busload_table() {
-        for (name, p) in [("CiA 402 CST", LoadProtocol::Cia402), ("MIT", LoadProtocol::Mit)] {
-            for (bus_name, bus) in [("classic 1M", BusRate::CLASSIC_1M), ("FD 1M/5M", BusRate::FD_1M_5M)] {
+        for (name, p) in [
+            ("CiA 402 CST", LoadProtocol::Cia402),
+            ("MIT", LoadProtocol::Mit),
+        ] {
+            for (bus_name, bus) in [
+                ("classic 1M", BusRate::CLASSIC_1M),
+                ("FD 1M/5M", BusRate::FD_1M_5M),
+            ] {
                 for map in [&[6usize][..], &[3, 3], &[2, 2, 2]] {
                     let (lo, hi) = mapping_load(p, map, bus, 1000.0);
-                    std::println!("| {name} | {bus_name} | {map:?} | {:.1} % | {:.1} % |", lo * 100.0, hi * 100.0);
+                    std::println!(
+                        "| {name} | {bus_name} | {map:?} | {:.1} % | {:.1} % |",
+                        lo * 100.0,
+                        hi * 100.0
+                    );
                 }
             }
         }

@@ -72,16 +72,26 @@ pub fn check_cia402<'a>(
     let mut seen = [false; 128];
     let mut synced = false;
     for (at, rec) in records.into_iter().enumerate() {
-        let RxFrame::Data(f) = rec.frame else { continue };
+        let RxFrame::Data(f) = rec.frame else {
+            continue;
+        };
         if rec.iface != iface {
             continue;
         }
-        let Some(id) = f.std_id().map(u32::from) else { continue };
+        let Some(id) = f.std_id().map(u32::from) else {
+            continue;
+        };
         if id == COB_SYNC && f.len == 0 {
             if synced {
                 for &n in nodes {
                     if !seen[usize::from(n & 0x7F)] {
-                        r.violate(at, Violation::MissingRpdo { node: n, cycle: r.cycles });
+                        r.violate(
+                            at,
+                            Violation::MissingRpdo {
+                                node: n,
+                                cycle: r.cycles,
+                            },
+                        );
                     }
                 }
             }
@@ -103,7 +113,13 @@ pub fn check_cia402<'a>(
             }
             let s = &mut seen[usize::from(node)];
             if *s && synced {
-                r.violate(at, Violation::DuplicateRpdo { node, cycle: r.cycles });
+                r.violate(
+                    at,
+                    Violation::DuplicateRpdo {
+                        node,
+                        cycle: r.cycles,
+                    },
+                );
             }
             *s = true;
         }
@@ -123,12 +139,16 @@ pub fn check_mit<'a>(
     let mut r = CaptureReport::default();
     let half = MitLimits::step(limits.t_min, limits.t_max, 12) * 0.5 + 1e-9;
     for (at, rec) in records.into_iter().enumerate() {
-        let RxFrame::Data(f) = rec.frame else { continue };
+        let RxFrame::Data(f) = rec.frame else {
+            continue;
+        };
         if rec.iface != iface {
             continue;
         }
         let Some(id) = f.std_id() else { continue };
-        let Some(k) = motors.iter().position(|&m| u16::from(m) == id) else { continue };
+        let Some(k) = motors.iter().position(|&m| u16::from(m) == id) else {
+            continue;
+        };
         match mit::decode_actuator_frame(&f, limits) {
             Ok(MitFrame::Command(c)) => {
                 r.commands += 1;
@@ -141,7 +161,13 @@ pub fn check_mit<'a>(
                     || c.kp != 0.0
                     || c.kd != 0.0
                 {
-                    r.violate(at, Violation::TorqueOutOfLimit { node: motors[k], value: v });
+                    r.violate(
+                        at,
+                        Violation::TorqueOutOfLimit {
+                            node: motors[k],
+                            value: v,
+                        },
+                    );
                 }
             }
             Ok(_) => {}
@@ -170,12 +196,24 @@ mod tests {
 (0.000600) vcan0 080#
 (0.000700) vcan0 202#0F00FFFF
 (0.000800) vcan0 080#";
-        let recs: Vec<_> = log.lines().map(|l| parse_candump_line(l).unwrap()).collect();
+        let recs: Vec<_> = log
+            .lines()
+            .map(|l| parse_candump_line(l).unwrap())
+            .collect();
         let r = check_cia402(recs.iter().copied(), "vcan0", &[1, 2], &[500, 500]);
         assert_eq!((r.cycles, r.commands), (4, 5));
         // 0x3E8 = 1000 ‰ > 500; cycle 2: node 1 twice, node 2 missing; cycle 3: node 1 missing
         assert_eq!(r.violations, 4);
-        assert_eq!(r.first, Some((1, Violation::TorqueOutOfLimit { node: 1, value: 1000 })));
+        assert_eq!(
+            r.first,
+            Some((
+                1,
+                Violation::TorqueOutOfLimit {
+                    node: 1,
+                    value: 1000
+                }
+            ))
+        );
         assert_eq!(r.max_abs_torque, 1000);
     }
 }

@@ -39,7 +39,11 @@ pub const MODE_CST: i8 = 10;
 
 /// Ok for a CANopen node id (1..=127).
 pub fn check_node(node: u8) -> Result<u8, CanError> {
-    if (1..=127).contains(&node) { Ok(node) } else { Err(CanError::BadNode { node }) }
+    if (1..=127).contains(&node) {
+        Ok(node)
+    } else {
+        Err(CanError::BadNode { node })
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -85,7 +89,10 @@ pub fn decode_nmt(f: &CanFrame) -> Result<(NmtCommand, u8), CanError> {
         return Err(CanError::UnexpectedId { id: f.id });
     }
     let p = f.expect_len(2)?;
-    let cmd = NmtCommand::from_byte(p[0]).ok_or(CanError::BadPayload { id: f.id, byte0: p[0] })?;
+    let cmd = NmtCommand::from_byte(p[0]).ok_or(CanError::BadPayload {
+        id: f.id,
+        byte0: p[0],
+    })?;
     Ok((cmd, p[1]))
 }
 
@@ -139,7 +146,12 @@ fn node_of(f: &CanFrame, base: u32) -> Result<u8, CanError> {
 impl CanFrame {
     /// A classic frame with no payload.
     pub const fn new_empty(id: u32) -> Self {
-        Self { id, data: [0; 64], len: 0, fd: false }
+        Self {
+            id,
+            data: [0; 64],
+            len: 0,
+            fd: false,
+        }
     }
 }
 
@@ -390,7 +402,11 @@ pub enum Tpdo {
 
 /// Encode the TPDO(s) of one SYNC cycle (drive side): two classic frames, or one FD frame.
 /// Returns the frames and how many of them are used.
-pub fn encode_tpdos(node: u8, fb: &DriveFeedback, fd: bool) -> Result<([CanFrame; 2], usize), CanError> {
+pub fn encode_tpdos(
+    node: u8,
+    fb: &DriveFeedback,
+    fd: bool,
+) -> Result<([CanFrame; 2], usize), CanError> {
     check_node(node)?;
     let n = u32::from(node);
     let sw = fb.statusword.to_le_bytes();
@@ -407,7 +423,13 @@ pub fn encode_tpdos(node: u8, fb: &DriveFeedback, fd: bool) -> Result<([CanFrame
         let mut p = [0u8; 6];
         p[..2].copy_from_slice(&sw);
         p[2..].copy_from_slice(&pos);
-        Ok(([CanFrame::new(COB_TPDO1 + n, &p)?, CanFrame::new(COB_TPDO2 + n, &vel)?], 2))
+        Ok((
+            [
+                CanFrame::new(COB_TPDO1 + n, &p)?,
+                CanFrame::new(COB_TPDO2 + n, &vel)?,
+            ],
+            2,
+        ))
     }
 }
 
@@ -437,7 +459,12 @@ pub fn decode_tpdo(f: &CanFrame) -> Result<(u8, Tpdo), CanError> {
     }
     let node = node_of(f, COB_TPDO2)?;
     let p = f.expect_len(4)?;
-    Ok((node, Tpdo::Velocity { velocity_counts_s: le32(p) }))
+    Ok((
+        node,
+        Tpdo::Velocity {
+            velocity_counts_s: le32(p),
+        },
+    ))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -535,7 +562,14 @@ pub fn decode_emcy(f: &CanFrame) -> Result<(u8, Emergency), CanError> {
     let p = f.expect_len(8)?;
     let mut manufacturer = [0u8; 5];
     manufacturer.copy_from_slice(&p[3..8]);
-    Ok((node, Emergency { code: u16::from_le_bytes([p[0], p[1]]), register: p[2], manufacturer }))
+    Ok((
+        node,
+        Emergency {
+            code: u16::from_le_bytes([p[0], p[1]]),
+            register: p[2],
+            manufacturer,
+        },
+    ))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -706,7 +740,11 @@ fn sdo_at(p: &[u8]) -> OdIndex {
 }
 
 fn size_mask(size: u8) -> u32 {
-    if size >= 4 { u32::MAX } else { (1u32 << (8 * u32::from(size))) - 1 }
+    if size >= 4 {
+        u32::MAX
+    } else {
+        (1u32 << (8 * u32::from(size))) - 1
+    }
 }
 
 /// Encode an SDO request to `node` (client side).
@@ -735,11 +773,25 @@ pub fn decode_sdo_request(f: &CanFrame) -> Result<(u8, SdoRequest), CanError> {
     let value = u32::from_le_bytes([p[4], p[5], p[6], p[7]]);
     match p[0] >> 5 {
         1 if p[0] & 0x02 != 0 => {
-            let size = if p[0] & 0x01 != 0 { 4 - ((p[0] >> 2) & 0x03) } else { 4 };
-            Ok((node, SdoRequest::Download { at, value: value & size_mask(size), size }))
+            let size = if p[0] & 0x01 != 0 {
+                4 - ((p[0] >> 2) & 0x03)
+            } else {
+                4
+            };
+            Ok((
+                node,
+                SdoRequest::Download {
+                    at,
+                    value: value & size_mask(size),
+                    size,
+                },
+            ))
         }
         2 => Ok((node, SdoRequest::Upload { at })),
-        _ => Err(CanError::BadPayload { id: f.id, byte0: p[0] }),
+        _ => Err(CanError::BadPayload {
+            id: f.id,
+            byte0: p[0],
+        }),
     }
 }
 
@@ -766,11 +818,31 @@ pub fn decode_sdo_response(f: &CanFrame) -> Result<(u8, SdoResponse), CanError> 
     match p[0] >> 5 {
         3 => Ok((node, SdoResponse::DownloadAck { at })),
         2 if p[0] & 0x02 != 0 => {
-            let size = if p[0] & 0x01 != 0 { 4 - ((p[0] >> 2) & 0x03) } else { 4 };
-            Ok((node, SdoResponse::Upload { at, value: value & size_mask(size), size }))
+            let size = if p[0] & 0x01 != 0 {
+                4 - ((p[0] >> 2) & 0x03)
+            } else {
+                4
+            };
+            Ok((
+                node,
+                SdoResponse::Upload {
+                    at,
+                    value: value & size_mask(size),
+                    size,
+                },
+            ))
         }
-        4 => Ok((node, SdoResponse::Abort { at, abort: SdoAbort::from_code(value) })),
-        _ => Err(CanError::BadPayload { id: f.id, byte0: p[0] }),
+        4 => Ok((
+            node,
+            SdoResponse::Abort {
+                at,
+                abort: SdoAbort::from_code(value),
+            },
+        )),
+        _ => Err(CanError::BadPayload {
+            id: f.id,
+            byte0: p[0],
+        }),
     }
 }
 
@@ -786,7 +858,11 @@ pub struct SdoWrite {
 }
 
 const fn w(index: u16, sub: u8, value: u32, size: u8) -> SdoWrite {
-    SdoWrite { at: od(index, sub), value, size }
+    SdoWrite {
+        at: od(index, sub),
+        value,
+        size,
+    }
 }
 
 /// What to configure on a CST drive before the loop.
@@ -832,7 +908,9 @@ pub mod obj {
 pub fn config_sequence(s: &DriveSetup) -> Result<Vec<SdoWrite>, CanError> {
     check_node(s.node)?;
     if !(s.rated_torque_nm.is_finite() && s.rated_torque_nm > 0.0) {
-        return Err(CanError::NotFinite { what: Quantity::Torque });
+        return Err(CanError::NotFinite {
+            what: Quantity::Torque,
+        });
     }
     let n = u32::from(s.node);
     let off = 0x8000_0000u32; // COB-ID "PDO not valid"
@@ -868,7 +946,9 @@ pub fn config_sequence(s: &DriveSetup) -> Result<Vec<SdoWrite>, CanError> {
             w(0x1801, 1, COB_TPDO2 + n, 4),
         ]);
     }
-    let rated_mnm = (s.rated_torque_nm * 1000.0).round().clamp(1.0, f64::from(u32::MAX)) as u32;
+    let rated_mnm = (s.rated_torque_nm * 1000.0)
+        .round()
+        .clamp(1.0, f64::from(u32::MAX)) as u32;
     v.extend([
         w(obj::MODE.index, 0, MODE_CST as u8 as u32, 1),
         w(obj::RATED_TORQUE.index, 0, rated_mnm, 4),
@@ -919,13 +999,21 @@ impl core::fmt::Display for SdoError {
                 at.sub,
                 abort.code()
             ),
-            Self::Mismatch { node, expected, got } => write!(
+            Self::Mismatch {
+                node,
+                expected,
+                got,
+            } => write!(
                 f,
                 "node {node}: SDO answer for 0x{:04X}:{} while waiting for 0x{:04X}:{}",
                 got.index, got.sub, expected.index, expected.sub
             ),
             Self::Timeout { node, at } => {
-                write!(f, "node {node}: SDO 0x{:04X}:{} timed out", at.index, at.sub)
+                write!(
+                    f,
+                    "node {node}: SDO 0x{:04X}:{} timed out",
+                    at.index, at.sub
+                )
             }
         }
     }
@@ -956,7 +1044,12 @@ pub enum SdoProgress {
 impl SdoSequencer {
     /// A sequencer for `writes` to `node`.
     pub fn new(node: u8, writes: Vec<SdoWrite>) -> Self {
-        Self { node, writes, next: 0, outstanding: false }
+        Self {
+            node,
+            writes,
+            next: 0,
+            outstanding: false,
+        }
     }
 
     /// The next thing to do.
@@ -968,7 +1061,11 @@ impl SdoSequencer {
             None => Ok(SdoProgress::Done),
             Some(wr) => {
                 self.outstanding = true;
-                let req = SdoRequest::Download { at: wr.at, value: wr.value, size: wr.size };
+                let req = SdoRequest::Download {
+                    at: wr.at,
+                    value: wr.value,
+                    size: wr.size,
+                };
                 encode_sdo_request(self.node, &req).map(SdoProgress::Send)
             }
         }
@@ -981,11 +1078,15 @@ impl SdoSequencer {
 
     /// Feed a received frame; frames of other nodes or protocols are ignored (`Ok(false)`).
     pub fn on_frame(&mut self, f: &CanFrame) -> Result<bool, SdoError> {
-        let Ok((node, resp)) = decode_sdo_response(f) else { return Ok(false) };
+        let Ok((node, resp)) = decode_sdo_response(f) else {
+            return Ok(false);
+        };
         if node != self.node || !self.outstanding {
             return Ok(false);
         }
-        let Some(expected) = self.current() else { return Ok(false) };
+        let Some(expected) = self.current() else {
+            return Ok(false);
+        };
         match resp {
             SdoResponse::DownloadAck { at } if at == expected => {
                 self.outstanding = false;
@@ -994,7 +1095,11 @@ impl SdoSequencer {
             }
             SdoResponse::Abort { at, abort } => Err(SdoError::Aborted { node, at, abort }),
             SdoResponse::DownloadAck { at } | SdoResponse::Upload { at, .. } => {
-                Err(SdoError::Mismatch { node, expected, got: at })
+                Err(SdoError::Mismatch {
+                    node,
+                    expected,
+                    got: at,
+                })
             }
         }
     }
@@ -1065,7 +1170,9 @@ impl Scaling {
     /// Encoder counts for a joint position (drive side; saturates at the i32 range).
     pub fn counts_from_rad(&self, q_rad: f64) -> Result<i32, CanError> {
         finite(q_rad, Quantity::Position)?;
-        Ok(sat_i32(self.dir() * (q_rad - self.offset_rad) * self.counts_per_rad))
+        Ok(sat_i32(
+            self.dir() * (q_rad - self.offset_rad) * self.counts_per_rad,
+        ))
     }
 
     /// counts/s for a joint velocity (drive side; saturating).
@@ -1089,7 +1196,11 @@ impl Scaling {
 }
 
 fn finite(x: f64, what: Quantity) -> Result<f64, CanError> {
-    if x.is_finite() { Ok(x) } else { Err(CanError::NotFinite { what }) }
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(CanError::NotFinite { what })
+    }
 }
 
 fn sat_i32(x: f64) -> i32 {
@@ -1106,7 +1217,10 @@ mod tests {
         let f = nmt_frame(NmtCommand::Start, 3);
         assert_eq!((f.id, f.payload()), (0, &[1u8, 3][..]));
         assert_eq!(decode_nmt(&f), Ok((NmtCommand::Start, 3)));
-        assert_eq!(decode_nmt(&nmt_frame(NmtCommand::ResetNode, 0)), Ok((NmtCommand::ResetNode, 0)));
+        assert_eq!(
+            decode_nmt(&nmt_frame(NmtCommand::ResetNode, 0)),
+            Ok((NmtCommand::ResetNode, 0))
+        );
         let s = sync_frame();
         assert_eq!((s.id, s.len), (0x80, 0));
         let h = heartbeat_frame(5, NmtState::Operational);
@@ -1149,81 +1263,187 @@ mod tests {
     #[test]
     fn drive_transitions() {
         use Cia402State as S;
-        assert_eq!(drive_transition(S::SwitchOnDisabled, 0, 0x06), S::ReadyToSwitchOn);
-        assert_eq!(drive_transition(S::ReadyToSwitchOn, 0x06, 0x07), S::SwitchedOn);
-        assert_eq!(drive_transition(S::SwitchedOn, 0x07, 0x0F), S::OperationEnabled);
-        assert_eq!(drive_transition(S::OperationEnabled, 0x0F, 0x02), S::QuickStopActive);
-        assert_eq!(drive_transition(S::QuickStopActive, 0x02, 0x0F), S::QuickStopActive);
-        assert_eq!(drive_transition(S::QuickStopActive, 0x02, 0x00), S::SwitchOnDisabled);
-        assert_eq!(drive_transition(S::OperationEnabled, 0x0F, 0x07), S::SwitchedOn);
-        assert_eq!(drive_transition(S::OperationEnabled, 0x0F, 0x06), S::ReadyToSwitchOn);
+        assert_eq!(
+            drive_transition(S::SwitchOnDisabled, 0, 0x06),
+            S::ReadyToSwitchOn
+        );
+        assert_eq!(
+            drive_transition(S::ReadyToSwitchOn, 0x06, 0x07),
+            S::SwitchedOn
+        );
+        assert_eq!(
+            drive_transition(S::SwitchedOn, 0x07, 0x0F),
+            S::OperationEnabled
+        );
+        assert_eq!(
+            drive_transition(S::OperationEnabled, 0x0F, 0x02),
+            S::QuickStopActive
+        );
+        assert_eq!(
+            drive_transition(S::QuickStopActive, 0x02, 0x0F),
+            S::QuickStopActive
+        );
+        assert_eq!(
+            drive_transition(S::QuickStopActive, 0x02, 0x00),
+            S::SwitchOnDisabled
+        );
+        assert_eq!(
+            drive_transition(S::OperationEnabled, 0x0F, 0x07),
+            S::SwitchedOn
+        );
+        assert_eq!(
+            drive_transition(S::OperationEnabled, 0x0F, 0x06),
+            S::ReadyToSwitchOn
+        );
         // no edge, no reset
         assert_eq!(drive_transition(S::Fault, 0x80, 0x80), S::Fault);
         assert_eq!(drive_transition(S::Fault, 0x00, 0x80), S::SwitchOnDisabled);
         // enable operation is refused from switch on disabled
-        assert_eq!(drive_transition(S::SwitchOnDisabled, 0, 0x0F), S::SwitchOnDisabled);
+        assert_eq!(
+            drive_transition(S::SwitchOnDisabled, 0, 0x0F),
+            S::SwitchOnDisabled
+        );
     }
 
     #[test]
     fn pdo_layouts() {
-        let r = Rpdo1 { controlword: 0x000F, target_torque_permille: -1234 };
+        let r = Rpdo1 {
+            controlword: 0x000F,
+            target_torque_permille: -1234,
+        };
         let f = encode_rpdo1(2, &r, false).unwrap();
         assert_eq!((f.id, f.len), (0x202, 4));
         assert_eq!(decode_rpdo1(&f), Ok((2, r)));
-        let fb = DriveFeedback { statusword: 0x1237, position_counts: -5, velocity_counts_s: 77 };
+        let fb = DriveFeedback {
+            statusword: 0x1237,
+            position_counts: -5,
+            velocity_counts_s: 77,
+        };
         let (fr, n) = encode_tpdos(2, &fb, false).unwrap();
         assert_eq!(n, 2);
-        assert_eq!((fr[0].id, fr[0].len, fr[1].id, fr[1].len), (0x182, 6, 0x282, 4));
+        assert_eq!(
+            (fr[0].id, fr[0].len, fr[1].id, fr[1].len),
+            (0x182, 6, 0x282, 4)
+        );
         assert_eq!(
             decode_tpdo(&fr[0]),
-            Ok((2, Tpdo::StatusPosition { statusword: 0x1237, position_counts: -5 }))
+            Ok((
+                2,
+                Tpdo::StatusPosition {
+                    statusword: 0x1237,
+                    position_counts: -5
+                }
+            ))
         );
-        assert_eq!(decode_tpdo(&fr[1]), Ok((2, Tpdo::Velocity { velocity_counts_s: 77 })));
+        assert_eq!(
+            decode_tpdo(&fr[1]),
+            Ok((
+                2,
+                Tpdo::Velocity {
+                    velocity_counts_s: 77
+                }
+            ))
+        );
         let (fr, n) = encode_tpdos(2, &fb, true).unwrap();
         assert_eq!((n, fr[0].len, fr[0].fd), (1, 12, true));
         assert_eq!(decode_tpdo(&fr[0]), Ok((2, Tpdo::Full(fb))));
         let short = CanFrame::new(0x182, &[0; 5]).unwrap();
-        assert!(matches!(decode_tpdo(&short), Err(CanError::Dlc { expected: 6, got: 5, .. })));
+        assert!(matches!(
+            decode_tpdo(&short),
+            Err(CanError::Dlc {
+                expected: 6,
+                got: 5,
+                ..
+            })
+        ));
     }
 
     #[test]
     fn emcy() {
-        let e = Emergency { code: 0x2310, register: 0x03, manufacturer: [1, 2, 3, 4, 5] };
+        let e = Emergency {
+            code: 0x2310,
+            register: 0x03,
+            manufacturer: [1, 2, 3, 4, 5],
+        };
         let f = encode_emcy(7, &e).unwrap();
         assert_eq!(f.id, 0x87);
         let (n, d) = decode_emcy(&f).unwrap();
         assert_eq!((n, d), (7, e));
         assert_eq!(d.fault(), DriveFault::Current);
         assert!(d.is_fault());
-        let reset = Emergency { code: 0, register: 0, manufacturer: [0; 5] };
+        let reset = Emergency {
+            code: 0,
+            register: 0,
+            manufacturer: [0; 5],
+        };
         assert!(!reset.is_fault());
-        assert_eq!(Emergency { code: 0x8250, ..reset }.fault(), DriveFault::Protocol);
-        assert_eq!(Emergency { code: 0x8611, ..reset }.fault(), DriveFault::Control);
+        assert_eq!(
+            Emergency {
+                code: 0x8250,
+                ..reset
+            }
+            .fault(),
+            DriveFault::Protocol
+        );
+        assert_eq!(
+            Emergency {
+                code: 0x8611,
+                ..reset
+            }
+            .fault(),
+            DriveFault::Control
+        );
         // SYNC (0x080) is not an EMCY
         assert!(decode_emcy(&sync_frame()).is_err());
     }
 
     #[test]
     fn sdo_round_trips_and_aborts() {
-        let req = SdoRequest::Download { at: obj::MODE, value: 10, size: 1 };
+        let req = SdoRequest::Download {
+            at: obj::MODE,
+            value: 10,
+            size: 1,
+        };
         let f = encode_sdo_request(4, &req).unwrap();
         assert_eq!(f.id, 0x604);
         assert_eq!(f.payload(), &[0x2F, 0x60, 0x60, 0x00, 10, 0, 0, 0]);
         assert_eq!(decode_sdo_request(&f), Ok((4, req)));
-        let up = SdoRequest::Upload { at: obj::STATUSWORD };
-        assert_eq!(decode_sdo_request(&encode_sdo_request(4, &up).unwrap()), Ok((4, up)));
+        let up = SdoRequest::Upload {
+            at: obj::STATUSWORD,
+        };
+        assert_eq!(
+            decode_sdo_request(&encode_sdo_request(4, &up).unwrap()),
+            Ok((4, up))
+        );
         for resp in [
             SdoResponse::DownloadAck { at: obj::MODE },
-            SdoResponse::Upload { at: obj::STATUSWORD, value: 0x0250, size: 2 },
-            SdoResponse::Abort { at: obj::MODE, abort: SdoAbort::InvalidValue },
-            SdoResponse::Abort { at: obj::MODE, abort: SdoAbort::Other(0x1234_5678) },
+            SdoResponse::Upload {
+                at: obj::STATUSWORD,
+                value: 0x0250,
+                size: 2,
+            },
+            SdoResponse::Abort {
+                at: obj::MODE,
+                abort: SdoAbort::InvalidValue,
+            },
+            SdoResponse::Abort {
+                at: obj::MODE,
+                abort: SdoAbort::Other(0x1234_5678),
+            },
         ] {
             let f = encode_sdo_response(4, &resp).unwrap();
             assert_eq!(f.id, 0x584);
             assert_eq!(decode_sdo_response(&f), Ok((4, resp)));
         }
-        let f = encode_sdo_response(4, &SdoResponse::Upload { at: obj::MODE, value: 10, size: 1 })
-            .unwrap();
+        let f = encode_sdo_response(
+            4,
+            &SdoResponse::Upload {
+                at: obj::MODE,
+                value: 10,
+                size: 1,
+            },
+        )
+        .unwrap();
         assert_eq!(f.payload()[0], 0x4F);
         assert_eq!(SdoAbort::from_code(0x0602_0000), SdoAbort::NoObject);
     }
@@ -1245,7 +1465,9 @@ mod tests {
         let n = seq.len();
         let mut sq = SdoSequencer::new(1, seq);
         for _ in 0..n {
-            let SdoProgress::Send(f) = sq.poll().unwrap() else { panic!() };
+            let SdoProgress::Send(f) = sq.poll().unwrap() else {
+                panic!()
+            };
             assert_eq!(sq.poll().unwrap(), SdoProgress::Waiting);
             let (_, SdoRequest::Download { at, .. }) = decode_sdo_request(&f).unwrap() else {
                 panic!()
@@ -1258,18 +1480,30 @@ mod tests {
         sq.poll().unwrap();
         let ab = encode_sdo_response(
             1,
-            &SdoResponse::Abort { at: obj::MODE, abort: SdoAbort::ValueTooHigh },
+            &SdoResponse::Abort {
+                at: obj::MODE,
+                abort: SdoAbort::ValueTooHigh,
+            },
         )
         .unwrap();
         assert_eq!(
             sq.on_frame(&ab),
-            Err(SdoError::Aborted { node: 1, at: obj::MODE, abort: SdoAbort::ValueTooHigh })
+            Err(SdoError::Aborted {
+                node: 1,
+                at: obj::MODE,
+                abort: SdoAbort::ValueTooHigh
+            })
         );
     }
 
     #[test]
     fn scaling() {
-        let s = Scaling { counts_per_rad: 1000.0, rated_torque_nm: 10.0, direction: -1, offset_rad: 0.5 };
+        let s = Scaling {
+            counts_per_rad: 1000.0,
+            rated_torque_nm: 10.0,
+            direction: -1,
+            offset_rad: 0.5,
+        };
         s.validate().unwrap();
         assert_eq!(s.position_rad(1000), -0.5);
         assert_eq!(s.counts_from_rad(-0.5), Ok(1000));

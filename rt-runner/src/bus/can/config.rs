@@ -148,7 +148,10 @@ impl core::fmt::Display for ConfigError {
 impl std::error::Error for ConfigError {}
 
 fn bad(key: String, msg: impl Into<String>) -> ConfigError {
-    ConfigError { key, msg: msg.into() }
+    ConfigError {
+        key,
+        msg: msg.into(),
+    }
 }
 
 impl CanConfig {
@@ -159,20 +162,29 @@ impl CanConfig {
             return Err(bad("can.buses".into(), "at least one bus is required"));
         }
         if self.joints.is_empty() || self.joints.len() > MAX_DOF {
-            return Err(bad("can.joints".into(), format!("1..={MAX_DOF} joints required")));
+            return Err(bad(
+                "can.joints".into(),
+                format!("1..={MAX_DOF} joints required"),
+            ));
         }
         for (i, b) in self.buses.iter().enumerate() {
             if self.buses[..i].iter().any(|o| o.interface == b.interface) {
                 return Err(bad(format!("can.buses[{i}].interface"), "listed twice"));
             }
             if b.data_bitrate.is_some() && !b.fd {
-                return Err(bad(format!("can.buses[{i}].data_bitrate"), "needs fd = true"));
+                return Err(bad(
+                    format!("can.buses[{i}].data_bitrate"),
+                    "needs fd = true",
+                ));
             }
         }
         for (i, j) in self.joints.iter().enumerate() {
             let key = |k: &str| format!("can.joints[{i}].{k}");
             let Some(_) = self.buses.iter().position(|b| b.interface == j.interface) else {
-                return Err(bad(key("interface"), format!("`{}` is not in can.buses", j.interface)));
+                return Err(bad(
+                    key("interface"),
+                    format!("`{}` is not in can.buses", j.interface),
+                ));
             };
             if !(1..=127).contains(&j.node) {
                 return Err(bad(key("node"), "must be 1..=127"));
@@ -197,11 +209,17 @@ impl CanConfig {
                 if o.protocol != j.protocol {
                     return Err(bad(
                         key("protocol"),
-                        format!("bus `{}` already carries joint {k} with another protocol", j.interface),
+                        format!(
+                            "bus `{}` already carries joint {k} with another protocol",
+                            j.interface
+                        ),
                     ));
                 }
                 if o.node == j.node {
-                    return Err(bad(key("node"), format!("joint {k} uses the same id on `{}`", j.interface)));
+                    return Err(bad(
+                        key("node"),
+                        format!("joint {k} uses the same id on `{}`", j.interface),
+                    ));
                 }
             }
         }
@@ -216,7 +234,9 @@ impl CanConfig {
 
     /// Parse a TOML `[can]` table's body and validate it.
     pub fn from_toml_value(v: toml::Value) -> Result<Self, ConfigError> {
-        let c: Self = v.try_into().map_err(|e: toml::de::Error| bad("can".into(), e.to_string()))?;
+        let c: Self = v
+            .try_into()
+            .map_err(|e: toml::de::Error| bad("can".into(), e.to_string()))?;
         c.validate()?;
         Ok(c)
     }
@@ -247,7 +267,9 @@ mod tests {
     "#;
 
     fn parse(s: &str) -> Result<CanConfig, ConfigError> {
-        CanConfig::from_toml_value(toml::from_str(s).map_err(|e| bad("can".into(), format!("{e}")))?)
+        CanConfig::from_toml_value(
+            toml::from_str(s).map_err(|e| bad("can".into(), format!("{e}")))?,
+        )
     }
 
     #[test]
@@ -264,14 +286,20 @@ mod tests {
     fn errors_name_the_key() {
         let e = parse(&OK.replace("node = 2", "node = 2\nspeed = 3")).unwrap_err();
         assert!(e.msg.contains("unknown field `speed`"), "{e}");
-        let e = parse(&OK.replace("interface = \"vcan1\"\n        protocol", "interface = \"can9\"\n        protocol"))
-            .unwrap_err();
+        let e = parse(&OK.replace(
+            "interface = \"vcan1\"\n        protocol",
+            "interface = \"can9\"\n        protocol",
+        ))
+        .unwrap_err();
         assert_eq!(e.key, "can.joints[1].interface");
         let e = parse(&OK.replace("node = 1", "node = 0")).unwrap_err();
         assert_eq!(e.key, "can.joints[0].node");
         let e = parse(&OK.replace("direction = -1", "direction = 2")).unwrap_err();
         assert_eq!(e.key, "can.joints[0].scaling");
-        let two_on_one = OK.replace("interface = \"vcan1\"\n        protocol = \"mit\"\n        node = 2", "interface = \"vcan0\"\n        protocol = \"cia402\"\n        node = 1");
+        let two_on_one = OK.replace(
+            "interface = \"vcan1\"\n        protocol = \"mit\"\n        node = 2",
+            "interface = \"vcan0\"\n        protocol = \"cia402\"\n        node = 1",
+        );
         let e = parse(&two_on_one).unwrap_err();
         assert_eq!(e.key, "can.joints[1].node", "{e}");
     }

@@ -5,8 +5,8 @@
 //! Time is passed in (`now_ns`); outputs are pushed into a caller-owned `Vec` (reserve it once).
 
 use super::cia402::{
-    self, COB_NMT, COB_SYNC, Cia402State, DriveFeedback, Emergency, NmtCommand, NmtState,
-    SdoAbort, SdoRequest, SdoResponse, obj, od,
+    self, COB_NMT, COB_SYNC, Cia402State, DriveFeedback, Emergency, NmtCommand, NmtState, SdoAbort,
+    SdoRequest, SdoResponse, obj, od,
 };
 use super::frames::CanFrame;
 use std::collections::BTreeMap;
@@ -131,14 +131,22 @@ impl EmulatedCia402Drive {
     }
 
     fn statusword(&self) -> u16 {
-        let follows = if self.state.torque_enabled() { cia402::SW_FOLLOWS_TARGET } else { 0 };
+        let follows = if self.state.torque_enabled() {
+            cia402::SW_FOLLOWS_TARGET
+        } else {
+            0
+        };
         self.state.statusword_bits() | cia402::SW_REMOTE | follows
     }
 
     /// Inject a fault: the drive goes to *Fault*, torque off, and sends an EMCY with `code`.
     pub fn inject_fault(&mut self, code: u16, out: &mut Vec<CanFrame>) {
         self.state = Cia402State::Fault;
-        let e = Emergency { code, register: 0x01, manufacturer: [0; 5] };
+        let e = Emergency {
+            code,
+            register: 0x01,
+            manufacturer: [0; 5],
+        };
         if let Ok(f) = cia402::encode_emcy(self.cfg.node, &e) {
             out.push(f);
         }
@@ -164,7 +172,11 @@ impl EmulatedCia402Drive {
             self.state = Cia402State::QuickStopActive;
             self.target_permille = 0;
             self.timed_out = true;
-            let e = Emergency { code: EMCY_RPDO_TIMEOUT, register: 0x11, manufacturer: [0; 5] };
+            let e = Emergency {
+                code: EMCY_RPDO_TIMEOUT,
+                register: 0x11,
+                manufacturer: [0; 5],
+            };
             if let Ok(f) = cia402::encode_emcy(node, &e) {
                 out.push(f);
             }
@@ -174,7 +186,9 @@ impl EmulatedCia402Drive {
     /// Handle one received frame.
     pub fn on_frame(&mut self, f: &CanFrame, now_ns: u64, out: &mut Vec<CanFrame>) {
         let node = self.cfg.node;
-        let Some(id) = f.std_id().map(u32::from) else { return };
+        let Some(id) = f.std_id().map(u32::from) else {
+            return;
+        };
         if id == COB_NMT {
             match cia402::decode_nmt(f) {
                 Ok((cmd, n)) if n == 0 || n == node => self.on_nmt(cmd, now_ns, out),
@@ -213,7 +227,10 @@ impl EmulatedCia402Drive {
                 }
                 Err(_) => {
                     let at = od(u16::from_le_bytes([f.data[1], f.data[2]]), f.data[3]);
-                    let resp = SdoResponse::Abort { at, abort: SdoAbort::CommandSpecifier };
+                    let resp = SdoResponse::Abort {
+                        at,
+                        abort: SdoAbort::CommandSpecifier,
+                    };
                     if let Ok(fr) = cia402::encode_sdo_response(node, &resp) {
                         out.push(fr);
                     }
@@ -257,25 +274,44 @@ impl EmulatedCia402Drive {
         match req {
             SdoRequest::Upload { at } => {
                 if at == obj::STATUSWORD {
-                    return SdoResponse::Upload { at, value: u32::from(self.statusword()), size: 2 };
+                    return SdoResponse::Upload {
+                        at,
+                        value: u32::from(self.statusword()),
+                        size: 2,
+                    };
                 }
                 match self.od.get(&(at.index, at.sub)) {
                     Some(&(value, size)) => SdoResponse::Upload { at, value, size },
-                    None => SdoResponse::Abort { at, abort: SdoAbort::NoObject },
+                    None => SdoResponse::Abort {
+                        at,
+                        abort: SdoAbort::NoObject,
+                    },
                 }
             }
             SdoRequest::Download { at, value, size } => {
                 if at == obj::STATUSWORD || at == obj::MODE_DISPLAY {
-                    return SdoResponse::Abort { at, abort: SdoAbort::ReadOnly };
+                    return SdoResponse::Abort {
+                        at,
+                        abort: SdoAbort::ReadOnly,
+                    };
                 }
                 let Some(&(_, osize)) = self.od.get(&(at.index, at.sub)) else {
-                    return SdoResponse::Abort { at, abort: SdoAbort::NoObject };
+                    return SdoResponse::Abort {
+                        at,
+                        abort: SdoAbort::NoObject,
+                    };
                 };
                 if osize != size {
-                    return SdoResponse::Abort { at, abort: SdoAbort::LengthMismatch };
+                    return SdoResponse::Abort {
+                        at,
+                        abort: SdoAbort::LengthMismatch,
+                    };
                 }
                 if at == obj::MODE && value != u32::from(cia402::MODE_CST as u8) {
-                    return SdoResponse::Abort { at, abort: SdoAbort::InvalidValue };
+                    return SdoResponse::Abort {
+                        at,
+                        abort: SdoAbort::InvalidValue,
+                    };
                 }
                 self.od.insert((at.index, at.sub), (value, size));
                 if at == obj::MODE {
@@ -292,14 +328,18 @@ mod tests {
     extern crate std;
     use super::*;
     use crate::bus::can::cia402::{
-        DriveSetup, Rpdo1, SdoProgress, SdoSequencer, Tpdo, config_sequence, controlword_towards_enabled,
-        decode_emcy, decode_tpdo, encode_rpdo1, nmt_frame, sync_frame,
+        DriveSetup, Rpdo1, SdoProgress, SdoSequencer, Tpdo, config_sequence,
+        controlword_towards_enabled, decode_emcy, decode_tpdo, encode_rpdo1, nmt_frame, sync_frame,
     };
 
     const MS: u64 = 1_000_000;
 
     fn drive(fd: bool) -> EmulatedCia402Drive {
-        EmulatedCia402Drive::new(DriveEmuConfig { node: 3, rpdo_timeout_ns: 10 * MS, fd })
+        EmulatedCia402Drive::new(DriveEmuConfig {
+            node: 3,
+            rpdo_timeout_ns: 10 * MS,
+            fd,
+        })
     }
 
     /// Configure by SDO, NMT start, step the master sequencer until enabled; returns time.
@@ -343,7 +383,10 @@ mod tests {
                 Tpdo::Velocity { .. } => unreachable!(),
             };
             cw = controlword_towards_enabled(Cia402State::from_statusword(sw), cw);
-            let r = Rpdo1 { controlword: cw, target_torque_permille: 100 };
+            let r = Rpdo1 {
+                controlword: cw,
+                target_torque_permille: 100,
+            };
             d.on_frame(&encode_rpdo1(3, &r, fd).unwrap(), t, &mut out);
         }
         assert_eq!(d.state(), Cia402State::OperationEnabled);
@@ -389,7 +432,17 @@ mod tests {
         assert_eq!(d.applied_torque_permille(), 0);
         assert_eq!(decode_emcy(&out[0]).unwrap().1.code, 0x2310);
         // rising edge of fault reset
-        let r = |cw| encode_rpdo1(3, &Rpdo1 { controlword: cw, target_torque_permille: 0 }, false).unwrap();
+        let r = |cw| {
+            encode_rpdo1(
+                3,
+                &Rpdo1 {
+                    controlword: cw,
+                    target_torque_permille: 0,
+                },
+                false,
+            )
+            .unwrap()
+        };
         d.on_frame(&r(0x0000), t, &mut out);
         d.on_frame(&r(0x0080), t, &mut out);
         assert_eq!(d.state(), Cia402State::SwitchOnDisabled);
@@ -404,32 +457,55 @@ mod tests {
         // mode 9 (CSV) is refused
         let f = cia402::encode_sdo_request(
             3,
-            &SdoRequest::Download { at: obj::MODE, value: 9, size: 1 },
+            &SdoRequest::Download {
+                at: obj::MODE,
+                value: 9,
+                size: 1,
+            },
         )
         .unwrap();
         out.clear();
         d.on_frame(&f, 0, &mut out);
         assert_eq!(
             cia402::decode_sdo_response(&out[0]),
-            Ok((3, SdoResponse::Abort { at: obj::MODE, abort: SdoAbort::InvalidValue }))
+            Ok((
+                3,
+                SdoResponse::Abort {
+                    at: obj::MODE,
+                    abort: SdoAbort::InvalidValue
+                }
+            ))
         );
         let f = cia402::encode_sdo_request(3, &SdoRequest::Upload { at: od(0x2000, 0) }).unwrap();
         out.clear();
         d.on_frame(&f, 0, &mut out);
         assert!(matches!(
             cia402::decode_sdo_response(&out[0]),
-            Ok((3, SdoResponse::Abort { abort: SdoAbort::NoObject, .. }))
+            Ok((
+                3,
+                SdoResponse::Abort {
+                    abort: SdoAbort::NoObject,
+                    ..
+                }
+            ))
         ));
         // heartbeat at the configured period
         let f = cia402::encode_sdo_request(
             3,
-            &SdoRequest::Download { at: obj::HEARTBEAT, value: 10, size: 2 },
+            &SdoRequest::Download {
+                at: obj::HEARTBEAT,
+                value: 10,
+                size: 2,
+            },
         )
         .unwrap();
         d.on_frame(&f, 0, &mut out);
         out.clear();
         d.tick(10 * MS, &mut out);
-        assert_eq!(cia402::decode_heartbeat(&out[0]), Ok((3, NmtState::PreOperational)));
+        assert_eq!(
+            cia402::decode_heartbeat(&out[0]),
+            Ok((3, NmtState::PreOperational))
+        );
         // wrong-DLC RPDO counted
         d.on_frame(&nmt_frame(NmtCommand::Start, 3), 0, &mut out);
         d.on_frame(&CanFrame::new(0x203, &[0, 0, 0]).unwrap(), 0, &mut out);

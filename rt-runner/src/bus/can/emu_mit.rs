@@ -117,11 +117,19 @@ mod tests {
         let mut a = EmulatedMitActuator::new(2, 0, l, 5_000_000);
         let mut out = Vec::new();
         a.set_actual(1.0, 0.5);
-        a.on_frame(&mit::encode_command(2, &MitCommand::torque(3.0), &l).unwrap(), 0, &mut out);
+        a.on_frame(
+            &mit::encode_command(2, &MitCommand::torque(3.0), &l).unwrap(),
+            0,
+            &mut out,
+        );
         assert_eq!(a.applied_torque_nm(0), 0.0); // not in motor mode
         a.on_frame(&special_frame(2, &ENTER_MOTOR_MODE), 0, &mut out);
         a.on_frame(&special_frame(2, &SET_ZERO), 0, &mut out);
-        a.on_frame(&mit::encode_command(2, &MitCommand::torque(3.0), &l).unwrap(), 1, &mut out);
+        a.on_frame(
+            &mit::encode_command(2, &MitCommand::torque(3.0), &l).unwrap(),
+            1,
+            &mut out,
+        );
         assert_eq!(out.len(), 4); // one reply per frame
         let r = mit::decode_reply(out.last().unwrap(), &l).unwrap();
         assert_eq!(r.motor, 2);
@@ -129,7 +137,11 @@ mod tests {
         assert!((a.applied_torque_nm(1) - 3.0).abs() < 0.01);
         assert_eq!(a.applied_torque_nm(6_000_002), 0.0); // timeout
         // frames for other motors are ignored, wrong DLC counted
-        a.on_frame(&mit::encode_command(3, &MitCommand::torque(3.0), &l).unwrap(), 1, &mut out);
+        a.on_frame(
+            &mit::encode_command(3, &MitCommand::torque(3.0), &l).unwrap(),
+            1,
+            &mut out,
+        );
         a.on_frame(&CanFrame::new(2, &[0; 7]).unwrap(), 1, &mut out);
         assert_eq!((out.len(), a.bad_frames), (4, 1));
         a.on_frame(&special_frame(2, &EXIT_MOTOR_MODE), 2, &mut out);

@@ -42,27 +42,41 @@ impl CanFrame {
     /// A classic frame with `payload` (at most 8 bytes) on identifier `id`.
     pub fn new(id: u32, payload: &[u8]) -> Result<Self, CanError> {
         if payload.len() > CAN_MAX_DLEN {
-            return Err(CanError::TooLong { len: payload.len() as u8, max: CAN_MAX_DLEN as u8 });
+            return Err(CanError::TooLong {
+                len: payload.len() as u8,
+                max: CAN_MAX_DLEN as u8,
+            });
         }
         Ok(Self::raw(id, payload, payload.len(), false))
     }
 
     /// A CAN FD frame; the payload is zero-padded to the next valid FD length.
     pub fn new_fd(id: u32, payload: &[u8]) -> Result<Self, CanError> {
-        let len = fd_len_round_up(payload.len())
-            .ok_or(CanError::TooLong { len: payload.len().min(255) as u8, max: 64 })?;
+        let len = fd_len_round_up(payload.len()).ok_or(CanError::TooLong {
+            len: payload.len().min(255) as u8,
+            max: 64,
+        })?;
         Ok(Self::raw(id, payload, len, true))
     }
 
     /// A classic frame if `fd` is false, an FD frame otherwise.
     pub fn with_fd(id: u32, payload: &[u8], fd: bool) -> Result<Self, CanError> {
-        if fd { Self::new_fd(id, payload) } else { Self::new(id, payload) }
+        if fd {
+            Self::new_fd(id, payload)
+        } else {
+            Self::new(id, payload)
+        }
     }
 
     fn raw(id: u32, payload: &[u8], len: usize, fd: bool) -> Self {
         let mut data = [0u8; CANFD_MAX_DLEN];
         data[..payload.len()].copy_from_slice(payload);
-        Self { id, data, len: len as u8, fd }
+        Self {
+            id,
+            data,
+            len: len as u8,
+            fd,
+        }
     }
 
     /// The meaningful bytes.
@@ -85,7 +99,11 @@ impl CanFrame {
         if self.len == expected {
             Ok(self.payload())
         } else {
-            Err(CanError::Dlc { id: self.id, expected, got: self.len })
+            Err(CanError::Dlc {
+                id: self.id,
+                expected,
+                got: self.len,
+            })
         }
     }
 
@@ -94,7 +112,11 @@ impl CanFrame {
         if self.len >= min {
             Ok(self.payload())
         } else {
-            Err(CanError::Dlc { id: self.id, expected: min, got: self.len })
+            Err(CanError::Dlc {
+                id: self.id,
+                expected: min,
+                got: self.len,
+            })
         }
     }
 }
@@ -191,13 +213,19 @@ impl fmt::Display for CanError {
         match *self {
             Self::TooLong { len, max } => write!(f, "payload of {len} bytes exceeds {max}"),
             Self::Dlc { id, expected, got } => {
-                write!(f, "frame 0x{id:03X}: length {got}, protocol requires {expected}")
+                write!(
+                    f,
+                    "frame 0x{id:03X}: length {got}, protocol requires {expected}"
+                )
             }
             Self::UnexpectedId { id } => write!(f, "unexpected CAN id 0x{id:03X}"),
             Self::NotFinite { what } => write!(f, "non-finite {what:?} refused by the encoder"),
             Self::BadNode { node } => write!(f, "node id {node} out of range"),
             Self::BadPayload { id, byte0 } => {
-                write!(f, "frame 0x{id:03X}: undefined payload (first byte 0x{byte0:02X})")
+                write!(
+                    f,
+                    "frame 0x{id:03X}: undefined payload (first byte 0x{byte0:02X})"
+                )
             }
         }
     }
@@ -291,7 +319,10 @@ fn hex_val(c: u8) -> Option<u8> {
 pub fn parse_candump_line(line: &str) -> Result<LogRecord<'_>, CandumpError> {
     let line = line.trim_end_matches(['\n', '\r']);
     let b = line.as_bytes();
-    let err = |column: usize, kind| CandumpError { column: column.min(u16::MAX as usize) as u16, kind };
+    let err = |column: usize, kind| CandumpError {
+        column: column.min(u16::MAX as usize) as u16,
+        kind,
+    };
 
     // (sec.usec)
     if b.first() != Some(&b'(') {
@@ -299,13 +330,25 @@ pub fn parse_candump_line(line: &str) -> Result<LogRecord<'_>, CandumpError> {
     }
     let close = line.find(')').ok_or(err(0, CandumpErrorKind::Timestamp))?;
     let ts = &line[1..close];
-    let (sec, frac) = ts.split_once('.').ok_or(err(1, CandumpErrorKind::Timestamp))?;
-    let sec: u64 = sec.parse().map_err(|_| err(1, CandumpErrorKind::Timestamp))?;
+    let (sec, frac) = ts
+        .split_once('.')
+        .ok_or(err(1, CandumpErrorKind::Timestamp))?;
+    let sec: u64 = sec
+        .parse()
+        .map_err(|_| err(1, CandumpErrorKind::Timestamp))?;
     if frac.is_empty() || frac.len() > 9 || !frac.bytes().all(|c| c.is_ascii_digit()) {
-        return Err(err(1 + ts.find('.').unwrap_or(0), CandumpErrorKind::Timestamp));
+        return Err(err(
+            1 + ts.find('.').unwrap_or(0),
+            CandumpErrorKind::Timestamp,
+        ));
     }
     let mut frac_us: u64 = 0;
-    for (i, c) in frac.bytes().chain(core::iter::repeat(b'0')).take(6).enumerate() {
+    for (i, c) in frac
+        .bytes()
+        .chain(core::iter::repeat(b'0'))
+        .take(6)
+        .enumerate()
+    {
         let _ = i;
         frac_us = frac_us * 10 + u64::from(c - b'0');
     }
@@ -316,7 +359,9 @@ pub fn parse_candump_line(line: &str) -> Result<LogRecord<'_>, CandumpError> {
     let rest_off = close + 1;
     let rest_trim = rest.trim_start();
     let mut col = rest_off + (rest.len() - rest_trim.len());
-    let sp = rest_trim.find(' ').ok_or(err(col, CandumpErrorKind::Interface))?;
+    let sp = rest_trim
+        .find(' ')
+        .ok_or(err(col, CandumpErrorKind::Interface))?;
     let iface = &rest_trim[..sp];
     if iface.is_empty() {
         return Err(err(col, CandumpErrorKind::Interface));
@@ -334,7 +379,9 @@ pub fn parse_candump_line(line: &str) -> Result<LogRecord<'_>, CandumpError> {
         return Err(err(col + frame_txt.len(), CandumpErrorKind::Trailing));
     }
 
-    let hash = frame_txt.find('#').ok_or(err(col, CandumpErrorKind::Identifier))?;
+    let hash = frame_txt
+        .find('#')
+        .ok_or(err(col, CandumpErrorKind::Identifier))?;
     let id_txt = &frame_txt[..hash];
     let mut id: u32 = 0;
     if !(id_txt.len() == 3 || id_txt.len() == 8) {
@@ -365,8 +412,16 @@ pub fn parse_candump_line(line: &str) -> Result<LogRecord<'_>, CandumpError> {
             [c] if c.is_ascii_digit() && *c <= b'8' => c - b'0',
             _ => return Err(err(bcol + 1, CandumpErrorKind::Data)),
         };
-        let id = if extended { (id & EFF_MASK) | EFF_FLAG } else { id };
-        return Ok(LogRecord { time_us, iface, frame: RxFrame::Remote { id, len } });
+        let id = if extended {
+            (id & EFF_MASK) | EFF_FLAG
+        } else {
+            id
+        };
+        return Ok(LogRecord {
+            time_us,
+            iface,
+            frame: RxFrame::Remote { id, len },
+        });
     }
     // optional _<dlc> suffix (len8_dlc) on classic frames
     if !fd && let Some(u) = body.find('_') {
@@ -403,17 +458,38 @@ pub fn parse_candump_line(line: &str) -> Result<LogRecord<'_>, CandumpError> {
         return Ok(LogRecord {
             time_us,
             iface,
-            frame: RxFrame::Error { class: id & !CAN_ERR_FLAG, data: d8 },
+            frame: RxFrame::Error {
+                class: id & !CAN_ERR_FLAG,
+                data: d8,
+            },
         });
     }
-    let id = if extended { (id & EFF_MASK) | EFF_FLAG } else { id };
+    let id = if extended {
+        (id & EFF_MASK) | EFF_FLAG
+    } else {
+        id
+    };
     let frame = if fd {
         let len = fd_len_round_up(n).ok_or(err(bcol, CandumpErrorKind::TooLong))?;
-        CanFrame { id, data, len: len as u8, fd: true }
+        CanFrame {
+            id,
+            data,
+            len: len as u8,
+            fd: true,
+        }
     } else {
-        CanFrame { id, data, len: n as u8, fd: false }
+        CanFrame {
+            id,
+            data,
+            len: n as u8,
+            fd: false,
+        }
     };
-    Ok(LogRecord { time_us, iface, frame: RxFrame::Data(frame) })
+    Ok(LogRecord {
+        time_us,
+        iface,
+        frame: RxFrame::Data(frame),
+    })
 }
 
 /// Write one `candump -L` line (without newline) for `frame`, as can-utils prints it. FD frames
@@ -424,9 +500,19 @@ pub fn write_candump_line<W: fmt::Write>(
     iface: &str,
     frame: &RxFrame,
 ) -> fmt::Result {
-    write!(w, "({}.{:06}) {} ", time_us / 1_000_000, time_us % 1_000_000, iface)?;
+    write!(
+        w,
+        "({}.{:06}) {} ",
+        time_us / 1_000_000,
+        time_us % 1_000_000,
+        iface
+    )?;
     let write_id = |w: &mut W, id: u32| {
-        if id & EFF_FLAG != 0 { write!(w, "{:08X}", id & EFF_MASK) } else { write!(w, "{id:03X}") }
+        if id & EFF_FLAG != 0 {
+            write!(w, "{:08X}", id & EFF_MASK)
+        } else {
+            write!(w, "{id:03X}")
+        }
     };
     match frame {
         RxFrame::Data(f) => {
@@ -439,7 +525,11 @@ pub fn write_candump_line<W: fmt::Write>(
         }
         RxFrame::Remote { id, len } => {
             write_id(w, *id)?;
-            if *len == 0 { w.write_str("#R") } else { write!(w, "#R{len}") }
+            if *len == 0 {
+                w.write_str("#R")
+            } else {
+                write!(w, "#R{len}")
+            }
         }
         RxFrame::Error { class, data } => {
             write!(w, "{:08X}#", class | 0x2000_0000)?;
@@ -479,12 +569,21 @@ mod tests {
         let r = parse_candump_line("(2.000000) vcan0 123#R").unwrap();
         assert_eq!(r.frame, RxFrame::Remote { id: 0x123, len: 0 });
         let r = parse_candump_line("(2.000000) vcan0 20000040#0000000000000000").unwrap();
-        assert!(matches!(r.frame, RxFrame::Error { class: ERR_CLASS_BUSOFF, .. }));
+        assert!(matches!(
+            r.frame,
+            RxFrame::Error {
+                class: ERR_CLASS_BUSOFF,
+                ..
+            }
+        ));
         let r = parse_candump_line("(3.000000) vcan1 181##1112233445566778899AA").unwrap();
         let RxFrame::Data(f) = r.frame else { panic!() };
         assert!(f.fd);
         assert_eq!(f.len, 12); // 10 bytes padded to the FD length 12
-        assert_eq!(f.payload()[..10], [0x11, 0x22, 0x33, 0x44, 0x55, 0x66, 0x77, 0x88, 0x99, 0xAA]);
+        assert_eq!(
+            f.payload()[..10],
+            [0x11, 0x22, 0x33, 0x44, 0x55, 0x66, 0x77, 0x88, 0x99, 0xAA]
+        );
     }
 
     #[test]
@@ -510,23 +609,40 @@ mod tests {
             RxFrame::Data(CanFrame::new_fd(0x181, &[9; 10]).unwrap()),
             RxFrame::Data(CanFrame::new(0x1234_5678 | EFF_FLAG, &[]).unwrap()),
             RxFrame::Remote { id: 0x701, len: 1 },
-            RxFrame::Error { class: ERR_CLASS_BUSOFF, data: [0, 1, 2, 3, 4, 5, 6, 7] },
+            RxFrame::Error {
+                class: ERR_CLASS_BUSOFF,
+                data: [0, 1, 2, 3, 4, 5, 6, 7],
+            },
         ];
         for f in frames {
             let mut s = String::new();
             write_candump_line(&mut s, 12_000_345, "vcan0", &f).unwrap();
             let r = parse_candump_line(&s).unwrap();
-            assert_eq!((r.time_us, r.iface, r.frame), (12_000_345, "vcan0", f), "{s}");
+            assert_eq!(
+                (r.time_us, r.iface, r.frame),
+                (12_000_345, "vcan0", f),
+                "{s}"
+            );
         }
     }
 
     #[test]
     fn frame_constructors() {
-        assert!(matches!(CanFrame::new(1, &[0; 9]), Err(CanError::TooLong { len: 9, max: 8 })));
+        assert!(matches!(
+            CanFrame::new(1, &[0; 9]),
+            Err(CanError::TooLong { len: 9, max: 8 })
+        ));
         assert_eq!(CanFrame::new_fd(1, &[0; 33]).unwrap().len, 48);
         assert!(CanFrame::new_fd(1, &[0; 65]).is_err());
         let f = CanFrame::new(0x181, &[1, 2]).unwrap();
-        assert_eq!(f.expect_len(3), Err(CanError::Dlc { id: 0x181, expected: 3, got: 2 }));
+        assert_eq!(
+            f.expect_len(3),
+            Err(CanError::Dlc {
+                id: 0x181,
+                expected: 3,
+                got: 2
+            })
+        );
         assert_eq!(fd_len_to_dlc(12), 9);
         assert_eq!(fd_len_to_dlc(64), 15);
     }

@@ -83,7 +83,10 @@ impl ReplaySocket {
                 frames.push_back((r.time_us.saturating_sub(t0), r.frame));
             }
         }
-        Ok(Self { frames, ..Self::default() })
+        Ok(Self {
+            frames,
+            ..Self::default()
+        })
     }
 
     /// Frames still to be delivered.
@@ -165,7 +168,10 @@ pub struct EmulatedBus {
 impl EmulatedBus {
     /// A bus with these devices.
     pub fn new(devices: Vec<EmulatedDevice>) -> Self {
-        Self { devices, ..Self::default() }
+        Self {
+            devices,
+            ..Self::default()
+        }
     }
 
     /// Queue a frame as if another node had sent it.

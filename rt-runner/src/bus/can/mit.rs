@@ -97,7 +97,13 @@ pub struct MitCommand {
 impl MitCommand {
     /// Pure torque command: kp = kd = 0.
     pub fn torque(t_ff: f64) -> Self {
-        Self { p_des: 0.0, v_des: 0.0, kp: 0.0, kd: 0.0, t_ff }
+        Self {
+            p_des: 0.0,
+            v_des: 0.0,
+            kp: 0.0,
+            kd: 0.0,
+            t_ff,
+        }
     }
 }
 
@@ -128,7 +134,11 @@ pub fn uint_to_float(u: u16, lo: f64, hi: f64, bits: u32) -> f64 {
 }
 
 fn finite(x: f64, what: Quantity) -> Result<f64, CanError> {
-    if x.is_finite() { Ok(x) } else { Err(CanError::NotFinite { what }) }
+    if x.is_finite() {
+        Ok(x)
+    } else {
+        Err(CanError::NotFinite { what })
+    }
 }
 
 /// Pack a command for motor `id` (classic 8-byte frame). If the packed bytes happen to equal a
@@ -255,7 +265,10 @@ mod tests {
     fn known_packing() {
         // zero command: mid-scale p/v/t, zero gains
         let f = encode_command(1, &MitCommand::torque(0.0), &L).unwrap();
-        assert_eq!(f.payload(), &[0x80, 0x00, 0x80, 0x00, 0x00, 0x00, 0x08, 0x00]);
+        assert_eq!(
+            f.payload(),
+            &[0x80, 0x00, 0x80, 0x00, 0x00, 0x00, 0x08, 0x00]
+        );
         let f = encode_command(1, &MitCommand::torque(18.0), &L).unwrap();
         assert_eq!(&f.payload()[6..], &[0x0F, 0xFF]);
         let f = encode_command(1, &MitCommand::torque(-1e6), &L).unwrap();
@@ -264,30 +277,55 @@ mod tests {
 
     #[test]
     fn special_frames() {
-        for (b, m) in
-            [(ENTER_MOTOR_MODE, MitFrame::Enter), (EXIT_MOTOR_MODE, MitFrame::Exit), (SET_ZERO, MitFrame::Zero)]
-        {
+        for (b, m) in [
+            (ENTER_MOTOR_MODE, MitFrame::Enter),
+            (EXIT_MOTOR_MODE, MitFrame::Exit),
+            (SET_ZERO, MitFrame::Zero),
+        ] {
             assert_eq!(decode_actuator_frame(&special_frame(3, &b), &L), Ok(m));
         }
         // all-max command would alias "enter motor mode": the encoder avoids it
-        let c = MitCommand { p_des: 99.0, v_des: 99.0, kp: 999.0, kd: 99.0, t_ff: 99.0 };
+        let c = MitCommand {
+            p_des: 99.0,
+            v_des: 99.0,
+            kp: 999.0,
+            kd: 99.0,
+            t_ff: 99.0,
+        };
         let f = encode_command(3, &c, &L).unwrap();
-        assert!(matches!(decode_actuator_frame(&f, &L), Ok(MitFrame::Command(_))));
+        assert!(matches!(
+            decode_actuator_frame(&f, &L),
+            Ok(MitFrame::Command(_))
+        ));
     }
 
     #[test]
     fn reply_and_dlc() {
-        let r = MitReply { motor: 4, p: 1.0, v: -2.0, t: 3.0 };
+        let r = MitReply {
+            motor: 4,
+            p: 1.0,
+            v: -2.0,
+            t: 3.0,
+        };
         let f = encode_reply(0, &r, &L).unwrap();
         assert_eq!(f.len, 6);
         let d = decode_reply(&f, &L).unwrap();
         assert_eq!(d.motor, 4);
         assert!((d.p - 1.0).abs() <= MitLimits::step(L.p_min, L.p_max, 16));
         let short = CanFrame::new(0, &[4, 0, 0, 0, 0]).unwrap();
-        assert_eq!(decode_reply(&short, &L), Err(CanError::Dlc { id: 0, expected: 6, got: 5 }));
+        assert_eq!(
+            decode_reply(&short, &L),
+            Err(CanError::Dlc {
+                id: 0,
+                expected: 6,
+                got: 5
+            })
+        );
         assert_eq!(
             encode_command(1, &MitCommand::torque(f64::NAN), &L),
-            Err(CanError::NotFinite { what: Quantity::Torque })
+            Err(CanError::NotFinite {
+                what: Quantity::Torque
+            })
         );
     }
 }

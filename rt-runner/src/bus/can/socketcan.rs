@@ -43,7 +43,10 @@ impl core::fmt::Display for OpenError {
                  (build with CONFIG_CAN / load the can and can-raw modules, or run under the HIL VM)"
             ),
             Self::NoInterface { iface } => {
-                write!(f, "CAN interface `{iface}` does not exist (ip link add / set up it first)")
+                write!(
+                    f,
+                    "CAN interface `{iface}` does not exist (ip link add / set up it first)"
+                )
             }
             Self::Os { iface, err } => write!(f, "cannot open CAN interface `{iface}`: {err}"),
         }
@@ -55,14 +58,21 @@ impl std::error::Error for OpenError {}
 fn classify(iface: &str, err: io::Error) -> OpenError {
     match err.raw_os_error() {
         Some(libc::EAFNOSUPPORT) | Some(libc::EPROTONOSUPPORT) => OpenError::NoKernelCan,
-        Some(libc::ENODEV) | Some(libc::ENXIO) => OpenError::NoInterface { iface: iface.into() },
-        _ => OpenError::Os { iface: iface.into(), err },
+        Some(libc::ENODEV) | Some(libc::ENXIO) => OpenError::NoInterface {
+            iface: iface.into(),
+        },
+        _ => OpenError::Os {
+            iface: iface.into(),
+            err,
+        },
     }
 }
 
 /// Whether this kernel can create CAN sockets (creates and drops one unbound-to-any socket).
 pub fn kernel_has_can() -> Result<(), OpenError> {
-    CanFdSocket::open_iface(0).map(drop).map_err(|e| classify("(any)", e))
+    CanFdSocket::open_iface(0)
+        .map(drop)
+        .map_err(|e| classify("(any)", e))
 }
 
 /// One open interface.
@@ -78,7 +88,8 @@ impl SocketCanIo {
         kernel_has_can()?;
         let sock = CanFdSocket::open(iface).map_err(|e| classify(iface, e))?;
         sock.set_nonblocking(true).map_err(|e| classify(iface, e))?;
-        sock.set_error_filter_accept_all().map_err(|e| classify(iface, e))?;
+        sock.set_error_filter_accept_all()
+            .map_err(|e| classify(iface, e))?;
         Ok(Self { sock, fd })
     }
 }
@@ -93,7 +104,11 @@ fn to_id(id: u32) -> Option<Id> {
 
 fn from_frame<F: Frame>(f: &F) -> (u32, bool) {
     let raw = f.raw_id();
-    if f.is_extended() { (raw & EFF_MASK | EFF_FLAG, true) } else { (raw, false) }
+    if f.is_extended() {
+        (raw & EFF_MASK | EFF_FLAG, true)
+    } else {
+        (raw, false)
+    }
 }
 
 fn io_err(e: io::Error) -> IoError {
@@ -107,14 +122,22 @@ fn io_err(e: io::Error) -> IoError {
 
 impl CanIo for SocketCanIo {
     fn send(&mut self, f: &CanFrame) -> Result<(), IoError> {
-        let id = to_id(f.id).ok_or(IoError::Os { errno: libc::EINVAL })?;
+        let id = to_id(f.id).ok_or(IoError::Os {
+            errno: libc::EINVAL,
+        })?;
         let any: CanAnyFrame = if f.fd && self.fd {
-            let mut fr = CanFdFrame::new(id, f.payload()).ok_or(IoError::Os { errno: libc::EINVAL })?;
+            let mut fr = CanFdFrame::new(id, f.payload()).ok_or(IoError::Os {
+                errno: libc::EINVAL,
+            })?;
             fr.set_brs(true);
             fr.into()
         } else {
             let n = usize::from(f.len).min(8);
-            CanDataFrame::new(id, &f.data[..n]).ok_or(IoError::Os { errno: libc::EINVAL })?.into()
+            CanDataFrame::new(id, &f.data[..n])
+                .ok_or(IoError::Os {
+                    errno: libc::EINVAL,
+                })?
+                .into()
         };
         self.sock.write_frame(&any).map_err(io_err)
     }
@@ -123,23 +146,35 @@ impl CanIo for SocketCanIo {
         match self.sock.read_frame() {
             Ok(CanAnyFrame::Normal(d)) => {
                 let (id, _) = from_frame(&d);
-                Ok(Some(RxFrame::Data(CanFrame::new(id, d.data()).map_err(|_| IoError::Os { errno: libc::EMSGSIZE })?)))
+                Ok(Some(RxFrame::Data(CanFrame::new(id, d.data()).map_err(
+                    |_| IoError::Os {
+                        errno: libc::EMSGSIZE,
+                    },
+                )?)))
             }
             Ok(CanAnyFrame::Fd(d)) => {
                 let (id, _) = from_frame(&d);
-                let mut fr = CanFrame::new_fd(id, d.data()).map_err(|_| IoError::Os { errno: libc::EMSGSIZE })?;
+                let mut fr = CanFrame::new_fd(id, d.data()).map_err(|_| IoError::Os {
+                    errno: libc::EMSGSIZE,
+                })?;
                 fr.len = d.data().len() as u8;
                 Ok(Some(RxFrame::Data(fr)))
             }
             Ok(CanAnyFrame::Remote(r)) => {
                 let (id, _) = from_frame(&r);
-                Ok(Some(RxFrame::Remote { id, len: r.dlc() as u8 }))
+                Ok(Some(RxFrame::Remote {
+                    id,
+                    len: r.dlc() as u8,
+                }))
             }
             Ok(CanAnyFrame::Error(e)) => {
                 let mut data = [0u8; 8];
                 let d = e.data();
                 data[..d.len().min(8)].copy_from_slice(&d[..d.len().min(8)]);
-                Ok(Some(RxFrame::Error { class: e.raw_id() & EFF_MASK, data }))
+                Ok(Some(RxFrame::Error {
+                    class: e.raw_id() & EFF_MASK,
+                    data,
+                }))
             }
             Err(e) if e.kind() == io::ErrorKind::WouldBlock => Ok(None),
             Err(e) => Err(io_err(e)),
@@ -169,7 +204,10 @@ mod tests {
             Err(OpenError::NoKernelCan) => {
                 let e = SocketCanIo::open("vcan0", false).err().unwrap();
                 let msg = e.to_string();
-                assert!(msg.contains("EAFNOSUPPORT") && msg.contains("no SocketCAN"), "{msg}");
+                assert!(
+                    msg.contains("EAFNOSUPPORT") && msg.contains("no SocketCAN"),
+                    "{msg}"
+                );
             }
             Err(e) => panic!("unexpected: {e}"),
             Ok(()) => match SocketCanIo::open("toptrack-none0", false) {

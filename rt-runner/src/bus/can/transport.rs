@@ -84,13 +84,16 @@ pub struct CanBus<S: CanIo> {
 impl<S: CanIo> CanBus<S> {
     /// Build from a validated config and one socket per `cfg.buses` entry (same order).
     pub fn new(cfg: CanConfig, sockets: Vec<S>) -> Result<Self, BusError> {
-        cfg.validate().map_err(|_| BusError::Other("invalid CAN config"))?;
+        cfg.validate()
+            .map_err(|_| BusError::Other("invalid CAN config"))?;
         if sockets.len() != cfg.buses.len() {
             return Err(BusError::Other("one socket per configured bus is required"));
         }
         let mut joints = [None; MAX_DOF];
         for (i, j) in cfg.joints.iter().enumerate() {
-            let bus = cfg.bus_of(i).ok_or(BusError::BringUp { joint: Some(i as u8) })?;
+            let bus = cfg.bus_of(i).ok_or(BusError::BringUp {
+                joint: Some(i as u8),
+            })?;
             joints[i] = Some(Joint {
                 bus,
                 proto: j.protocol,
@@ -194,11 +197,19 @@ impl<S: CanIo> CanBus<S> {
             self.counters[bus].unknown_ids += 1;
             return;
         };
-        let Some(j) = self.joints[i].as_mut() else { return };
+        let Some(j) = self.joints[i].as_mut() else {
+            return;
+        };
         let c = &mut self.counters[bus];
         match kind {
             Kind::Tpdo => match cia402::decode_tpdo(f) {
-                Ok((_, Tpdo::StatusPosition { statusword, position_counts })) => {
+                Ok((
+                    _,
+                    Tpdo::StatusPosition {
+                        statusword,
+                        position_counts,
+                    },
+                )) => {
                     j.state = Cia402State::from_statusword(statusword);
                     j.q = j.scaling.position_rad(position_counts);
                     j.got_pos = true;
@@ -328,7 +339,9 @@ impl<S: CanIo> CanBus<S> {
     }
 
     fn configure_sdo(&mut self, i: usize) -> Result<(), BusError> {
-        let Some(j) = self.joints[i] else { return Ok(()) };
+        let Some(j) = self.joints[i] else {
+            return Ok(());
+        };
         let setup = DriveSetup {
             node: j.node,
             rated_torque_nm: j.scaling.rated_torque_nm,
@@ -337,7 +350,9 @@ impl<S: CanIo> CanBus<S> {
             sync_window_us: self.cfg.sync_window_us,
             fd: self.fd[j.bus],
         };
-        let bring = BusError::BringUp { joint: Some(i as u8) };
+        let bring = BusError::BringUp {
+            joint: Some(i as u8),
+        };
         let writes = cia402::config_sequence(&setup).map_err(|_| bring)?;
         let mut sq = SdoSequencer::new(j.node, writes);
         let timeout = Duration::from_millis(u64::from(self.cfg.sdo_timeout_ms));
@@ -348,7 +363,9 @@ impl<S: CanIo> CanBus<S> {
                     self.tx(j.bus, &f)?;
                     let t0 = Instant::now();
                     'wait: loop {
-                        while let Some(rx) = self.sockets[j.bus].try_recv().map_err(|_| BusError::Lost)? {
+                        while let Some(rx) =
+                            self.sockets[j.bus].try_recv().map_err(|_| BusError::Lost)?
+                        {
                             if let RxFrame::Data(f) = rx {
                                 match sq.on_frame(&f) {
                                     Ok(true) => break 'wait,
@@ -373,8 +390,14 @@ impl<S: CanIo> CanBus<S> {
     }
 
     fn send_joint(&mut self, i: usize, tau_nm: f64, mode: CommandMode) -> Result<(), BusError> {
-        let Some(j) = self.joints[i] else { return Ok(()) };
-        let tau = if mode == CommandMode::Torque && tau_nm.is_finite() { tau_nm } else { 0.0 };
+        let Some(j) = self.joints[i] else {
+            return Ok(());
+        };
+        let tau = if mode == CommandMode::Torque && tau_nm.is_finite() {
+            tau_nm
+        } else {
+            0.0
+        };
         let frame = match j.proto {
             ProtocolKind::Cia402 => {
                 let cw = if mode == CommandMode::SafeState {
@@ -386,14 +409,24 @@ impl<S: CanIo> CanBus<S> {
                 if let Some(jj) = self.joints[i].as_mut() {
                     jj.cw = cw;
                 }
-                cia402::encode_rpdo1(j.node, &Rpdo1 { controlword: cw, target_torque_permille: permille }, self.fd[j.bus])
+                cia402::encode_rpdo1(
+                    j.node,
+                    &Rpdo1 {
+                        controlword: cw,
+                        target_torque_permille: permille,
+                    },
+                    self.fd[j.bus],
+                )
             }
             ProtocolKind::Mit => {
-                let t_motor = f64::from(j.scaling.direction.signum()) * tau / j.scaling.counts_per_rad;
+                let t_motor =
+                    f64::from(j.scaling.direction.signum()) * tau / j.scaling.counts_per_rad;
                 mit::encode_command(u32::from(j.node), &MitCommand::torque(t_motor), &j.limits)
             }
         }
-        .map_err(|_| BusError::Protocol { joint: Some(i as u8) })?;
+        .map_err(|_| BusError::Protocol {
+            joint: Some(i as u8),
+        })?;
         self.tx(j.bus, &frame)
     }
 }
@@ -429,17 +462,23 @@ impl<S: CanIo> Bus for CanBus<S> {
         self.broadcast_nmt(NmtCommand::Start)?;
         for i in 0..self.dof {
             if let Some(j) = self.joints[i].filter(|j| j.proto == ProtocolKind::Mit) {
-                self.tx(j.bus, &mit::special_frame(u32::from(j.node), &mit::ENTER_MOTOR_MODE))?;
+                self.tx(
+                    j.bus,
+                    &mit::special_frame(u32::from(j.node), &mit::ENTER_MOTOR_MODE),
+                )?;
             }
         }
         let t0 = Instant::now();
         let timeout = Duration::from_millis(u64::from(self.cfg.enable_timeout_ms));
         loop {
             self.drain(0)?;
-            let all = self.joints[..self.dof].iter().flatten().all(|j| match j.proto {
-                ProtocolKind::Cia402 => j.state == Cia402State::OperationEnabled,
-                ProtocolKind::Mit => j.got_pos,
-            });
+            let all = self.joints[..self.dof]
+                .iter()
+                .flatten()
+                .all(|j| match j.proto {
+                    ProtocolKind::Cia402 => j.state == Cia402State::OperationEnabled,
+                    ProtocolKind::Mit => j.got_pos,
+                });
             if all {
                 for j in self.joints[..self.dof].iter_mut().flatten() {
                     j.got_pos = false;
@@ -450,10 +489,17 @@ impl<S: CanIo> Bus for CanBus<S> {
             }
             if t0.elapsed() > timeout {
                 let bad = self.joints[..self.dof].iter().position(|j| {
-                    j.is_some_and(|j| j.proto == ProtocolKind::Cia402 && j.state != Cia402State::OperationEnabled)
+                    j.is_some_and(|j| {
+                        j.proto == ProtocolKind::Cia402 && j.state != Cia402State::OperationEnabled
+                    })
                 });
-                log::error!("CAN: drives not enabled within {} ms (joint {bad:?})", self.cfg.enable_timeout_ms);
-                return Err(BusError::BringUp { joint: bad.map(|b| b as u8) });
+                log::error!(
+                    "CAN: drives not enabled within {} ms (joint {bad:?})",
+                    self.cfg.enable_timeout_ms
+                );
+                return Err(BusError::BringUp {
+                    joint: bad.map(|b| b as u8),
+                });
             }
             for i in 0..self.dof {
                 let Some(j) = self.joints[i] else { continue };
@@ -462,8 +508,17 @@ impl<S: CanIo> Bus for CanBus<S> {
                     if let Some(jj) = self.joints[i].as_mut() {
                         jj.cw = cw;
                     }
-                    let f = cia402::encode_rpdo1(j.node, &Rpdo1 { controlword: cw, target_torque_permille: 0 }, self.fd[j.bus])
-                        .map_err(|_| BusError::BringUp { joint: Some(i as u8) })?;
+                    let f = cia402::encode_rpdo1(
+                        j.node,
+                        &Rpdo1 {
+                            controlword: cw,
+                            target_torque_permille: 0,
+                        },
+                        self.fd[j.bus],
+                    )
+                    .map_err(|_| BusError::BringUp {
+                        joint: Some(i as u8),
+                    })?;
                     self.tx(j.bus, &f)?;
                 }
             }
@@ -477,12 +532,20 @@ impl<S: CanIo> Bus for CanBus<S> {
         if self.heartbeat_lost(now_ns) {
             return Err(BusError::Lost);
         }
-        let ready = self.joints[..self.dof].iter().flatten().all(|j| j.got_pos && j.got_vel);
+        let ready = self.joints[..self.dof]
+            .iter()
+            .flatten()
+            .all(|j| j.got_pos && j.got_vel);
         if !ready {
             return Ok(None);
         }
         self.seq += 1;
-        let mut s = JointState { seq: self.seq, stamp_ns: now_ns.max(self.last_stamp_ns), dof: self.dof as u32, ..JointState::ZERO };
+        let mut s = JointState {
+            seq: self.seq,
+            stamp_ns: now_ns.max(self.last_stamp_ns),
+            dof: self.dof as u32,
+            ..JointState::ZERO
+        };
         self.last_stamp_ns = s.stamp_ns;
         for (i, j) in self.joints[..self.dof].iter_mut().enumerate() {
             let Some(j) = j else { continue };
@@ -500,7 +563,8 @@ impl<S: CanIo> Bus for CanBus<S> {
                 s.status |= status::DRIVE_FAULT;
             }
             let not_enabled = j.proto == ProtocolKind::Cia402
-                && (!j.state.torque_enabled() || j.hb_state.is_some_and(|h| h != NmtState::Operational));
+                && (!j.state.torque_enabled()
+                    || j.hb_state.is_some_and(|h| h != NmtState::Operational));
             if not_enabled {
                 s.status |= status::NOT_ENABLED;
             }
@@ -530,7 +594,10 @@ impl<S: CanIo> Bus for CanBus<S> {
         for i in 0..self.dof {
             let _ = self.send_joint(i, 0.0, CommandMode::SafeState);
             if let Some(j) = self.joints[i].filter(|j| j.proto == ProtocolKind::Mit) {
-                let _ = self.tx(j.bus, &mit::special_frame(u32::from(j.node), &mit::EXIT_MOTOR_MODE));
+                let _ = self.tx(
+                    j.bus,
+                    &mit::special_frame(u32::from(j.node), &mit::EXIT_MOTOR_MODE),
+                );
             }
         }
         let _ = self.send_sync();
