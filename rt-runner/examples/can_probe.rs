@@ -10,13 +10,13 @@ use std::process::ExitCode;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+use toptrack_rt::bus::can::CanBus;
 use toptrack_rt::bus::can::cia402::Scaling;
 use toptrack_rt::bus::can::config::{BusConfig, CanConfig, JointConfig, ProtocolKind};
 use toptrack_rt::bus::can::emu_cia402::{DriveEmuConfig, EmulatedCia402Drive};
 use toptrack_rt::bus::can::frames::{CanFrame, RxFrame};
 use toptrack_rt::bus::can::io::{CanIo, IoError};
 use toptrack_rt::bus::can::socketcan::SocketCanIo;
-use toptrack_rt::bus::can::CanBus;
 use toptrack_rt::bus::{Bus, BusError};
 use toptrack_rt::messages::{CommandMode, JointCommand, MAX_DOF};
 
@@ -56,7 +56,11 @@ fn main() -> ExitCode {
     let stop2 = stop.clone();
     let drive = std::thread::spawn(move || {
         let t0 = Instant::now();
-        let mut d = EmulatedCia402Drive::new(DriveEmuConfig { node: 1, rpdo_timeout_ns: 500_000_000, fd: true });
+        let mut d = EmulatedCia402Drive::new(DriveEmuConfig {
+            node: 1,
+            rpdo_timeout_ns: 500_000_000,
+            fd: true,
+        });
         let mut out = Vec::with_capacity(16);
         let mut pos = 0i32;
         while !stop2.load(Ordering::Relaxed) {
@@ -78,12 +82,22 @@ fn main() -> ExitCode {
     });
 
     let cfg = CanConfig {
-        buses: vec![BusConfig { interface: iface.clone(), fd: true, bitrate: 1_000_000, data_bitrate: None }],
+        buses: vec![BusConfig {
+            interface: iface.clone(),
+            fd: true,
+            bitrate: 1_000_000,
+            data_bitrate: None,
+        }],
         joints: vec![JointConfig {
             interface: iface.clone(),
             protocol: ProtocolKind::Cia402,
             node: 1,
-            scaling: Scaling { counts_per_rad: 1000.0, rated_torque_nm: 10.0, direction: 1, offset_rad: 0.0 },
+            scaling: Scaling {
+                counts_per_rad: 1000.0,
+                rated_torque_nm: 10.0,
+                direction: 1,
+                offset_rad: 0.0,
+            },
             host_id: 0,
             mit_limits: None,
         }],
@@ -96,7 +110,11 @@ fn main() -> ExitCode {
         rx_budget: 256,
     };
     let t_bring = Instant::now();
-    let mut bus = CanBus::new(cfg, vec![SocketCanIo::open(&iface, true).expect("master socket")]).unwrap();
+    let mut bus = CanBus::new(
+        cfg,
+        vec![SocketCanIo::open(&iface, true).expect("master socket")],
+    )
+    .unwrap();
     let bring_up = bus.bring_up();
     let bring_up_ms = t_bring.elapsed().as_secs_f64() * 1e3;
     let mut states = 0;
@@ -105,7 +123,14 @@ fn main() -> ExitCode {
         let mut tau = [0.0; MAX_DOF];
         tau[0] = 1.0;
         for k in 0..cycles {
-            let c = JointCommand { seq: k, stamp_ns: 0, state_seq: 0, dof: 1, mode: CommandMode::Torque as u32, tau };
+            let c = JointCommand {
+                seq: k,
+                stamp_ns: 0,
+                state_seq: 0,
+                dof: 1,
+                mode: CommandMode::Torque as u32,
+                tau,
+            };
             let _ = bus.send(&c);
             std::thread::sleep(Duration::from_millis(1));
             if let Ok(Some(_)) = bus.poll(0) {
@@ -117,11 +142,18 @@ fn main() -> ExitCode {
     let _ = drive.join();
 
     // interface down → lost bus
-    let down = std::process::Command::new("ip").args(["link", "set", &iface, "down"]).status();
+    let down = std::process::Command::new("ip")
+        .args(["link", "set", &iface, "down"])
+        .status();
     let c = JointCommand::safe(1);
     let lost = down.is_ok_and(|s| s.success())
-        && matches!(bus.send(&c).and_then(|_| bus.poll(0).map(|_| ())), Err(BusError::Lost));
-    let _ = std::process::Command::new("ip").args(["link", "set", &iface, "up"]).status();
+        && matches!(
+            bus.send(&c).and_then(|_| bus.poll(0).map(|_| ())),
+            Err(BusError::Lost)
+        );
+    let _ = std::process::Command::new("ip")
+        .args(["link", "set", &iface, "up"])
+        .status();
     let _ = IoError::Down;
 
     let pass = classic_ok && fd_ok && bring_up.is_ok() && states > cycles / 2 && lost;
@@ -129,6 +161,17 @@ fn main() -> ExitCode {
         "{{\"iface\":\"{iface}\",\"classic\":{classic_ok},\"fd\":{fd_ok},\"bring_up\":{},\"bring_up_ms\":{bring_up_ms:.1},\"cycles\":{cycles},\"states\":{states},\"down_is_lost\":{lost}}}",
         bring_up.is_ok()
     );
-    println!("{}", if pass { "CAN-PROBE PASS" } else { "CAN-PROBE FAIL" });
-    if pass { ExitCode::SUCCESS } else { ExitCode::FAILURE }
+    println!(
+        "{}",
+        if pass {
+            "CAN-PROBE PASS"
+        } else {
+            "CAN-PROBE FAIL"
+        }
+    );
+    if pass {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
 }
