@@ -84,9 +84,9 @@ pub fn fd_frame_bits(n: usize, extended: bool, worst_stuffing: bool, brs: bool) 
 /// A bus: nominal bit rate and, for CAN FD with bit-rate switch, the data bit rate.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct BusRate {
-    /// nominal bit rate [bit/s]
+    /// nominal bit rate \[bit/s\]
     pub nominal_bps: u32,
-    /// data-phase bit rate for CAN FD [bit/s]; `None` = classic bus
+    /// data-phase bit rate for CAN FD \[bit/s\]; `None` = classic bus
     pub data_bps: Option<u32>,
 }
 
@@ -102,7 +102,7 @@ impl BusRate {
         data_bps: Some(5_000_000),
     };
 
-    /// Time on the wire of `bits` [s].
+    /// Time on the wire of `bits` \[s\].
     pub fn seconds(&self, bits: FrameBits) -> f64 {
         let d = self.data_bps.unwrap_or(self.nominal_bps);
         f64::from(bits.nominal) / f64::from(self.nominal_bps) + f64::from(bits.data) / f64::from(d)

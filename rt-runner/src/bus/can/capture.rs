@@ -24,7 +24,7 @@ pub enum Violation {
         /// cycle index
         cycle: u32,
     },
-    /// A target torque beyond the limit [‰ of rated, or MIT torque LSBs].
+    /// A target torque beyond the limit \[‰ of rated, or MIT torque LSBs\].
     TorqueOutOfLimit {
         /// node / motor id
         node: u8,

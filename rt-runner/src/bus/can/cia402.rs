@@ -7,8 +7,8 @@
 //! | PDO | COB-ID | classic bus | CAN FD bus |
 //! |---|---|---|---|
 //! | RPDO1 | 0x200+node | controlword u16, target torque i16 (‰ of rated) — 4 B | same, FD frame |
-//! | TPDO1 | 0x180+node | statusword u16, position actual i32 [counts] — 6 B | statusword, position, velocity actual i32 — 10 B (sent as 12) |
-//! | TPDO2 | 0x280+node | velocity actual i32 [counts/s] — 4 B | not used |
+//! | TPDO1 | 0x180+node | statusword u16, position actual i32 \[counts\] — 6 B | statusword, position, velocity actual i32 — 10 B (sent as 12) |
+//! | TPDO2 | 0x280+node | velocity actual i32 \[counts/s\] — 4 B | not used |
 //!
 //! (statusword + position + velocity is 10 bytes, more than one classic frame holds.)
 
@@ -375,9 +375,9 @@ pub fn decode_rpdo1(f: &CanFrame) -> Result<(u8, Rpdo1), CanError> {
 pub struct DriveFeedback {
     /// 0x6041 statusword.
     pub statusword: u16,
-    /// 0x6064 position actual value [encoder counts].
+    /// 0x6064 position actual value \[encoder counts\].
     pub position_counts: i32,
-    /// 0x606C velocity actual value [counts/s].
+    /// 0x606C velocity actual value \[counts/s\].
     pub velocity_counts_s: i32,
 }
 
@@ -388,12 +388,12 @@ pub enum Tpdo {
     StatusPosition {
         /// statusword
         statusword: u16,
-        /// position actual [counts]
+        /// position actual \[counts\]
         position_counts: i32,
     },
     /// Classic TPDO2: velocity.
     Velocity {
-        /// velocity actual [counts/s]
+        /// velocity actual \[counts/s\]
         velocity_counts_s: i32,
     },
     /// FD TPDO1: all three.
@@ -870,13 +870,13 @@ const fn w(index: u16, sub: u8, value: u32, size: u8) -> SdoWrite {
 pub struct DriveSetup {
     /// Node id.
     pub node: u8,
-    /// Rated torque 0x6076 [N·m] (written in mN·m).
+    /// Rated torque 0x6076 \[N·m\] (written in mN·m).
     pub rated_torque_nm: f64,
-    /// Heartbeat producer time 0x1017 [ms].
+    /// Heartbeat producer time 0x1017 \[ms\].
     pub heartbeat_ms: u16,
-    /// Communication cycle period 0x1006 [µs].
+    /// Communication cycle period 0x1006 \[µs\].
     pub cycle_us: u32,
-    /// Synchronous window length 0x1007 [µs].
+    /// Synchronous window length 0x1007 \[µs\].
     pub sync_window_us: u32,
     /// FD bus: TPDO1 carries statusword, position and velocity; else TPDO2 carries velocity.
     pub fd: bool,
@@ -893,13 +893,13 @@ pub mod obj {
     pub const MODE: OdIndex = od(0x6060, 0);
     /// 0x6061 modes of operation display.
     pub const MODE_DISPLAY: OdIndex = od(0x6061, 0);
-    /// 0x6076 rated torque [mN·m].
+    /// 0x6076 rated torque \[mN·m\].
     pub const RATED_TORQUE: OdIndex = od(0x6076, 0);
-    /// 0x1017 producer heartbeat time [ms].
+    /// 0x1017 producer heartbeat time \[ms\].
     pub const HEARTBEAT: OdIndex = od(0x1017, 0);
-    /// 0x1006 communication cycle period [µs].
+    /// 0x1006 communication cycle period \[µs\].
     pub const CYCLE: OdIndex = od(0x1006, 0);
-    /// 0x1007 synchronous window length [µs].
+    /// 0x1007 synchronous window length \[µs\].
     pub const SYNC_WINDOW: OdIndex = od(0x1007, 0);
 }
 
@@ -1114,15 +1114,15 @@ impl SdoSequencer {
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Scaling {
-    /// Encoder counts per radian of joint motion (gear ratio included) [counts/rad].
+    /// Encoder counts per radian of joint motion (gear ratio included) \[counts/rad\].
     pub counts_per_rad: f64,
-    /// Rated torque 0x6076 at the joint [N·m]; target torque is in ‰ of it.
+    /// Rated torque 0x6076 at the joint \[N·m\]; target torque is in ‰ of it.
     #[serde(default = "one")]
     pub rated_torque_nm: f64,
     /// +1 or −1.
     #[serde(default = "plus_one")]
     pub direction: i8,
-    /// Joint position at encoder zero [rad].
+    /// Joint position at encoder zero \[rad\].
     #[serde(default)]
     pub offset_rad: f64,
 }
@@ -1157,12 +1157,12 @@ impl Scaling {
         f64::from(self.direction.signum())
     }
 
-    /// Joint position [rad] from encoder counts.
+    /// Joint position \[rad\] from encoder counts.
     pub fn position_rad(&self, counts: i32) -> f64 {
         self.dir() * f64::from(counts) / self.counts_per_rad + self.offset_rad
     }
 
-    /// Joint velocity [rad/s] from counts/s.
+    /// Joint velocity \[rad/s\] from counts/s.
     pub fn velocity_rad_s(&self, counts_s: i32) -> f64 {
         self.dir() * f64::from(counts_s) / self.counts_per_rad
     }
@@ -1181,7 +1181,7 @@ impl Scaling {
         Ok(sat_i32(self.dir() * qd * self.counts_per_rad))
     }
 
-    /// Target torque in ‰ of rated for a joint torque [N·m]; non-finite is refused, out of
+    /// Target torque in ‰ of rated for a joint torque \[N·m\]; non-finite is refused, out of
     /// range saturates at ±32767 ‰ (never wraps).
     pub fn torque_permille(&self, tau_nm: f64) -> Result<i16, CanError> {
         finite(tau_nm, Quantity::Torque)?;
@@ -1189,7 +1189,7 @@ impl Scaling {
         Ok(t.clamp(-32767.0, 32767.0) as i16)
     }
 
-    /// Joint torque [N·m] for a target torque in ‰ (drive side).
+    /// Joint torque \[N·m\] for a target torque in ‰ (drive side).
     pub fn torque_nm(&self, permille: i16) -> f64 {
         self.dir() * f64::from(permille) * self.rated_torque_nm / 1000.0
     }

@@ -35,22 +35,22 @@ pub struct CanConfig {
     pub buses: Vec<BusConfig>,
     /// Joints, in the robot's joint order.
     pub joints: Vec<JointConfig>,
-    /// A CiA 402 drive whose heartbeat is older than this is a lost bus [ms]; 0 = off.
+    /// A CiA 402 drive whose heartbeat is older than this is a lost bus \[ms\]; 0 = off.
     #[serde(default = "d_hb_timeout")]
     pub heartbeat_timeout_ms: u32,
-    /// Heartbeat producer time written to the drives (0x1017) [ms].
+    /// Heartbeat producer time written to the drives (0x1017) \[ms\].
     #[serde(default = "d_hb")]
     pub drive_heartbeat_ms: u16,
-    /// Cycle period written to the drives (0x1006) [µs].
+    /// Cycle period written to the drives (0x1006) \[µs\].
     #[serde(default = "d_cycle")]
     pub cycle_us: u32,
-    /// Synchronous window written to the drives (0x1007) [µs].
+    /// Synchronous window written to the drives (0x1007) \[µs\].
     #[serde(default = "d_window")]
     pub sync_window_us: u32,
-    /// Time allowed for each SDO answer during bring-up [ms].
+    /// Time allowed for each SDO answer during bring-up \[ms\].
     #[serde(default = "d_sdo")]
     pub sdo_timeout_ms: u32,
-    /// Time allowed for every drive to reach *Operation enabled* [ms].
+    /// Time allowed for every drive to reach *Operation enabled* \[ms\].
     #[serde(default = "d_enable")]
     pub enable_timeout_ms: u32,
     /// Frames drained per socket and cycle at most (bounds the work a flood can cause).
@@ -92,10 +92,10 @@ pub struct BusConfig {
     /// CAN FD with bit-rate switch.
     #[serde(default)]
     pub fd: bool,
-    /// Nominal bit rate [bit/s] (for the bus-load check; the interface itself is set up by `ip`).
+    /// Nominal bit rate \[bit/s\] (for the bus-load check; the interface itself is set up by `ip`).
     #[serde(default = "d_bitrate")]
     pub bitrate: u32,
-    /// Data bit rate [bit/s] (FD only).
+    /// Data bit rate \[bit/s\] (FD only).
     #[serde(default)]
     pub data_bitrate: Option<u32>,
 }

@@ -19,7 +19,7 @@ pub const EMCY_RPDO_TIMEOUT: u16 = 0x8250;
 pub struct DriveEmuConfig {
     /// Node id.
     pub node: u8,
-    /// No RPDO for this long while enabled → quick stop, torque off [ns].
+    /// No RPDO for this long while enabled → quick stop, torque off \[ns\].
     pub rpdo_timeout_ns: u64,
     /// FD bus (one 10-byte TPDO1 instead of TPDO1 + TPDO2).
     pub fd: bool,
@@ -103,7 +103,7 @@ impl EmulatedCia402Drive {
         self.od.get(&(index, sub)).map(|v| v.0)
     }
 
-    /// Rated torque 0x6076 [N·m].
+    /// Rated torque 0x6076 \[N·m\].
     pub fn rated_torque_nm(&self) -> f64 {
         f64::from(self.object(0x6076, 0).unwrap_or(1000)) / 1000.0
     }
@@ -119,7 +119,7 @@ impl EmulatedCia402Drive {
         }
     }
 
-    /// Applied torque [N·m] at the motor side (direction/scaling is the host's business).
+    /// Applied torque \[N·m\] at the motor side (direction/scaling is the host's business).
     pub fn applied_torque_nm(&self) -> f64 {
         f64::from(self.applied_torque_permille()) * self.rated_torque_nm() / 1000.0
     }

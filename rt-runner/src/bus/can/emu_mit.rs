@@ -54,13 +54,13 @@ impl EmulatedMitActuator {
         }
     }
 
-    /// Set the measured motor position [rad] and velocity [rad/s] (from the plant).
+    /// Set the measured motor position \[rad\] and velocity \[rad/s\] (from the plant).
     pub fn set_actual(&mut self, p: f64, v: f64) {
         self.p = p;
         self.v = v;
     }
 
-    /// Torque applied now [N·m]: `kp (p_des − p) + kd (v_des − v) + t_ff`, clamped to the range;
+    /// Torque applied now \[N·m\]: `kp (p_des − p) + kd (v_des − v) + t_ff`, clamped to the range;
     /// zero outside motor mode or after the timeout.
     pub fn applied_torque_nm(&self, now_ns: u64) -> f64 {
         if !self.motor_mode || self.timed_out(now_ns) {

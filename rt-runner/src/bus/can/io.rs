@@ -94,7 +94,7 @@ impl ReplaySocket {
         self.frames.len()
     }
 
-    /// Advance the replay clock [µs since the first log line].
+    /// Advance the replay clock \[µs since the first log line\].
     pub fn advance_to(&mut self, t_us: u64) {
         self.now_us = t_us;
     }
@@ -152,7 +152,7 @@ pub struct Injection {
 pub struct EmulatedBus {
     /// The devices.
     pub devices: Vec<EmulatedDevice>,
-    /// Bus clock [ns], set by the test or the simulator.
+    /// Bus clock \[ns\], set by the test or the simulator.
     pub now_ns: u64,
     /// Fault injection switches.
     pub fault: Injection,

@@ -24,21 +24,21 @@ pub const SET_ZERO: [u8; 8] = [0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFF, 0xFE];
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MitLimits {
-    /// position range [rad]
+    /// position range \[rad\]
     pub p_min: f64,
-    /// position range [rad]
+    /// position range \[rad\]
     pub p_max: f64,
-    /// velocity range [rad/s]
+    /// velocity range \[rad/s\]
     pub v_min: f64,
-    /// velocity range [rad/s]
+    /// velocity range \[rad/s\]
     pub v_max: f64,
-    /// position gain range upper end (lower end 0) [N·m/rad]
+    /// position gain range upper end (lower end 0) \[N·m/rad\]
     pub kp_max: f64,
-    /// velocity gain range upper end (lower end 0) [N·m·s/rad]
+    /// velocity gain range upper end (lower end 0) \[N·m·s/rad\]
     pub kd_max: f64,
-    /// torque range [N·m]
+    /// torque range \[N·m\]
     pub t_min: f64,
-    /// torque range [N·m]
+    /// torque range \[N·m\]
     pub t_max: f64,
 }
 
@@ -73,7 +73,7 @@ impl MitLimits {
         Ok(())
     }
 
-    /// Quantisation step of `bits` over [lo, hi].
+    /// Quantisation step of `bits` over \[lo, hi\].
     pub fn step(lo: f64, hi: f64, bits: u32) -> f64 {
         (hi - lo) / f64::from((1u32 << bits) - 1)
     }
@@ -82,15 +82,15 @@ impl MitLimits {
 /// A command, in motor-side SI units.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MitCommand {
-    /// desired position [rad]
+    /// desired position \[rad\]
     pub p_des: f64,
-    /// desired velocity [rad/s]
+    /// desired velocity \[rad/s\]
     pub v_des: f64,
-    /// position gain [N·m/rad]
+    /// position gain \[N·m/rad\]
     pub kp: f64,
-    /// velocity gain [N·m·s/rad]
+    /// velocity gain \[N·m·s/rad\]
     pub kd: f64,
-    /// feed-forward torque [N·m]
+    /// feed-forward torque \[N·m\]
     pub t_ff: f64,
 }
 
@@ -112,15 +112,15 @@ impl MitCommand {
 pub struct MitReply {
     /// motor id (first byte)
     pub motor: u8,
-    /// position [rad]
+    /// position \[rad\]
     pub p: f64,
-    /// velocity [rad/s]
+    /// velocity \[rad/s\]
     pub v: f64,
-    /// torque (scaled current) [N·m]
+    /// torque (scaled current) \[N·m\]
     pub t: f64,
 }
 
-/// Quantise `x` to `bits` over [lo, hi]: clamps, rounds to nearest. `x` must be finite.
+/// Quantise `x` to `bits` over \[lo, hi\]: clamps, rounds to nearest. `x` must be finite.
 pub fn float_to_uint(x: f64, lo: f64, hi: f64, bits: u32) -> u16 {
     let max = f64::from((1u32 << bits) - 1);
     let u = ((x.clamp(lo, hi) - lo) / (hi - lo) * max).round();
