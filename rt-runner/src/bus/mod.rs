@@ -48,8 +48,8 @@
 //! [`JointState`]: crate::messages::JointState
 //! [`JointCommand`]: crate::messages::JointCommand
 
-// The SocketCAN transport (CiA 402 / MIT) goes in `bus/can/` (declare it here as `pub mod can;`
-// when it lands); it implements [`Bus`] and is built from `Config::can` (an opaque TOML table).
+// The SocketCAN transport (CiA 402 / MIT): implements [`Bus`], built from `Config::can`.
+pub mod can;
 pub mod iceoryx2;
 pub mod replay;
 
