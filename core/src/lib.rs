@@ -14,6 +14,7 @@
 //! | [`topp`] | TOPP-RA (thesis Alg. 1): constraints per gridpoint, controllable and reachable sets, greedy forward pass, time profiles |
 //! | [`dynamics`] | serial-chain rigid-body dynamics (RNEA, mass matrix, forward dynamics) |
 //! | [`robust`] | robust controllable sets under bounded coefficient perturbations (thesis §6.3) |
+//! | [`hash`] | SHA-256 (FIPS 180-4) and the canonical robot-model hash stored in tables |
 //! | [`table`] | the `.topt` table file: writer and validated zero-copy view |
 #![no_std]
 #![forbid(unsafe_code)]
@@ -30,6 +31,7 @@ mod fmt;
 
 pub mod dynamics;
 pub mod error;
+pub mod hash;
 pub mod lp2d;
 pub mod notation;
 pub mod path;

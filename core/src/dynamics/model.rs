@@ -170,6 +170,58 @@ impl<const DOF: usize> Robot<DOF> {
         core::array::from_fn(|i| self.segments[i].limits)
     }
 
+    /// SHA-256 of the canonical serialization of the model: the identity a table file stores
+    /// ([`crate::table::TableView::check_model_hash`]), so that a table planned for one robot
+    /// never drives another. The firmware computes it from the model it loaded; the host from
+    /// the URDF it planned with; both get the same bytes.
+    ///
+    /// Serialization (little-endian, f64 as IEEE-754 bits): the ASCII tag
+    /// `toptrack-robot-model/1`, `dof` as `u32`, gravity (3 × f64), then per segment base to tip:
+    /// joint kind (`u32`, 0 = revolute, 1 = prismatic), unit axis (3), origin rotation (9, row
+    /// major) and translation (3), mass (1), first moment `h` (3), rotational inertia `Ī` (9,
+    /// row major), limits lower, upper, velocity, effort (4; `±∞` as their bits).
+    ///
+    /// ```
+    /// use toptrack_core::dynamics::{Inertia, JointKind, JointLimits, Mat3, Robot, Segment, Transform, Vec3};
+    /// let seg = Segment {
+    ///     kind: JointKind::Revolute,
+    ///     origin: Transform::IDENTITY,
+    ///     axis: Vec3([0.0, 0.0, 1.0]),
+    ///     inertia: Inertia::from_com(1.0, Vec3([0.1, 0.0, 0.0]), Mat3::diagonal(0.01)),
+    ///     limits: JointLimits::UNLIMITED,
+    /// };
+    /// let a = Robot::new([seg], [0.0, 0.0, -9.81])?;
+    /// let b = Robot::new([seg], [0.0, 0.0, -9.8])?;
+    /// assert_eq!(a.model_hash(), a.clone().model_hash());
+    /// assert_ne!(a.model_hash(), b.model_hash());
+    /// # Ok::<(), toptrack_core::dynamics::DynamicsError>(())
+    /// ```
+    pub fn model_hash(&self) -> [u8; crate::hash::DIGEST_LEN] {
+        let mut h = crate::hash::Sha256::new();
+        h.update(b"toptrack-robot-model/1");
+        h.update_u32(DOF as u32);
+        h.update_f64s(&self.gravity.0);
+        for seg in &self.segments {
+            h.update_u32(match seg.kind {
+                JointKind::Revolute => 0,
+                JointKind::Prismatic => 1,
+            });
+            h.update_f64s(&seg.axis.0);
+            for row in &seg.origin.rot.0 {
+                h.update_f64s(row);
+            }
+            h.update_f64s(&seg.origin.trans.0);
+            h.update_f64(seg.inertia.mass);
+            h.update_f64s(&seg.inertia.h.0);
+            for row in &seg.inertia.ibar.0 {
+                h.update_f64s(row);
+            }
+            let l = &seg.limits;
+            h.update_f64s(&[l.lower, l.upper, l.velocity, l.effort]);
+        }
+        h.finish()
+    }
+
     /// `ⁱX_{i−1}(q)` for every joint: the transforms from each link's parent frame (the base
     /// for i = 0) to the link frame, the kinematics pass shared by all algorithms.
     #[inline]
