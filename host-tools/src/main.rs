@@ -16,6 +16,10 @@ struct Cli {
 enum Command {
     /// Time-parameterize an anchor instance (toppra-anchor-instance/1 JSON).
     Solve(toptrack_tools::solve::SolveArgs),
+    /// Plan a table (.topt): TOPP-RA, nominal profile, robust controllable sets.
+    Plan(toptrack_tools::plan::PlanArgs),
+    /// Show a table's header, hashes and summary figures; plot its sets and torques.
+    Inspect(toptrack_tools::inspect::InspectArgs),
     /// Benchmark the core on a directory of instances.
     Bench(toptrack_tools::bench::BenchArgs),
     /// Inverse/forward dynamics of a URDF robot at given samples.
@@ -25,6 +29,8 @@ enum Command {
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Solve(args) => toptrack_tools::solve::run(&args),
+        Command::Plan(args) => toptrack_tools::plan::run(&args),
+        Command::Inspect(args) => toptrack_tools::inspect::run(&args),
         Command::Bench(args) => toptrack_tools::bench::run(&args),
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
     };

@@ -1,0 +1,883 @@
+//! `toptrack plan`: plan a table (`.topt`) for a robot and a path — TOPP-RA controllable sets,
+//! the time-optimal nominal profile and the robust controllable sets of thesis §6.3 — and
+//! write it atomically.
+//!
+//! Pipeline: grid → torque coefficients at every gridpoint → nominal `K_i`
+//! ([`topp::controllable_sets`]) → nominal profile ([`topp::forward_pass`]) → robust `K_i`
+//! ([`robust_controllable_sets`], upper ends capped finite) → checks (robust ⊆ nominal,
+//! `x* ∈ K`, start ∈ robust `K_0`) → [`table::write`] → [`write_atomic`].
+//!
+//! Infeasibility is reported with the stage, its s, the joints whose limits bind there and
+//! what to change ([`PlanError`]).
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Context, Result, anyhow, bail, ensure};
+use serde::Serialize;
+use toptrack_core::dynamics::Robot;
+use toptrack_core::hash::Sha256;
+use toptrack_core::path::Path as _;
+use toptrack_core::robust::{self, Perturbation, robust_controllable_sets, robust_one_step_set};
+use toptrack_core::table::{self, Limits, TableData, TableView};
+use toptrack_core::topp::{
+    self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme, ToppError,
+};
+
+use crate::pathfile::PathFile;
+use crate::problem::HostPath;
+use crate::solve::SchemeArg;
+use crate::table_io::write_atomic;
+use crate::table_summary::{TableSummary, resolve_model};
+use crate::urdf::UrdfChain;
+use crate::with_dof_capacity;
+
+/// Gravity of the thesis experiment (Denso VS-060 in Tokyo) \[m/s²\].
+pub const THESIS_GRAVITY: f64 = 9.797930195020351;
+/// Torque bounds of the thesis experiment, ±τ per joint \[N·m\].
+pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
+/// Gravity when a robot or path is given \[m/s²\].
+pub const DEFAULT_GRAVITY: f64 = 9.81;
+/// Width of the terminal set `K_N = [ṡ_end², ṡ_end² + w]` (thesis: `[0, 1e-8]`).
+pub const TERMINAL_WIDTH: f64 = 1e-8;
+/// The velocity limit stored for a joint without one \[rad/s\] (the format needs finite
+/// limits; no arm comes near it) — planning uses the same value, so the table is exactly
+/// what was planned.
+pub const UNLIMITED_VELOCITY: f64 = 1e6;
+/// Upper end stored for a set that nothing bounds ([`robust::X_HUGE`]).
+pub const X_CAP: f64 = robust::X_HUGE;
+
+/// Arguments of `toptrack plan`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PlanArgs {
+    /// Robot URDF (default: the built-in Denso VS-060). Torque (`effort`) and velocity limits
+    /// come from it unless overridden.
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Path file (TOML, see host-tools/paths/) (default: the built-in thesis path). With
+    /// neither --robot nor --path: the thesis scenario (torques ±(120, 280, 280, 120, 80, 80)
+    /// N·m, no velocity limits, g = 9.797930195020351).
+    #[arg(long)]
+    pub path: Option<PathBuf>,
+    /// Number of stages N.
+    #[arg(long = "N", default_value_t = 100)]
+    pub n_stages: usize,
+    /// Discretization scheme.
+    #[arg(long, value_enum, default_value = "collocation")]
+    pub scheme: SchemeArg,
+    /// Perturbation radius R of every torque row (thesis Eq. 6.16).
+    #[arg(long = "R", default_value_t = 0.5)]
+    pub radius: f64,
+    /// Proportional gain K_p \[1/s²\] (every joint).
+    #[arg(long, default_value_t = 900.0)]
+    pub kp: f64,
+    /// Derivative gain K_d \[1/s\] (every joint).
+    #[arg(long, default_value_t = 60.0)]
+    pub kd: f64,
+    /// Gravity magnitude along −z of the base \[m/s²\] (default 9.81; thesis scenario
+    /// 9.797930195020351).
+    #[arg(long)]
+    pub gravity: Option<f64>,
+    /// Symmetric torque limits, one per joint, comma separated \[N·m\] (overrides the URDF).
+    #[arg(long, value_delimiter = ',')]
+    pub tau_max: Option<Vec<f64>>,
+    /// Scale every torque limit.
+    #[arg(long, default_value_t = 1.0)]
+    pub tau_scale: f64,
+    /// Symmetric velocity limits, one per joint, comma separated \[rad/s\].
+    #[arg(long, value_delimiter = ',', conflicts_with = "no_velocity_limits")]
+    pub v_max: Option<Vec<f64>>,
+    /// Scale every velocity limit.
+    #[arg(long, default_value_t = 1.0)]
+    pub vmax_scale: f64,
+    /// Plan without joint velocity limits (torque limits only, as in the thesis).
+    #[arg(long)]
+    pub no_velocity_limits: bool,
+    /// Output table file (written atomically; untouched on error).
+    #[arg(long, default_value = "table.topt")]
+    pub out: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Everything a plan needs besides the robot and the path.
+#[derive(Debug, Clone)]
+pub struct PlanOptions {
+    /// Stages N.
+    pub n_stages: usize,
+    /// Scheme.
+    pub scheme: Scheme,
+    /// R.
+    pub radius: f64,
+    /// K_p.
+    pub kp: f64,
+    /// K_d.
+    pub kd: f64,
+    /// Gravity magnitude \[m/s²\].
+    pub gravity: f64,
+    /// Torque limit overrides (symmetric), per joint.
+    pub tau_max: Option<Vec<f64>>,
+    /// Torque scale.
+    pub tau_scale: f64,
+    /// Velocity limit overrides, per joint.
+    pub v_max: Option<Vec<f64>>,
+    /// Velocity scale.
+    pub vmax_scale: f64,
+    /// No velocity limits.
+    pub no_velocity_limits: bool,
+}
+
+impl PlanOptions {
+    /// The thesis scenario's options (Chapter 6).
+    pub fn thesis() -> Self {
+        PlanOptions {
+            n_stages: 100,
+            scheme: Scheme::Collocation,
+            radius: 0.5,
+            kp: 900.0,
+            kd: 60.0,
+            gravity: THESIS_GRAVITY,
+            tau_max: Some(THESIS_TAU_MAX.to_vec()),
+            tau_scale: 1.0,
+            v_max: None,
+            vmax_scale: 1.0,
+            no_velocity_limits: true,
+        }
+    }
+}
+
+/// All sections of a planned table, owned (what was written, for round-trip checks).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedData {
+    /// Model hash.
+    pub model_hash: [u8; 32],
+    /// Inputs hash.
+    pub inputs_hash: [u8; 32],
+    /// Scheme.
+    pub scheme: Scheme,
+    /// Joints.
+    pub dof: usize,
+    /// Grid.
+    pub grid: Vec<f64>,
+    /// Path breakpoints.
+    pub breakpoints: Vec<f64>,
+    /// Path coefficients, flat.
+    pub coefficients: Vec<f64>,
+    /// Torque limits lo, hi.
+    pub tau: (Vec<f64>, Vec<f64>),
+    /// Velocity limits lo, hi.
+    pub vel: (Vec<f64>, Vec<f64>),
+    /// K_p.
+    pub kp: Vec<f64>,
+    /// K_d.
+    pub kd: Vec<f64>,
+    /// R per joint.
+    pub radius: Vec<f64>,
+    /// Nominal x*.
+    pub x: Vec<f64>,
+    /// Nominal u*.
+    pub u: Vec<f64>,
+    /// Nominal K.
+    pub k: Vec<Interval>,
+    /// Robust K.
+    pub robust_k: Vec<Interval>,
+    /// Nominal duration \[s\].
+    pub duration_s: f64,
+}
+
+impl PlannedData {
+    /// Borrowed for [`table::write`].
+    pub fn table_data(&self) -> TableData<'_> {
+        TableData {
+            model_hash: self.model_hash,
+            inputs_hash: self.inputs_hash,
+            scheme: self.scheme,
+            dof: self.dof,
+            grid: &self.grid,
+            breakpoints: &self.breakpoints,
+            coefficients: &self.coefficients,
+            torque_limits: Limits {
+                lo: &self.tau.0,
+                hi: &self.tau.1,
+            },
+            velocity_limits: Limits {
+                lo: &self.vel.0,
+                hi: &self.vel.1,
+            },
+            acceleration_limits: None,
+            kp: &self.kp,
+            kd: &self.kd,
+            radius: &self.radius,
+            x_nominal: &self.x,
+            u_nominal: &self.u,
+            k: &self.k,
+            robust_k: Some(&self.robust_k),
+            duration_s: Some(self.duration_s),
+        }
+    }
+}
+
+/// Wall-clock time of each planning phase \[ms\].
+#[derive(Debug, Clone, Copy, Default, Serialize)]
+pub struct PlanTiming {
+    /// Torque coefficients at the gridpoints.
+    pub setup: f64,
+    /// Nominal controllable sets and forward pass.
+    pub nominal: f64,
+    /// Robust controllable sets.
+    pub robust: f64,
+    /// Checks, encoding, parse-back.
+    pub encode: f64,
+}
+
+/// A planned table.
+#[derive(Debug, Clone)]
+pub struct Plan {
+    /// The file's bytes (validated).
+    pub bytes: Vec<u8>,
+    /// What was encoded.
+    pub data: PlannedData,
+    /// The summary (the same figures `toptrack inspect` prints).
+    pub summary: TableSummary,
+    /// Phase timings.
+    pub timing: PlanTiming,
+}
+
+/// Why a plan is infeasible: where, which limit binds, what to change.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanError {
+    /// "nominal" or "robust".
+    pub stage_kind: &'static str,
+    /// Gridpoint whose set became empty (or where the check failed).
+    pub gridpoint: usize,
+    /// Its s.
+    pub s: f64,
+    /// Joints whose limits bind there (0-based).
+    pub binding_joints: Vec<usize>,
+    /// The whole message.
+    pub message: String,
+}
+
+impl std::fmt::Display for PlanError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for PlanError {}
+
+/// Model hash of a URDF chain under gravity `g` along −z, built as `plan` builds it.
+pub fn chain_model_hash(chain: &UrdfChain, gravity: f64) -> Result<[u8; 32]> {
+    let dof = chain.dof();
+    with_dof_capacity!(dof, D => {
+        if D != dof {
+            bail!("robot has {dof} moving joints; at most 8 are supported");
+        }
+        let robot = chain.robot::<D>([0.0, 0.0, -gravity]).map_err(|e| anyhow!("{e}"))?;
+        Ok(robot.model_hash())
+    }, else bail!("robot has {dof} moving joints; at most 8 are supported"))
+}
+
+/// Plan for a URDF chain along a path file (`robot_label` names the robot in messages and
+/// in the summary).
+pub fn plan_chain(
+    chain: &UrdfChain,
+    robot_label: &str,
+    path_file: &PathFile,
+    opts: &PlanOptions,
+) -> Result<Plan> {
+    let dof = chain.dof();
+    ensure!(
+        opts.gravity.is_finite(),
+        "--gravity must be a finite number of m/s², is {}",
+        opts.gravity
+    );
+    ensure!(
+        dof <= 8,
+        "robot {robot_label} has {dof} moving joints; at most 8 are supported"
+    );
+    with_dof_capacity!(dof, D => {
+        let robot = chain
+            .robot::<D>([0.0, 0.0, -opts.gravity])
+            .map_err(|e| anyhow!("robot {robot_label}: {e}"))?;
+        plan_robot(&robot, robot_label, path_file, opts)
+    }, else unreachable!("dof ≤ 8 checked above"))
+}
+
+fn joint_values(v: &[f64], dof: usize, what: &str) -> Result<()> {
+    ensure!(
+        v.len() == dof,
+        "--{what}: {} values given, the robot has {dof} joints (give one per joint, comma \
+         separated)",
+        v.len()
+    );
+    ensure!(
+        v.iter().all(|x| x.is_finite() && *x > 0.0),
+        "--{what}: every value must be finite and > 0"
+    );
+    Ok(())
+}
+
+/// Plan for a core robot model (`D` = its dof) along a path file.
+pub fn plan_robot<const D: usize>(
+    robot: &Robot<D>,
+    robot_label: &str,
+    path_file: &PathFile,
+    opts: &PlanOptions,
+) -> Result<Plan> {
+    let dof = D;
+    ensure!(
+        path_file.dof() == dof,
+        "the path has {} joints but robot {robot_label} has {dof}: give one waypoint value per \
+         robot joint",
+        path_file.dof()
+    );
+    ensure!(
+        opts.n_stages >= 1 && opts.n_stages <= table::MAX_STAGES,
+        "--N must be in 1 ..= {}",
+        table::MAX_STAGES
+    );
+    ensure!(
+        opts.radius.is_finite() && opts.radius >= 0.0,
+        "--R must be finite and ≥ 0"
+    );
+    ensure!(
+        opts.kp.is_finite() && opts.kp > 0.0 && opts.kd.is_finite() && opts.kd > 0.0,
+        "--kp and --kd must be finite and > 0"
+    );
+    ensure!(
+        opts.tau_scale.is_finite() && opts.tau_scale > 0.0,
+        "--tau-scale must be finite and > 0"
+    );
+    ensure!(
+        opts.vmax_scale.is_finite() && opts.vmax_scale > 0.0,
+        "--vmax-scale must be finite and > 0"
+    );
+
+    // Limits.
+    let urdf = robot.limits();
+    let mut tau_max: [f64; D] = core::array::from_fn(|j| urdf[j].effort);
+    if let Some(t) = &opts.tau_max {
+        joint_values(t, dof, "tau-max")?;
+        tau_max.copy_from_slice(t);
+    }
+    let mut v_max: [f64; D] = core::array::from_fn(|j| urdf[j].velocity);
+    if let Some(v) = &opts.v_max {
+        joint_values(v, dof, "v-max")?;
+        v_max.copy_from_slice(v);
+    }
+    for j in 0..dof {
+        tau_max[j] *= opts.tau_scale;
+        v_max[j] = if opts.no_velocity_limits || !v_max[j].is_finite() {
+            UNLIMITED_VELOCITY
+        } else {
+            (v_max[j] * opts.vmax_scale).min(UNLIMITED_VELOCITY)
+        };
+        ensure!(
+            tau_max[j].is_finite() && tau_max[j] > 0.0,
+            "joint {j}: the URDF gives no finite torque (effort) limit; give --tau-max"
+        );
+        ensure!(v_max[j] > 0.0, "joint {j}: velocity limit must be > 0");
+    }
+    let limits = JointTorqueLimits {
+        v_lo: v_max.map(|v| -v),
+        v_hi: v_max,
+        tau_lo: tau_max.map(|t| -t),
+        tau_hi: tau_max,
+    };
+    let bounds = limits.row_bounds();
+
+    // Path and grid.
+    let path: HostPath<D> = path_file.spline::<D>()?;
+    let (s0, s1) = path.s_range();
+    let n = opts.n_stages;
+    let s: Vec<f64> = (0..=n)
+        .map(|i| {
+            if i == n {
+                s1
+            } else {
+                s0 + (s1 - s0) * i as f64 / n as f64
+            }
+        })
+        .collect();
+    let m = path_file.motion;
+    let start = Interval::point(m.sd_start * m.sd_start);
+    let x_end = m.sd_end * m.sd_end;
+    let terminal = Interval::new(x_end, x_end + TERMINAL_WIDTH);
+    let breakpoints = path.breakpoints().to_vec();
+    let coefficients: Vec<f64> = path
+        .coefficients()
+        .as_flattened()
+        .as_flattened()
+        .to_vec();
+    let kp = vec![opts.kp; dof];
+    let kd = vec![opts.kd; dof];
+    let radius = vec![opts.radius; dof];
+
+    let inputs_hash = {
+        let mut h = Sha256::new();
+        h.update(b"toptrack-plan-inputs/1");
+        h.update_u32(dof as u32);
+        h.update_u32(n as u32);
+        h.update_u32(match opts.scheme {
+            Scheme::Collocation => 0,
+            Scheme::Interpolation => 1,
+        });
+        for v in [&s, &breakpoints, &coefficients] {
+            h.update_u64(v.len() as u64);
+            h.update_f64s(v);
+        }
+        for v in [limits.tau_lo, limits.tau_hi, limits.v_lo, limits.v_hi] {
+            h.update_f64s(&v);
+        }
+        h.update_f64s(&kp);
+        h.update_f64s(&kd);
+        h.update_f64s(&radius);
+        h.update_f64s(&[start.lo, start.hi, terminal.lo, terminal.hi]);
+        h.finish()
+    };
+
+    // Setup: torque coefficients.
+    let t0 = Instant::now();
+    let mut grid: Vec<Gridpoint<D>> = s.iter().map(|&si| Gridpoint::new(si)).collect();
+    let mut cursor = 0;
+    for gp in grid.iter_mut() {
+        let pt = path.eval_with_cursor(gp.s, &mut cursor);
+        limits.fill(robot, &pt, gp);
+    }
+    let t1 = Instant::now();
+    let instance = Instance {
+        grid: &grid,
+        bounds: &bounds,
+        scheme: opts.scheme,
+    };
+
+    // Nominal sets and profile.
+    let mut k = vec![Interval::ZERO; n + 1];
+    if let Err(e) = topp::controllable_sets(&instance, terminal, &mut k) {
+        return Err(diagnose_topp(&instance, &k, e, &limits, terminal, opts).into());
+    }
+    let mut x = vec![0.0; n + 1];
+    let mut u = vec![0.0; n];
+    if let Err(e) = topp::forward_pass(&instance, &k, start, &mut x, &mut u) {
+        return Err(diagnose_topp(&instance, &k, e, &limits, terminal, opts).into());
+    }
+    let duration_s = topp::profile::duration(&s, &x)
+        .map_err(|e| anyhow!("nominal profile: {e}"))?;
+    let t2 = Instant::now();
+
+    // Robust sets.
+    let pert = Perturbation::<D>::uniform(opts.radius);
+    let mut rk = vec![Interval::ZERO; n + 1];
+    if let Err(e) = robust_controllable_sets(&instance, &pert, terminal, &mut rk) {
+        return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts).into());
+    }
+    let t3 = Instant::now();
+
+    // Cap, check robust ⊆ nominal, x* ∈ K, start ∈ robust K_0.
+    for set in k.iter_mut().chain(rk.iter_mut()) {
+        set.hi = set.hi.min(X_CAP);
+        set.lo = set.lo.max(0.0);
+    }
+    for i in 0..=n {
+        let (kn, kr) = (k[i], rk[i]);
+        let slack = topp::X_TOL * (1.0 + kn.hi.abs());
+        ensure!(
+            kr.lo >= kn.lo - slack && kr.hi <= kn.hi + slack,
+            "internal check failed: robust K_{i} = [{:e}, {:e}] is not inside nominal K_{i} = \
+             [{:e}, {:e}] at s = {}",
+            kr.lo,
+            kr.hi,
+            kn.lo,
+            kn.hi,
+            s[i]
+        );
+        // Remove the rounding: robust sets stored exactly inside the nominal ones.
+        rk[i] = Interval::new(kr.lo.max(kn.lo), kr.hi.min(kn.hi).max(kr.lo.max(kn.lo)));
+        ensure!(
+            kn.contains(x[i]),
+            "internal check failed: nominal x*_{i} = {:e} is outside K_{i} at s = {}",
+            x[i],
+            s[i]
+        );
+    }
+    if !rk[0].contains(start.hi) {
+        let msg = format!(
+            "infeasible (robust, gridpoint 0, s = {}): the start ṡ_0² = {:e} is outside the \
+             robust controllable set K_0 = [{:e}, {:e}] for R = {}: the tracker could not start \
+             robustly. Lower --R, change [motion] sd_start, or raise the torque limits",
+            s[0], start.hi, rk[0].lo, rk[0].hi, opts.radius
+        );
+        return Err(PlanError {
+            stage_kind: "robust",
+            gridpoint: 0,
+            s: s[0],
+            binding_joints: vec![],
+            message: msg,
+        }
+        .into());
+    }
+
+    let data = PlannedData {
+        model_hash: robot.model_hash(),
+        inputs_hash,
+        scheme: opts.scheme,
+        dof,
+        grid: s,
+        breakpoints,
+        coefficients,
+        tau: (limits.tau_lo.to_vec(), limits.tau_hi.to_vec()),
+        vel: (limits.v_lo.to_vec(), limits.v_hi.to_vec()),
+        kp,
+        kd,
+        radius,
+        x,
+        u,
+        k,
+        robust_k: rk,
+        duration_s,
+    };
+    let bytes = encode(&data)?;
+    let t4 = Instant::now();
+    let view = TableView::parse(&bytes).context("the planned table does not parse back")?;
+    let model = resolve_model::<D>(robot, robot_label);
+    let summary = TableSummary::from_view(&view, Some(&model))?;
+    let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+    Ok(Plan {
+        bytes,
+        data,
+        summary,
+        timing: PlanTiming {
+            setup: ms(t0, t1),
+            nominal: ms(t1, t2),
+            robust: ms(t2, t3),
+            encode: ms(t3, t4),
+        },
+    })
+}
+
+/// Encode planned data into table bytes.
+pub fn encode(data: &PlannedData) -> Result<Vec<u8>> {
+    let td = data.table_data();
+    let len = table::encoded_len(&td).map_err(|e| anyhow!("table: {e}"))?;
+    let mut bytes = vec![0u8; len];
+    table::write(&td, &mut bytes).map_err(|e| anyhow!("table: {e}"))?;
+    Ok(bytes)
+}
+
+/// The joints whose limits make the one-step set of stage `i` into `target` empty: those
+/// whose rows, when freed alone, make it non-empty. `p` is the perturbation (NONE for the
+/// nominal sets).
+fn binding_joints<const D: usize>(
+    instance: &Instance<'_, D>,
+    i: usize,
+    p: &Perturbation<D>,
+    target: Interval,
+) -> Vec<usize> {
+    let (Some(here), Some(next)) = (instance.grid.get(i), instance.grid.get(i + 1)) else {
+        return vec![];
+    };
+    (0..D)
+        .filter(|&j| {
+            let mut b: RowBounds<D> = *instance.bounds;
+            b.lo[j] = f64::NEG_INFINITY;
+            b.hi[j] = f64::INFINITY;
+            robust_one_step_set(here, next, &b, instance.scheme, p, target).is_some()
+        })
+        .collect()
+}
+
+/// Joints whose static (gravity) torque alone exceeds the limit at gridpoint i.
+fn static_overload<const D: usize>(
+    instance: &Instance<'_, D>,
+    i: usize,
+) -> Vec<(usize, f64, f64)> {
+    let Some(gp) = instance.grid.get(i) else {
+        return vec![];
+    };
+    (0..D)
+        .filter_map(|j| {
+            let c = gp.c[j];
+            let (lo, hi) = (instance.bounds.lo[j], instance.bounds.hi[j]);
+            (c > hi || c < lo).then_some((j, c, if c > hi { hi } else { lo }))
+        })
+        .collect()
+}
+
+fn joints_text(js: &[usize]) -> String {
+    let names: Vec<String> = js.iter().map(|j| format!("joint {j}")).collect();
+    names.join(", ")
+}
+
+fn advice<const D: usize>(
+    binding: &[usize],
+    limits: &JointTorqueLimits<D>,
+    opts: &PlanOptions,
+) -> String {
+    let mut tips = Vec::new();
+    if !binding.is_empty() {
+        let list: Vec<String> = binding
+            .iter()
+            .map(|&j| format!("joint {j} (±{} N·m)", limits.tau_hi[j]))
+            .collect();
+        tips.push(format!(
+            "raise the torque limit of {} (--tau-max / --tau-scale)",
+            list.join(", ")
+        ));
+    }
+    tips.push("slow or reshape the path near there".to_string());
+    tips.push(format!("refine the grid (--N {})", opts.n_stages * 2));
+    tips.join(", or ")
+}
+
+fn diagnose_topp<const D: usize>(
+    instance: &Instance<'_, D>,
+    k: &[Interval],
+    e: ToppError,
+    limits: &JointTorqueLimits<D>,
+    terminal: Interval,
+    opts: &PlanOptions,
+) -> PlanError {
+    let n = instance.n_stages();
+    let s_of = |i: usize| instance.grid.get(i).map_or(f64::NAN, |g| g.s);
+    match e {
+        ToppError::ControllableSetEmpty { gridpoint: i } if i < n => {
+            let target = k.get(i + 1).copied().unwrap_or(terminal);
+            let binding = binding_joints(instance, i, &Perturbation::NONE, target);
+            let overload = static_overload(instance, i);
+            let mut msg = format!(
+                "infeasible (nominal TOPP-RA, backward pass): controllable set K_{i} is empty at \
+                 s = {:.6} (stage {i}, s ∈ [{:.6}, {:.6}], of {n}): no admissible path velocity \
+                 there reaches the end",
+                s_of(i),
+                s_of(i),
+                s_of(i + 1)
+            );
+            for (j, c, lim) in &overload {
+                msg.push_str(&format!(
+                    "; joint {j} needs {c:.3} N·m just to hold the path still there, beyond \
+                     its limit {lim:.3} N·m"
+                ));
+            }
+            if !binding.is_empty() {
+                msg.push_str(&format!(
+                    "; binding: the torque limit of {} (freeing it alone makes the stage \
+                     feasible)",
+                    joints_text(&binding)
+                ));
+            }
+            let mut all = binding.clone();
+            for (j, _, _) in &overload {
+                if !all.contains(j) {
+                    all.push(*j);
+                }
+            }
+            msg.push_str(&format!(". To fix: {}", advice(&all, limits, opts)));
+            PlanError {
+                stage_kind: "nominal",
+                gridpoint: i,
+                s: s_of(i),
+                binding_joints: all,
+                message: msg,
+            }
+        }
+        ToppError::ControllableSetEmpty { gridpoint } => PlanError {
+            stage_kind: "nominal",
+            gridpoint,
+            s: s_of(gridpoint),
+            binding_joints: vec![],
+            message: format!(
+                "infeasible (nominal TOPP-RA): the terminal set [{:e}, {:e}] at s = {} is \
+                 outside the velocity bound there: lower [motion] sd_end or raise the velocity \
+                 limits",
+                terminal.lo,
+                terminal.hi,
+                s_of(gridpoint)
+            ),
+        },
+        other => PlanError {
+            stage_kind: "nominal",
+            gridpoint: 0,
+            s: s_of(0),
+            binding_joints: vec![],
+            message: format!("infeasible (nominal TOPP-RA) at s = {}: {other}", s_of(0)),
+        },
+    }
+}
+
+fn diagnose_robust<const D: usize>(
+    instance: &Instance<'_, D>,
+    rk: &[Interval],
+    e: robust::RobustError,
+    limits: &JointTorqueLimits<D>,
+    terminal: Interval,
+    opts: &PlanOptions,
+) -> PlanError {
+    let n = instance.n_stages();
+    let s_of = |i: usize| instance.grid.get(i).map_or(f64::NAN, |g| g.s);
+    let robust::RobustError::SetEmpty { gridpoint: i } = e else {
+        return PlanError {
+            stage_kind: "robust",
+            gridpoint: 0,
+            s: s_of(0),
+            binding_joints: vec![],
+            message: format!("robust controllable sets: {e}"),
+        };
+    };
+    let target = if i < n {
+        rk.get(i + 1).copied().unwrap_or(terminal)
+    } else {
+        terminal
+    };
+    let pert = Perturbation::<D>::uniform(opts.radius);
+    let binding = if i < n {
+        binding_joints(instance, i, &pert, target)
+    } else {
+        vec![]
+    };
+    // The largest R (to 2 digits) for which the robust sets exist, by bisection.
+    let feasible = |r: f64| {
+        let mut buf = vec![Interval::ZERO; n + 1];
+        robust_controllable_sets(instance, &Perturbation::<D>::uniform(r), terminal, &mut buf)
+            .is_ok()
+    };
+    let (mut lo, mut hi) = (0.0, opts.radius);
+    let r_max = if feasible(0.0) {
+        for _ in 0..14 {
+            let mid = 0.5 * (lo + hi);
+            if feasible(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        Some(lo)
+    } else {
+        None
+    };
+    let mut msg = format!(
+        "infeasible (robust controllable sets, R = {}): robust K_{i} is empty at s = {:.6} \
+         (stage {i} of {n}; the nominal sets exist): no path velocity there reaches the end \
+         under every perturbation",
+        opts.radius,
+        s_of(i)
+    );
+    if !binding.is_empty() {
+        msg.push_str(&format!(
+            "; binding: the torque limit of {} (freeing it alone makes the stage robust \
+             feasible)",
+            joints_text(&binding)
+        ));
+    }
+    msg.push_str(". To fix: ");
+    if let Some(r) = r_max {
+        msg.push_str(&format!(
+            "lower --R to at most ≈ {:.3} (the largest radius for which the robust sets \
+             exist), or ",
+            r
+        ));
+    }
+    msg.push_str(&advice(&binding, limits, opts));
+    PlanError {
+        stage_kind: "robust",
+        gridpoint: i,
+        s: s_of(i),
+        binding_joints: binding,
+        message: msg,
+    }
+}
+
+/// The robot chain, its label, the path file and the options of `toptrack plan` arguments.
+pub fn resolve_inputs(args: &PlanArgs) -> Result<(UrdfChain, String, PathFile, PlanOptions)> {
+    let thesis = args.robot.is_none() && args.path.is_none();
+    let (chain, label) = match &args.robot {
+        Some(urdf) => (
+            crate::urdf::load_file(urdf)
+                .map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?,
+            urdf.display().to_string(),
+        ),
+        None => (
+            crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
+                .map_err(|e| anyhow!("built-in robot: {e}"))?,
+            crate::defaults::ROBOT_NAME.to_string(),
+        ),
+    };
+    let path_file = match &args.path {
+        Some(p) => PathFile::load(p)?,
+        None => PathFile::parse(crate::defaults::PATH_TOML)?,
+    };
+    let mut opts = if thesis {
+        PlanOptions::thesis()
+    } else {
+        PlanOptions {
+            gravity: DEFAULT_GRAVITY,
+            tau_max: None,
+            no_velocity_limits: false,
+            ..PlanOptions::thesis()
+        }
+    };
+    opts.n_stages = args.n_stages;
+    opts.scheme = args.scheme.into();
+    opts.radius = args.radius;
+    opts.kp = args.kp;
+    opts.kd = args.kd;
+    if let Some(g) = args.gravity {
+        opts.gravity = g;
+    }
+    if args.tau_max.is_some() {
+        opts.tau_max = args.tau_max.clone();
+    }
+    opts.tau_scale = args.tau_scale;
+    if args.v_max.is_some() {
+        opts.v_max = args.v_max.clone();
+        opts.no_velocity_limits = false;
+    }
+    opts.vmax_scale = args.vmax_scale;
+    opts.no_velocity_limits |= args.no_velocity_limits;
+    Ok((chain, label, path_file, opts))
+}
+
+/// The report of `toptrack plan --json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlanReport<'a> {
+    /// The table written.
+    pub out: String,
+    /// The summary (what `toptrack inspect --json` prints).
+    pub summary: &'a TableSummary,
+    /// Phase timings \[ms\].
+    pub timing_ms: PlanTiming,
+}
+
+/// Run `toptrack plan`.
+pub fn run(args: &PlanArgs) -> Result<()> {
+    let t0 = Instant::now();
+    let (chain, label, path_file, opts) = resolve_inputs(args)?;
+    let plan = plan_chain(&chain, &label, &path_file, &opts)?;
+    write_atomic(&args.out, &plan.bytes)
+        .with_context(|| format!("writing the table to {}", args.out.display()))?;
+    let total_ms = t0.elapsed().as_secs_f64() * 1e3;
+    if args.json {
+        let report = PlanReport {
+            out: args.out.display().to_string(),
+            summary: &plan.summary,
+            timing_ms: plan.timing,
+        };
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        print!("{}", plan.summary.render());
+        let t = plan.timing;
+        println!(
+            "wrote {} ({} bytes) in {:.2} ms (setup {:.2}, nominal {:.2}, robust {:.2}, \
+             encode {:.2})",
+            args.out.display(),
+            plan.bytes.len(),
+            total_ms,
+            t.setup,
+            t.nominal,
+            t.robust,
+            t.encode
+        );
+    }
+    Ok(())
+}
