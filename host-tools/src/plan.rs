@@ -731,11 +731,23 @@ fn diagnose_robust<const D: usize>(
         terminal
     };
     let pert = Perturbation::<D>::uniform(opts.radius);
-    let binding = if i < n {
+    let mut binding = if i < n {
         binding_joints(instance, i, &pert, target)
     } else {
         vec![]
     };
+    // Joints that cannot even hold still robustly there: |g_j| + R beyond the limit (the
+    // robust row at u = 0, x = 0, where ‖(u, x, 1)‖ = 1).
+    if binding.is_empty()
+        && let Some(gp) = instance.grid.get(i)
+    {
+        binding = (0..D)
+            .filter(|&j| {
+                gp.c[j] + opts.radius > instance.bounds.hi[j]
+                    || gp.c[j] - opts.radius < instance.bounds.lo[j]
+            })
+            .collect();
+    }
     // The largest R (to 2 digits) for which the robust sets exist, by bisection.
     let feasible = |r: f64| {
         let mut buf = vec![Interval::ZERO; n + 1];
@@ -766,7 +778,7 @@ fn diagnose_robust<const D: usize>(
     if !binding.is_empty() {
         msg.push_str(&format!(
             "; binding: the torque limit of {} (freeing it alone makes the stage robust \
-             feasible)",
+             feasible, or |g| + R exceeds it there)",
             joints_text(&binding)
         ));
     }
