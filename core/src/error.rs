@@ -4,8 +4,8 @@ use core::fmt;
 
 use crate::dynamics::DynamicsError;
 use crate::path::PathError;
-use crate::table::TableError;
 use crate::robust::RobustError;
+use crate::table::TableError;
 use crate::topp::ToppError;
 
 /// Any error of the core, with the context its module gave.

@@ -16,19 +16,31 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             let chain = urdf::parse_str(black_box(toptrack_tools::defaults::ROBOT_URDF)).unwrap();
             let path = PathFile::parse(black_box(toptrack_tools::defaults::PATH_TOML)).unwrap();
-            plan_chain(&chain, "denso", &path, &opts).unwrap().bytes.len()
+            plan_chain(&chain, "denso", &path, &opts)
+                .unwrap()
+                .bytes
+                .len()
         })
     });
     let chain = urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
     let path = PathFile::parse(toptrack_tools::defaults::PATH_TOML).unwrap();
     c.bench_function("plan/thesis_planning_only(parsed inputs)", |b| {
-        b.iter(|| plan_chain(&chain, "denso", &path, &opts).unwrap().bytes.len())
+        b.iter(|| {
+            plan_chain(&chain, "denso", &path, &opts)
+                .unwrap()
+                .bytes
+                .len()
+        })
     });
     c.bench_function("plan/urdf_parse_denso", |b| {
         b.iter(|| urdf::parse_str(black_box(toptrack_tools::defaults::ROBOT_URDF)).unwrap())
     });
     let plan = plan_chain(&chain, "denso", &path, &opts).unwrap();
-    println!("thesis table: {} bytes; phases of one plan [ms]: {:?}", plan.bytes.len(), plan.timing);
+    println!(
+        "thesis table: {} bytes; phases of one plan [ms]: {:?}",
+        plan.bytes.len(),
+        plan.timing
+    );
     c.bench_function("plan/parse_validate_thesis_table(N=100)", |b| {
         b.iter(|| TableView::parse(black_box(&plan.bytes)).map(|v| v.n_stages()))
     });

@@ -44,8 +44,8 @@ pub fn model_for(
     gravity: f64,
 ) -> Result<Option<ModelRef<'static>>> {
     if let Some(urdf) = robot {
-        let chain = crate::urdf::load_file(urdf)
-            .map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?;
+        let chain =
+            crate::urdf::load_file(urdf).map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?;
         let label = urdf.display().to_string();
         let m = chain_model(&chain, gravity, &label)?;
         if m.hash != *view.model_hash() {

@@ -13,7 +13,7 @@ pub mod plot_table;
 pub mod problem;
 pub mod rnea;
 pub mod socp;
+pub mod solve;
 pub mod table_io;
 pub mod table_summary;
-pub mod solve;
 pub mod urdf;

@@ -406,11 +406,7 @@ pub fn plan_robot<const D: usize>(
     let x_end = m.sd_end * m.sd_end;
     let terminal = Interval::new(x_end, x_end + TERMINAL_WIDTH);
     let breakpoints = path.breakpoints().to_vec();
-    let coefficients: Vec<f64> = path
-        .coefficients()
-        .as_flattened()
-        .as_flattened()
-        .to_vec();
+    let coefficients: Vec<f64> = path.coefficients().as_flattened().as_flattened().to_vec();
     let kp = vec![opts.kp; dof];
     let kd = vec![opts.kd; dof];
     let radius = vec![opts.radius; dof];
@@ -463,8 +459,8 @@ pub fn plan_robot<const D: usize>(
     if let Err(e) = topp::forward_pass(&instance, &k, start, &mut x, &mut u) {
         return Err(diagnose_topp(&instance, &k, e, &limits, terminal, opts).into());
     }
-    let duration_s = topp::profile::duration(&s, &x)
-        .map_err(|e| anyhow!("nominal profile: {e}"))?;
+    let duration_s =
+        topp::profile::duration(&s, &x).map_err(|e| anyhow!("nominal profile: {e}"))?;
     let t2 = Instant::now();
 
     // Robust sets.
@@ -589,10 +585,7 @@ fn binding_joints<const D: usize>(
 }
 
 /// Joints whose static (gravity) torque alone exceeds the limit at gridpoint i.
-fn static_overload<const D: usize>(
-    instance: &Instance<'_, D>,
-    i: usize,
-) -> Vec<(usize, f64, f64)> {
+fn static_overload<const D: usize>(instance: &Instance<'_, D>, i: usize) -> Vec<(usize, f64, f64)> {
     let Some(gp) = instance.grid.get(i) else {
         return vec![];
     };
@@ -805,8 +798,7 @@ pub fn resolve_inputs(args: &PlanArgs) -> Result<(UrdfChain, String, PathFile, P
     let thesis = args.robot.is_none() && args.path.is_none();
     let (chain, label) = match &args.robot {
         Some(urdf) => (
-            crate::urdf::load_file(urdf)
-                .map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?,
+            crate::urdf::load_file(urdf).map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?,
             urdf.display().to_string(),
         ),
         None => (

@@ -64,10 +64,7 @@ fn kind_of(out: &Path) -> Result<Kind> {
     {
         Some("svg") => Ok(Kind::Svg),
         Some("png") => Ok(Kind::Png),
-        _ => bail!(
-            "{}: plot files end in .svg or .png",
-            out.display()
-        ),
+        _ => bail!("{}: plot files end in .svg or .png", out.display()),
     }
 }
 
@@ -124,14 +121,13 @@ fn draw_phase<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, p: &Phase) -> Re
     let text = fonts_available();
     root.fill(&WHITE).map_err(e)?;
     // y range: the largest finite (uncapped) upper end, with the profile.
-    let y_max = p
-        .k
-        .iter()
-        .map(|(_, hi)| *hi)
-        .filter(|hi| *hi < X_CAP)
-        .chain(p.x.iter().copied())
-        .fold(0.0_f64, f64::max)
-        * 1.08;
+    let y_max =
+        p.k.iter()
+            .map(|(_, hi)| *hi)
+            .filter(|hi| *hi < X_CAP)
+            .chain(p.x.iter().copied())
+            .fold(0.0_f64, f64::max)
+            * 1.08;
     let y_max = if y_max > 0.0 { y_max } else { 1.0 };
     let (s0, s1) = (
         p.s.first().copied().unwrap_or(0.0),
@@ -147,9 +143,7 @@ fn draw_phase<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, p: &Phase) -> Re
         .x_label_area_size(44)
         .y_label_area_size(64);
     }
-    let mut chart = b
-        .build_cartesian_2d(s0..s1, 0.0..y_max)
-        .map_err(e)?;
+    let mut chart = b.build_cartesian_2d(s0..s1, 0.0..y_max).map_err(e)?;
     let mut mesh = chart.configure_mesh();
     if text {
         mesh.x_desc("s").y_desc("x = ṡ²");
@@ -160,8 +154,16 @@ fn draw_phase<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, p: &Phase) -> Re
     let clip = |v: f64| v.min(y_max);
     let band = |sets: &[(f64, f64)]| -> Vec<(f64, f64)> {
         let mut poly: Vec<(f64, f64)> =
-            p.s.iter().zip(sets).map(|(s, (_, hi))| (*s, clip(*hi))).collect();
-        poly.extend(p.s.iter().zip(sets).rev().map(|(s, (lo, _))| (*s, clip(*lo))));
+            p.s.iter()
+                .zip(sets)
+                .map(|(s, (_, hi))| (*s, clip(*hi)))
+                .collect();
+        poly.extend(
+            p.s.iter()
+                .zip(sets)
+                .rev()
+                .map(|(s, (lo, _))| (*s, clip(*lo))),
+        );
         poly
     };
     let blue = RGBColor(70, 110, 200);
@@ -170,7 +172,9 @@ fn draw_phase<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, p: &Phase) -> Re
         .draw_series(std::iter::once(Polygon::new(band(&p.k), blue.mix(0.25))))
         .map_err(e)?
         .label("nominal K_i")
-        .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 16, y + 5)], blue.mix(0.4).filled()));
+        .legend(move |(x, y)| {
+            Rectangle::new([(x, y - 5), (x + 16, y + 5)], blue.mix(0.4).filled())
+        });
     chart
         .draw_series(LineSeries::new(
             p.s.iter().zip(&p.k).map(|(s, (_, hi))| (*s, clip(*hi))),
@@ -274,7 +278,9 @@ fn draw_torques<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, t: &Torques) -
             ))
             .map_err(e)?
             .label(format!("joint {j}"))
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2)));
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 16, y)], color.stroke_width(2))
+            });
     }
     if text {
         chart

@@ -40,9 +40,8 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
         f.sync_all()
             .with_context(|| format!("cannot sync {}", tmp.display()))?;
         drop(f);
-        fs::rename(&tmp, path).with_context(|| {
-            format!("cannot rename {} to {}", tmp.display(), path.display())
-        })?;
+        fs::rename(&tmp, path)
+            .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
         // Make the rename itself durable (best effort: not every filesystem allows it).
         if let Ok(d) = fs::File::open(&dir) {
             let _ = d.sync_all();
@@ -61,10 +60,7 @@ pub fn read_table(path: &Path) -> Result<Vec<u8>> {
     let bytes =
         fs::read(path).with_context(|| format!("cannot read table file {}", path.display()))?;
     if let Err(e) = TableView::parse(&bytes) {
-        bail!(
-            "table file {} is not a valid table: {e}",
-            path.display()
-        );
+        bail!("table file {} is not a valid table: {e}", path.display());
     }
     Ok(bytes)
 }
@@ -164,7 +160,10 @@ mod tests {
         write_atomic(&p, b"one").unwrap();
         write_atomic(&p, b"two").unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"two");
-        let names: Vec<_> = fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+        let names: Vec<_> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
         assert_eq!(names.len(), 1, "{names:?}");
         assert!(write_atomic(&dir.join("missing/a.topt"), b"x").is_err());
         let err = read_table(&p).unwrap_err().to_string();

@@ -84,7 +84,10 @@ pub fn chain_model(chain: &UrdfChain, gravity: f64, label: &str) -> Result<Model
 /// candidates `toptrack inspect` tries when no `--robot` is given.
 pub fn shipped_models() -> Vec<ModelRef<'static>> {
     const SHIPPED: [(&str, &str); 3] = [
-        ("denso_vs060.urdf", include_str!("../models/denso_vs060.urdf")),
+        (
+            "denso_vs060.urdf",
+            include_str!("../models/denso_vs060.urdf"),
+        ),
         ("ur5e.urdf", include_str!("../models/ur5e.urdf")),
         ("panda.urdf", include_str!("../models/panda.urdf")),
     ];
@@ -346,10 +349,7 @@ impl TableSummary {
             dof,
             n_stages: n,
             path_segments: view.n_segments(),
-            s_range: [
-                view.s(0).unwrap_or(f64::NAN),
-                view.s(n).unwrap_or(f64::NAN),
-            ],
+            s_range: [view.s(0).unwrap_or(f64::NAN), view.s(n).unwrap_or(f64::NAN)],
             scheme: match view.scheme() {
                 Scheme::Collocation => "collocation",
                 Scheme::Interpolation => "interpolation",
@@ -401,7 +401,11 @@ impl TableSummary {
                 let _ = writeln!(o, "  duration            (not stored)");
             }
         }
-        let _ = writeln!(o, "  max path velocity   ṡ = {:.6} 1/s", self.sd_nominal_max);
+        let _ = writeln!(
+            o,
+            "  max path velocity   ṡ = {:.6} 1/s",
+            self.sd_nominal_max
+        );
         let _ = writeln!(o, "  R                   {}", self.radius);
         let _ = writeln!(
             o,
@@ -466,8 +470,7 @@ impl TableSummary {
                     o,
                     "  limits active       (nominal profile (x*_i, u*_i) at the {} gridpoints \
                      s_i < s_N; saturated = within {} of the limit)",
-                    self.n_stages,
-                    ACTIVE_TOL
+                    self.n_stages, ACTIVE_TOL
                 );
                 for u in usage {
                     let _ = write!(

@@ -49,7 +49,10 @@ fn inspect_prints_the_figures_plan_printed() {
         // inspect = the summary block plan printed, then the model it matched.
         let (summary, rest) = inspected.split_once("robot model: ").unwrap();
         assert!(rest.starts_with("shipped "), "{rest}");
-        assert!(planned.starts_with(summary), "plan:\n{planned}\ninspect:\n{inspected}");
+        assert!(
+            planned.starts_with(summary),
+            "plan:\n{planned}\ninspect:\n{inspected}"
+        );
         assert!(summary.contains("duration") && summary.contains("limits active"));
         assert!(summary.contains("joint 0: torque max"), "{summary}");
         assert!(planned.contains("wrote "));
@@ -62,7 +65,8 @@ fn inspect_prints_the_figures_plan_printed() {
             cmd.arg("--robot").arg(host().join("models").join(r));
             cmd.arg("--path").arg(host().join("paths").join(p));
         }
-        let plan_json: serde_json::Value = serde_json::from_str(&ok(&cmd.output().unwrap())).unwrap();
+        let plan_json: serde_json::Value =
+            serde_json::from_str(&ok(&cmd.output().unwrap())).unwrap();
         let inspect_json: serde_json::Value = serde_json::from_str(&ok(&toptrack()
             .args(["inspect", "--json"])
             .arg(&json_table)
@@ -70,8 +74,20 @@ fn inspect_prints_the_figures_plan_printed() {
             .unwrap()))
         .unwrap();
         assert_eq!(plan_json["summary"], inspect_json);
-        for key in ["format_version", "dof", "N", "duration_s", "robot_hash", "inputs_hash", "scheme", "R"] {
-            assert!(!inspect_json[key].is_null(), "{key} missing: {inspect_json}");
+        for key in [
+            "format_version",
+            "dof",
+            "N",
+            "duration_s",
+            "robot_hash",
+            "inputs_hash",
+            "scheme",
+            "R",
+        ] {
+            assert!(
+                !inspect_json[key].is_null(),
+                "{key} missing: {inspect_json}"
+            );
         }
         assert_eq!(inspect_json["robot_hash"].as_str().unwrap().len(), 64);
     }
@@ -81,7 +97,11 @@ fn inspect_prints_the_figures_plan_printed() {
 fn default_plan_is_the_thesis_scenario() {
     let dir = temp_dir("thesis");
     let table = dir.join("t.topt");
-    let out = ok(&toptrack().args(["plan", "--json", "--out"]).arg(&table).output().unwrap());
+    let out = ok(&toptrack()
+        .args(["plan", "--json", "--out"])
+        .arg(&table)
+        .output()
+        .unwrap());
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let s = &v["summary"];
     assert_eq!(s["dof"], 6);
@@ -97,7 +117,13 @@ fn default_plan_is_the_thesis_scenario() {
         .map(|l| l[1].as_f64().unwrap())
         .collect();
     assert_eq!(tau, [120.0, 280.0, 280.0, 120.0, 80.0, 80.0]);
-    assert!(s["velocity_limits"].as_array().unwrap().iter().all(|l| l.is_null()));
+    assert!(
+        s["velocity_limits"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|l| l.is_null())
+    );
     let d = s["duration_s"].as_f64().unwrap();
     assert!(d > 0.9 && d < 1.1, "{d}");
 }
@@ -106,7 +132,11 @@ fn default_plan_is_the_thesis_scenario() {
 fn inspect_plots_svg_and_png() {
     let dir = temp_dir("plots");
     let table = dir.join("t.topt");
-    ok(&toptrack().args(["plan", "--out"]).arg(&table).output().unwrap());
+    ok(&toptrack()
+        .args(["plan", "--out"])
+        .arg(&table)
+        .output()
+        .unwrap());
     let files = ["phase.svg", "torques.svg", "phase.png", "torques.png"].map(|f| dir.join(f));
     ok(&toptrack()
         .arg("inspect")
@@ -128,9 +158,18 @@ fn inspect_plots_svg_and_png() {
         .unwrap());
     for f in &files {
         let bytes = std::fs::read(f).unwrap();
-        assert!(bytes.len() > 1000, "{} is {} bytes", f.display(), bytes.len());
+        assert!(
+            bytes.len() > 1000,
+            "{} is {} bytes",
+            f.display(),
+            bytes.len()
+        );
     }
-    assert!(std::fs::read_to_string(&files[0]).unwrap().starts_with("<svg"));
+    assert!(
+        std::fs::read_to_string(&files[0])
+            .unwrap()
+            .starts_with("<svg")
+    );
     assert_eq!(&std::fs::read(&files[2]).unwrap()[1..4], b"PNG");
 }
 
@@ -150,7 +189,10 @@ fn infeasible_plans_exit_nonzero_and_leave_out_untouched() {
         assert!(!out.status.success(), "{args:?} succeeded");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains("infeasible"), "{err}");
-        assert!(err.contains("s = ") && err.contains("K_") && err.contains("joint"), "{err}");
+        assert!(
+            err.contains("s = ") && err.contains("K_") && err.contains("joint"),
+            "{err}"
+        );
         assert!(err.contains("To fix"), "{err}");
         assert_eq!(std::fs::read(&table).unwrap(), b"an existing file");
     }
@@ -169,7 +211,11 @@ fn infeasible_plans_exit_nonzero_and_leave_out_untouched() {
 fn inspect_refuses_a_mismatched_robot_and_a_corrupted_file() {
     let dir = temp_dir("mismatch");
     let table = dir.join("t.topt");
-    ok(&toptrack().args(["plan", "--out"]).arg(&table).output().unwrap());
+    ok(&toptrack()
+        .args(["plan", "--out"])
+        .arg(&table)
+        .output()
+        .unwrap());
     let out = toptrack()
         .arg("inspect")
         .arg(&table)
@@ -179,7 +225,10 @@ fn inspect_refuses_a_mismatched_robot_and_a_corrupted_file() {
         .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("planned for robot hash") && err.contains("re-plan"), "{err}");
+    assert!(
+        err.contains("planned for robot hash") && err.contains("re-plan"),
+        "{err}"
+    );
 
     let mut bytes = std::fs::read(&table).unwrap();
     bytes[1000] ^= 4;

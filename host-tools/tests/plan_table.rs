@@ -42,21 +42,31 @@ fn assert_round_trip(plan: &Plan, bytes: &[u8]) {
     assert_eq!(v.scheme(), d.scheme);
     assert_eq!(v.model_hash(), &d.model_hash);
     assert_eq!(v.inputs_hash(), &d.inputs_hash);
-    assert_eq!(v.duration_s().map(f64::to_bits), Some(d.duration_s.to_bits()));
+    assert_eq!(
+        v.duration_s().map(f64::to_bits),
+        Some(d.duration_s.to_bits())
+    );
     let sec = |s: Section| bits(v.section(s).iter());
     let f = |x: &[f64]| bits(x.iter().copied());
     assert_eq!(sec(Section::Grid), f(&d.grid));
     assert_eq!(sec(Section::Breakpoints), f(&d.breakpoints));
     assert_eq!(sec(Section::Coefficients), f(&d.coefficients));
-    assert_eq!(sec(Section::TorqueLimits), f(&[d.tau.0.clone(), d.tau.1.clone()].concat()));
-    assert_eq!(sec(Section::VelocityLimits), f(&[d.vel.0.clone(), d.vel.1.clone()].concat()));
-    assert_eq!(sec(Section::Gains), f(&[d.kp.clone(), d.kd.clone()].concat()));
+    assert_eq!(
+        sec(Section::TorqueLimits),
+        f(&[d.tau.0.clone(), d.tau.1.clone()].concat())
+    );
+    assert_eq!(
+        sec(Section::VelocityLimits),
+        f(&[d.vel.0.clone(), d.vel.1.clone()].concat())
+    );
+    assert_eq!(
+        sec(Section::Gains),
+        f(&[d.kp.clone(), d.kd.clone()].concat())
+    );
     assert_eq!(sec(Section::Radius), f(&d.radius));
     assert_eq!(sec(Section::XNominal), f(&d.x));
     assert_eq!(sec(Section::UNominal), f(&d.u));
-    let iv = |k: &[toptrack_core::topp::Interval]| {
-        bits(k.iter().flat_map(|i| [i.lo, i.hi]))
-    };
+    let iv = |k: &[toptrack_core::topp::Interval]| bits(k.iter().flat_map(|i| [i.lo, i.hi]));
     assert_eq!(sec(Section::ControllableSets), iv(&d.k));
     assert_eq!(sec(Section::RobustSets), iv(&d.robust_k));
     assert!(v.section(Section::AccelerationLimits).is_empty());
@@ -101,7 +111,10 @@ fn every_single_bit_flip_of_the_thesis_table_is_rejected() {
     }
     assert_eq!(count, 8 * bytes.len());
     assert!(TableView::parse(&flipped).is_ok());
-    eprintln!("{count} single-bit flips of the {}-byte thesis table rejected", bytes.len());
+    eprintln!(
+        "{count} single-bit flips of the {}-byte thesis table rejected",
+        bytes.len()
+    );
 }
 
 #[test]
@@ -132,9 +145,14 @@ fn a_table_refuses_other_robot_models() {
 
     // A UR5e (also 6 dof).
     let ur5e = urdf::load_file(&models().join("ur5e.urdf")).unwrap();
-    let err = load_table_for_chain(&p, &ur5e, 9.81, "ur5e.urdf").unwrap_err().to_string();
+    let err = load_table_for_chain(&p, &ur5e, 9.81, "ur5e.urdf")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("was planned for robot hash"), "{err}");
-    assert!(err.contains("re-plan with `toptrack plan --robot ur5e.urdf"), "{err}");
+    assert!(
+        err.contains("re-plan with `toptrack plan --robot ur5e.urdf"),
+        "{err}"
+    );
 
     // The Denso with one link 1 % heavier.
     let mut heavier = chain.clone();
@@ -145,12 +163,16 @@ fn a_table_refuses_other_robot_models() {
     assert!(err.contains("hashes to"), "{err}");
 
     // The Denso under another gravity.
-    let err = load_table_for_chain(&p, &chain, 9.81, "denso").unwrap_err().to_string();
+    let err = load_table_for_chain(&p, &chain, 9.81, "denso")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("was planned for robot hash"), "{err}");
 
     // A 7-dof Panda: joint count first.
     let panda = urdf::load_file(&models().join("panda.urdf")).unwrap();
-    let err = load_table_for_chain(&p, &panda, 9.81, "panda.urdf").unwrap_err().to_string();
+    let err = load_table_for_chain(&p, &panda, 9.81, "panda.urdf")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("6 joints") && err.contains("has 7"), "{err}");
 }
 
@@ -163,7 +185,9 @@ fn all_three_shipped_robots_plan() {
     ] {
         let chain = urdf::load_file(&models().join(robot)).unwrap();
         let pf = PathFile::load(
-            &PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("paths").join(path),
+            &PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+                .join("paths")
+                .join(path),
         )
         .unwrap();
         let opts = PlanOptions {
@@ -187,11 +211,16 @@ fn infeasible_plans_name_stage_s_and_joint() {
         ..PlanOptions::thesis()
     };
     let err = plan_chain(&denso(), "denso", &path, &weak).unwrap_err();
-    let pe = err.downcast_ref::<toptrack_tools::plan::PlanError>().unwrap();
+    let pe = err
+        .downcast_ref::<toptrack_tools::plan::PlanError>()
+        .unwrap();
     assert_eq!(pe.stage_kind, "nominal");
     assert!(!pe.binding_joints.is_empty());
     let msg = err.to_string();
-    assert!(msg.contains("K_") && msg.contains("s = ") && msg.contains("joint"), "{msg}");
+    assert!(
+        msg.contains("K_") && msg.contains("s = ") && msg.contains("joint"),
+        "{msg}"
+    );
     assert!(msg.contains("raise the torque limit"), "{msg}");
 
     let huge_r = PlanOptions {
@@ -199,10 +228,15 @@ fn infeasible_plans_name_stage_s_and_joint() {
         ..PlanOptions::thesis()
     };
     let err = plan_chain(&denso(), "denso", &path, &huge_r).unwrap_err();
-    let pe = err.downcast_ref::<toptrack_tools::plan::PlanError>().unwrap();
+    let pe = err
+        .downcast_ref::<toptrack_tools::plan::PlanError>()
+        .unwrap();
     assert_eq!(pe.stage_kind, "robust");
     let msg = err.to_string();
-    assert!(msg.contains("lower --R") && msg.contains("s = ") && msg.contains("joint"), "{msg}");
+    assert!(
+        msg.contains("lower --R") && msg.contains("s = ") && msg.contains("joint"),
+        "{msg}"
+    );
 }
 
 proptest! {
