@@ -14,6 +14,7 @@
 //! | [`topp`] | TOPP-RA (thesis Alg. 1): constraints per gridpoint, controllable and reachable sets, greedy forward pass, time profiles |
 //! | [`dynamics`] | serial-chain rigid-body dynamics (RNEA, mass matrix, forward dynamics) |
 //! | [`robust`] | robust controllable sets under bounded coefficient perturbations (thesis §6.3) |
+//! | [`hash`] | SHA-256 (FIPS 180-4) and the canonical robot-model hash stored in tables |
 //! | [`tracking`] | the TOPT tracking law (thesis §6.3.3), Online Scaling and trajectory-tracking baselines, safe stop |
 //! | [`table`] | the `.topt` table file: writer and validated zero-copy view |
 #![no_std]
@@ -31,6 +32,7 @@ mod fmt;
 
 pub mod dynamics;
 pub mod error;
+pub mod hash;
 pub mod lp2d;
 pub mod notation;
 pub mod path;
