@@ -62,8 +62,9 @@ pub struct PlanArgs {
     /// Number of stages N.
     #[arg(long = "N", default_value_t = 100)]
     pub n_stages: usize,
-    /// Discretization scheme.
-    #[arg(long, value_enum, default_value = "collocation")]
+    /// Discretization scheme (interpolation: torques bounded between gridpoints too, and the
+    /// scheme that reproduces the thesis experiment).
+    #[arg(long, value_enum, default_value = "interpolation")]
     pub scheme: SchemeArg,
     /// Perturbation radius R of every torque row (thesis Eq. 6.16).
     #[arg(long = "R", default_value_t = 0.5)]
@@ -133,7 +134,7 @@ impl PlanOptions {
     pub fn thesis() -> Self {
         PlanOptions {
             n_stages: 100,
-            scheme: Scheme::Collocation,
+            scheme: Scheme::Interpolation,
             radius: 0.5,
             kp: 900.0,
             kd: 60.0,

@@ -21,7 +21,7 @@ use serde::Serialize;
 use toptrack_core::dynamics::{Inertia, Mat3, Robot, Vec3};
 use toptrack_core::path::Path;
 use toptrack_core::topp::{
-    self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme, ToppError,
+    self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme,
 };
 use toptrack_core::tracking::{
     Gains, JointState, NominalProfile, OnlineScaling, PathState, StepOutput, Topt, TorqueBounds,
@@ -344,12 +344,14 @@ pub fn robust_sets_for<const D: usize>(
     radius: f64,
     terminal: Interval,
     k: &mut [Interval],
-) -> Result<(), ToppError> {
-    let _ = radius;
-    // INTEGRATION: replace by `toptrack_core::robust::robust_controllable_sets(instance,
-    // &Perturbation { radius: [radius; D], .. }, terminal, k)` once core/src/robust lands; until
-    // then the nominal controllable sets stand in (R is ignored), so TOPT behaves much like OS.
-    topp::controllable_sets(instance, terminal, k)
+) -> anyhow::Result<()> {
+    toptrack_core::robust::robust_controllable_sets(
+        instance,
+        &toptrack_core::robust::Perturbation::uniform(radius),
+        terminal,
+        k,
+    )
+    .map_err(|e| anyhow::anyhow!("robust controllable sets (R = {radius}): {e}"))
 }
 
 /// The plant: a robot integrated by RK4 with a zero-order-hold torque.

@@ -107,7 +107,7 @@ fn default_plan_is_the_thesis_scenario() {
     assert_eq!(s["dof"], 6);
     assert_eq!(s["N"], 100);
     assert_eq!(s["R"], 0.5);
-    assert_eq!(s["scheme"], "collocation");
+    assert_eq!(s["scheme"], "interpolation");
     assert_eq!(s["kp"][0], 900.0);
     assert_eq!(s["kd"][0], 60.0);
     let tau: Vec<f64> = s["torque_limits"]

@@ -108,6 +108,11 @@ pub const BASELINE_MIN_ERROR_RAD: f64 = 0.4;
 /// K_d = 60 is critically damped, so a feasible loop never overshoots the initial error).
 pub const TOPT_ROBUST_ERROR_GROWTH: f64 = 1.05;
 
+/// Perturbation radius that covers an unknown flange payload up to 1 kg on the Denso VS-060
+/// (measured: R = 4 still clamps with 1 kg, R = 8 holds with 0 clamps at 1.093 s instead of
+/// 1.021 s). Not a tolerance but the scenario parameter the payload test needs.
+pub const TOPT_PAYLOAD_RADIUS: f64 = 8.0;
+
 /// Plant accuracy: RK4 with 10 sub-steps (0.1 ms) per 1 ms tick against 100 sub-steps, max
 /// joint position difference after one tick from the same state, over the scenario's motion
 /// [rad]. Measured 2.3e-9 rad (the wrist joints at their fastest); RK4's error scales as h⁴, so

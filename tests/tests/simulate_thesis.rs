@@ -7,7 +7,7 @@ use toptrack_core::tracking::NominalProfile;
 use toptrack_tests::rng::SplitMix64;
 use toptrack_tests::tolerances::{
     BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL,
-    TOPT_MAX_ERROR_RAD, TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,
+    TOPT_MAX_ERROR_RAD, TOPT_PAYLOAD_RADIUS, TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,
 };
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::simulate::{
@@ -56,7 +56,6 @@ fn baselines_saturate_and_lose_the_path() {
 }
 
 #[test]
-#[ignore = "needs robust sets (INTEGRATION)"]
 fn topt_reproduces_table_6_1() {
     let out = thesis();
     let c = &out.report.controllers["topt"];
@@ -66,10 +65,15 @@ fn topt_reproduces_table_6_1() {
     assert_eq!(c.clamped_ticks, 0, "{c:?}");
 }
 
-#[test]
-#[ignore = "needs robust sets (INTEGRATION)"]
-fn topt_is_robust_to_random_initial_errors_and_payloads() {
-    let mut rng = SplitMix64::new(0x70_97_c6);
+/// TOPT from 20 seeded random initial errors of norm ≤ 0.1 rad (random directions), with a
+/// random plant payload in `[0, payload_max_kg]` the controller does not know, under
+/// perturbation radius `radius`: it must finish without a torque clamp and its error must stay
+/// within [`TOPT_ROBUST_ERROR_GROWTH`] × the initial error norm — or, with a payload, × the
+/// larger of that and the error the payload causes by itself from a zero initial error (a PD
+/// computed-torque law leaves a steady error under an unmodeled load: ≈ 0.03 rad at 1 kg, from
+/// the light wrist joints).
+fn check_robust(seed: u64, radius: f64, payload_max_kg: f64) {
+    let mut rng = SplitMix64::new(seed);
     for case in 0..20 {
         let mut e: Vec<f64> = (0..6).map(|_| rng.range(-1.0, 1.0)).collect();
         let norm = e.iter().map(|v| v * v).sum::<f64>().sqrt();
@@ -78,25 +82,55 @@ fn topt_is_robust_to_random_initial_errors_and_payloads() {
         let mut cfg = SimConfig::thesis_ch6();
         cfg.controllers = vec![Controller::Topt];
         cfg.initial_error = e.clone();
-        cfg.plant_payload_kg = rng.range(0.0, 1.0);
+        cfg.radius = radius;
+        cfg.plant_payload_kg = rng.range(0.0, payload_max_kg);
         let out = simulate(&cfg).unwrap_or_else(|err| panic!("case {case}: {err:#}"));
         let c = &out.report.controllers["topt"];
-        assert!(
-            c.done,
-            "case {case} ({e:?}, {} kg): {c:?}",
+        let payload_error = if cfg.plant_payload_kg > 0.0 {
+            let mut alone = cfg.clone();
+            alone.initial_error = vec![0.0; 6];
+            let out = simulate(&alone).unwrap_or_else(|err| panic!("case {case}: {err:#}"));
+            out.report.controllers["topt"].max_error_rad
+        } else {
+            0.0
+        };
+        let tag = format!(
+            "R = {radius}, case {case} (‖e₀‖ = {target}, {} kg)",
             cfg.plant_payload_kg
         );
-        assert_eq!(
-            c.clamped_ticks, 0,
-            "case {case} ({e:?}, {} kg): {c:?}",
-            cfg.plant_payload_kg
-        );
+        assert!(c.done, "{tag}: {c:?}");
+        assert_eq!(c.clamped_ticks, 0, "{tag}: {c:?}");
+        let bound = TOPT_ROBUST_ERROR_GROWTH * target.max(payload_error).max(1e-3);
         assert!(
-            c.max_error_rad <= TOPT_ROBUST_ERROR_GROWTH * target.max(1e-3),
-            "case {case} (‖e₀‖ = {target}, {} kg): {c:?}",
-            cfg.plant_payload_kg
+            c.max_error_rad <= bound,
+            "{tag}: payload alone {payload_error}: {c:?}"
         );
     }
+}
+
+/// The thesis setting, R = 0.5: robust to initial errors of norm ≤ 0.1 rad.
+#[test]
+fn topt_is_robust_to_random_initial_errors() {
+    check_robust(0x70_97_c6, 0.5, 0.0);
+}
+
+/// An unknown payload up to 1 kg at the flange perturbs the torque coefficients by more than
+/// R = 0.5 covers (its gravity torque alone is ≈ 7 N·m on joint 2): R = 8 restores the
+/// guarantee, at 7.5 % more time.
+#[test]
+fn topt_is_robust_to_payloads_up_to_1_kg_with_a_larger_radius() {
+    check_robust(0x70_97_c7, TOPT_PAYLOAD_RADIUS, 1.0);
+}
+
+/// Where R = 0.5 stops holding: a 1 kg payload makes TOPT clamp torques (so the checks above
+/// are not vacuous).
+#[test]
+fn thesis_radius_does_not_cover_a_1_kg_payload() {
+    let mut cfg = SimConfig::thesis_ch6();
+    cfg.controllers = vec![Controller::Topt];
+    cfg.plant_payload_kg = 1.0;
+    let out = simulate(&cfg).unwrap_or_else(|err| panic!("{err:#}"));
+    assert!(out.report.controllers["topt"].clamped_ticks > 0);
 }
 
 /// RK4 with 10 sub-steps per tick against 100, on the scenario's motion: the feed-forward

@@ -27,7 +27,7 @@ const GOLDEN_ITERS: usize = 120;
 /// Growth steps of the upper bracket when nothing bounds x (×4 each, from ≥ 1 to [`X_HUGE`]).
 const GROWTH_STEPS: usize = 64;
 
-/// All robust rows of one stage in the closed form of [`super::row`], ready to be evaluated at
+/// All robust rows of one stage in closed form (the `row` module), ready to be evaluated at
 /// many x: build it once per stage (or per control tick) with [`RobustStage::new`] /
 /// [`RobustStage::with_delta`].
 ///
