@@ -151,7 +151,9 @@ fn nan_and_sequence_gap_stop() {
         let robot = name(&flag[2..5]);
         let p = peer(&robot, &[flag, "50"]);
         std::thread::sleep(Duration::from_millis(100));
-        let (r, m) = runner(&robot, "", &[]);
+        // A lenient stale watchdog, so that on a loaded machine a late peer answer cannot
+        // trigger a stop before the injected fault does (staleness has its own tests).
+        let (r, m) = runner(&robot, "[watchdog]\nstale_cycles = 50\n", &[]);
         let ro = wait(r, Duration::from_secs(20));
         let _ = wait(p, Duration::from_secs(5));
         assert_eq!(
