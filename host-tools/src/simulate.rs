@@ -134,6 +134,10 @@ pub struct SimulateArgs {
     /// Point mass (kg) added at the flange (last link frame origin) of the plant only.
     #[arg(long, default_value_t = 0.0)]
     pub plant_payload_kg: f64,
+    /// Compute the robust sets exactly with Clarabel (second-order cone programs) instead of
+    /// the core's conservative closed-form method.
+    #[arg(long)]
+    pub exact: bool,
     /// Gravity along −z (m/s²) (default: 9.81; thesis-ch6: 9.797930195020351).
     #[arg(long)]
     pub gravity: Option<f64>,
@@ -172,6 +176,8 @@ pub struct SimConfig {
     pub kd: f64,
     /// Payload of the plant \[kg\].
     pub plant_payload_kg: f64,
+    /// Robust sets from Clarabel's exact SOCPs rather than the core's method.
+    pub exact: bool,
     /// Gravity magnitude \[m/s²\].
     pub gravity: f64,
     /// ±τ_max; `None`: the URDF's effort limits.
@@ -211,6 +217,7 @@ impl SimConfig {
             kp: 900.0,
             kd: 60.0,
             plant_payload_kg: 0.0,
+            exact: false,
             gravity: THESIS_GRAVITY,
             tau_max: Some(THESIS_TAU_MAX.to_vec()),
             terminal: THESIS_TERMINAL,
@@ -257,6 +264,7 @@ impl SimConfig {
              initial_error <- args.initial_error.clone(),
              scheme <- args.scheme.map(Scheme::from));
         cfg.plant_payload_kg = args.plant_payload_kg;
+        cfg.exact = args.exact;
         cfg
     }
 }
@@ -501,8 +509,18 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
     let mut t_nominal = vec![0.0; n + 1];
     let topp_duration_s = NominalProfile::fill_times(&grid_s, &x_nominal, &mut t_nominal);
     let mut k_robust = vec![Interval::ZERO; n + 1];
-    robust_sets_for(&instance, cfg.radius, cfg.terminal, &mut k_robust)
-        .context("robust controllable sets")?;
+    if cfg.exact {
+        crate::socp::exact_robust_controllable_sets(
+            &instance,
+            &toptrack_core::robust::Perturbation::uniform(cfg.radius),
+            cfg.terminal,
+            &mut k_robust,
+        )
+        .map_err(|e| anyhow::anyhow!("exact robust sets (Clarabel, R = {}): {e}", cfg.radius))?;
+    } else {
+        robust_sets_for(&instance, cfg.radius, cfg.terminal, &mut k_robust)
+            .context("robust controllable sets")?;
+    }
 
     let profile = NominalProfile::new(&grid_s, &x_nominal, &u_nominal, &t_nominal)?;
     let tb = TorqueBounds {

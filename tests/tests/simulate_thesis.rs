@@ -199,3 +199,24 @@ fn closed_loop_is_insensitive_to_the_plant_substeps() {
         assert_eq!(ca.duration_s, cb.duration_s, "{key}");
     }
 }
+
+/// `--exact` (Clarabel's SOCP sets) and the core's conservative sets drive TOPT the same way on
+/// the thesis scenario: the sets agree to 1e-10, far below what one tick can resolve.
+#[test]
+fn exact_sets_reproduce_the_core_sets_closed_loop() {
+    let mut cfg = SimConfig::thesis_ch6();
+    cfg.controllers = vec![Controller::Topt];
+    let core = simulate(&cfg).unwrap_or_else(|e| panic!("{e:#}"));
+    cfg.exact = true;
+    let exact = simulate(&cfg).unwrap_or_else(|e| panic!("{e:#}"));
+    let (a, b) = (
+        &core.report.controllers["topt"],
+        &exact.report.controllers["topt"],
+    );
+    assert_eq!(a.duration_s, b.duration_s);
+    assert_eq!(a.clamped_ticks, b.clamped_ticks);
+    assert!(
+        (a.max_error_rad - b.max_error_rad).abs() < 1e-6,
+        "{a:?} vs {b:?}"
+    );
+}
