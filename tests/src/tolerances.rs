@@ -96,7 +96,7 @@ pub const TOPT_MAX_ERROR_RAD: f64 = 0.101;
 /// is 1 ms = 0.1 % of it; the rest is the thesis's unstated set details).
 pub const TOPT_DURATION_REL: f64 = 0.01;
 
-/// The thesis's TOPT duration [s] (Table 6.1).
+/// The thesis's TOPT duration \[s\] (Table 6.1).
 pub const TOPT_THESIS_DURATION_S: f64 = 1.021;
 
 /// Both baselines saturate and lose the path: Table 6.1 gives 0.491 (OS) and 0.493 rad (TT);
@@ -115,13 +115,13 @@ pub const TOPT_PAYLOAD_RADIUS: f64 = 8.0;
 
 /// Plant accuracy: RK4 with 10 sub-steps (0.1 ms) per 1 ms tick against 100 sub-steps, max
 /// joint position difference after one tick from the same state, over the scenario's motion
-/// [rad]. Measured 2.3e-9 rad (the wrist joints at their fastest); RK4's error scales as h⁴, so
+/// \[rad\]. Measured 2.3e-9 rad (the wrist joints at their fastest); RK4's error scales as h⁴, so
 /// the 100-step reference is 1e4 times closer to exact. 1e-8 leaves room for other platforms'
 /// libm; over the 1016 ticks this bounds the drift at ~1e-5 rad, 4 orders below the 0.1 rad
 /// the tests compare, and the closed loop does not let it accumulate (next entry).
 pub const PLANT_SUBSTEP_Q_ABS: f64 = 1e-8;
 
-/// The closed-loop max error of each controller with 10 against 100 plant sub-steps [rad]: the
+/// The closed-loop max error of each controller with 10 against 100 plant sub-steps \[rad\]: the
 /// feedback keeps the integrator's per-tick error from growing, so the reported numbers do not
 /// depend on the sub-step count beyond this.
 pub const CLOSED_LOOP_SUBSTEP_ERROR_ABS: f64 = 1e-6;

@@ -18,7 +18,7 @@ pub struct TorqueCoefficients<const DOF: usize> {
     pub a: [f64; DOF],
     /// b = M(p) p'' + C(p, p') p' [N·m per unit ṡ²].
     pub b: [f64; DOF],
-    /// c = g(p) [N·m].
+    /// c = g(p) \[N·m\].
     pub c: [f64; DOF],
 }
 

@@ -43,7 +43,7 @@
 //! | 0 | grid `s_i` | N + 1 | `s_0 … s_N` | finite, strictly increasing |
 //! | 1 | path breakpoints `b_k` | m + 1 | `b_0 … b_m` | finite, strictly increasing, `[b_0, b_m] ⊇ [s_0, s_N]` (within [`S_TOL`]) |
 //! | 2 | path coefficients | m · 4 · dof | `coef[k][d][j]` at `(4k + d)·dof + j`; `q_j(s) = Σ_d coef[k][d][j] (s − b_k)^(3−d)` (highest power first) | finite |
-//! | 3 | torque limits [N·m] | 2 · dof | `lo_0 … lo_{dof−1}, hi_0 … hi_{dof−1}` | finite, `lo < hi`, `lo ≤ 0 ≤ hi` |
+//! | 3 | torque limits \[N·m\] | 2 · dof | `lo_0 … lo_{dof−1}, hi_0 … hi_{dof−1}` | finite, `lo < hi`, `lo ≤ 0 ≤ hi` |
 //! | 4 | velocity limits [rad/s] | 2 · dof | as torque limits | as torque limits |
 //! | 5 | acceleration limits [rad/s²] | 2 · dof, or 0 without flag bit 2 | as torque limits | as torque limits |
 //! | 6 | gains | 2 · dof | `K_p` [1/s²] per joint, then `K_d` [1/s] per joint | finite, > 0 |
@@ -169,7 +169,7 @@ pub struct TableData<'a> {
     pub breakpoints: &'a [f64],
     /// Path coefficients `coef[k][d][j]`, flat at `(4k + d)·dof + j`, highest power first.
     pub coefficients: &'a [f64],
-    /// Joint torque limits [N·m].
+    /// Joint torque limits \[N·m\].
     pub torque_limits: Limits<'a>,
     /// Joint velocity limits [rad/s].
     pub velocity_limits: Limits<'a>,

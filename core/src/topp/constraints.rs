@@ -120,9 +120,9 @@ pub struct JointTorqueLimits<const DOF: usize> {
     pub v_lo: [f64; DOF],
     /// Joint velocity upper limits [rad/s] (≥ 0).
     pub v_hi: [f64; DOF],
-    /// Joint torque lower limits [N·m].
+    /// Joint torque lower limits \[N·m\].
     pub tau_lo: [f64; DOF],
-    /// Joint torque upper limits [N·m].
+    /// Joint torque upper limits \[N·m\].
     pub tau_hi: [f64; DOF],
 }
 

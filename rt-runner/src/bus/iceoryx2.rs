@@ -3,7 +3,7 @@
 //! `toptrack/<robot>/command` (runner → robot). Zero-copy shared memory, no daemon.
 //!
 //! The runner polls the subscriber without blocking and keeps only the newest sample; iceoryx2 is
-//! a mailbox, never the clock. Both sides must create the services with [`service_settings`]'s
+//! a mailbox, never the clock. Both sides must create the services with `service_settings!`'s
 //! QoS (iceoryx2 rejects opening a service with different settings). [`RobotPort`] is the robot
 //! side (test peer, simulated robot).
 
