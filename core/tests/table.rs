@@ -285,8 +285,8 @@ fn targeted_corruptions_give_their_error() {
         }
     );
     assert_eq!(
-        case(&|b| set_u32(b, 8, 2)),
-        TableError::UnsupportedVersion { found: 2 }
+        case(&|b| set_u32(b, 8, 1)),
+        TableError::UnsupportedVersion { found: 1 }
     );
     assert_eq!(
         case(&|b| set_u32(b, 12, 2)),
@@ -384,6 +384,7 @@ fn targeted_corruptions_give_their_error() {
         (Section::ControllableSets, 11),
         (Section::RobustSets, 0),
         (Section::Radius, 5),
+        (Section::Gravity, 2),
     ] {
         for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             assert_eq!(

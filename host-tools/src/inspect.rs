@@ -28,38 +28,34 @@ pub struct InspectArgs {
     /// .png file (needs the robot model: --robot or a shipped model with the table's hash).
     #[arg(long)]
     pub torque_plot: Option<PathBuf>,
-    /// Robot URDF the table was planned for (its model hash must match).
+    /// Robot URDF the table was planned for (its model hash, under the table's gravity, must
+    /// match).
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Gravity magnitude for --robot \[m/s²\] (as given to `toptrack plan`).
-    #[arg(long, default_value_t = crate::plan::DEFAULT_GRAVITY)]
-    pub gravity: f64,
 }
 
-/// The robot model for `view`: `--robot` (must match), else the first shipped model with
-/// the table's hash, else none.
+/// The robot model for `view`, under the table's gravity: `--robot` (must match), else the
+/// first shipped model with the table's hash, else none.
 pub fn model_for(
     view: &TableView<'_>,
     robot: Option<&std::path::Path>,
-    gravity: f64,
 ) -> Result<Option<ModelRef<'static>>> {
     if let Some(urdf) = robot {
         let chain =
             crate::urdf::load_file(urdf).map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?;
         let label = urdf.display().to_string();
-        let m = chain_model(&chain, gravity, &label)?;
+        let m = chain_model(&chain, view.gravity(), &label)?;
         if m.hash != *view.model_hash() {
             bail!(
-                "the table was planned for robot hash {}, this robot model ({label}, gravity \
-                 {gravity} m/s²) hashes to {}: re-plan with `toptrack plan --robot {label} …` \
-                 or give the --gravity it was planned with",
+                "the table was planned for robot hash {}, this robot model ({label}) hashes to \
+                 {}: re-plan with `toptrack plan --robot {label} …`",
                 hex(view.model_hash()),
                 hex(&m.hash)
             );
         }
         return Ok(Some(m));
     }
-    Ok(shipped_models()
+    Ok(shipped_models(view.gravity())
         .into_iter()
         .find(|m| m.hash == *view.model_hash()))
 }
@@ -68,7 +64,7 @@ pub fn model_for(
 pub fn run(args: &InspectArgs) -> Result<()> {
     let bytes = read_table(&args.table)?;
     let view = TableView::parse(&bytes)?;
-    let model = model_for(&view, args.robot.as_deref(), args.gravity)?;
+    let model = model_for(&view, args.robot.as_deref())?;
     let summary = TableSummary::from_view(&view, model.as_ref())?;
     if let Some(out) = &args.plot {
         crate::plot_table::plot_phase(&view, out)

@@ -185,6 +185,8 @@ pub struct PlannedData {
     pub robust_k: Vec<Interval>,
     /// Nominal duration \[s\].
     pub duration_s: f64,
+    /// Gravity of the robot model \[m/s²\], base frame.
+    pub gravity: [f64; 3],
 }
 
 impl PlannedData {
@@ -215,6 +217,7 @@ impl PlannedData {
             k: &self.k,
             robust_k: Some(&self.robust_k),
             duration_s: Some(self.duration_s),
+            gravity: self.gravity,
         }
     }
 }
@@ -268,14 +271,15 @@ impl std::fmt::Display for PlanError {
 
 impl std::error::Error for PlanError {}
 
-/// Model hash of a URDF chain under gravity `g` along −z, built as `plan` builds it.
-pub fn chain_model_hash(chain: &UrdfChain, gravity: f64) -> Result<[u8; 32]> {
+/// Model hash of a URDF chain under the gravity vector `gravity` \[m/s²\] (base frame), built
+/// as `plan` builds it.
+pub fn chain_model_hash(chain: &UrdfChain, gravity: [f64; 3]) -> Result<[u8; 32]> {
     let dof = chain.dof();
     with_dof_capacity!(dof, D => {
         if D != dof {
             bail!("robot has {dof} moving joints; at most 8 are supported");
         }
-        let robot = chain.robot::<D>([0.0, 0.0, -gravity]).map_err(|e| anyhow!("{e}"))?;
+        let robot = chain.robot::<D>(gravity).map_err(|e| anyhow!("{e}"))?;
         Ok(robot.model_hash())
     }, else bail!("robot has {dof} moving joints; at most 8 are supported"))
 }
@@ -534,6 +538,7 @@ pub fn plan_robot<const D: usize>(
         k,
         robust_k: rk,
         duration_s,
+        gravity: robot.gravity_vector(),
     };
     let bytes = encode(&data)?;
     let t4 = Instant::now();

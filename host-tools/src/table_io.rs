@@ -102,17 +102,17 @@ pub fn load_table_for_robot<const D: usize>(
     })
 }
 
-/// [`load_table_for_robot`] for a URDF chain under gravity `gravity` \[m/s²\] along −z of
-/// the base (the model is built exactly as `toptrack plan` builds it).
+/// [`load_table_for_robot`] for a URDF chain: the model is built exactly as `toptrack plan`
+/// builds it, under the gravity the table records ([`TableView::gravity`]), so the model hash
+/// compares the links and joints.
 pub fn load_table_for_chain(
     table: &Path,
     chain: &UrdfChain,
-    gravity: f64,
     robot_label: &str,
 ) -> Result<LoadedTable> {
     let bytes = read_table(table)?;
     let view = TableView::parse(&bytes)?;
-    let hash = crate::plan::chain_model_hash(chain, gravity)
+    let hash = crate::plan::chain_model_hash(chain, view.gravity())
         .map_err(|e| anyhow!("robot {robot_label}: {e}"))?;
     check_robot(table, &view, &hash, chain.dof(), robot_label)?;
     Ok(LoadedTable {

@@ -11,7 +11,7 @@ use toptrack_core::dynamics::Robot;
 use toptrack_core::table::TableView;
 use toptrack_core::topp::Scheme;
 
-use crate::plan::{THESIS_GRAVITY, UNLIMITED_VELOCITY, X_CAP};
+use crate::plan::{UNLIMITED_VELOCITY, X_CAP};
 use crate::problem::limit_ratio;
 use crate::table_io::hex;
 use crate::urdf::UrdfChain;
@@ -57,15 +57,16 @@ pub fn resolve_model<'a, const D: usize>(robot: &'a Robot<D>, label: &str) -> Mo
     }
 }
 
-/// A [`ModelRef`] of a URDF chain under gravity `g` along −z (owning its model).
-pub fn chain_model(chain: &UrdfChain, gravity: f64, label: &str) -> Result<ModelRef<'static>> {
+/// A [`ModelRef`] of a URDF chain under the gravity vector `gravity` \[m/s²\] (base frame;
+/// owning its model).
+pub fn chain_model(chain: &UrdfChain, gravity: [f64; 3], label: &str) -> Result<ModelRef<'static>> {
     let dof = chain.dof();
     with_dof_capacity!(dof, D => {
         if D != dof {
             bail!("robot {label} has {dof} moving joints; at most 8 are supported");
         }
         let robot: Robot<D> = chain
-            .robot::<D>([0.0, 0.0, -gravity])
+            .robot::<D>(gravity)
             .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
         let hash = robot.model_hash();
         Ok(ModelRef {
@@ -80,9 +81,9 @@ pub fn chain_model(chain: &UrdfChain, gravity: f64, label: &str) -> Result<Model
     }, else bail!("robot {label} has {dof} moving joints; at most 8 are supported"))
 }
 
-/// The shipped robot models (built-in URDFs) under the thesis gravity and 9.81 m/s²: the
-/// candidates `toptrack inspect` tries when no `--robot` is given.
-pub fn shipped_models() -> Vec<ModelRef<'static>> {
+/// The shipped robot models (built-in URDFs) under `gravity` (a table's): the candidates
+/// `toptrack inspect` tries when no `--robot` is given.
+pub fn shipped_models(gravity: [f64; 3]) -> Vec<ModelRef<'static>> {
     const SHIPPED: [(&str, &str); 3] = [
         (
             "denso_vs060.urdf",
@@ -96,10 +97,8 @@ pub fn shipped_models() -> Vec<ModelRef<'static>> {
         let Ok(chain) = crate::urdf::parse_str(text) else {
             continue;
         };
-        for g in [THESIS_GRAVITY, crate::plan::DEFAULT_GRAVITY] {
-            if let Ok(m) = chain_model(&chain, g, &format!("shipped {name}, gravity {g} m/s²")) {
-                out.push(m);
-            }
+        if let Ok(m) = chain_model(&chain, gravity, &format!("shipped {name}")) {
+            out.push(m);
         }
     }
     out
@@ -177,6 +176,8 @@ pub struct TableSummary {
     pub sd_nominal_max: f64,
     /// Set sizes (`null` without robust sets).
     pub sets: Option<SetSizes>,
+    /// Gravity of the robot model, base frame \[m/s²\].
+    pub gravity: [f64; 3],
     /// Robot model hash (hex).
     pub robot_hash: String,
     /// Planning inputs hash (hex).
@@ -362,6 +363,7 @@ impl TableSummary {
             velocity_limits,
             sd_nominal_max,
             sets,
+            gravity: view.gravity(),
             robot_hash: hex(view.model_hash()),
             inputs_hash: hex(view.inputs_hash()),
             limits_active,
@@ -495,6 +497,8 @@ impl TableSummary {
                 );
             }
         }
+        let [gx, gy, gz] = self.gravity;
+        let _ = writeln!(o, "  gravity             ({gx}, {gy}, {gz}) m/s²");
         let _ = writeln!(o, "  robot model hash    {}", self.robot_hash);
         let _ = writeln!(o, "  inputs hash         {}", self.inputs_hash);
         o

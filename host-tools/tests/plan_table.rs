@@ -137,7 +137,11 @@ fn a_table_refuses_other_robot_models() {
 
     // The same robot, as planned: accepted.
     let chain = denso();
-    load_table_for_chain(&p, &chain, toptrack_tools::plan::THESIS_GRAVITY, "denso").unwrap();
+    let loaded = load_table_for_chain(&p, &chain, "denso").unwrap();
+    assert_eq!(
+        loaded.view().unwrap().gravity(),
+        [0.0, 0.0, -toptrack_tools::plan::THESIS_GRAVITY]
+    );
     let robot = chain
         .robot::<6>([0.0, 0.0, -toptrack_tools::plan::THESIS_GRAVITY])
         .unwrap();
@@ -145,7 +149,7 @@ fn a_table_refuses_other_robot_models() {
 
     // A UR5e (also 6 dof).
     let ur5e = urdf::load_file(&models().join("ur5e.urdf")).unwrap();
-    let err = load_table_for_chain(&p, &ur5e, 9.81, "ur5e.urdf")
+    let err = load_table_for_chain(&p, &ur5e, "ur5e.urdf")
         .unwrap_err()
         .to_string();
     assert!(err.contains("was planned for robot hash"), "{err}");
@@ -157,20 +161,21 @@ fn a_table_refuses_other_robot_models() {
     // The Denso with one link 1 % heavier.
     let mut heavier = chain.clone();
     heavier.segments[2].inertia.mass *= 1.01;
-    let err = load_table_for_chain(&p, &heavier, toptrack_tools::plan::THESIS_GRAVITY, "denso*")
+    let err = load_table_for_chain(&p, &heavier, "denso*")
         .unwrap_err()
         .to_string();
     assert!(err.contains("hashes to"), "{err}");
 
-    // The Denso under another gravity.
-    let err = load_table_for_chain(&p, &chain, 9.81, "denso")
+    // The Denso under another gravity than the table records.
+    let other_g = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
+    let err = load_table_for_robot(&p, &other_g, "denso")
         .unwrap_err()
         .to_string();
     assert!(err.contains("was planned for robot hash"), "{err}");
 
     // A 7-dof Panda: joint count first.
     let panda = urdf::load_file(&models().join("panda.urdf")).unwrap();
-    let err = load_table_for_chain(&p, &panda, 9.81, "panda.urdf")
+    let err = load_table_for_chain(&p, &panda, "panda.urdf")
         .unwrap_err()
         .to_string();
     assert!(err.contains("6 joints") && err.contains("has 7"), "{err}");

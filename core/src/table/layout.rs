@@ -1,4 +1,4 @@
-//! Byte layout of format version 1: header offsets, flags, sections and their sizes.
+//! Byte layout of format version 2: header offsets, flags, sections and their sizes.
 
 /// The section directory starts here: 16 bytes (offset `u64`, length `u64`) per [`Section`].
 pub(super) const DIRECTORY_OFFSET: usize = 128;
@@ -91,10 +91,14 @@ pub enum Section {
     ControllableSets,
     /// Robust controllable sets: N + 1 pairs `(lo, hi)` interleaved, or empty.
     RobustSets,
+    /// Gravitational acceleration in the robot's base frame [m/s²]: 3 f64. Part of the robot
+    /// model (mounting and site), so a controller rebuilds the planner's dynamics from the URDF
+    /// and this vector, and the model hash then confirms it.
+    Gravity,
 }
 
 /// Number of sections (directory entries).
-pub const SECTION_COUNT: usize = 12;
+pub const SECTION_COUNT: usize = 13;
 
 impl Section {
     /// All sections in directory order.
@@ -111,6 +115,7 @@ impl Section {
         Section::UNominal,
         Section::ControllableSets,
         Section::RobustSets,
+        Section::Gravity,
     ];
 
     /// Name as printed in messages.
@@ -128,6 +133,7 @@ impl Section {
             Section::UNominal => "nominal u*",
             Section::ControllableSets => "controllable sets",
             Section::RobustSets => "robust controllable sets",
+            Section::Gravity => "gravity",
         }
     }
 
@@ -148,6 +154,7 @@ impl Section {
                 }
             }
             Section::Radius => dof,
+            Section::Gravity => 3,
             Section::ControllableSets => 2 * (n_stages + 1),
             Section::RobustSets => {
                 if flags & FLAG_ROBUST_SETS != 0 {
@@ -160,7 +167,7 @@ impl Section {
     }
 }
 
-/// Total file length of format version 1 with the sections stored contiguously in directory
+/// Total file length of format version 2 with the sections stored contiguously in directory
 /// order after the header (what [`super::write`] produces), in bytes.
 pub const fn canonical_len(dof: u64, n_stages: u64, n_segments: u64, flags: u32) -> u64 {
     let mut total = super::HEADER_LEN as u64;

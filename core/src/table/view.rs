@@ -166,6 +166,7 @@ pub struct TableView<'a> {
     u_nominal: F64s<'a>,
     k: Intervals<'a>,
     robust_k: Option<Intervals<'a>>,
+    gravity: [f64; 3],
     sections: [F64s<'a>; SECTION_COUNT],
 }
 
@@ -487,6 +488,7 @@ impl<'a> TableView<'a> {
             u_nominal,
             k,
             robust_k,
+            gravity,
         ] = sections;
         let all_sections = sections;
 
@@ -583,6 +585,8 @@ impl<'a> TableView<'a> {
         if let Some(row) = radius.iter().position(|r| r < 0.0) {
             return Err(TableError::NegativeRadius { row });
         }
+        check_finite(gravity, Section::Gravity)?;
+        let gravity = gravity.to_array::<3>().unwrap_or([0.0; 3]);
         let k = k_sets;
         let robust_k = r_sets;
 
@@ -618,6 +622,7 @@ impl<'a> TableView<'a> {
             u_nominal,
             k,
             robust_k,
+            gravity,
             sections: all_sections,
         })
     }
@@ -810,6 +815,12 @@ impl<'a> TableView<'a> {
     /// Perturbation radius R of each torque row (one per joint).
     pub const fn radius(&self) -> F64s<'a> {
         self.radius
+    }
+
+    /// Gravitational acceleration in the robot's base frame \[m/s²\] the planner's dynamics
+    /// used ([`Section::Gravity`]).
+    pub const fn gravity(&self) -> [f64; 3] {
+        self.gravity
     }
 
     /// Path breakpoints `b_0 < … < b_m`.

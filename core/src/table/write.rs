@@ -106,7 +106,7 @@ fn put_f64s(dst: &mut [u8], src: impl Iterator<Item = f64>) {
     }
 }
 
-/// Encode `data` into `out` (format version 1, sections contiguous in directory order) and
+/// Encode `data` into `out` (format version 2, sections contiguous in directory order) and
 /// return the number of bytes written, [`encoded_len`].
 ///
 /// The written bytes are then validated with [`TableView::parse`]; if the parser rejects them
@@ -179,6 +179,7 @@ pub fn write(data: &TableData<'_>, out: &mut [u8]) -> Result<usize, TableError> 
                     put_f64s(dst, r.iter().flat_map(|i| [i.lo, i.hi]));
                 }
             }
+            Section::Gravity => put_f64s(dst, data.gravity.iter().copied()),
         }
         offset += bytes;
     }

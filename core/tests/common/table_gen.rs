@@ -72,6 +72,7 @@ pub struct OwnedTable {
     pub k: Vec<Interval>,
     pub robust_k: Option<Vec<Interval>>,
     pub duration_s: Option<f64>,
+    pub gravity: [f64; 3],
 }
 
 fn limits(rng: &mut Rng, dof: usize, scale: f64) -> (Vec<f64>, Vec<f64>) {
@@ -154,6 +155,7 @@ impl OwnedTable {
             k,
             robust_k: shape.robust.then_some(robust),
             duration_s: shape.duration.then(|| rng.range(0.1, 10.0)),
+            gravity: [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), -rng.range(0.0, 10.0)],
         }
     }
 
@@ -183,6 +185,7 @@ impl OwnedTable {
             k: &self.k,
             robust_k: self.robust_k.as_deref(),
             duration_s: self.duration_s,
+            gravity: self.gravity,
         }
     }
 
