@@ -18,4 +18,6 @@ pub mod socp;
 pub mod solve;
 pub mod table_io;
 pub mod table_summary;
-pub mod urdf;
+/// URDF loading lives in the runner library (the runner needs it too); re-exported so
+/// `crate::urdf` keeps working here.
+pub use toptrack_rt::urdf;

@@ -5,6 +5,7 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use serde::Serialize;
+use toptrack_core::dynamics::Robot;
 use toptrack_core::table::TableView;
 
 use crate::bus::Bus;
@@ -129,6 +130,71 @@ pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, A
         )));
     }
     Ok(t)
+}
+
+/// The gravity of `toptrack plan`'s built-in thesis scenario \[m/s²\] (host-tools
+/// `plan::THESIS_GRAVITY`); only used to tell the operator which `robot.gravity` a table needs.
+const THESIS_GRAVITY: f64 = 9.797930195020351;
+
+/// Lowercase hex of a hash.
+#[must_use]
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The robot model the law computes torques with: `robot.urdf` with gravity `robot.gravity`
+/// along −z of the base, built exactly as `toptrack plan` builds it, and refused unless its
+/// [`Robot::model_hash`] (which covers every segment and the gravity vector) equals the table's.
+///
+/// # Errors
+/// No `robot.urdf`, an unreadable or unsupported URDF, a joint count other than the table's, or
+/// a model-hash mismatch (the message names both hashes, the URDF and the gravity).
+pub fn load_robot<const DOF: usize>(
+    cfg: &Config,
+    table: &TableView<'_>,
+) -> Result<Robot<DOF>, AppError> {
+    let Some(path) = &cfg.robot.urdf else {
+        return Err(e(
+            "config key `robot.urdf` is required by --controller topt: the computed-torque law \
+             (thesis Eq. 6.5) needs the robot's dynamics, which the table does not carry",
+        ));
+    };
+    let shown = path.display();
+    let chain = crate::urdf::load_file(path).map_err(|x| e(format!("robot.urdf {shown}: {x}")))?;
+    if chain.dof() != DOF {
+        return Err(e(format!(
+            "robot.urdf {shown} has {} moving joints, the table has {DOF}",
+            chain.dof()
+        )));
+    }
+    let build = |g: f64| {
+        chain
+            .robot::<DOF>([0.0, 0.0, -g])
+            .map_err(|x| e(format!("robot.urdf {shown}: {x}")))
+    };
+    let g = cfg.robot.gravity;
+    let robot = build(g)?;
+    let hash = robot.model_hash();
+    if table.check_model_hash(&hash).is_ok() {
+        return Ok(robot);
+    }
+    let mut fix = format!(
+        "re-plan with `toptrack plan --robot {shown} --gravity {g}`, or give the URDF and \
+         robot.gravity the table was planned with"
+    );
+    for other in [crate::config::DEFAULT_GRAVITY, THESIS_GRAVITY] {
+        if other != g && table.check_model_hash(&build(other)?.model_hash()).is_ok() {
+            fix = format!(
+                "the table matches this URDF with gravity {other}: set robot.gravity = {other}"
+            );
+        }
+    }
+    Err(e(format!(
+        "the table was planned for robot model hash {}, but robot.urdf {shown} with robot.gravity \
+         = {g} m/s² hashes to {} (the hash covers the joints, inertias and gravity): {fix}",
+        hex(table.model_hash()),
+        hex(&hash)
+    )))
 }
 
 /// Open the configured transport (inside the RT thread).

@@ -3,8 +3,9 @@
 //!
 //! Layout: [`config`] (TOML), [`rt`] (the only `unsafe`: mlockall, SCHED_FIFO, affinity, the
 //! clock), [`cycle`] (state machine, watchdog, the loop), [`bus`] (transports), [`messages`]
-//! (`#[repr(C)]` wire types), [`controller`] (the control-law seam), [`telemetry`] (metrics
-//! histograms and the lock-free logger).
+//! (`#[repr(C)]` wire types), [`controller`] (the control-law seam), [`law`] (the TOPT law on a
+//! table), [`telemetry`] (metrics histograms and the lock-free logger), [`urdf`] (URDF → core
+//! robot model, shared with the host tools), [`app`] (start-up and shutdown around the loop).
 #![deny(unsafe_code)]
 
 pub mod app;
@@ -12,6 +13,8 @@ pub mod bus;
 pub mod config;
 pub mod controller;
 pub mod cycle;
+pub mod law;
 pub mod messages;
 pub mod rt;
 pub mod telemetry;
+pub mod urdf;

@@ -1,0 +1,340 @@
+//! The real control law behind [`Controller`]: the core's TOPT law (thesis §6.3.3,
+//! [`tracking::Topt`]) for tracking and its path-preserving [`tracking::SafeStop`] for the stop,
+//! over the table's path, grid, sets, torque limits and gains, with the robot's dynamics from its
+//! URDF ([`crate::app::load_robot`]).
+//!
+//! Two pieces, because the core controllers borrow what they run on: [`LawInputs`] owns the
+//! copies of the table's grid and sets (the table stores them unaligned, the core wants slices)
+//! and the robot; [`TableLaw`] borrows it and holds the path state `(s, ṡ)`. Everything is
+//! allocated in [`LawInputs::new`]; [`TableLaw`]'s methods allocate nothing.
+
+use toptrack_core::dynamics::Robot;
+use toptrack_core::path::Path;
+use toptrack_core::table::{TablePath, TableView};
+use toptrack_core::topp::Interval;
+use toptrack_core::tracking::{
+    self, Gains, JointState, PathState, SafeStop, StepOutput, Topt, TorqueBounds,
+};
+
+use crate::controller::{ControlOutput, Controller, JointSample, StepStatus};
+
+/// Which sets the law keeps `ṡ²` in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SetKind {
+    /// The table's robust controllable sets (thesis §6.3.2), the normal case.
+    Robust,
+    /// The nominal controllable sets: the table has no robust sets (planned with R = 0 or by an
+    /// old planner); tracking errors are then not accounted for.
+    Nominal,
+}
+
+/// Why the law cannot be built from a table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LawError {
+    /// The table's joint count is not the law's `DOF`.
+    Dof {
+        /// The table's joints.
+        table: usize,
+        /// The law's.
+        law: usize,
+    },
+    /// The core rejected the table's grid, sets, limits, gains or the period.
+    Tracking(tracking::TrackingError),
+}
+
+impl core::fmt::Display for LawError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            Self::Dof { table, law } => {
+                write!(
+                    f,
+                    "the table has {table} joints, the law was built for {law}"
+                )
+            }
+            Self::Tracking(e) => write!(f, "the table cannot drive the TOPT law: {e}"),
+        }
+    }
+}
+
+impl std::error::Error for LawError {}
+
+/// What [`TableLaw`] borrows: the table's path, a copy of its grid and sets, its torque limits
+/// and gains, and the robot model.
+#[derive(Debug, Clone)]
+pub struct LawInputs<'t, const DOF: usize> {
+    path: TablePath<'t, DOF>,
+    robot: Robot<DOF>,
+    grid: Vec<f64>,
+    sets: Vec<Interval>,
+    set_kind: SetKind,
+    bounds: TorqueBounds<DOF>,
+    gains: Gains<DOF>,
+}
+
+impl<'t, const DOF: usize> LawInputs<'t, DOF> {
+    /// Copies what the law needs out of `table`: robust sets when stored, else the nominal ones
+    /// (logged as a warning).
+    ///
+    /// # Errors
+    /// [`LawError::Dof`] when the table does not have `DOF` joints.
+    pub fn new(table: &TableView<'t>, robot: Robot<DOF>) -> Result<Self, LawError> {
+        let dof_err = LawError::Dof {
+            table: table.dof(),
+            law: DOF,
+        };
+        let path = table.path::<DOF>().map_err(|_| dof_err.clone())?;
+        let array = |v: toptrack_core::table::F64s<'_>| v.to_array::<DOF>().ok_or(dof_err.clone());
+        let limits = table.torque_limits();
+        let bounds = TorqueBounds {
+            lo: array(limits.lo)?,
+            hi: array(limits.hi)?,
+        };
+        let gains = Gains {
+            kp: array(table.kp())?,
+            kd: array(table.kd())?,
+        };
+        let (sets, set_kind) = match table.robust_sets() {
+            Some(r) => (r.iter().collect(), SetKind::Robust),
+            None => {
+                log::warn!(
+                    "the table has no robust controllable sets: tracking in the nominal sets \
+                     (no margin for tracking errors; re-plan with R > 0 for robust sets)"
+                );
+                (table.controllable_sets().iter().collect(), SetKind::Nominal)
+            }
+        };
+        Ok(Self {
+            path,
+            robot,
+            grid: table.grid().iter().collect(),
+            sets,
+            set_kind,
+            bounds,
+            gains,
+        })
+    }
+
+    /// Which sets are used.
+    #[must_use]
+    pub const fn set_kind(&self) -> SetKind {
+        self.set_kind
+    }
+
+    /// The torque limits.
+    #[must_use]
+    pub const fn bounds(&self) -> &TorqueBounds<DOF> {
+        &self.bounds
+    }
+
+    /// The robot model.
+    #[must_use]
+    pub const fn robot(&self) -> &Robot<DOF> {
+        &self.robot
+    }
+
+    /// The path.
+    #[must_use]
+    pub const fn path(&self) -> &TablePath<'t, DOF> {
+        &self.path
+    }
+}
+
+type TableTopt<'a, const DOF: usize> = Topt<'a, DOF, TablePath<'a, DOF>, Robot<DOF>>;
+type TableStop<'a, const DOF: usize> = SafeStop<'a, DOF, TablePath<'a, DOF>, Robot<DOF>>;
+
+/// The TOPT law over one table: [`Controller::step`] is [`Topt::step`],
+/// [`Controller::stop_step`] is [`SafeStop::step`], both with the tick fixed at construction
+/// (the runner's period; the `dt` the runner passes is that period).
+pub struct TableLaw<'a, const DOF: usize> {
+    topt: TableTopt<'a, DOF>,
+    stop: TableStop<'a, DOF>,
+    state: PathState,
+    s_start: f64,
+    /// Whether the "path end outside the terminal set" warning was logged (once per run).
+    terminal_miss_logged: bool,
+}
+
+impl<'a, const DOF: usize> TableLaw<'a, DOF> {
+    /// The law over `inputs` with tick `dt_s` \[s\] (the runner's period).
+    ///
+    /// # Errors
+    /// [`LawError::Tracking`] when the core rejects the grid, the sets, the limits, the gains or
+    /// `dt_s`.
+    pub fn new(inputs: &'a LawInputs<'_, DOF>, dt_s: f64) -> Result<Self, LawError> {
+        let i = inputs;
+        let topt = Topt::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
+            .map_err(LawError::Tracking)?;
+        let stop = SafeStop::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
+            .map_err(LawError::Tracking)?;
+        let s_start = i.path.s_range().0;
+        Ok(Self {
+            topt,
+            stop,
+            state: PathState {
+                s: s_start,
+                sd: 0.0,
+            },
+            s_start,
+            terminal_miss_logged: false,
+        })
+    }
+
+    /// The path state `(s, ṡ)`.
+    #[must_use]
+    pub const fn path_state(&self) -> PathState {
+        self.state
+    }
+
+    /// The core's output → the runner's, advancing the path state. The torque handed on is the
+    /// unclamped `E u + F` when the core had to clamp it (so that the runner's clamp counts the
+    /// tick), else the core's value (equal to within rounding).
+    fn apply(&mut self, out: &StepOutput<DOF>, status: StepStatus) -> ControlOutput<DOF> {
+        let tau = if out.status.clamped {
+            out.tau_unclamped
+        } else {
+            out.tau
+        };
+        let finite = out.u.is_finite()
+            && out.next.s.is_finite()
+            && out.next.sd.is_finite()
+            && tau.iter().all(|t| t.is_finite());
+        if !finite {
+            return ControlOutput::zero(self.state.s, StepStatus::Failed);
+        }
+        self.state = out.next;
+        ControlOutput {
+            tau,
+            u: out.u,
+            s: out.next.s,
+            sd: out.next.sd,
+            status,
+        }
+    }
+}
+
+fn joint_state<const DOF: usize>(m: &JointSample<DOF>) -> JointState<DOF> {
+    JointState { q: m.q, qd: m.qd }
+}
+
+impl<const DOF: usize> Controller<DOF> for TableLaw<'_, DOF> {
+    /// Starts at rest at the beginning of the path, `(s, ṡ) = (s_0, 0)`: tables are planned
+    /// from `ṡ_start`, and the runner arms on a robot at rest.
+    fn start(&mut self, _state: &JointSample<DOF>) {
+        self.state = PathState {
+            s: self.s_start,
+            sd: 0.0,
+        };
+        self.terminal_miss_logged = false;
+    }
+
+    fn step(&mut self, state: &JointSample<DOF>, _dt: f64) -> ControlOutput<DOF> {
+        let out = self.topt.step(&self.state, &joint_state(state));
+        let status = if out.status.done {
+            if !out.status.in_terminal_set && !self.terminal_miss_logged {
+                self.terminal_miss_logged = true;
+                log::warn!(
+                    "path end reached at ṡ = {:.4} outside the terminal set K_N: braking along the path",
+                    out.next.sd
+                );
+            }
+            StepStatus::Finished
+        } else if out.status.fallback {
+            StepStatus::Fallback
+        } else {
+            StepStatus::Running
+        };
+        self.apply(&out, status)
+    }
+
+    fn stop_step(&mut self, state: &JointSample<DOF>, _dt: f64) -> ControlOutput<DOF> {
+        let out = self.stop.step(&self.state, &joint_state(state));
+        let status = if out.status.done {
+            StepStatus::Holding
+        } else if out.status.fallback {
+            StepStatus::Fallback
+        } else {
+            StepStatus::Running
+        };
+        self.apply(&out, status)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TABLE: &[u8] = include_bytes!("../tests/data/two_link.topt");
+
+    fn robot() -> Robot<2> {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/two_link.urdf");
+        crate::urdf::load_file(std::path::Path::new(urdf))
+            .and_then(|c| c.robot::<2>([0.0, 0.0, -crate::config::DEFAULT_GRAVITY]))
+            .expect("test robot")
+    }
+
+    fn sample(q: [f64; 2], qd: [f64; 2]) -> JointSample<2> {
+        JointSample {
+            q,
+            qd,
+            ..JointSample::ZERO
+        }
+    }
+
+    #[test]
+    fn builds_from_the_table_with_its_robust_sets_and_limits() {
+        let t = TableView::parse(TABLE).unwrap();
+        let inputs = LawInputs::<2>::new(&t, robot()).unwrap();
+        assert_eq!(inputs.set_kind(), SetKind::Robust);
+        assert_eq!(inputs.bounds().hi, [20.0, 6.0]);
+        assert_eq!(inputs.robot().model_hash(), *t.model_hash());
+        let e = LawInputs::<3>::new(
+            &t,
+            Robot::new([inputs.robot().segments()[0]; 3], [0.0; 3]).unwrap(),
+        );
+        assert_eq!(e.unwrap_err(), LawError::Dof { table: 2, law: 3 });
+        assert!(matches!(
+            TableLaw::new(&inputs, 0.0),
+            Err(LawError::Tracking(
+                tracking::TrackingError::InvalidParameter
+            ))
+        ));
+    }
+
+    #[test]
+    fn first_step_accelerates_from_rest_on_the_path() {
+        let t = TableView::parse(TABLE).unwrap();
+        let inputs = LawInputs::<2>::new(&t, robot()).unwrap();
+        let mut law = TableLaw::new(&inputs, 1e-3).unwrap();
+        let q0 = inputs.path().eval(0.0).q;
+        law.start(&sample(q0, [0.0; 2]));
+        let out = law.step(&sample(q0, [0.0; 2]), 1e-3);
+        assert_eq!(out.status, StepStatus::Running, "{out:?}");
+        assert!(out.u > 0.0 && out.sd > 0.0 && out.s > 0.0, "{out:?}");
+        assert_eq!(law.path_state().sd, out.sd);
+        // The stop from rest holds at once: ṡ = 0 → Holding, u = 0.
+        let mut held = TableLaw::new(&inputs, 1e-3).unwrap();
+        held.start(&sample(q0, [0.0; 2]));
+        let hold = held.stop_step(&sample(q0, [0.0; 2]), 1e-3);
+        assert_eq!(
+            (hold.status, hold.u, hold.s, hold.sd),
+            (StepStatus::Holding, 0.0, 0.0, 0.0)
+        );
+    }
+
+    #[test]
+    fn non_finite_measurement_fails_without_moving_the_path_state() {
+        let t = TableView::parse(TABLE).unwrap();
+        let inputs = LawInputs::<2>::new(&t, robot()).unwrap();
+        let mut law = TableLaw::new(&inputs, 1e-3).unwrap();
+        let q0 = inputs.path().eval(0.0).q;
+        law.start(&sample(q0, [0.0; 2]));
+        let _ = law.step(&sample(q0, [0.0; 2]), 1e-3);
+        let before = law.path_state();
+        let out = law.step(&sample([f64::NAN, 0.0], [0.0; 2]), 1e-3);
+        assert_eq!(out.status, StepStatus::Failed);
+        assert_eq!(out.tau, [0.0; 2]);
+        assert_eq!(law.path_state(), before);
+        let out = law.stop_step(&sample(q0, [f64::INFINITY, 0.0]), 1e-3);
+        assert_eq!(out.status, StepStatus::Failed);
+    }
+}
