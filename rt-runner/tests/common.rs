@@ -61,3 +61,122 @@ pub fn setup(robot: &str, extra: &str) -> (PathBuf, PathBuf, PathBuf) {
     .unwrap();
     (dir, t, c)
 }
+
+/// The committed 2-joint TOPT test table and its URDF (`tests/data/README.md`).
+pub const LAW_TABLE: &[u8] = include_bytes!("data/two_link.topt");
+
+/// Path of the test URDF.
+pub fn law_urdf() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/two_link.urdf")
+}
+
+/// The test robot, built as `toptrack plan` built it for `LAW_TABLE`.
+pub fn law_robot() -> toptrack_core::dynamics::Robot<2> {
+    toptrack_rt::urdf::load_file(&law_urdf())
+        .and_then(|c| c.robot::<2>([0.0, 0.0, -toptrack_rt::config::DEFAULT_GRAVITY]))
+        .expect("test robot")
+}
+
+/// A bus whose robot is the rigid-body model itself: each poll integrates the forward dynamics
+/// `q̈ = M⁻¹(τ − C q̇ − g)` over one period under the last torque command (zero-order hold,
+/// semi-implicit Euler in `SUBSTEPS` sub-steps), then reports the state. Allocation-free after
+/// construction (commands are recorded up to the capacity given to `new`).
+pub struct PlantBus<const DOF: usize> {
+    robot: toptrack_core::dynamics::Robot<DOF>,
+    /// Plant positions, rad.
+    pub q: [f64; DOF],
+    /// Plant velocities, rad/s.
+    pub qd: [f64; DOF],
+    dt: f64,
+    seq: u64,
+    tau: [f64; DOF],
+    /// Every command received, up to capacity.
+    pub sent: Vec<toptrack_rt::messages::JointCommand>,
+    /// Number of `safe_state` calls.
+    pub safe_state_calls: u32,
+}
+
+impl<const DOF: usize> PlantBus<DOF> {
+    /// Sub-steps per period: 0.1 ms at 1 kHz, 300× shorter than the 1/30 s PD time constant.
+    pub const SUBSTEPS: u32 = 10;
+
+    /// At rest at `q0`, periods of `dt` seconds.
+    pub fn new(
+        robot: toptrack_core::dynamics::Robot<DOF>,
+        q0: [f64; DOF],
+        dt: f64,
+        capacity: usize,
+    ) -> Self {
+        Self {
+            robot,
+            q: q0,
+            qd: [0.0; DOF],
+            dt,
+            seq: 0,
+            tau: [0.0; DOF],
+            sent: Vec::with_capacity(capacity),
+            safe_state_calls: 0,
+        }
+    }
+
+    fn integrate(&mut self) {
+        let h = self.dt / f64::from(Self::SUBSTEPS);
+        for _ in 0..Self::SUBSTEPS {
+            let qdd = self
+                .robot
+                .forward_dynamics(&self.q, &self.qd, &self.tau)
+                .unwrap_or([f64::NAN; DOF]);
+            for j in 0..DOF {
+                self.qd[j] += qdd[j] * h;
+                self.q[j] += self.qd[j] * h;
+            }
+        }
+    }
+}
+
+impl<const DOF: usize> toptrack_rt::bus::Bus for PlantBus<DOF> {
+    fn name(&self) -> &'static str {
+        "plant"
+    }
+
+    fn dof(&self) -> usize {
+        DOF
+    }
+
+    fn poll(
+        &mut self,
+        now_ns: u64,
+    ) -> Result<Option<toptrack_rt::messages::JointState>, toptrack_rt::bus::BusError> {
+        if self.seq > 0 {
+            self.integrate();
+        }
+        self.seq += 1;
+        let mut s = toptrack_rt::messages::JointState {
+            seq: self.seq,
+            stamp_ns: now_ns,
+            dof: DOF as u32,
+            ..toptrack_rt::messages::JointState::ZERO
+        };
+        s.q[..DOF].copy_from_slice(&self.q);
+        s.qd[..DOF].copy_from_slice(&self.qd);
+        Ok(Some(s))
+    }
+
+    fn send(
+        &mut self,
+        cmd: &toptrack_rt::messages::JointCommand,
+    ) -> Result<(), toptrack_rt::bus::BusError> {
+        let torque = cmd.mode() == Some(toptrack_rt::messages::CommandMode::Torque);
+        for j in 0..DOF {
+            self.tau[j] = if torque { cmd.tau[j] } else { 0.0 };
+        }
+        if self.sent.len() < self.sent.capacity() {
+            self.sent.push(*cmd);
+        }
+        Ok(())
+    }
+
+    fn safe_state(&mut self) {
+        self.safe_state_calls += 1;
+    }
+}

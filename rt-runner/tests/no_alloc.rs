@@ -1,25 +1,43 @@
 //! Proof that the loop does not allocate after start-up: a counting global allocator, armed only on
-//! the runner's thread while it runs N cycles (replay bus, real monotonic clock, logging on).
+//! the runner's thread while it runs N cycles (real monotonic clock, logging on): with the PD-hold
+//! law against the replay bus and safety events, and with the real TOPT law ([`TableLaw`]) over a
+//! whole path, stop and hold against the rigid-body plant.
+
+mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::atomic::AtomicBool;
+
+use toptrack_core::path::Path;
+use toptrack_core::table::TableView;
 
 use toptrack_rt::bus::replay::{Inject, ReplayBus};
 use toptrack_rt::controller::PdHold;
-use toptrack_rt::cycle::{MonotonicClock, Params, RunState, Runner};
+use toptrack_rt::cycle::{MonotonicClock, Params, Reason, RunState, Runner};
+use toptrack_rt::law::{LawInputs, TableLaw};
 
 struct Counting;
 
-static ALLOCS: AtomicU64 = AtomicU64::new(0);
 thread_local! {
     static ARMED: Cell<bool> = const { Cell::new(false) };
+    /// Allocations on this thread while armed (per thread: the tests run in parallel).
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
 }
 
 fn note() {
     if ARMED.with(Cell::get) {
-        ALLOCS.fetch_add(1, Ordering::Relaxed);
+        ALLOCS.with(|n| n.set(n.get() + 1));
     }
+}
+
+/// `f()` with the counter armed on this thread; returns its result and the allocations.
+fn counted<T>(f: impl FnOnce() -> T) -> (T, u64) {
+    ALLOCS.with(|n| n.set(0));
+    ARMED.with(|a| a.set(true));
+    let out = f();
+    ARMED.with(|a| a.set(false));
+    (out, ALLOCS.with(Cell::get))
 }
 
 // SAFETY: forwards every call unchanged to the system allocator; only counts.
@@ -66,12 +84,35 @@ fn loop_allocates_nothing_after_start_up() {
         &STOP,
     );
     r.bring_up(); // start-up: may allocate
-    ARMED.with(|a| a.set(true));
-    let outcome = r.run();
-    ARMED.with(|a| a.set(false));
-    let n = ALLOCS.load(Ordering::Relaxed);
+    let (outcome, n) = counted(|| r.run());
     while toptrack_rt::telemetry::pop_line().is_some() {}
     assert_eq!(outcome.final_state, RunState::Done, "{outcome:?}");
     assert!(outcome.cycles as usize > N - 50, "{outcome:?}");
+    assert_eq!(n, 0, "{n} allocations in {} cycles", outcome.cycles);
+}
+
+#[test]
+fn the_topt_law_allocates_nothing_over_a_path_stop_and_hold() {
+    static STOP_LAW: AtomicBool = AtomicBool::new(false);
+    toptrack_rt::telemetry::init_logger(log::LevelFilter::Trace);
+    let table = TableView::parse(common::LAW_TABLE).unwrap();
+    let inputs = LawInputs::new(&table, common::law_robot()).unwrap();
+    // 5 kHz: the law's tick is the period; the path takes ≈ 0.6 s = 3000 cycles.
+    let period_s = 200e-6;
+    let law = TableLaw::new(&inputs, period_s).unwrap();
+    let bus = common::PlantBus::new(common::law_robot(), inputs.path().eval(0.0).q, period_s, 0);
+    let cfg = toptrack_rt::config::Config::from_toml(
+        "transport = \"replay\"\nperiod_us = 200\n[robot]\nname = \"law\"\n[stop]\nhold_ms = 20\n",
+    )
+    .unwrap();
+    let params = toptrack_rt::app::params::<2>(&cfg, &table).unwrap();
+    let mut r = Runner::new(bus, law, MonotonicClock, params, &STOP_LAW);
+    r.bring_up();
+    let (outcome, n) = counted(|| r.run());
+    while toptrack_rt::telemetry::pop_line().is_some() {}
+    // On a loaded machine the real clock may overrun; the path still completes.
+    assert_eq!(outcome.final_state, RunState::Done, "{outcome:?}");
+    assert_eq!(outcome.trigger, Some(Reason::PathFinished), "{outcome:?}");
+    assert!(outcome.cycles > 2000, "{outcome:?}");
     assert_eq!(n, 0, "{n} allocations in {} cycles", outcome.cycles);
 }
