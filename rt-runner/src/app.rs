@@ -119,8 +119,10 @@ pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, A
     if let Some(h) = cfg.robot.model_hash.as_deref().and_then(parse_hash) {
         t.check_model_hash(&h)
             .map_err(|x| e(format!("table was planned for another robot: {x:?}")))?;
-    } else {
-        log::warn!("robot.model_hash not set: the table's robot model is not checked");
+    } else if cfg.robot.urdf.is_none() {
+        log::warn!(
+            "neither robot.model_hash nor robot.urdf is set: the table's robot model is not checked"
+        );
     }
     if t.dof() == 0 || t.dof() > crate::messages::MAX_DOF {
         return Err(e(format!(
@@ -308,4 +310,43 @@ pub fn write_report(path: &Path, report: &RunReport) -> Result<(), AppError> {
     let text = serde_json::to_string_pretty(report).map_err(|x| e(x.to_string()))?;
     std::fs::write(path, text + "\n")
         .map_err(|x| e(format!("cannot write {}: {x}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TABLE: &[u8] = include_bytes!("../tests/data/two_link.topt");
+
+    fn cfg(robot: &str) -> Config {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/two_link.urdf");
+        Config::from_toml(&format!(
+            "transport = \"replay\"\n[robot]\nname = \"t\"\nurdf = \"{urdf}\"\n{robot}"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn the_robot_is_built_as_plan_built_it() {
+        let t = TableView::parse(TABLE).unwrap();
+        let robot = load_robot::<2>(&cfg(""), &t).unwrap();
+        assert_eq!(robot.model_hash(), *t.model_hash());
+        assert_eq!(robot.gravity_vector(), [0.0, 0.0, -9.81]);
+    }
+
+    #[test]
+    fn a_model_mismatch_names_both_hashes_and_the_fix() {
+        let t = TableView::parse(TABLE).unwrap();
+        let err = load_robot::<2>(&cfg("gravity = 9.797930195020351\n"), &t).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains(&hex(t.model_hash())), "{msg}");
+        assert!(msg.contains("two_link.urdf"), "{msg}");
+        assert!(msg.contains("set robot.gravity = 9.81"), "{msg}");
+        let err = load_robot::<3>(&cfg(""), &t).unwrap_err();
+        assert!(err.to_string().contains("has 2 moving joints"), "{err}");
+        let mut no_urdf = cfg("");
+        no_urdf.robot.urdf = None;
+        let err = load_robot::<2>(&no_urdf, &t).unwrap_err();
+        assert!(err.to_string().contains("robot.urdf"), "{err}");
+    }
 }

@@ -5,11 +5,13 @@
 //! clock), [`cycle`] (state machine, watchdog, the loop), [`bus`] (transports), [`messages`]
 //! (`#[repr(C)]` wire types), [`controller`] (the control-law seam), [`law`] (the TOPT law on a
 //! table), [`telemetry`] (metrics histograms and the lock-free logger), [`urdf`] (URDF → core
-//! robot model, shared with the host tools), [`app`] (start-up and shutdown around the loop).
+//! robot model, shared with the host tools), [`app`] (start-up and shutdown around the loop),
+//! [`cli`] (the command line, also run by `toptrack runner`).
 #![deny(unsafe_code)]
 
 pub mod app;
 pub mod bus;
+pub mod cli;
 pub mod config;
 pub mod controller;
 pub mod cycle;

@@ -180,3 +180,22 @@ impl<const DOF: usize> toptrack_rt::bus::Bus for PlantBus<DOF> {
         self.safe_state_calls += 1;
     }
 }
+
+/// Like [`setup`], for the TOPT law: `LAW_TABLE` and a config with `robot.urdf`.
+pub fn setup_law(robot: &str) -> (PathBuf, PathBuf, PathBuf) {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(robot);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let t = dir.join("t.topt");
+    std::fs::write(&t, LAW_TABLE).unwrap();
+    let c = dir.join("runner.toml");
+    std::fs::write(
+        &c,
+        format!(
+            "transport = \"iceoryx2\"\npriority = 50\nlog_level = \"info\"\n[robot]\nname = \"{robot}\"\nurdf = \"{}\"\n[stop]\nhold_ms = 50\n",
+            law_urdf().display()
+        ),
+    )
+    .unwrap();
+    (dir, t, c)
+}

@@ -94,6 +94,70 @@ fn completion_then_hold_then_safe_state() {
 }
 
 #[test]
+fn the_topt_law_completes_the_table_over_iceoryx2() {
+    let _g = serial();
+    let robot = name("topt");
+    let urdf = common::law_urdf();
+    let urdf = urdf.to_str().unwrap();
+    let p = peer(&robot, &["--urdf", urdf, "--q0", "0,0"]);
+    std::thread::sleep(Duration::from_millis(100));
+    let (dir, t, c) = common::setup_law(&robot);
+    let m = dir.join("metrics.json");
+    let r = Command::new(env!("CARGO_BIN_EXE_toptrack-rt"))
+        .arg("--table")
+        .arg(&t)
+        .arg("--config")
+        .arg(&c)
+        .arg("--metrics")
+        .arg(&m)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("runner");
+    let ro = wait(r, Duration::from_secs(20));
+    let po = wait(p, Duration::from_secs(5));
+    let stderr = String::from_utf8_lossy(&ro.stderr);
+    assert_eq!(ro.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("robust controllable sets"), "{stderr}");
+    let j = json(&m);
+    assert_eq!(j["completed"], true, "{j}");
+    assert_eq!(j["clamped_ticks"], 0, "{j}");
+    // The path (≈ 600 cycles in-process) plus the 50-cycle hold; a loaded machine may add
+    // duplicate-state cycles, never fewer.
+    assert!(j["cycles"].as_u64().unwrap() >= 640, "{j}");
+    assert!(j["s"].as_f64().unwrap() >= 1.0 - 1e-5, "{j}");
+    assert_eq!(peer_json(&po)["safe_state"], true);
+}
+
+#[test]
+fn the_topt_law_refuses_a_table_of_another_robot() {
+    let _g = serial();
+    let robot = name("topt_mismatch");
+    // The PD-hold test table (model hash 07…07) with the two-link URDF.
+    let (_dir, t, c) = common::setup(&robot, "");
+    let text = std::fs::read_to_string(&c).unwrap().replace(
+        "[robot]\n",
+        &format!("[robot]\nurdf = \"{}\"\n", common::law_urdf().display()),
+    );
+    std::fs::write(&c, text.replace("model_hash", "# model_hash")).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_toptrack-rt"))
+        .arg("--table")
+        .arg(&t)
+        .arg("--config")
+        .arg(&c)
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains(&"07".repeat(32))
+            && stderr.contains("707575bc3cd210dddb50253f213a150a0113084d054458a89f7566932a7a790f")
+            && stderr.contains("two_link.urdf"),
+        "{stderr}"
+    );
+}
+
+#[test]
 fn killing_the_peer_stops_within_three_cycles_then_faults() {
     let _g = serial();
     let robot = name("kill_peer");

@@ -3,7 +3,11 @@
 //! lockstep: each new command is applied for one period, then the next state is published.
 //!
 //! `toptrack-rt-peer --robot <name> --dof <n> [--dt 0.001] [--die-after <cmds>]
-//!  [--fault-after <cmds>] [--nan-after <cmds>] [--gap-after <cmds>] [--idle-ms 500]`
+//!  [--fault-after <cmds>] [--nan-after <cmds>] [--gap-after <cmds>] [--idle-ms 500]
+//!  [--urdf <robot.urdf> [--gravity 9.81]] [--q0 <q1,q2,…>]`
+//!
+//! With `--urdf` the joints are the rigid-body model instead (forward dynamics, 10 semi-implicit
+//! Euler sub-steps per period), so the TOPT law can be closed around it (the jitter benchmark).
 //!
 //! Prints one JSON line at exit: commands received, the last mode, whether the runner's command
 //! stream stopped (`runner_gone`), final q.
@@ -11,6 +15,7 @@
 
 use std::time::{Duration, Instant};
 
+use toptrack_core::dynamics::Robot;
 use toptrack_rt::bus::iceoryx2::RobotPort;
 use toptrack_rt::messages::{CommandMode, JointState, MAX_DOF, status};
 use toptrack_rt::rt;
@@ -20,6 +25,66 @@ fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
         .position(|a| a == name)
         .and_then(|i| args.get(i + 1))
         .and_then(|v| v.parse().ok())
+}
+
+/// The rigid-body plant of `--urdf` (at most 8 joints, like the runner).
+enum Plant {
+    /// Unit inertia, viscous damping 2 N·m·s/rad per joint.
+    UnitDamped,
+    /// The URDF's dynamics.
+    Rigid(RigidPlant),
+}
+
+/// Forward dynamics at the dof of the URDF, behind one call.
+type RigidPlant = Box<dyn FnMut(&mut [f64; MAX_DOF], &mut [f64; MAX_DOF], &[f64; MAX_DOF], f64)>;
+
+fn rigid<const D: usize>(robot: Robot<D>) -> RigidPlant {
+    Box::new(move |q, qd, tau, dt| {
+        const SUBSTEPS: u32 = 10;
+        let h = dt / f64::from(SUBSTEPS);
+        let (mut qq, mut vv, mut tt) = ([0.0; D], [0.0; D], [0.0; D]);
+        qq.copy_from_slice(&q[..D]);
+        vv.copy_from_slice(&qd[..D]);
+        tt.copy_from_slice(&tau[..D]);
+        for _ in 0..SUBSTEPS {
+            let acc = robot
+                .forward_dynamics(&qq, &vv, &tt)
+                .unwrap_or([f64::NAN; D]);
+            for j in 0..D {
+                vv[j] += acc[j] * h;
+                qq[j] += vv[j] * h;
+            }
+        }
+        q[..D].copy_from_slice(&qq);
+        qd[..D].copy_from_slice(&vv);
+    })
+}
+
+fn load_plant(args: &[String], dof: usize) -> Result<Plant, String> {
+    let Some(path) = arg::<String>(args, "--urdf") else {
+        return Ok(Plant::UnitDamped);
+    };
+    let g: f64 = arg(args, "--gravity").unwrap_or(toptrack_rt::config::DEFAULT_GRAVITY);
+    let chain = toptrack_rt::urdf::load_file(std::path::Path::new(&path))
+        .map_err(|e| format!("--urdf {path}: {e}"))?;
+    if chain.dof() != dof {
+        return Err(format!(
+            "--urdf {path} has {} joints, --dof is {dof}",
+            chain.dof()
+        ));
+    }
+    let gravity = [0.0, 0.0, -g];
+    macro_rules! build {
+        ($($n:literal),*) => {
+            match dof {
+                $($n => chain.robot::<$n>(gravity).map(rigid::<$n>),)*
+                _ => return Err(format!("--dof {dof}: at most {MAX_DOF} joints")),
+            }
+        };
+    }
+    build!(1, 2, 3, 4, 5, 6, 7, 8)
+        .map(Plant::Rigid)
+        .map_err(|e| format!("--urdf {path}: {e}"))
 }
 
 fn main() {
@@ -37,6 +102,13 @@ fn main() {
     if prio > 0 && rt::set_fifo(prio).is_err() {
         eprintln!("peer: SCHED_FIFO refused, running at normal priority");
     }
+    let mut plant = match load_plant(&args, dof) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("peer: {e}");
+            std::process::exit(2);
+        }
+    };
     let port = match RobotPort::open(&robot) {
         Ok(p) => p,
         Err(e) => {
@@ -49,8 +121,16 @@ fn main() {
         dof: dof as u32,
         ..JointState::ZERO
     };
+    let q0: Option<Vec<f64>> = arg::<String>(&args, "--q0").map(|v| {
+        v.split(',')
+            .map(|x| x.trim().parse().unwrap_or(f64::NAN))
+            .collect()
+    });
     for j in 0..dof {
-        s.q[j] = 0.1 * (j as f64 + 1.0);
+        s.q[j] = match &q0 {
+            Some(v) => v.get(j).copied().unwrap_or(0.0),
+            None => 0.1 * (j as f64 + 1.0),
+        };
     }
     let (mut commands, mut last_mode, mut safe_state, mut runner_gone) = (0u64, 0u32, false, false);
     let start = Instant::now();
@@ -72,10 +152,15 @@ fn main() {
                     // Vanish without a goodbye, like a crashed robot process.
                     std::process::exit(9);
                 }
-                for j in 0..dof {
-                    let acc = cmd.tau[j] - 2.0 * s.qd[j];
-                    s.qd[j] += acc * dt;
-                    s.q[j] += s.qd[j] * dt;
+                match &mut plant {
+                    Plant::UnitDamped => {
+                        for j in 0..dof {
+                            let acc = cmd.tau[j] - 2.0 * s.qd[j];
+                            s.qd[j] += acc * dt;
+                            s.q[j] += s.qd[j] * dt;
+                        }
+                    }
+                    Plant::Rigid(step) => step(&mut s.q, &mut s.qd, &cmd.tau, dt),
                 }
                 s.seq += if commands == gap_after { 3 } else { 1 };
                 if commands >= fault_after {

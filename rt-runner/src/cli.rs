@@ -1,0 +1,210 @@
+//! The runner's command line, `toptrack-rt --table <t.topt> --config <runner.toml> [overrides]`,
+//! as a library function ([`main`]) so that the `toptrack-rt` binary and the host tools
+//! (`toptrack runner …`, spawned by `toptrack demo`) run the very same code.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use toptrack_core::table::TableView;
+
+use crate::app::{self, RunReport};
+use crate::config::{Config, Transport};
+use crate::controller::PdHold;
+use crate::law::{LawInputs, SetKind, TableLaw};
+
+const USAGE: &str = "\
+toptrack-rt — the 1 kHz TOPT runner for a robot controller PC
+
+USAGE:
+    toptrack-rt --table <t.topt> --config <runner.toml> [OPTIONS]
+
+OPTIONS (override the config file):
+    --transport <iceoryx2|can>   --robot <name>        --period-us <µs>
+    --cpu <n>                    --priority <0..99>    (0: no SCHED_FIFO)
+    --no-mlock                   --log-level <level>   --metrics <file.json>
+    --max-cycles <n>             --hold-ms <ms>        --stale-cycles <n>
+    --urdf <robot.urdf>          --gravity <m/s²>      (robot.urdf / robot.gravity)
+    --controller topt            the TOPT law (default): robust controllable sets of the table,
+                                 computed torque with the URDF's dynamics (robot.urdf, required;
+                                 its model hash must equal the table's)
+    --controller hold[:<cycles>] test law: PD hold of the first measured position, 'Finished'
+                                 after <cycles> (no URDF needed)
+
+EXIT CODES:
+    0  path finished (held, then safe state)
+    1  stopped by SIGINT/SIGTERM or --max-cycles (path-preserving stop, held)
+    2  bad usage, config, URDF or table (nothing was commanded)
+    3  stopped by a safety trigger (stale/invalid state, sequence, drive fault, lost bus; held)
+    4  fault: the stop was impossible (no state) or the law failed; safe state commanded";
+
+/// Which law drives the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Law {
+    /// [`TableLaw`].
+    Topt,
+    /// [`PdHold`] reporting `Finished` after this many steps.
+    Hold(u64),
+}
+
+struct Args {
+    table: PathBuf,
+    config: PathBuf,
+    overrides: Vec<(String, String)>,
+}
+
+fn parse_args(mut it: impl Iterator<Item = String>) -> Result<Option<Args>> {
+    let (mut table, mut config, mut overrides) = (None, None, Vec::new());
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "-h" | "--help" => return Ok(None),
+            "--no-mlock" => overrides.push((a, String::new())),
+            _ if a.starts_with("--") => {
+                let v = it.next().with_context(|| format!("{a} needs a value"))?;
+                match a.as_str() {
+                    "--table" => table = Some(PathBuf::from(v)),
+                    "--config" => config = Some(PathBuf::from(v)),
+                    _ => overrides.push((a, v)),
+                }
+            }
+            _ => bail!("unexpected argument `{a}`"),
+        }
+    }
+    let table = table.context("--table is required")?;
+    let config = config.context("--config is required")?;
+    Ok(Some(Args {
+        table,
+        config,
+        overrides,
+    }))
+}
+
+fn apply(cfg: &mut Config, overrides: &[(String, String)]) -> Result<Law> {
+    let mut law = Law::Topt;
+    for (k, v) in overrides {
+        let num = || {
+            v.parse::<u64>()
+                .with_context(|| format!("{k}: `{v}` is not a number"))
+        };
+        match k.as_str() {
+            "--transport" => {
+                cfg.transport = match v.as_str() {
+                    "iceoryx2" => Transport::Iceoryx2,
+                    "can" => Transport::Can,
+                    _ => bail!("--transport: `{v}` is not iceoryx2|can"),
+                }
+            }
+            "--robot" => cfg.robot.name.clone_from(v),
+            "--period-us" => cfg.period_us = num()?,
+            "--cpu" => cfg.cpu = Some(usize::try_from(num()?)?),
+            "--priority" => cfg.priority = i32::try_from(num()?)?,
+            "--no-mlock" => cfg.lock_memory = false,
+            "--log-level" => cfg.log_level.clone_from(v),
+            "--metrics" => cfg.metrics = Some(PathBuf::from(v)),
+            "--max-cycles" => cfg.max_cycles = num()?,
+            "--hold-ms" => cfg.stop.hold_ms = num()?,
+            "--stale-cycles" => cfg.watchdog.stale_cycles = u32::try_from(num()?)?,
+            "--urdf" => cfg.robot.urdf = Some(PathBuf::from(v)),
+            "--gravity" => {
+                cfg.robot.gravity = v
+                    .parse()
+                    .with_context(|| format!("{k}: `{v}` is not a number of m/s²"))?;
+            }
+            "--controller" => {
+                law = match v.split_once(':') {
+                    None if v == "topt" => Law::Topt,
+                    None if v == "hold" => Law::Hold(u64::MAX),
+                    Some(("hold", n)) => Law::Hold(
+                        n.parse()
+                            .with_context(|| format!("--controller: bad cycle count `{n}`"))?,
+                    ),
+                    _ => bail!("--controller: `{v}` is not topt | hold[:<cycles>]"),
+                }
+            }
+            _ => bail!("unknown option `{k}`\n\n{USAGE}"),
+        }
+    }
+    cfg.validate().map_err(anyhow::Error::msg)?;
+    Ok(law)
+}
+
+/// The TOPT law for a `DOF`-joint table: robot from the URDF (model hash checked), law inputs,
+/// then the loop.
+fn run_topt<const DOF: usize>(cfg: &Config, table: &TableView<'_>) -> Result<RunReport> {
+    let robot = app::load_robot::<DOF>(cfg, table)?;
+    let inputs = LawInputs::new(table, robot)?;
+    let law = TableLaw::new(&inputs, cfg.period_us as f64 * 1e-6)?;
+    let sets = match inputs.set_kind() {
+        SetKind::Robust => "robust",
+        SetKind::Nominal => "nominal",
+    };
+    log::info!(
+        "TOPT law: {} gridpoints, {sets} controllable sets, robot model {}",
+        table.grid().len(),
+        app::hex(table.model_hash())
+    );
+    Ok(app::run::<DOF, _, _>(cfg, table, move || law)?)
+}
+
+fn run_hold<const DOF: usize>(
+    cfg: &Config,
+    table: &TableView<'_>,
+    finish: u64,
+) -> Result<RunReport> {
+    log::warn!("--controller hold: PD hold of the first measured position, not the TOPT law");
+    Ok(app::run::<DOF, _, _>(cfg, table, move || {
+        PdHold::<DOF>::new(50.0, 10.0, finish)
+    })?)
+}
+
+macro_rules! dispatch {
+    ($law:expr, $dof:expr, $cfg:expr, $table:expr, [$($n:literal),*]) => {
+        match ($law, $dof) {
+            $((Law::Topt, $n) => run_topt::<$n>($cfg, $table),)*
+            $((Law::Hold(finish), $n) => run_hold::<$n>($cfg, $table, finish),)*
+            (_, d) => unreachable!("dof {d} was checked"),
+        }
+    };
+}
+
+fn run(args: impl Iterator<Item = String>) -> Result<u8> {
+    let Some(args) = parse_args(args).context(USAGE)? else {
+        println!("{USAGE}");
+        return Ok(0);
+    };
+    let mut cfg = Config::load(&args.config).map_err(anyhow::Error::msg)?;
+    let law = apply(&mut cfg, &args.overrides)?;
+    let drain = app::start_logging(&cfg)?;
+    let bytes = std::fs::read(&args.table)
+        .with_context(|| format!("cannot read table {}", args.table.display()))?;
+    let table = app::check_table(&cfg, &bytes)?;
+    let report = dispatch!(law, table.dof(), &cfg, &table, [1, 2, 3, 4, 5, 6, 7, 8]);
+    drain.finish();
+    let report = report?;
+    eprintln!(
+        "final state {} ({}), {} cycles, {} clamped ticks, SCHED_FIFO {}, mlockall {}\n{}",
+        report.final_state,
+        report.trigger.as_deref().unwrap_or("-"),
+        report.cycles,
+        report.clamped_ticks,
+        report.sched_fifo,
+        report.mlocked,
+        report.metrics
+    );
+    if let Some(p) = &cfg.metrics {
+        app::write_report(p, &report)?;
+    }
+    Ok(report.exit_code)
+}
+
+/// The whole runner CLI: `args` are the arguments after the program name (`--table …
+/// --config …`); returns the process exit code (see `USAGE`: 0 finished, 1 signal/cycle limit,
+/// 2 bad input, 3 safety stop, 4 fault). Errors before the loop are printed to stderr (exit 2).
+pub fn main(args: impl Iterator<Item = String>) -> u8 {
+    match run(args) {
+        Ok(code) => code,
+        Err(err) => {
+            eprintln!("toptrack-rt: {err:#}");
+            2
+        }
+    }
+}
