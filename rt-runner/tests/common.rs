@@ -126,9 +126,9 @@ impl<const DOF: usize> PlantBus<DOF> {
                 .robot
                 .forward_dynamics(&self.q, &self.qd, &self.tau)
                 .unwrap_or([f64::NAN; DOF]);
-            for j in 0..DOF {
-                self.qd[j] += qdd[j] * h;
-                self.q[j] += self.qd[j] * h;
+            for ((q, qd), a) in self.q.iter_mut().zip(&mut self.qd).zip(qdd) {
+                *qd += a * h;
+                *q += *qd * h;
             }
         }
     }
@@ -181,7 +181,9 @@ impl<const DOF: usize> toptrack_rt::bus::Bus for PlantBus<DOF> {
     }
 }
 
-/// Like [`setup`], for the TOPT law: `LAW_TABLE` and a config with `robot.urdf`.
+/// Like [`setup`], for the TOPT law: `LAW_TABLE` and a config with `robot.urdf`. The watchdog
+/// allows 20 stale cycles: these runs test the law, not the watchdog (the other e2e tests do),
+/// and the peer's rigid-body plant can miss a few 1 ms periods on a loaded test machine.
 pub fn setup_law(robot: &str) -> (PathBuf, PathBuf, PathBuf) {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(robot);
     let _ = std::fs::remove_dir_all(&dir);
@@ -192,7 +194,7 @@ pub fn setup_law(robot: &str) -> (PathBuf, PathBuf, PathBuf) {
     std::fs::write(
         &c,
         format!(
-            "transport = \"iceoryx2\"\npriority = 50\nlog_level = \"info\"\n[robot]\nname = \"{robot}\"\nurdf = \"{}\"\n[stop]\nhold_ms = 50\n",
+            "transport = \"iceoryx2\"\npriority = 50\nlog_level = \"info\"\n[robot]\nname = \"{robot}\"\nurdf = \"{}\"\n[watchdog]\nstale_cycles = 20\n[stop]\nhold_ms = 50\n",
             law_urdf().display()
         ),
     )

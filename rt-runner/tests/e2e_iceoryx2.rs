@@ -28,6 +28,8 @@ fn peer(robot: &str, extra: &[&str]) -> Child {
         .expect("peer")
 }
 
+/// The runner on the PD-hold test table, with the PD-hold law unless `args` give another
+/// `--controller` (the last one wins).
 fn runner(robot: &str, extra_cfg: &str, args: &[&str]) -> (Child, std::path::PathBuf) {
     let (dir, t, c) = common::setup(robot, extra_cfg);
     let m = dir.join("metrics.json");
@@ -38,6 +40,7 @@ fn runner(robot: &str, extra_cfg: &str, args: &[&str]) -> (Child, std::path::Pat
         .arg(&c)
         .arg("--metrics")
         .arg(&m)
+        .args(["--controller", "hold"])
         .args(args)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())

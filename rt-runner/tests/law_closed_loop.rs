@@ -108,7 +108,7 @@ fn the_table_completes_inside_the_torque_limits() {
         .count();
     let t = tracking as f64 * DT;
     assert!(
-        t >= NOMINAL_S - 2.0 * DT && t <= 1.25 * NOMINAL_S,
+        (NOMINAL_S - 2.0 * DT..=1.25 * NOMINAL_S).contains(&t),
         "tracking took {t} s, nominal {NOMINAL_S} s"
     );
     let max_error = ticks.iter().map(|t| t.error).fold(0.0, f64::max);
