@@ -5,6 +5,7 @@ use std::path::Path;
 use std::sync::atomic::AtomicBool;
 
 use serde::Serialize;
+use toptrack_core::dynamics::Robot;
 use toptrack_core::table::TableView;
 
 use crate::bus::Bus;
@@ -118,8 +119,10 @@ pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, A
     if let Some(h) = cfg.robot.model_hash.as_deref().and_then(parse_hash) {
         t.check_model_hash(&h)
             .map_err(|x| e(format!("table was planned for another robot: {x:?}")))?;
-    } else {
-        log::warn!("robot.model_hash not set: the table's robot model is not checked");
+    } else if cfg.robot.urdf.is_none() {
+        log::warn!(
+            "neither robot.model_hash nor robot.urdf is set: the table's robot model is not checked"
+        );
     }
     if t.dof() == 0 || t.dof() > crate::messages::MAX_DOF {
         return Err(e(format!(
@@ -129,6 +132,71 @@ pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, A
         )));
     }
     Ok(t)
+}
+
+/// The gravity of `toptrack plan`'s built-in thesis scenario \[m/s²\] (host-tools
+/// `plan::THESIS_GRAVITY`); only used to tell the operator which `robot.gravity` a table needs.
+const THESIS_GRAVITY: f64 = 9.797930195020351;
+
+/// Lowercase hex of a hash.
+#[must_use]
+pub fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The robot model the law computes torques with: `robot.urdf` with gravity `robot.gravity`
+/// along −z of the base, built exactly as `toptrack plan` builds it, and refused unless its
+/// [`Robot::model_hash`] (which covers every segment and the gravity vector) equals the table's.
+///
+/// # Errors
+/// No `robot.urdf`, an unreadable or unsupported URDF, a joint count other than the table's, or
+/// a model-hash mismatch (the message names both hashes, the URDF and the gravity).
+pub fn load_robot<const DOF: usize>(
+    cfg: &Config,
+    table: &TableView<'_>,
+) -> Result<Robot<DOF>, AppError> {
+    let Some(path) = &cfg.robot.urdf else {
+        return Err(e(
+            "config key `robot.urdf` is required by --controller topt: the computed-torque law \
+             (thesis Eq. 6.5) needs the robot's dynamics, which the table does not carry",
+        ));
+    };
+    let shown = path.display();
+    let chain = crate::urdf::load_file(path).map_err(|x| e(format!("robot.urdf {shown}: {x}")))?;
+    if chain.dof() != DOF {
+        return Err(e(format!(
+            "robot.urdf {shown} has {} moving joints, the table has {DOF}",
+            chain.dof()
+        )));
+    }
+    let build = |g: f64| {
+        chain
+            .robot::<DOF>([0.0, 0.0, -g])
+            .map_err(|x| e(format!("robot.urdf {shown}: {x}")))
+    };
+    let g = cfg.robot.gravity;
+    let robot = build(g)?;
+    let hash = robot.model_hash();
+    if table.check_model_hash(&hash).is_ok() {
+        return Ok(robot);
+    }
+    let mut fix = format!(
+        "re-plan with `toptrack plan --robot {shown} --gravity {g}`, or give the URDF and \
+         robot.gravity the table was planned with"
+    );
+    for other in [crate::config::DEFAULT_GRAVITY, THESIS_GRAVITY] {
+        if other != g && table.check_model_hash(&build(other)?.model_hash()).is_ok() {
+            fix = format!(
+                "the table matches this URDF with gravity {other}: set robot.gravity = {other}"
+            );
+        }
+    }
+    Err(e(format!(
+        "the table was planned for robot model hash {}, but robot.urdf {shown} with robot.gravity \
+         = {g} m/s² hashes to {} (the hash covers the joints, inertias and gravity): {fix}",
+        hex(table.model_hash()),
+        hex(&hash)
+    )))
 }
 
 /// Open the configured transport (inside the RT thread).
@@ -242,4 +310,43 @@ pub fn write_report(path: &Path, report: &RunReport) -> Result<(), AppError> {
     let text = serde_json::to_string_pretty(report).map_err(|x| e(x.to_string()))?;
     std::fs::write(path, text + "\n")
         .map_err(|x| e(format!("cannot write {}: {x}", path.display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TABLE: &[u8] = include_bytes!("../tests/data/two_link.topt");
+
+    fn cfg(robot: &str) -> Config {
+        let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/two_link.urdf");
+        Config::from_toml(&format!(
+            "transport = \"replay\"\n[robot]\nname = \"t\"\nurdf = \"{urdf}\"\n{robot}"
+        ))
+        .unwrap()
+    }
+
+    #[test]
+    fn the_robot_is_built_as_plan_built_it() {
+        let t = TableView::parse(TABLE).unwrap();
+        let robot = load_robot::<2>(&cfg(""), &t).unwrap();
+        assert_eq!(robot.model_hash(), *t.model_hash());
+        assert_eq!(robot.gravity_vector(), [0.0, 0.0, -9.81]);
+    }
+
+    #[test]
+    fn a_model_mismatch_names_both_hashes_and_the_fix() {
+        let t = TableView::parse(TABLE).unwrap();
+        let err = load_robot::<2>(&cfg("gravity = 9.797930195020351\n"), &t).unwrap_err();
+        let msg = err.to_string();
+        assert!(msg.contains(&hex(t.model_hash())), "{msg}");
+        assert!(msg.contains("two_link.urdf"), "{msg}");
+        assert!(msg.contains("set robot.gravity = 9.81"), "{msg}");
+        let err = load_robot::<3>(&cfg(""), &t).unwrap_err();
+        assert!(err.to_string().contains("has 2 moving joints"), "{err}");
+        let mut no_urdf = cfg("");
+        no_urdf.robot.urdf = None;
+        let err = load_robot::<2>(&no_urdf, &t).unwrap_err();
+        assert!(err.to_string().contains("robot.urdf"), "{err}");
+    }
 }
