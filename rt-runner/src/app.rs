@@ -134,23 +134,19 @@ pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, A
     Ok(t)
 }
 
-/// The gravity of `toptrack plan`'s built-in thesis scenario \[m/s²\] (host-tools
-/// `plan::THESIS_GRAVITY`); only used to tell the operator which `robot.gravity` a table needs.
-const THESIS_GRAVITY: f64 = 9.797930195020351;
-
 /// Lowercase hex of a hash.
 #[must_use]
 pub fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// The robot model the law computes torques with: `robot.urdf` with gravity `robot.gravity`
-/// along −z of the base, built exactly as `toptrack plan` builds it, and refused unless its
-/// [`Robot::model_hash`] (which covers every segment and the gravity vector) equals the table's.
+/// The robot model the law computes torques with: `robot.urdf` under the gravity vector the
+/// table records ([`TableView::gravity`]), built exactly as `toptrack plan` builds it, and refused
+/// unless its [`Robot::model_hash`] (every segment and the gravity) equals the table's.
 ///
 /// # Errors
 /// No `robot.urdf`, an unreadable or unsupported URDF, a joint count other than the table's, or
-/// a model-hash mismatch (the message names both hashes, the URDF and the gravity).
+/// a model-hash mismatch (the message names both hashes and the URDF).
 pub fn load_robot<const DOF: usize>(
     cfg: &Config,
     table: &TableView<'_>,
@@ -169,32 +165,20 @@ pub fn load_robot<const DOF: usize>(
             chain.dof()
         )));
     }
-    let build = |g: f64| {
-        chain
-            .robot::<DOF>([0.0, 0.0, -g])
-            .map_err(|x| e(format!("robot.urdf {shown}: {x}")))
-    };
-    let g = cfg.robot.gravity;
-    let robot = build(g)?;
+    let robot = chain
+        .robot::<DOF>(table.gravity())
+        .map_err(|x| e(format!("robot.urdf {shown}: {x}")))?;
     let hash = robot.model_hash();
     if table.check_model_hash(&hash).is_ok() {
         return Ok(robot);
     }
-    let mut fix = format!(
-        "re-plan with `toptrack plan --robot {shown} --gravity {g}`, or give the URDF and \
-         robot.gravity the table was planned with"
-    );
-    for other in [crate::config::DEFAULT_GRAVITY, THESIS_GRAVITY] {
-        if other != g && table.check_model_hash(&build(other)?.model_hash()).is_ok() {
-            fix = format!(
-                "the table matches this URDF with gravity {other}: set robot.gravity = {other}"
-            );
-        }
-    }
     Err(e(format!(
-        "the table was planned for robot model hash {}, but robot.urdf {shown} with robot.gravity \
-         = {g} m/s² hashes to {} (the hash covers the joints, inertias and gravity): {fix}",
+        "the table was planned for robot model hash {}, but robot.urdf {shown} (under the \
+         table's gravity {:?} m/s²) hashes to {}: the table belongs to another robot model (the \
+         hash covers every joint, link inertia and limit); re-plan with `toptrack plan --robot \
+         {shown} …`, or set robot.urdf to the URDF the table was planned with",
         hex(table.model_hash()),
+        table.gravity(),
         hex(&hash)
     )))
 }
@@ -331,17 +315,32 @@ mod tests {
         let t = TableView::parse(TABLE).unwrap();
         let robot = load_robot::<2>(&cfg(""), &t).unwrap();
         assert_eq!(robot.model_hash(), *t.model_hash());
-        assert_eq!(robot.gravity_vector(), [0.0, 0.0, -9.81]);
+        assert_eq!(robot.gravity_vector(), t.gravity());
     }
 
     #[test]
     fn a_model_mismatch_names_both_hashes_and_the_fix() {
         let t = TableView::parse(TABLE).unwrap();
-        let err = load_robot::<2>(&cfg("gravity = 9.797930195020351\n"), &t).unwrap_err();
+        // The same arm with a heavier second link.
+        let urdf = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/two_link.urdf"
+        ))
+        .unwrap();
+        let heavier = urdf.replacen("<mass value=\"", "<mass value=\"1", 1);
+        assert_ne!(heavier, urdf, "the test URDF has a <mass value=\"…\">");
+        let dir = std::env::temp_dir().join(format!("toptrack-rt-model-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("heavier.urdf");
+        std::fs::write(&path, heavier).unwrap();
+        let mut other = cfg("");
+        other.robot.urdf = Some(path);
+        let err = load_robot::<2>(&other, &t).unwrap_err();
+        std::fs::remove_dir_all(&dir).unwrap();
         let msg = err.to_string();
         assert!(msg.contains(&hex(t.model_hash())), "{msg}");
-        assert!(msg.contains("two_link.urdf"), "{msg}");
-        assert!(msg.contains("set robot.gravity = 9.81"), "{msg}");
+        assert!(msg.contains("heavier.urdf"), "{msg}");
+        assert!(msg.contains("re-plan with `toptrack plan --robot"), "{msg}");
         let err = load_robot::<3>(&cfg(""), &t).unwrap_err();
         assert!(err.to_string().contains("has 2 moving joints"), "{err}");
         let mut no_urdf = cfg("");

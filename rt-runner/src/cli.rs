@@ -23,7 +23,7 @@ OPTIONS (override the config file):
     --cpu <n>                    --priority <0..99>    (0: no SCHED_FIFO)
     --no-mlock                   --log-level <level>   --metrics <file.json>
     --max-cycles <n>             --hold-ms <ms>        --stale-cycles <n>
-    --urdf <robot.urdf>          --gravity <m/s²>      (robot.urdf / robot.gravity)
+    --urdf <robot.urdf>          (robot.urdf; gravity comes from the table)
     --controller topt            the TOPT law (default): robust controllable sets of the table,
                                  computed torque with the URDF's dynamics (robot.urdf, required;
                                  its model hash must equal the table's)
@@ -104,11 +104,6 @@ fn apply(cfg: &mut Config, overrides: &[(String, String)]) -> Result<Law> {
             "--hold-ms" => cfg.stop.hold_ms = num()?,
             "--stale-cycles" => cfg.watchdog.stale_cycles = u32::try_from(num()?)?,
             "--urdf" => cfg.robot.urdf = Some(PathBuf::from(v)),
-            "--gravity" => {
-                cfg.robot.gravity = v
-                    .parse()
-                    .with_context(|| format!("{k}: `{v}` is not a number of m/s²"))?;
-            }
             "--controller" => {
                 law = match v.split_once(':') {
                     None if v == "topt" => Law::Topt,

@@ -13,7 +13,6 @@
 //! [robot]
 //! name = "vs060"                # iceoryx2 services toptrack/<name>/state and …/command
 //! urdf = "robot.urdf"           # the robot's dynamics for the TOPT law (required by --controller topt)
-//! gravity = 9.81                # m/s² along −z of the base, as `toptrack plan --gravity` (default 9.81)
 //! model_hash = "…64 hex…"       # optional; must equal the table's model hash when given
 //!
 //! [watchdog]
@@ -57,10 +56,6 @@ pub struct Robot {
     /// URDF path: the dynamics of the computed-torque law.
     #[serde(default)]
     pub urdf: Option<PathBuf>,
-    /// Gravity magnitude along −z of the base \[m/s²\]. Part of the model hash, so it must be
-    /// the `--gravity` the table was planned with.
-    #[serde(default = "default_gravity")]
-    pub gravity: f64,
     /// Expected model hash (64 hex digits).
     #[serde(default)]
     pub model_hash: Option<String>,
@@ -163,12 +158,6 @@ const fn default_period() -> u64 {
 const fn default_priority() -> i32 {
     80
 }
-/// `toptrack plan`'s gravity for a `--robot` URDF \[m/s²\] (host-tools `plan::DEFAULT_GRAVITY`).
-pub const DEFAULT_GRAVITY: f64 = 9.81;
-
-const fn default_gravity() -> f64 {
-    DEFAULT_GRAVITY
-}
 const fn default_true() -> bool {
     true
 }
@@ -267,9 +256,6 @@ impl Config {
                 .all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
         {
             return Err(err("robot.name", "must be non-empty [A-Za-z0-9_-]"));
-        }
-        if !(self.robot.gravity.is_finite() && self.robot.gravity >= 0.0) {
-            return Err(err("robot.gravity", "must be a finite number ≥ 0 of m/s²"));
         }
         if let Some(h) = &self.robot.model_hash
             && parse_hash(h).is_none()
@@ -399,7 +385,6 @@ mod tests {
         assert_eq!(c.watchdog.stale_cycles, 3);
         assert_eq!(c.priority, 80);
         assert_eq!(c.stop.hold_ms, 500);
-        assert_eq!(c.robot.gravity, DEFAULT_GRAVITY);
     }
 
     #[test]
@@ -438,7 +423,6 @@ mod tests {
                 "log_level",
             ),
             (MIN.replace("vs060", "a/b"), "robot.name"),
-            (format!("{MIN}gravity = -1.0\n"), "robot.gravity"),
             (MIN.replace("iceoryx2", "can"), "can"),
         ];
         for (text, key) in cases {

@@ -268,7 +268,7 @@ mod tests {
     fn robot() -> Robot<2> {
         let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/two_link.urdf");
         crate::urdf::load_file(std::path::Path::new(urdf))
-            .and_then(|c| c.robot::<2>([0.0, 0.0, -crate::config::DEFAULT_GRAVITY]))
+            .and_then(|c| c.robot::<2>(TableView::parse(TABLE).unwrap().gravity()))
             .expect("test robot")
     }
 

@@ -3,7 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
-use toptrack_core::table::{self, Limits, TableData};
+use toptrack_core::table::{self, Limits, TableData, TableView};
 use toptrack_core::topp::{Interval, Scheme};
 
 /// Torque limits of the test table.
@@ -74,7 +74,7 @@ pub fn law_urdf() -> PathBuf {
 /// The test robot, built as `toptrack plan` built it for `LAW_TABLE`.
 pub fn law_robot() -> toptrack_core::dynamics::Robot<2> {
     toptrack_rt::urdf::load_file(&law_urdf())
-        .and_then(|c| c.robot::<2>([0.0, 0.0, -toptrack_rt::config::DEFAULT_GRAVITY]))
+        .and_then(|c| c.robot::<2>(TableView::parse(LAW_TABLE).unwrap().gravity()))
         .expect("test robot")
 }
 

@@ -155,7 +155,11 @@ impl OwnedTable {
             k,
             robust_k: shape.robust.then_some(robust),
             duration_s: shape.duration.then(|| rng.range(0.1, 10.0)),
-            gravity: [rng.range(-1.0, 1.0), rng.range(-1.0, 1.0), -rng.range(0.0, 10.0)],
+            gravity: [
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                -rng.range(0.0, 10.0),
+            ],
         }
     }
 

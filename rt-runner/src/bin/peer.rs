@@ -20,6 +20,9 @@ use toptrack_rt::bus::iceoryx2::RobotPort;
 use toptrack_rt::messages::{CommandMode, JointState, MAX_DOF, status};
 use toptrack_rt::rt;
 
+/// Gravity of the peer's plant unless `--gravity` is given \[m/s²\] (standard gravity).
+const STANDARD_GRAVITY: f64 = 9.81;
+
 fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
     args.iter()
         .position(|a| a == name)
@@ -64,7 +67,7 @@ fn load_plant(args: &[String], dof: usize) -> Result<Plant, String> {
     let Some(path) = arg::<String>(args, "--urdf") else {
         return Ok(Plant::UnitDamped);
     };
-    let g: f64 = arg(args, "--gravity").unwrap_or(toptrack_rt::config::DEFAULT_GRAVITY);
+    let g: f64 = arg(args, "--gravity").unwrap_or(STANDARD_GRAVITY);
     let chain = toptrack_rt::urdf::load_file(std::path::Path::new(&path))
         .map_err(|e| format!("--urdf {path}: {e}"))?;
     if chain.dof() != dof {
