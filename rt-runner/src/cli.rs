@@ -208,3 +208,58 @@ pub fn main(args: impl Iterator<Item = String>) -> u8 {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn opt(k: &str, v: &str) -> (String, String) {
+        (k.to_string(), v.to_string())
+    }
+
+    #[test]
+    fn the_controller_flag_selects_the_law() {
+        let mut cfg =
+            Config::from_toml("transport = \"iceoryx2\"\n[robot]\nname = \"r\"\n").unwrap();
+        assert_eq!(apply(&mut cfg, &[]).unwrap(), Law::Topt);
+        assert_eq!(
+            apply(&mut cfg, &[opt("--controller", "hold:5")]).unwrap(),
+            Law::Hold(5)
+        );
+        assert_eq!(
+            apply(
+                &mut cfg,
+                &[opt("--controller", "hold"), opt("--controller", "topt")]
+            )
+            .unwrap(),
+            Law::Topt
+        );
+        let e = apply(&mut cfg, &[opt("--controller", "pid")]).unwrap_err();
+        assert!(e.to_string().contains("topt | hold"), "{e}");
+        apply(
+            &mut cfg,
+            &[opt("--urdf", "a.urdf"), opt("--gravity", "9.8")],
+        )
+        .unwrap();
+        assert_eq!(
+            cfg.robot.urdf.as_deref(),
+            Some(std::path::Path::new("a.urdf"))
+        );
+        assert_eq!(cfg.robot.gravity, 9.8);
+        assert!(apply(&mut cfg, &[opt("--gravity", "-1")]).is_err());
+    }
+
+    #[test]
+    fn usage_errors_exit_2_and_help_exits_0() {
+        let args = |v: &[&str]| {
+            v.iter()
+                .map(|s| (*s).to_string())
+                .collect::<Vec<_>>()
+                .into_iter()
+        };
+        assert_eq!(main(args(&["--help"])), 0);
+        assert_eq!(main(args(&["--table"])), 2);
+        assert_eq!(main(args(&["--table", "t.topt"])), 2);
+        assert_eq!(main(args(&["stray"])), 2);
+    }
+}

@@ -1,5 +1,5 @@
-//! The control-law seam: [`Controller`], implemented by the integrator with `core::tracking`
-//! (TOPT step and path-preserving safe stop). The runner owns the timing, the watchdog, the
+//! The control-law seam: [`Controller`], implemented by [`crate::law::TableLaw`] with
+//! `core::tracking` (TOPT step and path-preserving safe stop) and by the [`PdHold`] test law. The runner owns the timing, the watchdog, the
 //! torque clamp and the transport; the controller owns the path state (s, ṡ).
 
 /// The measured joint state handed to the controller (first `DOF` joints of a
@@ -90,8 +90,9 @@ pub trait Controller<const DOF: usize> {
     fn stop_step(&mut self, state: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF>;
 }
 
-/// Test/placeholder law: holds the first measured position with a PD (no path motion; reports
-/// `Finished` after `finish_after` steps so the runner's sequencing can be exercised).
+/// Test law (`--controller hold`, the state-machine tests): holds the first measured position
+/// with a PD (no path motion; reports `Finished` after `finish_after` steps so the runner's
+/// sequencing can be exercised without a robot model).
 #[derive(Debug, Clone)]
 pub struct PdHold<const DOF: usize> {
     /// Proportional gain, N·m/rad.
