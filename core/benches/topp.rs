@@ -9,7 +9,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use toptrack_core::path::{CubicSpline, EndCondition, Path, PiecewiseCubic};
-use toptrack_core::topp::profile::Sampler;
+use toptrack_core::topp::profile::{BatchSampler, Sampler};
 use toptrack_core::topp::{
     Gridpoint, Instance, Interval, KinematicLimits, Scheme, controllable_sets, forward_pass,
 };
@@ -91,7 +91,7 @@ fn bench(c: &mut Criterion) {
         if scheme == Scheme::Collocation {
             let s: Vec<f64> = grid.iter().map(|g| g.s).collect();
             // Every field of every sample is used, so none of the work is optimized away.
-            group.bench_function("sample_1ms", |b| {
+            group.bench_function("sample_1ms_iterator", |b| {
                 b.iter(|| {
                     let sampler = Sampler::new(&path, &s, &x, &u, SAMPLE_DT).expect("sampler");
                     let mut acc = 0.0;
@@ -100,6 +100,37 @@ fn bench(c: &mut Criterion) {
                         for j in 0..DOF {
                             acc += smp.q[j] + smp.qd[j] + smp.qdd[j];
                         }
+                    }
+                    black_box(acc)
+                })
+            });
+            // The whole trajectory into caller-owned buffers (allocated once, as a controller
+            // would), and the same in chunks of 64 samples that stay in the L1 cache.
+            let count = BatchSampler::new(&path, &s, &x, &u, SAMPLE_DT)
+                .expect("sampler")
+                .sample_count();
+            let mut q = vec![[0.0; DOF]; count];
+            let (mut qd, mut qdd) = (q.clone(), q.clone());
+            group.bench_function("sample_1ms_batch", |b| {
+                b.iter(|| {
+                    let mut sampler =
+                        BatchSampler::new(&path, &s, &x, &u, SAMPLE_DT).expect("sampler");
+                    let written = sampler.fill(&mut q, &mut qd, &mut qdd).expect("fill");
+                    black_box(&q);
+                    black_box(&qd);
+                    black_box(&qdd);
+                    written
+                })
+            });
+            group.bench_function("sample_1ms_batch_chunks_64", |b| {
+                b.iter(|| {
+                    let mut sampler =
+                        BatchSampler::new(&path, &s, &x, &u, SAMPLE_DT).expect("sampler");
+                    let (q, qd, qdd) = (&mut q[..64], &mut qd[..64], &mut qdd[..64]);
+                    let mut acc = 0.0;
+                    while sampler.fill(q, qd, qdd).expect("fill") > 0 {
+                        acc +=
+                            black_box(&*q)[0][0] + black_box(&*qd)[0][0] + black_box(&*qdd)[0][0];
                     }
                     black_box(acc)
                 })

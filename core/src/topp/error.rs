@@ -13,6 +13,10 @@ pub enum Buffer {
     X,
     /// Path accelerations `u` (N entries).
     U,
+    /// Sampled joint velocities (as many entries as the joint positions).
+    JointVelocities,
+    /// Sampled joint accelerations (as many entries as the joint positions).
+    JointAccelerations,
 }
 
 /// Why time-parameterization failed.
@@ -98,6 +102,14 @@ pub enum ToppError {
         /// The stage.
         stage: usize,
     },
+    /// The sampling period is not positive and finite, or too small for the trajectory's
+    /// duration (2⁵² samples or more).
+    InvalidSamplePeriod {
+        /// The period given \[s\].
+        dt_s: f64,
+        /// The trajectory's duration \[s\].
+        duration_s: f64,
+    },
 }
 
 impl fmt::Display for ToppError {
@@ -163,6 +175,11 @@ impl fmt::Display for ToppError {
             ToppError::ZeroVelocityStage { stage } => write!(
                 f,
                 "stage {stage}: path velocity is zero at both ends, the motion stops inside the path"
+            ),
+            ToppError::InvalidSamplePeriod { dt_s, duration_s } => write!(
+                f,
+                "sampling period {dt_s:e} s: needs a positive, finite period giving fewer than \
+                 2^52 samples over the duration {duration_s:e} s"
             ),
         }
     }

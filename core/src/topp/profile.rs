@@ -9,6 +9,41 @@
 use super::{Buffer, ToppError, check_len};
 use crate::path::Path;
 
+mod batch;
+
+pub use batch::BatchSampler;
+
+/// `ṡ = √x` of a squared path velocity, `x < 0` (rounding below a zero velocity) read as 0.
+#[inline(always)]
+fn sd_of(x: f64) -> f64 {
+    libm::sqrt(x.max(0.0))
+}
+
+/// Calls `each(i, len_i)` with the duration `len_i = 2Δ_i / (√x_i + √x_{i+1})` of every stage
+/// in order (one square root per gridpoint), stopping at the first stage with zero velocity
+/// at both ends.
+fn for_each_stage_duration(
+    s: &[f64],
+    x: &[f64],
+    mut each: impl FnMut(usize, f64),
+) -> Result<(), ToppError> {
+    check_len(Buffer::X, s.len(), x.len())?;
+    let mut sd0 = x.first().map_or(0.0, |&x0| sd_of(x0));
+    for (i, (win_s, &x1)) in s.windows(2).zip(x.iter().skip(1)).enumerate() {
+        let Some(&[s0, s1]) = win_s.first_chunk() else {
+            break;
+        };
+        let sd1 = sd_of(x1);
+        let mean2 = sd0 + sd1;
+        if mean2 <= 0.0 {
+            return Err(ToppError::ZeroVelocityStage { stage: i });
+        }
+        each(i, 2.0 * (s1 - s0) / mean2);
+        sd0 = sd1;
+    }
+    Ok(())
+}
+
 /// Durations of the N stages into `dt` (`dt[i] = 2Δ_i / (√x_i + √x_{i+1})`) and their sum,
 /// the trajectory's duration \[s\].
 ///
@@ -19,34 +54,19 @@ pub fn stage_durations(s: &[f64], x: &[f64], dt: &mut [f64]) -> Result<f64, Topp
     check_len(Buffer::X, s.len(), x.len())?;
     check_len(Buffer::U, n, dt.len())?;
     let mut total = 0.0;
-    for (i, ((win_s, win_x), out)) in s.windows(2).zip(x.windows(2)).zip(dt).enumerate() {
-        let (Some(&[s0, s1]), Some(&[x0, x1])) = (win_s.first_chunk(), win_x.first_chunk()) else {
-            break;
-        };
-        let mean2 = libm::sqrt(x0.max(0.0)) + libm::sqrt(x1.max(0.0));
-        if mean2 <= 0.0 {
-            return Err(ToppError::ZeroVelocityStage { stage: i });
+    for_each_stage_duration(s, x, |i, len| {
+        if let Some(out) = dt.get_mut(i) {
+            *out = len;
         }
-        *out = 2.0 * (s1 - s0) / mean2;
-        total += *out;
-    }
+        total += len;
+    })?;
     Ok(total)
 }
 
 /// Total duration \[s\] of the profile `x` on gridpoints `s`, without storing stage durations.
 pub fn duration(s: &[f64], x: &[f64]) -> Result<f64, ToppError> {
-    check_len(Buffer::X, s.len(), x.len())?;
     let mut total = 0.0;
-    for (i, (win_s, win_x)) in s.windows(2).zip(x.windows(2)).enumerate() {
-        let (Some(&[s0, s1]), Some(&[x0, x1])) = (win_s.first_chunk(), win_x.first_chunk()) else {
-            break;
-        };
-        let mean2 = libm::sqrt(x0.max(0.0)) + libm::sqrt(x1.max(0.0));
-        if mean2 <= 0.0 {
-            return Err(ToppError::ZeroVelocityStage { stage: i });
-        }
-        total += 2.0 * (s1 - s0) / mean2;
-    }
+    for_each_stage_duration(s, x, |_, len| total += len)?;
     Ok(total)
 }
 
@@ -83,60 +103,107 @@ pub struct Sampler<'a, const DOF: usize, P: Path<DOF>> {
     dt: f64,
     /// Index of the next sample (signed: `i64 as f64` is one instruction, `u64 as f64` several).
     k: i64,
-    /// Current stage and its constants.
-    stage: usize,
+    /// The current stage.
     cur: StageConsts,
     path_cursor: usize,
     done: bool,
 }
 
-/// What every sample of one stage needs, computed once when the sampler enters the stage
+/// What every sample of one stage needs, computed once when a sampler enters the stage
 /// (the per-sample work is then the two polynomials in τ and the path evaluation).
-#[derive(Clone, Copy)]
+#[derive(Debug, Clone, Copy)]
 struct StageConsts {
+    /// The stage index i.
+    index: usize,
     /// Time at which the stage starts, its duration and their sum (the end time).
     t0: f64,
     len: f64,
     t_end: f64,
-    /// `s_i`, `s_{i+1}`, `ṡ_i = √x_i`, `u_i` and `u_i / 2`.
+    /// `s_i`, `s_{i+1}`, `ṡ_i = √x_i`, `ṡ_{i+1}`, `u_i` and `u_i / 2`.
     s0: f64,
     s1: f64,
     sd0: f64,
+    sd1: f64,
     u: f64,
     half_u: f64,
 }
 
 impl StageConsts {
-    /// Stage `i` starting at `t0`; a stage index past the data gives zeros (an empty profile).
-    fn of(s: &[f64], x: &[f64], u: &[f64], i: usize, t0: f64) -> Self {
-        let (s0, s1, sd0, len) = match (s.get(i..i + 2), x.get(i..i + 2)) {
-            (Some(&[s0, s1]), Some(&[x0, x1])) => {
-                let (sd0, sd1) = (libm::sqrt(x0.max(0.0)), libm::sqrt(x1.max(0.0)));
-                (s0, s1, sd0, 2.0 * (s1 - s0) / (sd0 + sd1))
+    /// Stage 0, starting at t = 0.
+    fn first(s: &[f64], x: &[f64], u: &[f64]) -> Self {
+        let sd0 = x.first().map_or(0.0, |&x0| sd_of(x0));
+        Self::at(s, x, u, 0, 0.0, sd0)
+    }
+
+    /// The stage after this one (starting at its end time, reusing `ṡ_{i+1}`).
+    fn next(&self, s: &[f64], x: &[f64], u: &[f64]) -> Self {
+        Self::at(s, x, u, self.index + 1, self.t_end, self.sd1)
+    }
+
+    /// Stage `i` starting at `t0` with `ṡ_i = sd0`; a stage index past the data gives a
+    /// zero-length stage (an empty profile).
+    fn at(s: &[f64], x: &[f64], u: &[f64], i: usize, t0: f64, sd0: f64) -> Self {
+        let (s0, s1, sd1, len) = match (s.get(i..i + 2), x.get(i + 1)) {
+            (Some(&[s0, s1]), Some(&x1)) => {
+                let sd1 = sd_of(x1);
+                // The expression of `for_each_stage_duration`, so that the end time is bit
+                // for bit the sum `duration` returns.
+                (s0, s1, sd1, 2.0 * (s1 - s0) / (sd0 + sd1))
             }
             _ => {
                 let s0 = s.get(i).copied().unwrap_or(0.0);
-                let x0 = x.get(i).copied().unwrap_or(0.0);
-                (s0, s0, libm::sqrt(x0.max(0.0)), 0.0)
+                (s0, s0, sd0, 0.0)
             }
         };
         let u = u.get(i).copied().unwrap_or(0.0);
         StageConsts {
+            index: i,
             t0,
             len,
             t_end: t0 + len,
             s0,
             s1,
             sd0,
+            sd1,
             u,
             half_u: 0.5 * u,
         }
     }
+
+    /// `(s, ṡ)` at `tau` \[s\] into the stage: `s = s_i + ṡ_i τ + u_i τ²/2` clamped into
+    /// `[s_i, s_{i+1}]` against rounding, `ṡ = max(ṡ_i + u_i τ, 0)` (thesis §3.2.2: `u_i` is
+    /// constant on the stage).
+    #[inline(always)]
+    fn path_state(&self, tau: f64) -> (f64, f64) {
+        let s = self.s_unclamped(tau);
+        // As `f64::clamp`, without its panic on a decreasing grid.
+        let s = if s < self.s0 {
+            self.s0
+        } else if s > self.s1 {
+            self.s1
+        } else {
+            s
+        };
+        (s, self.sd_at(tau))
+    }
+
+    /// `s_i + ṡ_i τ + u_i τ²/2`, before [`Self::path_state`] clamps it.
+    #[inline(always)]
+    fn s_unclamped(&self, tau: f64) -> f64 {
+        self.s0 + self.sd0 * tau + self.half_u * tau * tau
+    }
+
+    /// `max(ṡ_i + u_i τ, 0)`.
+    #[inline(always)]
+    fn sd_at(&self, tau: f64) -> f64 {
+        (self.sd0 + self.u * tau).max(0.0)
+    }
 }
 
 impl<'a, const DOF: usize, P: Path<DOF>> Sampler<'a, DOF, P> {
-    /// A sampler at period `dt` \[s\] (> 0). Checks buffer lengths (`s`, `x`: N + 1, `u`: N) and
-    /// that no stage has zero velocity at both ends.
+    /// A sampler at period `dt` \[s\] (> 0; otherwise only the start and the end are
+    /// sampled). Checks buffer lengths (`s`, `x`: N + 1, `u`: N) and that no stage has zero
+    /// velocity at both ends.
     pub fn new(
         path: &'a P,
         s: &'a [f64],
@@ -155,8 +222,7 @@ impl<'a, const DOF: usize, P: Path<DOF>> Sampler<'a, DOF, P> {
             u,
             dt: if dt > 0.0 { dt } else { f64::INFINITY },
             k: 0,
-            stage: 0,
-            cur: StageConsts::of(s, x, u, 0, 0.0),
+            cur: StageConsts::first(s, x, u),
             path_cursor: 0,
             done: n == 0,
         })
@@ -167,23 +233,14 @@ impl<'a, const DOF: usize, P: Path<DOF>> Sampler<'a, DOF, P> {
     #[inline(always)]
     fn sample_at(&mut self, t: f64, tau: f64) -> Sample<DOF> {
         let c = self.cur;
-        // Clamped into the stage against rounding (as `f64::clamp`, without its panic on a
-        // decreasing grid).
-        let s = c.s0 + c.sd0 * tau + c.half_u * tau * tau;
-        let s = if s < c.s0 {
-            c.s0
-        } else if s > c.s1 {
-            c.s1
-        } else {
-            s
-        };
-        let sd = (c.sd0 + c.u * tau).max(0.0);
+        let (s, sd) = c.path_state(tau);
+        let sd_sq = sd * sd;
         let pt = self.path.eval_with_cursor(s, &mut self.path_cursor);
         let mut qd = [0.0; DOF];
         let mut qdd = [0.0; DOF];
         for (((qd, qdd), dq), ddq) in qd.iter_mut().zip(&mut qdd).zip(&pt.dq).zip(&pt.ddq) {
             *qd = dq * sd;
-            *qdd = dq * c.u + ddq * sd * sd;
+            *qdd = dq * c.u + ddq * sd_sq;
         }
         Sample {
             t,
@@ -208,11 +265,10 @@ impl<const DOF: usize, P: Path<DOF>> Iterator for Sampler<'_, DOF, P> {
         let n = self.u.len();
         let t = self.k as f64 * self.dt;
         // Advance to the stage containing t; past the last one, emit the end point once.
-        while t > self.cur.t_end && self.stage + 1 < n {
-            self.stage += 1;
-            self.cur = StageConsts::of(self.s, self.x, self.u, self.stage, self.cur.t_end);
+        while t > self.cur.t_end && self.cur.index + 1 < n {
+            self.cur = self.cur.next(self.s, self.x, self.u);
         }
-        if t >= self.cur.t_end && self.stage + 1 >= n {
+        if t >= self.cur.t_end && self.cur.index + 1 >= n {
             self.done = true;
             return Some(self.sample_at(self.cur.t_end, self.cur.len));
         }
