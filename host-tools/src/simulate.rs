@@ -9,8 +9,11 @@
 //!   of 0.1 ms per tick; optionally with a point-mass payload at the flange that the
 //!   controller does not know (`--plant-payload-kg`). The integration error is measured in
 //!   `tests/tests/simulate_thesis.rs` against 100 sub-steps.
-//! * **Sets**: the nominal profile and controllable sets from TOPP-RA; the robust sets
-//!   through [`robust_sets_for`].
+//! * **Inputs** ([`LoopInputs`]: path, grid, nominal profile, nominal and robust sets, torque
+//!   limits, gains, R, tick) from one of two sources: planned from a URDF and a path file
+//!   ([`planned_inputs`]: TOPP-RA, and the robust sets through [`robust_sets_for`]), or read
+//!   from a table written by `toptrack plan` ([`table_inputs`], `--table`), which must have
+//!   been planned for the robot model ([`load_table_for_robot`]).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -20,6 +23,7 @@ use anyhow::{Context, Result, bail, ensure};
 use serde::Serialize;
 use toptrack_core::dynamics::{Inertia, Mat3, Robot, Vec3};
 use toptrack_core::path::Path;
+use toptrack_core::table::{F64s, Section, TablePath, TableView};
 use toptrack_core::topp::{
     self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme,
 };
@@ -31,6 +35,7 @@ use toptrack_core::tracking::{
 use crate::pathfile::PathFile;
 use crate::problem::HostPath;
 use crate::solve::SchemeArg;
+use crate::table_io::{LoadedTable, load_table_for_robot};
 use crate::with_dof_capacity;
 
 /// Control period \[s\]: 1 kHz.
@@ -52,6 +57,10 @@ pub const THESIS_INITIAL_ERROR: [f64; 6] = [
 
 /// Terminal set of the scenario, `ṡ² ∈ [0, 1e-8]`.
 pub const THESIS_TERMINAL: Interval = Interval { lo: 0.0, hi: 1e-8 };
+
+/// The gravities `toptrack plan` builds robot models with (the thesis's and the default): with
+/// `--table` and no `--gravity`, the table's model hash picks among them.
+pub const TABLE_GRAVITIES: [f64; 2] = [crate::plan::THESIS_GRAVITY, crate::plan::DEFAULT_GRAVITY];
 
 /// A run that has not finished after this many seconds of simulated time is stopped and
 /// reported as not done.
@@ -103,9 +112,16 @@ pub enum ScenarioArg {
 /// Arguments of `toptrack simulate`.
 #[derive(clap::Args, Debug, Default)]
 pub struct SimulateArgs {
-    /// Built-in scenario; explicit options override its settings.
+    /// Built-in scenario; explicit options override its settings (with --table: only its
+    /// initial error, gravity and controllers — the table fixes the rest).
     #[arg(long, value_enum)]
     pub scenario: Option<ScenarioArg>,
+    /// Run from a table planned by `toptrack plan` (path, grid, sets, nominal profile, torque
+    /// limits, gains and R from the table) instead of planning from --path. It must have
+    /// been planned for --robot (model hash); --path, --R, --N, --scheme, --kp, --kd and
+    /// --exact are refused with it.
+    #[arg(long)]
+    pub table: Option<PathBuf>,
     /// Robot URDF (default: host-tools/models/denso_vs060.urdf).
     #[arg(long)]
     pub robot: Option<PathBuf>,
@@ -190,6 +206,21 @@ pub struct SimConfig {
     pub os_kx: f64,
     /// RK4 sub-steps per tick.
     pub substeps: usize,
+    /// Run from this table instead of planning from `path`: then `path`, `radius`,
+    /// `n_stages`, `kp`, `kd`, `tau_max`, `terminal` and `scheme` are not used (the table's
+    /// own are), and `exact` is refused.
+    pub table: Option<TableSource>,
+}
+
+/// `simulate --table`: the table file, and how the robot model for it is built.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TableSource {
+    /// The table (`.topt`).
+    pub file: PathBuf,
+    /// Try [`TABLE_GRAVITIES`] after [`SimConfig::gravity`]: the table's model hash (which
+    /// covers the gravity) picks the one it was planned with. Set when `--gravity` is not
+    /// given.
+    pub find_gravity: bool,
 }
 
 /// Where a file shipped with the host tools is: relative to the current directory (the repo
@@ -228,6 +259,7 @@ impl SimConfig {
             // ≥ 50 keeps the error at its initial 0.1 rad (see README).
             os_kx: 10.0,
             substeps: PLANT_SUBSTEPS,
+            table: None,
         }
     }
 
@@ -265,8 +297,48 @@ impl SimConfig {
              scheme <- args.scheme.map(Scheme::from));
         cfg.plant_payload_kg = args.plant_payload_kg;
         cfg.exact = args.exact;
+        cfg.table = args.table.as_ref().map(|file| TableSource {
+            file: file.clone(),
+            find_gravity: args.gravity.is_none(),
+        });
         cfg
     }
+}
+
+/// With `--table`, the options that the table fixes are refused rather than applied: the
+/// robust sets were computed for the table's grid, scheme, limits and R, and R bounds the
+/// torque perturbation under the table's gains (thesis §6.3.2), so overriding any of them
+/// would run a controller whose guarantee no longer holds while the report names the table.
+/// To change them, re-plan. (`--exact` is refused by [`simulate_robot`].)
+pub fn check_table_args(args: &SimulateArgs) -> Result<()> {
+    let Some(table) = &args.table else {
+        return Ok(());
+    };
+    let fixed = [
+        ("--path", args.path.is_some(), "the table's path"),
+        (
+            "--R",
+            args.radius.is_some(),
+            "the table's robust sets were computed for its R",
+        ),
+        ("--N", args.n_stages.is_some(), "the table's grid"),
+        (
+            "--scheme",
+            args.scheme.is_some(),
+            "the table's sets were computed with its scheme",
+        ),
+        ("--kp", args.kp.is_some(), "the table's gains"),
+        ("--kd", args.kd.is_some(), "the table's gains"),
+    ];
+    for (option, given, why) in fixed {
+        ensure!(
+            !given,
+            "{option} cannot be used with --table {}: the table fixes it ({why}); re-plan \
+             with `toptrack plan {option} …` and simulate the new table",
+            table.display()
+        );
+    }
+    Ok(())
 }
 
 /// The per-controller results of `--json`.
@@ -343,6 +415,8 @@ pub struct SimOutcome {
     pub x_nominal: Vec<f64>,
     /// Nominal profile u*_i.
     pub u_nominal: Vec<f64>,
+    /// Perturbation radius R of the robust sets.
+    pub radius: f64,
 }
 
 /// The robust controllable sets `K_i` for perturbations of radius `radius` on every torque row
@@ -443,8 +517,115 @@ pub fn simulate(cfg: &SimConfig) -> Result<SimOutcome> {
     }, else bail!("robot has {dof} joints"))
 }
 
-/// [`simulate`] for a model with D joints.
+/// [`simulate`] for a model with D joints: the controllers' inputs from their source
+/// ([`SimConfig::table`]: [`table_inputs`], else [`planned_inputs`]), then [`closed_loop`].
 pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Result<SimOutcome> {
+    ensure!(
+        cfg.initial_error.is_empty() || cfg.initial_error.len() == D,
+        "--initial-error needs {D} values, {} given",
+        cfg.initial_error.len()
+    );
+    let Some(source) = &cfg.table else {
+        let inputs = planned_inputs(cfg, &robot)?;
+        return closed_loop(cfg, &robot, &inputs);
+    };
+    ensure!(
+        !cfg.exact,
+        "--exact cannot be used with --table: the robust sets are the table's (planned by the \
+         core's conservative method); compare with Clarabel's exact sets by simulating from \
+         the robot and path file instead (--robot … --path … --exact)"
+    );
+    let label = cfg.robot.display().to_string();
+    let (robot, loaded) = table_robot(source, robot, &label)?;
+    let view = loaded
+        .view()
+        .map_err(|e| anyhow::anyhow!("table {}: {e}", source.file.display()))?;
+    let inputs =
+        table_inputs::<D>(&view).with_context(|| format!("table {}", source.file.display()))?;
+    closed_loop(cfg, &robot, &inputs)
+}
+
+/// The robot model a table was planned for, and the table: `robot` under its own gravity, or,
+/// with [`TableSource::find_gravity`], under the first of its gravity and
+/// [`TABLE_GRAVITIES`] whose model hash is the table's. A table for another model is refused
+/// ([`load_table_for_robot`]: the message names both hashes).
+fn table_robot<const D: usize>(
+    source: &TableSource,
+    robot: Robot<D>,
+    label: &str,
+) -> Result<(Robot<D>, LoadedTable)> {
+    let given = robot.gravity_vector();
+    let mut candidates = vec![robot];
+    if source.find_gravity {
+        for g in TABLE_GRAVITIES {
+            let gravity = [0.0, 0.0, -g];
+            if gravity != given {
+                let other = Robot::new(*candidates[0].segments(), gravity)
+                    .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
+                candidates.push(other);
+            }
+        }
+    }
+    let bytes = crate::table_io::read_table(&source.file)?;
+    let view = TableView::parse(&bytes)?;
+    let hash = view.model_hash();
+    if let Some(found) = candidates.iter().position(|r| &r.model_hash() == hash) {
+        let robot = candidates.swap_remove(found);
+        let loaded = load_table_for_robot(&source.file, &robot, label)?;
+        return Ok((robot, loaded));
+    }
+    // Refused: the message of the model-hash check, with the gravities that were tried.
+    let tried: Vec<String> = candidates
+        .iter()
+        .map(|r| format!("{}", -r.gravity_vector()[2]))
+        .collect();
+    let err = load_table_for_robot(&source.file, &candidates[0], label)
+        .err()
+        .unwrap_or_else(|| anyhow::anyhow!("table {}: model hash", source.file.display()));
+    Err(err.context(format!(
+        "robot {label} does not match table {} under gravity {} m/s² (the table's model hash \
+         covers the URDF's links and joints and the gravity; give --robot for another robot, \
+         --gravity for another gravity)",
+        source.file.display(),
+        tried.join(" or ")
+    )))
+}
+
+/// Everything the closed loop needs besides the plant, from either source: planned from a
+/// URDF and a path file ([`planned_inputs`]) or read from a table ([`table_inputs`]).
+#[derive(Debug, Clone)]
+pub struct LoopInputs<const D: usize, P> {
+    /// The path p(s).
+    pub path: P,
+    /// Gridpoints `s_0 < … < s_N`.
+    pub grid: Vec<f64>,
+    /// Nominal controllable sets `K_i` (N + 1).
+    pub k_nominal: Vec<Interval>,
+    /// Robust controllable sets (N + 1): the sets TOPT keeps `ṡ²` in.
+    pub k_robust: Vec<Interval>,
+    /// Nominal time-optimal profile `x*_i` (N + 1): what OS and TT track.
+    pub x_nominal: Vec<f64>,
+    /// Nominal `u*_i` (N).
+    pub u_nominal: Vec<f64>,
+    /// Torque limits of the controllers.
+    pub torque: TorqueBounds<D>,
+    /// Computed-torque gains.
+    pub gains: Gains<D>,
+    /// Perturbation radius R of the robust sets (the largest over the joints).
+    pub radius: f64,
+    /// Path velocity at the start `ṡ(0)`.
+    pub sd_start: f64,
+    /// Control period \[s\].
+    pub tick_s: f64,
+}
+
+/// Source (a): plan from [`SimConfig::robot`] and [`SimConfig::path`] — the grid of N equal
+/// stages, TOPP-RA's nominal sets and profile, the robust sets ([`robust_sets_for`], or
+/// Clarabel's with [`SimConfig::exact`]) for R, the torque limits and gains of `cfg`.
+pub fn planned_inputs<const D: usize>(
+    cfg: &SimConfig,
+    robot: &Robot<D>,
+) -> Result<LoopInputs<D, HostPath<D>>> {
     let path_file = PathFile::load(&cfg.path)?;
     ensure!(
         path_file.dof() == D,
@@ -452,11 +633,6 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
         path_file.dof()
     );
     ensure!(cfg.n_stages >= 1, "--N must be at least 1");
-    ensure!(
-        cfg.initial_error.is_empty() || cfg.initial_error.len() == D,
-        "--initial-error needs {D} values, {} given",
-        cfg.initial_error.len()
-    );
     let path: HostPath<D> = path_file.spline::<D>()?;
     let tau_max: [f64; D] = match &cfg.tau_max {
         Some(t) => t
@@ -485,7 +661,7 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
         .collect();
     let mut grid: Vec<Gridpoint<D>> = grid_s.iter().map(|&s| Gridpoint::new(s)).collect();
     for gp in &mut grid {
-        limits.fill(&robot, &path.eval(gp.s), gp);
+        limits.fill(robot, &path.eval(gp.s), gp);
     }
     let bounds: RowBounds<D> = limits.row_bounds();
     let instance = Instance {
@@ -506,8 +682,6 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
         &mut u_nominal,
     )
     .context("nominal TOPP-RA")?;
-    let mut t_nominal = vec![0.0; n + 1];
-    let topp_duration_s = NominalProfile::fill_times(&grid_s, &x_nominal, &mut t_nominal);
     let mut k_robust = vec![Interval::ZERO; n + 1];
     if cfg.exact {
         crate::socp::exact_robust_controllable_sets(
@@ -521,37 +695,113 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
         robust_sets_for(&instance, cfg.radius, cfg.terminal, &mut k_robust)
             .context("robust controllable sets")?;
     }
+    Ok(LoopInputs {
+        path,
+        grid: grid_s,
+        k_nominal,
+        k_robust,
+        x_nominal,
+        u_nominal,
+        torque: TorqueBounds {
+            lo: limits.tau_lo,
+            hi: limits.tau_hi,
+        },
+        gains: Gains::uniform(cfg.kp, cfg.kd),
+        radius: cfg.radius,
+        sd_start: path_file.motion.sd_start,
+        tick_s: TICK_S,
+    })
+}
 
-    let profile = NominalProfile::new(&grid_s, &x_nominal, &u_nominal, &t_nominal)?;
-    let tb = TorqueBounds {
-        lo: limits.tau_lo,
-        hi: limits.tau_hi,
+/// Source (b): everything from a validated table — its path ([`TableView::path`], evaluated
+/// from the table's own breakpoints and coefficients), grid, nominal and robust sets, nominal
+/// profile, torque limits, gains and R. The start velocity is `√x*_0` (plan starts the
+/// profile at the path file's `ṡ_start²`).
+pub fn table_inputs<'a, const D: usize>(
+    view: &TableView<'a>,
+) -> Result<LoopInputs<D, TablePath<'a, D>>> {
+    let Some(robust) = view.robust_sets() else {
+        bail!(
+            "the table has no robust controllable sets, which TOPT keeps ṡ² in: re-plan it \
+             with `toptrack plan` (which always writes them)"
+        );
     };
-    let gains = Gains::uniform(cfg.kp, cfg.kd);
-    let plant_robot = with_payload(&robot, cfg.plant_payload_kg)?;
+    let joints = |v: F64s<'_>, what: &str| -> Result<[f64; D]> {
+        v.to_array::<D>()
+            .ok_or_else(|| anyhow::anyhow!("{what}: {} values for {D} joints", v.len()))
+    };
+    let torque = view.torque_limits();
+    let x_nominal: Vec<f64> = view.section(Section::XNominal).iter().collect();
+    Ok(LoopInputs {
+        path: view.path::<D>()?,
+        grid: view.grid().iter().collect(),
+        k_nominal: view.controllable_sets().iter().collect(),
+        k_robust: robust.iter().collect(),
+        sd_start: x_nominal.first().copied().unwrap_or(0.0).sqrt(),
+        x_nominal,
+        u_nominal: view.section(Section::UNominal).iter().collect(),
+        torque: TorqueBounds {
+            lo: joints(torque.lo, "torque limits (lower)")?,
+            hi: joints(torque.hi, "torque limits (upper)")?,
+        },
+        gains: Gains {
+            kp: joints(view.kp(), "K_p")?,
+            kd: joints(view.kd(), "K_d")?,
+        },
+        radius: view.radius().iter().fold(0.0, f64::max),
+        tick_s: TICK_S,
+    })
+}
+
+/// The closed loop of every controller of `cfg` on `inputs`: the controllers on the nominal
+/// model `robot`, the plant `robot` with [`SimConfig::plant_payload_kg`] at the flange,
+/// starting at `p(s_0) + e₀` at rest.
+pub fn closed_loop<const D: usize, P: Path<D>>(
+    cfg: &SimConfig,
+    robot: &Robot<D>,
+    inputs: &LoopInputs<D, P>,
+) -> Result<SimOutcome> {
+    let LoopInputs {
+        path,
+        grid,
+        k_nominal,
+        k_robust,
+        x_nominal,
+        u_nominal,
+        torque: tb,
+        gains,
+        radius,
+        sd_start: sd0,
+        tick_s,
+    } = inputs;
+    let (tb, gains, tick_s) = (*tb, *gains, *tick_s);
+    let (s0, s1) = path.s_range();
+    let mut t_nominal = vec![0.0; grid.len()];
+    let topp_duration_s = NominalProfile::fill_times(grid, x_nominal, &mut t_nominal);
+    let profile = NominalProfile::new(grid, x_nominal, u_nominal, &t_nominal)?;
+    let plant_robot = with_payload(robot, cfg.plant_payload_kg)?;
     let p0 = path.eval(s0);
     let q0: [f64; D] =
         std::array::from_fn(|j| p0.q[j] + cfg.initial_error.get(j).copied().unwrap_or(0.0));
-    let sd0 = path_file.motion.sd_start;
 
-    let topt = Topt::new(&path, &robot, &grid_s, &k_robust, tb, gains, TICK_S)?;
-    let os = OnlineScaling::new(&path, &robot, profile, tb, gains, cfg.os_kx, TICK_S)?;
-    let tt = TrajectoryTracking::new(&path, &robot, profile, tb, gains, TICK_S)?;
+    let topt = Topt::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
+    let os = OnlineScaling::new(path, robot, profile, tb, gains, cfg.os_kx, tick_s)?;
+    let tt = TrajectoryTracking::new(path, robot, profile, tb, gains, tick_s)?;
 
     let mut controllers = BTreeMap::new();
     let mut traces = BTreeMap::new();
     for &kind in &cfg.controllers {
         let mut plant = Plant::new(plant_robot.clone(), q0, [0.0; D]);
-        let mut state = PathState { s: s0, sd: sd0 };
+        let mut state = PathState { s: s0, sd: *sd0 };
         let mut trace = Trace::default();
         let mut times = Vec::with_capacity(2000);
         let (mut infeasible, mut clamped, mut ratio, mut max_err) = (0, 0, 0.0f64, 0.0f64);
         let mut ticks = 0usize;
         let mut last: Option<StepOutput<D>> = None;
-        let max_ticks = (MAX_SIM_TIME_S / TICK_S) as usize;
+        let max_ticks = (MAX_SIM_TIME_S / tick_s) as usize;
         while ticks < max_ticks {
             let meas = plant.state();
-            let t = ticks as f64 * TICK_S;
+            let t = ticks as f64 * tick_s;
             let t0 = Instant::now();
             let out = match kind {
                 Controller::Topt => topt.step(&state, &meas),
@@ -575,7 +825,7 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
             clamped += usize::from(out.status.clamped);
             ratio = ratio.max(tb.ratio(&out.tau_unclamped));
             plant
-                .step(&out.tau, TICK_S, cfg.substeps)
+                .step(&out.tau, tick_s, cfg.substeps)
                 .with_context(|| format!("{} plant at t = {t:.3} s", kind.key()))?;
             state = out.next;
             ticks += 1;
@@ -594,7 +844,7 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
             .sum::<f64>()
             .sqrt();
         max_err = max_err.max(final_err);
-        trace.t.push(ticks as f64 * TICK_S);
+        trace.t.push(ticks as f64 * tick_s);
         trace.s.push(state.s);
         trace.x.push(state.x());
         trace.error.push(final_err);
@@ -602,7 +852,7 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
         controllers.insert(
             kind.key().to_string(),
             ControllerReport {
-                duration_s: ticks as f64 * TICK_S,
+                duration_s: ticks as f64 * tick_s,
                 done: status.done,
                 in_terminal_set: status.in_terminal_set,
                 max_error_rad: max_err,
@@ -621,11 +871,12 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
             controllers,
         },
         traces,
-        grid: grid_s,
-        k_nominal,
-        k_robust,
-        x_nominal,
-        u_nominal,
+        grid: grid.clone(),
+        k_nominal: k_nominal.clone(),
+        k_robust: k_robust.clone(),
+        x_nominal: x_nominal.clone(),
+        u_nominal: u_nominal.clone(),
+        radius: *radius,
     })
 }
 
@@ -647,6 +898,7 @@ fn percentiles(v: &mut [f64]) -> TickTimes {
 
 /// Run `toptrack simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
+    check_table_args(args)?;
     let cfg = SimConfig::from_args(args);
     let outcome = simulate(&cfg)?;
     if let Some(plot) = &args.plot {
@@ -659,7 +911,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     println!(
         "nominal time-optimal duration {:.4} s ({} stages, R = {})",
-        r.topp_duration_s, cfg.n_stages, cfg.radius
+        r.topp_duration_s,
+        outcome.grid.len() - 1,
+        outcome.radius
     );
     println!(
         "{:<6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>8} {:>7} {:>17}",

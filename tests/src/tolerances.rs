@@ -125,3 +125,11 @@ pub const PLANT_SUBSTEP_Q_ABS: f64 = 1e-8;
 /// feedback keeps the integrator's per-tick error from growing, so the reported numbers do not
 /// depend on the sub-step count beyond this.
 pub const CLOSED_LOOP_SUBSTEP_ERROR_ABS: f64 = 1e-6;
+
+/// `simulate --table` (a table from `toptrack plan`) against `simulate` planning from the URDF
+/// and path file, every figure of the report \[s or rad\]: exactly equal. Both build the same
+/// grid, nominal and robust sets and nominal profile to the bit (asserted first in the test:
+/// the same core functions on the same inputs, and the table stores f64 verbatim), and the
+/// table's path evaluates the same Horner formula on the same coefficients, so the two closed
+/// loops are one computation. Any difference means the two sources diverged.
+pub const SIM_TABLE_VS_PLANNED_ABS: f64 = 0.0;
