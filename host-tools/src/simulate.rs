@@ -554,35 +554,29 @@ fn table_robot<const D: usize>(
     robot: Robot<D>,
     label: &str,
 ) -> Result<(Robot<D>, LoadedTable)> {
+    // Validate first: a corrupted table is reported as such, not as another robot's.
+    crate::table_io::read_table(&source.file)?;
     let given = robot.gravity_vector();
-    let mut candidates = vec![robot];
-    if source.find_gravity {
-        for g in TABLE_GRAVITIES {
-            let gravity = [0.0, 0.0, -g];
-            if gravity != given {
-                let other = Robot::new(*candidates[0].segments(), gravity)
-                    .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
-                candidates.push(other);
-            }
+    let refusal = match load_table_for_robot(&source.file, &robot, label) {
+        Ok(loaded) => return Ok((robot, loaded)),
+        Err(e) => e,
+    };
+    let mut tried = vec![-given[2]];
+    let others: &[f64] = if source.find_gravity {
+        &TABLE_GRAVITIES
+    } else {
+        &[]
+    };
+    for &g in others.iter().filter(|g| [0.0, 0.0, -**g] != given) {
+        let other = Robot::new(*robot.segments(), [0.0, 0.0, -g])
+            .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
+        if let Ok(loaded) = load_table_for_robot(&source.file, &other, label) {
+            return Ok((other, loaded));
         }
+        tried.push(g);
     }
-    let bytes = crate::table_io::read_table(&source.file)?;
-    let view = TableView::parse(&bytes)?;
-    let hash = view.model_hash();
-    if let Some(found) = candidates.iter().position(|r| &r.model_hash() == hash) {
-        let robot = candidates.swap_remove(found);
-        let loaded = load_table_for_robot(&source.file, &robot, label)?;
-        return Ok((robot, loaded));
-    }
-    // Refused: the message of the model-hash check, with the gravities that were tried.
-    let tried: Vec<String> = candidates
-        .iter()
-        .map(|r| format!("{}", -r.gravity_vector()[2]))
-        .collect();
-    let err = load_table_for_robot(&source.file, &candidates[0], label)
-        .err()
-        .unwrap_or_else(|| anyhow::anyhow!("table {}: model hash", source.file.display()));
-    Err(err.context(format!(
+    let tried: Vec<String> = tried.iter().map(f64::to_string).collect();
+    Err(refusal.context(format!(
         "robot {label} does not match table {} under gravity {} m/s² (the table's model hash \
          covers the URDF's links and joints and the gravity; give --robot for another robot, \
          --gravity for another gravity)",
