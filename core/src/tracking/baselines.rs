@@ -283,24 +283,16 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>>
         let pt = self.path.eval(reference.s);
         let ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, reference.sd, meas);
         let (u_lo, u_hi) = ct.feasible_u(&self.bounds);
-        let tau_unclamped = ct.torque(u);
-        let (tau, clamped) = self.bounds.clamp(&tau_unclamped);
         let (next, _) = self.profile.at_time(t_s + self.dt_s);
         let done = next.s >= self.profile.s_end() - super::S_DONE_TOL
             && t_s + self.dt_s >= self.profile.duration();
-        StepOutput {
-            tau,
-            tau_unclamped,
-            u,
-            next,
-            error_norm: ct.error_norm(),
-            status: StepStatus {
-                fallback: u_lo > u_hi,
-                clamped,
-                done,
-                in_terminal_set: done,
-            },
-        }
+        let status = StepStatus {
+            fallback: u_lo > u_hi,
+            done,
+            in_terminal_set: done,
+            ..StepStatus::default()
+        };
+        StepOutput::with_torque(&ct, &self.bounds, u, next, status)
     }
 }
 
@@ -308,21 +300,10 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>>
 #[allow(clippy::panic, clippy::needless_range_loop)] // tests fail by panicking
 mod tests {
     extern crate std;
-    use super::super::test_support::TwoMasses;
+    use super::super::test_support::{GRID, TwoMasses, on_path, path};
     use super::*;
-    use crate::path::{CubicSpline, EndCondition, PiecewiseCubic};
 
-    fn path() -> PiecewiseCubic<2, 4> {
-        CubicSpline::new(
-            &[0.0, 0.5, 1.0],
-            &[[0.0, 0.0], [0.4, -0.3], [1.0, 0.2]],
-            EndCondition::NotAKnot,
-        )
-        .unwrap_or_else(|e| std::panic!("{e}"))
-    }
-
-    // A trapezoid-like profile: accelerate, cruise, decelerate to rest.
-    const GRID: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+    // A trapezoid-like profile on the test grid: accelerate, cruise, decelerate to rest.
     const X: [f64; 5] = [0.0, 1.0, 1.0, 1.0, 0.0];
     const U: [f64; 4] = [2.0, 0.0, 0.0, -2.0];
 
@@ -365,12 +346,7 @@ mod tests {
         };
         let mut ticks = 0;
         while ticks < 100 {
-            let pt = p.eval(state.s);
-            let meas = JointState {
-                q: pt.q,
-                qd: pt.dq.map(|d| d * state.sd),
-            };
-            let out = os.step(&state, &meas);
+            let out = os.step(&state, &on_path(&p, &state));
             assert!(out.status.is_nominal());
             state = out.next;
             ticks += 1;
@@ -402,10 +378,7 @@ mod tests {
                 .unwrap_or_else(|e| std::panic!("{e}"));
         let (st, u) = prof.at_time(0.3);
         let pt = p.eval(st.s);
-        let meas = JointState {
-            q: pt.q,
-            qd: pt.dq.map(|d| d * st.sd),
-        };
+        let meas = on_path(&p, &st);
         let out = tt.step(0.3, &meas);
         let qdd: [f64; 2] = core::array::from_fn(|j| pt.dq[j] * u + pt.ddq[j] * st.x());
         let expected = [qdd[0], 2.0 * (qdd[1] + super::super::test_support::G)];

@@ -2,9 +2,10 @@
 //! bounds allow under the computed-torque controller *and* that steers the path velocity into
 //! the next robust controllable set. ARCHITECTURE.md "The TOPT control law", steps 1–7.
 
+use super::set_tracking::{SetTracking, TickIntervals};
 use super::{
     ComputedTorque, Gains, JointState, PathState, S_DONE_TOL, StepOutput, StepStatus, TorqueBounds,
-    TrackingDynamics, TrackingError, clip, next_gridpoint, set_interval, validate,
+    TrackingDynamics, TrackingError, clip,
 };
 use crate::path::Path;
 use crate::topp::Interval;
@@ -17,13 +18,7 @@ use crate::topp::Interval;
 /// `robust::robust_controllable_sets`, or from `topp::controllable_sets` for the nominal
 /// controller), the path and the dynamics model; [`Topt::step`] allocates nothing.
 pub struct Topt<'a, const DOF: usize, P, D> {
-    path: &'a P,
-    dynamics: &'a D,
-    grid: &'a [f64],
-    k: &'a [Interval],
-    bounds: TorqueBounds<DOF>,
-    gains: Gains<DOF>,
-    dt_s: f64,
+    inputs: SetTracking<'a, DOF, P, D>,
 }
 
 impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF, P, D> {
@@ -39,26 +34,18 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF,
         gains: Gains<DOF>,
         dt_s: f64,
     ) -> Result<Self, TrackingError> {
-        validate(grid, k, &bounds, &gains, dt_s)?;
-        Ok(Topt {
-            path,
-            dynamics,
-            grid,
-            k,
-            bounds,
-            gains,
-            dt_s,
-        })
+        let inputs = SetTracking::new(path, dynamics, grid, k, bounds, gains, dt_s)?;
+        Ok(Topt { inputs })
     }
 
     /// The tick \[s\].
     pub fn dt_s(&self) -> f64 {
-        self.dt_s
+        self.inputs.dt_s
     }
 
     /// The end of the grid `s_N`.
     pub fn s_end(&self) -> f64 {
-        self.grid.last().copied().unwrap_or(1.0)
+        self.inputs.s_end()
     }
 
     /// One tick, from the path state `state` and the measured joint state `meas`:
@@ -76,14 +63,11 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF,
     /// 7. `status.done` when the new `s ≥ s_N − S_DONE_TOL`, with `status.in_terminal_set` when
     ///    also `x ∈ K_N`.
     pub fn step(&self, state: &PathState, meas: &JointState<DOF>) -> StepOutput<DOF> {
-        let (s0, s1) = self.path.s_range();
-        let pt = self.path.eval(state.s.max(s0).min(s1));
-        let ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, state.sd, meas);
-        let (u_lo, u_hi) = ct.feasible_u(&self.bounds);
-        let x = state.x();
-        let (j, delta) = next_gridpoint(self.grid, state.s);
-        let k_j = self.k.get(j).copied().unwrap_or(Interval::ZERO);
-        let (r_lo, r_hi) = set_interval(k_j, x, delta);
+        let TickIntervals {
+            ct,
+            torque: (u_lo, u_hi),
+            set: (r_lo, r_hi),
+        } = self.inputs.intervals(state, state.sd, meas);
         let lo = u_lo.max(r_lo);
         let hi = u_hi.min(r_hi);
         let mut status = StepStatus::default();
@@ -93,15 +77,14 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF,
             status.fallback = true;
             r_lo.max(clip(r_hi, u_lo, u_hi))
         };
-        let terminal = self.k.last().copied().unwrap_or(Interval::ZERO);
         finish(
             &ct,
-            &self.bounds,
+            &self.inputs.bounds,
             u,
             state,
-            self.dt_s,
+            self.inputs.dt_s,
             self.s_end(),
-            terminal,
+            self.inputs.terminal(),
             status,
         )
     }
@@ -120,44 +103,37 @@ pub(super) fn finish<const DOF: usize>(
     terminal: Interval,
     mut status: StepStatus,
 ) -> StepOutput<DOF> {
-    let tau_unclamped = ct.torque(u);
-    let (tau, clamped) = bounds.clamp(&tau_unclamped);
-    status.clamped = clamped;
     let next = state.advance(u, dt_s);
     if next.s >= s_end - S_DONE_TOL {
         status.done = true;
         let x_end = next.x() + 2.0 * (s_end - next.s).max(0.0) * u;
         status.in_terminal_set = terminal.contains(x_end.max(0.0));
     }
-    StepOutput {
-        tau,
-        tau_unclamped,
-        u,
-        next,
-        error_norm: ct.error_norm(),
-        status,
-    }
+    StepOutput::with_torque(ct, bounds, u, next, status)
 }
 
 #[cfg(test)]
 #[allow(clippy::panic, clippy::needless_range_loop)] // tests fail by panicking
 mod tests {
     extern crate std;
-    use super::super::test_support::{G, TwoMasses};
+    use super::super::test_support::{G, GRID, TwoMasses, on_path, path};
+    use super::super::{next_gridpoint, set_interval};
     use super::*;
     use crate::dynamics::torque_coefficients;
-    use crate::path::{CubicSpline, EndCondition, PiecewiseCubic};
+    use crate::path::PiecewiseCubic;
 
-    fn path() -> PiecewiseCubic<2, 4> {
-        CubicSpline::new(
-            &[0.0, 0.5, 1.0],
-            &[[0.0, 0.0], [0.4, -0.3], [1.0, 0.2]],
-            EndCondition::NotAKnot,
-        )
-        .unwrap_or_else(|e| std::panic!("{e}"))
+    type Law<'a> = Topt<'a, 2, PiecewiseCubic<2, 4>, TwoMasses>;
+
+    /// TOPT on the test path and grid with the sets `k`, at 1 kHz.
+    fn law<'a>(
+        p: &'a PiecewiseCubic<2, 4>,
+        k: &'a [Interval],
+        bounds: TorqueBounds<2>,
+        gains: Gains<2>,
+    ) -> Law<'a> {
+        Topt::new(p, &TwoMasses, &GRID, k, bounds, gains, 1e-3)
+            .unwrap_or_else(|e| std::panic!("{e}"))
     }
-
-    const GRID: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
 
     fn wide_sets() -> [Interval; 5] {
         [Interval::new(0.0, 100.0); 5]
@@ -167,24 +143,15 @@ mod tests {
     fn zero_error_gives_the_nominal_inverse_dynamics_torque() {
         let p = path();
         let k = wide_sets();
-        let bounds = TorqueBounds::symmetric([1e3, 1e3]);
-        let law = Topt::new(
+        let law = law(
             &p,
-            &TwoMasses,
-            &GRID,
             &k,
-            bounds,
+            TorqueBounds::symmetric([1e3, 1e3]),
             Gains::uniform(900.0, 60.0),
-            1e-3,
-        )
-        .unwrap_or_else(|e| std::panic!("{e}"));
+        );
         let state = PathState { s: 0.3, sd: 1.5 };
         let pt = p.eval(state.s);
-        let meas = JointState {
-            q: pt.q,
-            qd: pt.dq.map(|d| d * state.sd),
-        };
-        let out = law.step(&state, &meas);
+        let out = law.step(&state, &on_path(&p, &state));
         let coef = torque_coefficients(&TwoMasses, &pt.q, &pt.dq, &pt.ddq);
         for j in 0..2 {
             let nominal = coef.a[j] * out.u + coef.b[j] * state.x() + coef.c[j];
@@ -205,23 +172,9 @@ mod tests {
         let p = path();
         let k = wide_sets();
         let bounds = TorqueBounds::symmetric([5.0, 50.0]);
-        let law = Topt::new(
-            &p,
-            &TwoMasses,
-            &GRID,
-            &k,
-            bounds,
-            Gains::uniform(0.0, 0.0),
-            1e-3,
-        )
-        .unwrap_or_else(|e| std::panic!("{e}"));
+        let law = law(&p, &k, bounds, Gains::uniform(0.0, 0.0));
         let state = PathState { s: 0.1, sd: 0.5 };
-        let pt = p.eval(state.s);
-        let meas = JointState {
-            q: pt.q,
-            qd: pt.dq.map(|d| d * state.sd),
-        };
-        let out = law.step(&state, &meas);
+        let out = law.step(&state, &on_path(&p, &state));
         let ratio = bounds.ratio(&out.tau);
         assert!((ratio - 1.0).abs() < 1e-12, "{ratio}");
         assert!(out.status.is_nominal());
@@ -234,25 +187,18 @@ mod tests {
         // joint 1 (along gravity, mass 2) cannot give within 30 N.
         let k = [Interval::new(50.0, 50.0); 5];
         let bounds = TorqueBounds::symmetric([100.0, 30.0]);
-        let law = Topt::new(
-            &p,
-            &TwoMasses,
-            &GRID,
-            &k,
-            bounds,
-            Gains::uniform(0.0, 0.0),
-            1e-3,
-        )
-        .unwrap_or_else(|e| std::panic!("{e}"));
+        let law = law(&p, &k, bounds, Gains::uniform(0.0, 0.0));
         let state = PathState { s: 0.1, sd: 0.5 };
-        let pt = p.eval(state.s);
-        let meas = JointState {
-            q: pt.q,
-            qd: pt.dq.map(|d| d * state.sd),
-        };
+        let meas = on_path(&p, &state);
         let out = law.step(&state, &meas);
         assert!(out.status.fallback && out.status.clamped && !out.status.done);
-        let ct = ComputedTorque::new(&TwoMasses, &Gains::uniform(0.0, 0.0), &pt, 0.5, &meas);
+        let ct = ComputedTorque::new(
+            &TwoMasses,
+            &Gains::uniform(0.0, 0.0),
+            &p.eval(state.s),
+            0.5,
+            &meas,
+        );
         let (u_lo, u_hi) = ct.feasible_u(&bounds);
         let (j, d) = next_gridpoint(&GRID, 0.1);
         let (r_lo, r_hi) = set_interval(k[j], 0.25, d);
@@ -269,27 +215,16 @@ mod tests {
             let remaining = 1.0 - GRID[i];
             Interval::new(0.0, (2.0 * remaining).max(1e-8))
         });
-        let bounds = TorqueBounds::symmetric([1e3, 1e3]);
-        let law = Topt::new(
+        let law = law(
             &p,
-            &TwoMasses,
-            &GRID,
             &k,
-            bounds,
+            TorqueBounds::symmetric([1e3, 1e3]),
             Gains::uniform(900.0, 60.0),
-            1e-3,
-        )
-        .unwrap_or_else(|e| std::panic!("{e}"));
+        );
         let mut state = PathState { s: 0.0, sd: 0.0 };
         let mut done = None;
         for tick in 0..20_000 {
-            let pt = p.eval(state.s);
-            // A perfect plant: the joints are exactly on the path.
-            let meas = JointState {
-                q: pt.q,
-                qd: pt.dq.map(|d| d * state.sd),
-            };
-            let out = law.step(&state, &meas);
+            let out = law.step(&state, &on_path(&p, &state));
             assert!(
                 !out.status.fallback && !out.status.clamped,
                 "tick {tick}: {out:?}"

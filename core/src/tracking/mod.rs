@@ -27,6 +27,7 @@
 pub mod baselines;
 pub mod law;
 pub mod safe_stop;
+mod set_tracking;
 
 use core::fmt;
 
@@ -377,6 +378,31 @@ pub struct StepOutput<const DOF: usize> {
     pub status: StepStatus,
 }
 
+impl<const DOF: usize> StepOutput<DOF> {
+    /// Step 6's output: `τ = E u + F` of `ct` clamped into `bounds` (`status.clamped` set
+    /// accordingly), with the new path state `next` and the error norm of `ct`.
+    #[inline]
+    pub(crate) fn with_torque(
+        ct: &ComputedTorque<DOF>,
+        bounds: &TorqueBounds<DOF>,
+        u: f64,
+        next: PathState,
+        mut status: StepStatus,
+    ) -> Self {
+        let tau_unclamped = ct.torque(u);
+        let (tau, clamped) = bounds.clamp(&tau_unclamped);
+        status.clamped = clamped;
+        StepOutput {
+            tau,
+            tau_unclamped,
+            u,
+            next,
+            error_norm: ct.error_norm(),
+            status,
+        }
+    }
+}
+
 /// Why a controller could not be set up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TrackingError {
@@ -512,11 +538,35 @@ pub(crate) fn validate_grid(grid: &[f64]) -> Result<(), TrackingError> {
 #[cfg(test)]
 #[allow(clippy::panic, clippy::needless_range_loop)] // tests fail by panicking
 pub(crate) mod test_support {
-    //! A small model for the unit tests: two decoupled unit masses on prismatic joints, one
-    //! along gravity, so `M = 1`, `C q̇ + g = (0, 9.81)`.
+    //! What the unit tests of the controllers share: a small model — two decoupled masses (1
+    //! and 2) on prismatic joints, the second along gravity, so `M = diag(1, 2)`,
+    //! `C q̇ + g = (0, 2 G)` — a path, a grid, and a perfect plant.
     extern crate std;
-    use super::TrackingDynamics;
+    use super::{JointState, PathState, TrackingDynamics};
     use crate::dynamics::InverseDynamics;
+    use crate::path::{CubicSpline, EndCondition, Path, PiecewiseCubic};
+
+    /// The test path: a not-a-knot spline in the plane through three points.
+    pub fn path() -> PiecewiseCubic<2, 4> {
+        CubicSpline::new(
+            &[0.0, 0.5, 1.0],
+            &[[0.0, 0.0], [0.4, -0.3], [1.0, 0.2]],
+            EndCondition::NotAKnot,
+        )
+        .unwrap_or_else(|e| std::panic!("{e}"))
+    }
+
+    /// The test grid: four equal stages over `s ∈ [0, 1]`.
+    pub const GRID: [f64; 5] = [0.0, 0.25, 0.5, 0.75, 1.0];
+
+    /// The joint state exactly on the path at `state` (a perfect plant).
+    pub fn on_path(p: &impl Path<2>, state: &PathState) -> JointState<2> {
+        let pt = p.eval(state.s);
+        JointState {
+            q: pt.q,
+            qd: pt.dq.map(|d| d * state.sd),
+        }
+    }
 
     pub struct TwoMasses;
     pub const G: f64 = 9.81;

@@ -8,9 +8,10 @@
 //! which the path can still be *finished*; a stop between gridpoints is a rest state from which
 //! holding is all that is asked (at `ṡ = 0` the computed torque is `g(q)` plus PD terms).
 
+use super::set_tracking::SetTracking;
 use super::{
-    ComputedTorque, Gains, JointState, PathState, StepOutput, StepStatus, TorqueBounds,
-    TrackingDynamics, TrackingError, clip, next_gridpoint, set_interval, validate,
+    Gains, JointState, PathState, StepOutput, StepStatus, TorqueBounds, TrackingDynamics,
+    TrackingError, clip,
 };
 use crate::path::Path;
 use crate::topp::Interval;
@@ -18,13 +19,7 @@ use crate::topp::Interval;
 /// The safe-stop controller. [`SafeStop::step`] sets `status.done` once the path velocity is
 /// zero: from then on it holds (`u = 0`, `ṡ = 0`, `τ = F` of the computed torque, clamped).
 pub struct SafeStop<'a, const DOF: usize, P, D> {
-    path: &'a P,
-    dynamics: &'a D,
-    grid: &'a [f64],
-    k: &'a [Interval],
-    bounds: TorqueBounds<DOF>,
-    gains: Gains<DOF>,
-    dt_s: f64,
+    inputs: SetTracking<'a, DOF, P, D>,
 }
 
 impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, DOF, P, D> {
@@ -38,33 +33,22 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
         gains: Gains<DOF>,
         dt_s: f64,
     ) -> Result<Self, TrackingError> {
-        validate(grid, k, &bounds, &gains, dt_s)?;
-        Ok(SafeStop {
-            path,
-            dynamics,
-            grid,
-            k,
-            bounds,
-            gains,
-            dt_s,
-        })
+        let inputs = SetTracking::new(path, dynamics, grid, k, bounds, gains, dt_s)?;
+        Ok(SafeStop { inputs })
     }
 
     /// One tick: the strongest admissible deceleration while `ṡ > 0`, then hold.
     /// `status.fallback` when no `u` met the torque bounds and the set's upper end (then
     /// `u = clip(−ṡ/dt, u_lo, u_hi)`); `status.done` when at rest after the tick.
     pub fn step(&self, state: &PathState, meas: &JointState<DOF>) -> StepOutput<DOF> {
-        let (s0, s1) = self.path.s_range();
-        let pt = self.path.eval(state.s.max(s0).min(s1));
         let sd = state.sd.max(0.0);
-        let ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, sd, meas);
+        let tick = self.inputs.intervals(state, sd, meas);
+        let dt_s = self.inputs.dt_s;
         let mut status = StepStatus::default();
         let (u, next) = if sd > 0.0 {
-            let (u_lo, u_hi) = ct.feasible_u(&self.bounds);
-            let (j, delta) = next_gridpoint(self.grid, state.s);
-            let k_j = self.k.get(j).copied().unwrap_or(Interval::ZERO);
-            let (_, r_hi) = set_interval(k_j, state.x(), delta);
-            let u_stop = -sd / self.dt_s;
+            let (u_lo, u_hi) = tick.torque;
+            let (_, r_hi) = tick.set;
+            let u_stop = -sd / dt_s;
             let lo = u_lo.max(u_stop);
             let hi = u_hi.min(r_hi);
             let u = if lo <= hi {
@@ -73,7 +57,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
                 status.fallback = true;
                 clip(u_stop, u_lo, u_hi)
             };
-            (u, state.advance(u, self.dt_s))
+            (u, state.advance(u, dt_s))
         } else {
             (
                 0.0,
@@ -83,18 +67,8 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
                 },
             )
         };
-        let tau_unclamped = ct.torque(u);
-        let (tau, clamped) = self.bounds.clamp(&tau_unclamped);
-        status.clamped = clamped;
         status.done = next.sd <= 0.0;
-        StepOutput {
-            tau,
-            tau_unclamped,
-            u,
-            next,
-            error_norm: ct.error_norm(),
-            status,
-        }
+        StepOutput::with_torque(&tick.ct, &self.inputs.bounds, u, next, status)
     }
 }
 
@@ -102,25 +76,18 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
 #[allow(clippy::panic, clippy::needless_range_loop)] // tests fail by panicking
 mod tests {
     extern crate std;
-    use super::super::test_support::{G, TwoMasses};
+    use super::super::test_support::{G, GRID, TwoMasses, on_path, path};
     use super::*;
-    use crate::path::{CubicSpline, EndCondition, PiecewiseCubic};
 
     #[test]
     fn stops_with_the_strongest_deceleration_then_holds() {
-        let p: PiecewiseCubic<2, 4> = CubicSpline::new(
-            &[0.0, 0.5, 1.0],
-            &[[0.0, 0.0], [0.4, -0.3], [1.0, 0.2]],
-            EndCondition::NotAKnot,
-        )
-        .unwrap_or_else(|e| std::panic!("{e}"));
-        let grid = [0.0, 0.25, 0.5, 0.75, 1.0];
+        let p = path();
         let k = [Interval::new(0.0, 100.0); 5];
         let b = TorqueBounds::symmetric([5.0, 80.0]);
         let stop = SafeStop::new(
             &p,
             &TwoMasses,
-            &grid,
+            &GRID,
             &k,
             b,
             Gains::uniform(900.0, 60.0),
@@ -131,12 +98,7 @@ mod tests {
         let mut ticks = 0;
         let mut last = None;
         while ticks < 10_000 {
-            let pt = p.eval(state.s);
-            let meas = JointState {
-                q: pt.q,
-                qd: pt.dq.map(|d| d * state.sd),
-            };
-            let out = stop.step(&state, &meas);
+            let out = stop.step(&state, &on_path(&p, &state));
             assert!(!out.status.clamped && !out.status.fallback, "{out:?}");
             if !out.status.done {
                 // Some joint is at a torque bound, or the stop completes within the tick.
@@ -153,12 +115,7 @@ mod tests {
         let out = last.unwrap_or_else(|| std::panic!("never stopped"));
         assert!(state.s < 1.0 && state.sd == 0.0);
         // Holding: the gravity torque of joint 1, u = 0.
-        let pt = p.eval(state.s);
-        let meas = JointState {
-            q: pt.q,
-            qd: [0.0; 2],
-        };
-        let hold = stop.step(&state, &meas);
+        let hold = stop.step(&state, &on_path(&p, &state));
         assert_eq!(hold.u, 0.0);
         assert_eq!(hold.next, state);
         assert!((hold.tau[1] - 2.0 * G).abs() < 1e-9 && hold.tau[0].abs() < 1e-12);
