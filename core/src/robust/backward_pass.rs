@@ -116,6 +116,24 @@ mod tests {
         b
     }
 
+    /// A random stage of length 0.005–0.05: its two gridpoints, bounds, and the scheme
+    /// alternating with `case`.
+    fn random_stage(
+        rng: &mut Rng,
+        case: usize,
+    ) -> (Gridpoint<R>, Gridpoint<R>, RowBounds<R>, Scheme) {
+        let here = random_gp(rng, 0.0);
+        let s1 = rng.range(0.005, 0.05);
+        let next = random_gp(rng, s1);
+        let bounds = random_bounds(rng);
+        let scheme = if case % 2 == 0 {
+            Scheme::Collocation
+        } else {
+            Scheme::Interpolation
+        };
+        (here, next, bounds, scheme)
+    }
+
     /// Brute force: scan x on a fine grid, keep those where the closed-form u-interval with
     /// the target is non-empty (the LP is not used: it is a separate module).
     fn scan(stage: &RobustStage<R>, target: Interval, x_hi: f64, n: usize) -> Option<(f64, f64)> {
@@ -139,15 +157,7 @@ mod tests {
         let mut rng = Rng(7);
         let mut checked = 0;
         for case in 0..300 {
-            let here = random_gp(&mut rng, 0.0);
-            let s1 = rng.range(0.005, 0.05);
-            let next = random_gp(&mut rng, s1);
-            let bounds = random_bounds(&mut rng);
-            let scheme = if case % 2 == 0 {
-                Scheme::Collocation
-            } else {
-                Scheme::Interpolation
-            };
+            let (here, next, bounds, scheme) = random_stage(&mut rng, case);
             let t_lo = if rng.unit() < 0.5 {
                 0.0
             } else {
@@ -195,15 +205,7 @@ mod tests {
     fn robust_inside_nominal_and_monotone_in_radius() {
         let mut rng = Rng(11);
         for case in 0..300 {
-            let here = random_gp(&mut rng, 0.0);
-            let s1 = rng.range(0.005, 0.05);
-            let next = random_gp(&mut rng, s1);
-            let bounds = random_bounds(&mut rng);
-            let scheme = if case % 2 == 0 {
-                Scheme::Collocation
-            } else {
-                Scheme::Interpolation
-            };
+            let (here, next, bounds, scheme) = random_stage(&mut rng, case);
             let target = Interval::new(0.0, rng.range(1.0, 50.0));
             let mut prev: Option<Interval> =
                 robust_one_step_set(&here, &next, &bounds, scheme, &Perturbation::NONE, target);
@@ -230,15 +232,7 @@ mod tests {
     fn ends_are_feasible_and_outside_is_not() {
         let mut rng = Rng(5);
         for case in 0..300 {
-            let here = random_gp(&mut rng, 0.0);
-            let s1 = rng.range(0.005, 0.05);
-            let next = random_gp(&mut rng, s1);
-            let bounds = random_bounds(&mut rng);
-            let scheme = if case % 2 == 0 {
-                Scheme::Collocation
-            } else {
-                Scheme::Interpolation
-            };
+            let (here, next, bounds, scheme) = random_stage(&mut rng, case);
             let target = Interval::new(rng.range(0.0, 5.0), rng.range(5.0, 50.0));
             let p = Perturbation::<R>::uniform(rng.range(0.0, 2.0));
             let stage = RobustStage::new(&here, &next, &bounds, scheme, &p);
@@ -370,47 +364,32 @@ mod tests {
 
     #[test]
     fn empty_set_reports_gridpoint() {
+        let sets = |grid: &[Gridpoint<R>], bounds: &RowBounds<R>, scheme, terminal| {
+            let inst = Instance {
+                grid,
+                bounds,
+                scheme,
+            };
+            let mut k = [Interval::ZERO; 21];
+            robust_controllable_sets(&inst, &Perturbation::uniform(0.5), terminal, &mut k)
+        };
+        let empty_at = |gridpoint| Err(RobustError::SetEmpty { gridpoint });
         let (grid, bounds) = smooth_instance(20, Some(7));
-        let inst = Instance {
-            grid: &grid,
-            bounds: &bounds,
-            scheme: Scheme::Collocation,
-        };
-        let mut k = [Interval::ZERO; 21];
-        let err = robust_controllable_sets(
-            &inst,
-            &Perturbation::uniform(0.5),
-            Interval::new(0.0, 1e-8),
-            &mut k,
+        let terminal = Interval::new(0.0, 1e-8);
+        assert_eq!(
+            sets(&grid, &bounds, Scheme::Collocation, terminal),
+            empty_at(7)
         );
-        assert_eq!(err, Err(RobustError::SetEmpty { gridpoint: 7 }));
         // Interpolation also uses gridpoint 7's rows on stage 6.
-        let inst = Instance {
-            scheme: Scheme::Interpolation,
-            ..inst
-        };
-        let err = robust_controllable_sets(
-            &inst,
-            &Perturbation::uniform(0.5),
-            Interval::new(0.0, 1e-8),
-            &mut k,
+        assert_eq!(
+            sets(&grid, &bounds, Scheme::Interpolation, terminal),
+            empty_at(7)
         );
-        assert_eq!(err, Err(RobustError::SetEmpty { gridpoint: 7 }));
         // Terminal set out of reach of x_max.
         let (mut grid, bounds) = smooth_instance(20, None);
         grid[20].x_max = 1.0;
-        let inst = Instance {
-            grid: &grid,
-            bounds: &bounds,
-            scheme: Scheme::Collocation,
-        };
-        let err = robust_controllable_sets(
-            &inst,
-            &Perturbation::uniform(0.5),
-            Interval::new(2.0, 3.0),
-            &mut k,
-        );
-        assert_eq!(err, Err(RobustError::SetEmpty { gridpoint: 20 }));
+        let far = Interval::new(2.0, 3.0);
+        assert_eq!(sets(&grid, &bounds, Scheme::Collocation, far), empty_at(20));
     }
 
     #[test]

@@ -224,5 +224,5 @@ pub fn robust_u_interval<const R: usize>(
     x: f64,
     target: Interval,
 ) -> Option<Interval> {
-    RobustStage::build(here, next, bounds, scheme, p, delta, false).u_interval(x, target)
+    RobustStage::with_delta(here, next, bounds, scheme, p, delta).u_interval(x, target)
 }

@@ -46,8 +46,6 @@ pub struct RobustStage<const R: usize> {
     x_max: f64,
     /// `x_max` of gridpoint i + 1 (bounds the target).
     next_x_max: f64,
-    /// Rows carry their precomputed constants.
-    precomputed: bool,
 }
 
 impl<const R: usize> RobustStage<R> {
@@ -75,51 +73,36 @@ impl<const R: usize> RobustStage<R> {
         p: &Perturbation<R>,
         delta: f64,
     ) -> Self {
-        Self::build(here, next, bounds, scheme, p, delta, true)
-    }
-
-    /// The rows; `precompute` the per-row constants for repeated evaluation (one-step sets)
-    /// or not (a single [`RobustStage::u_interval`] per control tick).
-    pub(crate) fn build(
-        here: &Gridpoint<R>,
-        next: &Gridpoint<R>,
-        bounds: &RowBounds<R>,
-        scheme: Scheme,
-        p: &Perturbation<R>,
-        delta: f64,
-        precompute: bool,
-    ) -> Self {
         let two_delta = 2.0 * delta;
         let mut rows = [[RobustRow::FREE; 4]; R];
         let mut m = 0;
         {
             let flat = rows.as_flattened_mut();
-            let mut push = |row: RobustRow| {
-                if let Some(slot) = flat.get_mut(m) {
-                    *slot = if precompute { row.with_consts() } else { row };
-                    m += 1;
+            // Row k's upper side `a u + b x + c − hi + R‖·‖ ≤ 0` and lower side
+            // `−a u − b x + lo − c + R‖·‖ ≤ 0` (finite bounds only), the norm taken at
+            // `x + t u`.
+            let mut push_sides = |k: usize, (a, b, c): (f64, f64, f64), t: f64| {
+                let (lo, hi) = (bounds.lo[k], bounds.hi[k]);
+                let (r, w) = (p.radius[k], p.weight_of(k));
+                let upper = hi
+                    .is_finite()
+                    .then(|| RobustRow::new(a, b, c - hi, r, w, t));
+                let lower = lo
+                    .is_finite()
+                    .then(|| RobustRow::new(-a, -b, lo - c, r, w, t));
+                for row in [upper, lower].into_iter().flatten() {
+                    if let Some(slot) = flat.get_mut(m) {
+                        *slot = row;
+                        m += 1;
+                    }
                 }
             };
             for k in 0..R {
-                let (lo, hi) = (bounds.lo[k], bounds.hi[k]);
-                let r = p.radius[k];
-                let w = p.weight_of(k);
-                let (a, b, c) = (here.a[k], here.b[k], here.c[k]);
-                if hi.is_finite() {
-                    push(RobustRow::new(a, b, c - hi, r, w, 0.0));
-                }
-                if lo.is_finite() {
-                    push(RobustRow::new(-a, -b, lo - c, r, w, 0.0));
-                }
+                push_sides(k, (here.a[k], here.b[k], here.c[k]), 0.0);
                 if scheme == Scheme::Interpolation {
                     // a' u + b' (x + 2Δu) + c' = (a' + 2Δ b') u + b' x + c'
-                    let (a, b, c) = (next.a[k] + two_delta * next.b[k], next.b[k], next.c[k]);
-                    if hi.is_finite() {
-                        push(RobustRow::new(a, b, c - hi, r, w, two_delta));
-                    }
-                    if lo.is_finite() {
-                        push(RobustRow::new(-a, -b, lo - c, r, w, two_delta));
-                    }
+                    let a = next.a[k] + two_delta * next.b[k];
+                    push_sides(k, (a, next.b[k], next.c[k]), two_delta);
                 }
             }
         }
@@ -129,7 +112,6 @@ impl<const R: usize> RobustStage<R> {
             inv_2delta: 1.0 / two_delta,
             x_max: here.x_max,
             next_x_max: next.x_max,
-            precomputed: precompute,
         }
     }
 
@@ -157,11 +139,7 @@ impl<const R: usize> RobustStage<R> {
         let mut lo = (target.lo - x) * self.inv_2delta;
         let mut hi = (target.hi - x) * self.inv_2delta;
         for row in self.active_rows() {
-            let (l, h) = if self.precomputed {
-                row.u_interval(x)?
-            } else {
-                row.u_interval_once(x)?
-            };
+            let (l, h) = row.u_interval(x)?;
             lo = lo.max(l);
             hi = hi.min(h);
         }

@@ -38,62 +38,21 @@
 /// * `r = 0`: the linear row `α v ≤ h`.
 #[inline]
 pub(crate) fn sublevel(alpha: f64, r: f64, rho_sq: f64, h: f64) -> Option<(f64, f64)> {
+    SublevelConsts::new(alpha, r).eval(rho_sq, h)
+}
+
+/// `{v : α v ≤ h}`: [`sublevel`] for `r = 0`.
+#[inline]
+fn linear_sublevel(alpha: f64, h: f64) -> Option<(f64, f64)> {
     const INF: f64 = f64::INFINITY;
-    if r == 0.0 {
-        return if alpha > 0.0 {
-            Some((-INF, h / alpha))
-        } else if alpha < 0.0 {
-            Some((h / alpha, INF))
-        } else if h >= 0.0 {
-            Some((-INF, INF))
-        } else {
-            None
-        };
-    }
-    let abs_a = libm::fabs(alpha);
-    let kappa = (r - abs_a) * (r + abs_a);
-    let rho = libm::sqrt(rho_sq);
-    // (h − rρ)(h + rρ): the near root's numerator without the cancellation of h² − r²ρ².
-    let near_num = (h - r * rho) * (h + r * rho);
-    if kappa > 0.0 {
-        if h < 0.0 {
-            return None;
-        }
-        let d = (h - libm::sqrt(kappa) * rho) * (h + libm::sqrt(kappa) * rho);
-        if d < 0.0 {
-            return None;
-        }
-        let den = abs_a * h + r * libm::sqrt(d);
-        if den <= 0.0 {
-            // h = 0 and D = 0, hence ρ = 0: the single point v = 0.
-            return Some((0.0, 0.0));
-        }
-        let far = den / kappa;
-        let near = near_num / den;
-        if alpha >= 0.0 {
-            Some((-far, near))
-        } else {
-            Some((-near, far))
-        }
+    if alpha > 0.0 {
+        Some((-INF, h / alpha))
+    } else if alpha < 0.0 {
+        Some((h / alpha, INF))
+    } else if h >= 0.0 {
+        Some((-INF, INF))
     } else {
-        // r ≤ |α|, α ≠ 0 (r > 0 here).
-        let sign = if alpha > 0.0 { 1.0 } else { -1.0 };
-        let root = if h > 0.0 {
-            let d = h * h - kappa * rho_sq; // ≥ h² > 0: no cancellation (κ ≤ 0)
-            sign * near_num / (abs_a * h + r * libm::sqrt(d))
-        } else if kappa < 0.0 {
-            let d = h * h - kappa * rho_sq;
-            sign * (abs_a * h - r * libm::sqrt(d)) / (-kappa)
-        } else if h == 0.0 && rho_sq == 0.0 {
-            0.0
-        } else {
-            return None;
-        };
-        if alpha > 0.0 {
-            Some((-INF, root))
-        } else {
-            Some((root, INF))
-        }
+        None
     }
 }
 
@@ -129,15 +88,17 @@ impl SublevelConsts {
         }
     }
 
-    /// [`sublevel`] with the x-independent constants precomputed (same cases, same formulas).
+    /// [`sublevel`] of these constants: the cases and the cancellation-free formulas of its
+    /// derivation.
     #[inline]
     pub(crate) fn eval(&self, rho_sq: f64, h: f64) -> Option<(f64, f64)> {
         const INF: f64 = f64::INFINITY;
         let (alpha, abs_a, r, kappa) = (self.alpha, self.abs_a, self.r, self.kappa);
         if r == 0.0 {
-            return sublevel(alpha, 0.0, 0.0, h);
+            return linear_sublevel(alpha, h);
         }
         let rho = libm::sqrt(rho_sq);
+        // (h − rρ)(h + rρ): the near root's numerator without the cancellation of h² − r²ρ².
         let near_num = (h - r * rho) * (h + r * rho);
         if kappa > 0.0 {
             if h < 0.0 {
@@ -150,6 +111,7 @@ impl SublevelConsts {
             }
             let den = abs_a * h + r * libm::sqrt(d);
             if den <= 0.0 {
+                // h = 0 and D = 0, hence ρ = 0: the single point v = 0.
                 return Some((0.0, 0.0));
             }
             let far = den * self.inv_abs_kappa;
@@ -160,9 +122,10 @@ impl SublevelConsts {
                 Some((-near, far))
             }
         } else {
+            // r ≤ |α|, α ≠ 0 (r > 0 here).
             let sign = if alpha > 0.0 { 1.0 } else { -1.0 };
             let root = if h > 0.0 {
-                let d = h * h - kappa * rho_sq;
+                let d = h * h - kappa * rho_sq; // ≥ h² > 0: no cancellation (κ ≤ 0)
                 sign * near_num / (abs_a * h + r * libm::sqrt(d))
             } else if kappa < 0.0 {
                 let d = h * h - kappa * rho_sq;
@@ -250,7 +213,7 @@ impl RobustRow {
         RobustRow {
             alpha: a / s2,
             r,
-            consts: SublevelConsts::new(0.0, 0.0),
+            consts: SublevelConsts::new(a / s2, r),
             // h = −(A u₀ + B x + C) = −C − (B − A e) x
             h0: -c,
             h1: -(b - a * e),
@@ -261,20 +224,6 @@ impl RobustRow {
             inv_s2: 1.0 / s2,
             linear: false,
         }
-    }
-
-    /// The u-interval of the row at `x` for a single use: [`sublevel`] directly, without the
-    /// precomputed constants (same result as [`RobustRow::u_interval`] up to rounding).
-    #[inline]
-    pub(crate) fn u_interval_once(&self, x: f64) -> Option<(f64, f64)> {
-        if self.linear {
-            return self.u_interval(x);
-        }
-        let h = self.h0 + self.h1 * x;
-        let rho_sq = self.r2 * x * x + self.r0;
-        let (lo, hi) = sublevel(self.alpha, self.r, rho_sq, h)?;
-        let u0 = -self.e * x;
-        Some((u0 + lo * self.inv_s2, u0 + hi * self.inv_s2))
     }
 
     /// The u-interval of the row at `x`: `Some((lo, hi))` (ends may be infinite) or `None` when
@@ -289,19 +238,11 @@ impl RobustRow {
             } else {
                 h
             };
-            return sublevel(self.alpha, 0.0, 0.0, h);
+            return linear_sublevel(self.alpha, h);
         }
         let (lo, hi) = self.consts.eval(rho_sq, h)?;
         let u0 = -self.e * x;
         Some((u0 + lo * self.inv_s2, u0 + hi * self.inv_s2))
-    }
-
-    /// Precompute the x-independent constants for repeated [`RobustRow::u_interval`] calls.
-    pub(crate) fn with_consts(mut self) -> Self {
-        if !self.linear {
-            self.consts = SublevelConsts::new(self.alpha, self.r);
-        }
-        self
     }
 
     /// The x for which the row's u-set is non-empty (its domain), in closed form: an interval
@@ -328,7 +269,7 @@ impl RobustRow {
         // coef · √(r₂ x² + r₀) − h₁ x ≤ h₀
         if coef == 0.0 || self.r2 == 0.0 {
             let h0 = self.h0 - coef * libm::sqrt(self.r0);
-            return sublevel(-self.h1, 0.0, 0.0, h0);
+            return linear_sublevel(-self.h1, h0);
         }
         let s = libm::sqrt(self.r2);
         let scale = coef * s;
@@ -390,11 +331,11 @@ mod tests {
     fn domain_matches_u_interval() {
         // Rows with R > |α| have a bounded domain in x; compare with u_interval.
         let rows = [
-            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0).with_consts(),
-            RobustRow::new(0.3, -2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0).with_consts(),
-            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.02).with_consts(),
-            RobustRow::new(0.0, 2.0, -5.0, 1.0, [0.0, 1.0, 1.0], 0.0).with_consts(),
-            RobustRow::new(1.0, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0).with_consts(),
+            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0),
+            RobustRow::new(0.3, -2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0),
+            RobustRow::new(0.3, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.02),
+            RobustRow::new(0.0, 2.0, -5.0, 1.0, [0.0, 1.0, 1.0], 0.0),
+            RobustRow::new(1.0, 2.0, -5.0, 1.0, [1.0, 1.0, 1.0], 0.0),
         ];
         for row in rows {
             let dom = row.x_domain();
