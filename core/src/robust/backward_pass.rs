@@ -126,7 +126,7 @@ mod tests {
         let s1 = rng.range(0.005, 0.05);
         let next = random_gp(rng, s1);
         let bounds = random_bounds(rng);
-        let scheme = if case % 2 == 0 {
+        let scheme = if case.is_multiple_of(2) {
             Scheme::Collocation
         } else {
             Scheme::Interpolation
