@@ -58,10 +58,6 @@ pub const THESIS_INITIAL_ERROR: [f64; 6] = [
 /// Terminal set of the scenario, `ṡ² ∈ [0, 1e-8]`.
 pub const THESIS_TERMINAL: Interval = Interval { lo: 0.0, hi: 1e-8 };
 
-/// The gravities `toptrack plan` builds robot models with (the thesis's and the default): with
-/// `--table` and no `--gravity`, the table's model hash picks among them.
-pub const TABLE_GRAVITIES: [f64; 2] = [crate::plan::THESIS_GRAVITY, crate::plan::DEFAULT_GRAVITY];
-
 /// A run that has not finished after this many seconds of simulated time is stopped and
 /// reported as not done.
 pub const MAX_SIM_TIME_S: f64 = 10.0;
@@ -212,15 +208,12 @@ pub struct SimConfig {
     pub table: Option<TableSource>,
 }
 
-/// `simulate --table`: the table file, and how the robot model for it is built.
+/// `simulate --table`: the table file. The robot model is the URDF under the table's gravity
+/// ([`TableView::gravity`]; [`SimConfig::gravity`] is not used).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TableSource {
     /// The table (`.topt`).
     pub file: PathBuf,
-    /// Try [`TABLE_GRAVITIES`] after [`SimConfig::gravity`]: the table's model hash (which
-    /// covers the gravity) picks the one it was planned with. Set when `--gravity` is not
-    /// given.
-    pub find_gravity: bool,
 }
 
 /// Where a file shipped with the host tools is: relative to the current directory (the repo
@@ -297,10 +290,10 @@ impl SimConfig {
              scheme <- args.scheme.map(Scheme::from));
         cfg.plant_payload_kg = args.plant_payload_kg;
         cfg.exact = args.exact;
-        cfg.table = args.table.as_ref().map(|file| TableSource {
-            file: file.clone(),
-            find_gravity: args.gravity.is_none(),
-        });
+        cfg.table = args
+            .table
+            .as_ref()
+            .map(|file| TableSource { file: file.clone() });
         cfg
     }
 }
@@ -329,6 +322,11 @@ pub fn check_table_args(args: &SimulateArgs) -> Result<()> {
         ),
         ("--kp", args.kp.is_some(), "the table's gains"),
         ("--kd", args.kd.is_some(), "the table's gains"),
+        (
+            "--gravity",
+            args.gravity.is_some(),
+            "the table records the gravity its robot model was planned with",
+        ),
     ];
     for (option, given, why) in fixed {
         ensure!(
@@ -545,44 +543,21 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
     closed_loop(cfg, &robot, &inputs)
 }
 
-/// The robot model a table was planned for, and the table: `robot` under its own gravity, or,
-/// with [`TableSource::find_gravity`], under the first of its gravity and
-/// [`TABLE_GRAVITIES`] whose model hash is the table's. A table for another model is refused
-/// ([`load_table_for_robot`]: the message names both hashes).
+/// The robot model a table was planned for, and the table: `robot`'s segments under the
+/// table's gravity, refused unless its model hash is the table's ([`load_table_for_robot`]:
+/// the message names both hashes).
 fn table_robot<const D: usize>(
     source: &TableSource,
     robot: Robot<D>,
     label: &str,
 ) -> Result<(Robot<D>, LoadedTable)> {
     // Validate first: a corrupted table is reported as such, not as another robot's.
-    crate::table_io::read_table(&source.file)?;
-    let given = robot.gravity_vector();
-    let refusal = match load_table_for_robot(&source.file, &robot, label) {
-        Ok(loaded) => return Ok((robot, loaded)),
-        Err(e) => e,
-    };
-    let mut tried = vec![-given[2]];
-    let others: &[f64] = if source.find_gravity {
-        &TABLE_GRAVITIES
-    } else {
-        &[]
-    };
-    for &g in others.iter().filter(|g| [0.0, 0.0, -**g] != given) {
-        let other = Robot::new(*robot.segments(), [0.0, 0.0, -g])
-            .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
-        if let Ok(loaded) = load_table_for_robot(&source.file, &other, label) {
-            return Ok((other, loaded));
-        }
-        tried.push(g);
-    }
-    let tried: Vec<String> = tried.iter().map(f64::to_string).collect();
-    Err(refusal.context(format!(
-        "robot {label} does not match table {} under gravity {} m/s² (the table's model hash \
-         covers the URDF's links and joints and the gravity; give --robot for another robot, \
-         --gravity for another gravity)",
-        source.file.display(),
-        tried.join(" or ")
-    )))
+    let bytes = crate::table_io::read_table(&source.file)?;
+    let gravity = TableView::parse(&bytes)?.gravity();
+    let robot = Robot::new(*robot.segments(), gravity)
+        .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
+    let loaded = load_table_for_robot(&source.file, &robot, label)?;
+    Ok((robot, loaded))
 }
 
 /// Everything the closed loop needs besides the plant, from either source: planned from a

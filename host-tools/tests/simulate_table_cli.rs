@@ -1,5 +1,5 @@
 //! `toptrack plan` then `toptrack simulate --table` as a user runs them: the same report as
-//! `simulate --scenario thesis-ch6`, the gravity found from the table without `--gravity`, and
+//! `simulate --scenario thesis-ch6`, the gravity taken from the table, and
 //! the options that the table fixes refused.
 
 use std::path::PathBuf;
@@ -61,7 +61,7 @@ fn plan_then_simulate_table_reports_the_thesis_scenario() {
     ]));
     assert_eq!(without_timing(&tabled), without_timing(&planned));
 
-    // No scenario (default gravity 9.81): the table's model hash picks the thesis gravity.
+    // No scenario (default gravity 9.81): the table's own gravity is used.
     let text = ok(&toptrack(&[
         "simulate",
         "--table",

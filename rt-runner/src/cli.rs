@@ -231,17 +231,13 @@ mod tests {
         );
         let e = apply(&mut cfg, &[opt("--controller", "pid")]).unwrap_err();
         assert!(e.to_string().contains("topt | hold"), "{e}");
-        apply(
-            &mut cfg,
-            &[opt("--urdf", "a.urdf"), opt("--gravity", "9.8")],
-        )
-        .unwrap();
+        apply(&mut cfg, &[opt("--urdf", "a.urdf")]).unwrap();
         assert_eq!(
             cfg.robot.urdf.as_deref(),
             Some(std::path::Path::new("a.urdf"))
         );
-        assert_eq!(cfg.robot.gravity, 9.8);
-        assert!(apply(&mut cfg, &[opt("--gravity", "-1")]).is_err());
+        let e = apply(&mut cfg, &[opt("--gravity", "9.8")]).unwrap_err();
+        assert!(e.to_string().contains("unknown option `--gravity`"), "{e}");
     }
 
     #[test]

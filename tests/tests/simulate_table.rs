@@ -10,7 +10,7 @@ use toptrack_tests::tolerances::{
     SIM_TABLE_VS_PLANNED_ABS, TOPT_DURATION_REL, TOPT_MAX_ERROR_RAD, TOPT_THESIS_DURATION_S,
 };
 use toptrack_tools::pathfile::PathFile;
-use toptrack_tools::plan::{DEFAULT_GRAVITY, PlanOptions, THESIS_GRAVITY, plan_chain};
+use toptrack_tools::plan::{DEFAULT_GRAVITY, PlanOptions, plan_chain};
 use toptrack_tools::simulate::{
     Controller, SimConfig, SimOutcome, SimulateArgs, TableSource, check_table_args, shipped_file,
     simulate,
@@ -57,8 +57,8 @@ fn plan_defaults() -> PlanOptions {
     }
 }
 
-fn with_table(mut cfg: SimConfig, file: PathBuf, find_gravity: bool) -> SimConfig {
-    cfg.table = Some(TableSource { file, find_gravity });
+fn with_table(mut cfg: SimConfig, file: PathBuf) -> SimConfig {
+    cfg.table = Some(TableSource { file });
     cfg
 }
 
@@ -90,7 +90,7 @@ fn set_bits(v: &[Interval]) -> Vec<u64> {
 fn thesis_table_drives_the_same_closed_loop_as_planning() {
     let planned = run(&SimConfig::thesis_ch6());
     let table = thesis_table("thesis.topt");
-    let tabled = run(&with_table(SimConfig::thesis_ch6(), table, false));
+    let tabled = run(&with_table(SimConfig::thesis_ch6(), table));
     assert_eq!(bits(&tabled.grid), bits(&planned.grid));
     assert_eq!(bits(&tabled.x_nominal), bits(&planned.x_nominal));
     assert_eq!(bits(&tabled.u_nominal), bits(&planned.u_nominal));
@@ -126,22 +126,18 @@ fn thesis_table_drives_the_same_closed_loop_as_planning() {
     assert_eq!(topt.clamped_ticks, 0, "{topt:?}");
 }
 
-/// Without `--gravity` the table's model hash picks the gravity it was planned with (here the
-/// thesis's, while the no-scenario default is 9.81); with a gravity given, only that one.
+/// The robot model is built under the gravity the table records, whatever the scenario's:
+/// a thesis table (g = 9.7979…) runs from a configuration whose own gravity is 9.81.
 #[test]
-fn the_model_hash_picks_the_gravity_unless_one_is_given() {
+fn the_table_brings_its_gravity() {
     let table = thesis_table("gravity.topt");
     let mut cfg = SimConfig::thesis_ch6();
     cfg.gravity = DEFAULT_GRAVITY;
     cfg.controllers = vec![Controller::Topt];
-    let found = run(&with_table(cfg.clone(), table.clone(), true));
-    assert_eq!(found.report.controllers["topt"].clamped_ticks, 0);
-    let err = refusal(&with_table(cfg, table, false));
-    assert!(
-        err.contains(&format!("under gravity {DEFAULT_GRAVITY} m/s²")),
-        "{err}"
-    );
-    assert!(!err.contains(&THESIS_GRAVITY.to_string()), "{err}");
+    let out = run(&with_table(cfg, table));
+    let topt = &out.report.controllers["topt"];
+    assert_eq!(topt.clamped_ticks, 0, "{topt:?}");
+    assert!(topt.max_error_rad <= TOPT_MAX_ERROR_RAD, "{topt:?}");
 }
 
 /// A table planned for the UR5e refuses to drive the Denso VS-060 (the same joint count, so
@@ -158,16 +154,17 @@ fn a_table_for_another_robot_is_refused_naming_both_hashes() {
     let ur5e_hash = {
         let chain =
             urdf::load_file(&shipped_file("models/ur5e.urdf")).unwrap_or_else(|e| panic!("{e}"));
-        toptrack_tools::plan::chain_model_hash(&chain, DEFAULT_GRAVITY)
+        toptrack_tools::plan::chain_model_hash(&chain, [0.0, 0.0, -DEFAULT_GRAVITY])
             .unwrap_or_else(|e| panic!("{e:#}"))
     };
     let denso_hash = {
         let chain =
             urdf::load_file(&SimConfig::thesis_ch6().robot).unwrap_or_else(|e| panic!("{e}"));
-        toptrack_tools::plan::chain_model_hash(&chain, THESIS_GRAVITY)
+        // Under the UR5e table's gravity, as the refusal builds it.
+        toptrack_tools::plan::chain_model_hash(&chain, [0.0, 0.0, -DEFAULT_GRAVITY])
             .unwrap_or_else(|e| panic!("{e:#}"))
     };
-    let cfg = with_table(SimConfig::thesis_ch6(), ur5e.clone(), true);
+    let cfg = with_table(SimConfig::thesis_ch6(), ur5e.clone());
     let err = refusal(&cfg);
     for needle in [
         "was planned for robot hash",
@@ -192,7 +189,7 @@ fn a_table_for_another_robot_is_refused_naming_both_hashes() {
         &plan_defaults(),
         "panda.topt",
     );
-    let err = refusal(&with_table(SimConfig::thesis_ch6(), panda, true));
+    let err = refusal(&with_table(SimConfig::thesis_ch6(), panda));
     assert!(err.contains("planned for a robot with 7 joints"), "{err}");
 }
 
@@ -211,12 +208,12 @@ fn a_corrupted_table_is_refused() {
     let truncated = tmp("truncated.topt");
     std::fs::write(&truncated, &bytes[..bytes.len() / 2]).unwrap_or_else(|e| panic!("{e}"));
     for file in [&flipped, &truncated] {
-        let err = refusal(&with_table(SimConfig::thesis_ch6(), file.clone(), true));
+        let err = refusal(&with_table(SimConfig::thesis_ch6(), file.clone()));
         assert!(err.contains("is not a valid table"), "{err}");
         assert!(err.contains(&file.display().to_string()), "{err}");
     }
     let missing = tmp("missing.topt");
-    let err = refusal(&with_table(SimConfig::thesis_ch6(), missing, true));
+    let err = refusal(&with_table(SimConfig::thesis_ch6(), missing));
     assert!(err.contains("cannot read table file"), "{err}");
 }
 
@@ -288,7 +285,6 @@ fn options_the_table_fixes_are_refused() {
     let free = SimulateArgs {
         initial_error: Some(vec![0.0; 6]),
         plant_payload_kg: 1.0,
-        gravity: Some(9.81),
         os_kx: Some(20.0),
         ..base()
     };
@@ -300,7 +296,7 @@ fn options_the_table_fixes_are_refused() {
     })
     .unwrap_or_else(|e| panic!("{e:#}"));
 
-    let mut cfg = with_table(SimConfig::thesis_ch6(), thesis_table("exact.topt"), true);
+    let mut cfg = with_table(SimConfig::thesis_ch6(), thesis_table("exact.topt"));
     cfg.exact = true;
     let err = refusal(&cfg);
     assert!(err.contains("--exact cannot be used with --table"), "{err}");
