@@ -13,6 +13,7 @@ pub mod plot;
 pub mod plot_table;
 pub mod problem;
 pub mod rnea;
+pub mod sim_robot;
 pub mod simulate;
 pub mod socp;
 pub mod solve;

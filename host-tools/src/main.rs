@@ -26,6 +26,8 @@ enum Command {
     Rnea(toptrack_tools::rnea::RneaArgs),
     /// Closed-loop simulation of the tracking controllers (thesis §6.4).
     Simulate(toptrack_tools::simulate::SimulateArgs),
+    /// The simulated robot as the runner's peer (iceoryx2), with fault injection.
+    SimRobot(toptrack_tools::sim_robot::SimRobotArgs),
 }
 
 fn main() -> ExitCode {
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Bench(args) => toptrack_tools::bench::run(&args),
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
         Command::Simulate(args) => toptrack_tools::simulate::run(&args),
+        Command::SimRobot(args) => toptrack_tools::sim_robot::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

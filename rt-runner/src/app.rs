@@ -12,7 +12,7 @@ use crate::bus::iceoryx2::Iceoryx2Bus;
 use crate::config::{Config, Transport, parse_hash};
 use crate::controller::Controller;
 use crate::cycle::{MonotonicClock, Outcome, Params, RunState, Runner};
-use crate::telemetry::{LogDrain, MetricsReport};
+use crate::telemetry::{LogDrain, MetricsReport, TrackingErrorProbe, TrackingSummary};
 use crate::{rt, telemetry};
 
 /// Start-up failure (before the loop), with a message for the operator.
@@ -54,6 +54,10 @@ pub struct RunReport {
     pub sched_fifo: bool,
     /// Whether memory was locked.
     pub mlocked: bool,
+    /// Tracking error and duration (`max_error_rad`, `final_error_rad`, `duration_s`,
+    /// `tracking_steps` at the top level of the JSON).
+    #[serde(flatten)]
+    pub tracking: TrackingSummary,
     /// Timing.
     pub metrics: MetricsReport,
 }
@@ -162,6 +166,10 @@ where
     F: FnOnce() -> C + Send,
 {
     let params = params::<DOF>(cfg, table)?;
+    let path = table
+        .path::<DOF>()
+        .map_err(|x| e(format!("table: path: {x:?}")))?;
+    let dt_s = params.period_ns as f64 * 1e-9;
     if let Err(errno) = rt::install_stop_signals() {
         log::warn!("cannot install SIGINT/SIGTERM handlers (errno {errno})");
     }
@@ -184,7 +192,7 @@ where
         std::thread::Builder::new()
             .name("toptrack-rt".into())
             .stack_size(1 << 20)
-            .spawn_scoped(scope, move || -> Result<(Outcome, MetricsReport, bool), AppError> {
+            .spawn_scoped(scope, move || -> Result<(Outcome, MetricsReport, TrackingSummary, bool), AppError> {
                 let rep = rt::setup_current_thread(cpu, prio);
                 if let Err(errno) = rep.fifo {
                     log::warn!("SCHED_FIFO priority {prio} refused (errno {errno}: needs CAP_SYS_NICE / RLIMIT_RTPRIO): running best-effort at normal priority");
@@ -194,7 +202,7 @@ where
                 }
                 let fifo = rt::current_policy() == libc::SCHED_FIFO;
                 let bus = open_bus(cfg, DOF)?;
-                let ctrl = make_ctrl();
+                let ctrl = TrackingErrorProbe::new(make_ctrl(), path, dt_s);
                 let mut runner = Runner::new(bus, ctrl, MonotonicClock, params, stop);
                 log::info!(
                     "running {} joints over {} every {} µs (SCHED_FIFO: {fifo}, mlockall: {mlocked})",
@@ -203,13 +211,13 @@ where
                     cfg.period_us
                 );
                 let outcome = runner.run();
-                Ok((outcome, runner.metrics.report(), fifo))
+                Ok((outcome, runner.metrics.report(), runner.ctrl.summary(), fifo))
             })
             .map_err(|x| e(format!("cannot spawn the RT thread: {x}")))?
             .join()
             .map_err(|_| e("the RT thread panicked"))?
     });
-    let (outcome, metrics, fifo) = result?;
+    let (outcome, metrics, tracking, fifo) = result?;
     Ok(RunReport {
         final_state: format!("{:?}", outcome.final_state),
         trigger: outcome.trigger.map(|r| format!("{r}")),
@@ -221,6 +229,7 @@ where
         s: outcome.s,
         sched_fifo: fifo,
         mlocked,
+        tracking,
         metrics,
     })
 }

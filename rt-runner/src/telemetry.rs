@@ -9,6 +9,9 @@ use std::thread::JoinHandle;
 use std::time::Duration;
 
 use serde::Serialize;
+use toptrack_core::path::Path;
+
+use crate::controller::{ControlOutput, Controller, JointSample};
 
 /// Fine buckets: 0–100 µs at 50 ns.
 const FINE_NS: u64 = 50;
@@ -364,6 +367,96 @@ impl LogDrain {
     }
 }
 
+/// Measures the tracking error `‖q − p(s)‖` of any [`Controller`] by wrapping it: before each
+/// step, the measured `q` against the path point of the path position the law had reached
+/// (its last output's `s`, the path start before the first step) — the figure `toptrack
+/// simulate` reports as the max error (thesis §6.4, Fig. 6.3A). RT-safe: one path evaluation
+/// per cycle, no allocation.
+#[derive(Debug, Clone)]
+pub struct TrackingErrorProbe<const DOF: usize, C, P> {
+    /// The wrapped law.
+    pub inner: C,
+    path: P,
+    cursor: usize,
+    s: f64,
+    dt_s: f64,
+    summary: TrackingSummary,
+}
+
+/// What [`TrackingErrorProbe`] measured.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct TrackingSummary {
+    /// Max over every controller step (tracking and stop) of `‖q − p(s)‖` \[rad\].
+    pub max_error_rad: f64,
+    /// `‖q − p(s)‖` at the last step \[rad\].
+    pub final_error_rad: f64,
+    /// Tracking steps × the period, up to and including the one that finished the path \[s\].
+    pub duration_s: f64,
+    /// Tracking steps.
+    pub tracking_steps: u64,
+}
+
+impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> TrackingErrorProbe<DOF, C, P> {
+    /// Wrap `inner`; `path` is the table's path, `dt_s` the nominal period.
+    pub fn new(inner: C, path: P, dt_s: f64) -> Self {
+        let s = path.s_range().0;
+        Self {
+            inner,
+            path,
+            cursor: 0,
+            s,
+            dt_s,
+            summary: TrackingSummary::default(),
+        }
+    }
+
+    /// The figures so far.
+    pub const fn summary(&self) -> TrackingSummary {
+        self.summary
+    }
+
+    fn record(&mut self, q: &[f64; DOF]) {
+        let p = self.path.eval_with_cursor(self.s, &mut self.cursor);
+        let e = q
+            .iter()
+            .zip(&p.q)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum::<f64>()
+            .sqrt();
+        self.summary.final_error_rad = e;
+        // NaN-safe: a non-finite error (the runner faults on it anyway) is kept visible.
+        if !(e <= self.summary.max_error_rad) {
+            self.summary.max_error_rad = e;
+        }
+    }
+}
+
+impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> Controller<DOF>
+    for TrackingErrorProbe<DOF, C, P>
+{
+    fn start(&mut self, state: &JointSample<DOF>) {
+        self.s = self.path.s_range().0;
+        self.cursor = 0;
+        self.inner.start(state);
+    }
+
+    fn step(&mut self, state: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.record(&state.q);
+        let out = self.inner.step(state, dt);
+        self.s = out.s;
+        self.summary.tracking_steps += 1;
+        self.summary.duration_s = self.summary.tracking_steps as f64 * self.dt_s;
+        out
+    }
+
+    fn stop_step(&mut self, state: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.record(&state.q);
+        let out = self.inner.stop_step(state, dt);
+        self.s = out.s;
+        out
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -392,6 +485,42 @@ mod tests {
         assert_eq!(h.quantile_ns(0.5), 3_210); // capped at max
         h.record(5_000);
         assert_eq!(h.quantile_ns(0.5), 3_250);
+    }
+
+    /// p(s) = (s, 2s) on s ∈ [0, 1].
+    struct Line;
+    impl Path<2> for Line {
+        fn s_range(&self) -> (f64, f64) {
+            (0.0, 1.0)
+        }
+        fn eval(&self, s: f64) -> toptrack_core::path::PathPoint<2> {
+            toptrack_core::path::PathPoint {
+                q: [s, 2.0 * s],
+                ..toptrack_core::path::PathPoint::ZERO
+            }
+        }
+    }
+
+    #[test]
+    fn probe_measures_against_the_previous_path_position() {
+        // PdHold reports s = steps / 4: the probe compares q with p(0), p(0.25), …
+        let hold = crate::controller::PdHold::<2>::new(0.0, 0.0, 4);
+        let mut p = TrackingErrorProbe::new(hold, Line, 1e-3);
+        let at = |q: [f64; 2]| JointSample {
+            q,
+            ..JointSample::ZERO
+        };
+        p.start(&at([0.0, 0.0]));
+        p.step(&at([0.3, 0.4]), 1e-3); // vs p(0): 0.5
+        p.step(&at([0.25, 0.5]), 1e-3); // vs p(0.25): 0
+        assert!((p.summary().max_error_rad - 0.5).abs() < 1e-12);
+        assert_eq!(p.summary().final_error_rad, 0.0);
+        p.stop_step(&at([0.5, 1.0]), 1e-3); // vs p(0.5): 0
+        let s = p.summary();
+        assert_eq!(s.tracking_steps, 2);
+        assert!((s.duration_s - 2e-3).abs() < 1e-15);
+        p.step(&at([f64::NAN, 0.0]), 1e-3);
+        assert!(p.summary().max_error_rad.is_nan());
     }
 
     #[test]

@@ -1,0 +1,793 @@
+//! `toptrack sim-robot`: the simulated robot as the runner's peer, in a process of its own.
+//!
+//! The plant is [`Plant`] of `toptrack simulate` (forward dynamics `q̈ = M⁻¹(τ − C q̇ − g)`,
+//! classical RK4 with [`PLANT_SUBSTEPS`] sub-steps per period, zero-order-hold torque), so a run
+//! against the runner is the closed loop of thesis §6.4 with a real transport in between.
+//!
+//! * **Transport**: iceoryx2 ([`RobotPort`]): one [`JointState`] per period on
+//!   `toptrack/<name>/state`, commands from `toptrack/<name>/command`.
+//! * **Pacing**: real time (one plant period per `--period-us` of `CLOCK_MONOTONIC`, with the
+//!   newest command held), or `--lockstep`: exactly one period per new command, the state
+//!   published right after — the plant then sees the runner's commands in the same order and
+//!   timing as `simulate`'s loop, whatever the machine load.
+//! * **Drive behaviour**: before the first torque command and after a safe-state command the
+//!   brakes hold the robot (q̇ = 0, q fixed); zero-torque commands let it fall under gravity.
+//! * **Fault injection** ([`Faults`]), per published sample ("cycle" = plant period):
+//!   random drops (seeded), a burst of drops, a constant delay, a frozen sensor (the same sample
+//!   repeated verbatim), a drive fault on one joint (status bit + the joint's torque off), and
+//!   going silent.
+//!
+//! At exit — the runner's command stream stopped for `--idle-ms`, SIGINT/SIGTERM, or no runner
+//! within `--wait-ms` — one JSON line ([`SimRobotReport`]) goes to stdout.
+
+use std::collections::VecDeque;
+use std::path::PathBuf;
+use std::str::FromStr;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail, ensure};
+use serde::Serialize;
+use toptrack_core::dynamics::Robot;
+use toptrack_core::path::Path as _;
+use toptrack_core::table::TableView;
+use toptrack_rt::bus::iceoryx2::RobotPort;
+use toptrack_rt::messages::{CommandMode, JointCommand, JointState, MAX_DOF, status};
+use toptrack_rt::rt;
+
+use crate::plan::{DEFAULT_GRAVITY, THESIS_GRAVITY};
+use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
+use crate::table_io::{hex, read_table};
+use crate::urdf::UrdfChain;
+use crate::with_dof_capacity;
+
+/// CiA 402 error code the injected drive fault reports (0x2310: "continuous over-current").
+pub const INJECTED_FAULT_CODE: u32 = 0x2310;
+
+/// Transports of the simulated robot.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TransportArg {
+    /// iceoryx2 shared memory, one message per period each way.
+    Iceoryx2,
+    /// SocketCAN with one emulated drive per joint (needs kernel CAN interfaces).
+    Can,
+}
+
+/// `<n>@<cycle>`: a count or a joint index, and the cycle it applies from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct At {
+    /// The count (`--drop-burst`) or joint (`--drive-fault`).
+    pub what: u64,
+    /// First cycle (plant period, from 1) it applies to.
+    pub cycle: u64,
+}
+
+impl FromStr for At {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let (a, b) = s
+            .split_once('@')
+            .ok_or_else(|| format!("`{s}` is not <n>@<cycle> (e.g. 5@200)"))?;
+        let num = |v: &str| {
+            v.trim()
+                .parse::<u64>()
+                .map_err(|_| format!("`{v}` in `{s}` is not a non-negative integer"))
+        };
+        Ok(At {
+            what: num(a)?,
+            cycle: num(b)?,
+        })
+    }
+}
+
+/// Arguments of `toptrack sim-robot`.
+#[derive(clap::Args, Debug, Clone)]
+pub struct SimRobotArgs {
+    /// Robot URDF (default: the built-in Denso VS-060).
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
+    /// Transport to the runner.
+    #[arg(long, value_enum, default_value = "iceoryx2")]
+    pub transport: TransportArg,
+    /// Advance exactly one period per received command instead of in real time.
+    #[arg(long)]
+    pub lockstep: bool,
+    /// Robot name: iceoryx2 services `toptrack/<name>/state` and `…/command` (the runner's
+    /// `robot.name`).
+    #[arg(long, default_value = "toptrack")]
+    pub robot_name: String,
+    /// Table (.topt): start at p(0) of its path, and check that it was planned for this robot
+    /// model.
+    #[arg(long)]
+    pub table: Option<PathBuf>,
+    /// Start position q(0) (rad), one per joint, comma separated (default: p(0) of --table,
+    /// else zero).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub q0: Option<Vec<f64>>,
+    /// Initial error e₀ added to the start position (rad), one per joint, comma separated.
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub initial_error: Option<Vec<f64>>,
+    /// Gravity along −z (m/s²) (default: with --table, whichever of `toptrack plan`'s
+    /// gravities, 9.81 or the thesis's 9.797930195020351, the table's model hash matches; else
+    /// 9.81).
+    #[arg(long)]
+    pub gravity: Option<f64>,
+    /// Point mass (kg) at the flange that the runner's model does not know.
+    #[arg(long, default_value_t = 0.0)]
+    pub plant_payload_kg: f64,
+    /// RK4 sub-steps per period.
+    #[arg(long, default_value_t = PLANT_SUBSTEPS)]
+    pub substeps: usize,
+    /// Plant period (µs): the runner's `period_us`.
+    #[arg(long, default_value_t = 1000)]
+    pub period_us: u64,
+    /// The runner is gone when no new command arrived for this long (ms).
+    #[arg(long, default_value_t = 500)]
+    pub idle_ms: u64,
+    /// Give up when no first command arrives within this time (ms).
+    #[arg(long, default_value_t = 20_000)]
+    pub wait_ms: u64,
+    /// SCHED_FIFO priority of the robot loop (0: normal scheduling; refused → best effort).
+    #[arg(long, default_value_t = 49)]
+    pub priority: i32,
+    /// Runner config (runner.toml) with the `[can]` joint map (`--transport can`).
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Drop each state sample with this probability.
+    #[arg(long, default_value_t = 0.0)]
+    pub drop: f64,
+    /// Seed of the random drops.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Drop `<n>` consecutive samples from cycle `<cycle>` on (`<n>@<cycle>`).
+    #[arg(long)]
+    pub drop_burst: Option<At>,
+    /// Publish every sample this many cycles late.
+    #[arg(long, default_value_t = 0)]
+    pub delay: u64,
+    /// From this cycle on, repeat the last sample verbatim (a frozen sensor).
+    #[arg(long)]
+    pub freeze_after: Option<u64>,
+    /// Joint `<joint>`'s drive faults at cycle `<cycle>` (`<joint>@<cycle>`): fault status, its
+    /// torque off.
+    #[arg(long)]
+    pub drive_fault: Option<At>,
+    /// Stop publishing after this many cycles (keep receiving).
+    #[arg(long)]
+    pub stop_answering_after: Option<u64>,
+}
+
+/// Counters of the injected faults.
+#[derive(Debug, Clone, Copy, Default, Serialize, PartialEq, Eq)]
+pub struct InjectedCounts {
+    /// Samples dropped (random or burst).
+    pub dropped: u64,
+    /// Samples that went out late (`--delay`).
+    pub delayed: u64,
+    /// Samples replaced by the frozen one.
+    pub frozen: u64,
+    /// Cycles with the injected drive fault active.
+    pub drive_fault_cycles: u64,
+    /// Samples not published because the robot stopped answering.
+    pub unanswered: u64,
+}
+
+/// The JSON line printed at exit.
+#[derive(Debug, Clone, Serialize)]
+pub struct SimRobotReport {
+    /// `"iceoryx2"` or `"can"`.
+    pub transport: &'static str,
+    /// Lockstep pacing.
+    pub lockstep: bool,
+    /// New commands received.
+    pub commands: u64,
+    /// Plant periods simulated.
+    pub cycles: u64,
+    /// Simulated time \[s\] (cycles × period).
+    pub sim_time_s: f64,
+    /// Why the robot stopped: `"runner gone"`, `"signal"`, `"no runner"`, `"plant error: …"`.
+    pub exit_reason: String,
+    /// The runner's command stream stopped (no new command for `--idle-ms`).
+    pub runner_gone: bool,
+    /// Mode of the last command (`"Torque"`, `"ZeroTorque"`, `"SafeState"`, `"none"`, or
+    /// `"unknown <n>"`).
+    pub last_mode: String,
+    /// Whether the brakes held the robot at exit (safe state commanded, or never started).
+    pub brakes_engaged: bool,
+    /// Final joint positions \[rad\].
+    pub final_q: Vec<f64>,
+    /// Final joint velocities \[rad/s\].
+    pub final_qd: Vec<f64>,
+    /// Max over the run of |τ| commanded, per joint \[N·m\].
+    pub max_abs_tau: Vec<f64>,
+    /// Injected faults.
+    pub injected: InjectedCounts,
+}
+
+/// splitmix64: a small seeded generator for the random drops (reproducible per `--seed`).
+#[derive(Debug, Clone)]
+struct SplitMix64(u64);
+
+impl SplitMix64 {
+    fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    fn next_unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// The fault-injection stage between the plant and the transport.
+#[derive(Debug, Clone)]
+pub struct Faults {
+    drop_p: f64,
+    rng: SplitMix64,
+    burst: Option<At>,
+    delay: u64,
+    freeze_after: Option<u64>,
+    drive_fault: Option<At>,
+    stop_after: Option<u64>,
+    frozen: Option<JointState>,
+    queue: VecDeque<JointState>,
+    /// What was injected so far.
+    pub counts: InjectedCounts,
+}
+
+impl Faults {
+    /// From the command line.
+    ///
+    /// # Errors
+    /// A probability outside [0, 1] or a drive-fault joint beyond `dof`.
+    pub fn from_args(args: &SimRobotArgs, dof: usize) -> Result<Self> {
+        ensure!(
+            (0.0..=1.0).contains(&args.drop),
+            "--drop {}: a probability must be in [0, 1]",
+            args.drop
+        );
+        if let Some(f) = args.drive_fault {
+            ensure!(
+                (f.what as usize) < dof,
+                "--drive-fault {}@{}: joint {} does not exist (the robot has joints 0..{dof})",
+                f.what,
+                f.cycle,
+                f.what
+            );
+        }
+        Ok(Faults {
+            drop_p: args.drop,
+            rng: SplitMix64(args.seed),
+            burst: args.drop_burst,
+            delay: args.delay,
+            freeze_after: args.freeze_after,
+            drive_fault: args.drive_fault,
+            stop_after: args.stop_answering_after,
+            frozen: None,
+            queue: VecDeque::with_capacity(args.delay as usize + 1),
+            counts: InjectedCounts::default(),
+        })
+    }
+
+    /// The faulted joint at `cycle`, if the injected drive fault is active.
+    pub fn faulted_joint(&self, cycle: u64) -> Option<usize> {
+        self.drive_fault
+            .filter(|f| cycle >= f.cycle)
+            .map(|f| f.what as usize)
+    }
+
+    /// Pass the fresh sample of `cycle` through the injections; the sample to publish now, if
+    /// any.
+    pub fn process(&mut self, cycle: u64, mut sample: JointState) -> Option<JointState> {
+        if let Some(j) = self.faulted_joint(cycle) {
+            sample.status |= status::DRIVE_FAULT | status::NOT_ENABLED;
+            sample.fault_mask |= 1 << j;
+            sample.fault_code = INJECTED_FAULT_CODE;
+            self.counts.drive_fault_cycles += 1;
+        }
+        if self.freeze_after.is_some_and(|c| cycle > c) {
+            let frozen = *self.frozen.get_or_insert(sample);
+            self.counts.frozen += 1;
+            sample = frozen;
+        } else {
+            self.frozen = Some(sample);
+        }
+        let in_burst = self
+            .burst
+            .is_some_and(|b| cycle >= b.cycle && cycle < b.cycle.saturating_add(b.what));
+        // Draw every cycle, so that the drop pattern depends on the seed only.
+        let random_drop = self.drop_p > 0.0 && self.rng.next_unit() < self.drop_p;
+        if in_burst || random_drop {
+            self.counts.dropped += 1;
+            return None;
+        }
+        let out = if self.delay > 0 {
+            self.queue.push_back(sample);
+            if self.queue.len() as u64 <= self.delay {
+                return None;
+            }
+            self.counts.delayed += 1;
+            self.queue.pop_front()
+        } else {
+            Some(sample)
+        };
+        if self.stop_after.is_some_and(|c| cycle > c) {
+            self.counts.unanswered += 1;
+            return None;
+        }
+        out
+    }
+}
+
+fn mode_name(mode: Option<u32>) -> String {
+    match mode {
+        None => "none".into(),
+        Some(m) => match CommandMode::from_u32(m) {
+            Some(k) => format!("{k:?}"),
+            None => format!("unknown {m}"),
+        },
+    }
+}
+
+/// The simulated robot: plant, brakes, fault stage, statistics.
+struct SimRobot<const D: usize> {
+    plant: Plant<D>,
+    substeps: usize,
+    dt_s: f64,
+    faults: Faults,
+    brakes: bool,
+    cycle: u64,
+    commands: u64,
+    last_cmd: Option<JointCommand>,
+    max_abs_tau: [f64; D],
+}
+
+impl<const D: usize> SimRobot<D> {
+    /// The sample of the current plant state (seq = cycle + 1: the initial state is seq 1).
+    fn sample(&self) -> JointState {
+        let mut s = JointState {
+            seq: self.cycle + 1,
+            stamp_ns: rt::now_ns(),
+            dof: D as u32,
+            status: if self.brakes { status::SAFE_STATE } else { 0 },
+            ..JointState::ZERO
+        };
+        s.q[..D].copy_from_slice(&self.plant.q);
+        s.qd[..D].copy_from_slice(&self.plant.qd);
+        if let Some(c) = self
+            .last_cmd
+            .filter(|c| c.mode() == Some(CommandMode::Torque))
+        {
+            s.tau_measured[..D].copy_from_slice(&c.tau[..D]);
+        }
+        s
+    }
+
+    /// Take a new command (counts it, updates the brakes and the torque statistics).
+    fn accept(&mut self, cmd: JointCommand) {
+        self.commands += 1;
+        match cmd.mode() {
+            Some(CommandMode::Torque) => {
+                self.brakes = false;
+                for (m, t) in self.max_abs_tau.iter_mut().zip(&cmd.tau[..D]) {
+                    *m = m.max(t.abs());
+                }
+            }
+            Some(CommandMode::ZeroTorque) => self.brakes = false,
+            // Safe state, or a mode the robot does not know: brakes.
+            _ => self.brakes = true,
+        }
+        self.last_cmd = Some(cmd);
+    }
+
+    /// One plant period under the held command; returns the sample to publish (after faults).
+    fn advance(&mut self) -> Result<Option<JointState>> {
+        self.cycle += 1;
+        if self.brakes {
+            self.plant.qd = [0.0; D];
+        } else {
+            let mut tau = [0.0; D];
+            if let Some(c) = self
+                .last_cmd
+                .filter(|c| c.mode() == Some(CommandMode::Torque))
+            {
+                tau.copy_from_slice(&c.tau[..D]);
+            }
+            if let Some(j) = self.faults.faulted_joint(self.cycle) {
+                tau[j] = 0.0;
+            }
+            if tau.iter().any(|t| !t.is_finite()) {
+                // A drive ignores a non-finite set-point: torque off on every joint.
+                tau = [0.0; D];
+            }
+            self.plant
+                .step(&tau, self.dt_s, self.substeps)
+                .with_context(|| format!("plant at cycle {}", self.cycle))?;
+        }
+        let fresh = self.sample();
+        Ok(self.faults.process(self.cycle, fresh))
+    }
+
+    fn report(
+        &self,
+        args: &SimRobotArgs,
+        exit_reason: String,
+        runner_gone: bool,
+    ) -> SimRobotReport {
+        SimRobotReport {
+            transport: "iceoryx2",
+            lockstep: args.lockstep,
+            commands: self.commands,
+            cycles: self.cycle,
+            sim_time_s: self.cycle as f64 * self.dt_s,
+            exit_reason,
+            runner_gone,
+            last_mode: mode_name(self.last_cmd.map(|c| c.mode)),
+            brakes_engaged: self.brakes,
+            final_q: self.plant.q.to_vec(),
+            final_qd: self.plant.qd.to_vec(),
+            max_abs_tau: self.max_abs_tau.to_vec(),
+            injected: self.faults.counts,
+        }
+    }
+}
+
+/// Why the loop ended.
+enum End {
+    RunnerGone,
+    Signal,
+    NoRunner,
+    PlantError(anyhow::Error),
+}
+
+fn run_iceoryx2<const D: usize>(sim: &mut SimRobot<D>, args: &SimRobotArgs) -> Result<End> {
+    let port = RobotPort::open(&args.robot_name).map_err(|e| {
+        anyhow!(
+            "iceoryx2 services toptrack/{}/…: {e} (another robot with other settings?)",
+            args.robot_name
+        )
+    })?;
+    let period_ns = args.period_us.max(1) * 1000;
+    let idle = Duration::from_millis(args.idle_ms);
+    let wait = Duration::from_millis(args.wait_ms);
+    let started = Instant::now();
+    let mut last_cmd_at: Option<Instant> = None;
+    let mut last_seq = None;
+    let publish = |s: Option<JointState>| {
+        if let Some(s) = s {
+            // A failed publish is a lost frame as far as the runner is concerned.
+            let _ = port.publish(&s);
+        }
+    };
+    let mut deadline = rt::now_ns() + period_ns;
+    let mut next_idle_publish = rt::now_ns();
+    loop {
+        if rt::STOP_REQUESTED.load(std::sync::atomic::Ordering::Relaxed) {
+            return Ok(End::Signal);
+        }
+        let new_cmd = match port.poll_command() {
+            Ok(Some(c)) if Some(c.seq) != last_seq => Some(c),
+            Ok(_) => None,
+            Err(e) => bail!("iceoryx2 command subscriber: {e}"),
+        };
+        if let Some(c) = new_cmd {
+            last_seq = Some(c.seq);
+            last_cmd_at = Some(Instant::now());
+            sim.accept(c);
+        }
+        match last_cmd_at {
+            Some(t) if t.elapsed() > idle => return Ok(End::RunnerGone),
+            None if started.elapsed() > wait => return Ok(End::NoRunner),
+            _ => {}
+        }
+        if args.lockstep {
+            if new_cmd.is_some() {
+                match sim.advance() {
+                    Ok(s) => publish(s),
+                    Err(e) => return Ok(End::PlantError(e)),
+                }
+            } else if last_cmd_at.is_none() && rt::now_ns() >= next_idle_publish {
+                // Before the first command: a free-running sensor on the braked robot.
+                publish(Some(sim.sample()));
+                next_idle_publish = rt::now_ns() + period_ns;
+            }
+            std::thread::sleep(Duration::from_micros(20));
+        } else {
+            rt::sleep_until_ns(deadline);
+            deadline += period_ns;
+            let now = rt::now_ns();
+            if now > deadline {
+                // Overrun: skip the missed periods rather than bunch them.
+                deadline += (now - deadline).div_ceil(period_ns) * period_ns;
+            }
+            match sim.advance() {
+                Ok(s) => publish(s),
+                Err(e) => return Ok(End::PlantError(e)),
+            }
+        }
+    }
+}
+
+/// Gravity for the table: `--gravity`, else the first of plan's gravities whose model hash the
+/// table carries.
+fn resolve_gravity(
+    args: &SimRobotArgs,
+    chain: &UrdfChain,
+    table: Option<&TableView<'_>>,
+) -> Result<f64> {
+    if let Some(g) = args.gravity {
+        ensure!(g.is_finite(), "--gravity must be finite, is {g}");
+        return Ok(g);
+    }
+    let Some(t) = table else {
+        return Ok(DEFAULT_GRAVITY);
+    };
+    for g in [DEFAULT_GRAVITY, THESIS_GRAVITY] {
+        if t.check_model_hash(&crate::plan::chain_model_hash(chain, g)?)
+            .is_ok()
+        {
+            return Ok(g);
+        }
+    }
+    Ok(DEFAULT_GRAVITY)
+}
+
+fn joint_list(v: &Option<Vec<f64>>, dof: usize, what: &str) -> Result<Option<[f64; MAX_DOF]>> {
+    let Some(v) = v else { return Ok(None) };
+    ensure!(
+        v.len() == dof,
+        "--{what}: {} values given, the robot has {dof} joints (one per joint, comma separated)",
+        v.len()
+    );
+    ensure!(
+        v.iter().all(|x| x.is_finite()),
+        "--{what}: every value must be finite"
+    );
+    let mut out = [0.0; MAX_DOF];
+    out[..dof].copy_from_slice(v);
+    Ok(Some(out))
+}
+
+fn run_robot<const D: usize>(
+    args: &SimRobotArgs,
+    robot: Robot<D>,
+    table: Option<&TableView<'_>>,
+) -> Result<(SimRobotReport, End)> {
+    let mut q0 = [0.0; D];
+    if let Some(t) = table {
+        let path = t.path::<D>().map_err(|e| anyhow!("table path: {e:?}"))?;
+        q0 = path.eval(path.s_range().0).q;
+    }
+    if let Some(q) = joint_list(&args.q0, D, "q0")? {
+        q0.copy_from_slice(&q[..D]);
+    }
+    if let Some(e) = joint_list(&args.initial_error, D, "initial-error")? {
+        for (q, e) in q0.iter_mut().zip(&e[..D]) {
+            *q += e;
+        }
+    }
+    ensure!(
+        args.plant_payload_kg.is_finite() && args.plant_payload_kg >= 0.0,
+        "--plant-payload-kg must be a finite mass ≥ 0"
+    );
+    let plant_robot = with_payload(&robot, args.plant_payload_kg)?;
+    let mut sim = SimRobot {
+        plant: Plant::new(plant_robot, q0, [0.0; D]),
+        substeps: args.substeps.max(1),
+        dt_s: args.period_us as f64 * 1e-6,
+        faults: Faults::from_args(args, D)?,
+        brakes: true,
+        cycle: 0,
+        commands: 0,
+        last_cmd: None,
+        max_abs_tau: [0.0; D],
+    };
+    let end = match args.transport {
+        TransportArg::Iceoryx2 => run_iceoryx2(&mut sim, args)?,
+        TransportArg::Can => bail!(
+            "--transport can: the emulated CAN drives are not wired into sim-robot yet; use \
+             --transport iceoryx2"
+        ),
+    };
+    let (reason, gone) = match &end {
+        End::RunnerGone => ("runner gone".to_string(), true),
+        End::Signal => ("signal".to_string(), false),
+        End::NoRunner => ("no runner".to_string(), false),
+        End::PlantError(e) => (format!("plant error: {e:#}"), false),
+    };
+    Ok((sim.report(args, reason, gone), end))
+}
+
+/// Run `toptrack sim-robot`: prints the [`SimRobotReport`] line; fails (non-zero exit) when
+/// no runner ever connected or the plant failed.
+pub fn run(args: &SimRobotArgs) -> Result<()> {
+    ensure!(
+        args.period_us > 0,
+        "--period-us must be > 0 (the runner's period_us)"
+    );
+    let (chain, label) = match &args.robot {
+        Some(p) => (
+            crate::urdf::load_file(p).map_err(|e| anyhow!("robot {}: {e}", p.display()))?,
+            p.display().to_string(),
+        ),
+        None => (
+            crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
+                .map_err(|e| anyhow!("built-in robot: {e}"))?,
+            crate::defaults::ROBOT_NAME.to_string(),
+        ),
+    };
+    let dof = chain.dof();
+    ensure!(
+        (1..=MAX_DOF).contains(&dof),
+        "robot {label} has {dof} moving joints; the wire messages carry 1..={MAX_DOF}"
+    );
+    let table_bytes = args.table.as_deref().map(read_table).transpose()?;
+    let table = table_bytes
+        .as_deref()
+        .map(TableView::parse)
+        .transpose()
+        .map_err(|e| anyhow!("table: {e:?}"))?;
+    let gravity = resolve_gravity(args, &chain, table.as_ref())?;
+    if let (Some(t), Some(p)) = (&table, &args.table) {
+        let hash = crate::plan::chain_model_hash(&chain, gravity)?;
+        ensure!(
+            t.dof() == dof,
+            "table {} has {} joints, robot {label} {dof}",
+            p.display(),
+            t.dof()
+        );
+        ensure!(
+            t.check_model_hash(&hash).is_ok(),
+            "table {} was planned for robot hash {}, robot {label} at g = {gravity} hashes to {}: \
+             pass the URDF and --gravity the table was planned with, or re-plan",
+            p.display(),
+            hex(t.model_hash()),
+            hex(&hash)
+        );
+    }
+    if let Err(errno) = rt::install_stop_signals() {
+        eprintln!("sim-robot: cannot install SIGINT/SIGTERM handlers (errno {errno})");
+    }
+    if args.priority > 0 && rt::set_fifo(args.priority).is_err() {
+        eprintln!(
+            "sim-robot: SCHED_FIFO priority {} refused (needs CAP_SYS_NICE / RLIMIT_RTPRIO): \
+             running at normal priority",
+            args.priority
+        );
+    }
+    let (report, end) = with_dof_capacity!(dof, D => {
+        ensure!(D == dof, "no exact capacity for {dof} joints");
+        let robot = chain
+            .robot::<D>([0.0, 0.0, -gravity])
+            .map_err(|e| anyhow!("robot {label}: {e}"))?;
+        run_robot::<D>(args, robot, table.as_ref())?
+    }, else bail!("robot {label} has {dof} joints"));
+    println!("{}", serde_json::to_string(&report)?);
+    match end {
+        End::NoRunner => bail!(
+            "no command from a runner on toptrack/{}/command within {} ms",
+            args.robot_name,
+            args.wait_ms
+        ),
+        End::PlantError(e) => Err(e.context("the simulated robot failed")),
+        End::RunnerGone | End::Signal => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(extra: &[&str]) -> SimRobotArgs {
+        #[derive(clap::Parser)]
+        struct Cli {
+            #[command(flatten)]
+            a: SimRobotArgs,
+        }
+        let mut v = vec!["sim-robot"];
+        v.extend_from_slice(extra);
+        <Cli as clap::Parser>::parse_from(v).a
+    }
+
+    fn sample(seq: u64) -> JointState {
+        JointState {
+            seq,
+            dof: 2,
+            ..JointState::ZERO
+        }
+    }
+
+    fn published(f: &mut Faults, cycles: u64) -> Vec<Option<u64>> {
+        (1..=cycles)
+            .map(|c| f.process(c, sample(c + 1)).map(|s| s.seq))
+            .collect()
+    }
+
+    #[test]
+    fn at_parses_and_names_bad_input() {
+        assert_eq!(
+            "5@200".parse::<At>(),
+            Ok(At {
+                what: 5,
+                cycle: 200
+            })
+        );
+        assert!("5".parse::<At>().unwrap_err().contains("<n>@<cycle>"));
+        assert!("x@2".parse::<At>().unwrap_err().contains("`x`"));
+    }
+
+    #[test]
+    fn burst_drops_exactly_its_cycles() {
+        let mut f = Faults::from_args(&args(&["--drop-burst", "3@4"]), 2).unwrap();
+        let p = published(&mut f, 8);
+        assert_eq!(
+            p,
+            [
+                Some(2),
+                Some(3),
+                Some(4),
+                None,
+                None,
+                None,
+                Some(8),
+                Some(9)
+            ]
+        );
+        assert_eq!(f.counts.dropped, 3);
+    }
+
+    #[test]
+    fn delay_shifts_the_stream() {
+        let mut f = Faults::from_args(&args(&["--delay", "2"]), 2).unwrap();
+        assert_eq!(
+            published(&mut f, 5),
+            [None, None, Some(2), Some(3), Some(4)]
+        );
+    }
+
+    #[test]
+    fn freeze_repeats_the_last_good_sample() {
+        let mut f = Faults::from_args(&args(&["--freeze-after", "2"]), 2).unwrap();
+        assert_eq!(published(&mut f, 4), [Some(2), Some(3), Some(3), Some(3)]);
+        assert_eq!(f.counts.frozen, 2);
+    }
+
+    #[test]
+    fn drive_fault_sets_status_and_mask() {
+        let mut f = Faults::from_args(&args(&["--drive-fault", "1@3"]), 2).unwrap();
+        assert_eq!(f.process(2, sample(3)).unwrap().status, 0);
+        let s = f.process(3, sample(4)).unwrap();
+        assert_ne!(s.status & status::DRIVE_FAULT, 0);
+        assert_eq!(s.fault_mask, 0b10);
+        assert_eq!(s.fault_code, INJECTED_FAULT_CODE);
+        assert_eq!(f.faulted_joint(3), Some(1));
+        let err = Faults::from_args(&args(&["--drive-fault", "2@3"]), 2).unwrap_err();
+        assert!(err.to_string().contains("joint 2 does not exist"), "{err}");
+    }
+
+    #[test]
+    fn random_drops_follow_the_seed_and_the_rate() {
+        let run = |seed: &str| {
+            let mut f = Faults::from_args(&args(&["--drop", "0.1", "--seed", seed]), 2).unwrap();
+            (published(&mut f, 10_000), f.counts.dropped)
+        };
+        let (a, na) = run("7");
+        let (b, _) = run("7");
+        let (c, _) = run("8");
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        // Binomial(10 000, 0.1): mean 1000, σ = 30; ±5σ.
+        assert!((850..=1150).contains(&na), "{na}");
+        assert!(Faults::from_args(&args(&["--drop", "1.5"]), 2).is_err());
+    }
+
+    #[test]
+    fn silence_after_n_cycles() {
+        let mut f = Faults::from_args(&args(&["--stop-answering-after", "2"]), 2).unwrap();
+        assert_eq!(published(&mut f, 4), [Some(2), Some(3), None, None]);
+        assert_eq!(f.counts.unanswered, 2);
+    }
+}
