@@ -4,6 +4,8 @@
 pub mod anchor;
 pub mod bench;
 pub mod defaults;
+pub mod demo;
+pub mod demo_plot;
 pub mod dispatch;
 pub mod inspect;
 pub mod pathfile;

@@ -28,6 +28,27 @@ enum Command {
     Simulate(toptrack_tools::simulate::SimulateArgs),
     /// The simulated robot as the runner's peer (iceoryx2), with fault injection.
     SimRobot(toptrack_tools::sim_robot::SimRobotArgs),
+    /// The whole system on the built-in default: plan, sim-robot and runner processes.
+    Demo(toptrack_tools::demo::DemoArgs),
+    /// The 1 kHz runner (the `toptrack-rt` command line), started by `toptrack demo`.
+    #[command(hide = true)]
+    Runner {
+        /// `toptrack-rt`'s arguments.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
+}
+
+/// Until the runner's CLI is a library function: the `toptrack-rt` next to this executable.
+fn runner(args: &[String]) -> ExitCode {
+    let exe = std::env::current_exe().map(|e| e.with_file_name("toptrack-rt"));
+    match exe.and_then(|e| std::process::Command::new(e).args(args).status()) {
+        Ok(s) => ExitCode::from(s.code().and_then(|c| u8::try_from(c).ok()).unwrap_or(4)),
+        Err(e) => {
+            eprintln!("error: cannot start toptrack-rt next to toptrack: {e}");
+            ExitCode::from(2)
+        }
+    }
 }
 
 fn main() -> ExitCode {
@@ -39,6 +60,8 @@ fn main() -> ExitCode {
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
         Command::Simulate(args) => toptrack_tools::simulate::run(&args),
         Command::SimRobot(args) => toptrack_tools::sim_robot::run(&args),
+        Command::Demo(args) => toptrack_tools::demo::run(&args),
+        Command::Runner { args } => return runner(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

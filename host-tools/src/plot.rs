@@ -25,7 +25,7 @@ pub const FONT_CANDIDATES: [&str; 4] = [
 ];
 
 /// Font family name the plots use.
-const FAMILY: &str = "sans-serif";
+pub const FAMILY: &str = "sans-serif";
 
 static FONT: OnceLock<Result<(), String>> = OnceLock::new();
 

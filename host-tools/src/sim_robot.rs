@@ -340,16 +340,18 @@ struct SimRobot<const D: usize> {
     faults: Faults,
     brakes: bool,
     cycle: u64,
+    seq: u64,
     commands: u64,
     last_cmd: Option<JointCommand>,
     max_abs_tau: [f64; D],
 }
 
 impl<const D: usize> SimRobot<D> {
-    /// The sample of the current plant state (seq = cycle + 1: the initial state is seq 1).
+    /// The sample of the current plant state under the current sequence number (the initial
+    /// state is seq 1; +1 per sample produced, dropped ones included).
     fn sample(&self) -> JointState {
         let mut s = JointState {
-            seq: self.cycle + 1,
+            seq: self.seq,
             stamp_ns: rt::now_ns(),
             dof: D as u32,
             status: if self.brakes { status::SAFE_STATE } else { 0 },
@@ -383,9 +385,20 @@ impl<const D: usize> SimRobot<D> {
         self.last_cmd = Some(cmd);
     }
 
-    /// One plant period under the held command; returns the sample to publish (after faults).
-    fn advance(&mut self) -> Result<Option<JointState>> {
-        self.cycle += 1;
+    /// `periods` plant periods under the held command, then one new sample; returns what to
+    /// publish (after the faults).
+    fn advance(&mut self, periods: u64) -> Result<Option<JointState>> {
+        for _ in 0..periods.max(1) {
+            self.cycle += 1;
+            self.integrate()?;
+        }
+        self.seq += 1;
+        let fresh = self.sample();
+        Ok(self.faults.process(self.cycle, fresh))
+    }
+
+    /// One plant period: brakes, or RK4 under the held torque.
+    fn integrate(&mut self) -> Result<()> {
         if self.brakes {
             self.plant.qd = [0.0; D];
         } else {
@@ -407,8 +420,7 @@ impl<const D: usize> SimRobot<D> {
                 .step(&tau, self.dt_s, self.substeps)
                 .with_context(|| format!("plant at cycle {}", self.cycle))?;
         }
-        let fresh = self.sample();
-        Ok(self.faults.process(self.cycle, fresh))
+        Ok(())
     }
 
     fn report(
@@ -473,6 +485,7 @@ fn run_iceoryx2<const D: usize>(sim: &mut SimRobot<D>, args: &SimRobotArgs) -> R
             Ok(_) => None,
             Err(e) => bail!("iceoryx2 command subscriber: {e}"),
         };
+        let prev_seq = last_seq;
         if let Some(c) = new_cmd {
             last_seq = Some(c.seq);
             last_cmd_at = Some(Instant::now());
@@ -484,8 +497,11 @@ fn run_iceoryx2<const D: usize>(sim: &mut SimRobot<D>, args: &SimRobotArgs) -> R
             _ => {}
         }
         if args.lockstep {
-            if new_cmd.is_some() {
-                match sim.advance() {
+            if let Some(periods) = new_cmd.map(|c| c.seq.saturating_sub(prev_seq.unwrap_or(0))) {
+                // One period per command the runner sent: when it sent several since the last
+                // poll (the robot was late), the newest is held for all of them, so that the
+                // plant's time stays the runner's; one sample answers them.
+                match sim.advance(periods) {
                     Ok(s) => publish(s),
                     Err(e) => return Ok(End::PlantError(e)),
                 }
@@ -503,7 +519,7 @@ fn run_iceoryx2<const D: usize>(sim: &mut SimRobot<D>, args: &SimRobotArgs) -> R
                 // Overrun: skip the missed periods rather than bunch them.
                 deadline += (now - deadline).div_ceil(period_ns) * period_ns;
             }
-            match sim.advance() {
+            match sim.advance(1) {
                 Ok(s) => publish(s),
                 Err(e) => return Ok(End::PlantError(e)),
             }
@@ -581,6 +597,7 @@ fn run_robot<const D: usize>(
         faults: Faults::from_args(args, D)?,
         brakes: true,
         cycle: 0,
+        seq: 1,
         commands: 0,
         last_cmd: None,
         max_abs_tau: [0.0; D],

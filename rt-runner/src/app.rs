@@ -12,7 +12,7 @@ use crate::bus::iceoryx2::Iceoryx2Bus;
 use crate::config::{Config, Transport, parse_hash};
 use crate::controller::Controller;
 use crate::cycle::{MonotonicClock, Outcome, Params, RunState, Runner};
-use crate::telemetry::{LogDrain, MetricsReport, TrackingErrorProbe, TrackingSummary};
+use crate::telemetry::{LogDrain, MetricsReport, TraceSample, TrackingErrorProbe, TrackingSummary};
 use crate::{rt, telemetry};
 
 /// Start-up failure (before the loop), with a message for the operator.
@@ -58,6 +58,9 @@ pub struct RunReport {
     /// `tracking_steps` at the top level of the JSON).
     #[serde(flatten)]
     pub tracking: TrackingSummary,
+    /// The first `trace_cycles` steps (config), absent when not requested.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub trace: Vec<TraceSample>,
     /// Timing.
     pub metrics: MetricsReport,
 }
@@ -170,6 +173,7 @@ where
         .path::<DOF>()
         .map_err(|x| e(format!("table: path: {x:?}")))?;
     let dt_s = params.period_ns as f64 * 1e-9;
+    let trace_cycles = cfg.trace_cycles;
     if let Err(errno) = rt::install_stop_signals() {
         log::warn!("cannot install SIGINT/SIGTERM handlers (errno {errno})");
     }
@@ -192,7 +196,7 @@ where
         std::thread::Builder::new()
             .name("toptrack-rt".into())
             .stack_size(1 << 20)
-            .spawn_scoped(scope, move || -> Result<(Outcome, MetricsReport, TrackingSummary, bool), AppError> {
+            .spawn_scoped(scope, move || -> Result<(Outcome, MetricsReport, TrackingSummary, Vec<TraceSample>, bool), AppError> {
                 let rep = rt::setup_current_thread(cpu, prio);
                 if let Err(errno) = rep.fifo {
                     log::warn!("SCHED_FIFO priority {prio} refused (errno {errno}: needs CAP_SYS_NICE / RLIMIT_RTPRIO): running best-effort at normal priority");
@@ -202,7 +206,7 @@ where
                 }
                 let fifo = rt::current_policy() == libc::SCHED_FIFO;
                 let bus = open_bus(cfg, DOF)?;
-                let ctrl = TrackingErrorProbe::new(make_ctrl(), path, dt_s);
+                let ctrl = TrackingErrorProbe::new(make_ctrl(), path, dt_s, trace_cycles);
                 let mut runner = Runner::new(bus, ctrl, MonotonicClock, params, stop);
                 log::info!(
                     "running {} joints over {} every {} µs (SCHED_FIFO: {fifo}, mlockall: {mlocked})",
@@ -211,13 +215,19 @@ where
                     cfg.period_us
                 );
                 let outcome = runner.run();
-                Ok((outcome, runner.metrics.report(), runner.ctrl.summary(), fifo))
+                Ok((
+                    outcome,
+                    runner.metrics.report(),
+                    runner.ctrl.summary(),
+                    runner.ctrl.trace().to_vec(),
+                    fifo,
+                ))
             })
             .map_err(|x| e(format!("cannot spawn the RT thread: {x}")))?
             .join()
             .map_err(|_| e("the RT thread panicked"))?
     });
-    let (outcome, metrics, tracking, fifo) = result?;
+    let (outcome, metrics, tracking, trace, fifo) = result?;
     Ok(RunReport {
         final_state: format!("{:?}", outcome.final_state),
         trigger: outcome.trigger.map(|r| format!("{r}")),
@@ -230,6 +240,7 @@ where
         sched_fifo: fifo,
         mlocked,
         tracking,
+        trace,
         metrics,
     })
 }

@@ -9,6 +9,7 @@
 //! log_level = "info"            # error | warn | info | debug | trace | off
 //! metrics = "metrics.json"      # optional
 //! max_cycles = 0                # optional: stop (path-preserving) after this many cycles; 0 = no limit
+//! trace_cycles = 0              # optional: put the first n cycles' (t, s, ṡ, ‖q − p(s)‖) into the metrics JSON
 //!
 //! [robot]
 //! name = "vs060"                # iceoryx2 services toptrack/<name>/state and …/command
@@ -139,6 +140,9 @@ pub struct Config {
     /// Stop after this many cycles (0 = unlimited).
     #[serde(default)]
     pub max_cycles: u64,
+    /// Record the first this many cycles' tracking trace into the metrics JSON (0 = none).
+    #[serde(default)]
+    pub trace_cycles: usize,
     /// `[robot]`.
     pub robot: Robot,
     /// `[watchdog]`.

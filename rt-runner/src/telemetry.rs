@@ -380,7 +380,23 @@ pub struct TrackingErrorProbe<const DOF: usize, C, P> {
     cursor: usize,
     s: f64,
     dt_s: f64,
+    sd: f64,
+    ticks: u64,
     summary: TrackingSummary,
+    trace: Vec<TraceSample>,
+}
+
+/// One controller step of the trace, at its start (as `toptrack simulate`'s plots).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TraceSample {
+    /// Time since the first step \[s\] (steps × period).
+    pub t: f64,
+    /// Path position s.
+    pub s: f64,
+    /// Path velocity ṡ \[1/s\].
+    pub sd: f64,
+    /// ‖q − p(s)‖ \[rad\].
+    pub error_rad: f64,
 }
 
 /// What [`TrackingErrorProbe`] measured.
@@ -397,8 +413,9 @@ pub struct TrackingSummary {
 }
 
 impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> TrackingErrorProbe<DOF, C, P> {
-    /// Wrap `inner`; `path` is the table's path, `dt_s` the nominal period.
-    pub fn new(inner: C, path: P, dt_s: f64) -> Self {
+    /// Wrap `inner`; `path` is the table's path, `dt_s` the nominal period; the first
+    /// `trace_cycles` steps are kept for [`TrackingErrorProbe::trace`] (allocated here, once).
+    pub fn new(inner: C, path: P, dt_s: f64, trace_cycles: usize) -> Self {
         let s = path.s_range().0;
         Self {
             inner,
@@ -406,8 +423,16 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> TrackingErrorProbe<DOF,
             cursor: 0,
             s,
             dt_s,
+            sd: 0.0,
+            ticks: 0,
             summary: TrackingSummary::default(),
+            trace: Vec::with_capacity(trace_cycles),
         }
+    }
+
+    /// The recorded steps (tracking and stop), at most `trace_cycles`.
+    pub fn trace(&self) -> &[TraceSample] {
+        &self.trace
     }
 
     /// The figures so far.
@@ -424,6 +449,16 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> TrackingErrorProbe<DOF,
             .sum::<f64>()
             .sqrt();
         self.summary.final_error_rad = e;
+        // Within the capacity reserved in `new`: never reallocates.
+        if self.trace.len() < self.trace.capacity() {
+            self.trace.push(TraceSample {
+                t: self.ticks as f64 * self.dt_s,
+                s: self.s,
+                sd: self.sd,
+                error_rad: e,
+            });
+        }
+        self.ticks += 1;
         // NaN-safe: a non-finite error (the runner faults on it anyway) is kept visible.
         if !(e <= self.summary.max_error_rad) {
             self.summary.max_error_rad = e;
@@ -436,6 +471,7 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> Controller<DOF>
 {
     fn start(&mut self, state: &JointSample<DOF>) {
         self.s = self.path.s_range().0;
+        self.sd = 0.0;
         self.cursor = 0;
         self.inner.start(state);
     }
@@ -443,7 +479,7 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> Controller<DOF>
     fn step(&mut self, state: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
         self.record(&state.q);
         let out = self.inner.step(state, dt);
-        self.s = out.s;
+        (self.s, self.sd) = (out.s, out.sd);
         self.summary.tracking_steps += 1;
         self.summary.duration_s = self.summary.tracking_steps as f64 * self.dt_s;
         out
@@ -452,7 +488,7 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> Controller<DOF>
     fn stop_step(&mut self, state: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
         self.record(&state.q);
         let out = self.inner.stop_step(state, dt);
-        self.s = out.s;
+        (self.s, self.sd) = (out.s, out.sd);
         out
     }
 }
@@ -505,7 +541,7 @@ mod tests {
     fn probe_measures_against_the_previous_path_position() {
         // PdHold reports s = steps / 4: the probe compares q with p(0), p(0.25), …
         let hold = crate::controller::PdHold::<2>::new(0.0, 0.0, 4);
-        let mut p = TrackingErrorProbe::new(hold, Line, 1e-3);
+        let mut p = TrackingErrorProbe::new(hold, Line, 1e-3, 2);
         let at = |q: [f64; 2]| JointSample {
             q,
             ..JointSample::ZERO
@@ -519,6 +555,10 @@ mod tests {
         let s = p.summary();
         assert_eq!(s.tracking_steps, 2);
         assert!((s.duration_s - 2e-3).abs() < 1e-15);
+        // Capacity 2: the first two steps, at their start.
+        assert_eq!(p.trace().len(), 2);
+        assert_eq!((p.trace()[1].t, p.trace()[1].s), (1e-3, 0.25));
+        assert!((p.trace()[0].error_rad - 0.5).abs() < 1e-12);
         p.step(&at([f64::NAN, 0.0]), 1e-3);
         assert!(p.summary().max_error_rad.is_nan());
     }

@@ -1,0 +1,451 @@
+//! `toptrack demo`: the whole system on the built-in default, as it is deployed.
+//!
+//! 1. Plan the thesis table (Denso VS-060, the Chapter 6 path, [`PlanOptions::thesis`]) with
+//!    the planner's API into a working directory, and write a `runner.toml` for it.
+//! 2. Start two processes of this executable: `toptrack sim-robot --lockstep` (the plant, with
+//!    the thesis scenario's initial error and gravity) and `toptrack runner` (the 1 kHz runner),
+//!    talking over iceoryx2.
+//! 3. Wait for both (with timeouts; children are killed on every error path), read the runner's
+//!    metrics JSON and the simulated robot's JSON line, and compare with `toptrack simulate`'s
+//!    TOPT figure for the same scenario ([`simulate::simulate`]).
+//!
+//! **Why lockstep.** The runner keeps real 1 kHz time either way (its jitter and compute figures
+//! are real). In lockstep the plant advances exactly one period per command and answers at once,
+//! so the closed loop is the one `simulate` computes — measure at the tick, hold τ for the tick —
+//! and the tracking error does not depend on how the two processes' clocks happen to be phased
+//! or on machine load. In real time the plant samples the newest command on its own clock: each
+//! command lands 0–1 period late, a varying delay the law never modelled (measured: see the
+//! README's demo section).
+
+use std::io::Read as _;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail, ensure};
+use serde::{Deserialize, Serialize};
+
+use crate::pathfile::PathFile;
+use crate::plan::{PlanOptions, plan_chain};
+use crate::simulate::{self, Controller, SimConfig, THESIS_INITIAL_ERROR};
+use crate::table_io::{hex, write_atomic};
+
+/// The runner must finish the path (≈ 1 s) plus its hold within this.
+pub const RUNNER_TIMEOUT: Duration = Duration::from_secs(60);
+/// After the runner has exited, the simulated robot reports within this.
+pub const SIM_ROBOT_TIMEOUT: Duration = Duration::from_secs(15);
+/// The simulated robot calls the runner gone after this long without a command \[ms\].
+pub const SIM_ROBOT_IDLE_MS: u64 = 300;
+/// Cycles of the runner's trace kept for the plots (20 s at 1 kHz).
+pub const TRACE_CYCLES: usize = 20_000;
+/// The figure the issue asks for: the runner's max error within this fraction of the
+/// simulator's.
+pub const MAX_ERROR_REL_TOLERANCE: f64 = 0.05;
+
+/// Arguments of `toptrack demo`.
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct DemoArgs {
+    /// Print exactly the summary object as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the plots (tracking error, s and ṡ² against time) into this directory.
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Work in this directory and keep it (table, runner.toml, metrics.json, sim-robot.json,
+    /// logs); default: a temporary directory, removed at the end.
+    #[arg(long)]
+    pub keep: Option<PathBuf>,
+    /// Pace the simulated robot in real time instead of lockstep (see the module docs).
+    #[arg(long)]
+    pub real_time: bool,
+}
+
+/// Percentiles in µs (the runner's histograms).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
+pub struct Percentiles {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// 99.9th percentile.
+    pub p999: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+/// `toptrack demo --json` (the object of issue 6).
+#[derive(Debug, Clone, Serialize)]
+pub struct DemoReport {
+    /// The runner reached the path end and held (`final_state` Done, exit 0).
+    pub completed: bool,
+    /// The runner's final state.
+    pub final_state: String,
+    /// Tracking duration \[s\].
+    pub duration_s: f64,
+    /// Max ‖q − p(s)‖ the runner measured \[rad\].
+    pub max_error_rad: f64,
+    /// Ticks with a clamped torque.
+    pub clamped_ticks: u64,
+    /// Cycles that overran their deadline.
+    pub overruns: u64,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Wake-up jitter \[µs\].
+    pub jitter_us: Percentiles,
+    /// Compute time per cycle \[µs\].
+    pub compute_us: Percentiles,
+    /// `toptrack simulate`'s TOPT max error on the same scenario \[rad\].
+    pub simulated_max_error_rad: f64,
+}
+
+/// The part of the runner's metrics JSON the demo reads.
+#[derive(Debug, Clone, Deserialize)]
+struct RunnerMetrics {
+    final_state: String,
+    trigger: Option<String>,
+    completed: bool,
+    cycles: u64,
+    clamped_ticks: u64,
+    max_error_rad: f64,
+    duration_s: f64,
+    sched_fifo: bool,
+    #[serde(default)]
+    trace: Vec<TracePoint>,
+    metrics: RunnerTiming,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+struct RunnerTiming {
+    overruns: u64,
+    jitter_us: Percentiles,
+    compute_us: Percentiles,
+}
+
+/// One runner trace sample (`rt-runner` telemetry `TraceSample`).
+#[derive(Debug, Clone, Copy, Deserialize)]
+struct TracePoint {
+    t: f64,
+    s: f64,
+    sd: f64,
+    error_rad: f64,
+}
+
+/// A child process that is killed (and reaped) when dropped: no path out of the demo leaves
+/// one running.
+struct ChildGuard {
+    name: &'static str,
+    child: Option<Child>,
+}
+
+impl ChildGuard {
+    fn spawn(name: &'static str, cmd: &mut Command) -> Result<Self> {
+        let child = cmd
+            .spawn()
+            .with_context(|| format!("cannot start the {name} process"))?;
+        Ok(ChildGuard {
+            name,
+            child: Some(child),
+        })
+    }
+
+    /// Wait up to `timeout`; on timeout kill it and fail naming it.
+    fn wait(&mut self, timeout: Duration, log: &Path) -> Result<(ExitStatus, String)> {
+        let t0 = Instant::now();
+        let child = self.child.as_mut().expect("waited once");
+        loop {
+            if let Some(status) = child.try_wait()? {
+                let mut out = String::new();
+                if let Some(mut o) = child.stdout.take() {
+                    o.read_to_string(&mut out)?;
+                }
+                self.child = None;
+                return Ok((status, out));
+            }
+            if t0.elapsed() > timeout {
+                bail!(
+                    "the {} process did not finish within {} s: killed (its log: {})",
+                    self.name,
+                    timeout.as_secs(),
+                    log.display()
+                );
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Some(c) = &mut self.child {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// The working directory: `--keep`, or a fresh temporary one removed on drop.
+struct WorkDir {
+    path: PathBuf,
+    remove: bool,
+}
+
+impl WorkDir {
+    fn new(keep: Option<&Path>) -> Result<Self> {
+        let (path, remove) = match keep {
+            Some(p) => (p.to_path_buf(), false),
+            None => (
+                std::env::temp_dir().join(format!("toptrack-demo-{}", std::process::id())),
+                true,
+            ),
+        };
+        std::fs::create_dir_all(&path)
+            .with_context(|| format!("cannot create the demo directory {}", path.display()))?;
+        Ok(WorkDir { path, remove })
+    }
+}
+
+impl Drop for WorkDir {
+    fn drop(&mut self) {
+        if self.remove {
+            let _ = std::fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+/// `runner.toml` for the demo's table.
+pub fn runner_config(
+    robot_name: &str,
+    urdf: &Path,
+    model_hash: &[u8; 32],
+    metrics: &Path,
+) -> String {
+    format!(
+        "# Written by `toptrack demo`.\n\
+         transport = \"iceoryx2\"\n\
+         period_us = 1000\n\
+         log_level = \"info\"\n\
+         metrics = \"{}\"\n\
+         trace_cycles = {TRACE_CYCLES}\n\
+         \n\
+         [robot]\n\
+         name = \"{robot_name}\"\n\
+         urdf = \"{}\"\n\
+         model_hash = \"{}\"\n\
+         \n\
+         [stop]\n\
+         hold_ms = 200\n",
+        metrics.display(),
+        urdf.display(),
+        hex(model_hash)
+    )
+}
+
+fn join(v: &[f64]) -> String {
+    v.iter()
+        .map(|x| format!("{x:e}"))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// Everything a demo run produced.
+#[derive(Debug, Clone)]
+pub struct DemoOutcome {
+    /// The summary.
+    pub report: DemoReport,
+    /// The simulated robot's JSON line.
+    pub sim_robot: serde_json::Value,
+    /// What ended the runner's tracking.
+    pub trigger: Option<String>,
+    /// Whether the runner got SCHED_FIFO.
+    pub sched_fifo: bool,
+    /// Where the files are (gone after the run unless `--keep`).
+    pub dir: PathBuf,
+}
+
+/// Run the demo (see the module docs); `exe` is the `toptrack` executable to start the two
+/// processes from.
+pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
+    let work = WorkDir::new(args.keep.as_deref())?;
+    let dir = &work.path;
+    let urdf = dir.join("robot.urdf");
+    let path_toml = dir.join("path.toml");
+    std::fs::write(&urdf, crate::defaults::ROBOT_URDF)?;
+    std::fs::write(&path_toml, crate::defaults::PATH_TOML)?;
+
+    // 1. Plan.
+    let chain = crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
+        .map_err(|e| anyhow!("built-in robot: {e}"))?;
+    let path_file = PathFile::parse(crate::defaults::PATH_TOML).context("built-in path")?;
+    let opts = PlanOptions::thesis();
+    let plan = plan_chain(&chain, crate::defaults::ROBOT_NAME, &path_file, &opts)
+        .context("planning the default table")?;
+    let table = dir.join("table.topt");
+    write_atomic(&table, &plan.bytes)?;
+    let metrics = dir.join("metrics.json");
+    let config = dir.join("runner.toml");
+    let robot_name = format!("demo-{}", std::process::id());
+    std::fs::write(
+        &config,
+        runner_config(&robot_name, &urdf, &plan.data.model_hash, &metrics),
+    )?;
+
+    // The simulator's figure first: computing it while the two processes run would load the
+    // machine under them.
+    let sim_cfg = SimConfig {
+        robot: urdf.clone(),
+        path: path_toml.clone(),
+        controllers: vec![Controller::Topt],
+        ..SimConfig::thesis_ch6()
+    };
+    let simulated = simulate::simulate(&sim_cfg).context("the simulator's reference run")?;
+    let simulated_topt = simulated
+        .report
+        .controllers
+        .get(Controller::Topt.key())
+        .ok_or_else(|| anyhow!("simulate returned no TOPT run"))?
+        .max_error_rad;
+
+    // 2. The two processes.
+    let sim_log = dir.join("sim-robot.log");
+    let runner_log = dir.join("runner.log");
+    let mut sim = Command::new(exe);
+    sim.arg("sim-robot")
+        .args(["--transport", "iceoryx2", "--robot-name", &robot_name])
+        .arg("--robot")
+        .arg(&urdf)
+        .arg("--table")
+        .arg(&table)
+        .args(["--gravity", &format!("{:e}", opts.gravity)])
+        .arg(format!("--initial-error={}", join(&THESIS_INITIAL_ERROR)))
+        .args(["--idle-ms", &SIM_ROBOT_IDLE_MS.to_string()])
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(&sim_log)?);
+    if !args.real_time {
+        sim.arg("--lockstep");
+    }
+    let mut sim = ChildGuard::spawn("sim-robot", &mut sim)?;
+    let mut runner = Command::new(exe);
+    runner
+        .arg("runner")
+        .arg("--table")
+        .arg(&table)
+        .arg("--config")
+        .arg(&config)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(&runner_log)?);
+    let mut runner = ChildGuard::spawn("runner", &mut runner)?;
+
+    // 3. Collect.
+    let (runner_status, _) = runner.wait(RUNNER_TIMEOUT, &runner_log)?;
+    let (sim_status, sim_out) = sim.wait(SIM_ROBOT_TIMEOUT, &sim_log)?;
+    let read_log = |p: &Path| std::fs::read_to_string(p).unwrap_or_default();
+    let m: RunnerMetrics = match std::fs::read_to_string(&metrics) {
+        Ok(text) => serde_json::from_str(&text)
+            .with_context(|| format!("the runner's metrics {}", metrics.display()))?,
+        Err(_) => bail!(
+            "the runner ({runner_status}) wrote no metrics to {}; its log:\n{}",
+            metrics.display(),
+            read_log(&runner_log)
+        ),
+    };
+    let sim_robot: serde_json::Value = serde_json::from_str(sim_out.lines().last().unwrap_or(""))
+        .map_err(|_| {
+        anyhow!(
+            "the sim-robot ({sim_status}) printed no report; its log:\n{}",
+            read_log(&sim_log)
+        )
+    })?;
+    let report = DemoReport {
+        completed: m.completed && runner_status.success(),
+        final_state: m.final_state.clone(),
+        duration_s: m.duration_s,
+        max_error_rad: m.max_error_rad,
+        clamped_ticks: m.clamped_ticks,
+        overruns: m.metrics.overruns,
+        cycles: m.cycles,
+        jitter_us: m.metrics.jitter_us,
+        compute_us: m.metrics.compute_us,
+        simulated_max_error_rad: simulated_topt,
+    };
+    if let Some(plot_dir) = &args.plot {
+        let topt = simulated.traces.get(&Controller::Topt);
+        crate::demo_plot::plot_demo(plot_dir, &trace_of(&m.trace), topt)?;
+    }
+    Ok(DemoOutcome {
+        report,
+        sim_robot,
+        trigger: m.trigger,
+        sched_fifo: m.sched_fifo,
+        dir: dir.clone(),
+    })
+}
+
+fn trace_of(points: &[TracePoint]) -> simulate::Trace {
+    let mut t = simulate::Trace::default();
+    for p in points {
+        t.t.push(p.t);
+        t.s.push(p.s);
+        t.x.push(p.sd * p.sd);
+        t.error.push(p.error_rad);
+    }
+    t
+}
+
+/// Whether the runner's max error is within [`MAX_ERROR_REL_TOLERANCE`] of the simulator's.
+pub fn error_matches(r: &DemoReport) -> bool {
+    (r.max_error_rad - r.simulated_max_error_rad).abs()
+        <= MAX_ERROR_REL_TOLERANCE * r.simulated_max_error_rad
+}
+
+/// Run `toptrack demo`: fails (non-zero exit) unless the path completed.
+pub fn run(args: &DemoArgs) -> Result<()> {
+    let exe = std::env::current_exe().context("cannot locate the toptrack executable")?;
+    let out = run_demo(args, &exe)?;
+    let r = &out.report;
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(r)?);
+    } else {
+        println!(
+            "runner: {} ({}), {} cycles, SCHED_FIFO {}",
+            r.final_state,
+            out.trigger.as_deref().unwrap_or("-"),
+            r.cycles,
+            out.sched_fifo
+        );
+        println!(
+            "path: completed {}, duration {:.3} s, max error {:.4} rad (simulate: {:.4} rad, {}), \
+             {} clamped ticks",
+            r.completed,
+            r.duration_s,
+            r.max_error_rad,
+            r.simulated_max_error_rad,
+            if error_matches(r) {
+                "within 5 %"
+            } else {
+                "NOT within 5 %"
+            },
+            r.clamped_ticks
+        );
+        let p = |x: &Percentiles| format!("{:.1}/{:.1}/{:.1}/{:.1}", x.p50, x.p99, x.p999, x.max);
+        println!(
+            "timing [µs p50/p99/p99.9/max]: wake-up jitter {}, compute {}; {} overruns",
+            p(&r.jitter_us),
+            p(&r.compute_us),
+            r.overruns
+        );
+        println!("sim-robot: {}", out.sim_robot);
+        if let Some(d) = &args.plot {
+            println!("plots written to {}", d.display());
+        }
+        if args.keep.is_some() {
+            println!("files kept in {}", out.dir.display());
+        }
+    }
+    ensure!(
+        r.completed,
+        "the demo did not complete: runner {} ({})",
+        r.final_state,
+        out.trigger.as_deref().unwrap_or("-")
+    );
+    Ok(())
+}
