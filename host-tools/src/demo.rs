@@ -38,6 +38,11 @@ pub const SIM_ROBOT_TIMEOUT: Duration = Duration::from_secs(15);
 pub const SIM_ROBOT_IDLE_MS: u64 = 300;
 /// Cycles of the runner's trace kept for the plots (20 s at 1 kHz).
 pub const TRACE_CYCLES: usize = 20_000;
+/// The demo's watchdog, appended to [`runner_config`]: on a shared machine the robot process
+/// is sometimes late by a few periods; then the runner sees no fresh state for those cycles, and
+/// when two answers queue up it keeps only the newest (a sequence gap). Deployment keeps the
+/// defaults (3 cycles, no gap); the watchdog cases have their own end-to-end tests.
+pub const DEMO_WATCHDOG: &str = "\n[watchdog]\nstale_cycles = 20\nmax_seq_gap = 5\n";
 /// The figure the issue asks for: the runner's max error within this fraction of the
 /// simulator's.
 pub const MAX_ERROR_REL_TOLERANCE: f64 = 0.05;
@@ -212,7 +217,8 @@ impl Drop for WorkDir {
     }
 }
 
-/// `runner.toml` for the demo's table.
+/// `runner.toml` for the demo's table (top-level keys, `[robot]` and `[stop]`; callers may
+/// append other sections).
 pub fn runner_config(
     robot_name: &str,
     urdf: &Path,
@@ -286,7 +292,7 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     let robot_name = format!("demo-{}", std::process::id());
     std::fs::write(
         &config,
-        runner_config(&robot_name, &urdf, &plan.data.model_hash, &metrics),
+        runner_config(&robot_name, &urdf, &plan.data.model_hash, &metrics) + DEMO_WATCHDOG,
     )?;
 
     // The simulator's figure first: computing it while the two processes run would load the

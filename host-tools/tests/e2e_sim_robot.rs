@@ -1,0 +1,300 @@
+//! End to end over iceoryx2, as deployed: `toptrack sim-robot` and `toptrack runner` as separate
+//! processes on the thesis table (Denso VS-060, the Chapter 6 path), and `toptrack demo`.
+//!
+//! Robust on a loaded 2-core machine: the robot runs in lockstep, the assertions are on states,
+//! triggers and cycle counts (never on wall-clock time), timeouts are generous, and where the
+//! case is not about staleness the runner's watchdog tolerates a late answer.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use toptrack_tools::demo::runner_config;
+use toptrack_tools::pathfile::PathFile;
+use toptrack_tools::plan::{PlanOptions, plan_chain};
+use toptrack_tools::simulate::THESIS_INITIAL_ERROR;
+
+/// The cases share the machine's two cores: one at a time.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL
+        .lock()
+        .unwrap_or_else(std::sync::PoisonError::into_inner)
+}
+
+fn toptrack() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_toptrack"))
+}
+
+/// A watchdog that a late answer on a loaded machine cannot trip (for the cases that are not
+/// about staleness).
+const LENIENT: &str = "[watchdog]\nstale_cycles = 50\nmax_seq_gap = 10\n";
+
+struct Setup {
+    dir: PathBuf,
+    name: String,
+    table: PathBuf,
+    urdf: PathBuf,
+    config: PathBuf,
+    metrics: PathBuf,
+}
+
+/// The thesis table and a runner.toml (plus `extra` TOML) in a fresh directory.
+fn setup(case: &str, extra: &str) -> Setup {
+    let name = format!("e2e-{case}-{}", std::process::id());
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(&name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let path = PathFile::parse(toptrack_tools::defaults::PATH_TOML).unwrap();
+    let plan = plan_chain(&chain, "vs060", &path, &PlanOptions::thesis()).unwrap();
+    let table = dir.join("table.topt");
+    std::fs::write(&table, &plan.bytes).unwrap();
+    let urdf = dir.join("robot.urdf");
+    std::fs::write(&urdf, toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let metrics = dir.join("metrics.json");
+    let config = dir.join("runner.toml");
+    let mut text = runner_config(&name, &urdf, &plan.data.model_hash, &metrics);
+    text.push_str(extra);
+    std::fs::write(&config, text).unwrap();
+    Setup {
+        dir,
+        name,
+        table,
+        urdf,
+        config,
+        metrics,
+    }
+}
+
+fn sim_robot(s: &Setup, extra: &[&str]) -> Child {
+    toptrack()
+        .arg("sim-robot")
+        .args(["--lockstep", "--robot-name", &s.name, "--idle-ms", "300"])
+        .arg("--robot")
+        .arg(&s.urdf)
+        .arg("--table")
+        .arg(&s.table)
+        .arg(format!(
+            "--initial-error={}",
+            THESIS_INITIAL_ERROR.map(|e| e.to_string()).join(",")
+        ))
+        .args(extra)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sim-robot")
+}
+
+/// The runner, its log going to `runner.log` (read with [`runner_log`]).
+fn runner(s: &Setup) -> Child {
+    toptrack()
+        .arg("runner")
+        .arg("--table")
+        .arg(&s.table)
+        .arg("--config")
+        .arg(&s.config)
+        .stdout(Stdio::null())
+        .stderr(std::fs::File::create(s.dir.join("runner.log")).unwrap())
+        .spawn()
+        .expect("runner")
+}
+
+fn runner_log(s: &Setup) -> String {
+    std::fs::read_to_string(s.dir.join("runner.log")).unwrap_or_default()
+}
+
+fn wait(mut c: Child, timeout: Duration) -> Output {
+    let t0 = Instant::now();
+    while c.try_wait().unwrap().is_none() {
+        if t0.elapsed() > timeout {
+            let _ = c.kill();
+            panic!("process timed out: {:?}", c.wait_with_output().unwrap());
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    c.wait_with_output().unwrap()
+}
+
+/// Wait until the runner has logged that it tracks, then a little more: the path is under way
+/// (it takes about 1 s).
+fn wait_for_tracking(s: &Setup) {
+    let t0 = Instant::now();
+    while !runner_log(s).contains("Armed -> Tracking") {
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "the runner never started tracking: {}",
+            runner_log(s)
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(300));
+}
+
+fn metrics(s: &Setup) -> serde_json::Value {
+    let text = std::fs::read_to_string(&s.metrics)
+        .unwrap_or_else(|e| panic!("metrics {}: {e}", s.metrics.display()));
+    serde_json::from_str(&text).unwrap()
+}
+
+fn report(o: &Output) -> serde_json::Value {
+    let out = String::from_utf8_lossy(&o.stdout);
+    serde_json::from_str(out.lines().last().unwrap_or("")).unwrap_or_else(|_| {
+        panic!(
+            "sim-robot printed no report: {out}\n{}",
+            String::from_utf8_lossy(&o.stderr)
+        )
+    })
+}
+
+/// The cycle of the runner's logged transition `from -> to`.
+fn transition_cycle(log: &str, from_to: &str) -> Option<u64> {
+    log.lines().find(|l| l.contains(from_to)).and_then(|l| {
+        l.split("cycle ")
+            .nth(1)?
+            .split(':')
+            .next()?
+            .trim()
+            .parse()
+            .ok()
+    })
+}
+
+#[test]
+fn demo_completes_within_five_percent_of_the_simulator_without_clamps() {
+    let _g = serial();
+    let out = toptrack().args(["demo", "--json"]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    for key in [
+        "completed",
+        "final_state",
+        "duration_s",
+        "max_error_rad",
+        "clamped_ticks",
+        "overruns",
+        "cycles",
+        "jitter_us",
+        "compute_us",
+        "simulated_max_error_rad",
+    ] {
+        assert!(!v[key].is_null(), "{key} missing: {v}");
+    }
+    for p in ["p50", "p99", "p999", "max"] {
+        assert!(v["jitter_us"][p].is_number(), "{v}");
+    }
+    assert_eq!(v["completed"], true, "{v}");
+    assert_eq!(v["final_state"], "Done", "{v}");
+    assert_eq!(v["clamped_ticks"], 0, "{v}");
+    let (e, sim) = (
+        v["max_error_rad"].as_f64().unwrap(),
+        v["simulated_max_error_rad"].as_f64().unwrap(),
+    );
+    assert!(
+        (e - sim).abs() <= 0.05 * sim,
+        "runner {e} rad vs simulate {sim} rad"
+    );
+}
+
+#[test]
+fn killing_the_robot_mid_path_stops_within_three_cycles_then_faults() {
+    let _g = serial();
+    let s = setup("kill-robot", "");
+    let mut robot = sim_robot(&s, &[]);
+    let r = runner(&s);
+    wait_for_tracking(&s);
+    robot.kill().unwrap();
+    let _ = robot.wait();
+    let ro = wait(r, Duration::from_secs(60));
+    let log = runner_log(&s);
+    assert_eq!(ro.status.code(), Some(4), "{log}");
+    let m = metrics(&s);
+    assert_eq!(m["final_state"], "Fault", "{log}");
+    assert_eq!(m["trigger"], "no fresh joint state for 3 cycles", "{log}");
+    // The stop itself: without states it cannot complete, so stop_stale_cycles (3) later the
+    // runner commands the safe state.
+    let stop = transition_cycle(&log, "Tracking -> Stopping").expect("stop logged");
+    let fault = transition_cycle(&log, "Stopping -> Fault").expect("fault logged");
+    assert_eq!(fault - stop, 3, "{log}");
+}
+
+#[test]
+fn killing_the_runner_is_reported_by_the_robot() {
+    let _g = serial();
+    let s = setup("kill-runner", LENIENT);
+    let robot = sim_robot(&s, &[]);
+    let mut r = runner(&s);
+    wait_for_tracking(&s);
+    r.kill().unwrap();
+    let _ = r.wait();
+    let po = wait(robot, Duration::from_secs(30));
+    assert!(
+        po.status.success(),
+        "{}",
+        String::from_utf8_lossy(&po.stderr)
+    );
+    let j = report(&po);
+    assert_eq!(j["runner_gone"], true, "{j}");
+    assert_eq!(j["exit_reason"], "runner gone", "{j}");
+    // Killed mid-path: the last command was a torque, not the orderly safe state.
+    assert_eq!(j["last_mode"], "Torque", "{j}");
+    assert!(j["commands"].as_u64().unwrap() > 0, "{j}");
+}
+
+#[test]
+fn a_drive_fault_stops_the_runner_and_the_robot_ends_braked() {
+    let _g = serial();
+    let s = setup("drive-fault", LENIENT);
+    let robot = sim_robot(&s, &["--drive-fault", "2@300"]);
+    let r = runner(&s);
+    let ro = wait(r, Duration::from_secs(60));
+    let po = wait(robot, Duration::from_secs(30));
+    let log = runner_log(&s);
+    assert_eq!(ro.status.code(), Some(3), "{log}");
+    let m = metrics(&s);
+    let trigger = m["trigger"].as_str().unwrap();
+    assert!(
+        trigger.starts_with("drive fault (joints 0b100"),
+        "{trigger}"
+    );
+    let stop = transition_cycle(&log, "Tracking -> Stopping").expect("stop logged");
+    assert!(stop >= 299, "stopped at {stop}, before the fault: {log}");
+    let j = report(&po);
+    assert_eq!(j["last_mode"], "SafeState", "{j}");
+    assert_eq!(j["brakes_engaged"], true, "{j}");
+    assert!(
+        j["injected"]["drive_fault_cycles"].as_u64().unwrap() > 0,
+        "{j}"
+    );
+}
+
+#[test]
+fn a_dropped_burst_longer_than_the_watchdog_stops_the_runner() {
+    let _g = serial();
+    // A 30-sample burst against a 5-cycle watchdog: far beyond it, and a 5-cycle stall of the
+    // machine before the burst is rare enough not to be mistaken for it.
+    let s = setup(
+        "drop-burst",
+        "[watchdog]\nstale_cycles = 5\nmax_seq_gap = 40\n",
+    );
+    let robot = sim_robot(&s, &["--drop-burst", "30@200"]);
+    let r = runner(&s);
+    let ro = wait(r, Duration::from_secs(60));
+    let po = wait(robot, Duration::from_secs(30));
+    let log = runner_log(&s);
+    let m = metrics(&s);
+    assert_eq!(m["trigger"], "no fresh joint state for 5 cycles", "{log}");
+    let stop = transition_cycle(&log, "Tracking -> Stopping").expect("stop logged");
+    assert!((200..=240).contains(&stop), "stopped at {stop}: {log}");
+    // The states come back after the burst: the path-preserving stop completes and holds.
+    assert_eq!(ro.status.code(), Some(3), "{log}");
+    assert_eq!(m["final_state"], "Done", "{log}");
+    let j = report(&po);
+    assert_eq!(j["injected"]["dropped"], 30, "{j}");
+}
