@@ -218,9 +218,10 @@ fn killing_the_robot_mid_path_stops_within_three_cycles_then_faults() {
     assert_eq!(m["final_state"], "Fault", "{log}");
     assert_eq!(m["trigger"], "no fresh joint state for 3 cycles", "{log}");
     // The stop itself: without states it cannot complete, so stop_stale_cycles (3) later the
-    // runner commands the safe state.
+    // runner commands the safe state (from Stopping, or from Done when the stop had already
+    // come to rest).
     let stop = transition_cycle(&log, "Tracking -> Stopping").expect("stop logged");
-    let fault = transition_cycle(&log, "Stopping -> Fault").expect("fault logged");
+    let fault = transition_cycle(&log, "-> Fault: no joint state").expect("fault logged");
     assert_eq!(fault - stop, 3, "{log}");
 }
 
@@ -277,13 +278,14 @@ fn a_drive_fault_stops_the_runner_and_the_robot_ends_braked() {
 #[test]
 fn a_dropped_burst_longer_than_the_watchdog_stops_the_runner() {
     let _g = serial();
-    // A 30-sample burst against a 5-cycle watchdog: far beyond it, and a 5-cycle stall of the
-    // machine before the burst is rare enough not to be mistaken for it.
+    // A 10-sample burst against a 5-cycle watchdog (a 5-cycle stall of the machine before the
+    // burst is rare enough not to be mistaken for it); shorter than the 5 + 30 cycles after
+    // which the stop itself would give up.
     let s = setup(
         "drop-burst",
-        "[watchdog]\nstale_cycles = 5\nmax_seq_gap = 40\n",
+        "[watchdog]\nstale_cycles = 5\nstop_stale_cycles = 30\nmax_seq_gap = 40\n",
     );
-    let robot = sim_robot(&s, &["--drop-burst", "30@200"]);
+    let robot = sim_robot(&s, &["--drop-burst", "10@200"]);
     let r = runner(&s);
     let ro = wait(r, Duration::from_secs(60));
     let po = wait(robot, Duration::from_secs(30));
@@ -291,10 +293,10 @@ fn a_dropped_burst_longer_than_the_watchdog_stops_the_runner() {
     let m = metrics(&s);
     assert_eq!(m["trigger"], "no fresh joint state for 5 cycles", "{log}");
     let stop = transition_cycle(&log, "Tracking -> Stopping").expect("stop logged");
-    assert!((200..=240).contains(&stop), "stopped at {stop}: {log}");
+    assert!((200..=215).contains(&stop), "stopped at {stop}: {log}");
     // The states come back after the burst: the path-preserving stop completes and holds.
     assert_eq!(ro.status.code(), Some(3), "{log}");
     assert_eq!(m["final_state"], "Done", "{log}");
     let j = report(&po);
-    assert_eq!(j["injected"]["dropped"], 30, "{j}");
+    assert_eq!(j["injected"]["dropped"], 10, "{j}");
 }
