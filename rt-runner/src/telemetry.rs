@@ -460,7 +460,7 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> TrackingErrorProbe<DOF,
         }
         self.ticks += 1;
         // NaN-safe: a non-finite error (the runner faults on it anyway) is kept visible.
-        if !(e <= self.summary.max_error_rad) {
+        if e.is_nan() || e > self.summary.max_error_rad {
             self.summary.max_error_rad = e;
         }
     }
