@@ -222,6 +222,7 @@ impl Drop for WorkDir {
 pub fn runner_config(
     robot_name: &str,
     urdf: &Path,
+    gravity: f64,
     model_hash: &[u8; 32],
     metrics: &Path,
 ) -> String {
@@ -236,6 +237,7 @@ pub fn runner_config(
          [robot]\n\
          name = \"{robot_name}\"\n\
          urdf = \"{}\"\n\
+         gravity = {gravity:e}\n\
          model_hash = \"{}\"\n\
          \n\
          [stop]\n\
@@ -292,7 +294,13 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     let robot_name = format!("demo-{}", std::process::id());
     std::fs::write(
         &config,
-        runner_config(&robot_name, &urdf, &plan.data.model_hash, &metrics) + DEMO_WATCHDOG,
+        runner_config(
+            &robot_name,
+            &urdf,
+            opts.gravity,
+            &plan.data.model_hash,
+            &metrics,
+        ) + DEMO_WATCHDOG,
     )?;
 
     // The simulator's figure first: computing it while the two processes run would load the

@@ -39,18 +39,6 @@ enum Command {
     },
 }
 
-/// Until the runner's CLI is a library function: the `toptrack-rt` next to this executable.
-fn runner(args: &[String]) -> ExitCode {
-    let exe = std::env::current_exe().map(|e| e.with_file_name("toptrack-rt"));
-    match exe.and_then(|e| std::process::Command::new(e).args(args).status()) {
-        Ok(s) => ExitCode::from(s.code().and_then(|c| u8::try_from(c).ok()).unwrap_or(4)),
-        Err(e) => {
-            eprintln!("error: cannot start toptrack-rt next to toptrack: {e}");
-            ExitCode::from(2)
-        }
-    }
-}
-
 fn main() -> ExitCode {
     let result = match Cli::parse().command {
         Command::Solve(args) => toptrack_tools::solve::run(&args),
@@ -61,7 +49,9 @@ fn main() -> ExitCode {
         Command::Simulate(args) => toptrack_tools::simulate::run(&args),
         Command::SimRobot(args) => toptrack_tools::sim_robot::run(&args),
         Command::Demo(args) => toptrack_tools::demo::run(&args),
-        Command::Runner { args } => return runner(&args),
+        Command::Runner { args } => {
+            return ExitCode::from(toptrack_rt::cli::main(args.into_iter()));
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -48,14 +48,15 @@ fn setup(case: &str, extra: &str) -> Setup {
     std::fs::create_dir_all(&dir).unwrap();
     let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
     let path = PathFile::parse(toptrack_tools::defaults::PATH_TOML).unwrap();
-    let plan = plan_chain(&chain, "vs060", &path, &PlanOptions::thesis()).unwrap();
+    let opts = PlanOptions::thesis();
+    let plan = plan_chain(&chain, "vs060", &path, &opts).unwrap();
     let table = dir.join("table.topt");
     std::fs::write(&table, &plan.bytes).unwrap();
     let urdf = dir.join("robot.urdf");
     std::fs::write(&urdf, toptrack_tools::defaults::ROBOT_URDF).unwrap();
     let metrics = dir.join("metrics.json");
     let config = dir.join("runner.toml");
-    let mut text = runner_config(&name, &urdf, &plan.data.model_hash, &metrics);
+    let mut text = runner_config(&name, &urdf, opts.gravity, &plan.data.model_hash, &metrics);
     text.push_str(extra);
     std::fs::write(&config, text).unwrap();
     Setup {
