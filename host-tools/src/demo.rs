@@ -222,7 +222,6 @@ impl Drop for WorkDir {
 pub fn runner_config(
     robot_name: &str,
     urdf: &Path,
-    gravity: f64,
     model_hash: &[u8; 32],
     metrics: &Path,
 ) -> String {
@@ -237,7 +236,6 @@ pub fn runner_config(
          [robot]\n\
          name = \"{robot_name}\"\n\
          urdf = \"{}\"\n\
-         gravity = {gravity:e}\n\
          model_hash = \"{}\"\n\
          \n\
          [stop]\n\
@@ -294,13 +292,7 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     let robot_name = format!("demo-{}", std::process::id());
     std::fs::write(
         &config,
-        runner_config(
-            &robot_name,
-            &urdf,
-            opts.gravity,
-            &plan.data.model_hash,
-            &metrics,
-        ) + DEMO_WATCHDOG,
+        runner_config(&robot_name, &urdf, &plan.data.model_hash, &metrics) + DEMO_WATCHDOG,
     )?;
 
     // The simulator's figure first: computing it while the two processes run would load the
@@ -329,7 +321,6 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         .arg(&urdf)
         .arg("--table")
         .arg(&table)
-        .args(["--gravity", &format!("{:e}", opts.gravity)])
         .arg(format!("--initial-error={}", join(&THESIS_INITIAL_ERROR)))
         .args(["--idle-ms", &SIM_ROBOT_IDLE_MS.to_string()])
         .stdout(Stdio::piped())

@@ -34,7 +34,7 @@ use toptrack_rt::bus::iceoryx2::RobotPort;
 use toptrack_rt::messages::{CommandMode, JointCommand, JointState, MAX_DOF, status};
 use toptrack_rt::rt;
 
-use crate::plan::{DEFAULT_GRAVITY, THESIS_GRAVITY};
+use crate::plan::DEFAULT_GRAVITY;
 use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
 use crate::table_io::{hex, read_table};
 use crate::urdf::UrdfChain;
@@ -106,9 +106,8 @@ pub struct SimRobotArgs {
     /// Initial error e₀ added to the start position (rad), one per joint, comma separated.
     #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
     pub initial_error: Option<Vec<f64>>,
-    /// Gravity along −z (m/s²) (default: with --table, whichever of `toptrack plan`'s
-    /// gravities, 9.81 or the thesis's 9.797930195020351, the table's model hash matches; else
-    /// 9.81).
+    /// Gravity along −z (m/s²) without --table (default 9.81); with --table the plant uses the
+    /// gravity the table records and --gravity is refused.
     #[arg(long)]
     pub gravity: Option<f64>,
     /// Point mass (kg) at the flange that the runner's model does not know.
@@ -527,28 +526,21 @@ fn run_iceoryx2<const D: usize>(sim: &mut SimRobot<D>, args: &SimRobotArgs) -> R
     }
 }
 
-/// Gravity for the table: `--gravity`, else the first of plan's gravities whose model hash the
-/// table carries.
-fn resolve_gravity(
-    args: &SimRobotArgs,
-    chain: &UrdfChain,
-    table: Option<&TableView<'_>>,
-) -> Result<f64> {
-    if let Some(g) = args.gravity {
-        ensure!(g.is_finite(), "--gravity must be finite, is {g}");
-        return Ok(g);
-    }
-    let Some(t) = table else {
-        return Ok(DEFAULT_GRAVITY);
-    };
-    for g in [DEFAULT_GRAVITY, THESIS_GRAVITY] {
-        if t.check_model_hash(&crate::plan::chain_model_hash(chain, g)?)
-            .is_ok()
-        {
-            return Ok(g);
+/// The plant's gravity vector: the table's ([`TableView::gravity`]) with `--table`, else
+/// `--gravity` along −z (default 9.81 m/s²).
+fn resolve_gravity(args: &SimRobotArgs, table: Option<&TableView<'_>>) -> Result<[f64; 3]> {
+    match (table, args.gravity) {
+        (Some(_), Some(_)) => bail!(
+            "--gravity cannot be used with --table: the table records the gravity its robot \
+             model was planned with"
+        ),
+        (Some(t), None) => Ok(t.gravity()),
+        (None, g) => {
+            let g = g.unwrap_or(DEFAULT_GRAVITY);
+            ensure!(g.is_finite(), "--gravity must be finite, is {g}");
+            Ok([0.0, 0.0, -g])
         }
     }
-    Ok(DEFAULT_GRAVITY)
 }
 
 fn joint_list(v: &Option<Vec<f64>>, dof: usize, what: &str) -> Result<Option<[f64; MAX_DOF]>> {
@@ -647,7 +639,7 @@ pub fn run(args: &SimRobotArgs) -> Result<()> {
         .map(TableView::parse)
         .transpose()
         .map_err(|e| anyhow!("table: {e:?}"))?;
-    let gravity = resolve_gravity(args, &chain, table.as_ref())?;
+    let gravity = resolve_gravity(args, table.as_ref())?;
     if let (Some(t), Some(p)) = (&table, &args.table) {
         let hash = crate::plan::chain_model_hash(&chain, gravity)?;
         ensure!(
@@ -658,8 +650,8 @@ pub fn run(args: &SimRobotArgs) -> Result<()> {
         );
         ensure!(
             t.check_model_hash(&hash).is_ok(),
-            "table {} was planned for robot hash {}, robot {label} at g = {gravity} hashes to {}: \
-             pass the URDF and --gravity the table was planned with, or re-plan",
+            "table {} was planned for robot hash {}, robot {label} (under the table's gravity) \
+             hashes to {}: pass the URDF the table was planned with, or re-plan",
             p.display(),
             hex(t.model_hash()),
             hex(&hash)
@@ -678,7 +670,7 @@ pub fn run(args: &SimRobotArgs) -> Result<()> {
     let (report, end) = with_dof_capacity!(dof, D => {
         ensure!(D == dof, "no exact capacity for {dof} joints");
         let robot = chain
-            .robot::<D>([0.0, 0.0, -gravity])
+            .robot::<D>(gravity)
             .map_err(|e| anyhow!("robot {label}: {e}"))?;
         run_robot::<D>(args, robot, table.as_ref())?
     }, else bail!("robot {label} has {dof} joints"));
