@@ -4,6 +4,8 @@
 pub mod anchor;
 pub mod bench;
 pub mod defaults;
+pub mod demo;
+pub mod demo_plot;
 pub mod dispatch;
 pub mod inspect;
 pub mod pathfile;
@@ -13,6 +15,7 @@ pub mod plot;
 pub mod plot_table;
 pub mod problem;
 pub mod rnea;
+pub mod sim_robot;
 pub mod simulate;
 pub mod socp;
 pub mod solve;

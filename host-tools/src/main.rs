@@ -26,6 +26,17 @@ enum Command {
     Rnea(toptrack_tools::rnea::RneaArgs),
     /// Closed-loop simulation of the tracking controllers (thesis §6.4).
     Simulate(toptrack_tools::simulate::SimulateArgs),
+    /// The simulated robot as the runner's peer (iceoryx2), with fault injection.
+    SimRobot(toptrack_tools::sim_robot::SimRobotArgs),
+    /// The whole system on the built-in default: plan, sim-robot and runner processes.
+    Demo(toptrack_tools::demo::DemoArgs),
+    /// The 1 kHz runner (the `toptrack-rt` command line), started by `toptrack demo`.
+    #[command(hide = true)]
+    Runner {
+        /// `toptrack-rt`'s arguments.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<String>,
+    },
 }
 
 fn main() -> ExitCode {
@@ -36,6 +47,11 @@ fn main() -> ExitCode {
         Command::Bench(args) => toptrack_tools::bench::run(&args),
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
         Command::Simulate(args) => toptrack_tools::simulate::run(&args),
+        Command::SimRobot(args) => toptrack_tools::sim_robot::run(&args),
+        Command::Demo(args) => toptrack_tools::demo::run(&args),
+        Command::Runner { args } => {
+            return ExitCode::from(toptrack_rt::cli::main(args.into_iter()));
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
