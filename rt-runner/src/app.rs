@@ -8,6 +8,7 @@ use serde::Serialize;
 use toptrack_core::table::TableView;
 
 use crate::bus::Bus;
+use crate::bus::can::{CanConfig, socketcan};
 use crate::bus::iceoryx2::Iceoryx2Bus;
 use crate::config::{Config, Transport, parse_hash};
 use crate::controller::Controller;
@@ -140,9 +141,20 @@ pub fn open_bus(cfg: &Config, dof: usize) -> Result<Box<dyn Bus>, AppError> {
         Transport::Iceoryx2 => Iceoryx2Bus::open(&cfg.robot.name, dof)
             .map(|b| Box::new(b) as Box<dyn Bus>)
             .map_err(|x| e(format!("iceoryx2: {x}"))),
-        Transport::Can => Err(e(
-            "transport = \"can\": the SocketCAN transport is not built into this binary yet",
-        )),
+        Transport::Can => {
+            let table = cfg.can.clone().unwrap_or_default();
+            let can = CanConfig::from_toml_value(toml::Value::Table(table))
+                .map_err(|x| e(x.to_string()))?;
+            if can.joints.len() != dof {
+                return Err(e(format!(
+                    "config key `can.joints`: {} joints configured, the table has {dof}",
+                    can.joints.len()
+                )));
+            }
+            socketcan::open_bus(can)
+                .map(|b| Box::new(b) as Box<dyn Bus>)
+                .map_err(|x| e(format!("SocketCAN: {x}")))
+        }
         Transport::Replay => Err(e("transport = \"replay\" is for tests only")),
     }
 }

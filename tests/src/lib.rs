@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests: where the shared anchors are, and the one
 //! tolerance table every golden test takes its bounds from.
 
+pub mod hil;
 pub mod rng;
 pub mod tolerances;
 

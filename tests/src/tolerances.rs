@@ -125,3 +125,11 @@ pub const PLANT_SUBSTEP_Q_ABS: f64 = 1e-8;
 /// feedback keeps the integrator's per-tick error from growing, so the reported numbers do not
 /// depend on the sub-step count beyond this.
 pub const CLOSED_LOOP_SUBSTEP_ERROR_ABS: f64 = 1e-6;
+
+// --- Hardware-in-the-loop over vcan (tests/tests/hil_vcan.rs) -----------------------------
+
+/// "Tracking unaffected" by dropped frames, bursts within the watchdog and malformed traffic:
+/// the max hold error of the faulted run within this fraction of the fault-free run's. The
+/// plant runs in lockstep, so the only difference is the stale cycles in which the runner
+/// reuses the last state (one period of extra delay each); 5 % is the figure.
+pub const HIL_UNAFFECTED_REL: f64 = 0.05;

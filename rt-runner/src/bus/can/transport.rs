@@ -485,6 +485,13 @@ impl<S: CanIo> Bus for CanBus<S> {
                     j.got_vel = false;
                     j.last_hb_ns = None;
                 }
+                // Prime the first state: drives answer only a command round (TPDOs on SYNC, MIT
+                // replies to a command) and the runner sends nothing until it has a state, so
+                // one zero-torque round now leaves the answers waiting for its first poll.
+                for i in 0..self.dof {
+                    self.send_joint(i, 0.0, CommandMode::ZeroTorque)?;
+                }
+                self.send_sync()?;
                 return Ok(());
             }
             if t0.elapsed() > timeout {
@@ -601,5 +608,28 @@ impl<S: CanIo> Bus for CanBus<S> {
             }
         }
         let _ = self.send_sync();
+    }
+}
+
+/// At teardown the counters of every bus go to the log, one line per interface
+/// (`CAN counters <iface>: rx=… error_frames=… unknown_ids=… bad_dlc=…`): what the transport
+/// ignored during the run (the HIL suite reads them).
+impl<S: CanIo> Drop for CanBus<S> {
+    fn drop(&mut self) {
+        for (b, c) in self.cfg.buses.iter().zip(&self.counters) {
+            log::info!(
+                "CAN counters {}: rx={} tx={} error_frames={} remote_frames={} unknown_ids={} bad_dlc={} emcy={} tx_full={} rx_budget_hits={}",
+                b.interface,
+                c.rx,
+                c.tx,
+                c.error_frames,
+                c.remote_frames,
+                c.unknown_ids,
+                c.bad_dlc,
+                c.emcy,
+                c.tx_full,
+                c.rx_budget_hits
+            );
+        }
     }
 }

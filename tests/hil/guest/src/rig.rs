@@ -1,0 +1,181 @@
+//! The rig: buses, joints (node ids, scaling, plant constants, limits) and the runner's config
+//! file for one protocol. Two buses, the first classic CAN (MTU 16), the second CAN FD (MTU 72),
+//! one joint on each, so every scenario crosses both kinds of bus.
+
+use std::fmt::Write as _;
+
+/// The drive protocol of a run (all joints use the same one).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Protocol {
+    /// CANopen CiA 402, cyclic synchronous torque.
+    Cia402,
+    /// MIT-mode actuators.
+    Mit,
+}
+
+impl Protocol {
+    /// The runner config's name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Cia402 => "cia402",
+            Self::Mit => "mit",
+        }
+    }
+}
+
+/// One bus.
+#[derive(Debug, Clone)]
+pub struct BusSpec {
+    /// Interface.
+    pub iface: String,
+    /// CAN FD.
+    pub fd: bool,
+}
+
+/// One joint.
+#[derive(Debug, Clone)]
+pub struct JointSpec {
+    /// Index into [`Rig::buses`].
+    pub bus: usize,
+    /// Node id (CiA 402) or motor id (MIT).
+    pub node: u8,
+    /// Encoder counts per rad (CiA 402; MIT uses motor rad = joint rad).
+    pub counts_per_rad: f64,
+    /// Rated torque 0x6076 \[N·m\] (CiA 402 target torque is ‰ of it).
+    pub rated_torque_nm: f64,
+    /// Torque limit of the table \[N·m\] (what the capture check enforces).
+    pub tau_max_nm: f64,
+    /// Start position \[rad\].
+    pub q0: f64,
+    /// Plant inertia \[kg·m²\].
+    pub inertia: f64,
+    /// Plant viscous damping \[N·m·s/rad\].
+    pub damping: f64,
+    /// Constant load torque the hold has to counter \[N·m\].
+    pub load_nm: f64,
+}
+
+/// Everything both sides of the bus agree on.
+#[derive(Debug, Clone)]
+pub struct Rig {
+    /// Protocol.
+    pub protocol: Protocol,
+    /// Buses: `[classic, fd]`.
+    pub buses: Vec<BusSpec>,
+    /// Joints, in the table's joint order.
+    pub joints: Vec<JointSpec>,
+    /// Control period \[s\].
+    pub period_s: f64,
+    /// The emulated drives' own command timeout \[ms\].
+    pub drive_timeout_ms: u64,
+    /// Runner watchdog: cycles without a fresh state → stop (generous: see [`Rig::runner_toml`]).
+    pub stale_cycles: u32,
+    /// … and this many more while stopping → fault.
+    pub stop_stale_cycles: u32,
+    /// Hold after the path end / a completed stop \[ms\].
+    pub hold_ms: u64,
+}
+
+impl Rig {
+    /// The rig of the 2-joint bench table (`rt-runner/data/bench-2dof.topt`: limits ±20, ±10 N·m).
+    pub fn bench_2dof(protocol: Protocol, classic: &str, fd: &str) -> Self {
+        let joint = |bus: usize, node: u8, tau_max_nm: f64, q0: f64, load_nm: f64| JointSpec {
+            bus,
+            node,
+            counts_per_rad: 10_000.0,
+            rated_torque_nm: tau_max_nm,
+            tau_max_nm,
+            q0,
+            inertia: 0.2,
+            damping: 0.5,
+            load_nm,
+        };
+        Self {
+            protocol,
+            buses: vec![
+                BusSpec {
+                    iface: classic.into(),
+                    fd: false,
+                },
+                BusSpec {
+                    iface: fd.into(),
+                    fd: true,
+                },
+            ],
+            joints: vec![joint(0, 1, 20.0, 0.3, 4.0), joint(1, 2, 10.0, -0.2, -2.0)],
+            period_s: 1e-3,
+            drive_timeout_ms: 500,
+            stale_cycles: 100,
+            stop_stale_cycles: 100,
+            hold_ms: 50,
+        }
+    }
+
+    /// The runner's config file. Inside a TCG guest the runner cannot hold 1 kHz (wake-ups late
+    /// by up to hundreds of ms, a vcan round trip 4 ms at p99), so the watchdog is configured for
+    /// the guest: 100 stale cycles before the stop, 100 more before the fault, heartbeat timeout
+    /// 1 s, SDO timeout 1 s; priority 0 (SCHED_FIFO could starve the drive threads on 2 vCPUs).
+    pub fn runner_toml(&self, metrics: &str) -> String {
+        let mut s = format!(
+            "transport = \"can\"\nperiod_us = {}\npriority = 0\nlock_memory = false\nlog_level = \"info\"\nmetrics = \"{metrics}\"\n\
+             [robot]\nname = \"hil\"\n\
+             [watchdog]\nstale_cycles = {}\nstop_stale_cycles = {}\narm_timeout_ms = 5000\n\
+             [stop]\nhold_ms = {}\n\
+             [can]\nheartbeat_timeout_ms = 1000\ndrive_heartbeat_ms = 20\nsdo_timeout_ms = 1000\nenable_timeout_ms = 10000\n",
+            (self.period_s * 1e6).round() as u64,
+            self.stale_cycles,
+            self.stop_stale_cycles,
+            self.hold_ms
+        );
+        for b in &self.buses {
+            let _ = writeln!(
+                s,
+                "[[can.buses]]\ninterface = \"{}\"\nfd = {}{}",
+                b.iface,
+                b.fd,
+                if b.fd { "\ndata_bitrate = 5000000" } else { "" }
+            );
+        }
+        for j in &self.joints {
+            let scaling = match self.protocol {
+                Protocol::Cia402 => format!(
+                    "{{ counts_per_rad = {:?}, rated_torque_nm = {:?} }}",
+                    j.counts_per_rad, j.rated_torque_nm
+                ),
+                Protocol::Mit => "{ counts_per_rad = 1.0 }".into(),
+            };
+            let _ = writeln!(
+                s,
+                "[[can.joints]]\ninterface = \"{}\"\nprotocol = \"{}\"\nnode = {}\nscaling = {scaling}",
+                self.buses[j.bus].iface,
+                self.protocol.name(),
+                j.node
+            );
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The generated file is what the runner accepts (same parser as `toptrack-rt`).
+    #[test]
+    fn runner_config_parses() {
+        for p in [Protocol::Cia402, Protocol::Mit] {
+            let rig = Rig::bench_2dof(p, "vcan0", "vcan1");
+            let text = rig.runner_toml("/tmp/m.json");
+            let cfg = toptrack_rt::config::Config::from_toml(&text).unwrap();
+            let can = toptrack_rt::bus::can::CanConfig::from_toml_value(toml_value(&cfg)).unwrap();
+            assert_eq!(can.joints.len(), 2);
+            assert!(can.buses[1].fd && !can.buses[0].fd);
+            assert_eq!(cfg.watchdog.stale_cycles, rig.stale_cycles);
+        }
+    }
+
+    fn toml_value(cfg: &toptrack_rt::config::Config) -> toml::Value {
+        toml::Value::Table(cfg.can.clone().unwrap())
+    }
+}

@@ -1,0 +1,218 @@
+//! The bus capture: `candump -L` on every bus for the whole run, then the checks on what was on
+//! the wire — protocol order and torque limits (toptrack-rt's `capture` checks), where the
+//! scenario's fault was injected (a marker frame), when the safe state appeared, and the drives'
+//! own timeout EMCY after the runner died.
+
+use std::process::{Child, Command, Stdio};
+use std::time::Duration;
+
+use toptrack_rt::bus::can::capture::{self, CaptureReport};
+use toptrack_rt::bus::can::cia402::{self, COB_EMCY, COB_RPDO1, COB_SYNC};
+use toptrack_rt::bus::can::emu_cia402::EMCY_RPDO_TIMEOUT;
+use toptrack_rt::bus::can::frames::{LogRecord, RxFrame, parse_candump_line};
+use toptrack_rt::bus::can::mit::{self, MitFrame, MitLimits};
+
+use crate::rig::{Protocol, Rig};
+
+/// CAN id of the harness's marker frame, sent on bus 0 at the moment a runtime fault is
+/// injected. No joint uses it, so the runner must ignore (and count) it.
+pub const MARKER_ID: u32 = 0x7F0;
+
+/// CiA 402 controlword of the safe state the runner commands (quick stop).
+const CW_QUICK_STOP_SAFE: u16 = 0x0002;
+
+/// A running `candump -L` on every bus of the rig.
+pub struct Capture {
+    child: Child,
+    path: String,
+}
+
+impl Capture {
+    /// Start candump (its stdout goes to `path`) and give it time to bind its sockets.
+    ///
+    /// # Errors
+    /// candump missing or not startable.
+    pub fn start(rig: &Rig, path: &str) -> Result<Self, String> {
+        let out = std::fs::File::create(path).map_err(|e| format!("{path}: {e}"))?;
+        let child = Command::new("candump")
+            .args(["-L", "-D", "-d", "-r", "8388608"])
+            .args(rig.buses.iter().map(|b| b.iface.as_str()))
+            .stdout(out)
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("cannot start candump (can-utils): {e}"))?;
+        std::thread::sleep(Duration::from_millis(300));
+        Ok(Self {
+            child,
+            path: path.into(),
+        })
+    }
+
+    /// Let the last frames land, stop candump with SIGINT (it flushes its output) and read the
+    /// capture.
+    ///
+    /// # Errors
+    /// The capture file cannot be read.
+    pub fn finish(mut self) -> Result<String, String> {
+        std::thread::sleep(Duration::from_millis(200));
+        // SAFETY: plain kill(2) on the pid of a child we spawned and have not reaped yet.
+        unsafe {
+            libc::kill(self.child.id() as libc::pid_t, libc::SIGINT);
+        }
+        let _ = self.child.wait();
+        std::fs::read_to_string(&self.path).map_err(|e| format!("{}: {e}", self.path))
+    }
+}
+
+/// What the capture shows.
+#[derive(Debug, Clone, Default, serde::Serialize)]
+pub struct WireReport {
+    /// Records parsed.
+    pub records: usize,
+    /// Lines candump reported as dropped frames (`DROPCOUNT`) or that did not parse.
+    pub capture_drops: usize,
+    /// Command rounds per bus (SYNCs on CiA 402, commands to the first actuator on MIT).
+    pub rounds: Vec<u32>,
+    /// Protocol violations per bus (order, one command per joint per round, torque limits).
+    pub violations: Vec<u32>,
+    /// The first violation, as text.
+    pub first_violation: Option<String>,
+    /// Largest |torque| on the wire as a fraction of its limit (≤ 1 when within limits).
+    pub max_torque_ratio: f64,
+    /// Rounds on bus 0 from the marker to the first safe-state command on the wire.
+    pub safe_state_after_marker_rounds: Option<u32>,
+    /// A safe-state command (quick stop / exit motor mode) appeared anywhere.
+    pub safe_state_seen: bool,
+    /// CiA 402: ms from the last RPDO to each drive's own timeout EMCY (0x8250), per joint.
+    pub drive_timeout_emcy_ms: Vec<Option<f64>>,
+    /// EMCY frames seen (any code).
+    pub emcy_frames: u32,
+}
+
+fn is_safe_state(rec: &LogRecord<'_>, protocol: Protocol) -> bool {
+    let RxFrame::Data(f) = rec.frame else {
+        return false;
+    };
+    match protocol {
+        Protocol::Cia402 => {
+            (COB_RPDO1 + 1..COB_RPDO1 + 0x80).contains(&f.id)
+                && cia402::decode_rpdo1(&f).is_ok_and(|(_, r)| r.controlword == CW_QUICK_STOP_SAFE)
+        }
+        Protocol::Mit => f.payload() == mit::EXIT_MOTOR_MODE,
+    }
+}
+
+fn is_round(rec: &LogRecord<'_>, rig: &Rig, bus: usize) -> bool {
+    let RxFrame::Data(f) = rec.frame else {
+        return false;
+    };
+    if rec.iface != rig.buses[bus].iface {
+        return false;
+    }
+    match rig.protocol {
+        Protocol::Cia402 => f.id == COB_SYNC && f.len == 0,
+        Protocol::Mit => {
+            let first = rig.joints.iter().find(|j| j.bus == bus).map(|j| j.node);
+            first.is_some_and(|m| f.std_id() == Some(u16::from(m)))
+                && matches!(
+                    mit::decode_actuator_frame(&f, &MitLimits::MINI_CHEETAH),
+                    Ok(MitFrame::Command(_))
+                )
+        }
+    }
+}
+
+/// Check a capture against the rig.
+pub fn check(text: &str, rig: &Rig) -> WireReport {
+    let mut recs = Vec::new();
+    let mut rep = WireReport::default();
+    for line in text.lines() {
+        match parse_candump_line(line.trim()) {
+            Ok(r) => recs.push(r),
+            Err(_) if line.trim().is_empty() => {}
+            Err(_) => rep.capture_drops += 1,
+        }
+    }
+    rep.records = recs.len();
+    for (b, bus) in rig.buses.iter().enumerate() {
+        let on_bus: Vec<_> = rig.joints.iter().filter(|j| j.bus == b).collect();
+        let nodes: Vec<u8> = on_bus.iter().map(|j| j.node).collect();
+        let r: CaptureReport = match rig.protocol {
+            Protocol::Cia402 => {
+                let permille: Vec<i16> = on_bus
+                    .iter()
+                    .map(|j| (j.tau_max_nm / j.rated_torque_nm * 1000.0).floor() as i16)
+                    .collect();
+                let r = capture::check_cia402(recs.iter().copied(), &bus.iface, &nodes, &permille);
+                let worst = on_bus
+                    .iter()
+                    .map(|j| j.tau_max_nm / j.rated_torque_nm * 1000.0)
+                    .fold(f64::INFINITY, f64::min);
+                rep.max_torque_ratio = rep
+                    .max_torque_ratio
+                    .max(f64::from(r.max_abs_torque) / worst);
+                r
+            }
+            Protocol::Mit => {
+                let max_nm: Vec<f64> = on_bus.iter().map(|j| j.tau_max_nm).collect();
+                let r = capture::check_mit(
+                    recs.iter().copied(),
+                    &bus.iface,
+                    &nodes,
+                    &max_nm,
+                    &MitLimits::MINI_CHEETAH,
+                );
+                let worst = max_nm.iter().copied().fold(f64::INFINITY, f64::min);
+                rep.max_torque_ratio = rep
+                    .max_torque_ratio
+                    .max(f64::from(r.max_abs_torque) / 1000.0 / worst);
+                r
+            }
+        };
+        rep.rounds.push(r.cycles);
+        rep.violations.push(r.violations);
+        if rep.first_violation.is_none()
+            && let Some((at, v)) = r.first
+        {
+            rep.first_violation = Some(format!("{}: record {at}: {v:?}", bus.iface));
+        }
+    }
+    rep.safe_state_seen = recs.iter().any(|r| is_safe_state(r, rig.protocol));
+    if let Some(m) = recs
+        .iter()
+        .position(|r| matches!(r.frame, RxFrame::Data(f) if f.id == MARKER_ID))
+    {
+        let mut rounds = 0;
+        for r in &recs[m..] {
+            if is_safe_state(r, rig.protocol) {
+                rep.safe_state_after_marker_rounds = Some(rounds);
+                break;
+            }
+            if is_round(r, rig, 0) {
+                rounds += 1;
+            }
+        }
+    }
+    for j in &rig.joints {
+        let node = u32::from(j.node);
+        let last_cmd = recs.iter().rposition(|r| {
+            matches!(r.frame, RxFrame::Data(f) if f.id == COB_RPDO1 + node && r.iface == rig.buses[j.bus].iface)
+        });
+        let emcy = last_cmd.and_then(|k| {
+            recs[k..].iter().find(|r| {
+                matches!(r.frame, RxFrame::Data(f) if f.id == COB_EMCY + node
+                    && cia402::decode_emcy(&f).is_ok_and(|(_, e)| e.code == EMCY_RPDO_TIMEOUT))
+            })
+        });
+        rep.drive_timeout_emcy_ms.push(
+            last_cmd
+                .zip(emcy)
+                .map(|(k, e)| (e.time_us.saturating_sub(recs[k].time_us)) as f64 / 1e3),
+        );
+    }
+    rep.emcy_frames = recs
+        .iter()
+        .filter(|r| matches!(r.frame, RxFrame::Data(f) if (COB_EMCY + 1..COB_EMCY + 0x80).contains(&f.id) && f.len == 8))
+        .count() as u32;
+    rep
+}
