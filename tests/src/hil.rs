@@ -212,8 +212,13 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
                         .map_or("-".into(), |p| fmt_opt(&p[1], 0))
                 };
                 let (d, u, e) = (get("bad_dlc"), get("unknown_ids"), get("error_frames"));
-                if [&d, &u, &e].iter().any(|x| x.as_str() != "0" && x.as_str() != "-") {
-                    fig.push(format!("{iface}: bad DLC {d}, unknown ids {u}, error frames {e}"));
+                if [&d, &u, &e]
+                    .iter()
+                    .any(|x| x.as_str() != "0" && x.as_str() != "-")
+                {
+                    fig.push(format!(
+                        "{iface}: bad DLC {d}, unknown ids {u}, error frames {e}"
+                    ));
                 }
             }
         }

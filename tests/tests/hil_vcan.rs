@@ -83,26 +83,42 @@ fn read(p: &Path) -> Vec<u8> {
 
 /// The newest `/boot/vmlinuz-*` with its module tree, or `$TOPTRACK_HIL_KERNEL`.
 fn kernel() -> (PathBuf, PathBuf) {
-    let image = std::env::var("TOPTRACK_HIL_KERNEL").map(PathBuf::from).ok().or_else(|| {
-        let mut v: Vec<PathBuf> = std::fs::read_dir("/boot")
-            .ok()?
-            .flatten()
-            .map(|e| e.path())
-            .filter(|p| p.file_name().is_some_and(|n| n.to_string_lossy().starts_with("vmlinuz-")))
-            .collect();
-        v.sort();
-        v.pop()
-    });
+    let image = std::env::var("TOPTRACK_HIL_KERNEL")
+        .map(PathBuf::from)
+        .ok()
+        .or_else(|| {
+            let mut v: Vec<PathBuf> = std::fs::read_dir("/boot")
+                .ok()?
+                .flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    p.file_name()
+                        .is_some_and(|n| n.to_string_lossy().starts_with("vmlinuz-"))
+                })
+                .collect();
+            v.sort();
+            v.pop()
+        });
     let Some(image) = image else {
-        fail("no kernel image in /boot (apt-get install linux-image-amd64, or set TOPTRACK_HIL_KERNEL)")
+        fail(
+            "no kernel image in /boot (apt-get install linux-image-amd64, or set TOPTRACK_HIL_KERNEL)",
+        )
     };
     let ver = image
         .file_name()
         .and_then(|n| n.to_str())
         .and_then(|n| n.strip_prefix("vmlinuz-"))
-        .unwrap_or_else(|| fail(format!("cannot tell the kernel version of {}", image.display())))
+        .unwrap_or_else(|| {
+            fail(format!(
+                "cannot tell the kernel version of {}",
+                image.display()
+            ))
+        })
         .to_string();
-    (image, PathBuf::from("/lib/modules").join(ver).join("kernel"))
+    (
+        image,
+        PathBuf::from("/lib/modules").join(ver).join("kernel"),
+    )
 }
 
 /// The shared libraries `ldd` lists for `bin`.
@@ -125,7 +141,11 @@ fn which(name: &str) -> PathBuf {
                 .map(|d| d.join(name))
                 .find(|c| c.is_file())
         })
-        .unwrap_or_else(|| fail(format!("`{name}` not found (apt-get install can-utils busybox-static qemu-system-x86)")))
+        .unwrap_or_else(|| {
+            fail(format!(
+                "`{name}` not found (apt-get install can-utils busybox-static qemu-system-x86)"
+            ))
+        })
 }
 
 fn guest_args(runner: &str, table: &str) -> String {
@@ -225,12 +245,24 @@ fn run_vm(bins: &Path, only: &str) -> String {
     let log = std::fs::File::create(&console).unwrap_or_else(|e| fail(e.to_string()));
     let t = Instant::now();
     let mut qemu = Command::new(which("qemu-system-x86_64"))
-        .args(["-accel", "tcg", "-smp", "2", "-m", "512M", "-nographic", "-no-reboot"])
+        .args([
+            "-accel",
+            "tcg",
+            "-smp",
+            "2",
+            "-m",
+            "512M",
+            "-nographic",
+            "-no-reboot",
+        ])
         .arg("-kernel")
         .arg(&image)
         .arg("-initrd")
         .arg(&initrd)
-        .args(["-append", &format!("console=ttyS0 panic=-1 quiet hil.only={only}")])
+        .args([
+            "-append",
+            &format!("console=ttyS0 panic=-1 quiet hil.only={only}"),
+        ])
         .stdin(Stdio::null())
         .stdout(log)
         .stderr(Stdio::null())
@@ -248,7 +280,14 @@ fn run_vm(bins: &Path, only: &str) -> String {
         std::thread::sleep(Duration::from_millis(200));
     };
     let text = std::fs::read_to_string(&console).unwrap_or_default();
-    let tail: Vec<&str> = text.lines().rev().take(30).collect::<Vec<_>>().into_iter().rev().collect();
+    let tail: Vec<&str> = text
+        .lines()
+        .rev()
+        .take(30)
+        .collect::<Vec<_>>()
+        .into_iter()
+        .rev()
+        .collect();
     eprintln!(
         "HIL: VM run {:.1} s (qemu {status:?}), console {}",
         t.elapsed().as_secs_f64(),
@@ -282,13 +321,20 @@ fn hil_vcan() {
         None => (run_vm(&bins, &only), "qemu guest (host kernel has no vcan)"),
     };
     let c = parse_console(&text);
-    println!("\nHIL suite ({mode}; buses {})", c.buses.as_deref().unwrap_or("?"));
+    println!(
+        "\nHIL suite ({mode}; buses {})",
+        c.buses.as_deref().unwrap_or("?")
+    );
     print!("{}", summary_table(&c.results));
     println!(
         "| 1 | topt-closed-loop | cia402, mit | PENDING | needs `toptrack sim-robot --transport can --lockstep` and the TOPT law in the runner |"
     );
     println!("HIL total {:.1} s", t.elapsed().as_secs_f64());
-    assert!(c.bad_lines.is_empty(), "unparsable result lines: {:?}", c.bad_lines);
+    assert!(
+        c.bad_lines.is_empty(),
+        "unparsable result lines: {:?}",
+        c.bad_lines
+    );
     let Some(verdict) = c.verdict else {
         fail("the suite printed neither `HIL PASS` nor `HIL FAIL`")
     };
@@ -310,7 +356,14 @@ fn hil_vcan() {
         .filter(|r| r["pass"] != true)
         .map(|r| format!("{} ({}): {}", r["scenario"], r["protocol"], r["failures"]))
         .collect();
-    assert!(failed.is_empty(), "HIL scenarios failed:\n{}", failed.join("\n"));
-    assert!(!c.results.is_empty(), "no scenario ran (TOPTRACK_HIL_ONLY={only})");
+    assert!(
+        failed.is_empty(),
+        "HIL scenarios failed:\n{}",
+        failed.join("\n")
+    );
+    assert!(
+        !c.results.is_empty(),
+        "no scenario ran (TOPTRACK_HIL_ONLY={only})"
+    );
     assert!(verdict, "the suite reported HIL FAIL");
 }

@@ -21,12 +21,15 @@ use toptrack_rt::bus::can::mit::{self, MitFrame, MitLimits};
 use toptrack_rt::bus::can::socketcan::SocketCanIo;
 
 use crate::rig::{Protocol, Rig};
+use crate::wire::MARKER_ID;
 
 /// Drive-side faults, fixed before the run.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DriveFaults {
-    /// Probability that a cyclic answer (TPDO / MIT reply) is dropped.
+    /// Probability that a cyclic answer (TPDO / MIT reply) is dropped, from round `drop_from`.
     pub drop_p: f64,
+    /// First round of random drops (after the runner has its first state: see `scenario`).
+    pub drop_from: u64,
     /// Drop every cyclic answer of command rounds `at..at + len`.
     pub burst: Option<(u64, u64)>,
     /// Joint `j` goes silent (no TPDO, reply or heartbeat) from round `at` on.
@@ -149,7 +152,10 @@ impl Drives {
         self.stop.store(true, Ordering::Relaxed);
         self.threads
             .into_iter()
-            .map(|t| t.join().map_err(|_| "a drive thread panicked".to_string())?)
+            .map(|t| {
+                t.join()
+                    .map_err(|_| "a drive thread panicked".to_string())?
+            })
             .collect()
     }
 }
@@ -276,6 +282,16 @@ fn run_bus(
         }
         if new_round {
             rounds += 1;
+            let starts = faults.burst.is_some_and(|(at, _)| at == rounds)
+                || faults
+                    .stop_answering
+                    .is_some_and(|(j, at)| at == rounds && joints.contains(&j))
+                || faults
+                    .emcy
+                    .is_some_and(|(j, at, _)| at == rounds && joints.contains(&j));
+            if starts && let Ok(m) = CanFrame::new(MARKER_ID, &[0x4D]) {
+                out.push(m);
+            }
             if let Some(r) = &rounds_out {
                 r.store(rounds, Ordering::Relaxed);
             }
@@ -309,7 +325,11 @@ fn run_bus(
                 is_cyclic_answer(f, rig.protocol, jc.node, 0)
             });
             let drop = silent
-                || (cyclic && (in_burst || (faults.drop_p > 0.0 && rng.uniform() < faults.drop_p)));
+                || (cyclic
+                    && (in_burst
+                        || (faults.drop_p > 0.0
+                            && rounds >= faults.drop_from
+                            && rng.uniform() < faults.drop_p)));
             if drop {
                 dropped += u64::from(cyclic);
             } else {

@@ -130,7 +130,10 @@ fn main() -> ExitCode {
                 Ok(line) => println!("HIL-RESULT {line}"),
                 Err(e) => {
                     all_pass = false;
-                    println!("HIL-RESULT {{\"scenario\":\"{}\",\"pass\":false,\"failures\":[\"{e}\"]}}", sc.name);
+                    println!(
+                        "HIL-RESULT {{\"scenario\":\"{}\",\"pass\":false,\"failures\":[\"{e}\"]}}",
+                        sc.name
+                    );
                 }
             }
         }

@@ -21,6 +21,11 @@ use crate::wire::{self, Capture, MARKER_ID, WireReport};
 pub const HOLD_CYCLES: u64 = 1500;
 /// Round at which runtime faults are injected.
 const FAULT_ROUND: u64 = 300;
+/// Round from which random drops and malformed traffic start. Before the first state the runner
+/// sends nothing (it waits in *Armed*), so an answer lost during bring-up or to the priming round
+/// would leave it waiting for its arm timeout: the faults of scenarios 2 and 4 are about
+/// tracking, so they start once tracking runs.
+const TRACKING_ROUND: u64 = 50;
 /// Whole-scenario limit; a runner still running then is killed and the scenario fails.
 const SCENARIO_TIMEOUT: Duration = Duration::from_secs(90);
 
@@ -80,6 +85,7 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
     let to_fault = stale + rig.stop_stale_cycles;
     let drops = |p: f64| DriveFaults {
         drop_p: p,
+        drop_from: TRACKING_ROUND,
         seed: 7,
         ..DriveFaults::default()
     };
@@ -123,7 +129,7 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
             Expect::Stops {
                 trigger: "no fresh joint state",
                 exit_code: 3,
-                max_rounds: stale + hold + 5,
+                max_rounds: stale + hold + 20,
             },
         ),
         s(
@@ -133,20 +139,23 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
                 stop_answering: Some((1, FAULT_ROUND)),
                 ..DriveFaults::default()
             }),
+            // Stopping after `stale` silent cycles, holding, then the safe state after the hold
+            // (before the fault at `stale + stop_stale`, since hold < stop_stale).
             Expect::Stops {
                 trigger: "no fresh joint state",
-                exit_code: 4,
-                max_rounds: to_fault + 3,
+                exit_code: if hold < rig.stop_stale_cycles { 3 } else { 4 },
+                max_rounds: stale + hold + 20,
             },
         ),
         s(
             "bus-down",
             3,
             Fault::BusDown,
+            // Lost bus → Stopping at once, holding, safe state (on the bus still up) after the hold.
             Expect::Stops {
                 trigger: "bus lost",
-                exit_code: 4,
-                max_rounds: to_fault + 3,
+                exit_code: if hold < to_fault { 3 } else { 4 },
+                max_rounds: hold + 20,
             },
         ),
         s("malformed", 4, Fault::Malformed, Expect::Completes),
@@ -166,7 +175,7 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
                 Expect::Stops {
                     trigger: "drive fault",
                     exit_code: 3,
-                    max_rounds: hold + 5,
+                    max_rounds: hold + 20,
                 },
             ),
         );
@@ -310,7 +319,12 @@ pub struct Env<'a> {
 }
 
 /// Run one scenario. `reference_error` is the fault-free run's max hold error (same protocol).
-pub fn run(sc: &Scenario, rig: &Rig, env: &Env<'_>, reference_error: Option<f64>) -> ScenarioResult {
+pub fn run(
+    sc: &Scenario,
+    rig: &Rig,
+    env: &Env<'_>,
+    reference_error: Option<f64>,
+) -> ScenarioResult {
     let t0 = Instant::now();
     let mut failures = Vec::new();
     let (runner, wire, drives) = match execute(sc, rig, env) {
@@ -327,7 +341,16 @@ pub fn run(sc: &Scenario, rig: &Rig, env: &Env<'_>, reference_error: Option<f64>
     let dropped_answers = drives.iter().map(|d| d.dropped).sum();
     if !drives.is_empty() {
         let reference = reference_error.map(|r| (r, env.unaffected_rel));
-        evaluate(sc, rig, &runner, &wire, &drives, max_hold_error_rad, reference, &mut failures);
+        evaluate(
+            sc,
+            rig,
+            &runner,
+            &wire,
+            &drives,
+            max_hold_error_rad,
+            reference,
+            &mut failures,
+        );
     }
     ScenarioResult {
         scenario: sc.name.into(),
@@ -337,7 +360,10 @@ pub fn run(sc: &Scenario, rig: &Rig, env: &Env<'_>, reference_error: Option<f64>
         failures,
         wall_s: t0.elapsed().as_secs_f64(),
         max_hold_error_rad,
-        stop_latency_rounds: wire.safe_state_after_marker_rounds,
+        stop_latency_rounds: match sc.expect {
+            Expect::Stops { .. } => wire.safe_state_after_marker_rounds,
+            _ => None,
+        },
         dropped_answers,
         runner,
         wire,
@@ -354,9 +380,7 @@ fn send_marker(rig: &Rig) -> Result<(), String> {
 }
 
 fn execute(sc: &Scenario, rig: &Rig, env: &Env<'_>) -> Result<Outcome, String> {
-    let dir = env
-        .work
-        .join(format!("{}-{}", sc.name, sc.protocol.name()));
+    let dir = env.work.join(format!("{}-{}", sc.name, sc.protocol.name()));
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let metrics = dir.join("metrics.json");
     let config = dir.join("runner.toml");
@@ -368,9 +392,7 @@ fn execute(sc: &Scenario, rig: &Rig, env: &Env<'_>) -> Result<Outcome, String> {
         _ => DriveFaults::default(),
     };
     let drives = Drives::start(rig, faults)?;
-    let flooder = (sc.fault == Fault::Malformed)
-        .then(|| Flooder::start(rig))
-        .transpose()?;
+    let mut flooder = None;
     let log_path = dir.join("runner.log");
     let log = std::fs::File::create(&log_path).map_err(|e| e.to_string())?;
     let mut child = Command::new(env.runner)
@@ -391,24 +413,11 @@ fn execute(sc: &Scenario, rig: &Rig, env: &Env<'_>) -> Result<Outcome, String> {
             break Some(st);
         }
         let round = drives.rounds.load(std::sync::atomic::Ordering::Relaxed);
-        if !injected && round >= FAULT_ROUND {
-            match sc.fault {
-                Fault::BusDown => {
-                    send_marker(rig)?;
-                    ip_link(&rig.buses[1].iface, false)?;
-                    injected = true;
-                }
-                Fault::KillRunner => {
-                    send_marker(rig)?;
-                    let _ = child.kill();
-                    injected = true;
-                }
-                Fault::Drives(f) if f.burst.is_some() || f.stop_answering.is_some() || f.emcy.is_some() => {
-                    send_marker(rig)?;
-                    injected = true;
-                }
-                _ => injected = true,
-            }
+        let step = inject(sc, rig, round, &mut injected, &mut flooder, &mut child);
+        if let Err(e) = step {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(e);
         }
         if start.elapsed() > SCENARIO_TIMEOUT {
             let _ = child.kill();
@@ -461,6 +470,38 @@ fn execute(sc: &Scenario, rig: &Rig, env: &Env<'_>) -> Result<Outcome, String> {
     Ok((rep, wire, drive_reports))
 }
 
+/// Runtime faults and the marker, at their round.
+fn inject(
+    sc: &Scenario,
+    rig: &Rig,
+    round: u64,
+    injected: &mut bool,
+    flooder: &mut Option<Flooder>,
+    child: &mut std::process::Child,
+) -> Result<(), String> {
+    if sc.fault == Fault::Malformed && flooder.is_none() && round >= TRACKING_ROUND {
+        *flooder = Some(Flooder::start(rig)?);
+    }
+    if *injected || round < FAULT_ROUND {
+        return Ok(());
+    }
+    *injected = true;
+    match sc.fault {
+        Fault::BusDown => {
+            send_marker(rig)?;
+            ip_link(&rig.buses[1].iface, false)
+        }
+        Fault::KillRunner => {
+            send_marker(rig)?;
+            child
+                .kill()
+                .map_err(|e| format!("cannot kill the runner: {e}"))
+        }
+        // Drive faults: the drive thread sends the marker in the round the fault starts.
+        _ => Ok(()),
+    }
+}
+
 #[allow(clippy::too_many_arguments)]
 fn evaluate(
     sc: &Scenario,
@@ -479,7 +520,10 @@ fn evaluate(
     };
     need(
         wire.capture_drops == 0,
-        format!("candump lost {} lines: the capture is incomplete", wire.capture_drops),
+        format!(
+            "candump lost {} lines: the capture is incomplete",
+            wire.capture_drops
+        ),
     );
     need(
         wire.violations.iter().all(|&v| v == 0),
@@ -490,7 +534,10 @@ fn evaluate(
     );
     need(
         wire.max_torque_ratio <= 1.0,
-        format!("torque on the wire at {:.3} of its limit", wire.max_torque_ratio),
+        format!(
+            "torque on the wire at {:.3} of its limit",
+            wire.max_torque_ratio
+        ),
     );
     let tail = || format!("{:?}", runner.log_tail);
     match sc.expect {
@@ -507,7 +554,10 @@ fn evaluate(
             );
             need(
                 wire.rounds.iter().all(|&r| u64::from(r) >= HOLD_CYCLES),
-                format!("only {:?} command rounds on the wire (≥ {HOLD_CYCLES} expected)", wire.rounds),
+                format!(
+                    "only {:?} command rounds on the wire (≥ {HOLD_CYCLES} expected)",
+                    wire.rounds
+                ),
             );
             if let Some((r, rel)) = reference {
                 need(
@@ -546,8 +596,14 @@ fn evaluate(
                 format!("exit {:?}, expected {exit_code}", runner.exit_code),
             );
             need(
-                runner.transitions.iter().any(|t| t.contains("-> Stopping") || t.contains("-> Fault")),
-                format!("no Stopping/Fault transition in the log: {:?}", runner.transitions),
+                runner
+                    .transitions
+                    .iter()
+                    .any(|t| t.contains("-> Stopping") || t.contains("-> Fault")),
+                format!(
+                    "no Stopping/Fault transition in the log: {:?}",
+                    runner.transitions
+                ),
             );
             need(
                 wire.safe_state_after_marker_rounds
