@@ -162,6 +162,21 @@ fn bring_up_configures_and_enables_every_drive() {
     }
 }
 
+/// The runner sends nothing while it waits for its first state, and drives answer only a
+/// command round: bring-up's closing zero-torque round leaves a complete state for the first poll.
+#[test]
+fn first_poll_after_bring_up_has_a_state() {
+    let mut r = rig();
+    let s = r
+        .bus
+        .poll(MS)
+        .unwrap()
+        .expect("a complete state right after bring-up");
+    assert_eq!(s.dof, 5);
+    assert_eq!(s.status & toptrack_rt::messages::status::DRIVE_FAULT, 0);
+    assert!(r.bus.poll(2 * MS).unwrap().is_none(), "never repeated");
+}
+
 #[test]
 fn cyclic_exchange_scales_and_orders_frames() {
     let mut r = rig();

@@ -114,7 +114,10 @@ fn main() -> ExitCode {
                 .only
                 .as_ref()
                 .is_none_or(|o| o.iter().any(|n| n == sc.name));
-            if !wanted && !(sc.name == "nominal" && reference.is_none()) {
+            // The fault-free run is the reference of "tracking unaffected": run it even when
+            // not selected.
+            let as_reference = sc.name == "nominal" && reference.is_none();
+            if !(wanted || as_reference) {
                 continue;
             }
             let r = scenario::run(&sc, &rig, &env, reference);

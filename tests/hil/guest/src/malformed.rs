@@ -75,7 +75,7 @@ impl Flooder {
                     for f in &frames {
                         let _ = sock.write_frame(f);
                     }
-                    if tick % 50 == 0 {
+                    if tick.is_multiple_of(50) {
                         for _ in 0..FLOOD_FRAMES {
                             let _ = sock.write_frame(&flood);
                         }
