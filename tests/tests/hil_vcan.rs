@@ -52,14 +52,15 @@ fn fail(msg: impl AsRef<str>) -> ! {
 }
 
 /// Build `toptrack-rt` and `toptrack-hil-guest` statically (they run in a guest without shared
-/// libraries), in their own target directory so the normal build cache stays valid.
+/// libraries), with the workspace's `hil` profile (release without LTO: a cold build in minutes)
+/// in their own target directory, so the normal build cache stays valid.
 fn build_static() -> PathBuf {
     let target_dir = std::env::var("TOPTRACK_HIL_TARGET_DIR")
         .map_or_else(|_| workspace().join("target/hil"), PathBuf::from);
     let t = Instant::now();
     let st = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .current_dir(workspace())
-        .args(["build", "--release", "--bins", "--target", TARGET])
+        .args(["build", "--profile", "hil", "--bins", "--target", TARGET])
         .args(["-p", "toptrack-rt", "-p", "toptrack-hil-guest"])
         .arg("--target-dir")
         .arg(&target_dir)
@@ -74,7 +75,7 @@ fn build_static() -> PathBuf {
         fail(format!("static build failed ({st})"));
     }
     eprintln!("HIL: static build {:.1} s", t.elapsed().as_secs_f64());
-    target_dir.join(TARGET).join("release")
+    target_dir.join(TARGET).join("hil")
 }
 
 fn read(p: &Path) -> Vec<u8> {
