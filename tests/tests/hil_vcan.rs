@@ -328,7 +328,7 @@ fn hil_vcan() {
     );
     print!("{}", summary_table(&c.results));
     println!(
-        "| 1 | topt-closed-loop | cia402, mit | PENDING | needs `toptrack sim-robot --transport can --lockstep` and the TOPT law in the runner |"
+        "| 1 | topt-closed-loop | cia402, mit | PENDING | needs `toptrack sim-robot --transport can --lockstep` (the TOPT law is in the runner; sim-robot's CAN side is not wired yet) |"
     );
     println!("HIL total {:.1} s", t.elapsed().as_secs_f64());
     assert!(
