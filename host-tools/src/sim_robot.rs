@@ -37,7 +37,6 @@ use toptrack_rt::rt;
 use crate::plan::DEFAULT_GRAVITY;
 use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
 use crate::table_io::{hex, read_table};
-use crate::urdf::UrdfChain;
 use crate::with_dof_capacity;
 
 /// CiA 402 error code the injected drive fault reports (0x2310: "continuous over-current").
@@ -638,7 +637,7 @@ pub fn run(args: &SimRobotArgs) -> Result<()> {
         .as_deref()
         .map(TableView::parse)
         .transpose()
-        .map_err(|e| anyhow!("table: {e:?}"))?;
+        .map_err(|e| anyhow!("table: {e}"))?;
     let gravity = resolve_gravity(args, table.as_ref())?;
     if let (Some(t), Some(p)) = (&table, &args.table) {
         let hash = crate::plan::chain_model_hash(&chain, gravity)?;

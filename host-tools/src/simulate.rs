@@ -109,13 +109,13 @@ pub enum ScenarioArg {
 #[derive(clap::Args, Debug, Default)]
 pub struct SimulateArgs {
     /// Built-in scenario; explicit options override its settings (with --table: only its
-    /// initial error, gravity and controllers — the table fixes the rest).
+    /// initial error and controllers — the table fixes the rest, gravity included).
     #[arg(long, value_enum)]
     pub scenario: Option<ScenarioArg>,
     /// Run from a table planned by `toptrack plan` (path, grid, sets, nominal profile, torque
     /// limits, gains and R from the table) instead of planning from --path. It must have
-    /// been planned for --robot (model hash); --path, --R, --N, --scheme, --kp, --kd and
-    /// --exact are refused with it.
+    /// been planned for --robot (model hash); --path, --R, --N, --scheme, --kp, --kd,
+    /// --gravity and --exact are refused with it.
     #[arg(long)]
     pub table: Option<PathBuf>,
     /// Robot URDF (default: host-tools/models/denso_vs060.urdf).

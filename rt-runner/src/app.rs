@@ -123,10 +123,10 @@ pub fn params<const DOF: usize>(
 /// # Errors
 /// Parse errors, a model mismatch, more joints than [`MAX_DOF`](crate::messages::MAX_DOF).
 pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, AppError> {
-    let t = TableView::parse(bytes).map_err(|x| e(format!("table: {x:?}")))?;
+    let t = TableView::parse(bytes).map_err(|x| e(format!("table: {x}")))?;
     if let Some(h) = cfg.robot.model_hash.as_deref().and_then(parse_hash) {
         t.check_model_hash(&h)
-            .map_err(|x| e(format!("table was planned for another robot: {x:?}")))?;
+            .map_err(|x| e(format!("table was planned for another robot: {x}")))?;
     } else if cfg.robot.urdf.is_none() {
         log::warn!(
             "neither robot.model_hash nor robot.urdf is set: the table's robot model is not checked"

@@ -185,8 +185,12 @@ fn run(args: impl Iterator<Item = String>) -> Result<u8> {
         report.mlocked,
         report.metrics
     );
-    if let Some(p) = &cfg.metrics {
-        app::write_report(p, &report)?;
+    // The exit code says what happened to the robot; an unwritable metrics file must not
+    // replace it.
+    if let Some(p) = &cfg.metrics
+        && let Err(err) = app::write_report(p, &report)
+    {
+        eprintln!("toptrack-rt: {err}");
     }
     Ok(report.exit_code)
 }

@@ -441,7 +441,11 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> TrackingErrorProbe<DOF,
     }
 
     fn record(&mut self, q: &[f64; DOF]) {
-        let p = self.path.eval_with_cursor(self.s, &mut self.cursor);
+        // The law holds p(s) at the ends of the path (an overshoot past s_N is not extrapolated).
+        let (s0, s1) = self.path.s_range();
+        let p = self
+            .path
+            .eval_with_cursor(self.s.clamp(s0, s1), &mut self.cursor);
         let e = q
             .iter()
             .zip(&p.q)

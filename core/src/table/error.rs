@@ -70,7 +70,7 @@ pub enum TableError {
         /// The tag in the file.
         found: u32,
     },
-    /// A fixed header field has a value other than the one format version 1 defines.
+    /// A fixed header field has a value other than the one this format version defines.
     BadHeader {
         /// Which field.
         field: HeaderField,
@@ -272,8 +272,9 @@ impl fmt::Display for TableError {
             ),
             TableError::BadHeader { field, found } => write!(
                 f,
-                "table header field `{}` is {found}, format version 1 requires {}; {CORRUPT}",
+                "table header field `{}` is {found}, format version {} requires {}; {CORRUPT}",
                 field.name(),
+                super::FORMAT_VERSION,
                 field.required()
             ),
             TableError::BadCrc { expected, found } => write!(

@@ -29,7 +29,7 @@ pub const FLAG_ROBUST_SETS: u32 = 1 << 1;
 pub const FLAG_ACCELERATION_LIMITS: u32 = 1 << 2;
 /// Flag bit: the header's nominal duration field holds a value.
 pub const FLAG_DURATION: u32 = 1 << 3;
-/// Every flag bit format version 1 defines; others must be zero.
+/// Every flag bit format version 2 defines; others must be zero.
 pub const FLAGS_KNOWN: u32 =
     FLAG_INTERPOLATION | FLAG_ROBUST_SETS | FLAG_ACCELERATION_LIMITS | FLAG_DURATION;
 
