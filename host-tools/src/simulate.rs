@@ -44,8 +44,8 @@ pub const TICK_S: f64 = 1e-3;
 /// RK4 sub-steps of the plant per tick (0.1 ms each).
 pub const PLANT_SUBSTEPS: usize = 10;
 
-/// The gravity of the thesis experiment (OpenRAVE's) \[m/s²\].
-pub const THESIS_GRAVITY: f64 = 9.797930195020351;
+/// The gravity of the thesis experiment (one definition, in `plan`).
+pub use crate::plan::THESIS_GRAVITY;
 
 /// Torque bounds of the thesis experiment, ±τ_max \[N·m\].
 pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
