@@ -487,9 +487,11 @@ fn inject(
     }
     *injected = true;
     match sc.fault {
+        // The marker goes out once `ip` has taken the bus down: the stop latency counts from
+        // the lost bus, not from the (guest-speed dependent) start of the `ip` process.
         Fault::BusDown => {
-            send_marker(rig)?;
-            ip_link(&rig.buses[1].iface, false)
+            ip_link(&rig.buses[1].iface, false)?;
+            send_marker(rig)
         }
         Fault::KillRunner => {
             send_marker(rig)?;
