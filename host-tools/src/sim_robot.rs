@@ -33,6 +33,7 @@ use toptrack_core::table::TableView;
 use toptrack_rt::bus::iceoryx2::RobotPort;
 use toptrack_rt::messages::{CommandMode, JointCommand, JointState, MAX_DOF, status};
 use toptrack_rt::rt;
+use toptrack_rt::sim::SplitMix64;
 
 use crate::plan::DEFAULT_GRAVITY;
 use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
@@ -201,25 +202,6 @@ pub struct SimRobotReport {
     pub injected: InjectedCounts,
 }
 
-/// splitmix64: a small seeded generator for the random drops (reproducible per `--seed`).
-#[derive(Debug, Clone)]
-struct SplitMix64(u64);
-
-impl SplitMix64 {
-    fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    fn next_unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 /// The fault-injection stage between the plant and the transport.
 #[derive(Debug, Clone)]
 pub struct Faults {
@@ -258,7 +240,7 @@ impl Faults {
         }
         Ok(Faults {
             drop_p: args.drop,
-            rng: SplitMix64(args.seed),
+            rng: SplitMix64::new(args.seed),
             burst: args.drop_burst,
             delay: args.delay,
             freeze_after: args.freeze_after,

@@ -28,7 +28,7 @@ use toptrack_core::topp::{
     self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme,
 };
 use toptrack_core::tracking::{
-    Gains, JointState, NominalProfile, OnlineScaling, PathState, StepOutput, Topt, TorqueBounds,
+    Gains, NominalProfile, OnlineScaling, PathState, StepOutput, Topt, TorqueBounds,
     TrajectoryTracking,
 };
 
@@ -43,6 +43,9 @@ pub const TICK_S: f64 = 1e-3;
 
 /// RK4 sub-steps of the plant per tick (0.1 ms each).
 pub const PLANT_SUBSTEPS: usize = 10;
+
+/// The plant (RK4, zero-order-hold torque), shared with `sim-robot` and the HIL guest.
+pub use toptrack_rt::sim::plant::Plant;
 
 /// The gravity of the thesis experiment (one definition, in `plan`).
 pub use crate::plan::THESIS_GRAVITY;
@@ -432,59 +435,6 @@ pub fn robust_sets_for<const D: usize>(
         k,
     )
     .map_err(|e| anyhow::anyhow!("robust controllable sets (R = {radius}): {e}"))
-}
-
-/// The plant: a robot integrated by RK4 with a zero-order-hold torque.
-#[derive(Debug, Clone)]
-pub struct Plant<const D: usize> {
-    robot: Robot<D>,
-    /// Joint positions.
-    pub q: [f64; D],
-    /// Joint velocities.
-    pub qd: [f64; D],
-}
-
-impl<const D: usize> Plant<D> {
-    /// A plant at `(q, q̇)`.
-    pub fn new(robot: Robot<D>, q: [f64; D], qd: [f64; D]) -> Self {
-        Plant { robot, q, qd }
-    }
-
-    /// Advance by `dt` under constant `tau` with `substeps` RK4 steps.
-    pub fn step(&mut self, tau: &[f64; D], dt: f64, substeps: usize) -> Result<()> {
-        let h = dt / substeps.max(1) as f64;
-        for _ in 0..substeps.max(1) {
-            let f = |q: &[f64; D], qd: &[f64; D]| self.robot.forward_dynamics(q, qd, tau);
-            let add = |a: &[f64; D], b: &[f64; D], k: f64| -> [f64; D] {
-                std::array::from_fn(|i| a[i] + k * b[i])
-            };
-            let (q, qd) = (self.q, self.qd);
-            let a1 = f(&q, &qd)?;
-            let v1 = qd;
-            let (q2, qd2) = (add(&q, &v1, h / 2.0), add(&qd, &a1, h / 2.0));
-            let a2 = f(&q2, &qd2)?;
-            let v2 = qd2;
-            let (q3, qd3) = (add(&q, &v2, h / 2.0), add(&qd, &a2, h / 2.0));
-            let a3 = f(&q3, &qd3)?;
-            let v3 = qd3;
-            let (q4, qd4) = (add(&q, &v3, h), add(&qd, &a3, h));
-            let a4 = f(&q4, &qd4)?;
-            let v4 = qd4;
-            for i in 0..D {
-                self.q[i] = q[i] + h / 6.0 * (v1[i] + 2.0 * v2[i] + 2.0 * v3[i] + v4[i]);
-                self.qd[i] = qd[i] + h / 6.0 * (a1[i] + 2.0 * a2[i] + 2.0 * a3[i] + a4[i]);
-            }
-        }
-        Ok(())
-    }
-
-    /// The measurement.
-    pub fn state(&self) -> JointState<D> {
-        JointState {
-            q: self.q,
-            qd: self.qd,
-        }
-    }
 }
 
 /// `robot` with a point mass `mass_kg` at the origin of its last link frame (the flange).

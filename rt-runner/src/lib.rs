@@ -5,7 +5,7 @@
 //! clock), [`cycle`] (state machine, watchdog, the loop), [`bus`] (transports), [`messages`]
 //! (`#[repr(C)]` wire types), [`controller`] (the control-law seam), [`law`] (the TOPT law on a
 //! table), [`telemetry`] (metrics histograms and the lock-free logger), [`urdf`] (URDF → core
-//! robot model, shared with the host tools), [`app`] (start-up and shutdown around the loop),
+//! robot model, shared with the host tools), [`sim`] (the simulated robot: plant, CAN drives), [`app`] (start-up and shutdown around the loop),
 //! [`cli`] (the command line, also run by `toptrack runner`).
 #![deny(unsafe_code)]
 
@@ -18,5 +18,6 @@ pub mod cycle;
 pub mod law;
 pub mod messages;
 pub mod rt;
+pub mod sim;
 pub mod telemetry;
 pub mod urdf;

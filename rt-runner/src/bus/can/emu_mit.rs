@@ -74,8 +74,18 @@ impl EmulatedMitActuator {
 
     /// Handle a frame; replies go to `out`.
     pub fn on_frame(&mut self, f: &CanFrame, now_ns: u64, out: &mut Vec<CanFrame>) {
+        if self.receive(f, now_ns) {
+            self.reply(now_ns, out);
+        }
+    }
+
+    /// Take a frame without answering it yet: whether it was for this actuator and decoded (then
+    /// a reply is due, [`EmulatedMitActuator::reply`]). [`EmulatedMitActuator::on_frame`] is
+    /// `receive` then `reply`; a lockstep simulator calls `reply` after its plant has advanced
+    /// under the new command, so the reply carries the state that command produced.
+    pub fn receive(&mut self, f: &CanFrame, now_ns: u64) -> bool {
         if f.std_id() != Some(u16::from(self.motor_id)) {
-            return;
+            return false;
         }
         match mit::decode_actuator_frame(f, &self.limits) {
             Ok(MitFrame::Enter) => self.motor_mode = true,
@@ -90,9 +100,14 @@ impl EmulatedMitActuator {
             }
             Err(_) => {
                 self.bad_frames += 1;
-                return;
+                return false;
             }
         }
+        true
+    }
+
+    /// The reply to the last received frame: measured position and velocity, applied torque.
+    pub fn reply(&self, now_ns: u64, out: &mut Vec<CanFrame>) {
         let r = MitReply {
             motor: self.motor_id,
             p: self.p - self.zero,
@@ -102,6 +117,14 @@ impl EmulatedMitActuator {
         if let Ok(fr) = mit::encode_reply(self.host_id, &r, &self.limits) {
             out.push(fr);
         }
+    }
+
+    /// Inject a fault: the actuator drops out of motor mode (zero torque) and keeps replying;
+    /// the MIT protocol has no fault message, so the host sees it only as a zero applied torque
+    /// in the replies.
+    pub fn inject_fault(&mut self) {
+        self.motor_mode = false;
+        self.cmd = MitCommand::torque(0.0);
     }
 }
 

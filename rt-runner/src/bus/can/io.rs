@@ -263,3 +263,65 @@ impl CanIo for SharedBus {
         self.with(|b| b.try_recv())
     }
 }
+
+/// An in-memory bus between separate endpoints, as a vcan interface without loopback: a frame
+/// sent by one endpoint is received by every other endpoint, in order. Used to run the CAN
+/// master ([`super::CanBus`]) against the simulated robot ([`crate::sim::can_robot`]) without a
+/// kernel CAN stack (tests only; it locks a mutex).
+#[derive(Debug, Clone, Default)]
+pub struct MemoryBus {
+    queues: Arc<Mutex<Vec<VecDeque<RxFrame>>>>,
+}
+
+/// One endpoint of a [`MemoryBus`].
+#[derive(Debug, Clone)]
+pub struct MemoryEndpoint {
+    bus: MemoryBus,
+    index: usize,
+}
+
+impl MemoryBus {
+    /// An empty bus.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Attach a new endpoint; it receives what the others send from now on.
+    pub fn endpoint(&self) -> MemoryEndpoint {
+        let mut q = match self.queues.lock() {
+            Ok(g) => g,
+            Err(p) => p.into_inner(),
+        };
+        q.push(VecDeque::new());
+        MemoryEndpoint {
+            bus: self.clone(),
+            index: q.len() - 1,
+        }
+    }
+
+    fn with<R>(&self, f: impl FnOnce(&mut Vec<VecDeque<RxFrame>>) -> R) -> R {
+        let mut g = match self.queues.lock() {
+            Ok(g) => g,
+            Err(p) => p.into_inner(),
+        };
+        f(&mut g)
+    }
+}
+
+impl CanIo for MemoryEndpoint {
+    fn send(&mut self, f: &CanFrame) -> Result<(), IoError> {
+        let me = self.index;
+        self.bus.with(|qs| {
+            for (i, q) in qs.iter_mut().enumerate() {
+                if i != me {
+                    q.push_back(RxFrame::Data(*f));
+                }
+            }
+        });
+        Ok(())
+    }
+    fn try_recv(&mut self) -> Result<Option<RxFrame>, IoError> {
+        let me = self.index;
+        Ok(self.bus.with(|qs| qs[me].pop_front()))
+    }
+}

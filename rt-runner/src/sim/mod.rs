@@ -1,0 +1,31 @@
+//! The simulated robot: [`plant`] (the coupled rigid-body dynamics under a zero-order-hold
+//! torque, shared with `toptrack simulate`) and [`can_robot`] (that plant behind emulated CAN
+//! drives, for `toptrack sim-robot --transport can` and the HIL guest).
+
+pub mod can_robot;
+pub mod plant;
+
+/// splitmix64: a small seeded generator for reproducible fault injection (random drops).
+#[derive(Debug, Clone)]
+pub struct SplitMix64(u64);
+
+impl SplitMix64 {
+    /// A generator with this seed.
+    pub const fn new(seed: u64) -> Self {
+        Self(seed)
+    }
+
+    /// The next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    }
+
+    /// Uniform in [0, 1).
+    pub fn next_unit(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
