@@ -17,6 +17,11 @@
 //!   repeated verbatim), a drive fault on one joint (status bit + the joint's torque off), and
 //!   going silent.
 //!
+//! * **CAN** (`--transport can --config runner.toml`): one emulated drive per joint of the
+//!   runner's `[can]` map and one coupled plant ([`toptrack_rt::sim::can_robot`]); in lockstep
+//!   the plant advances one period per command round of all buses and the drives' answers to
+//!   round k carry the state it produced, as in `simulate`. Cycles are command rounds there.
+//!
 //! At exit — the runner's command stream stopped for `--idle-ms`, SIGINT/SIGTERM, or no runner
 //! within `--wait-ms` — one JSON line ([`SimRobotReport`]) goes to stdout.
 
@@ -30,10 +35,14 @@ use serde::Serialize;
 use toptrack_core::dynamics::Robot;
 use toptrack_core::path::Path as _;
 use toptrack_core::table::TableView;
+use toptrack_rt::bus::can::CanConfig;
+use toptrack_rt::bus::can::socketcan::SocketCanIo;
 use toptrack_rt::bus::iceoryx2::RobotPort;
+use toptrack_rt::config::Config as RunnerConfig;
 use toptrack_rt::messages::{CommandMode, JointCommand, JointState, MAX_DOF, status};
 use toptrack_rt::rt;
 use toptrack_rt::sim::SplitMix64;
+use toptrack_rt::sim::can_robot::{CanFaults, CanRobot, RobotOptions, RoundSpan};
 
 use crate::plan::DEFAULT_GRAVITY;
 use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
@@ -88,7 +97,8 @@ pub struct SimRobotArgs {
     /// Transport to the runner.
     #[arg(long, value_enum, default_value = "iceoryx2")]
     pub transport: TransportArg,
-    /// Advance exactly one period per received command instead of in real time.
+    /// Advance exactly one period per received command (CAN: per command round of all buses)
+    /// instead of in real time.
     #[arg(long)]
     pub lockstep: bool,
     /// Robot name: iceoryx2 services `toptrack/<name>/state` and `…/command` (the runner's
@@ -116,7 +126,7 @@ pub struct SimRobotArgs {
     /// RK4 sub-steps per period.
     #[arg(long, default_value_t = PLANT_SUBSTEPS)]
     pub substeps: usize,
-    /// Plant period (µs): the runner's `period_us`.
+    /// Plant period (µs): the runner's `period_us` (--transport can: taken from --config).
     #[arg(long, default_value_t = 1000)]
     pub period_us: u64,
     /// The runner is gone when no new command arrived for this long (ms).
@@ -128,29 +138,37 @@ pub struct SimRobotArgs {
     /// SCHED_FIFO priority of the robot loop (0: normal scheduling; refused → best effort).
     #[arg(long, default_value_t = 49)]
     pub priority: i32,
-    /// Runner config (runner.toml) with the `[can]` joint map (`--transport can`).
+    /// Runner config (runner.toml) with the `[can]` joint map (`--transport can`, required):
+    /// one emulated drive per joint on its interface, node id, protocol and scaling.
     #[arg(long)]
     pub config: Option<PathBuf>,
-    /// Drop each state sample with this probability.
+    /// --transport can: the emulated drives' own command timeout (ms); without commands for
+    /// this long a CiA 402 drive quick-stops (EMCY 0x8250), an MIT actuator applies zero torque.
+    #[arg(long, default_value_t = 100)]
+    pub drive_timeout_ms: u64,
+    /// Drop each state sample with this probability (CAN: each cyclic answer frame — TPDO, MIT
+    /// reply — from the first torque round on).
     #[arg(long, default_value_t = 0.0)]
     pub drop: f64,
     /// Seed of the random drops.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Drop `<n>` consecutive samples from cycle `<cycle>` on (`<n>@<cycle>`).
+    /// Drop `<n>` consecutive samples from cycle `<cycle>` on (`<n>@<cycle>`; CAN: every
+    /// cyclic answer of those command rounds).
     #[arg(long)]
     pub drop_burst: Option<At>,
-    /// Publish every sample this many cycles late.
+    /// Publish every sample this many cycles late (iceoryx2 only).
     #[arg(long, default_value_t = 0)]
     pub delay: u64,
-    /// From this cycle on, repeat the last sample verbatim (a frozen sensor).
+    /// From this cycle on, repeat the last sample verbatim (a frozen sensor; CAN: the drives
+    /// keep answering the values of that round).
     #[arg(long)]
     pub freeze_after: Option<u64>,
     /// Joint `<joint>`'s drive faults at cycle `<cycle>` (`<joint>@<cycle>`): fault status, its
-    /// torque off.
+    /// torque off (CAN: CiA 402 *Fault* + EMCY 0x2310; MIT out of motor mode, zero torque).
     #[arg(long)]
     pub drive_fault: Option<At>,
-    /// Stop publishing after this many cycles (keep receiving).
+    /// Stop publishing after this many cycles (keep receiving; CAN: the drives send nothing).
     #[arg(long)]
     pub stop_answering_after: Option<u64>,
 }
@@ -179,7 +197,7 @@ pub struct SimRobotReport {
     pub lockstep: bool,
     /// New commands received.
     pub commands: u64,
-    /// Plant periods simulated.
+    /// Plant periods simulated (CAN: command rounds, bring-up included).
     pub cycles: u64,
     /// Simulated time \[s\] (cycles × period).
     pub sim_time_s: f64,
@@ -562,9 +580,12 @@ fn run_robot<const D: usize>(
         args.plant_payload_kg.is_finite() && args.plant_payload_kg >= 0.0,
         "--plant-payload-kg must be a finite mass ≥ 0"
     );
-    let plant_robot = with_payload(&robot, args.plant_payload_kg)?;
+    let plant = Plant::new(with_payload(&robot, args.plant_payload_kg)?, q0, [0.0; D]);
+    if args.transport == TransportArg::Can {
+        return run_can(args, plant);
+    }
     let mut sim = SimRobot {
-        plant: Plant::new(plant_robot, q0, [0.0; D]),
+        plant,
         substeps: args.substeps.max(1),
         dt_s: args.period_us as f64 * 1e-6,
         faults: Faults::from_args(args, D)?,
@@ -575,20 +596,154 @@ fn run_robot<const D: usize>(
         last_cmd: None,
         max_abs_tau: [0.0; D],
     };
-    let end = match args.transport {
-        TransportArg::Iceoryx2 => run_iceoryx2(&mut sim, args)?,
-        TransportArg::Can => bail!(
-            "--transport can: the emulated CAN drives are not wired into sim-robot yet; use \
-             --transport iceoryx2"
-        ),
+    let end = run_iceoryx2(&mut sim, args)?;
+    Ok((
+        sim.report(args, end_reason(&end), matches!(end, End::RunnerGone)),
+        end,
+    ))
+}
+
+fn end_reason(end: &End) -> String {
+    match end {
+        End::RunnerGone => "runner gone".to_string(),
+        End::Signal => "signal".to_string(),
+        End::NoRunner => "no runner".to_string(),
+        End::PlantError(e) => format!("plant error: {e:#}"),
+    }
+}
+
+/// `--transport can`: the runner config's `[can]` map and its control period \[s\].
+///
+/// # Errors
+/// No `--config`, an unreadable or invalid config (the message names the key), no `[can]`
+/// section.
+pub fn can_map(args: &SimRobotArgs) -> Result<(CanConfig, f64)> {
+    let Some(path) = &args.config else {
+        bail!(
+            "--transport can needs --config <runner.toml>: the runner's config, whose [can] \
+             section maps the joints to interfaces, node ids, protocols and scaling (both sides \
+             must read the same map)"
+        );
     };
-    let (reason, gone) = match &end {
-        End::RunnerGone => ("runner gone".to_string(), true),
-        End::Signal => ("signal".to_string(), false),
-        End::NoRunner => ("no runner".to_string(), false),
-        End::PlantError(e) => (format!("plant error: {e:#}"), false),
+    let cfg = RunnerConfig::load(path).map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    let Some(table) = cfg.can else {
+        bail!(
+            "{}: no [can] section; --transport can emulates the drives of the runner's \
+             [can] joint map",
+            path.display()
+        );
     };
-    Ok((sim.report(args, reason, gone), end))
+    let can = CanConfig::from_toml_value(toml::Value::Table(table))
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ok((can, cfg.period_us as f64 * 1e-6))
+}
+
+/// The fault switches as they apply to emulated CAN drives (by command round).
+///
+/// # Errors
+/// `--delay` (no CAN equivalent: the runner's answers are bound to its SYNC / commands), a
+/// probability outside \[0, 1\], a drive-fault joint beyond `dof`.
+pub fn can_faults(args: &SimRobotArgs, dof: usize) -> Result<CanFaults> {
+    ensure!(
+        args.delay == 0,
+        "--delay cannot be used with --transport can: a drive answers the SYNC or command of \
+         its round, it cannot answer late; use --drop/--drop-burst (lost answers) or \
+         --freeze-after (stale answers)"
+    );
+    // Same checks and messages as over iceoryx2.
+    Faults::from_args(args, dof)?;
+    Ok(CanFaults {
+        drop_p: args.drop,
+        seed: args.seed,
+        drop_burst: args.drop_burst.map(|b| RoundSpan {
+            from: b.cycle,
+            len: b.what,
+        }),
+        freeze_after: args.freeze_after,
+        drive_fault: args.drive_fault.map(|f| (f.what as usize, f.cycle)),
+        stop_answering_after: args.stop_answering_after,
+    })
+}
+
+fn run_can<const D: usize>(args: &SimRobotArgs, plant: Plant<D>) -> Result<(SimRobotReport, End)> {
+    let (map, period_s) = can_map(args)?;
+    let faults = can_faults(args, D)?;
+    let mut sockets = Vec::with_capacity(map.buses.len());
+    for b in &map.buses {
+        sockets.push(
+            SocketCanIo::open(&b.interface, b.fd)
+                .map_err(|e| anyhow!("sim-robot --transport can: {e}"))?,
+        );
+    }
+    let opts = RobotOptions {
+        period_s,
+        substeps: args.substeps.max(1),
+        lockstep: args.lockstep,
+        drive_timeout_ms: args.drive_timeout_ms,
+    };
+    let mut robot = CanRobot::new(&map, sockets, plant, opts, faults)?;
+    let period_ns = (period_s * 1e9).round() as u64;
+    let (idle_ns, wait_ns) = (args.idle_ms * 1_000_000, args.wait_ms * 1_000_000);
+    let t0 = rt::now_ns();
+    let mut deadline = t0 + period_ns;
+    let end = loop {
+        if rt::STOP_REQUESTED.load(std::sync::atomic::Ordering::Relaxed) {
+            break End::Signal;
+        }
+        let now = rt::now_ns();
+        if let Err(e) = robot.poll(now) {
+            break End::PlantError(e);
+        }
+        match robot.last_command_ns() {
+            Some(t) if now.saturating_sub(t) > idle_ns => break End::RunnerGone,
+            None if now - t0 > wait_ns => break End::NoRunner,
+            _ => {}
+        }
+        if args.lockstep {
+            std::thread::sleep(Duration::from_micros(20));
+        } else if now >= deadline {
+            if let Err(e) = robot.advance_period(now) {
+                break End::PlantError(e);
+            }
+            deadline += period_ns;
+            if now > deadline {
+                // Overrun: skip the missed periods rather than bunch them.
+                deadline += (now - deadline).div_ceil(period_ns) * period_ns;
+            }
+        } else {
+            std::thread::sleep(Duration::from_micros(20));
+        }
+    };
+    let now = rt::now_ns();
+    let operating = (0..D).any(|j| robot.in_operation(j, now));
+    let plant = robot.plant();
+    let counts = robot.fault_counts();
+    let report = SimRobotReport {
+        transport: "can",
+        lockstep: args.lockstep,
+        commands: robot.commands(),
+        cycles: robot.rounds(),
+        sim_time_s: robot.rounds() as f64 * period_s,
+        exit_reason: end_reason(&end),
+        runner_gone: matches!(end, End::RunnerGone),
+        last_mode: match (robot.commands(), operating) {
+            (0, _) => "none".into(),
+            (_, true) => "Torque".into(),
+            (_, false) => "SafeState".into(),
+        },
+        brakes_engaged: robot.brakes_engaged(),
+        final_q: plant.q.to_vec(),
+        final_qd: plant.qd.to_vec(),
+        max_abs_tau: robot.max_abs_tau().to_vec(),
+        injected: InjectedCounts {
+            dropped: counts.dropped,
+            delayed: 0,
+            frozen: counts.frozen,
+            drive_fault_cycles: counts.drive_fault_rounds,
+            unanswered: counts.unanswered,
+        },
+    };
+    Ok((report, end))
 }
 
 /// Run `toptrack sim-robot`: prints the [`SimRobotReport`] line; fails (non-zero exit) when
@@ -657,11 +812,17 @@ pub fn run(args: &SimRobotArgs) -> Result<()> {
     }, else bail!("robot {label} has {dof} joints"));
     println!("{}", serde_json::to_string(&report)?);
     match end {
-        End::NoRunner => bail!(
-            "no command from a runner on toptrack/{}/command within {} ms",
-            args.robot_name,
-            args.wait_ms
-        ),
+        End::NoRunner => match args.transport {
+            TransportArg::Iceoryx2 => bail!(
+                "no command from a runner on toptrack/{}/command within {} ms",
+                args.robot_name,
+                args.wait_ms
+            ),
+            TransportArg::Can => bail!(
+                "no torque command from a runner on the [can] buses within {} ms",
+                args.wait_ms
+            ),
+        },
         End::PlantError(e) => Err(e.context("the simulated robot failed")),
         End::RunnerGone | End::Signal => Ok(()),
     }
@@ -779,5 +940,72 @@ mod tests {
         let mut f = Faults::from_args(&args(&["--stop-answering-after", "2"]), 2).unwrap();
         assert_eq!(published(&mut f, 4), [Some(2), Some(3), None, None]);
         assert_eq!(f.counts.unanswered, 2);
+    }
+
+    const RUNNER_TOML: &str = "transport = \"can\"\nperiod_us = 2000\n[robot]\nname = \"r\"\n\
+        [can]\n[[can.buses]]\ninterface = \"vcan0\"\n[[can.joints]]\ninterface = \"vcan0\"\n\
+        protocol = \"cia402\"\nnode = 1\nscaling = { counts_per_rad = 1000.0 }\n\
+        [[can.joints]]\ninterface = \"vcan0\"\nprotocol = \"cia402\"\nnode = 2\n\
+        scaling = { counts_per_rad = 1000.0 }\n";
+
+    fn config_file(name: &str, text: &str) -> PathBuf {
+        let p = std::env::temp_dir().join(format!("sim-robot-{}-{name}.toml", std::process::id()));
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    #[test]
+    fn can_map_is_the_runner_config_and_names_what_is_wrong() {
+        let e = can_map(&args(&["--transport", "can"])).unwrap_err();
+        assert!(e.to_string().contains("needs --config"), "{e}");
+        let good = config_file("good", RUNNER_TOML);
+        let a = args(&["--transport", "can", "--config", good.to_str().unwrap()]);
+        let (map, period_s) = can_map(&a).unwrap();
+        assert_eq!((map.joints.len(), map.joints[1].node), (2, 2));
+        assert_eq!(period_s, 2e-3);
+        let bad = config_file("bad", &RUNNER_TOML.replace("node = 2", "node = 0"));
+        let a = args(&["--transport", "can", "--config", bad.to_str().unwrap()]);
+        let e = can_map(&a).unwrap_err();
+        assert!(e.to_string().contains("can.joints[1].node"), "{e}");
+        let none = config_file("none", "transport = \"iceoryx2\"\n[robot]\nname = \"r\"\n");
+        let a = args(&["--transport", "can", "--config", none.to_str().unwrap()]);
+        assert!(
+            can_map(&a)
+                .unwrap_err()
+                .to_string()
+                .contains("no [can] section")
+        );
+        for p in [good, bad, none] {
+            let _ = std::fs::remove_file(p);
+        }
+    }
+
+    #[test]
+    fn fault_switches_map_onto_the_drives() {
+        let a = args(&[
+            "--transport",
+            "can",
+            "--drop",
+            "0.25",
+            "--drop-burst",
+            "5@200",
+            "--freeze-after",
+            "300",
+            "--drive-fault",
+            "1@400",
+            "--stop-answering-after",
+            "500",
+        ]);
+        let f = can_faults(&a, 2).unwrap();
+        assert_eq!(f.drop_p, 0.25);
+        assert_eq!(f.drop_burst, Some(RoundSpan { from: 200, len: 5 }));
+        assert_eq!(
+            (f.freeze_after, f.drive_fault, f.stop_answering_after),
+            (Some(300), Some((1, 400)), Some(500))
+        );
+        let e = can_faults(&args(&["--delay", "2"]), 2).unwrap_err();
+        assert!(e.to_string().contains("--delay cannot be used"), "{e}");
+        let e = can_faults(&args(&["--drive-fault", "2@3"]), 2).unwrap_err();
+        assert!(e.to_string().contains("joint 2 does not exist"), "{e}");
     }
 }
