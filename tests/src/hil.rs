@@ -193,6 +193,18 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
         let runner = &r["runner"];
         let wire = &r["wire"];
         let mut fig = Vec::new();
+        if let (Some(e), Some(sim)) = (
+            r["max_error_rad"].as_f64(),
+            r["simulated_max_error_rad"].as_f64(),
+        ) {
+            fig.push(format!(
+                "max error {e:.5} rad vs simulate {sim:.5} ({:+.2} %), {} runner cycles, robot {:.0} µs/round (max {:.0})",
+                (e - sim) / sim * 100.0,
+                fmt_opt(&runner["cycles"], 0),
+                r["robot"]["round_us_mean"].as_f64().unwrap_or(f64::NAN),
+                r["robot"]["round_us_max"].as_f64().unwrap_or(f64::NAN)
+            ));
+        }
         if let Some(t) = wire["max_torque_ratio"].as_f64() {
             fig.push(format!("|τ|/limit {t:.3}"));
         }

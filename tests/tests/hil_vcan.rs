@@ -17,7 +17,12 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use toptrack_tests::hil::{Initramfs, init_script, parse_console, summary_table};
-use toptrack_tests::tolerances::HIL_UNAFFECTED_REL;
+use toptrack_tests::tolerances::{HIL_TOPT_MAX_ERROR_REL, HIL_UNAFFECTED_REL};
+use toptrack_tools::pathfile::PathFile;
+use toptrack_tools::plan::{PlanOptions, plan_chain};
+use toptrack_tools::simulate::{
+    self, Controller, PLANT_SUBSTEPS, SimConfig, THESIS_INITIAL_ERROR, TableSource,
+};
 
 /// Every scenario the guest runs, with its protocols (a missing result is a failure).
 const EXPECTED: &[(&str, &[&str])] = &[
@@ -31,7 +36,63 @@ const EXPECTED: &[(&str, &[&str])] = &[
     ("bus-down", &["cia402", "mit"]),
     ("malformed", &["cia402", "mit"]),
     ("runner-killed", &["cia402", "mit"]),
+    ("topt-closed-loop", &["cia402", "mit"]),
 ];
+
+/// RK4 sub-steps of the coupled plant in the guest, and of `simulate`'s reference figure (the
+/// same number on both sides). The 6-DOF plant with `simulate`'s 10 sub-steps keeps up with
+/// the runner under TCG (README, HIL section: guest time per round).
+const TOPT_SUBSTEPS: usize = PLANT_SUBSTEPS;
+
+/// Scenario 1's inputs: the thesis table (planned as `toptrack demo` does), the URDF, and
+/// `toptrack simulate`'s TOPT max error for that table with the thesis's initial error.
+struct ToptInputs {
+    table: Vec<u8>,
+    urdf: &'static str,
+    simulated_max_error: f64,
+}
+
+fn topt_inputs() -> ToptInputs {
+    use toptrack_tools::defaults::{PATH_TOML, ROBOT_NAME, ROBOT_URDF};
+    let chain = toptrack_tools::urdf::parse_str(ROBOT_URDF)
+        .unwrap_or_else(|e| fail(format!("built-in robot: {e}")));
+    let path = PathFile::parse(PATH_TOML).unwrap_or_else(|e| fail(format!("built-in path: {e}")));
+    let plan = plan_chain(&chain, ROBOT_NAME, &path, &PlanOptions::thesis())
+        .unwrap_or_else(|e| fail(format!("planning the thesis table: {e:#}")));
+    let dir = std::env::temp_dir().join(format!("toptrack-hil-topt-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| fail(format!("{}: {e}", dir.display())));
+    let (table, urdf) = (dir.join("thesis.topt"), dir.join("vs060.urdf"));
+    std::fs::write(&table, &plan.bytes).unwrap_or_else(|e| fail(e.to_string()));
+    std::fs::write(&urdf, ROBOT_URDF).unwrap_or_else(|e| fail(e.to_string()));
+    let cfg = SimConfig {
+        robot: urdf,
+        controllers: vec![Controller::Topt],
+        substeps: TOPT_SUBSTEPS,
+        table: Some(TableSource { file: table }),
+        ..SimConfig::thesis_ch6()
+    };
+    let out = simulate::simulate(&cfg).unwrap_or_else(|e| fail(format!("simulate: {e:#}")));
+    let _ = std::fs::remove_dir_all(&dir);
+    ToptInputs {
+        table: plan.bytes,
+        urdf: ROBOT_URDF,
+        simulated_max_error: out.report.controllers[Controller::Topt.key()].max_error_rad,
+    }
+}
+
+/// The guest's scenario-1 options for files at `table`, `urdf`.
+fn topt_args(t: &ToptInputs, table: &str, urdf: &str) -> String {
+    let e: Vec<String> = THESIS_INITIAL_ERROR
+        .iter()
+        .map(|x| format!("{x:e}"))
+        .collect();
+    format!(
+        " --topt-table {table} --topt-urdf {urdf} --topt-initial-error {} --topt-substeps \
+         {TOPT_SUBSTEPS} --topt-simulated-max-error {:e} --topt-rel {HIL_TOPT_MAX_ERROR_REL}",
+        e.join(","),
+        t.simulated_max_error
+    )
+}
 
 /// The kernel modules, in load order (vcan needs can-dev).
 const MODULES: &[(&str, &str)] = &[
@@ -153,7 +214,7 @@ fn guest_args(runner: &str, table: &str) -> String {
     format!("--runner {runner} --table {table} --unaffected-rel {HIL_UNAFFECTED_REL}")
 }
 
-fn make_initramfs(bins: &Path, modules: &Path, out: &Path) {
+fn make_initramfs(bins: &Path, modules: &Path, out: &Path, topt: &ToptInputs) {
     let mut a = Initramfs::new();
     for d in ["proc", "sys", "dev", "tmp", "usr/bin", "hil"] {
         a.dir(d);
@@ -185,10 +246,13 @@ fn make_initramfs(bins: &Path, modules: &Path, out: &Path) {
         0o644,
         &read(&workspace().join("rt-runner/data/bench-2dof.topt")),
     );
+    a.file("hil/thesis.topt", 0o644, &topt.table);
+    a.file("hil/vs060.urdf", 0o644, topt.urdf.as_bytes());
     let names: Vec<&str> = MODULES.iter().map(|m| m.0).collect();
     let init = init_script(
         &names,
-        &guest_args("/bin/toptrack-rt", "/hil/bench-2dof.topt"),
+        &(guest_args("/bin/toptrack-rt", "/hil/bench-2dof.topt")
+            + &topt_args(topt, "/hil/thesis.topt", "/hil/vs060.urdf")),
     );
     a.file("init", 0o755, init.as_bytes());
     std::fs::write(out, a.finish()).unwrap_or_else(|e| fail(format!("{}: {e}", out.display())));
@@ -204,7 +268,7 @@ fn ip(args: &[&str]) -> bool {
 }
 
 /// Run natively if this kernel has vcan: returns the suite's stdout.
-fn try_native(bins: &Path, only: &str) -> Option<String> {
+fn try_native(bins: &Path, only: &str, topt: &ToptInputs) -> Option<String> {
     let (b0, b1) = ("tthil0", "tthil1");
     if !ip(&["link", "add", "dev", b0, "type", "vcan"]) {
         return None;
@@ -216,7 +280,14 @@ fn try_native(bins: &Path, only: &str) -> Option<String> {
     let out = ok.then(|| {
         let table = workspace().join("rt-runner/data/bench-2dof.topt");
         let runner = bins.join("toptrack-rt");
-        let args = guest_args(&runner.to_string_lossy(), &table.to_string_lossy());
+        let files =
+            std::env::temp_dir().join(format!("toptrack-hil-native-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&files);
+        let (t, u) = (files.join("thesis.topt"), files.join("vs060.urdf"));
+        let _ = std::fs::write(&t, &topt.table);
+        let _ = std::fs::write(&u, topt.urdf);
+        let args = guest_args(&runner.to_string_lossy(), &table.to_string_lossy())
+            + &topt_args(topt, &t.to_string_lossy(), &u.to_string_lossy());
         Command::new(bins.join("toptrack-hil-guest"))
             .args(["--buses", &format!("{b0},{b1}"), "--only", only])
             .args(args.split_whitespace())
@@ -230,12 +301,12 @@ fn try_native(bins: &Path, only: &str) -> Option<String> {
     Some(out.unwrap_or_else(|| fail("vcan exists natively but the buses could not be set up")))
 }
 
-fn run_vm(bins: &Path, only: &str) -> String {
+fn run_vm(bins: &Path, only: &str, topt: &ToptInputs) -> String {
     let (image, modules) = kernel();
     let work = std::env::temp_dir().join(format!("toptrack-hil-{}", std::process::id()));
     std::fs::create_dir_all(&work).unwrap_or_else(|e| fail(format!("{}: {e}", work.display())));
     let initrd = work.join("initramfs.cpio");
-    make_initramfs(bins, &modules, &initrd);
+    make_initramfs(bins, &modules, &initrd, topt);
     let console = work.join("console.log");
     let timeout = Duration::from_secs(
         std::env::var("TOPTRACK_HIL_TIMEOUT_S")
@@ -317,9 +388,13 @@ fn hil_vcan() {
     let only = std::env::var("TOPTRACK_HIL_ONLY").unwrap_or_else(|_| "all".into());
     let t = Instant::now();
     let bins = build_static();
-    let (text, mode) = match try_native(&bins, &only) {
+    let topt = topt_inputs();
+    let (text, mode) = match try_native(&bins, &only, &topt) {
         Some(out) => (out, "native vcan"),
-        None => (run_vm(&bins, &only), "qemu guest (host kernel has no vcan)"),
+        None => (
+            run_vm(&bins, &only, &topt),
+            "qemu guest (host kernel has no vcan)",
+        ),
     };
     let c = parse_console(&text);
     println!(
@@ -327,9 +402,6 @@ fn hil_vcan() {
         c.buses.as_deref().unwrap_or("?")
     );
     print!("{}", summary_table(&c.results));
-    println!(
-        "| 1 | topt-closed-loop | cia402, mit | PENDING | needs `toptrack sim-robot --transport can --lockstep` (the TOPT law is in the runner; sim-robot's CAN side is not wired yet) |"
-    );
     println!("HIL total {:.1} s", t.elapsed().as_secs_f64());
     assert!(
         c.bad_lines.is_empty(),

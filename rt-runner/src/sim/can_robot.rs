@@ -391,7 +391,7 @@ impl<const D: usize, S: CanIo> CanRobot<D, S> {
         if !self.brakes && !(0..D).any(|j| self.in_operation(j, now_ns)) {
             self.brakes = true;
             self.plant.qd = [0.0; D];
-            if !self.faults.freeze_after.is_some_and(|c| self.rounds > c) {
+            if !self.frozen() {
                 self.set_actuals();
             }
         }
@@ -564,12 +564,17 @@ impl<const D: usize, S: CanIo> CanRobot<D, S> {
                 *m = m.max(t.abs());
             }
         }
-        if self.faults.freeze_after.is_some_and(|c| round > c) {
+        if self.frozen() {
             self.counts.frozen += 1;
         } else {
             self.set_actuals();
         }
         Ok(())
+    }
+
+    /// Whether the drives answer frozen values this round (`--freeze-after`).
+    fn frozen(&self) -> bool {
+        self.faults.freeze_after.is_some_and(|c| self.rounds > c)
     }
 
     /// The drives' actual values from the plant (encoder counts / motor radians of the map).

@@ -9,12 +9,15 @@
 //! toptrack-hil-guest --runner <toptrack-rt> --table <t.topt> --buses <classic>,<fd>
 //!                    --unaffected-rel <x> [--work <dir>] [--only <scenario>[,…]]
 //!                    [--protocols cia402,mit]
+//!                    [--topt-table <thesis.topt> --topt-urdf <vs060.urdf> --topt-initial-error <e,…>
+//!                     --topt-substeps <n> --topt-simulated-max-error <rad> --topt-rel <x>]
 //! ```
 
 mod drives;
 mod malformed;
 mod rig;
 mod scenario;
+mod topt;
 mod wire;
 
 use std::path::PathBuf;
@@ -30,6 +33,8 @@ struct Args {
     only: Option<Vec<String>>,
     protocols: Vec<Protocol>,
     unaffected_rel: f64,
+    /// `--topt-*` options (scenario 1), as given.
+    topt: Vec<(String, String)>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -39,6 +44,7 @@ fn parse_args() -> Result<Args, String> {
     let mut only = None;
     let mut protocols = vec![Protocol::Cia402, Protocol::Mit];
     let mut unaffected_rel = None;
+    let mut topt = Vec::new();
     while let Some(a) = it.next() {
         let mut val = || it.next().ok_or(format!("{a} needs a value"));
         match a.as_str() {
@@ -75,6 +81,7 @@ fn parse_args() -> Result<Args, String> {
                     })
                     .collect::<Result<_, _>>()?;
             }
+            k if k.starts_with("--topt-") => topt.push((k.to_string(), val()?)),
             _ => return Err(format!("unknown argument `{a}`")),
         }
     }
@@ -86,6 +93,7 @@ fn parse_args() -> Result<Args, String> {
         only,
         protocols,
         unaffected_rel: unaffected_rel.ok_or("--unaffected-rel is required")?,
+        topt,
     })
 }
 
@@ -136,6 +144,35 @@ fn main() -> ExitCode {
                     println!(
                         "HIL-RESULT {{\"scenario\":\"{}\",\"pass\":false,\"failures\":[\"{e}\"]}}",
                         sc.name
+                    );
+                }
+            }
+        }
+    }
+    let topt_env = match topt::env_from(&args.topt, &args.runner, &args.work) {
+        Ok(e) => e,
+        Err(e) => {
+            eprintln!("toptrack-hil-guest: {e}");
+            println!("HIL FAIL");
+            return ExitCode::from(2);
+        }
+    };
+    let topt_wanted = args
+        .only
+        .as_ref()
+        .is_none_or(|o| o.iter().any(|n| n == topt::NAME));
+    if let Some(env) = topt_env.filter(|_| topt_wanted) {
+        for &p in &args.protocols {
+            let r = topt::run(p, &args.buses.0, &args.buses.1, &env);
+            ran += 1;
+            all_pass &= r.pass;
+            match serde_json::to_string(&r) {
+                Ok(line) => println!("HIL-RESULT {line}"),
+                Err(e) => {
+                    all_pass = false;
+                    println!(
+                        "HIL-RESULT {{\"scenario\":\"{}\",\"pass\":false,\"failures\":[\"{e}\"]}}",
+                        topt::NAME
                     );
                 }
             }

@@ -4,6 +4,8 @@
 
 use std::fmt::Write as _;
 
+use toptrack_rt::bus::can::mit::MitLimits;
+
 /// The drive protocol of a run (all joints use the same one).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -75,6 +77,9 @@ pub struct Rig {
     pub stop_stale_cycles: u32,
     /// Hold after the path end / a completed stop \[ms\].
     pub hold_ms: u64,
+    /// MIT packing ranges of every actuator (written to the runner's config unless they are
+    /// the mini cheetah's default, and used to decode the capture).
+    pub mit_limits: MitLimits,
 }
 
 impl Rig {
@@ -109,7 +114,43 @@ impl Rig {
             stale_cycles: 100,
             stop_stale_cycles: 100,
             hold_ms: 50,
+            mit_limits: MitLimits::MINI_CHEETAH,
         }
+    }
+
+    /// The rig of the thesis scenario (Denso VS-060, scenario 1): joints 0–2 on the classic bus,
+    /// 3–5 on the FD bus; CiA 402 rated torque = the table's limit `tau_max` (so 1000 ‰ is the
+    /// limit), 10⁵ counts/rad; MIT direct drive (gear 1) with ranges that cover the robot (±6
+    /// rad, ±30 rad/s, ±300 N·m). The per-joint plant fields are unused: the coupled robot
+    /// (`coupled.rs`) integrates the robot model.
+    pub fn thesis_vs060(protocol: Protocol, classic: &str, fd: &str, tau_max: &[f64]) -> Self {
+        let mut rig = Self::bench_2dof(protocol, classic, fd);
+        rig.joints = tau_max
+            .iter()
+            .enumerate()
+            .map(|(j, &t)| JointSpec {
+                bus: usize::from(j >= 3),
+                node: (j % 3) as u8 + 1,
+                counts_per_rad: 1e5,
+                rated_torque_nm: t,
+                tau_max_nm: t,
+                q0: 0.0,
+                inertia: 0.0,
+                damping: 0.0,
+                load_nm: 0.0,
+            })
+            .collect();
+        rig.mit_limits = MitLimits {
+            p_min: -6.0,
+            p_max: 6.0,
+            v_min: -30.0,
+            v_max: 30.0,
+            kp_max: 500.0,
+            kd_max: 5.0,
+            t_min: -300.0,
+            t_max: 300.0,
+        };
+        rig
     }
 
     /// The runner's config file. Inside a TCG guest the runner cannot hold 1 kHz (wake-ups late
@@ -152,6 +193,14 @@ impl Rig {
                 self.protocol.name(),
                 j.node
             );
+            let l = &self.mit_limits;
+            if self.protocol == Protocol::Mit && *l != MitLimits::MINI_CHEETAH {
+                let _ = writeln!(
+                    s,
+                    "mit_limits = {{ p_min = {:?}, p_max = {:?}, v_min = {:?}, v_max = {:?}, kp_max = {:?}, kd_max = {:?}, t_min = {:?}, t_max = {:?} }}",
+                    l.p_min, l.p_max, l.v_min, l.v_max, l.kp_max, l.kd_max, l.t_min, l.t_max
+                );
+            }
         }
         s
     }

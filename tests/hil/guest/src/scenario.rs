@@ -262,7 +262,8 @@ impl From<&BusReport> for DriveSummary {
     }
 }
 
-fn parse_log(log: &str, rep: &mut RunnerReport) {
+/// The transitions and the transport counters from the runner's log.
+pub(crate) fn parse_log(log: &str, rep: &mut RunnerReport) {
     for line in log.lines() {
         if let Some(at) = line.find("cycle ")
             && line[at..].contains(" -> ")

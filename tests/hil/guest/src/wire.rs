@@ -10,7 +10,7 @@ use toptrack_rt::bus::can::capture::{self, CaptureReport};
 use toptrack_rt::bus::can::cia402::{self, COB_EMCY, COB_RPDO1, COB_SYNC};
 use toptrack_rt::bus::can::emu_cia402::EMCY_RPDO_TIMEOUT;
 use toptrack_rt::bus::can::frames::{LogRecord, RxFrame, parse_candump_line};
-use toptrack_rt::bus::can::mit::{self, MitFrame, MitLimits};
+use toptrack_rt::bus::can::mit::{self, MitFrame};
 
 use crate::rig::{Protocol, Rig};
 
@@ -115,7 +115,7 @@ fn is_round(rec: &LogRecord<'_>, rig: &Rig, bus: usize) -> bool {
             let first = rig.joints.iter().find(|j| j.bus == bus).map(|j| j.node);
             first.is_some_and(|m| f.std_id() == Some(u16::from(m)))
                 && matches!(
-                    mit::decode_actuator_frame(&f, &MitLimits::MINI_CHEETAH),
+                    mit::decode_actuator_frame(&f, &rig.mit_limits),
                     Ok(MitFrame::Command(_))
                 )
         }
@@ -160,7 +160,7 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
                     &bus.iface,
                     &nodes,
                     &max_nm,
-                    &MitLimits::MINI_CHEETAH,
+                    &rig.mit_limits,
                 );
                 let worst = max_nm.iter().copied().fold(f64::INFINITY, f64::min);
                 rep.max_torque_ratio = rep

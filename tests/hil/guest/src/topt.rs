@@ -1,0 +1,383 @@
+//! Issue 7, scenario 1 "topt-closed-loop": the thesis scenario (Denso VS-060, thesis path, the
+//! thesis's initial error) over vcan with the real TOPT law in the runner (`--controller topt`)
+//! against the coupled simulated robot of `toptrack sim-robot --transport can`
+//! (`toptrack_rt::sim::can_robot`: one emulated drive per joint, ONE 6-DOF plant, lockstep), in a
+//! thread of its own on the real SocketCAN sockets. Joints 0–2 on the classic bus, 3–5 on the FD
+//! bus. Asserts: the path completes (exit 0, final state Done), the runner's max tracking error
+//! within the host's tolerance of `toptrack simulate`'s figure, no torque outside the table's
+//! limits on the wire, the protocol order per round.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use serde::Serialize;
+use toptrack_core::path::Path as _;
+use toptrack_core::table::TableView;
+use toptrack_rt::bus::can::CanConfig;
+use toptrack_rt::bus::can::socketcan::SocketCanIo;
+use toptrack_rt::sim::can_robot::{CanFaults, CanRobot, RobotOptions};
+use toptrack_rt::sim::plant::Plant;
+
+use crate::rig::{Protocol, Rig};
+use crate::scenario::{RunnerReport, parse_log};
+use crate::wire::{self, Capture, WireReport};
+
+/// Scenario name.
+pub const NAME: &str = "topt-closed-loop";
+/// Joints of the thesis robot.
+const DOF: usize = 6;
+/// Whole-run limit; a runner still running then is killed and the scenario fails.
+const TIMEOUT: Duration = Duration::from_secs(240);
+
+/// What the host passes for scenario 1.
+#[derive(Debug, Clone)]
+pub struct ToptEnv {
+    /// The runner binary.
+    pub runner: PathBuf,
+    /// The thesis table (planned on the host).
+    pub table: PathBuf,
+    /// The robot's URDF.
+    pub urdf: PathBuf,
+    /// Initial joint error e₀ (rad).
+    pub initial_error: Vec<f64>,
+    /// RK4 sub-steps of the plant (the host computed simulate's figure with the same).
+    pub substeps: usize,
+    /// `toptrack simulate`'s TOPT max error for the same scenario \[rad\].
+    pub simulated_max_error: f64,
+    /// Allowed relative deviation from it.
+    pub rel: f64,
+    /// Scratch directory.
+    pub work: PathBuf,
+}
+
+/// The robot thread's figures.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct RobotFigures {
+    /// Command rounds (bring-up included).
+    pub rounds: u64,
+    /// Plant periods integrated (brakes released).
+    pub periods: u64,
+    /// Mean guest wall time of a poll that completed a round (plant step + answers) \[µs\].
+    pub round_us_mean: f64,
+    /// The slowest such poll \[µs\].
+    pub round_us_max: f64,
+    /// Max |τ| applied per joint \[N·m\].
+    pub max_abs_tau: Vec<f64>,
+}
+
+/// Scenario 1's result (one JSON line on the console).
+#[derive(Debug, Clone, Serialize)]
+pub struct ToptResult {
+    /// Scenario name.
+    pub scenario: String,
+    /// Issue 7 scenario number.
+    pub issue: u8,
+    /// Protocol.
+    pub protocol: Protocol,
+    /// Passed?
+    pub pass: bool,
+    /// Why not.
+    pub failures: Vec<String>,
+    /// Wall time of the scenario \[s\].
+    pub wall_s: f64,
+    /// The runner's max ‖q − p(s)‖ \[rad\].
+    pub max_error_rad: Option<f64>,
+    /// `toptrack simulate`'s figure \[rad\].
+    pub simulated_max_error_rad: f64,
+    /// (runner − simulate) / simulate.
+    pub rel_error_diff: Option<f64>,
+    /// Tracking duration the runner reports \[s\].
+    pub duration_s: Option<f64>,
+    /// The robot's side.
+    pub robot: RobotFigures,
+    /// The runner's side.
+    pub runner: RunnerReport,
+    /// The capture's verdict.
+    pub wire: WireReport,
+}
+
+struct RobotThread {
+    stop: Arc<AtomicBool>,
+    handle: std::thread::JoinHandle<Result<RobotFigures, String>>,
+}
+
+fn start_robot(
+    can: &CanConfig,
+    plant: Plant<DOF>,
+    period_s: f64,
+    substeps: usize,
+) -> Result<RobotThread, String> {
+    let mut sockets = Vec::new();
+    for b in &can.buses {
+        sockets.push(
+            SocketCanIo::open(&b.interface, b.fd)
+                .map_err(|e| format!("robot socket on {}: {e}", b.interface))?,
+        );
+    }
+    let opts = RobotOptions {
+        period_s,
+        substeps,
+        lockstep: true,
+        drive_timeout_ms: 500,
+    };
+    let mut robot = CanRobot::new(can, sockets, plant, opts, CanFaults::default())
+        .map_err(|e| format!("{e:#}"))?;
+    let stop = Arc::new(AtomicBool::new(false));
+    let flag = stop.clone();
+    let handle = std::thread::Builder::new()
+        .name("coupled-robot".into())
+        .spawn(move || {
+            let t0 = Instant::now();
+            let (mut busy_us, mut busy_n, mut worst_us) = (0.0, 0u64, 0.0f64);
+            while !flag.load(Ordering::Relaxed) {
+                let t = Instant::now();
+                let n = robot
+                    .poll(t0.elapsed().as_nanos() as u64)
+                    .map_err(|e| format!("{e:#}"))?;
+                if n > 0 {
+                    let us = t.elapsed().as_secs_f64() * 1e6 / n as f64;
+                    busy_us += us * n as f64;
+                    busy_n += n;
+                    worst_us = worst_us.max(us);
+                }
+                std::thread::sleep(Duration::from_micros(20));
+            }
+            Ok(RobotFigures {
+                rounds: robot.rounds(),
+                periods: robot.periods(),
+                round_us_mean: busy_us / busy_n.max(1) as f64,
+                round_us_max: worst_us,
+                max_abs_tau: robot.max_abs_tau().to_vec(),
+            })
+        })
+        .map_err(|e| e.to_string())?;
+    Ok(RobotThread { stop, handle })
+}
+
+/// The plant at `p(s₀) + e₀`, at rest, under the table's gravity.
+fn plant(env: &ToptEnv, view: &TableView<'_>) -> Result<Plant<DOF>, String> {
+    let chain = toptrack_rt::urdf::load_file(&env.urdf)
+        .map_err(|e| format!("{}: {e}", env.urdf.display()))?;
+    let robot = chain
+        .robot::<DOF>(view.gravity())
+        .map_err(|e| format!("{}: {e}", env.urdf.display()))?;
+    let path = view
+        .path::<DOF>()
+        .map_err(|e| format!("table path: {e:?}"))?;
+    let p0 = path.eval(path.s_range().0).q;
+    if env.initial_error.len() != DOF {
+        return Err(format!(
+            "--topt-initial-error: {} values for {DOF} joints",
+            env.initial_error.len()
+        ));
+    }
+    let q0 = std::array::from_fn(|j| p0[j] + env.initial_error[j]);
+    Ok(Plant::new(robot, q0, [0.0; DOF]))
+}
+
+/// Run scenario 1 for `protocol` on the buses `classic`, `fd`.
+pub fn run(protocol: Protocol, classic: &str, fd: &str, env: &ToptEnv) -> ToptResult {
+    let t0 = Instant::now();
+    let mut res = ToptResult {
+        scenario: NAME.into(),
+        issue: 1,
+        protocol,
+        pass: false,
+        failures: Vec::new(),
+        wall_s: 0.0,
+        max_error_rad: None,
+        simulated_max_error_rad: env.simulated_max_error,
+        rel_error_diff: None,
+        duration_s: None,
+        robot: RobotFigures::default(),
+        runner: RunnerReport::default(),
+        wire: WireReport::default(),
+    };
+    if let Err(e) = execute(protocol, classic, fd, env, &mut res) {
+        res.failures.push(e);
+    }
+    res.pass = res.failures.is_empty();
+    res.wall_s = t0.elapsed().as_secs_f64();
+    res
+}
+
+fn execute(
+    protocol: Protocol,
+    classic: &str,
+    fd: &str,
+    env: &ToptEnv,
+    res: &mut ToptResult,
+) -> Result<(), String> {
+    let bytes = std::fs::read(&env.table).map_err(|e| format!("{}: {e}", env.table.display()))?;
+    let view = TableView::parse(&bytes).map_err(|e| format!("table: {e}"))?;
+    let tau_max: Vec<f64> = view.torque_limits().hi.iter().collect();
+    let rig = Rig::thesis_vs060(protocol, classic, fd, &tau_max);
+    let dir = env.work.join(format!("{NAME}-{}", protocol.name()));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let metrics = dir.join("metrics.json");
+    let config = dir.join("runner.toml");
+    let text = rig.runner_toml(&metrics.display().to_string()).replace(
+        "[robot]\nname = \"hil\"\n",
+        &format!(
+            "[robot]\nname = \"hil\"\nurdf = \"{}\"\n",
+            env.urdf.display()
+        ),
+    );
+    std::fs::write(&config, &text).map_err(|e| format!("{}: {e}", config.display()))?;
+    // The robot reads the very file the runner reads.
+    let cfg = toptrack_rt::config::Config::from_toml(&text).map_err(|e| e.to_string())?;
+    let can = CanConfig::from_toml_value(toml::Value::Table(cfg.can.unwrap_or_default()))
+        .map_err(|e| e.to_string())?;
+    let capture = Capture::start(&rig, &dir.join("capture.log").display().to_string())?;
+    let period_s = cfg.period_us as f64 * 1e-6;
+    let robot = start_robot(&can, plant(env, &view)?, period_s, env.substeps)?;
+    let log_path = dir.join("runner.log");
+    let log = std::fs::File::create(&log_path).map_err(|e| e.to_string())?;
+    let mut child = Command::new(&env.runner)
+        .arg("--table")
+        .arg(&env.table)
+        .arg("--config")
+        .arg(&config)
+        .args(["--controller", "topt"])
+        .stdout(Stdio::null())
+        .stderr(log)
+        .spawn()
+        .map_err(|e| format!("cannot start {}: {e}", env.runner.display()))?;
+    let start = Instant::now();
+    let status = loop {
+        if let Some(st) = child.try_wait().map_err(|e| e.to_string())? {
+            break Some(st);
+        }
+        if start.elapsed() > TIMEOUT {
+            let _ = child.kill();
+            let _ = child.wait();
+            break None;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    robot.stop.store(true, Ordering::Relaxed);
+    res.robot = robot
+        .handle
+        .join()
+        .map_err(|_| "the robot thread panicked".to_string())??;
+    let capture_text = capture.finish()?;
+    res.wire = wire::check(&capture_text, &rig);
+    let log_text = std::fs::read_to_string(&log_path).unwrap_or_default();
+    res.runner.exit_code = status.and_then(|s| s.code());
+    parse_log(&log_text, &mut res.runner);
+    if let Ok(m) = std::fs::read_to_string(&metrics)
+        && let Ok(v) = serde_json::from_str::<serde_json::Value>(&m)
+    {
+        res.runner.final_state = v["final_state"].as_str().map(str::to_string);
+        res.runner.trigger = v["trigger"].as_str().map(str::to_string);
+        res.runner.completed = v["completed"].as_bool().unwrap_or(false);
+        res.runner.cycles = v["cycles"].as_u64().unwrap_or(0);
+        res.runner.clamped_ticks = v["clamped_ticks"].as_u64().unwrap_or(0);
+        res.max_error_rad = v["max_error_rad"].as_f64();
+        res.duration_s = v["duration_s"].as_f64();
+    }
+    let failures = &mut res.failures;
+    let mut need = |ok: bool, what: String| {
+        if !ok {
+            failures.push(what);
+        }
+    };
+    let tail = || {
+        log_text
+            .lines()
+            .rev()
+            .take(8)
+            .map(str::to_string)
+            .collect::<Vec<_>>()
+    };
+    need(
+        status.is_some(),
+        format!("the runner did not finish within {} s", TIMEOUT.as_secs()),
+    );
+    need(
+        res.runner.exit_code == Some(0)
+            && res.runner.completed
+            && res.runner.final_state.as_deref() == Some("Done"),
+        format!(
+            "runner did not complete: exit {:?}, state {:?}, trigger {:?}, log {:?}",
+            res.runner.exit_code,
+            res.runner.final_state,
+            res.runner.trigger,
+            tail()
+        ),
+    );
+    let sim = env.simulated_max_error;
+    res.rel_error_diff = res.max_error_rad.map(|e| (e - sim) / sim);
+    need(
+        res.rel_error_diff.is_some_and(|d| d.abs() <= env.rel),
+        format!(
+            "max tracking error {:?} rad vs simulate's {sim:.5} rad (±{:.0} % allowed)",
+            res.max_error_rad,
+            env.rel * 100.0
+        ),
+    );
+    let w = &res.wire;
+    need(
+        w.capture_drops == 0,
+        format!("candump lost {} lines", w.capture_drops),
+    );
+    need(
+        w.violations.iter().all(|&v| v == 0),
+        format!(
+            "protocol violations on the wire {:?}; first: {:?}",
+            w.violations, w.first_violation
+        ),
+    );
+    need(
+        w.max_torque_ratio <= 1.0,
+        format!(
+            "torque on the wire at {:.4} of the table's limit",
+            w.max_torque_ratio
+        ),
+    );
+    need(
+        w.rounds.iter().all(|&r| u64::from(r) >= res.runner.cycles),
+        format!(
+            "{:?} command rounds on the wire for {} runner cycles",
+            w.rounds, res.runner.cycles
+        ),
+    );
+    Ok(())
+}
+
+/// Where scenario 1's inputs are, from the guest's command line.
+pub fn env_from(
+    args: &[(String, String)],
+    runner: &Path,
+    work: &Path,
+) -> Result<Option<ToptEnv>, String> {
+    let get = |k: &str| args.iter().find(|(a, _)| a == k).map(|(_, v)| v.as_str());
+    let Some(table) = get("--topt-table") else {
+        return Ok(None);
+    };
+    let num = |k: &str| -> Result<f64, String> {
+        let v = get(k).ok_or(format!("{k} is required with --topt-table"))?;
+        v.parse::<f64>().map_err(|e| format!("{k} `{v}`: {e}"))
+    };
+    let initial_error = get("--topt-initial-error")
+        .ok_or("--topt-initial-error is required with --topt-table")?
+        .split(',')
+        .map(|x| {
+            x.parse::<f64>()
+                .map_err(|e| format!("--topt-initial-error `{x}`: {e}"))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(Some(ToptEnv {
+        runner: runner.to_path_buf(),
+        table: PathBuf::from(table),
+        urdf: PathBuf::from(get("--topt-urdf").ok_or("--topt-urdf is required with --topt-table")?),
+        initial_error,
+        substeps: num("--topt-substeps")? as usize,
+        simulated_max_error: num("--topt-simulated-max-error")?,
+        rel: num("--topt-rel")?,
+        work: work.to_path_buf(),
+    }))
+}
