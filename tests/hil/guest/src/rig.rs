@@ -224,6 +224,24 @@ mod tests {
         }
     }
 
+    /// Scenario 1's rig: six joints, three per bus, the MIT ranges in the config.
+    #[test]
+    fn thesis_config_parses_with_the_mit_ranges() {
+        for p in [Protocol::Cia402, Protocol::Mit] {
+            let tau = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
+            let rig = Rig::thesis_vs060(p, "vcan0", "vcan1", &tau);
+            let cfg =
+                toptrack_rt::config::Config::from_toml(&rig.runner_toml("/tmp/m.json")).unwrap();
+            let can = toptrack_rt::bus::can::CanConfig::from_toml_value(toml_value(&cfg)).unwrap();
+            assert_eq!(can.joints.len(), 6);
+            assert_eq!((can.bus_of(2), can.bus_of(3)), (Some(0), Some(1)));
+            let rated = if p == Protocol::Cia402 { 280.0 } else { 1.0 };
+            assert_eq!(can.joints[1].scaling.rated_torque_nm, rated);
+            let want = (p == Protocol::Mit).then_some(rig.mit_limits);
+            assert_eq!(can.joints[5].mit_limits, want);
+        }
+    }
+
     fn toml_value(cfg: &toptrack_rt::config::Config) -> toml::Value {
         toml::Value::Table(cfg.can.clone().unwrap())
     }
