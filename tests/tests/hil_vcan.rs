@@ -16,13 +16,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use toptrack_core::table::TableView;
 use toptrack_tests::hil::{Initramfs, init_script, parse_console, summary_table};
 use toptrack_tests::tolerances::{HIL_TOPT_MAX_ERROR_REL, HIL_UNAFFECTED_REL};
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::plan::{PlanOptions, plan_chain};
-use toptrack_tools::simulate::{
-    self, Controller, PLANT_SUBSTEPS, SimConfig, THESIS_INITIAL_ERROR, TableSource,
-};
+use toptrack_tools::simulate::{self, Controller, SimConfig, THESIS_INITIAL_ERROR};
 
 /// Every scenario the guest runs, with its protocols (a missing result is a failure).
 const EXPECTED: &[(&str, &[&str])] = &[
@@ -39,10 +38,17 @@ const EXPECTED: &[(&str, &[&str])] = &[
     ("topt-closed-loop", &["cia402", "mit"]),
 ];
 
-/// RK4 sub-steps of the coupled plant in the guest, and of `simulate`'s reference figure (the
-/// same number on both sides). The 6-DOF plant with `simulate`'s 10 sub-steps keeps up with
-/// the runner under TCG (README, HIL section: guest time per round).
-const TOPT_SUBSTEPS: usize = PLANT_SUBSTEPS;
+/// Control period of scenario 1 in the guest \[µs\], and of `simulate`'s reference figure. The
+/// coupled robot is lockstep, the runner is not: a round answered after the runner's next cycle
+/// makes the runner step on a stale state. Under TCG a round of the 6-DOF robot took 6.0–6.6 ms
+/// of guest time with 10 RK4 sub-steps, 0.7–1.3 ms on average with one (stalls up to 30 ms);
+/// at 1 ms the robot fell behind for good. At 2 ms `simulate`'s figure is still the thesis's
+/// (0.1000 rad, at 4 ms it is 0.41 rad) and the robot keeps up on average.
+const TOPT_PERIOD_US: u64 = 2000;
+
+/// RK4 sub-steps per period of the guest's plant and of `simulate`'s figure (the same on both
+/// sides, so the comparison is fair).
+const TOPT_SUBSTEPS: usize = 1;
 
 /// Scenario 1's inputs: the thesis table (planned as `toptrack demo` does), the URDF, and
 /// `toptrack simulate`'s TOPT max error for that table with the thesis's initial error.
@@ -59,20 +65,19 @@ fn topt_inputs() -> ToptInputs {
     let path = PathFile::parse(PATH_TOML).unwrap_or_else(|e| fail(format!("built-in path: {e}")));
     let plan = plan_chain(&chain, ROBOT_NAME, &path, &PlanOptions::thesis())
         .unwrap_or_else(|e| fail(format!("planning the thesis table: {e:#}")));
-    let dir = std::env::temp_dir().join(format!("toptrack-hil-topt-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap_or_else(|e| fail(format!("{}: {e}", dir.display())));
-    let (table, urdf) = (dir.join("thesis.topt"), dir.join("vs060.urdf"));
-    std::fs::write(&table, &plan.bytes).unwrap_or_else(|e| fail(e.to_string()));
-    std::fs::write(&urdf, ROBOT_URDF).unwrap_or_else(|e| fail(e.to_string()));
+    let view = TableView::parse(&plan.bytes).unwrap_or_else(|e| fail(format!("table: {e}")));
+    let robot = chain
+        .robot::<6>(view.gravity())
+        .unwrap_or_else(|e| fail(format!("built-in robot: {e}")));
+    let mut inputs = simulate::table_inputs::<6>(&view).unwrap_or_else(|e| fail(format!("{e:#}")));
+    inputs.tick_s = TOPT_PERIOD_US as f64 * 1e-6;
     let cfg = SimConfig {
-        robot: urdf,
         controllers: vec![Controller::Topt],
         substeps: TOPT_SUBSTEPS,
-        table: Some(TableSource { file: table }),
         ..SimConfig::thesis_ch6()
     };
-    let out = simulate::simulate(&cfg).unwrap_or_else(|e| fail(format!("simulate: {e:#}")));
-    let _ = std::fs::remove_dir_all(&dir);
+    let out = simulate::closed_loop(&cfg, &robot, &inputs)
+        .unwrap_or_else(|e| fail(format!("simulate: {e:#}")));
     ToptInputs {
         table: plan.bytes,
         urdf: ROBOT_URDF,
@@ -88,7 +93,7 @@ fn topt_args(t: &ToptInputs, table: &str, urdf: &str) -> String {
         .collect();
     format!(
         " --topt-table {table} --topt-urdf {urdf} --topt-initial-error {} --topt-substeps \
-         {TOPT_SUBSTEPS} --topt-simulated-max-error {:e} --topt-rel {HIL_TOPT_MAX_ERROR_REL}",
+         {TOPT_SUBSTEPS} --topt-period-us {TOPT_PERIOD_US} --topt-simulated-max-error {:e} --topt-rel {HIL_TOPT_MAX_ERROR_REL}",
         e.join(","),
         t.simulated_max_error
     )

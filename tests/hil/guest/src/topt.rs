@@ -3,9 +3,10 @@
 //! against the coupled simulated robot of `toptrack sim-robot --transport can`
 //! (`toptrack_rt::sim::can_robot`: one emulated drive per joint, ONE 6-DOF plant, lockstep), in a
 //! thread of its own on the real SocketCAN sockets. Joints 0–2 on the classic bus, 3–5 on the FD
-//! bus. Asserts: the path completes (exit 0, final state Done), the runner's max tracking error
-//! within the host's tolerance of `toptrack simulate`'s figure, no torque outside the table's
-//! limits on the wire, the protocol order per round.
+//! bus. Asserts: the path completes (exit 0, final state Done), no torque outside the table's
+//! limits on the wire, the protocol order per round, and — when no round was computed from a
+//! stale state (see `stale_rounds`) — the runner's max tracking error within the host's
+//! tolerance of `toptrack simulate`'s figure.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -45,6 +46,8 @@ pub struct ToptEnv {
     pub initial_error: Vec<f64>,
     /// RK4 sub-steps of the plant (the host computed simulate's figure with the same).
     pub substeps: usize,
+    /// Control period of the runner and the plant \[µs\] (the host's figure used the same).
+    pub period_us: u64,
     /// `toptrack simulate`'s TOPT max error for the same scenario \[rad\].
     pub simulated_max_error: f64,
     /// Allowed relative deviation from it.
@@ -91,6 +94,11 @@ pub struct ToptResult {
     pub rel_error_diff: Option<f64>,
     /// Tracking duration the runner reports \[s\].
     pub duration_s: Option<f64>,
+    /// Rounds whose first command went out before the answer to the previous round was on the
+    /// wire (bus 0, its first joint): the runner computed them from a stale state.
+    pub stale_rounds: u32,
+    /// Whether the max error was held to simulate's figure (only when no round was stale).
+    pub error_compared: bool,
     /// The robot's side.
     pub robot: RobotFigures,
     /// The runner's side.
@@ -192,6 +200,8 @@ pub fn run(protocol: Protocol, classic: &str, fd: &str, env: &ToptEnv) -> ToptRe
         simulated_max_error_rad: env.simulated_max_error,
         rel_error_diff: None,
         duration_s: None,
+        stale_rounds: 0,
+        error_compared: true,
         robot: RobotFigures::default(),
         runner: RunnerReport::default(),
         wire: WireReport::default(),
@@ -214,7 +224,8 @@ fn execute(
     let bytes = std::fs::read(&env.table).map_err(|e| format!("{}: {e}", env.table.display()))?;
     let view = TableView::parse(&bytes).map_err(|e| format!("table: {e}"))?;
     let tau_max: Vec<f64> = view.torque_limits().hi.iter().collect();
-    let rig = Rig::thesis_vs060(protocol, classic, fd, &tau_max);
+    let mut rig = Rig::thesis_vs060(protocol, classic, fd, &tau_max);
+    rig.period_s = env.period_us as f64 * 1e-6;
     let dir = env.work.join(format!("{NAME}-{}", protocol.name()));
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let metrics = dir.join("metrics.json");
@@ -265,6 +276,7 @@ fn execute(
         .map_err(|_| "the robot thread panicked".to_string())??;
     let capture_text = capture.finish()?;
     res.wire = wire::check(&capture_text, &rig);
+    res.stale_rounds = stale_rounds(&capture_text, &rig);
     let log_text = std::fs::read_to_string(&log_path).unwrap_or_default();
     res.runner.exit_code = status.and_then(|s| s.code());
     parse_log(&log_text, &mut res.runner);
@@ -311,14 +323,22 @@ fn execute(
     );
     let sim = env.simulated_max_error;
     res.rel_error_diff = res.max_error_rad.map(|e| (e - sim) / sim);
-    need(
-        res.rel_error_diff.is_some_and(|d| d.abs() <= env.rel),
-        format!(
-            "max tracking error {:?} rad vs simulate's {sim:.5} rad (±{:.0} % allowed)",
-            res.max_error_rad,
-            env.rel * 100.0
-        ),
-    );
+    // The comparison with simulate holds for a lockstep loop: every command computed from the
+    // answer to the previous round. The runner runs on its own clock; when the guest stalls the
+    // robot's answer past the runner's next cycle, the runner steps on the last (stale) state,
+    // which simulate never does — then the figure is reported, not compared.
+    if res.stale_rounds == 0 {
+        need(
+            res.rel_error_diff.is_some_and(|d| d.abs() <= env.rel),
+            format!(
+                "max tracking error {:?} rad vs simulate's {sim:.5} rad (±{:.0} % allowed)",
+                res.max_error_rad,
+                env.rel * 100.0
+            ),
+        );
+    } else {
+        res.error_compared = false;
+    }
     let w = &res.wire;
     need(
         w.capture_drops == 0,
@@ -346,6 +366,47 @@ fn execute(
         ),
     );
     Ok(())
+}
+
+/// Rounds on bus 0 in which joint 0's command came before its answer to the previous command
+/// (CiA 402: an RPDO after a SYNC and before the TPDO1 answering it; MIT: a command before the
+/// reply to the previous one).
+fn stale_rounds(capture: &str, rig: &Rig) -> u32 {
+    use toptrack_rt::bus::can::cia402::{COB_RPDO1, COB_SYNC, COB_TPDO1};
+    use toptrack_rt::bus::can::frames::{RxFrame, parse_candump_line};
+    let node = u32::from(rig.joints[0].node);
+    let (mut awaiting, mut stale) = (false, 0);
+    for line in capture.lines() {
+        let Ok(r) = parse_candump_line(line.trim()) else {
+            continue;
+        };
+        let RxFrame::Data(f) = r.frame else { continue };
+        if r.iface != rig.buses[0].iface {
+            continue;
+        }
+        let (command, answer, closes) = match rig.protocol {
+            Protocol::Cia402 => (
+                f.id == COB_RPDO1 + node,
+                f.id == COB_TPDO1 + node,
+                f.id == COB_SYNC && f.len == 0,
+            ),
+            Protocol::Mit => {
+                let cmd = f.id == node && f.len == 8 && f.data[..7] != [0xFF; 7];
+                (cmd, f.id == 0 && f.data[0] == rig.joints[0].node, cmd)
+            }
+        };
+        if command && awaiting {
+            stale += 1;
+            awaiting = false;
+        }
+        if answer {
+            awaiting = false;
+        }
+        if closes {
+            awaiting = true;
+        }
+    }
+    stale
 }
 
 /// Where scenario 1's inputs are, from the guest's command line.
@@ -376,6 +437,7 @@ pub fn env_from(
         urdf: PathBuf::from(get("--topt-urdf").ok_or("--topt-urdf is required with --topt-table")?),
         initial_error,
         substeps: num("--topt-substeps")? as usize,
+        period_us: num("--topt-period-us")? as u64,
         simulated_max_error: num("--topt-simulated-max-error")?,
         rel: num("--topt-rel")?,
         work: work.to_path_buf(),

@@ -10,7 +10,7 @@ use toptrack_rt::bus::can::capture::{self, CaptureReport};
 use toptrack_rt::bus::can::cia402::{self, COB_EMCY, COB_RPDO1, COB_SYNC};
 use toptrack_rt::bus::can::emu_cia402::EMCY_RPDO_TIMEOUT;
 use toptrack_rt::bus::can::frames::{LogRecord, RxFrame, parse_candump_line};
-use toptrack_rt::bus::can::mit::{self, MitFrame};
+use toptrack_rt::bus::can::mit::{self, MitFrame, MitLimits};
 
 use crate::rig::{Protocol, Rig};
 
@@ -162,10 +162,26 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
                     &max_nm,
                     &rig.mit_limits,
                 );
-                let worst = max_nm.iter().copied().fold(f64::INFINITY, f64::min);
-                rep.max_torque_ratio = rep
-                    .max_torque_ratio
-                    .max(f64::from(r.max_abs_torque) / 1000.0 / worst);
+                // Per joint, against its own limit plus half a quantisation step (the capture
+                // check's allowance: the 12-bit field cannot carry the limit exactly).
+                let l = &rig.mit_limits;
+                let half = MitLimits::step(l.t_min, l.t_max, 12) * 0.5 + 1e-9;
+                for rec in recs.iter().filter(|r| r.iface == bus.iface) {
+                    let RxFrame::Data(f) = rec.frame else {
+                        continue;
+                    };
+                    let Some(j) = on_bus
+                        .iter()
+                        .find(|j| f.std_id() == Some(u16::from(j.node)))
+                    else {
+                        continue;
+                    };
+                    if let Ok(MitFrame::Command(c)) = mit::decode_actuator_frame(&f, l) {
+                        rep.max_torque_ratio = rep
+                            .max_torque_ratio
+                            .max(c.t_ff.abs() / (j.tau_max_nm + half));
+                    }
+                }
                 r
             }
         };
