@@ -79,8 +79,16 @@ pub struct InstanceBench {
     pub solve_us: Stat,
     /// Stage durations.
     pub extract_us: Stat,
-    /// q, q̇, q̈ at 1 ms over the whole trajectory.
+    /// q, q̇, q̈ at 1 ms over the whole trajectory, into one buffer per quantity.
     pub sample_us: Stat,
+    /// The same samples through buffers of [`CHUNK_SAMPLES`] samples, refilled until the
+    /// trajectory is done (how a 1 kHz consumer reads it: the chunk stays in the L1 cache).
+    pub sample_chunked_us: Stat,
+    /// The store floor of `sample_us`: setting the three whole-trajectory buffers (18 values
+    /// per sample) to zero, a plain memset of the same bytes.
+    pub sample_memset_us: Stat,
+    /// Samples of the trajectory.
+    pub samples: usize,
     /// Median solve time per stage \[µs\].
     pub solve_us_per_stage: f64,
 }
@@ -92,16 +100,21 @@ pub struct BenchReport {
     pub instances: Vec<InstanceBench>,
 }
 
+/// Samples per buffer of `sample_chunked_us` (64 × 3 × 6 values = 9 KiB at 6 joints).
+pub const CHUNK_SAMPLES: usize = 64;
+
 fn bench_sized<const D: usize>(
     inst: &AnchorInstance,
     scheme: SchemeArg,
     repeats: usize,
 ) -> Result<InstanceBench> {
     let warmup = repeats.min(20);
-    let mut t = [const { Vec::new() }; 4];
+    let mut t = [const { Vec::new() }; 6];
     // The sample buffers are the caller's, allocated once (as a controller would): timing
     // their first-touch page faults would measure the allocator, not the sampler.
     let (mut q, mut qd, mut qdd) = (Vec::new(), Vec::new(), Vec::new());
+    let mut chunk = [[[0.0; D]; CHUNK_SAMPLES]; 3];
+    let mut samples = 0;
     for rep in 0..warmup + repeats {
         // Fresh objects every repetition: nothing carries over but the caches.
         let problem = Problem::<D>::from_anchor(inst, scheme.into())?;
@@ -118,6 +131,7 @@ fn bench_sized<const D: usize>(
         let t3 = Instant::now();
         let sampler = || BatchSampler::new(&problem.path, &problem.s, &buf.x, &buf.u, SAMPLE_DT_S);
         let count = sampler()?.sample_count();
+        samples = count;
         if q.len() < count {
             q.resize(count, [0.0; D]);
             qd.resize(count, [0.0; D]);
@@ -127,16 +141,32 @@ fn bench_sized<const D: usize>(
         black_box(sampler()?.fill(&mut q, &mut qd, &mut qdd)?);
         black_box((&q, &qd, &qdd));
         let t4 = Instant::now();
+        let mut chunked = sampler()?;
+        let [cq, cqd, cqdd] = &mut chunk;
+        while chunked.fill(cq, cqd, cqdd)? > 0 {
+            black_box((&*cq, &*cqd, &*cqdd));
+        }
+        let t5 = Instant::now();
+        for buf in [&mut q, &mut qd, &mut qdd] {
+            buf[..count].fill([0.0; D]);
+        }
+        black_box((&q, &qd, &qdd));
+        let t6 = Instant::now();
         if rep >= warmup {
-            for (k, (a, b)) in [(t0, t1), (t1, t2), (t2, t3), (t3_sample, t4)]
-                .into_iter()
-                .enumerate()
-            {
+            let phases = [
+                (t0, t1),
+                (t1, t2),
+                (t2, t3),
+                (t3_sample, t4),
+                (t4, t5),
+                (t5, t6),
+            ];
+            for (k, (a, b)) in phases.into_iter().enumerate() {
                 t[k].push((b - a).as_secs_f64() * 1e6);
             }
         }
     }
-    let [setup, solve, extract, sample] = t.map(Stat::of);
+    let [setup, solve, extract, sample, sample_chunked, sample_memset] = t.map(Stat::of);
     Ok(InstanceBench {
         name: inst.name.clone(),
         dof: inst.dof,
@@ -147,6 +177,9 @@ fn bench_sized<const D: usize>(
         solve_us: solve,
         extract_us: extract,
         sample_us: sample,
+        sample_chunked_us: sample_chunked,
+        sample_memset_us: sample_memset,
+        samples,
     })
 }
 
@@ -216,21 +249,23 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     } else {
         eprintln!();
         println!(
-            "{:<18} {:>3} {:>5} {:<13} {:>17} {:>17} {:>17} {:>17} {:>9}",
+            "{:<18} {:>3} {:>5} {:<13} {:>15} {:>15} {:>11} {:>15} {:>15} {:>15} {:>9}",
             "instance",
             "dof",
             "N",
             "scheme",
-            "setup µs med/max",
-            "solve µs med/max",
+            "setup µs",
+            "solve µs",
             "extract µs",
             "sample 1ms µs",
+            "chunks of 64",
+            "memset floor",
             "solve/stg"
         );
         for b in &report.instances {
             let f = |s: Stat| format!("{:.1}/{:.1}", s.median, s.max);
             println!(
-                "{:<18} {:>3} {:>5} {:<13} {:>17} {:>17} {:>17} {:>17} {:>9.3}",
+                "{:<18} {:>3} {:>5} {:<13} {:>15} {:>15} {:>11} {:>15} {:>15} {:>15} {:>9.3}",
                 b.name,
                 b.dof,
                 b.n_stages,
@@ -239,9 +274,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 f(b.solve_us),
                 f(b.extract_us),
                 f(b.sample_us),
+                f(b.sample_chunked_us),
+                f(b.sample_memset_us),
                 b.solve_us_per_stage
             );
         }
+        println!(
+            "(median/worst; sampling: {CHUNK_SAMPLES}-sample chunks; memset: the store floor of the whole-trajectory buffers)"
+        );
     }
     Ok(())
 }

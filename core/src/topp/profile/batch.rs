@@ -14,6 +14,11 @@ use crate::topp::{Buffer, ToppError, check_len};
 /// integers times `dt` only while `k < 2⁵²`.
 const MAX_SAMPLES: f64 = 4_503_599_627_370_496.0; // 2^52
 
+/// Samples per block of the hot loop (`BatchSampler::run_piece`): enough for the processor to
+/// overlap several samples' joint arithmetic, small enough for the block's path states to
+/// stay in registers and the L1 cache.
+const BLOCK: usize = 16;
+
 /// Samples q, q̇, q̈ of a time-parameterized [`PiecewiseCubic`] path at `t = 0, dt, 2dt, …`
 /// (every `k·dt` before the end time T) and finally at T, in O(N + samples), into
 /// caller-owned buffers.
@@ -174,7 +179,7 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
                 if !poly.contains(s_t) {
                     poly = SegmentPoly::of(path, path.segment_near(s_t, poly.index));
                 }
-                poly.write(s_t, sd, c.u, q, qd, qdd);
+                poly.write_at(s_t, sd, c.u, q, qd, qdd);
                 self.k += 1;
                 written += 1;
             }
@@ -194,7 +199,7 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
             if !poly.contains(s_t) {
                 poly = SegmentPoly::of(path, path.segment_near(s_t, poly.index));
             }
-            poly.write(s_t, sd, c.u, q, qd, qdd);
+            poly.write_at(s_t, sd, c.u, q, qd, qdd);
             self.end_pending = false;
             written += 1;
         }
@@ -204,7 +209,8 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
 
     /// Writes samples `k, k + 1, …` into the buffers while they are in the current stage
     /// (`t < t_bound`, see `fill`), on the segment `poly` and the buffers have room; returns
-    /// how many. The hot loop: no stores but the outputs, no searches.
+    /// how many. The hot loop: no stores but the outputs (and the block's path states), no
+    /// searches.
     #[inline(always)]
     fn run_piece(
         &mut self,
@@ -219,24 +225,47 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
         // segment: one test for both. The rest (rounding at the stage ends) goes to `fill`.
         let lo = if c.s0 > poly.lo { c.s0 } else { poly.lo };
         let hi = if c.s1 < poly.hi { c.s1 } else { poly.hi };
-        let mut k = self.k;
-        for ((q, qd), qdd) in q.iter_mut().zip(qd.iter_mut()).zip(qdd.iter_mut()) {
-            let t = k as f64 * dt;
-            // `!(t < t_bound)` rather than `t >= t_bound`: a NaN stops too.
-            #[allow(clippy::neg_cmp_op_on_partial_ord)]
-            if !(t < t_bound) {
+        // `k` as a float: `k as f64` and the sums `k_f + 1` are exact below 2⁵² (`MAX_SAMPLES`).
+        let mut k_f = self.k as f64;
+        let mut n = 0;
+        // Block by block: first the path states `h = s − s_k`, `ṡ`, `ṡ²` of the block's samples
+        // (while they belong to the piece), then the joints. The joint arithmetic of a sample
+        // then waits only on loads, not on the chain t → τ → s, so consecutive samples overlap.
+        loop {
+            let room = q.len().saturating_sub(n).min(BLOCK);
+            let mut h = [0.0; BLOCK];
+            let mut sd = [0.0; BLOCK];
+            let mut sd_sq = [0.0; BLOCK];
+            let mut m = 0;
+            for ((h, sd), sd_sq) in h.iter_mut().zip(&mut sd).zip(&mut sd_sq).take(room) {
+                let t = k_f * dt;
+                let tau = t - c.t0;
+                let s_t = c.s_unclamped(tau);
+                // `!(t < t_bound)` rather than `t >= t_bound`: a NaN stops too.
+                if !((t < t_bound) & (lo <= s_t) & (s_t < hi)) {
+                    break;
+                }
+                *h = s_t - poly.s_k;
+                *sd = c.sd_at(tau);
+                *sd_sq = *sd * *sd;
+                k_f += 1.0;
+                m += 1;
+            }
+            let out = q
+                .iter_mut()
+                .zip(qd.iter_mut())
+                .zip(qdd.iter_mut())
+                .skip(n)
+                .take(m);
+            for ((((q, qd), qdd), &h), (&sd, &sd_sq)) in out.zip(&h).zip(sd.iter().zip(&sd_sq)) {
+                poly.write(h, sd, sd_sq, c.u, q, qd, qdd);
+            }
+            n += m;
+            if m < BLOCK {
                 break;
             }
-            let tau = t - c.t0;
-            let s_t = c.s_unclamped(tau);
-            if !(lo <= s_t && s_t < hi) {
-                break;
-            }
-            poly.write(s_t, c.sd_at(tau), c.u, q, qd, qdd);
-            k += 1;
         }
-        let n = usize::try_from(k - self.k).unwrap_or(0);
-        self.k = k;
+        self.k += i64::try_from(n).unwrap_or(0);
         n
     }
 }
@@ -272,7 +301,6 @@ struct SegmentPoly<const DOF: usize> {
     c3: [f64; DOF],
     c0_x3: [f64; DOF],
     c1_x2: [f64; DOF],
-    c0_x6: [f64; DOF],
 }
 
 impl<const DOF: usize> SegmentPoly<DOF> {
@@ -305,7 +333,6 @@ impl<const DOF: usize> SegmentPoly<DOF> {
             c3,
             c0_x3: c0.map(|c| 3.0 * c),
             c1_x2: c1.map(|c| 2.0 * c),
-            c0_x6: c0.map(|c| 6.0 * c),
         }
     }
 
@@ -315,11 +342,36 @@ impl<const DOF: usize> SegmentPoly<DOF> {
         self.lo <= s && s < self.hi
     }
 
-    /// q, q̇ = p'(s) ṡ and q̈ = p'(s) s̈ + p''(s) ṡ² (thesis Eq. 3.2) at `s` on this segment.
+    /// q, q̇ = p'(s) ṡ and q̈ = p'(s) s̈ + p''(s) ṡ² (thesis Eq. 3.2) at `s = s_k + h` on this
+    /// segment, given `ṡ` and `ṡ²`. `p''` reuses the product of `p'`: the rounded `6c0·h` is
+    /// twice the rounded `3c0·h` (scaling by 2 commutes with rounding above the subnormal
+    /// range), so the values are bit for bit those of [`PiecewiseCubic`]'s own evaluation
+    /// with one multiplication fewer per joint.
     #[inline(always)]
     // Ten arrays indexed in lock-step read best (and vectorize) as one index loop.
-    #[allow(clippy::needless_range_loop)]
+    #[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
     fn write(
+        &self,
+        h: f64,
+        sd: f64,
+        sd_sq: f64,
+        sdd: f64,
+        q: &mut [f64; DOF],
+        qd: &mut [f64; DOF],
+        qdd: &mut [f64; DOF],
+    ) {
+        for j in 0..DOF {
+            let c0_x3_h = self.c0_x3[j] * h;
+            let dq = (c0_x3_h + self.c1_x2[j]) * h + self.c2[j];
+            let ddq = (c0_x3_h + c0_x3_h) + self.c1_x2[j];
+            q[j] = ((self.c0[j] * h + self.c1[j]) * h + self.c2[j]) * h + self.c3[j];
+            qd[j] = dq * sd;
+            qdd[j] = dq * sdd + ddq * sd_sq;
+        }
+    }
+
+    /// [`Self::write`] at a path state `(s, ṡ)`.
+    fn write_at(
         &self,
         s: f64,
         sd: f64,
@@ -328,15 +380,7 @@ impl<const DOF: usize> SegmentPoly<DOF> {
         qd: &mut [f64; DOF],
         qdd: &mut [f64; DOF],
     ) {
-        let h = s - self.s_k;
-        let sd_sq = sd * sd;
-        for j in 0..DOF {
-            let dq = (self.c0_x3[j] * h + self.c1_x2[j]) * h + self.c2[j];
-            let ddq = self.c0_x6[j] * h + self.c1_x2[j];
-            q[j] = ((self.c0[j] * h + self.c1[j]) * h + self.c2[j]) * h + self.c3[j];
-            qd[j] = dq * sd;
-            qdd[j] = dq * sdd + ddq * sd_sq;
-        }
+        self.write(s - self.s_k, sd, sd * sd, sdd, q, qd, qdd);
     }
 }
 
