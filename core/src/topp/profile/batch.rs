@@ -14,10 +14,10 @@ use crate::topp::{Buffer, ToppError, check_len};
 /// integers times `dt` only while `k < 2⁵²`.
 const MAX_SAMPLES: f64 = 4_503_599_627_370_496.0; // 2^52
 
-/// Samples per block of the hot loop (`BatchSampler::run_piece`): enough for the processor to
-/// overlap several samples' joint arithmetic, small enough for the block's path states to
-/// stay in registers and the L1 cache.
-const BLOCK: usize = 16;
+/// Samples per block of the hot loop (`BatchSampler::run_piece`), even: enough for the
+/// processor to overlap several samples' joint arithmetic, few enough for the block's path
+/// states to stay in registers or the L1 cache (8 was the fastest of 4–32 on the benchmark).
+const BLOCK: usize = 8;
 
 /// Samples q, q̇, q̈ of a time-parameterized [`PiecewiseCubic`] path at `t = 0, dt, 2dt, …`
 /// (every `k·dt` before the end time T) and finally at T, in O(N + samples), into
@@ -225,39 +225,56 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
         // segment: one test for both. The rest (rounding at the stage ends) goes to `fill`.
         let lo = if c.s0 > poly.lo { c.s0 } else { poly.lo };
         let hi = if c.s1 < poly.hi { c.s1 } else { poly.hi };
-        // `k` as a float: `k as f64` and the sums `k_f + 1` are exact below 2⁵² (`MAX_SAMPLES`).
-        let mut k_f = self.k as f64;
+        // The path state of the sample at `t` and whether it belongs to this piece:
+        // `(inside, h = s − s_k, ṡ, ṡ²)`. `!(t < t_bound)` rather than `t >= t_bound`: a NaN
+        // stops too.
+        let state = |t: f64| {
+            let tau = t - c.t0;
+            let s_t = c.s_unclamped(tau);
+            let sd = c.sd_at(tau);
+            let inside = (t < t_bound) & (lo <= s_t) & (s_t < hi);
+            (inside, s_t - poly.s_k, sd, sd * sd)
+        };
         let mut n = 0;
-        // Block by block: first the path states `h = s − s_k`, `ṡ`, `ṡ²` of the block's samples
-        // (while they belong to the piece), then the joints. The joint arithmetic of a sample
-        // then waits only on loads, not on the chain t → τ → s, so consecutive samples overlap.
+        // Block by block: first the path states of the block's samples (while they belong to
+        // the piece), two at a time so that they run as pairs, then the joints. The joint
+        // arithmetic of a sample then waits only on loads, not on the chain t → τ → s, so
+        // consecutive samples overlap.
         loop {
             let room = q.len().saturating_sub(n).min(BLOCK);
-            let mut h = [0.0; BLOCK];
-            let mut sd = [0.0; BLOCK];
-            let mut sd_sq = [0.0; BLOCK];
+            // `k` as a float: `k as f64` and the sums `k_f + 1`, `k_f + 2` are exact below 2⁵²
+            // (`MAX_SAMPLES`).
+            let mut k_f = (self.k + i64::try_from(n).unwrap_or(0)) as f64;
+            let mut h = [[0.0; 2]; BLOCK / 2];
+            let mut sd = [[0.0; 2]; BLOCK / 2];
+            let mut sd_sq = [[0.0; 2]; BLOCK / 2];
             let mut m = 0;
-            for ((h, sd), sd_sq) in h.iter_mut().zip(&mut sd).zip(&mut sd_sq).take(room) {
-                let t = k_f * dt;
-                let tau = t - c.t0;
-                let s_t = c.s_unclamped(tau);
-                // `!(t < t_bound)` rather than `t >= t_bound`: a NaN stops too.
-                if !((t < t_bound) & (lo <= s_t) & (s_t < hi)) {
+            for ((h, sd), sd_sq) in h.iter_mut().zip(&mut sd).zip(&mut sd_sq) {
+                let (in_a, h_a, sd_a, sd_sq_a) = state(k_f * dt);
+                let (in_b, h_b, sd_b, sd_sq_b) = state((k_f + 1.0) * dt);
+                (*h, *sd, *sd_sq) = ([h_a, h_b], [sd_a, sd_b], [sd_sq_a, sd_sq_b]);
+                // How many of the two belong to the piece (the first that does not ends it)
+                // and fit into the buffers.
+                let fit = room.saturating_sub(m);
+                let taken = if in_a & in_b { 2 } else { usize::from(in_a) }.min(fit);
+                m += taken;
+                if taken < 2 {
                     break;
                 }
-                *h = s_t - poly.s_k;
-                *sd = c.sd_at(tau);
-                *sd_sq = *sd * *sd;
-                k_f += 1.0;
-                m += 1;
+                k_f += 2.0;
             }
+            let states = h
+                .as_flattened()
+                .iter()
+                .zip(sd.as_flattened())
+                .zip(sd_sq.as_flattened());
             let out = q
                 .iter_mut()
                 .zip(qd.iter_mut())
                 .zip(qdd.iter_mut())
                 .skip(n)
                 .take(m);
-            for ((((q, qd), qdd), &h), (&sd, &sd_sq)) in out.zip(&h).zip(sd.iter().zip(&sd_sq)) {
+            for (((q, qd), qdd), ((&h, &sd), &sd_sq)) in out.zip(states) {
                 poly.write(h, sd, sd_sq, c.u, q, qd, qdd);
             }
             n += m;
