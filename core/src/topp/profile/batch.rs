@@ -365,7 +365,7 @@ impl<const DOF: usize> SegmentPoly<DOF> {
     /// range), so the values are bit for bit those of [`PiecewiseCubic`]'s own evaluation
     /// with one multiplication fewer per joint.
     #[inline(always)]
-    // Ten arrays indexed in lock-step read best (and vectorize) as one index loop.
+    // Nine arrays indexed in lock-step read best (and vectorize) as one index loop.
     #[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
     fn write(
         &self,
