@@ -9,7 +9,7 @@ use crate::bus::can::config::{BusConfig, JointConfig};
 use crate::bus::can::io::{MemoryBus, MemoryEndpoint};
 use crate::messages::{CommandMode, JointCommand, JointState, MAX_DOF, status};
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 use toptrack_core::dynamics::Robot;
@@ -89,6 +89,8 @@ fn opts() -> RobotOptions {
 struct Loop {
     master: CanBus<MemoryEndpoint>,
     stop: Arc<AtomicBool>,
+    /// Rounds the robot has completed (published after each poll).
+    rounds: Arc<AtomicU64>,
     robot: JoinHandle<CanRobot<2, MemoryEndpoint>>,
 }
 
@@ -100,11 +102,13 @@ fn start(protocol: ProtocolKind, faults: CanFaults) -> Loop {
     let plant = Plant::new(two_link(), Q0, [0.0; 2]);
     let mut robot = CanRobot::new(&cfg, robot_ends, plant, opts(), faults).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
+    let rounds = Arc::new(AtomicU64::new(0));
+    let (flag, done) = (stop.clone(), rounds.clone());
     let robot = std::thread::spawn(move || {
         let t0 = Instant::now();
         while !flag.load(Ordering::Relaxed) {
             robot.poll(t0.elapsed().as_nanos() as u64).unwrap();
+            done.store(robot.rounds(), Ordering::Release);
             std::thread::sleep(Duration::from_micros(20));
         }
         robot
@@ -115,6 +119,7 @@ fn start(protocol: ProtocolKind, faults: CanFaults) -> Loop {
     Loop {
         master,
         stop,
+        rounds,
         robot,
     }
 }
@@ -260,9 +265,15 @@ fn brakes_hold_until_the_first_torque_and_after_the_safe_state() {
             moving.qd[0] != 0.0,
             "{protocol:?}: gravity acts once released"
         );
+        let before = l.rounds.load(Ordering::Acquire);
         l.master.safe_state();
-        // Let the robot take the safe-state round.
-        std::thread::sleep(Duration::from_millis(50));
+        // Let the robot take the safe-state round (and the frames after it).
+        let t0 = Instant::now();
+        while l.rounds.load(Ordering::Acquire) == before {
+            assert!(t0.elapsed() < WAIT, "{protocol:?}: no safe-state round");
+            std::thread::sleep(Duration::from_micros(20));
+        }
+        std::thread::sleep(Duration::from_millis(5));
         let robot = l.finish();
         assert!(robot.brakes_engaged(), "{protocol:?}");
         assert_eq!(robot.plant().qd, [0.0; 2]);
@@ -273,17 +284,25 @@ fn brakes_hold_until_the_first_torque_and_after_the_safe_state() {
     }
 }
 
-/// Runs `rounds` torque rounds; the states the runner got (None: no state that round).
+/// Runs `rounds` torque rounds; the states the runner got (None: no state that round). Each
+/// round waits until the robot has completed it (its answers are then on the bus), so a
+/// missing state is a dropped answer, not a slow machine.
 fn run_rounds(l: &mut Loop, rounds: usize) -> Vec<Option<JointState>> {
     let mut got = Vec::new();
     // The first state (priming round), then one torque round per step.
     let mut s = l.state(WAIT);
     for _ in 0..rounds {
         got.push(s);
+        let before = l.rounds.load(Ordering::Acquire);
         l.master
             .send(&command([2.0, 1.0], CommandMode::Torque))
             .unwrap();
-        s = l.state(Duration::from_millis(100));
+        let t0 = Instant::now();
+        while l.rounds.load(Ordering::Acquire) == before {
+            assert!(t0.elapsed() < WAIT, "the robot did not complete a round");
+            std::thread::sleep(Duration::from_micros(20));
+        }
+        s = l.master.poll(0).unwrap();
     }
     got.push(s);
     got
