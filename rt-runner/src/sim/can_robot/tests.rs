@@ -91,6 +91,8 @@ struct Loop {
     stop: Arc<AtomicBool>,
     /// Rounds the robot has completed (published after each poll).
     rounds: Arc<AtomicU64>,
+    /// Polls the robot has made.
+    polls: Arc<AtomicU64>,
     robot: JoinHandle<CanRobot<2, MemoryEndpoint>>,
 }
 
@@ -103,12 +105,14 @@ fn start(protocol: ProtocolKind, faults: CanFaults) -> Loop {
     let mut robot = CanRobot::new(&cfg, robot_ends, plant, opts(), faults).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
     let rounds = Arc::new(AtomicU64::new(0));
-    let (flag, done) = (stop.clone(), rounds.clone());
+    let polls = Arc::new(AtomicU64::new(0));
+    let (flag, done, polled) = (stop.clone(), rounds.clone(), polls.clone());
     let robot = std::thread::spawn(move || {
         let t0 = Instant::now();
         while !flag.load(Ordering::Relaxed) {
             robot.poll(t0.elapsed().as_nanos() as u64).unwrap();
             done.store(robot.rounds(), Ordering::Release);
+            polled.fetch_add(1, Ordering::Release);
             std::thread::sleep(Duration::from_micros(20));
         }
         robot
@@ -120,6 +124,7 @@ fn start(protocol: ProtocolKind, faults: CanFaults) -> Loop {
         master,
         stop,
         rounds,
+        polls,
         robot,
     }
 }
@@ -273,7 +278,11 @@ fn brakes_hold_until_the_first_torque_and_after_the_safe_state() {
             assert!(t0.elapsed() < WAIT, "{protocol:?}: no safe-state round");
             std::thread::sleep(Duration::from_micros(20));
         }
-        std::thread::sleep(Duration::from_millis(5));
+        // Everything the master sent is queued by now: two more polls take it all.
+        let p = l.polls.load(Ordering::Acquire);
+        while l.polls.load(Ordering::Acquire) < p + 2 {
+            std::thread::sleep(Duration::from_micros(20));
+        }
         let robot = l.finish();
         assert!(robot.brakes_engaged(), "{protocol:?}");
         assert_eq!(robot.plant().qd, [0.0; 2]);
