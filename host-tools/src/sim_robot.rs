@@ -668,6 +668,12 @@ pub fn can_faults(args: &SimRobotArgs, dof: usize) -> Result<CanFaults> {
 fn run_can<const D: usize>(args: &SimRobotArgs, plant: Plant<D>) -> Result<(SimRobotReport, End)> {
     let (map, period_s) = can_map(args)?;
     let faults = can_faults(args, D)?;
+    ensure!(
+        map.joints.len() == D,
+        "config key `can.joints`: {} joints configured, the robot has {D} (both sides must map \
+         every joint)",
+        map.joints.len()
+    );
     let mut sockets = Vec::with_capacity(map.buses.len());
     for b in &map.buses {
         sockets.push(
