@@ -8,6 +8,7 @@
 
 use core::fmt;
 use core::sync::atomic::{AtomicBool, Ordering};
+use std::panic::AssertUnwindSafe;
 
 use crate::bus::{Bus, BusError};
 use crate::controller::{ControlOutput, Controller, JointSample, StepStatus};
@@ -170,12 +171,17 @@ pub enum Reason {
         /// Drive fault code.
         code: u32,
     },
+    /// A drive is not in its torque-accepting state ([`status::NOT_ENABLED`], e.g. CiA 402
+    /// not *Operation enabled* or its NMT state not *operational*): the torque sent is not applied.
+    DriveNotEnabled,
     /// The transport failed.
     BusLost(BusError),
     /// No joint state: neither tracking nor a path-preserving stop is possible.
     NoState,
     /// The controller returned `Failed` or a non-finite torque.
     ControllerFailed,
+    /// The loop panicked (in the law, the transport or the runner itself).
+    Panicked,
 }
 
 impl fmt::Display for Reason {
@@ -205,9 +211,11 @@ impl fmt::Display for Reason {
             Self::DriveFault { mask, code } => {
                 write!(f, "drive fault (joints {mask:#b}, code {code:#x})")
             }
+            Self::DriveNotEnabled => write!(f, "a drive is not enabled"),
             Self::BusLost(e) => write!(f, "{e}"),
             Self::NoState => write!(f, "no joint state: zero torque / safe state"),
             Self::ControllerFailed => write!(f, "controller failed"),
+            Self::Panicked => write!(f, "the RT loop panicked: safe state"),
         }
     }
 }
@@ -502,6 +510,9 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                 code: msg.fault_code,
             });
         }
+        if flag.is_none() && msg.status & status::NOT_ENABLED != 0 {
+            flag = Some(Reason::DriveNotEnabled);
+        }
         self.last_seq = Some(msg.seq);
         self.last_state_seq = msg.seq;
         Classified::Fresh(sample, flag)
@@ -669,7 +680,38 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
 
     /// Run to the end with absolute deadlines: sleep → cycle → metrics. Deadlines missed by an
     /// overrun are skipped (counted), never bunched.
+    ///
+    /// A panic anywhere in the loop (the law, the transport, the runner) does not unwind past
+    /// the bus: it is caught here, logged, and the drives are put into their safe state
+    /// ([`Runner::enter_safe_state_after_panic`]); the run ends in `Fault` (exit code 4).
     pub fn run(&mut self) -> Outcome {
+        let looped = std::panic::catch_unwind(AssertUnwindSafe(|| self.run_loop()));
+        match looped {
+            Ok(outcome) => outcome,
+            Err(payload) => {
+                self.enter_safe_state_after_panic(panic_message(payload.as_ref()));
+                self.outcome()
+            }
+        }
+    }
+
+    /// After a panic in the loop: `Fault`, a safe-state command and [`Bus::safe_state`], each
+    /// guarded again (the transport itself may be what panicked), best effort.
+    fn enter_safe_state_after_panic(&mut self, message: &str) {
+        log::error!(
+            "cycle {}: panic in the RT loop ({message}): commanding the safe state",
+            self.cycle
+        );
+        self.transition(RunState::Fault, Reason::Panicked);
+        let now = self.last_cmd.stamp_ns;
+        let sent = std::panic::catch_unwind(AssertUnwindSafe(|| self.send(now, None)));
+        let safe = std::panic::catch_unwind(AssertUnwindSafe(|| self.bus.safe_state()));
+        if sent.is_err() || safe.is_err() {
+            log::error!("the transport panicked again while commanding the safe state");
+        }
+    }
+
+    fn run_loop(&mut self) -> Outcome {
         if self.state == RunState::Idle {
             self.bring_up();
         }
@@ -721,6 +763,17 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             duplicates: self.duplicates,
             s: self.s,
         }
+    }
+}
+
+/// The text of a panic payload (`panic!` with a literal or a formatted message).
+fn panic_message(payload: &(dyn core::any::Any + Send)) -> &str {
+    if let Some(s) = payload.downcast_ref::<&'static str>() {
+        s
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s
+    } else {
+        "non-string payload"
     }
 }
 

@@ -4,12 +4,12 @@
 //! malformed traffic (counted, ignored), NaN torque, safe state, the drives' own timeout.
 
 use toptrack_rt::bus::can::CanBus;
-use toptrack_rt::bus::can::cia402::{Cia402State, Scaling};
+use toptrack_rt::bus::can::cia402::{self, Cia402State, NmtCommand, NmtState, Scaling};
 use toptrack_rt::bus::can::config::{BusConfig, CanConfig, JointConfig, ProtocolKind};
 use toptrack_rt::bus::can::emu_cia402::{DriveEmuConfig, EmulatedCia402Drive};
 use toptrack_rt::bus::can::emu_mit::EmulatedMitActuator;
 use toptrack_rt::bus::can::frames::{CanFrame, ERR_CLASS_BUSOFF, ERR_CLASS_CRTL, RxFrame};
-use toptrack_rt::bus::can::io::{EmulatedBus, EmulatedDevice, SharedBus};
+use toptrack_rt::bus::can::io::{CanIo, EmulatedBus, EmulatedDevice, IoError, SharedBus};
 use toptrack_rt::bus::can::mit::MitLimits;
 use toptrack_rt::bus::{Bus, BusError};
 use toptrack_rt::messages::{CommandMode, JointCommand, MAX_DOF, status};
@@ -75,7 +75,8 @@ struct Rig {
     t: u64,
 }
 
-fn rig() -> Rig {
+/// The three buses with their drives, powered on (boot-up messages queued).
+fn powered_wires() -> Vec<SharedBus> {
     let wires = vec![
         EmulatedBus::new(vec![drive(1, false), drive(2, false)]).shared(),
         EmulatedBus::new(vec![drive(3, true)]).shared(),
@@ -98,6 +99,11 @@ fn rig() -> Rig {
     for w in &wires {
         w.with(|b| b.tick(0)); // power-on: boot-up messages
     }
+    wires
+}
+
+fn rig() -> Rig {
+    let wires = powered_wires();
     let mut bus = CanBus::new(config(), wires.clone()).unwrap();
     bus.bring_up_poll = std::time::Duration::ZERO;
     bus.bring_up().unwrap();
@@ -173,8 +179,46 @@ fn first_poll_after_bring_up_has_a_state() {
         .unwrap()
         .expect("a complete state right after bring-up");
     assert_eq!(s.dof, 5);
-    assert_eq!(s.status & toptrack_rt::messages::status::DRIVE_FAULT, 0);
+    assert_eq!(s.status, 0, "healthy drives: no fault, all enabled");
     assert!(r.bus.poll(2 * MS).unwrap().is_none(), "never repeated");
+}
+
+/// A drive's socket on which the heartbeat the drive sent just before it received NMT *start*
+/// (so it still says *pre-operational*) arrives after the start command: the race between a
+/// drive's heartbeat producer and the master's NMT start on a real bus.
+struct HeartbeatRacesNmtStart(SharedBus);
+
+impl CanIo for HeartbeatRacesNmtStart {
+    fn send(&mut self, f: &CanFrame) -> Result<(), IoError> {
+        if let Ok((NmtCommand::Start, node)) = cia402::decode_nmt(f) {
+            let hb = cia402::heartbeat_frame(node, NmtState::PreOperational);
+            self.0.with(|b| b.inject(RxFrame::Data(hb)));
+        }
+        self.0.send(f)
+    }
+    fn try_recv(&mut self) -> Result<Option<RxFrame>, IoError> {
+        self.0.try_recv()
+    }
+}
+
+/// Bring-up takes every CiA 402 drive to *Operation enabled*, which a drive reaches only through
+/// RPDOs, i.e. in NMT *operational*: a heartbeat from before NMT start must not mark the drive
+/// as not enabled afterwards (the runner stops on `NOT_ENABLED`, and the next heartbeat may be
+/// a heartbeat period away).
+#[test]
+fn a_heartbeat_from_before_nmt_start_does_not_mark_a_healthy_drive_not_enabled() {
+    let sockets = powered_wires()
+        .into_iter()
+        .map(HeartbeatRacesNmtStart)
+        .collect();
+    let mut bus = CanBus::new(config(), sockets).unwrap();
+    bus.bring_up_poll = std::time::Duration::ZERO;
+    bus.bring_up().unwrap();
+    let s = bus.poll(MS).unwrap().expect("a state after bring-up");
+    assert_eq!(
+        s.status, 0,
+        "pre-start heartbeat taken for the current NMT state"
+    );
 }
 
 #[test]

@@ -226,6 +226,43 @@ fn drive_fault_stops() {
 }
 
 #[test]
+fn drive_not_enabled_stops_and_a_fault_takes_priority() {
+    let not_enabled = Inject::Status {
+        bits: status::NOT_ENABLED,
+        mask: 0,
+        code: 0,
+    };
+    let mut r = runner(bus().inject(25, not_enabled), u64::MAX);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!((t.cycle, t.reason), (25, Reason::DriveNotEnabled));
+    assert_eq!(o.exit_code(), 3);
+    // A faulted drive is also not enabled: the fault is the reason reported.
+    let both = Inject::Status {
+        bits: status::DRIVE_FAULT | status::NOT_ENABLED,
+        mask: 0b1,
+        code: 0x2310,
+    };
+    let mut r = runner(bus().inject(25, both), u64::MAX);
+    drive(&mut r, 1000);
+    assert_eq!(
+        first_stop(&r).reason,
+        Reason::DriveFault {
+            mask: 0b1,
+            code: 0x2310
+        }
+    );
+    // Never arm on a drive that is not enabled.
+    let mut r = runner(bus().inject(0, not_enabled), u64::MAX);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(
+        r.transitions().last().unwrap().reason,
+        Reason::DriveNotEnabled
+    );
+}
+
+#[test]
 fn lost_bus_stops_then_faults_to_safe_state() {
     let mut r = runner(bus().inject(40, Inject::Lose(BusError::Lost)), u64::MAX);
     let o = drive(&mut r, 1000);
@@ -502,4 +539,98 @@ fn cycle_limit_stops_like_a_signal() {
     let o = drive(&mut r, 1000);
     assert_eq!(first_stop(&r).reason, Reason::CycleLimit);
     assert_eq!(o.exit_code(), 1);
+}
+
+/// PD hold whose `step` panics at step `at` (a law bug mid-path).
+struct PanicsAt {
+    hold: PdHold<DOF>,
+    steps: u64,
+    at: u64,
+}
+impl Controller<DOF> for PanicsAt {
+    fn start(&mut self, s: &JointSample<DOF>) {
+        self.hold.start(s);
+    }
+    fn step(&mut self, s: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.steps += 1;
+        assert!(self.steps != self.at, "law bug at step {}", self.steps);
+        self.hold.step(s, dt)
+    }
+    fn stop_step(&mut self, s: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.hold.stop_step(s, dt)
+    }
+}
+
+#[test]
+fn a_panicking_law_ends_in_fault_with_the_safe_state_commanded() {
+    let mut r = Runner::new(
+        bus(),
+        PanicsAt {
+            hold: PdHold::new(100.0, 20.0, u64::MAX),
+            steps: 0,
+            at: 30,
+        },
+        MockClock::new(),
+        Params::test_defaults(50.0),
+        &NO_STOP,
+    );
+    let o = r.run();
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(o.trigger, Some(Reason::Panicked));
+    assert_eq!(o.exit_code(), 4);
+    assert_eq!(r.bus.safe_state_calls, 1);
+    let last = r.bus.sent.last().unwrap();
+    assert_eq!(last.mode(), Some(CommandMode::SafeState));
+    assert_eq!(last.tau, [0.0; MAX_DOF]);
+    // Torque commands until the panic (steps 1..=29), then the safe state.
+    assert_eq!(r.bus.sent.len(), 29 + 1);
+}
+
+/// The replay bus whose `poll` panics at poll `at`, and whose `safe_state` may panic too.
+struct PanickingBus {
+    inner: ReplayBus,
+    at: usize,
+    safe_state_panics: bool,
+}
+impl Bus for PanickingBus {
+    fn name(&self) -> &'static str {
+        "panicking"
+    }
+    fn dof(&self) -> usize {
+        self.inner.dof()
+    }
+    fn poll(&mut self, now_ns: u64) -> Result<Option<JointState>, BusError> {
+        assert!(self.inner.polls() != self.at, "transport bug");
+        self.inner.poll(now_ns)
+    }
+    fn send(&mut self, cmd: &JointCommand) -> Result<(), BusError> {
+        self.inner.send(cmd)
+    }
+    fn safe_state(&mut self) {
+        self.inner.safe_state();
+        assert!(!self.safe_state_panics, "safe_state bug");
+    }
+}
+
+#[test]
+fn a_panicking_transport_still_gets_the_safe_state_and_a_second_panic_is_contained() {
+    for safe_state_panics in [false, true] {
+        let b = PanickingBus {
+            inner: bus(),
+            at: 40,
+            safe_state_panics,
+        };
+        let mut r = Runner::new(
+            b,
+            PdHold::<DOF>::new(100.0, 20.0, u64::MAX),
+            MockClock::new(),
+            Params::test_defaults(50.0),
+            &NO_STOP,
+        );
+        let o = r.run();
+        assert_eq!((o.final_state, o.exit_code()), (RunState::Fault, 4));
+        assert_eq!(r.bus.inner.safe_state_calls, 1);
+        let last = r.bus.inner.sent.last().unwrap();
+        assert_eq!(last.mode(), Some(CommandMode::SafeState));
+    }
 }

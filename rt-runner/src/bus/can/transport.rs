@@ -480,10 +480,15 @@ impl<S: CanIo> Bus for CanBus<S> {
                     ProtocolKind::Mit => j.got_pos,
                 });
             if all {
+                // Every CiA 402 drive reached *Operation enabled*, which it does only through
+                // RPDOs, i.e. in NMT *operational*: a heartbeat state seen so far may predate
+                // the NMT start and would flag a healthy drive `NOT_ENABLED` until its next
+                // heartbeat.
                 for j in self.joints[..self.dof].iter_mut().flatten() {
                     j.got_pos = false;
                     j.got_vel = false;
                     j.last_hb_ns = None;
+                    j.hb_state = None;
                 }
                 // Prime the first state: drives answer only a command round (TPDOs on SYNC, MIT
                 // replies to a command) and the runner sends nothing until it has a state, so
