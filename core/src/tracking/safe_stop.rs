@@ -40,7 +40,17 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
     /// One tick: the strongest admissible deceleration while `ṡ > 0`, then hold.
     /// `status.fallback` when no `u` met the torque bounds and the set's upper end (then
     /// `u = clip(−ṡ/dt, u_lo, u_hi)`); `status.done` when at rest after the tick.
+    ///
+    /// The path ends at `s_N`: a stop that starts at or beyond it holds at once at `p(s_N)`
+    /// with `ṡ = 0` (computed torque toward `p(s_N)` at rest, not along the tangent extrapolated
+    /// past the end), and a deceleration that would carry `s` past `s_N` ends there, at rest.
     pub fn step(&self, state: &PathState, meas: &JointState<DOF>) -> StepOutput<DOF> {
+        let s_end = self.inputs.s_end();
+        let state = &if state.s >= s_end {
+            PathState { s: s_end, sd: 0.0 }
+        } else {
+            *state
+        };
         let sd = state.sd.max(0.0);
         let tick = self.inputs.intervals(state, sd, meas);
         let dt_s = self.inputs.dt_s;
@@ -57,7 +67,12 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
                 status.fallback = true;
                 clip(u_stop, u_lo, u_hi)
             };
-            (u, state.advance(u, dt_s))
+            let next = state.advance(u, dt_s);
+            if next.s >= s_end {
+                (u, PathState { s: s_end, sd: 0.0 })
+            } else {
+                (u, next)
+            }
         } else {
             (
                 0.0,
@@ -120,5 +135,42 @@ mod tests {
         assert_eq!(hold.next, state);
         assert!((hold.tau[1] - 2.0 * G).abs() < 1e-9 && hold.tau[0].abs() < 1e-12);
         assert!(out.status.done && hold.status.done);
+    }
+
+    /// A stop requested at or after `s_N` never commands motion beyond `p(s_N)`: the path state
+    /// stays at `s_N` with `ṡ = 0`, and with the robot at rest at `p(s_N)` the torque is the
+    /// holding torque there (gravity only: no tracking term along an extrapolated tangent).
+    #[test]
+    fn a_stop_at_or_past_the_path_end_holds_at_the_end() {
+        let p = path();
+        let k = [Interval::new(0.0, 100.0); 5];
+        let stop = SafeStop::new(
+            &p,
+            &TwoMasses,
+            &GRID,
+            &k,
+            TorqueBounds::symmetric([50.0, 80.0]),
+            Gains::uniform(900.0, 60.0),
+            1e-3,
+        )
+        .unwrap_or_else(|e| std::panic!("{e}"));
+        let at_end = on_path(&p, &PathState { s: 1.0, sd: 0.0 });
+        for s in [1.0, 1.0 + 1e-9, 1.05] {
+            for sd in [0.0, 0.5, 2.0] {
+                let state = PathState { s, sd };
+                let out = stop.step(&state, &at_end);
+                assert_eq!(out.next, PathState { s: 1.0, sd: 0.0 }, "{state:?}");
+                assert!(out.status.done && !out.status.clamped, "{state:?}: {out:?}");
+                assert!(out.tau[0].abs() < 1e-12, "{state:?}: {out:?}");
+                assert!((out.tau[1] - 2.0 * G).abs() < 1e-9, "{state:?}: {out:?}");
+            }
+        }
+        // A stop started just before the end that cannot brake within it ends at s_N, at rest.
+        let state = PathState {
+            s: 1.0 - 1e-4,
+            sd: 2.0,
+        };
+        let out = stop.step(&state, &on_path(&p, &state));
+        assert_eq!(out.next, PathState { s: 1.0, sd: 0.0 });
     }
 }
