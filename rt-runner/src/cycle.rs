@@ -474,10 +474,17 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             if msg.seq < last {
                 return Classified::Bad(Reason::SeqReordered { last, got: msg.seq });
             }
-            if msg.seq > last + 1 + self.params.max_seq_gap {
+            // States that queued up within one cycle arrive together and only the newest is
+            // returned: the gap is the one before the oldest of them.
+            let oldest = self
+                .bus
+                .oldest_drained_seq()
+                .filter(|&o| o < msg.seq)
+                .unwrap_or(msg.seq);
+            if oldest > last + 1 + self.params.max_seq_gap {
                 flag = Some(Reason::SeqGap {
                     expected: last + 1,
-                    got: msg.seq,
+                    got: oldest,
                 });
             }
         }

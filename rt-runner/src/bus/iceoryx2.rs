@@ -69,6 +69,8 @@ pub struct Iceoryx2Bus {
     dof: usize,
     state_sub: Subscriber<ipc::Service, JointState, ()>,
     cmd_pub: Publisher<ipc::Service, JointCommand, ()>,
+    /// [`Bus::oldest_drained_seq`] of the last poll.
+    oldest_drained: Option<u64>,
     _node: Node,
 }
 
@@ -101,6 +103,7 @@ impl Iceoryx2Bus {
             dof,
             state_sub,
             cmd_pub,
+            oldest_drained: None,
             _node: node,
         })
     }
@@ -116,14 +119,28 @@ impl Bus for Iceoryx2Bus {
     }
 
     fn poll(&mut self, _now_ns: u64) -> Result<Option<JointState>, BusError> {
-        let mut newest = None;
+        let mut newest: Option<JointState> = None;
+        self.oldest_drained = None;
+        let mut oldest = None;
         loop {
             match self.state_sub.receive() {
-                Ok(Some(sample)) => newest = Some(*sample.payload()),
-                Ok(None) => return Ok(newest),
+                Ok(Some(sample)) => {
+                    if let Some(previous) = newest {
+                        oldest.get_or_insert(previous.seq);
+                    }
+                    newest = Some(*sample.payload());
+                }
+                Ok(None) => {
+                    self.oldest_drained = oldest;
+                    return Ok(newest);
+                }
                 Err(_) => return Err(BusError::Lost),
             }
         }
+    }
+
+    fn oldest_drained_seq(&self) -> Option<u64> {
+        self.oldest_drained
     }
 
     fn send(&mut self, cmd: &JointCommand) -> Result<(), BusError> {
@@ -199,5 +216,31 @@ impl RobotPort {
                 Err(_) => return Err(BusError::Lost),
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_queued_states_return_the_newest_and_report_the_oldest() {
+        let robot = format!("oldest-drained-{}", std::process::id());
+        let mut bus = Iceoryx2Bus::open(&robot, 1).unwrap();
+        let port = RobotPort::open(&robot).unwrap();
+        let state = |seq| JointState {
+            seq,
+            dof: 1,
+            ..JointState::ZERO
+        };
+        port.publish(&state(1)).unwrap();
+        assert_eq!(bus.poll(0).unwrap().map(|s| s.seq), Some(1));
+        assert_eq!(bus.oldest_drained_seq(), None);
+        port.publish(&state(2)).unwrap();
+        port.publish(&state(3)).unwrap();
+        assert_eq!(bus.poll(0).unwrap().map(|s| s.seq), Some(3));
+        assert_eq!(bus.oldest_drained_seq(), Some(2));
+        assert_eq!(bus.poll(0).unwrap(), None);
+        assert_eq!(bus.oldest_drained_seq(), None);
     }
 }

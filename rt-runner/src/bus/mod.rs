@@ -128,6 +128,15 @@ pub trait Bus {
     /// The link is broken ([`BusError::Lost`], [`BusError::Io`] …): the runner stops the robot.
     fn poll(&mut self, now_ns: u64) -> Result<Option<JointState>, BusError>;
 
+    /// `seq` of the oldest state the last [`Bus::poll`] drained when it drained several and
+    /// returned only the newest (states that queued up within one cycle); `None` when it
+    /// returned the only state it drained. The runner judges sequence gaps against this one:
+    /// states 16 and 17 drained together after 15 are no gap, although 17 is returned.
+    /// Default: `None` (a transport that assembles one state per cycle, like CAN).
+    fn oldest_drained_seq(&self) -> Option<u64> {
+        None
+    }
+
     /// Non-blocking: hand one command to the drives (torques already clamped).
     ///
     /// # Errors
@@ -151,6 +160,9 @@ impl<B: Bus + ?Sized> Bus for Box<B> {
     }
     fn poll(&mut self, now_ns: u64) -> Result<Option<JointState>, BusError> {
         (**self).poll(now_ns)
+    }
+    fn oldest_drained_seq(&self) -> Option<u64> {
+        (**self).oldest_drained_seq()
     }
     fn send(&mut self, cmd: &JointCommand) -> Result<(), BusError> {
         (**self).send(cmd)

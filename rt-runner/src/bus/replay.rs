@@ -31,6 +31,9 @@ pub enum Inject {
     },
     /// Add this to the sequence number from this poll on (gap if > 0).
     SeqJump(i64),
+    /// Two states queued since the last poll: the first is drained and dropped, the newest
+    /// (seq + 2) returned, and [`Bus::oldest_drained_seq`] reports the first.
+    Queued,
     /// Return the previous state again (same seq).
     Repeat,
 }
@@ -53,6 +56,7 @@ pub struct ReplayBus {
     lost: Option<BusError>,
     last_sent: Option<JointCommand>,
     prev: Option<JointState>,
+    oldest_drained: Option<u64>,
     injects: Vec<(usize, Inject)>,
     /// Every command received, up to the capacity given to [`ReplayBus::new`].
     pub sent: Vec<JointCommand>,
@@ -84,6 +88,7 @@ impl ReplayBus {
             lost: None,
             last_sent: None,
             prev: None,
+            oldest_drained: None,
             injects: Vec::new(),
             sent: Vec::with_capacity(capacity),
             safe_state_calls: 0,
@@ -144,6 +149,8 @@ impl Bus for ReplayBus {
         let mut drop = false;
         let mut err = None;
         let mut repeat = false;
+        let mut queued = false;
+        self.oldest_drained = None;
         let mut set_q = None;
         let mut set_qd = None;
         for &(at, what) in &self.injects {
@@ -159,6 +166,7 @@ impl Bus for ReplayBus {
                 Inject::SetQd(j, v) => set_qd = Some((j, v)),
                 Inject::Status { bits, mask, code } => self.status = (bits, mask, code),
                 Inject::SeqJump(d) => self.seq_offset += d,
+                Inject::Queued => queued = true,
                 Inject::Repeat => repeat = true,
             }
         }
@@ -170,6 +178,10 @@ impl Bus for ReplayBus {
         }
         if repeat && let Some(p) = self.prev {
             return Ok(Some(p));
+        }
+        if queued {
+            self.seq += 1;
+            self.oldest_drained = Some(self.seq.saturating_add_signed(self.seq_offset));
         }
         self.seq += 1;
         let mut s = JointState {
@@ -191,6 +203,10 @@ impl Bus for ReplayBus {
         }
         self.prev = Some(s);
         Ok(Some(s))
+    }
+
+    fn oldest_drained_seq(&self) -> Option<u64> {
+        self.oldest_drained
     }
 
     fn send(&mut self, cmd: &JointCommand) -> Result<(), BusError> {

@@ -170,6 +170,37 @@ fn sequence_gap_stops() {
 }
 
 #[test]
+fn two_states_queued_in_one_cycle_are_no_gap() {
+    let mut r = runner(bus().inject(15, Inject::Queued), 40);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.exit_code(), 0, "{:?}", r.transitions());
+    // The command answers the newest state: 15 polls 1..=15, then 17 (16 was drained with it).
+    assert_eq!(r.bus.sent[15].state_seq, 17);
+}
+
+#[test]
+fn a_gap_before_queued_states_is_judged_at_the_oldest() {
+    let mut r = runner(
+        bus()
+            .inject(15, Inject::SeqJump(2))
+            .inject(15, Inject::Queued),
+        u64::MAX,
+    );
+    drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!(
+        (t.cycle, t.reason),
+        (
+            15,
+            Reason::SeqGap {
+                expected: 16,
+                got: 18
+            }
+        )
+    );
+}
+
+#[test]
 fn tolerated_gap_does_not_stop() {
     let mut r = runner(bus().inject(15, Inject::SeqJump(1)), 40);
     r.params.max_seq_gap = 1;
