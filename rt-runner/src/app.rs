@@ -108,6 +108,8 @@ pub fn params<const DOF: usize>(
         stop_stale_cycles: w.stop_stale_cycles,
         arm_timeout_cycles: (w.arm_timeout_ms * 1_000_000).div_ceil(period_ns).max(1),
         max_seq_gap: w.max_seq_gap,
+        freeze_cycles: w.freeze_cycles,
+        freeze_min_speed: w.freeze_min_speed,
         q_min: from_cfg(&w.q_min, -1e3),
         q_max: from_cfg(&w.q_max, 1e3),
         qd_max,

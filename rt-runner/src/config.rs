@@ -25,6 +25,8 @@
 //! q_max = [3.1, …]
 //! qd_max = [4.0, …]             # optional, rad/s; default: table velocity limits × velocity_margin
 //! velocity_margin = 1.5
+//! freeze_cycles = 20            # position bit-identical in this many consecutive fresh states …
+//! freeze_min_speed = 0.05       # … while the drive reports |q̇| ≥ this (rad/s) → frozen joint, stop; 0 cycles = off
 //!
 //! [stop]
 //! hold_ms = 500                 # hold after the path end / a completed stop, then safe state and exit
@@ -82,6 +84,13 @@ pub struct Watchdog {
     pub qd_max: Option<Vec<f64>>,
     /// Factor on the table's velocity limits when `qd_max` is absent.
     pub velocity_margin: f64,
+    /// Frozen-drive detection (0 = off): this many consecutive fresh states repeating a joint's
+    /// position bit for bit while reporting `|q̇| ≥ freeze_min_speed` stop the robot. See
+    /// [`Params::freeze_cycles`](crate::cycle::Params::freeze_cycles) for why the rule is sound.
+    pub freeze_cycles: u32,
+    /// The reported speed above which an unchanged position is a frozen drive, rad/s. Choose
+    /// `freeze_min_speed · freeze_cycles · period` of at least a few encoder counts.
+    pub freeze_min_speed: f64,
 }
 
 impl Default for Watchdog {
@@ -95,6 +104,8 @@ impl Default for Watchdog {
             q_max: None,
             qd_max: None,
             velocity_margin: 1.5,
+            freeze_cycles: 20,
+            freeze_min_speed: 0.05,
         }
     }
 }
@@ -276,6 +287,12 @@ impl Config {
         if !(w.velocity_margin.is_finite() && w.velocity_margin > 0.0) {
             return Err(err("watchdog.velocity_margin", "must be finite and > 0"));
         }
+        if !(w.freeze_min_speed.is_finite() && w.freeze_min_speed > 0.0) {
+            return Err(err(
+                "watchdog.freeze_min_speed",
+                "must be finite and > 0 rad/s (set watchdog.freeze_cycles = 0 to turn freeze detection off)",
+            ));
+        }
         for (key, v) in [
             ("watchdog.q_min", &w.q_min),
             ("watchdog.q_max", &w.q_max),
@@ -389,6 +406,10 @@ mod tests {
         assert_eq!(c.watchdog.stale_cycles, 3);
         assert_eq!(c.priority, 80);
         assert_eq!(c.stop.hold_ms, 500);
+        assert_eq!(
+            (c.watchdog.freeze_cycles, c.watchdog.freeze_min_speed),
+            (20, 0.05)
+        );
     }
 
     #[test]
@@ -428,6 +449,10 @@ mod tests {
             ),
             (MIN.replace("vs060", "a/b"), "robot.name"),
             (MIN.replace("iceoryx2", "can"), "can"),
+            (
+                format!("{MIN}[watchdog]\nfreeze_min_speed = 0.0\n"),
+                "watchdog.freeze_min_speed",
+            ),
         ];
         for (text, key) in cases {
             let e = Config::from_toml(&text).unwrap_err();

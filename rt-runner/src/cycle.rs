@@ -145,6 +145,14 @@ pub enum Reason {
         /// Value, rad/s.
         qd: f64,
     },
+    /// A drive answers with fresh sequence numbers but stale values (see
+    /// [`Params::freeze_cycles`]).
+    FrozenJoint {
+        /// Joint index.
+        joint: u8,
+        /// The velocity it keeps reporting, rad/s.
+        qd: f64,
+    },
     /// Sequence numbers skipped.
     SeqGap {
         /// Expected next seq.
@@ -203,6 +211,10 @@ impl fmt::Display for Reason {
             Self::VelocityOutOfRange { joint, qd } => {
                 write!(f, "joint {joint} velocity {qd} rad/s out of range")
             }
+            Self::FrozenJoint { joint, qd } => write!(
+                f,
+                "frozen joint {joint}: position unchanged in consecutive fresh states while reporting {qd} rad/s"
+            ),
             Self::SeqGap { expected, got } => {
                 write!(f, "sequence gap: expected {expected}, got {got}")
             }
@@ -246,6 +258,22 @@ pub struct Params<const DOF: usize> {
     pub arm_timeout_cycles: u64,
     /// Tolerated seq gap.
     pub max_seq_gap: u64,
+    /// Frozen-drive detection, 0 = off: joint j is *frozen* when this many consecutive fresh
+    /// states each repeat the position of the fresh state before bit for bit while reporting
+    /// `|q̇_j| ≥ freeze_min_speed` (a drive stuck from state k on is flagged at state
+    /// k + `freeze_cycles`).
+    ///
+    /// Why this rule: a real encoder at standstill does report the same count over and over,
+    /// so an unchanged position alone is no fault. But a joint that moves at `|q̇| ≥ v` for `n`
+    /// periods `T` travels at least `v n T`; with `v n T` above a few encoder counts (defaults:
+    /// 0.05 rad/s · 20 · 1 ms = 1 mrad, 10 counts at 10⁴ counts/rad) its position cannot repeat
+    /// bit for bit. Unchanged position *and* a reported speed that says it must have changed is
+    /// the signature of a drive re-sending a stale snapshot with new sequence numbers. A drive
+    /// that freezes at rest (q̇ = 0) is indistinguishable from a joint at rest, and harmless
+    /// until motion is commanded, when its reported speed stays 0 and the tracking error grows.
+    pub freeze_cycles: u32,
+    /// Minimum reported speed for [`Params::freeze_cycles`], rad/s.
+    pub freeze_min_speed: f64,
     /// Position limits.
     pub q_min: [f64; DOF],
     /// Position limits.
@@ -263,7 +291,7 @@ pub struct Params<const DOF: usize> {
 }
 
 impl<const DOF: usize> Params<DOF> {
-    /// 1 ms, 3/3 stale cycles, wide ranges, ±`tau` torque limits, 10 hold cycles.
+    /// 1 ms, 3/3 stale cycles, freeze detection at 20 cycles / 0.05 rad/s, wide ranges, ±`tau` torque limits, 10 hold cycles.
     #[must_use]
     pub const fn test_defaults(tau: f64) -> Self {
         Self {
@@ -272,6 +300,8 @@ impl<const DOF: usize> Params<DOF> {
             stop_stale_cycles: 3,
             arm_timeout_cycles: 100,
             max_seq_gap: 0,
+            freeze_cycles: 20,
+            freeze_min_speed: 0.05,
             q_min: [-10.0; DOF],
             q_max: [10.0; DOF],
             qd_max: [10.0; DOF],
@@ -344,6 +374,9 @@ pub struct Runner<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> {
     cycle: u64,
     last: Option<JointSample<DOF>>,
     last_seq: Option<u64>,
+    /// Per joint: consecutive fresh states that repeated the previous position bit for bit
+    /// while reporting motion (see [`Params::freeze_cycles`]).
+    frozen_for: [u32; DOF],
     stale: u32,
     armed_cycles: u64,
     hold: u64,
@@ -384,6 +417,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             cycle: 0,
             last: None,
             last_seq: None,
+            frozen_for: [0; DOF],
             stale: 0,
             armed_cycles: 0,
             hold: 0,
@@ -520,9 +554,35 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
         if flag.is_none() && msg.status & status::NOT_ENABLED != 0 {
             flag = Some(Reason::DriveNotEnabled);
         }
+        let frozen = self.update_freeze(&sample);
+        if flag.is_none() {
+            flag = frozen;
+        }
         self.last_seq = Some(msg.seq);
         self.last_state_seq = msg.seq;
         Classified::Fresh(sample, flag)
+    }
+
+    /// Advance the frozen-joint counters with a fresh `sample` ([`Params::freeze_cycles`]);
+    /// the first joint found frozen, if any.
+    fn update_freeze(&mut self, sample: &JointSample<DOF>) -> Option<Reason> {
+        let p = &self.params;
+        let mut frozen = None;
+        for j in 0..DOF {
+            let qd = sample.qd[j];
+            let repeated = self
+                .last
+                .is_some_and(|prev| prev.q[j].to_bits() == sample.q[j].to_bits());
+            self.frozen_for[j] = if repeated && qd.abs() >= p.freeze_min_speed {
+                self.frozen_for[j].saturating_add(1)
+            } else {
+                0
+            };
+            if p.freeze_cycles > 0 && self.frozen_for[j] >= p.freeze_cycles && frozen.is_none() {
+                frozen = Some(Reason::FrozenJoint { joint: j as u8, qd });
+            }
+        }
+        frozen
     }
 
     fn send(&mut self, now: u64, out: Option<&ControlOutput<DOF>>) {

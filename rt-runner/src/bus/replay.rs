@@ -36,6 +36,9 @@ pub enum Inject {
     Queued,
     /// Return the previous state again (same seq).
     Repeat,
+    /// From this poll on, joint `j` keeps reporting this poll's q and q̇ (with fresh seqs):
+    /// a frozen drive.
+    Freeze(usize),
 }
 
 /// The scripted bus.
@@ -57,6 +60,7 @@ pub struct ReplayBus {
     last_sent: Option<JointCommand>,
     prev: Option<JointState>,
     oldest_drained: Option<u64>,
+    frozen: Option<(usize, f64, f64)>,
     injects: Vec<(usize, Inject)>,
     /// Every command received, up to the capacity given to [`ReplayBus::new`].
     pub sent: Vec<JointCommand>,
@@ -89,6 +93,7 @@ impl ReplayBus {
             last_sent: None,
             prev: None,
             oldest_drained: None,
+            frozen: None,
             injects: Vec::new(),
             sent: Vec::with_capacity(capacity),
             safe_state_calls: 0,
@@ -168,6 +173,7 @@ impl Bus for ReplayBus {
                 Inject::SeqJump(d) => self.seq_offset += d,
                 Inject::Queued => queued = true,
                 Inject::Repeat => repeat = true,
+                Inject::Freeze(j) => self.frozen = Some((j, self.q[j], self.qd[j])),
             }
         }
         if let Some(e) = self.lost.or(err) {
@@ -195,6 +201,10 @@ impl Bus for ReplayBus {
             qd: self.qd,
             tau_measured: [0.0; MAX_DOF],
         };
+        if let Some((j, q, qd)) = self.frozen {
+            s.q[j] = q;
+            s.qd[j] = qd;
+        }
         if let Some((j, v)) = set_q {
             s.q[j] = v;
         }

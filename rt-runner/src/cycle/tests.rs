@@ -665,3 +665,83 @@ fn a_panicking_transport_still_gets_the_safe_state_and_a_second_panic_is_contain
         assert_eq!(last.mode(), Some(CommandMode::SafeState));
     }
 }
+
+/// Pushes every joint with a constant torque (the replay plant then moves at up to
+/// `torque / damping`); the stop holds with zero torque.
+struct Push(f64);
+impl Controller<DOF> for Push {
+    fn start(&mut self, _: &JointSample<DOF>) {}
+    fn step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        ControlOutput {
+            tau: [self.0; DOF],
+            u: 0.0,
+            s: 0.5,
+            sd: 0.0,
+            status: StepStatus::Running,
+        }
+    }
+    fn stop_step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        ControlOutput::zero(0.5, StepStatus::Holding)
+    }
+}
+
+fn pushed(bus: ReplayBus, torque: f64) -> R<'static, Push> {
+    Runner::new(
+        bus,
+        Push(torque),
+        MockClock::new(),
+        Params::test_defaults(50.0),
+        &NO_STOP,
+    )
+}
+
+#[test]
+fn a_moving_joint_whose_drive_freezes_stops_after_freeze_cycles() {
+    // 1 N·m against 5 N·m·s/rad: q̇ = 0.2 (1 − e^(−5t)) rad/s, 0.13 rad/s at poll 200.
+    let mut r = pushed(bus().inject(200, Inject::Freeze(1)), 1.0);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!(t.cycle, 200 + 20, "{t:?}");
+    let Reason::FrozenJoint { joint: 1, qd } = t.reason else {
+        panic!("{t:?}")
+    };
+    assert!(
+        (qd - 0.2 * (1.0 - (-5.0 * 0.2f64).exp())).abs() < 2e-3,
+        "{qd}"
+    );
+    assert_eq!(o.exit_code(), 3);
+    assert!(
+        t.reason.to_string().contains("frozen joint 1"),
+        "{}",
+        t.reason
+    );
+}
+
+#[test]
+fn an_unchanged_position_is_no_freeze_at_rest_below_the_speed_or_when_off() {
+    // At rest: the PD hold keeps q bit-identical with q̇ = 0 for the whole run.
+    let mut r = runner(bus().inject(5, Inject::Freeze(0)), 500);
+    assert_eq!(drive(&mut r, 1000).exit_code(), 0);
+    // Moving below freeze_min_speed: 0.1 N·m → q̇ ≤ 0.02 rad/s.
+    let mut r = pushed(bus().inject(300, Inject::Freeze(0)), 0.1);
+    r.params.max_cycles = 600;
+    assert_eq!(drive(&mut r, 1000).trigger, Some(Reason::CycleLimit));
+    // Detection off.
+    let mut r = pushed(bus().inject(200, Inject::Freeze(0)), 1.0);
+    r.params.freeze_cycles = 0;
+    r.params.max_cycles = 600;
+    assert_eq!(drive(&mut r, 1000).trigger, Some(Reason::CycleLimit));
+}
+
+#[test]
+fn a_freeze_interrupted_by_one_fresh_value_starts_counting_again() {
+    let b = bus()
+        .inject(200, Inject::Freeze(0))
+        .inject(210, Inject::SetQ(0, 0.3));
+    let mut r = pushed(b, 1.0);
+    drive(&mut r, 1000);
+    let t = first_stop(&r);
+    // 210 differs from 209, 211 differs from 210 (back to the frozen value): counting from 212.
+    assert_eq!(t.cycle, 211 + 20, "{t:?}");
+    assert!(matches!(t.reason, Reason::FrozenJoint { joint: 0, .. }));
+}
