@@ -28,6 +28,7 @@ const EXPECTED: &[(&str, &[&str])] = &[
     ("burst-beyond-watchdog", &["cia402", "mit"]),
     ("stop-answering", &["cia402", "mit"]),
     ("emcy", &["cia402"]),
+    ("freeze", &["cia402", "mit"]),
     ("bus-down", &["cia402", "mit"]),
     ("malformed", &["cia402", "mit"]),
     ("runner-killed", &["cia402", "mit"]),

@@ -36,6 +36,9 @@ pub struct DriveFaults {
     pub stop_answering: Option<(usize, u64)>,
     /// Joint `j` (CiA 402) faults at round `at`: *Fault*, torque off, EMCY.
     pub emcy: Option<(usize, u64, u16)>,
+    /// Joint `j`'s drive freezes after round `at`: it keeps answering every later round
+    /// (TPDOs / replies, so the runner's states stay fresh) with the values of round `at`.
+    pub freeze: Option<(usize, u64)>,
     /// Seed of the drop generator.
     pub seed: u64,
 }
@@ -225,6 +228,8 @@ fn run_bus(
     for (d, p) in devices.iter_mut().zip(&plant) {
         set_actual(d, p);
     }
+    let frozen =
+        |j: usize, rounds: u64| faults.freeze.is_some_and(|(f, at)| f == j && rounds >= at);
     let mut rng = Rng(faults.seed | 1);
     let (mut rounds, mut dropped) = (0u64, 0u64);
     let mut out = Vec::with_capacity(64);
@@ -252,7 +257,9 @@ fn run_bus(
                             if let Device::Cia402(dr) = d {
                                 p.step(dr.applied_torque_nm(), dt);
                             }
-                            set_actual(d, p);
+                            if !frozen(p.index, rounds) {
+                                set_actual(d, p);
+                            }
                         }
                         new_round = true;
                     }
@@ -273,7 +280,9 @@ fn run_bus(
                             );
                         if is_cmd {
                             p.step(a.applied_torque_nm(now), dt);
-                            set_actual(d, p);
+                            if !frozen(p.index, rounds) {
+                                set_actual(d, p);
+                            }
                             new_round |= k == 0;
                         }
                     }
@@ -288,7 +297,10 @@ fn run_bus(
                     .is_some_and(|(j, at)| at == rounds && joints.contains(&j))
                 || faults
                     .emcy
-                    .is_some_and(|(j, at, _)| at == rounds && joints.contains(&j));
+                    .is_some_and(|(j, at, _)| at == rounds && joints.contains(&j))
+                || faults
+                    .freeze
+                    .is_some_and(|(j, at)| at == rounds && joints.contains(&j));
             if starts && let Ok(m) = CanFrame::new(MARKER_ID, &[0x4D]) {
                 out.push(m);
             }

@@ -26,6 +26,11 @@ const FAULT_ROUND: u64 = 300;
 /// would leave it waiting for its arm timeout: the faults of scenarios 2 and 4 are about
 /// tracking, so they start once tracking runs.
 const TRACKING_ROUND: u64 = 50;
+/// Round after which the `freeze` scenario's drive repeats its values. The hold is still
+/// settling then: the load sags joint 0 until the PD catches it (0.2 kg·m², 4 N·m, PD 50/10), so
+/// it moves at ≈ 0.2 rad/s, four times the runner's `watchdog.freeze_min_speed` (at round 300,
+/// ≈ 0.1 rad/s). A drive frozen at rest would be indistinguishable from a joint at rest.
+const FREEZE_ROUND: u64 = 150;
 /// Whole-scenario limit; a runner still running then is killed and the scenario fails.
 const SCENARIO_TIMEOUT: Duration = Duration::from_secs(90);
 
@@ -156,6 +161,21 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
                 trigger: "bus lost",
                 exit_code: if hold < to_fault { 3 } else { 4 },
                 max_rounds: hold + 20,
+            },
+        ),
+        s(
+            "freeze",
+            3,
+            Fault::Drives(DriveFaults {
+                freeze: Some((0, FREEZE_ROUND)),
+                ..DriveFaults::default()
+            }),
+            // Fresh states with a repeated position while moving: stopped after
+            // `freeze_cycles` states, held, then the safe state after the hold.
+            Expect::Stops {
+                trigger: "frozen joint 0",
+                exit_code: 3,
+                max_rounds: toptrack_rt::config::Watchdog::default().freeze_cycles + hold + 20,
             },
         ),
         s("malformed", 4, Fault::Malformed, Expect::Completes),
