@@ -120,19 +120,54 @@ pub fn params<const DOF: usize>(
     })
 }
 
-/// Parse the table and check it against the config (model hash).
+/// Whether the law loads `robot.urdf` and so checks the table's robot model against it
+/// ([`load_robot`] refuses a model-hash mismatch).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum UrdfUse {
+    /// The TOPT law: the URDF is loaded and its model hash compared with the table's.
+    Loaded,
+    /// A law without a model (`--controller hold`): a `robot.urdf` is not even read.
+    Ignored,
+}
+
+/// The warning when nothing checks that the table was planned for this robot: the model is
+/// checked by `robot.model_hash`, or by a law that loads `robot.urdf` ([`UrdfUse::Loaded`]);
+/// a `robot.urdf` the law ignores checks nothing.
+#[must_use]
+pub fn unchecked_model_warning(cfg: &Config, urdf: UrdfUse) -> Option<&'static str> {
+    if cfg.robot.model_hash.is_some() {
+        None
+    } else if urdf == UrdfUse::Loaded && cfg.robot.urdf.is_some() {
+        None
+    } else if cfg.robot.urdf.is_some() {
+        Some(
+            "robot.model_hash is not set and this law does not load robot.urdf: the table's robot \
+             model is not checked (set robot.model_hash to the table's hash, see `toptrack inspect`)",
+        )
+    } else {
+        Some(
+            "neither robot.model_hash nor robot.urdf is set: the table's robot model is not checked",
+        )
+    }
+}
+
+/// Parse the table and check it against the config (model hash; [`unchecked_model_warning`]
+/// when nothing checks it).
 ///
 /// # Errors
 /// Parse errors, a model mismatch, more joints than [`MAX_DOF`](crate::messages::MAX_DOF).
-pub fn check_table<'a>(cfg: &Config, bytes: &'a [u8]) -> Result<TableView<'a>, AppError> {
+pub fn check_table<'a>(
+    cfg: &Config,
+    bytes: &'a [u8],
+    urdf: UrdfUse,
+) -> Result<TableView<'a>, AppError> {
     let t = TableView::parse(bytes).map_err(|x| e(format!("table: {x}")))?;
     if let Some(h) = cfg.robot.model_hash.as_deref().and_then(parse_hash) {
         t.check_model_hash(&h)
             .map_err(|x| e(format!("table was planned for another robot: {x}")))?;
-    } else if cfg.robot.urdf.is_none() {
-        log::warn!(
-            "neither robot.model_hash nor robot.urdf is set: the table's robot model is not checked"
-        );
+    }
+    if let Some(w) = unchecked_model_warning(cfg, urdf) {
+        log::warn!("{w}");
     }
     if t.dof() == 0 || t.dof() > crate::messages::MAX_DOF {
         return Err(e(format!(
@@ -342,6 +377,29 @@ mod tests {
             "transport = \"replay\"\n[robot]\nname = \"t\"\nurdf = \"{urdf}\"\n{robot}"
         ))
         .unwrap()
+    }
+
+    #[test]
+    fn the_model_is_unchecked_unless_a_hash_or_a_loaded_urdf_checks_it() {
+        let hash = format!("model_hash = \"{}\"\n", "ab".repeat(32));
+        let with_urdf = cfg("");
+        let mut bare = cfg("");
+        bare.robot.urdf = None;
+        let mut hash_only = cfg(&hash);
+        hash_only.robot.urdf = None;
+        for (c, urdf, warns) in [
+            (&with_urdf, UrdfUse::Loaded, false),
+            (&with_urdf, UrdfUse::Ignored, true), // the hold law never reads the URDF
+            (&bare, UrdfUse::Loaded, true),
+            (&bare, UrdfUse::Ignored, true),
+            (&hash_only, UrdfUse::Ignored, false),
+            (&cfg(&hash), UrdfUse::Ignored, false),
+        ] {
+            let w = unchecked_model_warning(c, urdf);
+            assert_eq!(w.is_some(), warns, "{urdf:?} {:?}: {w:?}", c.robot);
+        }
+        let w = unchecked_model_warning(&with_urdf, UrdfUse::Ignored).unwrap();
+        assert!(w.contains("robot.model_hash"), "{w}");
     }
 
     #[test]

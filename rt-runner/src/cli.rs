@@ -171,7 +171,11 @@ fn run(args: impl Iterator<Item = String>) -> Result<u8> {
     let drain = app::start_logging(&cfg)?;
     let bytes = std::fs::read(&args.table)
         .with_context(|| format!("cannot read table {}", args.table.display()))?;
-    let table = app::check_table(&cfg, &bytes)?;
+    let urdf = match law {
+        Law::Topt => app::UrdfUse::Loaded,
+        Law::Hold(_) => app::UrdfUse::Ignored,
+    };
+    let table = app::check_table(&cfg, &bytes, urdf)?;
     let report = dispatch!(law, table.dof(), &cfg, &table, [1, 2, 3, 4, 5, 6, 7, 8]);
     drain.finish();
     let report = report?;
