@@ -71,6 +71,23 @@ fn peer_json(o: &Output) -> serde_json::Value {
         .unwrap_or_else(|_| panic!("peer output {s}"))
 }
 
+/// A flag value that does not parse is an error naming the flag, not silently the default
+/// (`--gravity 9,81` once ran the plant at standard gravity).
+#[test]
+fn the_peer_refuses_an_unparsable_gravity_naming_the_flag() {
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/two_link.urdf");
+    let o = Command::new(env!("CARGO_BIN_EXE_toptrack-rt-peer"))
+        .args(["--dof", "2", "--urdf", urdf, "--gravity", "9,81"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("--gravity: `9,81` is not a valid value"),
+        "{err}"
+    );
+}
+
 #[test]
 fn completion_then_hold_then_safe_state() {
     let _g = serial();

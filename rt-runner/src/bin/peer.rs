@@ -23,11 +23,35 @@ use toptrack_rt::rt;
 /// Gravity of the peer's plant unless `--gravity` is given \[m/s²\] (standard gravity).
 const STANDARD_GRAVITY: f64 = 9.81;
 
-fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Option<T> {
-    args.iter()
-        .position(|a| a == name)
-        .and_then(|i| args.get(i + 1))
-        .and_then(|v| v.parse().ok())
+/// The value of flag `name`, parsed; `Ok(None)` when the flag is absent. A value that does
+/// not parse is an error naming the flag (never silently the default).
+fn arg<T: std::str::FromStr>(args: &[String], name: &str) -> Result<Option<T>, String>
+where
+    T::Err: std::fmt::Display,
+{
+    let Some(i) = args.iter().position(|a| a == name) else {
+        return Ok(None);
+    };
+    let v = args
+        .get(i + 1)
+        .ok_or_else(|| format!("{name} needs a value"))?;
+    v.parse()
+        .map(Some)
+        .map_err(|e| format!("{name}: `{v}` is not a valid value ({e})"))
+}
+
+/// [`arg`] with a default; exits with code 2 on a bad value.
+fn arg_or<T: std::str::FromStr>(args: &[String], name: &str, default: T) -> T
+where
+    T::Err: std::fmt::Display,
+{
+    match arg(args, name) {
+        Ok(v) => v.unwrap_or(default),
+        Err(e) => {
+            eprintln!("peer: {e}");
+            std::process::exit(2);
+        }
+    }
 }
 
 /// The rigid-body plant of `--urdf` (at most 8 joints, like the runner).
@@ -64,10 +88,10 @@ fn rigid<const D: usize>(robot: Robot<D>) -> RigidPlant {
 }
 
 fn load_plant(args: &[String], dof: usize) -> Result<Plant, String> {
-    let Some(path) = arg::<String>(args, "--urdf") else {
+    let Some(path) = arg::<String>(args, "--urdf")? else {
         return Ok(Plant::UnitDamped);
     };
-    let g: f64 = arg(args, "--gravity").unwrap_or(STANDARD_GRAVITY);
+    let g: f64 = arg(args, "--gravity")?.unwrap_or(STANDARD_GRAVITY);
     let chain = toptrack_rt::urdf::load_file(std::path::Path::new(&path))
         .map_err(|e| format!("--urdf {path}: {e}"))?;
     if chain.dof() != dof {
@@ -92,16 +116,16 @@ fn load_plant(args: &[String], dof: usize) -> Result<Plant, String> {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
-    let robot: String = arg(&args, "--robot").unwrap_or_else(|| "peer".into());
-    let dof: usize = arg(&args, "--dof").unwrap_or(2).min(MAX_DOF);
-    let dt: f64 = arg(&args, "--dt").unwrap_or(1e-3);
-    let die_after: u64 = arg(&args, "--die-after").unwrap_or(u64::MAX);
-    let fault_after: u64 = arg(&args, "--fault-after").unwrap_or(u64::MAX);
-    let nan_after: u64 = arg(&args, "--nan-after").unwrap_or(u64::MAX);
-    let gap_after: u64 = arg(&args, "--gap-after").unwrap_or(u64::MAX);
-    let idle = Duration::from_millis(arg(&args, "--idle-ms").unwrap_or(500));
+    let robot: String = arg_or(&args, "--robot", "peer".into());
+    let dof: usize = arg_or(&args, "--dof", 2).min(MAX_DOF);
+    let dt: f64 = arg_or(&args, "--dt", 1e-3);
+    let die_after: u64 = arg_or(&args, "--die-after", u64::MAX);
+    let fault_after: u64 = arg_or(&args, "--fault-after", u64::MAX);
+    let nan_after: u64 = arg_or(&args, "--nan-after", u64::MAX);
+    let gap_after: u64 = arg_or(&args, "--gap-after", u64::MAX);
+    let idle = Duration::from_millis(arg_or(&args, "--idle-ms", 500));
     // A robot answers in real time too: SCHED_FIFO just below the runner's default (best effort).
-    let prio: i32 = arg(&args, "--priority").unwrap_or(49);
+    let prio: i32 = arg_or(&args, "--priority", 49);
     if prio > 0 && rt::set_fifo(prio).is_err() {
         eprintln!("peer: SCHED_FIFO refused, running at normal priority");
     }
@@ -124,7 +148,14 @@ fn main() {
         dof: dof as u32,
         ..JointState::ZERO
     };
-    let q0: Option<Vec<f64>> = arg::<String>(&args, "--q0").map(|v| {
+    let q0_arg = match arg::<String>(&args, "--q0") {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("peer: {e}");
+            std::process::exit(2);
+        }
+    };
+    let q0: Option<Vec<f64>> = q0_arg.map(|v| {
         v.split(',')
             .map(|x| x.trim().parse().unwrap_or(f64::NAN))
             .collect()
