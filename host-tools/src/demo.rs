@@ -39,13 +39,19 @@ pub const SIM_ROBOT_IDLE_MS: u64 = 300;
 /// Cycles of the runner's trace kept for the plots (20 s at 1 kHz).
 pub const TRACE_CYCLES: usize = 20_000;
 /// The demo's watchdog, appended to [`runner_config`]: on a shared machine the robot process
-/// is sometimes late by a few periods; then the runner sees no fresh state for those cycles, and
-/// when two answers queue up it keeps only the newest (a sequence gap). Deployment keeps the
-/// defaults (3 cycles, no gap); the watchdog cases have their own end-to-end tests.
-pub const DEMO_WATCHDOG: &str = "\n[watchdog]\nstale_cycles = 20\nmax_seq_gap = 5\n";
+/// is sometimes late by a few periods; then the runner sees no fresh state for those cycles
+/// (two answers that queue up meanwhile are no sequence gap: the runner judges gaps at the
+/// oldest state it drains). Deployment keeps the default (3 cycles); the watchdog cases have
+/// their own end-to-end tests.
+pub const DEMO_WATCHDOG: &str = "\n[watchdog]\nstale_cycles = 20\n";
 /// The figure the issue asks for: the runner's max error within this fraction of the
-/// simulator's.
+/// simulator's. The demo also holds the max error after [`TRANSIENT_S`], the final error and
+/// the duration to it ([`comparison_failures`]).
 pub const MAX_ERROR_REL_TOLERANCE: f64 = 0.05;
+/// Both runs start from p(0) plus the same initial error (`THESIS_INITIAL_ERROR`, norm
+/// 0.1 rad), which is the max error of both and so makes the issue's figure agree whatever
+/// the loop does; the errors after this time \[s\] are what the loop made of it.
+pub const TRANSIENT_S: f64 = 0.05;
 
 /// Arguments of `toptrack demo`.
 #[derive(clap::Args, Debug, Clone, Default)]
@@ -101,6 +107,45 @@ pub struct DemoReport {
     pub compute_us: Percentiles,
     /// `toptrack simulate`'s TOPT max error on the same scenario \[rad\].
     pub simulated_max_error_rad: f64,
+    /// Max ‖q − p(s)‖ the runner measured at t ≥ [`TRANSIENT_S`] up to the path end \[rad\].
+    pub max_error_after_50ms_rad: f64,
+    /// The same for `toptrack simulate` \[rad\].
+    pub simulated_max_error_after_50ms_rad: f64,
+    /// ‖q − p(s)‖ when the runner reached the path end \[rad\].
+    pub final_error_rad: f64,
+    /// The same for `toptrack simulate` \[rad\].
+    pub simulated_final_error_rad: f64,
+    /// `toptrack simulate`'s TOPT duration \[s\].
+    pub simulated_duration_s: f64,
+}
+
+/// The error figures of one TOPT run, from its trace (the error at each step, at the step's
+/// start time) and its tracking duration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ErrorFigures {
+    /// Max error over `TRANSIENT_S ≤ t ≤ duration` \[rad\].
+    pub max_after_transient_rad: f64,
+    /// The error of the first sample at `t ≥ duration` (the path end), else of the last \[rad\].
+    pub final_rad: f64,
+}
+
+/// [`ErrorFigures`] of the trace `(t, error)` of a run that reached the path end at `duration_s`.
+pub fn error_figures(t: &[f64], error: &[f64], duration_s: f64) -> ErrorFigures {
+    // Steps are at multiples of the period: compare times with a margin far below it.
+    const EPS: f64 = 1e-9;
+    let samples = || t.iter().copied().zip(error.iter().copied());
+    let max_after_transient_rad = samples()
+        .filter(|&(ti, _)| ti >= TRANSIENT_S - EPS && ti <= duration_s + EPS)
+        .map(|(_, e)| e)
+        .fold(0.0, f64::max);
+    let final_rad = samples()
+        .find(|&(ti, _)| ti >= duration_s - EPS)
+        .or_else(|| samples().last())
+        .map_or(f64::NAN, |(_, e)| e);
+    ErrorFigures {
+        max_after_transient_rad,
+        final_rad,
+    }
 }
 
 /// The part of the runner's metrics JSON the demo reads.
@@ -309,7 +354,16 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         .controllers
         .get(Controller::Topt.key())
         .ok_or_else(|| anyhow!("simulate returned no TOPT run"))?
-        .max_error_rad;
+        .clone();
+    let simulated_trace = simulated
+        .traces
+        .get(&Controller::Topt)
+        .ok_or_else(|| anyhow!("simulate returned no TOPT trace"))?;
+    let simulated_figures = error_figures(
+        &simulated_trace.t,
+        &simulated_trace.error,
+        simulated_topt.duration_s,
+    );
 
     // 2. The two processes.
     let sim_log = dir.join("sim-robot.log");
@@ -360,6 +414,9 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
             read_log(&sim_log)
         )
     })?;
+    let (trace_t, trace_error): (Vec<f64>, Vec<f64>) =
+        m.trace.iter().map(|p| (p.t, p.error_rad)).unzip();
+    let figures = error_figures(&trace_t, &trace_error, m.duration_s);
     let report = DemoReport {
         completed: m.completed && runner_status.success(),
         final_state: m.final_state.clone(),
@@ -370,7 +427,12 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         cycles: m.cycles,
         jitter_us: m.metrics.jitter_us,
         compute_us: m.metrics.compute_us,
-        simulated_max_error_rad: simulated_topt,
+        simulated_max_error_rad: simulated_topt.max_error_rad,
+        max_error_after_50ms_rad: figures.max_after_transient_rad,
+        simulated_max_error_after_50ms_rad: simulated_figures.max_after_transient_rad,
+        final_error_rad: figures.final_rad,
+        simulated_final_error_rad: simulated_figures.final_rad,
+        simulated_duration_s: simulated_topt.duration_s,
     };
     if let Some(plot_dir) = &args.plot {
         let topt = simulated.traces.get(&Controller::Topt);
@@ -396,10 +458,30 @@ fn trace_of(points: &[TracePoint]) -> simulate::Trace {
     t
 }
 
-/// Whether the runner's max error is within [`MAX_ERROR_REL_TOLERANCE`] of the simulator's.
-pub fn error_matches(r: &DemoReport) -> bool {
-    (r.max_error_rad - r.simulated_max_error_rad).abs()
-        <= MAX_ERROR_REL_TOLERANCE * r.simulated_max_error_rad
+/// Which of the runner's figures are not within [`MAX_ERROR_REL_TOLERANCE`] of the
+/// simulator's: the max error (the issue's figure), the max error after [`TRANSIENT_S`], the
+/// final error and the duration. Empty when all are.
+pub fn comparison_failures(r: &DemoReport) -> Vec<String> {
+    [
+        ("max error", r.max_error_rad, r.simulated_max_error_rad),
+        (
+            "max error after 50 ms",
+            r.max_error_after_50ms_rad,
+            r.simulated_max_error_after_50ms_rad,
+        ),
+        (
+            "final error",
+            r.final_error_rad,
+            r.simulated_final_error_rad,
+        ),
+        ("duration", r.duration_s, r.simulated_duration_s),
+    ]
+    .into_iter()
+    .filter(|&(_, runner, simulated)| {
+        !((runner - simulated).abs() <= MAX_ERROR_REL_TOLERANCE * simulated.abs())
+    })
+    .map(|(what, runner, simulated)| format!("{what} {runner:.5} vs simulate {simulated:.5}"))
+    .collect()
 }
 
 /// Run `toptrack demo`: fails (non-zero exit) unless the path completed.
@@ -417,17 +499,24 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             r.cycles,
             out.sched_fifo
         );
+        let failures = comparison_failures(r);
         println!(
-            "path: completed {}, duration {:.3} s, max error {:.4} rad (simulate: {:.4} rad, {}), \
-             {} clamped ticks",
+            "path: completed {}, duration {:.3} s (simulate: {:.3} s), max error {:.4} rad \
+             (simulate: {:.4} rad), after 50 ms {:.5} rad (simulate: {:.5} rad), final {:.5} rad \
+             (simulate: {:.5} rad): {}; {} clamped ticks",
             r.completed,
             r.duration_s,
+            r.simulated_duration_s,
             r.max_error_rad,
             r.simulated_max_error_rad,
-            if error_matches(r) {
-                "within 5 %"
+            r.max_error_after_50ms_rad,
+            r.simulated_max_error_after_50ms_rad,
+            r.final_error_rad,
+            r.simulated_final_error_rad,
+            if failures.is_empty() {
+                "all within 5 %".to_string()
             } else {
-                "NOT within 5 %"
+                format!("NOT within 5 %: {}", failures.join(", "))
             },
             r.clamped_ticks
         );
@@ -453,4 +542,67 @@ pub fn run(args: &DemoArgs) -> Result<()> {
         out.trigger.as_deref().unwrap_or("-")
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn report(after_transient: f64, final_error: f64, duration_s: f64) -> DemoReport {
+        let p = Percentiles {
+            p50: 1.0,
+            p99: 2.0,
+            p999: 3.0,
+            max: 4.0,
+        };
+        DemoReport {
+            completed: true,
+            final_state: "Done".into(),
+            duration_s,
+            max_error_rad: 0.1,
+            clamped_ticks: 0,
+            overruns: 0,
+            cycles: 1200,
+            jitter_us: p,
+            compute_us: p,
+            simulated_max_error_rad: 0.1,
+            max_error_after_50ms_rad: after_transient,
+            simulated_max_error_after_50ms_rad: 0.02,
+            final_error_rad: final_error,
+            simulated_final_error_rad: 0.004,
+            simulated_duration_s: 1.0,
+        }
+    }
+
+    #[test]
+    fn figures_skip_the_initial_transient_and_take_the_error_at_the_path_end() {
+        // 1 ms steps: the initial error 0.1 decays to 0.01 by 20 ms, a bump of 0.03 at 0.5 s,
+        // the path end at 1 s (0.004), hold steps after it (0.5, ignored).
+        let t: Vec<f64> = (0..1200).map(|k| k as f64 * 1e-3).collect();
+        let error: Vec<f64> = t
+            .iter()
+            .map(|&ti| match ti {
+                _ if ti < 0.02 => 0.1 - 4.5 * ti,
+                _ if (ti - 0.5).abs() < 1e-6 => 0.03,
+                _ if (ti - 1.0).abs() < 1e-6 => 0.004,
+                _ if ti > 1.0 => 0.5,
+                _ => 0.01,
+            })
+            .collect();
+        let f = error_figures(&t, &error, 1.0);
+        assert_eq!(f.max_after_transient_rad, 0.03);
+        assert_eq!(f.final_rad, 0.004);
+    }
+
+    /// Both runs share the initial error, so the issue's figure matches whatever the loop does:
+    /// the other figures are what can tell them apart.
+    #[test]
+    fn the_comparison_fails_on_the_figures_the_initial_error_hides() {
+        assert!(comparison_failures(&report(0.0201, 0.0041, 1.001)).is_empty());
+        let off = comparison_failures(&report(0.03, 0.004, 1.0));
+        assert_eq!(off.len(), 1, "{off:?}");
+        assert!(off[0].starts_with("max error after 50 ms"), "{off:?}");
+        assert!(comparison_failures(&report(0.02, 0.008, 1.0))[0].starts_with("final error"));
+        assert!(comparison_failures(&report(0.02, 0.004, 1.2))[0].starts_with("duration"));
+    }
 }

@@ -12,7 +12,8 @@
 //!   timing as `simulate`'s loop, whatever the machine load.
 //! * **Drive behaviour**: before the first torque command and after a safe-state command the
 //!   brakes hold the robot (q̇ = 0, q fixed); zero-torque commands let it fall under gravity.
-//! * **Fault injection** ([`Faults`]), per published sample ("cycle" = plant period):
+//! * **Fault injection** ([`Faults`]), per published sample ("cycle n" = the n-th plant period
+//!   since the first command, the same in real time and lockstep):
 //!   random drops (seeded), a burst of drops, a constant delay, a frozen sensor (the same sample
 //!   repeated verbatim), a drive fault on one joint (status bit + the joint's torque off), and
 //!   going silent.
@@ -136,20 +137,23 @@ pub struct SimRobotArgs {
     /// Seed of the random drops.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Drop `<n>` consecutive samples from cycle `<cycle>` on (`<n>@<cycle>`).
+    /// Drop `<n>` consecutive samples from cycle `<cycle>` on (`<n>@<cycle>`). Fault cycles
+    /// count plant periods from the first command (cycle 1 applies it), in real time and
+    /// lockstep alike; before the first command no fault is injected.
     #[arg(long)]
     pub drop_burst: Option<At>,
     /// Publish every sample this many cycles late.
     #[arg(long, default_value_t = 0)]
     pub delay: u64,
-    /// From this cycle on, repeat the last sample verbatim (a frozen sensor).
+    /// After this cycle (from the first command), repeat the last sample verbatim (a frozen
+    /// sensor).
     #[arg(long)]
     pub freeze_after: Option<u64>,
-    /// Joint `<joint>`'s drive faults at cycle `<cycle>` (`<joint>@<cycle>`): fault status, its
-    /// torque off.
+    /// Joint `<joint>`'s drive faults at cycle `<cycle>` from the first command
+    /// (`<joint>@<cycle>`): fault status, its torque off.
     #[arg(long)]
     pub drive_fault: Option<At>,
-    /// Stop publishing after this many cycles (keep receiving).
+    /// Stop publishing after this many cycles from the first command (keep receiving).
     #[arg(long)]
     pub stop_answering_after: Option<u64>,
 }
@@ -220,7 +224,11 @@ impl SplitMix64 {
     }
 }
 
-/// The fault-injection stage between the plant and the transport.
+/// The fault-injection stage between the plant and the transport. Its cycles count plant
+/// periods from the first command ([`Faults::start`]): cycle n is the n-th period that applies
+/// the runner's commands, whether the plant runs in real time (braked periods before the first
+/// command do not count) or in lockstep (one period per command). Before the start samples
+/// pass unchanged.
 #[derive(Debug, Clone)]
 pub struct Faults {
     drop_p: f64,
@@ -232,6 +240,8 @@ pub struct Faults {
     stop_after: Option<u64>,
     frozen: Option<JointState>,
     queue: VecDeque<JointState>,
+    /// The plant cycle at which the first command arrived (fault cycle 0).
+    origin: Option<u64>,
     /// What was injected so far.
     pub counts: InjectedCounts,
 }
@@ -266,26 +276,44 @@ impl Faults {
             stop_after: args.stop_answering_after,
             frozen: None,
             queue: VecDeque::with_capacity(args.delay as usize + 1),
+            origin: None,
             counts: InjectedCounts::default(),
         })
     }
 
-    /// The faulted joint at `cycle`, if the injected drive fault is active.
-    pub fn faulted_joint(&self, cycle: u64) -> Option<usize> {
+    /// The first command arrived after plant cycle `plant_cycle`: the next period is fault
+    /// cycle 1. Later calls change nothing.
+    pub fn start(&mut self, plant_cycle: u64) {
+        self.origin.get_or_insert(plant_cycle);
+    }
+
+    /// The fault cycle of plant cycle `plant_cycle` (`None` before the first command).
+    fn fault_cycle(&self, plant_cycle: u64) -> Option<u64> {
+        self.origin
+            .filter(|&o| plant_cycle > o)
+            .map(|o| plant_cycle - o)
+    }
+
+    /// The faulted joint at plant cycle `plant_cycle`, if the injected drive fault is active.
+    pub fn faulted_joint(&self, plant_cycle: u64) -> Option<usize> {
+        let cycle = self.fault_cycle(plant_cycle)?;
         self.drive_fault
             .filter(|f| cycle >= f.cycle)
             .map(|f| f.what as usize)
     }
 
-    /// Pass the fresh sample of `cycle` through the injections; the sample to publish now, if
-    /// any.
-    pub fn process(&mut self, cycle: u64, mut sample: JointState) -> Option<JointState> {
-        if let Some(j) = self.faulted_joint(cycle) {
+    /// Pass the fresh sample of plant cycle `plant_cycle` through the injections; the sample to
+    /// publish now, if any.
+    pub fn process(&mut self, plant_cycle: u64, mut sample: JointState) -> Option<JointState> {
+        if let Some(j) = self.faulted_joint(plant_cycle) {
             sample.status |= status::DRIVE_FAULT | status::NOT_ENABLED;
             sample.fault_mask |= 1 << j;
             sample.fault_code = INJECTED_FAULT_CODE;
             self.counts.drive_fault_cycles += 1;
         }
+        let Some(cycle) = self.fault_cycle(plant_cycle) else {
+            return Some(sample);
+        };
         if self.freeze_after.is_some_and(|c| cycle > c) {
             let frozen = *self.frozen.get_or_insert(sample);
             self.counts.frozen += 1;
@@ -369,6 +397,7 @@ impl<const D: usize> SimRobot<D> {
     /// Take a new command (counts it, updates the brakes and the torque statistics).
     fn accept(&mut self, cmd: JointCommand) {
         self.commands += 1;
+        self.faults.start(self.cycle);
         match cmd.mode() {
             Some(CommandMode::Torque) => {
                 self.brakes = false;
@@ -708,7 +737,9 @@ mod tests {
         }
     }
 
+    /// Fault cycles 1..=`cycles` (the first command came before plant cycle 1).
     fn published(f: &mut Faults, cycles: u64) -> Vec<Option<u64>> {
+        f.start(0);
         (1..=cycles)
             .map(|c| f.process(c, sample(c + 1)).map(|s| s.seq))
             .collect()
@@ -766,6 +797,7 @@ mod tests {
     #[test]
     fn drive_fault_sets_status_and_mask() {
         let mut f = Faults::from_args(&args(&["--drive-fault", "1@3"]), 2).unwrap();
+        f.start(0);
         assert_eq!(f.process(2, sample(3)).unwrap().status, 0);
         let s = f.process(3, sample(4)).unwrap();
         assert_ne!(s.status & status::DRIVE_FAULT, 0);
@@ -790,6 +822,28 @@ mod tests {
         // Binomial(10 000, 0.1): mean 1000, σ = 30; ±5σ.
         assert!((850..=1150).contains(&na), "{na}");
         assert!(Faults::from_args(&args(&["--drop", "1.5"]), 2).is_err());
+    }
+
+    /// In real time the plant runs braked before the runner's first command; its periods are
+    /// no fault cycles, so `n@cycle` means the same as in lockstep (one period per command).
+    #[test]
+    fn fault_cycles_count_from_the_first_command() {
+        let mut f =
+            Faults::from_args(&args(&["--drop-burst", "2@3", "--drive-fault", "0@2"]), 2).unwrap();
+        // 100 braked real-time periods before the first command: nothing injected.
+        for c in 1..=100 {
+            assert_eq!(f.process(c, sample(c)).map(|s| s.status), Some(0));
+            assert_eq!(f.faulted_joint(c), None);
+        }
+        f.start(100);
+        f.start(150); // only the first command counts
+        let p: Vec<Option<u64>> = (101..=105)
+            .map(|c| f.process(c, sample(c)).map(|s| s.seq))
+            .collect();
+        assert_eq!(p, [Some(101), Some(102), None, None, Some(105)]);
+        assert_eq!(f.faulted_joint(101), None);
+        assert_eq!(f.faulted_joint(102), Some(0));
+        assert_eq!((f.counts.dropped, f.counts.drive_fault_cycles), (2, 4));
     }
 
     #[test]

@@ -13,7 +13,7 @@
 //!   limits, gains, R, tick) from one of two sources: planned from a URDF and a path file
 //!   ([`planned_inputs`]: TOPP-RA, and the robust sets through [`robust_sets_for`]), or read
 //!   from a table written by `toptrack plan` ([`table_inputs`], `--table`), which must have
-//!   been planned for the robot model ([`load_table_for_robot`]).
+//!   been planned for the robot model ([`load_table_for_robot`](crate::table_io::load_table_for_robot)).
 
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -35,7 +35,7 @@ use toptrack_core::tracking::{
 use crate::pathfile::PathFile;
 use crate::problem::HostPath;
 use crate::solve::SchemeArg;
-use crate::table_io::{LoadedTable, load_table_for_robot};
+use crate::table_io::{LoadedTable, table_for_robot};
 use crate::with_dof_capacity;
 
 /// Control period \[s\]: 1 kHz.
@@ -543,9 +543,9 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
     closed_loop(cfg, &robot, &inputs)
 }
 
-/// The robot model a table was planned for, and the table: `robot`'s segments under the
-/// table's gravity, refused unless its model hash is the table's ([`load_table_for_robot`]:
-/// the message names both hashes).
+/// The robot model a table was planned for, and the table (read once): `robot`'s segments
+/// under the table's gravity, refused unless its model hash is the table's
+/// ([`table_for_robot`]: the message names both hashes).
 fn table_robot<const D: usize>(
     source: &TableSource,
     robot: Robot<D>,
@@ -556,7 +556,7 @@ fn table_robot<const D: usize>(
     let gravity = TableView::parse(&bytes)?.gravity();
     let robot = Robot::new(*robot.segments(), gravity)
         .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
-    let loaded = load_table_for_robot(&source.file, &robot, label)?;
+    let loaded = table_for_robot(&source.file, bytes, &robot, label)?;
     Ok((robot, loaded))
 }
 

@@ -93,7 +93,16 @@ pub fn load_table_for_robot<const D: usize>(
     robot: &Robot<D>,
     robot_label: &str,
 ) -> Result<LoadedTable> {
-    let bytes = read_table(table)?;
+    table_for_robot(table, read_table(table)?, robot, robot_label)
+}
+
+/// [`load_table_for_robot`] on the `bytes` already read from `table` (by [`read_table`]).
+pub fn table_for_robot<const D: usize>(
+    table: &Path,
+    bytes: Vec<u8>,
+    robot: &Robot<D>,
+    robot_label: &str,
+) -> Result<LoadedTable> {
     let view = TableView::parse(&bytes)?;
     check_robot(table, &view, &robot.model_hash(), D, robot_label)?;
     Ok(LoadedTable {

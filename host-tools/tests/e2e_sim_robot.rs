@@ -201,6 +201,22 @@ fn demo_completes_within_five_percent_of_the_simulator_without_clamps() {
         (e - sim).abs() <= 0.05 * sim,
         "runner {e} rad vs simulate {sim} rad"
     );
+    // Both start with the same initial error, which is the max error of both: the figures
+    // after the transient, at the path end and the duration are what the loop decides.
+    for (runner, simulated) in [
+        (
+            "max_error_after_50ms_rad",
+            "simulated_max_error_after_50ms_rad",
+        ),
+        ("final_error_rad", "simulated_final_error_rad"),
+        ("duration_s", "simulated_duration_s"),
+    ] {
+        let (r, s) = (v[runner].as_f64().unwrap(), v[simulated].as_f64().unwrap());
+        assert!(
+            (r - s).abs() <= 0.05 * s,
+            "{runner} {r} vs {simulated} {s}: {v}"
+        );
+    }
 }
 
 #[test]

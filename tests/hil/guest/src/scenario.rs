@@ -171,11 +171,13 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
                 ..DriveFaults::default()
             }),
             // Fresh states with a repeated position while moving: stopped after
-            // `freeze_cycles` states, held, then the safe state after the hold.
+            // `freeze_cycles` fresh states, held, then the safe state after the hold. In the
+            // TCG guest answers are often a cycle late (a stale cycle), so the fresh states
+            // span more rounds: measured 36 (MIT) and 50 (CiA 402) rounds for 20; allowed 3×.
             Expect::Stops {
                 trigger: "frozen joint 0",
                 exit_code: 3,
-                max_rounds: toptrack_rt::config::Watchdog::default().freeze_cycles + hold + 20,
+                max_rounds: 3 * toptrack_rt::config::Watchdog::default().freeze_cycles + hold + 20,
             },
         ),
         s("malformed", 4, Fault::Malformed, Expect::Completes),
