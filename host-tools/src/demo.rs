@@ -140,7 +140,7 @@ pub fn error_figures(t: &[f64], error: &[f64], duration_s: f64) -> ErrorFigures 
         .fold(0.0, f64::max);
     let final_rad = samples()
         .find(|&(ti, _)| ti >= duration_s - EPS)
-        .or_else(|| samples().last())
+        .or_else(|| samples().next_back())
         .map_or(f64::NAN, |(_, e)| e);
     ErrorFigures {
         max_after_transient_rad,
@@ -478,7 +478,9 @@ pub fn comparison_failures(r: &DemoReport) -> Vec<String> {
     ]
     .into_iter()
     .filter(|&(_, runner, simulated)| {
-        !((runner - simulated).abs() <= MAX_ERROR_REL_TOLERANCE * simulated.abs())
+        // Written so that a NaN figure counts as a failure.
+        let within = (runner - simulated).abs() <= MAX_ERROR_REL_TOLERANCE * simulated.abs();
+        !within
     })
     .map(|(what, runner, simulated)| format!("{what} {runner:.5} vs simulate {simulated:.5}"))
     .collect()

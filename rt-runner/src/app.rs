@@ -135,9 +135,7 @@ pub enum UrdfUse {
 /// a `robot.urdf` the law ignores checks nothing.
 #[must_use]
 pub fn unchecked_model_warning(cfg: &Config, urdf: UrdfUse) -> Option<&'static str> {
-    if cfg.robot.model_hash.is_some() {
-        None
-    } else if urdf == UrdfUse::Loaded && cfg.robot.urdf.is_some() {
+    if cfg.robot.model_hash.is_some() || (urdf == UrdfUse::Loaded && cfg.robot.urdf.is_some()) {
         None
     } else if cfg.robot.urdf.is_some() {
         Some(
