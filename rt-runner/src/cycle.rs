@@ -750,7 +750,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
     ///
     /// A panic anywhere in the loop (the law, the transport, the runner) does not unwind past
     /// the bus: it is caught here, logged, and the drives are put into their safe state
-    /// ([`Runner::enter_safe_state_after_panic`]); the run ends in `Fault` (exit code 4).
+    /// (a safe-state command, then [`Bus::safe_state`]); the run ends in `Fault` (exit code 4).
     pub fn run(&mut self) -> Outcome {
         let looped = std::panic::catch_unwind(AssertUnwindSafe(|| self.run_loop()));
         match looped {
