@@ -31,8 +31,14 @@ pub enum Inject {
     },
     /// Add this to the sequence number from this poll on (gap if > 0).
     SeqJump(i64),
+    /// Two states queued since the last poll: the first is drained and dropped, the newest
+    /// (seq + 2) returned, and [`Bus::oldest_drained_seq`] reports the first.
+    Queued,
     /// Return the previous state again (same seq).
     Repeat,
+    /// From this poll on, joint `j` keeps reporting this poll's q and q̇ (with fresh seqs):
+    /// a frozen drive.
+    Freeze(usize),
 }
 
 /// The scripted bus.
@@ -53,6 +59,8 @@ pub struct ReplayBus {
     lost: Option<BusError>,
     last_sent: Option<JointCommand>,
     prev: Option<JointState>,
+    oldest_drained: Option<u64>,
+    frozen: Option<(usize, f64, f64)>,
     injects: Vec<(usize, Inject)>,
     /// Every command received, up to the capacity given to [`ReplayBus::new`].
     pub sent: Vec<JointCommand>,
@@ -84,6 +92,8 @@ impl ReplayBus {
             lost: None,
             last_sent: None,
             prev: None,
+            oldest_drained: None,
+            frozen: None,
             injects: Vec::new(),
             sent: Vec::with_capacity(capacity),
             safe_state_calls: 0,
@@ -144,6 +154,8 @@ impl Bus for ReplayBus {
         let mut drop = false;
         let mut err = None;
         let mut repeat = false;
+        let mut queued = false;
+        self.oldest_drained = None;
         let mut set_q = None;
         let mut set_qd = None;
         for &(at, what) in &self.injects {
@@ -159,7 +171,9 @@ impl Bus for ReplayBus {
                 Inject::SetQd(j, v) => set_qd = Some((j, v)),
                 Inject::Status { bits, mask, code } => self.status = (bits, mask, code),
                 Inject::SeqJump(d) => self.seq_offset += d,
+                Inject::Queued => queued = true,
                 Inject::Repeat => repeat = true,
+                Inject::Freeze(j) => self.frozen = Some((j, self.q[j], self.qd[j])),
             }
         }
         if let Some(e) = self.lost.or(err) {
@@ -170,6 +184,10 @@ impl Bus for ReplayBus {
         }
         if repeat && let Some(p) = self.prev {
             return Ok(Some(p));
+        }
+        if queued {
+            self.seq += 1;
+            self.oldest_drained = Some(self.seq.saturating_add_signed(self.seq_offset));
         }
         self.seq += 1;
         let mut s = JointState {
@@ -183,6 +201,10 @@ impl Bus for ReplayBus {
             qd: self.qd,
             tau_measured: [0.0; MAX_DOF],
         };
+        if let Some((j, q, qd)) = self.frozen {
+            s.q[j] = q;
+            s.qd[j] = qd;
+        }
         if let Some((j, v)) = set_q {
             s.q[j] = v;
         }
@@ -191,6 +213,10 @@ impl Bus for ReplayBus {
         }
         self.prev = Some(s);
         Ok(Some(s))
+    }
+
+    fn oldest_drained_seq(&self) -> Option<u64> {
+        self.oldest_drained
     }
 
     fn send(&mut self, cmd: &JointCommand) -> Result<(), BusError> {

@@ -170,6 +170,37 @@ fn sequence_gap_stops() {
 }
 
 #[test]
+fn two_states_queued_in_one_cycle_are_no_gap() {
+    let mut r = runner(bus().inject(15, Inject::Queued), 40);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.exit_code(), 0, "{:?}", r.transitions());
+    // The command answers the newest state: 15 polls 1..=15, then 17 (16 was drained with it).
+    assert_eq!(r.bus.sent[15].state_seq, 17);
+}
+
+#[test]
+fn a_gap_before_queued_states_is_judged_at_the_oldest() {
+    let mut r = runner(
+        bus()
+            .inject(15, Inject::SeqJump(2))
+            .inject(15, Inject::Queued),
+        u64::MAX,
+    );
+    drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!(
+        (t.cycle, t.reason),
+        (
+            15,
+            Reason::SeqGap {
+                expected: 16,
+                got: 18
+            }
+        )
+    );
+}
+
+#[test]
 fn tolerated_gap_does_not_stop() {
     let mut r = runner(bus().inject(15, Inject::SeqJump(1)), 40);
     r.params.max_seq_gap = 1;
@@ -223,6 +254,43 @@ fn drive_fault_stops() {
         )
     );
     assert_eq!(o.exit_code(), 3);
+}
+
+#[test]
+fn drive_not_enabled_stops_and_a_fault_takes_priority() {
+    let not_enabled = Inject::Status {
+        bits: status::NOT_ENABLED,
+        mask: 0,
+        code: 0,
+    };
+    let mut r = runner(bus().inject(25, not_enabled), u64::MAX);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!((t.cycle, t.reason), (25, Reason::DriveNotEnabled));
+    assert_eq!(o.exit_code(), 3);
+    // A faulted drive is also not enabled: the fault is the reason reported.
+    let both = Inject::Status {
+        bits: status::DRIVE_FAULT | status::NOT_ENABLED,
+        mask: 0b1,
+        code: 0x2310,
+    };
+    let mut r = runner(bus().inject(25, both), u64::MAX);
+    drive(&mut r, 1000);
+    assert_eq!(
+        first_stop(&r).reason,
+        Reason::DriveFault {
+            mask: 0b1,
+            code: 0x2310
+        }
+    );
+    // Never arm on a drive that is not enabled.
+    let mut r = runner(bus().inject(0, not_enabled), u64::MAX);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(
+        r.transitions().last().unwrap().reason,
+        Reason::DriveNotEnabled
+    );
 }
 
 #[test]
@@ -502,4 +570,178 @@ fn cycle_limit_stops_like_a_signal() {
     let o = drive(&mut r, 1000);
     assert_eq!(first_stop(&r).reason, Reason::CycleLimit);
     assert_eq!(o.exit_code(), 1);
+}
+
+/// PD hold whose `step` panics at step `at` (a law bug mid-path).
+struct PanicsAt {
+    hold: PdHold<DOF>,
+    steps: u64,
+    at: u64,
+}
+impl Controller<DOF> for PanicsAt {
+    fn start(&mut self, s: &JointSample<DOF>) {
+        self.hold.start(s);
+    }
+    fn step(&mut self, s: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.steps += 1;
+        assert!(self.steps != self.at, "law bug at step {}", self.steps);
+        self.hold.step(s, dt)
+    }
+    fn stop_step(&mut self, s: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.hold.stop_step(s, dt)
+    }
+}
+
+#[test]
+fn a_panicking_law_ends_in_fault_with_the_safe_state_commanded() {
+    let mut r = Runner::new(
+        bus(),
+        PanicsAt {
+            hold: PdHold::new(100.0, 20.0, u64::MAX),
+            steps: 0,
+            at: 30,
+        },
+        MockClock::new(),
+        Params::test_defaults(50.0),
+        &NO_STOP,
+    );
+    let o = r.run();
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(o.trigger, Some(Reason::Panicked));
+    assert_eq!(o.exit_code(), 4);
+    assert_eq!(r.bus.safe_state_calls, 1);
+    let last = r.bus.sent.last().unwrap();
+    assert_eq!(last.mode(), Some(CommandMode::SafeState));
+    assert_eq!(last.tau, [0.0; MAX_DOF]);
+    // Torque commands until the panic (steps 1..=29), then the safe state.
+    assert_eq!(r.bus.sent.len(), 29 + 1);
+}
+
+/// The replay bus whose `poll` panics at poll `at`, and whose `safe_state` may panic too.
+struct PanickingBus {
+    inner: ReplayBus,
+    at: usize,
+    safe_state_panics: bool,
+}
+impl Bus for PanickingBus {
+    fn name(&self) -> &'static str {
+        "panicking"
+    }
+    fn dof(&self) -> usize {
+        self.inner.dof()
+    }
+    fn poll(&mut self, now_ns: u64) -> Result<Option<JointState>, BusError> {
+        assert!(self.inner.polls() != self.at, "transport bug");
+        self.inner.poll(now_ns)
+    }
+    fn send(&mut self, cmd: &JointCommand) -> Result<(), BusError> {
+        self.inner.send(cmd)
+    }
+    fn safe_state(&mut self) {
+        self.inner.safe_state();
+        assert!(!self.safe_state_panics, "safe_state bug");
+    }
+}
+
+#[test]
+fn a_panicking_transport_still_gets_the_safe_state_and_a_second_panic_is_contained() {
+    for safe_state_panics in [false, true] {
+        let b = PanickingBus {
+            inner: bus(),
+            at: 40,
+            safe_state_panics,
+        };
+        let mut r = Runner::new(
+            b,
+            PdHold::<DOF>::new(100.0, 20.0, u64::MAX),
+            MockClock::new(),
+            Params::test_defaults(50.0),
+            &NO_STOP,
+        );
+        let o = r.run();
+        assert_eq!((o.final_state, o.exit_code()), (RunState::Fault, 4));
+        assert_eq!(r.bus.inner.safe_state_calls, 1);
+        let last = r.bus.inner.sent.last().unwrap();
+        assert_eq!(last.mode(), Some(CommandMode::SafeState));
+    }
+}
+
+/// Pushes every joint with a constant torque (the replay plant then moves at up to
+/// `torque / damping`); the stop holds with zero torque.
+struct Push(f64);
+impl Controller<DOF> for Push {
+    fn start(&mut self, _: &JointSample<DOF>) {}
+    fn step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        ControlOutput {
+            tau: [self.0; DOF],
+            u: 0.0,
+            s: 0.5,
+            sd: 0.0,
+            status: StepStatus::Running,
+        }
+    }
+    fn stop_step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
+        ControlOutput::zero(0.5, StepStatus::Holding)
+    }
+}
+
+fn pushed(bus: ReplayBus, torque: f64) -> R<'static, Push> {
+    Runner::new(
+        bus,
+        Push(torque),
+        MockClock::new(),
+        Params::test_defaults(50.0),
+        &NO_STOP,
+    )
+}
+
+#[test]
+fn a_moving_joint_whose_drive_freezes_stops_after_freeze_cycles() {
+    // 1 N·m against 5 N·m·s/rad: q̇ = 0.2 (1 − e^(−5t)) rad/s, 0.13 rad/s at poll 200.
+    let mut r = pushed(bus().inject(200, Inject::Freeze(1)), 1.0);
+    let o = drive(&mut r, 1000);
+    let t = first_stop(&r);
+    assert_eq!(t.cycle, 200 + 20, "{t:?}");
+    let Reason::FrozenJoint { joint: 1, qd } = t.reason else {
+        panic!("{t:?}")
+    };
+    assert!(
+        (qd - 0.2 * (1.0 - (-5.0 * 0.2f64).exp())).abs() < 2e-3,
+        "{qd}"
+    );
+    assert_eq!(o.exit_code(), 3);
+    assert!(
+        t.reason.to_string().contains("frozen joint 1"),
+        "{}",
+        t.reason
+    );
+}
+
+#[test]
+fn an_unchanged_position_is_no_freeze_at_rest_below_the_speed_or_when_off() {
+    // At rest: the PD hold keeps q bit-identical with q̇ = 0 for the whole run.
+    let mut r = runner(bus().inject(5, Inject::Freeze(0)), 500);
+    assert_eq!(drive(&mut r, 1000).exit_code(), 0);
+    // Moving below freeze_min_speed: 0.1 N·m → q̇ ≤ 0.02 rad/s.
+    let mut r = pushed(bus().inject(300, Inject::Freeze(0)), 0.1);
+    r.params.max_cycles = 600;
+    assert_eq!(drive(&mut r, 1000).trigger, Some(Reason::CycleLimit));
+    // Detection off.
+    let mut r = pushed(bus().inject(200, Inject::Freeze(0)), 1.0);
+    r.params.freeze_cycles = 0;
+    r.params.max_cycles = 600;
+    assert_eq!(drive(&mut r, 1000).trigger, Some(Reason::CycleLimit));
+}
+
+#[test]
+fn a_freeze_interrupted_by_one_fresh_value_starts_counting_again() {
+    let b = bus()
+        .inject(200, Inject::Freeze(0))
+        .inject(210, Inject::SetQ(0, 0.3));
+    let mut r = pushed(b, 1.0);
+    drive(&mut r, 1000);
+    let t = first_stop(&r);
+    // 210 differs from 209, 211 differs from 210 (back to the frozen value): counting from 212.
+    assert_eq!(t.cycle, 211 + 20, "{t:?}");
+    assert!(matches!(t.reason, Reason::FrozenJoint { joint: 0, .. }));
 }
