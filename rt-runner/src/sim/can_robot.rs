@@ -16,7 +16,8 @@
 //! on a bus after its part of the round (the next round's commands) wait until the round is done.
 //!
 //! A round is complete when every CiA 402 bus has sent its SYNC and every MIT joint in cyclic
-//! operation (it has received a command before) has its command.
+//! operation (it has received a command before) has its command; on a robot of MIT buses only,
+//! when every joint has its command (the runner's first round may arrive in pieces).
 //!
 //! # Brakes
 //!
@@ -360,26 +361,37 @@ impl<const D: usize, S: CanIo> CanRobot<D, S> {
         }
         let mut completed = 0;
         loop {
-            for b in 0..self.buses.len() {
-                while self.buses[b].held.is_none() {
-                    match self.buses[b].io.try_recv() {
-                        Ok(Some(RxFrame::Data(f))) => self.on_frame(b, f, now_ns),
-                        // Remote and error frames mean nothing to a drive.
-                        Ok(Some(_)) => {}
-                        // Nothing waiting, or the interface is down (it may come back).
-                        Ok(None) | Err(_) => break,
-                    }
-                }
-            }
+            self.drain_all(now_ns);
             if !(self.opts.lockstep && self.round_ready()) {
                 self.brake_when_idle(now_ns);
                 return Ok(completed);
+            }
+            if self.has_cia402() {
+                // The runner sends every command before the SYNCs: once they are in, the MIT
+                // commands of the round are queued too, on buses drained before the SYNC came.
+                self.drain_all(now_ns);
             }
             self.complete_round(now_ns)?;
             completed += 1;
             for b in 0..self.buses.len() {
                 if let Some(f) = self.buses[b].held.take() {
                     self.on_frame(b, f, now_ns);
+                }
+            }
+        }
+    }
+
+    /// Take every waiting frame on every bus, up to each bus's first frame after its part of
+    /// the round.
+    fn drain_all(&mut self, now_ns: u64) {
+        for b in 0..self.buses.len() {
+            while self.buses[b].held.is_none() {
+                match self.buses[b].io.try_recv() {
+                    Ok(Some(RxFrame::Data(f))) => self.on_frame(b, f, now_ns),
+                    // Remote and error frames mean nothing to a drive.
+                    Ok(Some(_)) => {}
+                    // Nothing waiting, or the interface is down (it may come back).
+                    Ok(None) | Err(_) => break,
                 }
             }
         }
@@ -436,15 +448,28 @@ impl<const D: usize, S: CanIo> CanRobot<D, S> {
         }
     }
 
+    fn has_cia402(&self) -> bool {
+        self.buses
+            .iter()
+            .any(|b| b.protocol == ProtocolKind::Cia402)
+    }
+
     fn round_ready(&self) -> bool {
         let started = self.buses.iter().any(|b| b.sync_pending)
             || self.joints.iter().any(|j| j.pending.is_some());
+        // Without CiA 402 buses a round is every MIT joint's command (the runner's first round
+        // may reach the robot in pieces); with them the SYNCs close it, and MIT joints take part
+        // once they have had a command.
+        let has_402 = self.has_cia402();
         started
             && self
                 .buses
                 .iter()
                 .all(|b| b.protocol != ProtocolKind::Cia402 || b.sync_pending)
-            && self.joints.iter().all(|j| !j.cyclic || j.pending.is_some())
+            && self.joints.iter().all(|j| match j.drive {
+                Drive::Cia402(_) => true,
+                Drive::Mit(_) => j.pending.is_some() || (has_402 && !j.cyclic),
+            })
     }
 
     fn on_frame(&mut self, b: usize, f: CanFrame, now_ns: u64) {

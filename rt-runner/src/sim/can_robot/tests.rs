@@ -454,3 +454,24 @@ fn the_config_must_match_the_robot() {
         .unwrap();
     assert!(format!("{e:#}").contains("can.joints"), "{e:#}");
 }
+
+/// The runner's first MIT round reaching the robot in pieces (one bus drained before the other
+/// bus's command was sent) is still one round, answered once every joint has its command.
+#[test]
+fn a_round_arriving_in_pieces_is_one_round() {
+    let cfg = config(ProtocolKind::Mit);
+    let wires: Vec<MemoryBus> = cfg.buses.iter().map(|_| MemoryBus::new()).collect();
+    let robot_ends = wires.iter().map(MemoryBus::endpoint).collect();
+    let mut master: Vec<MemoryEndpoint> = wires.iter().map(MemoryBus::endpoint).collect();
+    let plant = Plant::new(two_link(), Q0, [0.0; 2]);
+    let mut robot = CanRobot::new(&cfg, robot_ends, plant, opts(), CanFaults::default()).unwrap();
+    let cmd = |m: u32| mit::encode_command(m, &mit::MitCommand::torque(0.0), &LIMITS).unwrap();
+    master[0].send(&cmd(1)).unwrap();
+    assert_eq!(robot.poll(0).unwrap(), 0, "half a round");
+    assert!(master[0].try_recv().unwrap().is_none(), "no reply yet");
+    master[1].send(&cmd(2)).unwrap();
+    assert_eq!(robot.poll(0).unwrap(), 1);
+    for m in &mut master {
+        assert!(m.try_recv().unwrap().is_some(), "one reply per joint");
+    }
+}
