@@ -16,8 +16,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+use toptrack_core::table::TableView;
 use toptrack_tests::hil::{Initramfs, init_script, parse_console, summary_table};
-use toptrack_tests::tolerances::HIL_UNAFFECTED_REL;
+use toptrack_tests::tolerances::{HIL_TOPT_MAX_ERROR_REL, HIL_UNAFFECTED_REL};
+use toptrack_tools::pathfile::PathFile;
+use toptrack_tools::plan::{PlanOptions, plan_chain};
+use toptrack_tools::simulate::{self, Controller, SimConfig, THESIS_INITIAL_ERROR};
 
 /// Every scenario the guest runs, with its protocols (a missing result is a failure).
 const EXPECTED: &[(&str, &[&str])] = &[
@@ -32,7 +36,69 @@ const EXPECTED: &[(&str, &[&str])] = &[
     ("bus-down", &["cia402", "mit"]),
     ("malformed", &["cia402", "mit"]),
     ("runner-killed", &["cia402", "mit"]),
+    ("topt-closed-loop", &["cia402", "mit"]),
 ];
+
+/// Control period of scenario 1 in the guest \[µs\], and of `simulate`'s reference figure. The
+/// coupled robot is lockstep, the runner is not: a round answered after the runner's next cycle
+/// makes the runner step on a stale state. Under TCG a round of the 6-DOF robot took 6.0–6.6 ms
+/// of guest time with 10 RK4 sub-steps, 0.7–1.3 ms on average with one (stalls up to 30 ms);
+/// at 1 ms the robot fell behind for good. At 2 ms `simulate`'s figure is still the thesis's
+/// (0.1000 rad, at 4 ms it is 0.41 rad) and the robot keeps up on average.
+const TOPT_PERIOD_US: u64 = 2000;
+
+/// RK4 sub-steps per period of the guest's plant and of `simulate`'s figure (the same on both
+/// sides, so the comparison is fair).
+const TOPT_SUBSTEPS: usize = 1;
+
+/// Scenario 1's inputs: the thesis table (planned as `toptrack demo` does), the URDF, and
+/// `toptrack simulate`'s TOPT max error for that table with the thesis's initial error.
+struct ToptInputs {
+    table: Vec<u8>,
+    urdf: &'static str,
+    simulated_max_error: f64,
+}
+
+fn topt_inputs() -> ToptInputs {
+    use toptrack_tools::defaults::{PATH_TOML, ROBOT_NAME, ROBOT_URDF};
+    let chain = toptrack_tools::urdf::parse_str(ROBOT_URDF)
+        .unwrap_or_else(|e| fail(format!("built-in robot: {e}")));
+    let path = PathFile::parse(PATH_TOML).unwrap_or_else(|e| fail(format!("built-in path: {e}")));
+    let plan = plan_chain(&chain, ROBOT_NAME, &path, &PlanOptions::thesis())
+        .unwrap_or_else(|e| fail(format!("planning the thesis table: {e:#}")));
+    let view = TableView::parse(&plan.bytes).unwrap_or_else(|e| fail(format!("table: {e}")));
+    let robot = chain
+        .robot::<6>(view.gravity())
+        .unwrap_or_else(|e| fail(format!("built-in robot: {e}")));
+    let mut inputs = simulate::table_inputs::<6>(&view).unwrap_or_else(|e| fail(format!("{e:#}")));
+    inputs.tick_s = TOPT_PERIOD_US as f64 * 1e-6;
+    let cfg = SimConfig {
+        controllers: vec![Controller::Topt],
+        substeps: TOPT_SUBSTEPS,
+        ..SimConfig::thesis_ch6()
+    };
+    let out = simulate::closed_loop(&cfg, &robot, &inputs)
+        .unwrap_or_else(|e| fail(format!("simulate: {e:#}")));
+    ToptInputs {
+        table: plan.bytes,
+        urdf: ROBOT_URDF,
+        simulated_max_error: out.report.controllers[Controller::Topt.key()].max_error_rad,
+    }
+}
+
+/// The guest's scenario-1 options for files at `table`, `urdf`.
+fn topt_args(t: &ToptInputs, table: &str, urdf: &str) -> String {
+    let e: Vec<String> = THESIS_INITIAL_ERROR
+        .iter()
+        .map(|x| format!("{x:e}"))
+        .collect();
+    format!(
+        " --topt-table {table} --topt-urdf {urdf} --topt-initial-error {} --topt-substeps \
+         {TOPT_SUBSTEPS} --topt-period-us {TOPT_PERIOD_US} --topt-simulated-max-error {:e} --topt-rel {HIL_TOPT_MAX_ERROR_REL}",
+        e.join(","),
+        t.simulated_max_error
+    )
+}
 
 /// The kernel modules, in load order (vcan needs can-dev).
 const MODULES: &[(&str, &str)] = &[
@@ -154,7 +220,7 @@ fn guest_args(runner: &str, table: &str) -> String {
     format!("--runner {runner} --table {table} --unaffected-rel {HIL_UNAFFECTED_REL}")
 }
 
-fn make_initramfs(bins: &Path, modules: &Path, out: &Path) {
+fn make_initramfs(bins: &Path, modules: &Path, out: &Path, topt: &ToptInputs) {
     let mut a = Initramfs::new();
     for d in ["proc", "sys", "dev", "tmp", "usr/bin", "hil"] {
         a.dir(d);
@@ -186,10 +252,13 @@ fn make_initramfs(bins: &Path, modules: &Path, out: &Path) {
         0o644,
         &read(&workspace().join("rt-runner/data/bench-2dof.topt")),
     );
+    a.file("hil/thesis.topt", 0o644, &topt.table);
+    a.file("hil/vs060.urdf", 0o644, topt.urdf.as_bytes());
     let names: Vec<&str> = MODULES.iter().map(|m| m.0).collect();
     let init = init_script(
         &names,
-        &guest_args("/bin/toptrack-rt", "/hil/bench-2dof.topt"),
+        &(guest_args("/bin/toptrack-rt", "/hil/bench-2dof.topt")
+            + &topt_args(topt, "/hil/thesis.topt", "/hil/vs060.urdf")),
     );
     a.file("init", 0o755, init.as_bytes());
     std::fs::write(out, a.finish()).unwrap_or_else(|e| fail(format!("{}: {e}", out.display())));
@@ -205,7 +274,7 @@ fn ip(args: &[&str]) -> bool {
 }
 
 /// Run natively if this kernel has vcan: returns the suite's stdout.
-fn try_native(bins: &Path, only: &str) -> Option<String> {
+fn try_native(bins: &Path, only: &str, topt: &ToptInputs) -> Option<String> {
     let (b0, b1) = ("tthil0", "tthil1");
     if !ip(&["link", "add", "dev", b0, "type", "vcan"]) {
         return None;
@@ -217,7 +286,14 @@ fn try_native(bins: &Path, only: &str) -> Option<String> {
     let out = ok.then(|| {
         let table = workspace().join("rt-runner/data/bench-2dof.topt");
         let runner = bins.join("toptrack-rt");
-        let args = guest_args(&runner.to_string_lossy(), &table.to_string_lossy());
+        let files =
+            std::env::temp_dir().join(format!("toptrack-hil-native-{}", std::process::id()));
+        let _ = std::fs::create_dir_all(&files);
+        let (t, u) = (files.join("thesis.topt"), files.join("vs060.urdf"));
+        let _ = std::fs::write(&t, &topt.table);
+        let _ = std::fs::write(&u, topt.urdf);
+        let args = guest_args(&runner.to_string_lossy(), &table.to_string_lossy())
+            + &topt_args(topt, &t.to_string_lossy(), &u.to_string_lossy());
         Command::new(bins.join("toptrack-hil-guest"))
             .args(["--buses", &format!("{b0},{b1}"), "--only", only])
             .args(args.split_whitespace())
@@ -231,12 +307,12 @@ fn try_native(bins: &Path, only: &str) -> Option<String> {
     Some(out.unwrap_or_else(|| fail("vcan exists natively but the buses could not be set up")))
 }
 
-fn run_vm(bins: &Path, only: &str) -> String {
+fn run_vm(bins: &Path, only: &str, topt: &ToptInputs) -> String {
     let (image, modules) = kernel();
     let work = std::env::temp_dir().join(format!("toptrack-hil-{}", std::process::id()));
     std::fs::create_dir_all(&work).unwrap_or_else(|e| fail(format!("{}: {e}", work.display())));
     let initrd = work.join("initramfs.cpio");
-    make_initramfs(bins, &modules, &initrd);
+    make_initramfs(bins, &modules, &initrd, topt);
     let console = work.join("console.log");
     let timeout = Duration::from_secs(
         std::env::var("TOPTRACK_HIL_TIMEOUT_S")
@@ -318,9 +394,13 @@ fn hil_vcan() {
     let only = std::env::var("TOPTRACK_HIL_ONLY").unwrap_or_else(|_| "all".into());
     let t = Instant::now();
     let bins = build_static();
-    let (text, mode) = match try_native(&bins, &only) {
+    let topt = topt_inputs();
+    let (text, mode) = match try_native(&bins, &only, &topt) {
         Some(out) => (out, "native vcan"),
-        None => (run_vm(&bins, &only), "qemu guest (host kernel has no vcan)"),
+        None => (
+            run_vm(&bins, &only, &topt),
+            "qemu guest (host kernel has no vcan)",
+        ),
     };
     let c = parse_console(&text);
     println!(
@@ -328,9 +408,6 @@ fn hil_vcan() {
         c.buses.as_deref().unwrap_or("?")
     );
     print!("{}", summary_table(&c.results));
-    println!(
-        "| 1 | topt-closed-loop | cia402, mit | PENDING | needs `toptrack sim-robot --transport can --lockstep` (the TOPT law is in the runner; sim-robot's CAN side is not wired yet) |"
-    );
     println!("HIL total {:.1} s", t.elapsed().as_secs_f64());
     assert!(
         c.bad_lines.is_empty(),

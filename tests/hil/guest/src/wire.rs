@@ -115,7 +115,7 @@ fn is_round(rec: &LogRecord<'_>, rig: &Rig, bus: usize) -> bool {
             let first = rig.joints.iter().find(|j| j.bus == bus).map(|j| j.node);
             first.is_some_and(|m| f.std_id() == Some(u16::from(m)))
                 && matches!(
-                    mit::decode_actuator_frame(&f, &MitLimits::MINI_CHEETAH),
+                    mit::decode_actuator_frame(&f, &rig.mit_limits),
                     Ok(MitFrame::Command(_))
                 )
         }
@@ -160,12 +160,28 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
                     &bus.iface,
                     &nodes,
                     &max_nm,
-                    &MitLimits::MINI_CHEETAH,
+                    &rig.mit_limits,
                 );
-                let worst = max_nm.iter().copied().fold(f64::INFINITY, f64::min);
-                rep.max_torque_ratio = rep
-                    .max_torque_ratio
-                    .max(f64::from(r.max_abs_torque) / 1000.0 / worst);
+                // Per joint, against its own limit plus half a quantisation step (the capture
+                // check's allowance: the 12-bit field cannot carry the limit exactly).
+                let l = &rig.mit_limits;
+                let half = MitLimits::step(l.t_min, l.t_max, 12) * 0.5 + 1e-9;
+                for rec in recs.iter().filter(|r| r.iface == bus.iface) {
+                    let RxFrame::Data(f) = rec.frame else {
+                        continue;
+                    };
+                    let Some(j) = on_bus
+                        .iter()
+                        .find(|j| f.std_id() == Some(u16::from(j.node)))
+                    else {
+                        continue;
+                    };
+                    if let Ok(MitFrame::Command(c)) = mit::decode_actuator_frame(&f, l) {
+                        rep.max_torque_ratio = rep
+                            .max_torque_ratio
+                            .max(c.t_ff.abs() / (j.tau_max_nm + half));
+                    }
+                }
                 r
             }
         };
