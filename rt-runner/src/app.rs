@@ -50,6 +50,8 @@ pub struct RunReport {
     pub clamped_ticks: u64,
     /// Controller fallback ticks.
     pub fallback_ticks: u64,
+    /// Cycles skipped waiting for a lockstep robot (`lockstep = true`).
+    pub lockstep_waits: u64,
     /// Last path position.
     pub s: f64,
     /// Whether the RT thread ran SCHED_FIFO.
@@ -117,6 +119,7 @@ pub fn params<const DOF: usize>(
         tau_max: arr(&tl.hi, "torque limits")?,
         hold_cycles: (cfg.stop.hold_ms * 1_000_000).div_ceil(period_ns).max(1),
         max_cycles: cfg.max_cycles,
+        lockstep: cfg.lockstep,
     })
 }
 
@@ -335,6 +338,7 @@ where
         cycles: outcome.cycles,
         clamped_ticks: outcome.clamped_ticks,
         fallback_ticks: outcome.fallback_ticks,
+        lockstep_waits: outcome.lockstep_waits,
         s: outcome.s,
         sched_fifo: fifo,
         mlocked,

@@ -10,6 +10,7 @@
 //! metrics = "metrics.json"      # optional
 //! max_cycles = 0                # optional: stop (path-preserving) after this many cycles; 0 = no limit
 //! trace_cycles = 0              # optional: put the first n cycles' (t, s, ṡ, ‖q − p(s)‖) into the metrics JSON
+//! lockstep = false              # simulated robots only: skip a cycle without a fresh state instead of stepping on the last one
 //!
 //! [robot]
 //! name = "vs060"                # iceoryx2 services toptrack/<name>/state and …/command
@@ -154,6 +155,9 @@ pub struct Config {
     /// Record the first this many cycles' tracking trace into the metrics JSON (0 = none).
     #[serde(default)]
     pub trace_cycles: usize,
+    /// Wait for a lockstep simulated robot ([`Params::lockstep`](crate::cycle::Params::lockstep)).
+    #[serde(default)]
+    pub lockstep: bool,
     /// `[robot]`.
     pub robot: Robot,
     /// `[watchdog]`.

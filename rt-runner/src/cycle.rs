@@ -288,6 +288,12 @@ pub struct Params<const DOF: usize> {
     pub hold_cycles: u64,
     /// Stop after this many cycles (0 = never).
     pub max_cycles: u64,
+    /// Lockstep with a simulated robot that advances one period per command round: a cycle
+    /// without a fresh state is skipped (no law step, no command, the law's path clock does not
+    /// advance) instead of stepping on the last state, so a robot slower than the period (an
+    /// emulator under qemu) sees exactly the closed loop `toptrack simulate` models. The
+    /// watchdogs still count the skipped cycles. Never for a real robot: its physics does not wait.
+    pub lockstep: bool,
 }
 
 impl<const DOF: usize> Params<DOF> {
@@ -309,6 +315,7 @@ impl<const DOF: usize> Params<DOF> {
             tau_max: [tau; DOF],
             hold_cycles: 10,
             max_cycles: 0,
+            lockstep: false,
         }
     }
 }
@@ -330,6 +337,8 @@ pub struct Outcome {
     pub duplicates: u64,
     /// Last path position reported by the controller.
     pub s: f64,
+    /// Cycles skipped waiting for the robot ([`Params::lockstep`]).
+    pub lockstep_waits: u64,
 }
 
 impl Outcome {
@@ -385,6 +394,7 @@ pub struct Runner<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> {
     clamped_ticks: u64,
     fallback_ticks: u64,
     duplicates: u64,
+    lockstep_waits: u64,
     s: f64,
     last_cmd: JointCommand,
 }
@@ -426,6 +436,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             clamped_ticks: 0,
             fallback_ticks: 0,
             duplicates: 0,
+            lockstep_waits: 0,
             s: 0.0,
             last_cmd: JointCommand::safe(DOF as u32),
         }
@@ -674,6 +685,17 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             }
         }
 
+        if self.params.lockstep && !classified_fresh && trigger.is_none() && !signal && !limit {
+            let patience = match self.state {
+                RunState::Tracking => self.params.stale_cycles,
+                _ => self.params.stale_cycles + self.params.stop_stale_cycles,
+            };
+            if self.stale < patience {
+                self.lockstep_waits += 1;
+                return false;
+            }
+        }
+
         if self.state == RunState::Tracking {
             let why = if let Some(r) = trigger {
                 Some(r)
@@ -829,6 +851,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             fallback_ticks: self.fallback_ticks,
             duplicates: self.duplicates,
             s: self.s,
+            lockstep_waits: self.lockstep_waits,
         }
     }
 }

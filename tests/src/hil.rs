@@ -198,16 +198,14 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
             r["simulated_max_error_rad"].as_f64(),
         ) {
             fig.push(format!(
-                "max error {e:.5} rad vs simulate {sim:.5} ({:+.2} %), {} runner cycles ({} on a stale state), robot {:.0} µs/round (max {:.0})",
+                "max error {e:.5} rad vs simulate {sim:.5} ({:+.2} %), {} runner cycles ({} on a stale state, {} waited for the robot), robot {:.0} µs/round (max {:.0})",
                 (e - sim) / sim * 100.0,
                 fmt_opt(&runner["cycles"], 0),
                 fmt_opt(&r["stale_rounds"], 0),
+                fmt_opt(&r["lockstep_waits"], 0),
                 r["robot"]["round_us_mean"].as_f64().unwrap_or(f64::NAN),
                 r["robot"]["round_us_max"].as_f64().unwrap_or(f64::NAN)
             ));
-        }
-        if r["error_compared"] == false {
-            fig.push("error not compared (stale rounds)".into());
         }
         if let Some(t) = wire["max_torque_ratio"].as_f64() {
             fig.push(format!("|τ|/limit {t:.3}"));

@@ -144,8 +144,7 @@ pub const HIL_UNAFFECTED_REL: f64 = 0.05;
 
 /// HIL scenario 1 (TOPT over vcan, the thesis scenario): the runner's max tracking error within
 /// this fraction of `toptrack simulate`'s figure for the same table, initial error and plant
-/// sub-steps. The coupled robot runs in lockstep, so the remaining differences are the wire's
-/// quantization (CiA 402: 10⁻⁵ rad, ‰ of the limit; MIT: 16/12-bit fields) and the stale
-/// cycles of the slow guest, in which the runner reuses the last state; 5 % is the issue's
-/// figure.
+/// sub-steps. The coupled robot and the runner run in lockstep (the runner waits for every
+/// answer, however slow the guest), so the remaining difference is the wire's quantization
+/// (CiA 402: 10⁻⁵ rad, ‰ of the limit; MIT: 16/12-bit fields); 5 % is the figure.
 pub const HIL_TOPT_MAX_ERROR_REL: f64 = 0.05;

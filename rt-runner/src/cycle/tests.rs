@@ -108,6 +108,49 @@ fn two_dropped_messages_are_tolerated() {
     assert_eq!(o.exit_code(), 0);
 }
 
+fn lockstep_runner(bus: ReplayBus, finish_after: u64) -> R<'static, PdHold<DOF>> {
+    let params = Params {
+        lockstep: true,
+        ..Params::test_defaults(50.0)
+    };
+    Runner::new(
+        bus,
+        PdHold::new(100.0, 20.0, finish_after),
+        MockClock::new(),
+        params,
+        &NO_STOP,
+    )
+}
+
+#[test]
+fn lockstep_waits_for_a_fresh_state_instead_of_stepping_on_the_last() {
+    let mut r = lockstep_runner(bus().inject(20, Inject::Drop).inject(21, Inject::Drop), 50);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.trigger, Some(Reason::PathFinished));
+    assert_eq!(o.lockstep_waits, 2);
+    // Without lockstep the two empty polls are control cycles on the last state (see
+    // `two_dropped_messages_are_tolerated`); here they are skipped: the law ran 50 + 10 times
+    // and every command answers a state no other command answered.
+    assert_eq!(o.cycles, 50 + 10);
+    assert_eq!(r.bus.sent.len() as u64, o.cycles);
+    assert!(
+        r.bus
+            .sent
+            .windows(2)
+            .all(|w| w[1].state_seq > w[0].state_seq)
+    );
+}
+
+#[test]
+fn lockstep_still_stops_on_a_stale_robot() {
+    let mut r = lockstep_runner(bus().inject(20, Inject::Die), u64::MAX);
+    let o = drive(&mut r, 1000);
+    assert_eq!(first_stop(&r).reason, Reason::StaleState { cycles: 3 });
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(r.last_command().mode(), Some(CommandMode::SafeState));
+    assert_eq!(o.exit_code(), 4);
+}
+
 #[test]
 fn non_finite_position_stops_along_the_path_and_holds() {
     let mut r = runner(bus().inject(30, Inject::SetQ(1, f64::NAN)), u64::MAX);

@@ -3,10 +3,12 @@
 //! against the coupled simulated robot of `toptrack sim-robot --transport can`
 //! (`toptrack_rt::sim::can_robot`: one emulated drive per joint, ONE 6-DOF plant, lockstep), in a
 //! thread of its own on the real SocketCAN sockets. Joints 0–2 on the classic bus, 3–5 on the FD
-//! bus. Asserts: the path completes (exit 0, final state Done), no torque outside the table's
-//! limits on the wire, the protocol order per round, and — when no round was computed from a
-//! stale state (see `stale_rounds`) — the runner's max tracking error within the host's
-//! tolerance of `toptrack simulate`'s figure.
+//! bus. The runner runs with `lockstep = true`: under qemu the robot's answer can come later
+//! than the runner's next cycle, and a lockstep runner waits for it instead of stepping on the
+//! last state, so the loop is the one `toptrack simulate` models. Asserts: the path completes
+//! (exit 0, final state Done), no command computed from a stale state (`stale_rounds`), no
+//! torque outside the table's limits on the wire, the protocol order per round, and the
+//! runner's max tracking error within the host's tolerance of `toptrack simulate`'s figure.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -97,8 +99,8 @@ pub struct ToptResult {
     /// Rounds whose first command went out before the answer to the previous round was on the
     /// wire (bus 0, its first joint): the runner computed them from a stale state.
     pub stale_rounds: u32,
-    /// Whether the max error was held to simulate's figure (only when no round was stale).
-    pub error_compared: bool,
+    /// Runner cycles that waited for the robot (`lockstep_waits` of its metrics).
+    pub lockstep_waits: u64,
     /// The robot's side.
     pub robot: RobotFigures,
     /// The runner's side.
@@ -201,7 +203,7 @@ pub fn run(protocol: Protocol, classic: &str, fd: &str, env: &ToptEnv) -> ToptRe
         rel_error_diff: None,
         duration_s: None,
         stale_rounds: 0,
-        error_compared: true,
+        lockstep_waits: 0,
         robot: RobotFigures::default(),
         runner: RunnerReport::default(),
         wire: WireReport::default(),
@@ -230,7 +232,11 @@ fn execute(
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let metrics = dir.join("metrics.json");
     let config = dir.join("runner.toml");
-    let text = rig.runner_toml(&metrics.display().to_string()).replace(
+    let text = format!(
+        "lockstep = true\n{}",
+        rig.runner_toml(&metrics.display().to_string())
+    )
+    .replace(
         "[robot]\nname = \"hil\"\n",
         &format!(
             "[robot]\nname = \"hil\"\nurdf = \"{}\"\n",
@@ -276,7 +282,8 @@ fn execute(
         .map_err(|_| "the robot thread panicked".to_string())??;
     let capture_text = capture.finish()?;
     res.wire = wire::check(&capture_text, &rig);
-    res.stale_rounds = stale_rounds(&capture_text, &rig);
+    let (stale_at, rounds) = stale_rounds(&capture_text, &rig);
+    res.stale_rounds = stale_at.len() as u32;
     let log_text = std::fs::read_to_string(&log_path).unwrap_or_default();
     res.runner.exit_code = status.and_then(|s| s.code());
     parse_log(&log_text, &mut res.runner);
@@ -290,6 +297,7 @@ fn execute(
         res.runner.clamped_ticks = v["clamped_ticks"].as_u64().unwrap_or(0);
         res.max_error_rad = v["max_error_rad"].as_f64();
         res.duration_s = v["duration_s"].as_f64();
+        res.lockstep_waits = v["lockstep_waits"].as_u64().unwrap_or(0);
     }
     let failures = &mut res.failures;
     let mut need = |ok: bool, what: String| {
@@ -324,21 +332,22 @@ fn execute(
     let sim = env.simulated_max_error;
     res.rel_error_diff = res.max_error_rad.map(|e| (e - sim) / sim);
     // The comparison with simulate holds for a lockstep loop: every command computed from the
-    // answer to the previous round. The runner runs on its own clock; when the guest stalls the
-    // robot's answer past the runner's next cycle, the runner steps on the last (stale) state,
-    // which simulate never does — then the figure is reported, not compared.
-    if res.stale_rounds == 0 {
-        need(
-            res.rel_error_diff.is_some_and(|d| d.abs() <= env.rel),
-            format!(
-                "max tracking error {:?} rad vs simulate's {sim:.5} rad (±{:.0} % allowed)",
-                res.max_error_rad,
-                env.rel * 100.0
-            ),
-        );
-    } else {
-        res.error_compared = false;
-    }
+    // answer to the previous round, which the lockstep runner guarantees.
+    need(
+        res.stale_rounds == 0,
+        format!(
+            "{} commands computed from a stale state (lockstep runner), in rounds {stale_at:?} of {rounds}",
+            res.stale_rounds
+        ),
+    );
+    need(
+        res.rel_error_diff.is_some_and(|d| d.abs() <= env.rel),
+        format!(
+            "max tracking error {:?} rad vs simulate's {sim:.5} rad (±{:.0} % allowed)",
+            res.max_error_rad,
+            env.rel * 100.0
+        ),
+    );
     let w = &res.wire;
     need(
         w.capture_drops == 0,
@@ -368,14 +377,28 @@ fn execute(
     Ok(())
 }
 
-/// Rounds on bus 0 in which joint 0's command came before its answer to the previous command
-/// (CiA 402: an RPDO after a SYNC and before the TPDO1 answering it; MIT: a command before the
-/// reply to the previous one).
-fn stale_rounds(capture: &str, rig: &Rig) -> u32 {
+/// Rounds on bus 0 in which joint 0's torque command came before its answer to the previous
+/// command (CiA 402: an RPDO after a SYNC and before the TPDO1 answering it; MIT: a command
+/// before the reply to the previous one), with the rounds counted. Commands of zero torque are
+/// not control rounds and are left out: the bring-up's priming round and the exit's safe state
+/// (CiA 402 quick stop, MIT zero torque then exit motor mode) go out on the runner's own clock
+/// by design. (A control command of exactly zero torque on joint 0 would be missed too.)
+fn stale_rounds(capture: &str, rig: &Rig) -> (Vec<u32>, u32) {
     use toptrack_rt::bus::can::cia402::{COB_RPDO1, COB_SYNC, COB_TPDO1};
     use toptrack_rt::bus::can::frames::{RxFrame, parse_candump_line};
+    use toptrack_rt::bus::can::{cia402, mit};
+    let mit_step = (rig.mit_limits.t_max - rig.mit_limits.t_min) / 4095.0;
+    let torque = |f: &toptrack_rt::bus::can::frames::CanFrame| match rig.protocol {
+        Protocol::Cia402 => cia402::decode_rpdo1(f)
+            .map(|(_, r)| f64::from(r.target_torque_permille))
+            .unwrap_or(0.0),
+        Protocol::Mit => match mit::decode_actuator_frame(f, &rig.mit_limits) {
+            Ok(mit::MitFrame::Command(c)) if c.t_ff.abs() > mit_step => c.t_ff,
+            _ => 0.0,
+        },
+    };
     let node = u32::from(rig.joints[0].node);
-    let (mut awaiting, mut stale) = (false, 0);
+    let (mut awaiting, mut stale, mut rounds) = (false, Vec::new(), 0u32);
     for line in capture.lines() {
         let Ok(r) = parse_candump_line(line.trim()) else {
             continue;
@@ -395,8 +418,8 @@ fn stale_rounds(capture: &str, rig: &Rig) -> u32 {
                 (cmd, f.id == 0 && f.data[0] == rig.joints[0].node, cmd)
             }
         };
-        if command && awaiting {
-            stale += 1;
+        if command && awaiting && torque(&f) != 0.0 {
+            stale.push(rounds);
             awaiting = false;
         }
         if answer {
@@ -404,9 +427,10 @@ fn stale_rounds(capture: &str, rig: &Rig) -> u32 {
         }
         if closes {
             awaiting = true;
+            rounds += 1;
         }
     }
-    stale
+    (stale, rounds)
 }
 
 /// Where scenario 1's inputs are, from the guest's command line.
