@@ -326,7 +326,7 @@ impl Faults {
             .burst
             .is_some_and(|b| cycle >= b.cycle && cycle < b.cycle.saturating_add(b.what));
         // Draw every cycle, so that the drop pattern depends on the seed only.
-        let random_drop = self.drop_p > 0.0 && self.rng.next_unit() < self.drop_p;
+        let random_drop = self.drop_p > 0.0 && self.rng.unit() < self.drop_p;
         if in_burst || random_drop {
             self.counts.dropped += 1;
             return None;

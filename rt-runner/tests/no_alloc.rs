@@ -16,6 +16,7 @@ use toptrack_rt::bus::replay::{Inject, ReplayBus};
 use toptrack_rt::controller::PdHold;
 use toptrack_rt::cycle::{MonotonicClock, Params, Reason, RunState, Runner};
 use toptrack_rt::law::{LawInputs, TableLaw};
+use toptrack_rt::telemetry::TrackingErrorProbe;
 
 struct Counting;
 
@@ -99,7 +100,13 @@ fn the_topt_law_allocates_nothing_over_a_path_stop_and_hold() {
     let inputs = LawInputs::new(&table, common::law_robot()).unwrap();
     // 5 kHz: the law's tick is the period; the path takes ≈ 0.6 s = 3000 cycles.
     let period_s = 200e-6;
-    let law = TableLaw::new(&inputs, period_s).unwrap();
+    // Wrapped as the runner wraps it: the tracking-error probe with a pre-reserved trace.
+    let law = TrackingErrorProbe::new(
+        TableLaw::new(&inputs, period_s).unwrap(),
+        table.path::<2>().unwrap(),
+        period_s,
+        4000,
+    );
     let bus = common::PlantBus::new(common::law_robot(), inputs.path().eval(0.0).q, period_s, 0);
     let cfg = toptrack_rt::config::Config::from_toml(
         "transport = \"replay\"\nperiod_us = 200\n[robot]\nname = \"law\"\n[stop]\nhold_ms = 20\n",
@@ -115,4 +122,5 @@ fn the_topt_law_allocates_nothing_over_a_path_stop_and_hold() {
     assert_eq!(outcome.trigger, Some(Reason::PathFinished), "{outcome:?}");
     assert!(outcome.cycles > 2000, "{outcome:?}");
     assert_eq!(n, 0, "{n} allocations in {} cycles", outcome.cycles);
+    assert!(r.ctrl.trace().len() > 2000, "the probe traced the path");
 }

@@ -4,7 +4,7 @@
 
 use toptrack_core::robust::{Perturbation, robust_controllable_sets, robust_one_step_set};
 use toptrack_core::topp::{Gridpoint, Instance, Interval, RowBounds, Scheme};
-use toptrack_tests::rng::SplitMix64;
+use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::tolerances::{ROBUST_GAP_REL, ROBUST_OUTSIDE_REL, ROBUST_SLIVER_REL};
 use toptrack_tests::torture_cases;
 use toptrack_tools::socp::{exact_robust_controllable_sets, exact_robust_one_step_set};

@@ -4,7 +4,7 @@
 use toptrack_core::dynamics::Robot;
 use toptrack_core::path::Path;
 use toptrack_core::tracking::NominalProfile;
-use toptrack_tests::rng::SplitMix64;
+use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::tolerances::{
     BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL,
     TOPT_MAX_ERROR_RAD, TOPT_PAYLOAD_RADIUS, TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,

@@ -4,7 +4,7 @@
 
 use toptrack_core::path::{CubicSpline, EndCondition};
 use toptrack_core::topp::{Interval, KinematicLimits, Scheme};
-use toptrack_tests::rng::SplitMix64;
+use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::{tolerances as tol, torture_cases};
 use toptrack_tools::problem::{Constraints, MAX_KNOTS, Problem};
 use toptrack_tools::with_dof_capacity;

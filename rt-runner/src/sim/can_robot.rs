@@ -646,7 +646,7 @@ impl<const D: usize, S: CanIo> CanRobot<D, S> {
                 continue;
             }
             if self.is_cyclic_answer(f)
-                && (in_burst || (random && self.rng.next_unit() < self.faults.drop_p))
+                && (in_burst || (random && self.rng.unit() < self.faults.drop_p))
             {
                 self.counts.dropped += 1;
                 continue;

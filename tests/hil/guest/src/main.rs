@@ -136,17 +136,8 @@ fn main() -> ExitCode {
                 continue;
             }
             ran += 1;
-            all_pass &= r.pass;
-            match serde_json::to_string(&r) {
-                Ok(line) => println!("HIL-RESULT {line}"),
-                Err(e) => {
-                    all_pass = false;
-                    println!(
-                        "HIL-RESULT {{\"scenario\":\"{}\",\"pass\":false,\"failures\":[\"{e}\"]}}",
-                        sc.name
-                    );
-                }
-            }
+            let printed = print_result(&r, sc.name);
+            all_pass &= r.pass && printed;
         }
     }
     let topt_env = match topt::env_from(&args.topt, &args.runner, &args.work) {
@@ -165,17 +156,8 @@ fn main() -> ExitCode {
         for &p in &args.protocols {
             let r = topt::run(p, &args.buses.0, &args.buses.1, &env);
             ran += 1;
-            all_pass &= r.pass;
-            match serde_json::to_string(&r) {
-                Ok(line) => println!("HIL-RESULT {line}"),
-                Err(e) => {
-                    all_pass = false;
-                    println!(
-                        "HIL-RESULT {{\"scenario\":\"{}\",\"pass\":false,\"failures\":[\"{e}\"]}}",
-                        topt::NAME
-                    );
-                }
-            }
+            let printed = print_result(&r, topt::NAME);
+            all_pass &= r.pass && printed;
         }
     }
     if ran == 0 {
@@ -187,5 +169,22 @@ fn main() -> ExitCode {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE
+    }
+}
+
+/// One `HIL-RESULT` JSON line on the console; `false` (and a failed result line) when the
+/// result cannot be serialized.
+fn print_result(r: &impl serde::Serialize, scenario: &str) -> bool {
+    match serde_json::to_string(r) {
+        Ok(line) => {
+            println!("HIL-RESULT {line}");
+            true
+        }
+        Err(e) => {
+            println!(
+                "HIL-RESULT {{\"scenario\":\"{scenario}\",\"pass\":false,\"failures\":[\"{e}\"]}}"
+            );
+            false
+        }
     }
 }
