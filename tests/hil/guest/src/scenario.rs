@@ -85,7 +85,9 @@ pub struct Scenario {
 
 /// Every scenario for one protocol, the fault-free run first (its hold error is the reference).
 pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
-    let hold = u32::try_from(rig.hold_ms).unwrap_or(u32::MAX);
+    // The runner's hold in cycles (it rounds `hold_ms` up to whole periods, as here).
+    let period_us = (rig.period_s * 1e6).round() as u64;
+    let hold = u32::try_from((rig.hold_ms * 1000).div_ceil(period_us)).unwrap_or(u32::MAX);
     let stale = rig.stale_cycles;
     let to_fault = stale + rig.stop_stale_cycles;
     let drops = |p: f64| DriveFaults {
