@@ -263,12 +263,14 @@ impl Drop for WorkDir {
 }
 
 /// `runner.toml` for the demo's table (top-level keys, `[robot]` and `[stop]`; callers may
-/// append other sections).
+/// append other sections). `lockstep`: the robot is `sim-robot --lockstep`, and the runner
+/// waits for each of its answers instead of stepping on a late one's predecessor.
 pub fn runner_config(
     robot_name: &str,
     urdf: &Path,
     model_hash: &[u8; 32],
     metrics: &Path,
+    lockstep: bool,
 ) -> String {
     format!(
         "# Written by `toptrack demo`.\n\
@@ -277,6 +279,7 @@ pub fn runner_config(
          log_level = \"info\"\n\
          metrics = \"{}\"\n\
          trace_cycles = {TRACE_CYCLES}\n\
+         lockstep = {lockstep}\n\
          \n\
          [robot]\n\
          name = \"{robot_name}\"\n\
@@ -337,7 +340,13 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     let robot_name = format!("demo-{}", std::process::id());
     std::fs::write(
         &config,
-        runner_config(&robot_name, &urdf, &plan.data.model_hash, &metrics) + DEMO_WATCHDOG,
+        runner_config(
+            &robot_name,
+            &urdf,
+            &plan.data.model_hash,
+            &metrics,
+            !args.real_time,
+        ) + DEMO_WATCHDOG,
     )?;
 
     // The simulator's figure first: computing it while the two processes run would load the

@@ -56,7 +56,7 @@ fn setup(case: &str, extra: &str) -> Setup {
     std::fs::write(&urdf, toptrack_tools::defaults::ROBOT_URDF).unwrap();
     let metrics = dir.join("metrics.json");
     let config = dir.join("runner.toml");
-    let mut text = runner_config(&name, &urdf, &plan.data.model_hash, &metrics);
+    let mut text = runner_config(&name, &urdf, &plan.data.model_hash, &metrics, false);
     text.push_str(extra);
     std::fs::write(&config, text).unwrap();
     Setup {
