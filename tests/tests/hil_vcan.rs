@@ -39,17 +39,15 @@ const EXPECTED: &[(&str, &[&str])] = &[
     ("topt-closed-loop", &["cia402", "mit"]),
 ];
 
-/// Control period of scenario 1 in the guest \[µs\], and of `simulate`'s reference figure. The
-/// coupled robot is lockstep, the runner is not: a round answered after the runner's next cycle
-/// makes the runner step on a stale state. Under TCG a round of the 6-DOF robot took 6.0–6.6 ms
-/// of guest time with 10 RK4 sub-steps, 0.7–1.3 ms on average with one (stalls up to 30 ms);
-/// at 1 ms the robot fell behind for good. At 2 ms `simulate`'s figure is still the thesis's
-/// (0.1000 rad, at 4 ms it is 0.41 rad) and the robot keeps up on average.
-const TOPT_PERIOD_US: u64 = 2000;
+/// Control period of scenario 1 in the guest \[µs\], and of `simulate`'s reference figure: the
+/// thesis's 1 ms. Under TCG a round of the 6-DOF robot takes 6.0–6.6 ms of guest time with 10
+/// RK4 sub-steps (stalls up to 30 ms), longer than the period; the runner runs with `lockstep =
+/// true` and waits for each answer, so the loop stays the one `simulate` computes.
+const TOPT_PERIOD_US: u64 = 1000;
 
-/// RK4 sub-steps per period of the guest's plant and of `simulate`'s figure (the same on both
-/// sides, so the comparison is fair).
-const TOPT_SUBSTEPS: usize = 1;
+/// RK4 sub-steps per period of the guest's plant and of `simulate`'s figure: `simulate`'s own
+/// default, so the reference is `toptrack simulate --scenario thesis-ch6`'s TOPT figure.
+const TOPT_SUBSTEPS: usize = toptrack_tools::simulate::PLANT_SUBSTEPS;
 
 /// Scenario 1's inputs: the thesis table (planned as `toptrack demo` does), the URDF, and
 /// `toptrack simulate`'s TOPT max error for that table with the thesis's initial error.
