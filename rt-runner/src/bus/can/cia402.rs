@@ -1263,46 +1263,28 @@ mod tests {
     #[test]
     fn drive_transitions() {
         use Cia402State as S;
-        assert_eq!(
-            drive_transition(S::SwitchOnDisabled, 0, 0x06),
-            S::ReadyToSwitchOn
-        );
-        assert_eq!(
-            drive_transition(S::ReadyToSwitchOn, 0x06, 0x07),
-            S::SwitchedOn
-        );
-        assert_eq!(
-            drive_transition(S::SwitchedOn, 0x07, 0x0F),
-            S::OperationEnabled
-        );
-        assert_eq!(
-            drive_transition(S::OperationEnabled, 0x0F, 0x02),
-            S::QuickStopActive
-        );
-        assert_eq!(
-            drive_transition(S::QuickStopActive, 0x02, 0x0F),
-            S::QuickStopActive
-        );
-        assert_eq!(
-            drive_transition(S::QuickStopActive, 0x02, 0x00),
-            S::SwitchOnDisabled
-        );
-        assert_eq!(
-            drive_transition(S::OperationEnabled, 0x0F, 0x07),
-            S::SwitchedOn
-        );
-        assert_eq!(
-            drive_transition(S::OperationEnabled, 0x0F, 0x06),
-            S::ReadyToSwitchOn
-        );
-        // no edge, no reset
-        assert_eq!(drive_transition(S::Fault, 0x80, 0x80), S::Fault);
-        assert_eq!(drive_transition(S::Fault, 0x00, 0x80), S::SwitchOnDisabled);
-        // enable operation is refused from switch on disabled
-        assert_eq!(
-            drive_transition(S::SwitchOnDisabled, 0, 0x0F),
-            S::SwitchOnDisabled
-        );
+        // (state, previous controlword, controlword) → next state
+        for (from, prev, cw, to) in [
+            (S::SwitchOnDisabled, 0, 0x06, S::ReadyToSwitchOn),
+            (S::ReadyToSwitchOn, 0x06, 0x07, S::SwitchedOn),
+            (S::SwitchedOn, 0x07, 0x0F, S::OperationEnabled),
+            (S::OperationEnabled, 0x0F, 0x02, S::QuickStopActive),
+            (S::QuickStopActive, 0x02, 0x0F, S::QuickStopActive),
+            (S::QuickStopActive, 0x02, 0x00, S::SwitchOnDisabled),
+            (S::OperationEnabled, 0x0F, 0x07, S::SwitchedOn),
+            (S::OperationEnabled, 0x0F, 0x06, S::ReadyToSwitchOn),
+            // no edge, no reset
+            (S::Fault, 0x80, 0x80, S::Fault),
+            (S::Fault, 0x00, 0x80, S::SwitchOnDisabled),
+            // enable operation is refused from switch on disabled
+            (S::SwitchOnDisabled, 0, 0x0F, S::SwitchOnDisabled),
+        ] {
+            assert_eq!(
+                drive_transition(from, prev, cw),
+                to,
+                "{from:?} with controlword {prev:#04x} -> {cw:#04x}"
+            );
+        }
     }
 
     #[test]
