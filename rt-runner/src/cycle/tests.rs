@@ -17,14 +17,29 @@ fn bus() -> ReplayBus {
     b
 }
 
-fn runner(bus: ReplayBus, finish_after: u64) -> R<'static, PdHold<DOF>> {
+/// A runner of `ctrl` on `bus`: the mock clock, the test parameters with torque limits ±`tau`
+/// \[N·m\] and no stop signal.
+fn runner_of<B: Bus, C: Controller<DOF>>(
+    bus: B,
+    ctrl: C,
+    tau: f64,
+) -> Runner<'static, DOF, B, C, MockClock> {
     Runner::new(
         bus,
-        PdHold::new(100.0, 20.0, finish_after),
+        ctrl,
         MockClock::new(),
-        Params::test_defaults(50.0),
+        Params::test_defaults(tau),
         &NO_STOP,
     )
+}
+
+/// The PD hold (kp 100, kd 20) that reports the path finished after `finish_after` steps.
+fn hold(finish_after: u64) -> PdHold<DOF> {
+    PdHold::new(100.0, 20.0, finish_after)
+}
+
+fn runner(bus: ReplayBus, finish_after: u64) -> R<'static, PdHold<DOF>> {
+    runner_of(bus, hold(finish_after), 50.0)
 }
 
 /// Step `r` cycle by cycle (1 ms apart) until it reports the end or `max` cycles.
@@ -48,6 +63,20 @@ fn first_stop<C: Controller<DOF>>(r: &R<'_, C>) -> Transition {
         .iter()
         .find(|t| t.from == RunState::Tracking)
         .expect("left Tracking")
+}
+
+/// A PD hold that never finishes the path, driven on `bus` to its end (1000 cycles at most).
+fn run_hold(bus: ReplayBus) -> (R<'static, PdHold<DOF>>, Outcome) {
+    let mut r = runner(bus, u64::MAX);
+    let o = drive(&mut r, 1000);
+    (r, o)
+}
+
+/// [`run_hold`] and its transition out of Tracking (which it must take).
+fn stopped(bus: ReplayBus) -> (R<'static, PdHold<DOF>>, Outcome, Transition) {
+    let (r, o) = run_hold(bus);
+    let t = first_stop(&r);
+    (r, o, t)
 }
 
 #[test]
@@ -85,9 +114,7 @@ fn completion_goes_idle_armed_tracking_stopping_done_and_holds() {
 
 #[test]
 fn stale_state_stops_within_three_cycles_then_faults_without_state() {
-    let mut r = runner(bus().inject(20, Inject::Die), u64::MAX);
-    let o = drive(&mut r, 1000);
-    let t = first_stop(&r);
+    let (r, o, t) = stopped(bus().inject(20, Inject::Die));
     assert_eq!(t.reason, Reason::StaleState { cycles: 3 });
     // Polls 0..=19 fresh (poll i is cycle i); 20, 21, 22 empty → stop in cycle 22.
     assert_eq!(t.cycle, 22);
@@ -109,17 +136,9 @@ fn two_dropped_messages_are_tolerated() {
 }
 
 fn lockstep_runner(bus: ReplayBus, finish_after: u64) -> R<'static, PdHold<DOF>> {
-    let params = Params {
-        lockstep: true,
-        ..Params::test_defaults(50.0)
-    };
-    Runner::new(
-        bus,
-        PdHold::new(100.0, 20.0, finish_after),
-        MockClock::new(),
-        params,
-        &NO_STOP,
-    )
+    let mut r = runner(bus, finish_after);
+    r.params.lockstep = true;
+    r
 }
 
 #[test]
@@ -153,9 +172,7 @@ fn lockstep_still_stops_on_a_stale_robot() {
 
 #[test]
 fn non_finite_position_stops_along_the_path_and_holds() {
-    let mut r = runner(bus().inject(30, Inject::SetQ(1, f64::NAN)), u64::MAX);
-    let o = drive(&mut r, 1000);
-    let t = first_stop(&r);
+    let (r, o, t) = stopped(bus().inject(30, Inject::SetQ(1, f64::NAN)));
     assert_eq!((t.cycle, t.reason), (30, Reason::NonFinite { joint: 1 }));
     assert_eq!(o.final_state, RunState::Done);
     assert_eq!(o.exit_code(), 3);
@@ -170,23 +187,17 @@ fn non_finite_position_stops_along_the_path_and_holds() {
 
 #[test]
 fn infinite_velocity_is_non_finite() {
-    let mut r = runner(bus().inject(5, Inject::SetQd(0, f64::INFINITY)), u64::MAX);
-    drive(&mut r, 1000);
-    assert_eq!(first_stop(&r).reason, Reason::NonFinite { joint: 0 });
+    let (_, _, t) = stopped(bus().inject(5, Inject::SetQd(0, f64::INFINITY)));
+    assert_eq!(t.reason, Reason::NonFinite { joint: 0 });
 }
 
 #[test]
 fn out_of_range_position_and_velocity() {
-    let mut r = runner(bus().inject(12, Inject::SetQ(0, 11.0)), u64::MAX);
-    drive(&mut r, 1000);
+    let (_, _, t) = stopped(bus().inject(12, Inject::SetQ(0, 11.0)));
+    assert_eq!(t.reason, Reason::PositionOutOfRange { joint: 0, q: 11.0 });
+    let (_, _, t) = stopped(bus().inject(12, Inject::SetQd(1, -10.5)));
     assert_eq!(
-        first_stop(&r).reason,
-        Reason::PositionOutOfRange { joint: 0, q: 11.0 }
-    );
-    let mut r = runner(bus().inject(12, Inject::SetQd(1, -10.5)), u64::MAX);
-    drive(&mut r, 1000);
-    assert_eq!(
-        first_stop(&r).reason,
+        t.reason,
         Reason::VelocityOutOfRange {
             joint: 1,
             qd: -10.5
@@ -194,21 +205,19 @@ fn out_of_range_position_and_velocity() {
     );
 }
 
+/// The stop of a state sequence that jumps by 2 at poll 15: in cycle 15, 16 expected, 18 got.
+const GAP_AT_15: (u64, Reason) = (
+    15,
+    Reason::SeqGap {
+        expected: 16,
+        got: 18,
+    },
+);
+
 #[test]
 fn sequence_gap_stops() {
-    let mut r = runner(bus().inject(15, Inject::SeqJump(2)), u64::MAX);
-    let o = drive(&mut r, 1000);
-    let t = first_stop(&r);
-    assert_eq!(
-        (t.cycle, t.reason),
-        (
-            15,
-            Reason::SeqGap {
-                expected: 16,
-                got: 18
-            }
-        )
-    );
+    let (_, o, t) = stopped(bus().inject(15, Inject::SeqJump(2)));
+    assert_eq!((t.cycle, t.reason), GAP_AT_15);
     assert_eq!(o.exit_code(), 3);
 }
 
@@ -223,24 +232,12 @@ fn two_states_queued_in_one_cycle_are_no_gap() {
 
 #[test]
 fn a_gap_before_queued_states_is_judged_at_the_oldest() {
-    let mut r = runner(
+    let (_, _, t) = stopped(
         bus()
             .inject(15, Inject::SeqJump(2))
             .inject(15, Inject::Queued),
-        u64::MAX,
     );
-    drive(&mut r, 1000);
-    let t = first_stop(&r);
-    assert_eq!(
-        (t.cycle, t.reason),
-        (
-            15,
-            Reason::SeqGap {
-                expected: 16,
-                got: 18
-            }
-        )
-    );
+    assert_eq!((t.cycle, t.reason), GAP_AT_15);
 }
 
 #[test]
@@ -252,12 +249,8 @@ fn tolerated_gap_does_not_stop() {
 
 #[test]
 fn sequence_reordering_stops() {
-    let mut r = runner(bus().inject(15, Inject::SeqJump(-3)), u64::MAX);
-    drive(&mut r, 1000);
-    assert_eq!(
-        first_stop(&r).reason,
-        Reason::SeqReordered { last: 15, got: 13 }
-    );
+    let (_, _, t) = stopped(bus().inject(15, Inject::SeqJump(-3)));
+    assert_eq!(t.reason, Reason::SeqReordered { last: 15, got: 13 });
 }
 
 #[test]
@@ -273,19 +266,14 @@ fn duplicate_state_is_ignored_not_fatal() {
 
 #[test]
 fn drive_fault_stops() {
-    let mut r = runner(
-        bus().inject(
-            25,
-            Inject::Status {
-                bits: status::DRIVE_FAULT,
-                mask: 0b10,
-                code: 0x7500,
-            },
-        ),
-        u64::MAX,
-    );
-    let o = drive(&mut r, 1000);
-    let t = first_stop(&r);
+    let (_, o, t) = stopped(bus().inject(
+        25,
+        Inject::Status {
+            bits: status::DRIVE_FAULT,
+            mask: 0b10,
+            code: 0x7500,
+        },
+    ));
     assert_eq!(
         (t.cycle, t.reason),
         (
@@ -306,9 +294,7 @@ fn drive_not_enabled_stops_and_a_fault_takes_priority() {
         mask: 0,
         code: 0,
     };
-    let mut r = runner(bus().inject(25, not_enabled), u64::MAX);
-    let o = drive(&mut r, 1000);
-    let t = first_stop(&r);
+    let (_, o, t) = stopped(bus().inject(25, not_enabled));
     assert_eq!((t.cycle, t.reason), (25, Reason::DriveNotEnabled));
     assert_eq!(o.exit_code(), 3);
     // A faulted drive is also not enabled: the fault is the reason reported.
@@ -317,18 +303,16 @@ fn drive_not_enabled_stops_and_a_fault_takes_priority() {
         mask: 0b1,
         code: 0x2310,
     };
-    let mut r = runner(bus().inject(25, both), u64::MAX);
-    drive(&mut r, 1000);
+    let (_, _, t) = stopped(bus().inject(25, both));
     assert_eq!(
-        first_stop(&r).reason,
+        t.reason,
         Reason::DriveFault {
             mask: 0b1,
             code: 0x2310
         }
     );
     // Never arm on a drive that is not enabled.
-    let mut r = runner(bus().inject(0, not_enabled), u64::MAX);
-    let o = drive(&mut r, 1000);
+    let (r, o) = run_hold(bus().inject(0, not_enabled));
     assert_eq!(o.final_state, RunState::Fault);
     assert_eq!(
         r.transitions().last().unwrap().reason,
@@ -338,9 +322,7 @@ fn drive_not_enabled_stops_and_a_fault_takes_priority() {
 
 #[test]
 fn lost_bus_stops_then_faults_to_safe_state() {
-    let mut r = runner(bus().inject(40, Inject::Lose(BusError::Lost)), u64::MAX);
-    let o = drive(&mut r, 1000);
-    let t = first_stop(&r);
+    let (r, o, t) = stopped(bus().inject(40, Inject::Lose(BusError::Lost)));
     assert_eq!((t.cycle, t.reason), (40, Reason::BusLost(BusError::Lost)));
     assert_eq!(o.final_state, RunState::Fault);
     assert_eq!(r.last_command().mode(), Some(CommandMode::SafeState));
@@ -349,15 +331,8 @@ fn lost_bus_stops_then_faults_to_safe_state() {
 
 #[test]
 fn transient_bus_error_stops_but_stop_completes() {
-    let mut r = runner(
-        bus().inject(40, Inject::Error(BusError::Io { errno: 105 })),
-        u64::MAX,
-    );
-    let o = drive(&mut r, 1000);
-    assert_eq!(
-        first_stop(&r).reason,
-        Reason::BusLost(BusError::Io { errno: 105 })
-    );
+    let (_, o, t) = stopped(bus().inject(40, Inject::Error(BusError::Io { errno: 105 })));
+    assert_eq!(t.reason, Reason::BusLost(BusError::Io { errno: 105 }));
     assert_eq!(o.final_state, RunState::Done);
 }
 
@@ -366,7 +341,7 @@ fn signal_triggers_path_preserving_stop_then_hold() {
     let flag = AtomicBool::new(false);
     let mut r = Runner::new(
         bus(),
-        PdHold::new(100.0, 20.0, u64::MAX),
+        hold(u64::MAX),
         MockClock::new(),
         Params::test_defaults(50.0),
         &flag,
@@ -391,8 +366,7 @@ fn signal_triggers_path_preserving_stop_then_hold() {
 
 #[test]
 fn no_state_at_all_is_zero_torque_safe_state_and_nonzero_exit() {
-    let mut r = runner(bus().inject(0, Inject::Die), u64::MAX);
-    let o = drive(&mut r, 1000);
+    let (r, o) = run_hold(bus().inject(0, Inject::Die));
     assert_eq!(
         states(&r),
         vec![
@@ -413,21 +387,14 @@ fn no_state_at_all_is_zero_torque_safe_state_and_nonzero_exit() {
 
 #[test]
 fn bad_first_state_faults() {
-    let mut r = runner(bus().inject(0, Inject::SetQ(0, f64::NAN)), u64::MAX);
-    let o = drive(&mut r, 1000);
+    let (_, o) = run_hold(bus().inject(0, Inject::SetQ(0, f64::NAN)));
     assert_eq!(o.final_state, RunState::Fault);
 }
 
 #[test]
 fn dof_mismatch_stops() {
     let b = ReplayBus::new(3, &[0.0; 3], 1e-3, 100);
-    let mut r = Runner::new(
-        b,
-        PdHold::<DOF>::new(1.0, 1.0, u64::MAX),
-        MockClock::new(),
-        Params::test_defaults(5.0),
-        &NO_STOP,
-    );
+    let mut r = runner_of(b, PdHold::<DOF>::new(1.0, 1.0, u64::MAX), 5.0);
     let o = drive(&mut r, 1000);
     assert_eq!(o.final_state, RunState::Fault);
     assert_eq!(
@@ -439,13 +406,7 @@ fn dof_mismatch_stops() {
 #[test]
 fn torques_are_clamped_to_the_table_limits() {
     // Huge gains against a 0.1 rad error: the raw PD torque is far above ±50.
-    let mut r = Runner::new(
-        bus(),
-        PdHold::<DOF>::new(1e6, 0.0, 20),
-        MockClock::new(),
-        Params::test_defaults(50.0),
-        &NO_STOP,
-    );
+    let mut r = runner_of(bus(), PdHold::<DOF>::new(1e6, 0.0, 20), 50.0);
     r.params.tau_min = [-50.0, -7.0];
     r.params.tau_max = [50.0, 3.0];
     // Move the plant so the hold target is off by a lot.
@@ -480,13 +441,7 @@ impl Controller<DOF> for Broken {
 
 #[test]
 fn non_finite_controller_torque_faults_and_never_leaves() {
-    let mut r = Runner::new(
-        bus(),
-        Broken,
-        MockClock::new(),
-        Params::test_defaults(5.0),
-        &NO_STOP,
-    );
+    let mut r = runner_of(bus(), Broken, 5.0);
     let o = drive(&mut r, 100);
     assert_eq!(o.final_state, RunState::Fault);
     assert_eq!(
@@ -544,15 +499,13 @@ impl Controller<DOF> for Scripted {
 
 #[test]
 fn stop_runs_until_the_controller_holds() {
-    let mut r = Runner::new(
+    let mut r = runner_of(
         bus().inject(10, Inject::SetQ(0, 20.0)),
         Scripted {
             sd: 0.0,
             stop_calls: 0,
         },
-        MockClock::new(),
-        Params::test_defaults(5.0),
-        &NO_STOP,
+        5.0,
     );
     let o = drive(&mut r, 1000);
     let done = r
@@ -637,16 +590,14 @@ impl Controller<DOF> for PanicsAt {
 
 #[test]
 fn a_panicking_law_ends_in_fault_with_the_safe_state_commanded() {
-    let mut r = Runner::new(
+    let mut r = runner_of(
         bus(),
         PanicsAt {
-            hold: PdHold::new(100.0, 20.0, u64::MAX),
+            hold: hold(u64::MAX),
             steps: 0,
             at: 30,
         },
-        MockClock::new(),
-        Params::test_defaults(50.0),
-        &NO_STOP,
+        50.0,
     );
     let o = r.run();
     assert_eq!(o.final_state, RunState::Fault);
@@ -694,13 +645,7 @@ fn a_panicking_transport_still_gets_the_safe_state_and_a_second_panic_is_contain
             at: 40,
             safe_state_panics,
         };
-        let mut r = Runner::new(
-            b,
-            PdHold::<DOF>::new(100.0, 20.0, u64::MAX),
-            MockClock::new(),
-            Params::test_defaults(50.0),
-            &NO_STOP,
-        );
+        let mut r = runner_of(b, hold(u64::MAX), 50.0);
         let o = r.run();
         assert_eq!((o.final_state, o.exit_code()), (RunState::Fault, 4));
         assert_eq!(r.bus.inner.safe_state_calls, 1);
@@ -729,13 +674,7 @@ impl Controller<DOF> for Push {
 }
 
 fn pushed(bus: ReplayBus, torque: f64) -> R<'static, Push> {
-    Runner::new(
-        bus,
-        Push(torque),
-        MockClock::new(),
-        Params::test_defaults(50.0),
-        &NO_STOP,
-    )
+    runner_of(bus, Push(torque), 50.0)
 }
 
 #[test]
