@@ -2,6 +2,7 @@
 
 mod common;
 
+use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
@@ -18,35 +19,75 @@ fn name(test: &str) -> String {
     format!("e2e_{test}_{}", std::process::id())
 }
 
+/// The test peer as robot `robot`, given 100 ms to come up before the runner starts.
 fn peer(robot: &str, extra: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_toptrack-rt-peer"))
+    let child = Command::new(env!("CARGO_BIN_EXE_toptrack-rt-peer"))
         .args(["--robot", robot, "--dof", "2"])
         .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::inherit())
         .spawn()
-        .expect("peer")
+        .expect("peer");
+    std::thread::sleep(Duration::from_millis(100));
+    child
+}
+
+/// The runner binary on table `table` with config `config`, its metrics to `metrics`, its
+/// output captured.
+fn runner_command(table: &Path, config: &Path, metrics: &Path) -> Command {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_toptrack-rt"));
+    cmd.arg("--table")
+        .arg(table)
+        .arg("--config")
+        .arg(config)
+        .arg("--metrics")
+        .arg(metrics)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    cmd
 }
 
 /// The runner on the PD-hold test table, with the PD-hold law unless `args` give another
 /// `--controller` (the last one wins).
-fn runner(robot: &str, extra_cfg: &str, args: &[&str]) -> (Child, std::path::PathBuf) {
+fn runner(robot: &str, extra_cfg: &str, args: &[&str]) -> (Child, PathBuf) {
     let (dir, t, c) = common::setup(robot, extra_cfg);
     let m = dir.join("metrics.json");
-    let child = Command::new(env!("CARGO_BIN_EXE_toptrack-rt"))
-        .arg("--table")
-        .arg(&t)
-        .arg("--config")
-        .arg(&c)
-        .arg("--metrics")
-        .arg(&m)
+    let child = runner_command(&t, &c, &m)
         .args(["--controller", "hold"])
         .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
         .spawn()
         .expect("runner");
     (child, m)
+}
+
+/// Waits for the runner `r` (20 s at the most), then for the peer `p` (5 s).
+fn finish(r: Child, p: Child) -> (Output, Output) {
+    let ro = wait(r, Duration::from_secs(20));
+    let po = wait(p, Duration::from_secs(5));
+    (ro, po)
+}
+
+/// The peer with `peer_args` and then the runner as in [`runner`], both run to their end; the
+/// runner must exit with `code`. The runner's stderr, the peer's output and the runner's metrics.
+fn scenario(
+    robot: &str,
+    peer_args: &[&str],
+    extra_cfg: &str,
+    args: &[&str],
+    code: i32,
+) -> (String, Output, serde_json::Value) {
+    let p = peer(robot, peer_args);
+    let (r, m) = runner(robot, extra_cfg, args);
+    let (ro, po) = finish(r, p);
+    let stderr = assert_exit(&ro, code);
+    (stderr, po, json(&m))
+}
+
+/// Asserts that `o` exited with `code` (its stderr in the message); its stderr.
+fn assert_exit(o: &Output, code: i32) -> String {
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(code), "{stderr}");
+    stderr
 }
 
 fn wait(mut c: Child, timeout: Duration) -> Output {
@@ -61,7 +102,7 @@ fn wait(mut c: Child, timeout: Duration) -> Output {
     c.wait_with_output().unwrap()
 }
 
-fn json(path: &std::path::Path) -> serde_json::Value {
+fn json(path: &Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(path).expect("metrics file")).unwrap()
 }
 
@@ -80,8 +121,7 @@ fn the_peer_refuses_an_unparsable_gravity_naming_the_flag() {
         .args(["--dof", "2", "--urdf", urdf, "--gravity", "9,81"])
         .output()
         .unwrap();
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    let err = assert_exit(&o, 2);
     assert!(
         err.contains("--gravity: `9,81` is not a valid value"),
         "{err}"
@@ -91,15 +131,7 @@ fn the_peer_refuses_an_unparsable_gravity_naming_the_flag() {
 #[test]
 fn completion_then_hold_then_safe_state() {
     let _g = serial();
-    let robot = name("complete");
-    let p = peer(&robot, &[]);
-    std::thread::sleep(Duration::from_millis(100));
-    let (r, m) = runner(&robot, "", &["--controller", "hold:300"]);
-    let ro = wait(r, Duration::from_secs(20));
-    let po = wait(p, Duration::from_secs(5));
-    let stderr = String::from_utf8_lossy(&ro.stderr);
-    assert_eq!(ro.status.code(), Some(0), "{stderr}");
-    let j = json(&m);
+    let (stderr, po, j) = scenario(&name("complete"), &[], "", &["--controller", "hold:300"], 0);
     assert_eq!(j["final_state"], "Done");
     assert_eq!(j["completed"], true);
     assert_eq!(j["cycles"], 300 + 50);
@@ -120,24 +152,11 @@ fn the_topt_law_completes_the_table_over_iceoryx2() {
     let urdf = common::law_urdf();
     let urdf = urdf.to_str().unwrap();
     let p = peer(&robot, &["--urdf", urdf, "--q0", "0,0"]);
-    std::thread::sleep(Duration::from_millis(100));
     let (dir, t, c) = common::setup_law(&robot);
     let m = dir.join("metrics.json");
-    let r = Command::new(env!("CARGO_BIN_EXE_toptrack-rt"))
-        .arg("--table")
-        .arg(&t)
-        .arg("--config")
-        .arg(&c)
-        .arg("--metrics")
-        .arg(&m)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("runner");
-    let ro = wait(r, Duration::from_secs(20));
-    let po = wait(p, Duration::from_secs(5));
-    let stderr = String::from_utf8_lossy(&ro.stderr);
-    assert_eq!(ro.status.code(), Some(0), "{stderr}");
+    let r = runner_command(&t, &c, &m).spawn().expect("runner");
+    let (ro, po) = finish(r, p);
+    let stderr = assert_exit(&ro, 0);
     assert!(stderr.contains("robust controllable sets"), "{stderr}");
     let j = json(&m);
     assert_eq!(j["completed"], true, "{j}");
@@ -167,8 +186,7 @@ fn the_topt_law_refuses_a_table_of_another_robot() {
         .arg(&c)
         .output()
         .unwrap();
-    let stderr = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    let stderr = assert_exit(&o, 2);
     assert!(
         stderr.contains(&"07".repeat(32))
             && stderr.contains("707575bc3cd210dddb50253f213a150a0113084d054458a89f7566932a7a790f")
@@ -180,15 +198,7 @@ fn the_topt_law_refuses_a_table_of_another_robot() {
 #[test]
 fn killing_the_peer_stops_within_three_cycles_then_faults() {
     let _g = serial();
-    let robot = name("kill_peer");
-    let p = peer(&robot, &["--die-after", "200"]);
-    std::thread::sleep(Duration::from_millis(100));
-    let (r, m) = runner(&robot, "", &[]);
-    let ro = wait(r, Duration::from_secs(20));
-    let _ = wait(p, Duration::from_secs(5));
-    let stderr = String::from_utf8_lossy(&ro.stderr);
-    assert_eq!(ro.status.code(), Some(4), "{stderr}");
-    let j = json(&m);
+    let (stderr, _, j) = scenario(&name("kill_peer"), &["--die-after", "200"], "", &[], 4);
     assert_eq!(j["final_state"], "Fault");
     assert_eq!(
         j["trigger"], "no fresh joint state for 3 cycles",
@@ -204,24 +214,8 @@ fn killing_the_peer_stops_within_three_cycles_then_faults() {
 #[test]
 fn drive_fault_stops_and_holds() {
     let _g = serial();
-    let robot = name("fault");
-    let p = peer(&robot, &["--fault-after", "100"]);
-    std::thread::sleep(Duration::from_millis(100));
-    let (r, m) = runner(&robot, "", &[]);
-    let ro = wait(r, Duration::from_secs(20));
-    let po = wait(p, Duration::from_secs(5));
-    assert_eq!(
-        ro.status.code(),
-        Some(3),
-        "{}",
-        String::from_utf8_lossy(&ro.stderr)
-    );
-    assert!(
-        json(&m)["trigger"]
-            .as_str()
-            .unwrap()
-            .starts_with("drive fault")
-    );
+    let (_, po, j) = scenario(&name("fault"), &["--fault-after", "100"], "", &[], 3);
+    assert!(j["trigger"].as_str().unwrap().starts_with("drive fault"));
     assert_eq!(peer_json(&po)["safe_state"], true);
 }
 
@@ -232,25 +226,16 @@ fn nan_and_sequence_gap_stop() {
         ("--nan-after", "non-finite q/qd at joint 0"),
         ("--gap-after", "sequence gap"),
     ] {
-        let robot = name(&flag[2..5]);
-        let p = peer(&robot, &[flag, "50"]);
-        std::thread::sleep(Duration::from_millis(100));
         // A lenient stale watchdog, so that on a loaded machine a late peer answer cannot
         // trigger a stop before the injected fault does (staleness has its own tests).
-        let (r, m) = runner(&robot, "[watchdog]\nstale_cycles = 50\n", &[]);
-        let ro = wait(r, Duration::from_secs(20));
-        let _ = wait(p, Duration::from_secs(5));
-        assert_eq!(
-            ro.status.code(),
-            Some(3),
-            "{}",
-            String::from_utf8_lossy(&ro.stderr)
+        let (_, _, j) = scenario(
+            &name(&flag[2..5]),
+            &[flag, "50"],
+            "[watchdog]\nstale_cycles = 50\n",
+            &[],
+            3,
         );
-        assert!(
-            json(&m)["trigger"].as_str().unwrap().starts_with(want),
-            "{}",
-            json(&m)
-        );
+        assert!(j["trigger"].as_str().unwrap().starts_with(want), "{j}");
     }
 }
 
@@ -259,7 +244,6 @@ fn sigterm_is_a_path_preserving_stop() {
     let _g = serial();
     let robot = name("sigterm");
     let p = peer(&robot, &[]);
-    std::thread::sleep(Duration::from_millis(100));
     let (r, m) = runner(&robot, "", &[]);
     std::thread::sleep(Duration::from_millis(400));
     let rc = Command::new("kill")
@@ -267,14 +251,8 @@ fn sigterm_is_a_path_preserving_stop() {
         .status()
         .unwrap();
     assert!(rc.success());
-    let ro = wait(r, Duration::from_secs(20));
-    let po = wait(p, Duration::from_secs(5));
-    assert_eq!(
-        ro.status.code(),
-        Some(1),
-        "{}",
-        String::from_utf8_lossy(&ro.stderr)
-    );
+    let (ro, po) = finish(r, p);
+    assert_exit(&ro, 1);
     assert_eq!(json(&m)["trigger"], "SIGINT/SIGTERM");
     assert_eq!(peer_json(&po)["safe_state"], true);
 }
@@ -285,12 +263,7 @@ fn no_peer_at_all_is_a_fault_with_safe_state() {
     let robot = name("nopeer");
     let (r, m) = runner(&robot, "[watchdog]\narm_timeout_ms = 200\n", &[]);
     let ro = wait(r, Duration::from_secs(20));
-    assert_eq!(
-        ro.status.code(),
-        Some(4),
-        "{}",
-        String::from_utf8_lossy(&ro.stderr)
-    );
+    assert_exit(&ro, 4);
     assert_eq!(json(&m)["final_state"], "Fault");
 }
 
@@ -299,7 +272,6 @@ fn killing_the_runner_is_seen_by_the_robot() {
     let _g = serial();
     let robot = name("kill_runner");
     let p = peer(&robot, &["--idle-ms", "100"]);
-    std::thread::sleep(Duration::from_millis(100));
     let (mut r, _) = runner(&robot, "", &[]);
     std::thread::sleep(Duration::from_millis(400));
     r.kill().unwrap(); // SIGKILL: no stop, no safe state
@@ -316,6 +288,6 @@ fn bad_config_names_the_key() {
     let robot = name("badcfg");
     let (r, _) = runner(&robot, "[watchdog]\nstale_cycles = 0\n", &[]);
     let ro = wait(r, Duration::from_secs(10));
-    assert_eq!(ro.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&ro.stderr).contains("watchdog.stale_cycles"));
+    let stderr = assert_exit(&ro, 2);
+    assert!(stderr.contains("watchdog.stale_cycles"), "{stderr}");
 }
