@@ -69,6 +69,7 @@ fn finish(r: Child, p: Child) -> (Output, Output) {
 
 /// The peer with `peer_args` and then the runner as in [`runner`], both run to their end; the
 /// runner must exit with `code`. The runner's stderr, the peer's output and the runner's metrics.
+#[track_caller]
 fn scenario(
     robot: &str,
     peer_args: &[&str],
@@ -84,6 +85,7 @@ fn scenario(
 }
 
 /// Asserts that `o` exited with `code` (its stderr in the message); its stderr.
+#[track_caller]
 fn assert_exit(o: &Output, code: i32) -> String {
     let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
     assert_eq!(o.status.code(), Some(code), "{stderr}");

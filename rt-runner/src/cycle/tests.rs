@@ -58,6 +58,7 @@ fn states<C: Controller<DOF>>(r: &R<'_, C>) -> Vec<(RunState, Reason)> {
     r.transitions().iter().map(|t| (t.to, t.reason)).collect()
 }
 
+#[track_caller]
 fn first_stop<C: Controller<DOF>>(r: &R<'_, C>) -> Transition {
     *r.transitions()
         .iter()
@@ -73,6 +74,7 @@ fn run_hold(bus: ReplayBus) -> (R<'static, PdHold<DOF>>, Outcome) {
 }
 
 /// [`run_hold`] and its transition out of Tracking (which it must take).
+#[track_caller]
 fn stopped(bus: ReplayBus) -> (R<'static, PdHold<DOF>>, Outcome, Transition) {
     let (r, o) = run_hold(bus);
     let t = first_stop(&r);
