@@ -5,10 +5,13 @@
 //! triggers and cycle counts (never on wall-clock time), timeouts are generous, and where the
 //! case is not about staleness the runner's watchdog tolerates a late answer.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
 
+use common::toptrack;
 use toptrack_tools::demo::runner_config;
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::plan::{PlanOptions, plan_chain};
@@ -21,10 +24,6 @@ fn serial() -> std::sync::MutexGuard<'static, ()> {
     SERIAL
         .lock()
         .unwrap_or_else(std::sync::PoisonError::into_inner)
-}
-
-fn toptrack() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_toptrack"))
 }
 
 /// A watchdog that a late answer on a loaded machine cannot trip (for the cases that are not

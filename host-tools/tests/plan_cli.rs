@@ -2,50 +2,36 @@
 //! inspect printing the same figures plan printed (text and JSON), plots, infeasible plans
 //! exiting non-zero without touching --out, and a table refused by another robot.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn toptrack() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_toptrack"))
-}
+use std::path::Path;
+use std::process::Command;
 
-fn host() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+use common::{fails, host, succeeds, succeeds_json, temp_dir, toptrack};
 
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("toptrack-plan-cli-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "stdout:\n{}\nstderr:\n{}",
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
+/// `toptrack plan <flags> --out <table>`, for the shipped robot and path files `models` when
+/// given (the default thesis scenario otherwise).
+fn plan(flags: &[&str], table: &Path, models: Option<(&str, &str)>) -> Command {
+    let mut cmd = toptrack();
+    cmd.arg("plan").args(flags).arg("--out").arg(table);
+    if let Some((robot, path)) = models {
+        cmd.arg("--robot").arg(host().join("models").join(robot));
+        cmd.arg("--path").arg(host().join("paths").join(path));
+    }
+    cmd
 }
 
 #[test]
 fn inspect_prints_the_figures_plan_printed() {
     let dir = temp_dir("same");
-    for (robot, path) in [
-        (None, None),
-        (Some("ur5e.urdf"), Some("ur5e_pick_place.toml")),
-        (Some("panda.urdf"), Some("panda_reach.toml")),
+    for models in [
+        None,
+        Some(("ur5e.urdf", "ur5e_pick_place.toml")),
+        Some(("panda.urdf", "panda_reach.toml")),
     ] {
-        let table = dir.join(format!("{}.topt", robot.unwrap_or("default")));
-        let mut cmd = toptrack();
-        cmd.arg("plan").arg("--out").arg(&table);
-        if let (Some(r), Some(p)) = (robot, path) {
-            cmd.arg("--robot").arg(host().join("models").join(r));
-            cmd.arg("--path").arg(host().join("paths").join(p));
-        }
-        let planned = ok(&cmd.output().unwrap());
-        let inspected = ok(&toptrack().arg("inspect").arg(&table).output().unwrap());
+        let table = dir.join(format!("{}.topt", models.map_or("default", |m| m.0)));
+        let planned = succeeds(&mut plan(&[], &table, models));
+        let inspected = succeeds(toptrack().arg("inspect").arg(&table));
         // inspect = the summary block plan printed, then the model it matched.
         let (summary, rest) = inspected.split_once("robot model: ").unwrap();
         assert!(rest.starts_with("shipped "), "{rest}");
@@ -59,20 +45,8 @@ fn inspect_prints_the_figures_plan_printed() {
 
         // JSON: plan's summary object is inspect's object.
         let json_table = dir.join("json.topt");
-        let mut cmd = toptrack();
-        cmd.args(["plan", "--json", "--out"]).arg(&json_table);
-        if let (Some(r), Some(p)) = (robot, path) {
-            cmd.arg("--robot").arg(host().join("models").join(r));
-            cmd.arg("--path").arg(host().join("paths").join(p));
-        }
-        let plan_json: serde_json::Value =
-            serde_json::from_str(&ok(&cmd.output().unwrap())).unwrap();
-        let inspect_json: serde_json::Value = serde_json::from_str(&ok(&toptrack()
-            .args(["inspect", "--json"])
-            .arg(&json_table)
-            .output()
-            .unwrap()))
-        .unwrap();
+        let plan_json = succeeds_json(&mut plan(&["--json"], &json_table, models));
+        let inspect_json = succeeds_json(toptrack().args(["inspect", "--json"]).arg(&json_table));
         assert_eq!(plan_json["summary"], inspect_json);
         for key in [
             "format_version",
@@ -97,12 +71,7 @@ fn inspect_prints_the_figures_plan_printed() {
 fn default_plan_is_the_thesis_scenario() {
     let dir = temp_dir("thesis");
     let table = dir.join("t.topt");
-    let out = ok(&toptrack()
-        .args(["plan", "--json", "--out"])
-        .arg(&table)
-        .output()
-        .unwrap());
-    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let v = succeeds_json(&mut plan(&["--json"], &table, None));
     let s = &v["summary"];
     assert_eq!(s["dof"], 6);
     assert_eq!(s["N"], 100);
@@ -132,30 +101,19 @@ fn default_plan_is_the_thesis_scenario() {
 fn inspect_plots_svg_and_png() {
     let dir = temp_dir("plots");
     let table = dir.join("t.topt");
-    ok(&toptrack()
-        .args(["plan", "--out"])
-        .arg(&table)
-        .output()
-        .unwrap());
+    succeeds(&mut plan(&[], &table, None));
     let files = ["phase.svg", "torques.svg", "phase.png", "torques.png"].map(|f| dir.join(f));
-    ok(&toptrack()
-        .arg("inspect")
-        .arg(&table)
-        .arg("--plot")
-        .arg(&files[0])
-        .arg("--torque-plot")
-        .arg(&files[1])
-        .output()
-        .unwrap());
-    ok(&toptrack()
-        .arg("inspect")
-        .arg(&table)
-        .arg("--plot")
-        .arg(&files[2])
-        .arg("--torque-plot")
-        .arg(&files[3])
-        .output()
-        .unwrap());
+    for [phase, torques] in [[&files[0], &files[1]], [&files[2], &files[3]]] {
+        succeeds(
+            toptrack()
+                .arg("inspect")
+                .arg(&table)
+                .arg("--plot")
+                .arg(phase)
+                .arg("--torque-plot")
+                .arg(torques),
+        );
+    }
     for f in &files {
         let bytes = std::fs::read(f).unwrap();
         assert!(
@@ -179,15 +137,7 @@ fn infeasible_plans_exit_nonzero_and_leave_out_untouched() {
     let table = dir.join("keep.topt");
     std::fs::write(&table, b"an existing file").unwrap();
     for args in [&["--tau-scale", "0.05"][..], &["--R", "200"][..]] {
-        let out = toptrack()
-            .arg("plan")
-            .args(args)
-            .arg("--out")
-            .arg(&table)
-            .output()
-            .unwrap();
-        assert!(!out.status.success(), "{args:?} succeeded");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = fails(&mut plan(args, &table, None));
         assert!(err.contains("infeasible"), "{err}");
         assert!(
             err.contains("s = ") && err.contains("K_") && err.contains("joint"),
@@ -199,32 +149,21 @@ fn infeasible_plans_exit_nonzero_and_leave_out_untouched() {
     // No temporary files left behind either.
     assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 1);
     // A missing output directory: an error, nothing written.
-    let out = toptrack()
-        .args(["plan", "--out"])
-        .arg(dir.join("no/such/dir/t.topt"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
+    fails(&mut plan(&[], &dir.join("no/such/dir/t.topt"), None));
 }
 
 #[test]
 fn inspect_refuses_a_mismatched_robot_and_a_corrupted_file() {
     let dir = temp_dir("mismatch");
     let table = dir.join("t.topt");
-    ok(&toptrack()
-        .args(["plan", "--out"])
-        .arg(&table)
-        .output()
-        .unwrap());
-    let out = toptrack()
-        .arg("inspect")
-        .arg(&table)
-        .arg("--robot")
-        .arg(host().join("models/ur5e.urdf"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    succeeds(&mut plan(&[], &table, None));
+    let err = fails(
+        toptrack()
+            .arg("inspect")
+            .arg(&table)
+            .arg("--robot")
+            .arg(host().join("models/ur5e.urdf")),
+    );
     assert!(
         err.contains("planned for robot hash") && err.contains("re-plan"),
         "{err}"
@@ -233,8 +172,6 @@ fn inspect_refuses_a_mismatched_robot_and_a_corrupted_file() {
     let mut bytes = std::fs::read(&table).unwrap();
     bytes[1000] ^= 4;
     std::fs::write(&table, &bytes).unwrap();
-    let out = toptrack().arg("inspect").arg(&table).output().unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(toptrack().arg("inspect").arg(&table));
     assert!(err.contains("not a valid table"), "{err}");
 }

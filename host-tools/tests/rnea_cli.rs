@@ -1,31 +1,22 @@
 //! `toptrack rnea` end to end: the binary on the Pinocchio reference samples, and its input
 //! errors.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
+use std::path::PathBuf;
+
+use common::{fails, host, succeeds, succeeds_json, temp_dir, toptrack};
 use serde_json::Value;
 
 /// Relative 2-norm agreement asked of the CLI output: the golden test of core::dynamics checks
 /// the 1e-9 bound of the issue; here only that the CLI passes the numbers through intact.
 const CLI_REL: f64 = 1e-9;
 
-fn manifest() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
 fn reference() -> PathBuf {
     std::env::var("TOPTRACK_SHARED")
         .map(PathBuf::from)
-        .unwrap_or_else(|_| manifest().join("../../shared"))
+        .unwrap_or_else(|_| host().join("../../shared"))
         .join("reference/dynamics/ref_ur5e.json")
-}
-
-fn toptrack(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_toptrack"))
-        .args(args)
-        .output()
-        .expect("runs")
 }
 
 fn floats(v: &Value) -> Vec<f64> {
@@ -44,22 +35,16 @@ fn rel_err(a: &[f64], b: &[f64]) -> f64 {
 
 #[test]
 fn rnea_json_matches_the_reference_in_input_order() {
-    let robot = manifest().join("models/ur5e.urdf");
+    let robot = host().join("models/ur5e.urdf");
     let samples = reference();
-    let out = toptrack(&[
-        "rnea",
-        "--robot",
-        robot.to_str().expect("utf-8"),
-        "--samples",
-        samples.to_str().expect("utf-8"),
-        "--json",
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let got = succeeds_json(
+        toptrack()
+            .args(["rnea", "--robot"])
+            .arg(robot)
+            .arg("--samples")
+            .arg(&samples)
+            .arg("--json"),
     );
-    let got: Value = serde_json::from_slice(&out.stdout).expect("JSON output");
     let expected: Value =
         serde_json::from_str(&std::fs::read_to_string(&samples).expect("reference")).expect("JSON");
     let (got, expected) = (
@@ -83,34 +68,25 @@ fn rnea_json_matches_the_reference_in_input_order() {
 
 #[test]
 fn rnea_table_and_input_errors() {
-    let dir = std::env::temp_dir().join(format!("toptrack-rnea-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).expect("temp dir");
-    let robot = manifest().join("models/denso_vs060.urdf");
-    let robot = robot.to_str().expect("utf-8");
-    let run = |name: &str, text: &str, extra: &[&str]| {
+    let dir = temp_dir("errors");
+    let robot = host().join("models/denso_vs060.urdf");
+    let rnea = |name: &str, text: &str, extra: &[&str]| {
         let path = dir.join(name);
         std::fs::write(&path, text).expect("write");
-        let mut args = vec![
-            "rnea",
-            "--robot",
-            robot,
-            "--samples",
-            path.to_str().expect("utf-8"),
-        ];
-        args.extend_from_slice(extra);
-        toptrack(&args)
+        let mut cmd = toptrack();
+        cmd.arg("rnea")
+            .arg("--robot")
+            .arg(&robot)
+            .arg("--samples")
+            .arg(path)
+            .args(extra);
+        cmd
     };
-    let ok = run(
+    let table = succeeds(&mut rnea(
         "ok.json",
         r#"{"samples": [{"q": [0,0,0,0,0,0], "qd": [0,0,0,0,0,0], "qdd": [0,0,0,0,0,0]}]}"#,
         &["--gravity", "9.797930195020351"],
-    );
-    assert!(
-        ok.status.success(),
-        "{}",
-        String::from_utf8_lossy(&ok.stderr)
-    );
-    let table = String::from_utf8_lossy(&ok.stdout);
+    ));
     assert!(
         table.contains("denso_vs060 (6 dof)") && table.contains("tau"),
         "{table}"
@@ -142,9 +118,7 @@ fn rnea_table_and_input_errors() {
             "expected an object with a \"samples\" array",
         ),
     ] {
-        let out = run(name, text, &[]);
-        assert!(!out.status.success(), "{name} must fail");
-        let stderr = String::from_utf8_lossy(&out.stderr);
+        let stderr = fails(&mut rnea(name, text, &[]));
         assert!(
             stderr.contains(needle) && stderr.contains(name),
             "{name}: {stderr}"

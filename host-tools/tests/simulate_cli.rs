@@ -1,36 +1,22 @@
 //! `toptrack simulate` as a user runs it: the JSON shape of issue 4, plots in both formats,
 //! the default files found from the repository root, and clear errors.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn toptrack() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_toptrack"))
-}
-
-fn repo_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
-}
+use common::{fails, repo_root, succeeds, succeeds_json, temp_dir, toptrack};
 
 #[test]
 fn thesis_scenario_json_has_the_interface_fields_and_plots_render() {
-    let dir = std::env::temp_dir().join(format!("toptrack-sim-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = temp_dir("plots");
     let svg = dir.join("sim.svg");
     let png = dir.join("sim.png");
     for plot in [&svg, &png] {
-        let out = toptrack()
-            .current_dir(repo_root())
-            .args(["simulate", "--scenario", "thesis-ch6", "--json", "--plot"])
-            .arg(plot)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
+        let v = succeeds_json(
+            toptrack()
+                .current_dir(repo_root())
+                .args(["simulate", "--scenario", "thesis-ch6", "--json", "--plot"])
+                .arg(plot),
         );
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
         assert!(v["topp_duration_s"].as_f64().unwrap() > 1.0);
         for key in ["topt", "os", "tt"] {
             let c = &v["controllers"][key];
@@ -67,40 +53,25 @@ fn thesis_scenario_json_has_the_interface_fields_and_plots_render() {
 
 #[test]
 fn one_controller_and_a_table_without_json() {
-    let out = toptrack()
-        .current_dir(repo_root())
-        .args([
-            "simulate",
-            "--controller",
-            "tt",
-            "--initial-error",
-            "0.01,0,0,0,0,-0.01",
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let text = String::from_utf8_lossy(&out.stdout);
+    let text = succeeds(toptrack().current_dir(repo_root()).args([
+        "simulate",
+        "--controller",
+        "tt",
+        "--initial-error",
+        "0.01,0,0,0,0,-0.01",
+    ]));
     assert!(text.contains("tt ") && !text.contains("topt "), "{text}");
 }
 
 #[test]
 fn bad_input_is_explained() {
-    let out = toptrack()
-        .current_dir(repo_root())
-        .args(["simulate", "--initial-error", "0.1,0.2"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err =
+        fails(
+            toptrack()
+                .current_dir(repo_root())
+                .args(["simulate", "--initial-error", "0.1,0.2"]),
+        );
     assert!(err.contains("--initial-error needs 6 values"), "{err}");
-    let out = toptrack()
-        .args(["simulate", "--plot", "x.pdf", "--controller", "tt"])
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains(".svg or .png"));
+    let err = fails(toptrack().args(["simulate", "--plot", "x.pdf", "--controller", "tt"]));
+    assert!(err.contains(".svg or .png"), "{err}");
 }

@@ -2,24 +2,17 @@
 //! `simulate --scenario thesis-ch6`, the gravity taken from the table, and
 //! the options that the table fixes refused.
 
-use std::path::PathBuf;
-use std::process::{Command, Output};
+mod common;
 
-fn toptrack(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_toptrack"))
-        .current_dir(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(".."))
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| panic!("{e}"))
-}
+use std::process::Command;
 
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
+use common::{fails, repo_root, succeeds, temp_dir};
+
+/// `toptrack <args>` run from the repository root.
+fn toptrack(args: &[&str]) -> Command {
+    let mut cmd = common::toptrack();
+    cmd.current_dir(repo_root()).args(args);
+    cmd
 }
 
 /// The report without the wall-clock tick times (the only figures that differ run to run).
@@ -37,21 +30,20 @@ fn without_timing(json: &str) -> serde_json::Value {
 
 #[test]
 fn plan_then_simulate_table_reports_the_thesis_scenario() {
-    let dir = std::env::temp_dir().join(format!("toptrack-sim-table-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("{e}"));
+    let dir = temp_dir("thesis");
     let table = dir.join("thesis.topt");
     let table = table
         .to_str()
         .unwrap_or_else(|| panic!("temp path not UTF-8"));
-    ok(&toptrack(&["plan", "--out", table]));
+    succeeds(&mut toptrack(&["plan", "--out", table]));
 
-    let planned = ok(&toptrack(&[
+    let planned = succeeds(&mut toptrack(&[
         "simulate",
         "--scenario",
         "thesis-ch6",
         "--json",
     ]));
-    let tabled = ok(&toptrack(&[
+    let tabled = succeeds(&mut toptrack(&[
         "simulate",
         "--scenario",
         "thesis-ch6",
@@ -62,7 +54,7 @@ fn plan_then_simulate_table_reports_the_thesis_scenario() {
     assert_eq!(without_timing(&tabled), without_timing(&planned));
 
     // No scenario (default gravity 9.81): the table's own gravity is used.
-    let text = ok(&toptrack(&[
+    let text = succeeds(&mut toptrack(&[
         "simulate",
         "--table",
         table,
@@ -74,8 +66,6 @@ fn plan_then_simulate_table_reports_the_thesis_scenario() {
         "{text}"
     );
 
-    let out = toptrack(&["simulate", "--table", table, "--R", "1"]);
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(&mut toptrack(&["simulate", "--table", table, "--R", "1"]));
     assert!(err.contains("--R cannot be used with --table"), "{err}");
 }

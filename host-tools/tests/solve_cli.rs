@@ -1,36 +1,23 @@
 //! `toptrack solve` and `toptrack bench` as a user runs them: JSON shape, exit codes, and clear
 //! messages for bad and infeasible input.
 
-use std::path::PathBuf;
-use std::process::Command;
+mod common;
 
-fn toptrack() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_toptrack"))
-}
+use std::path::PathBuf;
+
+use common::{fails, host, succeeds_json, temp_dir, toptrack};
 
 fn anchors() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/anchors/instances")
-}
-
-fn temp_dir(tag: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("toptrack-cli-{tag}-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    host().join("../../shared/anchors/instances")
 }
 
 #[test]
 fn solve_json_has_the_interface_fields() {
-    let out = toptrack()
-        .args(["solve", "--json", "--scheme", "interpolation"])
-        .arg(anchors().join("kin_n6_N100_s0.json"))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let v = succeeds_json(
+        toptrack()
+            .args(["solve", "--json", "--scheme", "interpolation"])
+            .arg(anchors().join("kin_n6_N100_s0.json")),
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["x"].as_array().unwrap().len(), 101);
     assert_eq!(v["u"].as_array().unwrap().len(), 100);
     assert_eq!(v["K"].as_array().unwrap().len(), 101);
@@ -50,9 +37,7 @@ fn infeasible_start_fails_naming_the_stage() {
     v["sd_start"] = serde_json::json!(50.0);
     let file = dir.join("fast_start.json");
     std::fs::write(&file, v.to_string()).unwrap();
-    let out = toptrack().arg("solve").arg(&file).output().unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = fails(toptrack().arg("solve").arg(&file));
     assert!(
         err.contains("infeasible") && err.contains("gridpoint 0"),
         "{err}"
@@ -75,9 +60,7 @@ fn bad_instance_files_are_explained() {
         if !body.is_empty() {
             std::fs::write(&file, body).unwrap();
         }
-        let out = toptrack().arg("solve").arg(&file).output().unwrap();
-        assert!(!out.status.success());
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = fails(toptrack().arg("solve").arg(&file));
         assert!(err.contains(expect), "{name}: {err}");
     }
     // A limit row with lower > 0.
@@ -86,32 +69,25 @@ fn bad_instance_files_are_explained() {
     v["alim"][1] = serde_json::json!([0.5, 1.0]);
     let file = dir.join("bad_limits.json");
     std::fs::write(&file, v.to_string()).unwrap();
-    let out = toptrack().arg("solve").arg(&file).output().unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && err.contains("alim[1]"), "{err}");
+    let err = fails(toptrack().arg("solve").arg(&file));
+    assert!(err.contains("alim[1]"), "{err}");
 }
 
 #[test]
 fn bench_json_reports_every_phase() {
-    let out = toptrack()
-        .args([
-            "bench",
-            "--json",
-            "--repeats",
-            "3",
-            "--filter",
-            "n6_N100_s1",
-            "--instances",
-        ])
-        .arg(anchors())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let v = succeeds_json(
+        toptrack()
+            .args([
+                "bench",
+                "--json",
+                "--repeats",
+                "3",
+                "--filter",
+                "n6_N100_s1",
+                "--instances",
+            ])
+            .arg(anchors()),
     );
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let list = v["instances"].as_array().unwrap();
     assert_eq!(list.len(), 2, "both schemes of one kin instance");
     for b in list {
