@@ -379,31 +379,25 @@ fn faults_reach_the_runner_as_on_a_real_bus() {
 
 #[test]
 fn drive_fault_cia402_emcy_mit_zero_torque() {
-    let mut l = start(
-        ProtocolKind::Cia402,
-        CanFaults {
-            drive_fault: Some((1, 12)),
-            ..CanFaults::default()
-        },
-    );
-    let got = run_rounds(&mut l, 20);
-    let robot = l.finish();
-    let s = got.last().unwrap().unwrap();
+    // Joint 1's drive faults from round 12; 20 rounds, the robot and its last answer.
+    let faulted = |protocol| {
+        let mut l = start(
+            protocol,
+            CanFaults {
+                drive_fault: Some((1, 12)),
+                ..CanFaults::default()
+            },
+        );
+        let got = run_rounds(&mut l, 20);
+        (l.finish(), got.last().unwrap().unwrap())
+    };
+    let (robot, s) = faulted(ProtocolKind::Cia402);
     assert_ne!(s.status & status::DRIVE_FAULT, 0);
     assert_eq!(s.fault_mask, 0b10);
     assert_eq!(s.fault_code, u32::from(INJECTED_FAULT_CODE));
     assert!(robot.fault_counts().drive_fault_rounds > 0);
 
-    let mut l = start(
-        ProtocolKind::Mit,
-        CanFaults {
-            drive_fault: Some((1, 12)),
-            ..CanFaults::default()
-        },
-    );
-    let got = run_rounds(&mut l, 20);
-    let robot = l.finish();
-    let s = got.last().unwrap().unwrap();
+    let (robot, s) = faulted(ProtocolKind::Mit);
     // MIT has no fault message: the reply's applied torque is zero, the other joint's is not.
     let step = (LIMITS.t_max - LIMITS.t_min) / 4095.0 * 2.0;
     assert!(s.tau_measured[1].abs() < step, "{}", s.tau_measured[1]);
