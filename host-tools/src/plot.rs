@@ -6,11 +6,13 @@
 //! the first of [`FONT_CANDIDATES`] that exists (DejaVu Sans ships with the Debian package
 //! `fonts-dejavu-core`). No fontconfig is involved.
 
+use std::ops::Range;
 use std::path::Path;
 use std::sync::OnceLock;
 
 use anyhow::{Context, Result, anyhow, bail};
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
@@ -112,21 +114,12 @@ where
         * 1.3;
     let x_top = if x_top > 0.0 { x_top } else { 1.0 };
     let s_end = out.grid.last().copied().unwrap_or(1.0);
-    let mut chart = ChartBuilder::on(&left)
-        .caption("path velocity: (s, ṡ²)", (FAMILY, 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(out.grid[0]..s_end, 0.0..x_top)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("s")
-        .y_desc("ṡ² [1/s²]")
-        .label_style((FAMILY, 14))
-        .light_line_style(WHITE)
-        .draw()
-        .map_err(e)?;
+    let mut chart = panel(
+        &left,
+        "path velocity: (s, ṡ²)",
+        (out.grid[0]..s_end, "s"),
+        (0.0..x_top, "ṡ² [1/s²]"),
+    )?;
     let clip = |v: f64| v.min(x_top);
     chart
         .draw_series(LineSeries::new(
@@ -171,14 +164,7 @@ where
             .label(label(kind))
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
-    chart
-        .configure_series_labels()
-        .label_font((FAMILY, 14))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
-        .draw()
-        .map_err(e)?;
+    legend(&mut chart)?;
 
     // Error norm against time.
     let t_end = out
@@ -194,21 +180,12 @@ where
         .fold(0.0f64, |a, &b| a.max(b))
         .max(1e-3)
         * 1.1;
-    let mut chart = ChartBuilder::on(&right)
-        .caption("joint position error ‖e‖", (FAMILY, 22))
-        .margin(12)
-        .x_label_area_size(40)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, 0.0..e_top)
-        .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("t [s]")
-        .y_desc("‖e‖ [rad]")
-        .label_style((FAMILY, 14))
-        .light_line_style(WHITE)
-        .draw()
-        .map_err(e)?;
+    let mut chart = panel(
+        &right,
+        "joint position error ‖e‖",
+        (0.0..t_end, "t [s]"),
+        (0.0..e_top, "‖e‖ [rad]"),
+    )?;
     for (&kind, tr) in &out.traces {
         let c = color(kind);
         let name = match kind {
@@ -224,6 +201,48 @@ where
             .label(name)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
     }
+    legend(&mut chart)?;
+    Ok(())
+}
+
+/// Both panels' coordinates: `f64` on each axis.
+type Axes = Cartesian2d<RangedCoordf64, RangedCoordf64>;
+
+/// A chart of both panels' style on `area`: `caption` on top, the axes over the ranges of `x`
+/// and `y`, each described by its text, and a mesh.
+fn panel<'a, DB: DrawingBackend>(
+    area: &'a DrawingArea<DB, Shift>,
+    caption: &str,
+    x: (Range<f64>, &str),
+    y: (Range<f64>, &str),
+) -> Result<ChartContext<'a, DB, Axes>>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+    let mut chart = ChartBuilder::on(area)
+        .caption(caption, (FAMILY, 22))
+        .margin(12)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(x.0, y.0)
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc(x.1)
+        .y_desc(y.1)
+        .label_style((FAMILY, 14))
+        .light_line_style(WHITE)
+        .draw()
+        .map_err(e)?;
+    Ok(chart)
+}
+
+/// Both panels' legend: upper right, framed, on translucent white.
+fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut ChartContext<'a, DB, Axes>) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
     chart
         .configure_series_labels()
         .label_font((FAMILY, 14))
@@ -231,8 +250,7 @@ where
         .border_style(BLACK)
         .position(SeriesLabelPosition::UpperRight)
         .draw()
-        .map_err(e)?;
-    Ok(())
+        .map_err(|e| anyhow!("plot: {e}"))
 }
 
 /// Render `text` into a 300 × 60 RGB buffer and count the pixels it darkened: a check that
