@@ -1,15 +1,18 @@
 //! The table file: round trip, exhaustive single-bit flips, truncations, random bytes and
 //! targeted corruptions, each with the error it must give.
 
+#[path = "common/exercise.rs"]
+mod exercise;
 #[path = "common/table_gen.rs"]
 mod table_gen;
 
+use exercise::{exercise, fix_crc};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 use table_gen::{OwnedTable, Rng, Shape};
 use toptrack_core::path::Path;
 use toptrack_core::table::{
-    self, CRC_OFFSET, Count, Crc32c, Gain, HEADER_LEN, HeaderField, Section, TableError, TableView,
+    self, Count, Gain, HEADER_LEN, HeaderField, Section, TableError, TableView,
 };
 use toptrack_core::topp::{Interval, Scheme};
 
@@ -120,55 +123,6 @@ fn assert_same(v: &TableView<'_>, t: &OwnedTable) {
     assert_eq!((v.x_nominal(n + 1), v.u_nominal(n)), (None, None));
     v.check_model_hash(&t.model_hash).unwrap();
     v.check_inputs_hash(&t.inputs_hash).unwrap();
-}
-
-/// Read every accessor of a view (what the fuzz target does), without checking values.
-fn exercise(v: &TableView<'_>) -> f64 {
-    let mut acc = 0.0;
-    for s in Section::ALL {
-        acc += v.section(s).iter().sum::<f64>();
-    }
-    for i in 0..=v.n_stages() + 1 {
-        acc +=
-            v.s(i).unwrap_or(0.0) + v.x_nominal(i).unwrap_or(0.0) + v.u_nominal(i).unwrap_or(0.0);
-        acc += v.k(i).map_or(0.0, |k| k.hi) + v.robust_k(i).map_or(0.0, |k| k.lo);
-    }
-    let (s0, s1) = (v.s(0).unwrap_or(0.0), v.s(v.n_stages()).unwrap_or(1.0));
-    for s in [
-        f64::NAN,
-        f64::NEG_INFINITY,
-        s0 - 1.0,
-        s0,
-        0.5 * (s0 + s1),
-        s1,
-        s1 + 1.0,
-    ] {
-        acc += v.gridpoint_after(s).unwrap_or(0) as f64;
-    }
-    if let Ok(p) = v.path::<6>() {
-        let mut cursor = usize::MAX;
-        for s in [
-            f64::NAN,
-            s0 - 1.0,
-            s0,
-            0.3 * (s0 + s1),
-            s1,
-            s1 + 1.0,
-            f64::INFINITY,
-        ] {
-            acc += p.eval(s).q[0] + p.eval_with_cursor(s, &mut cursor).ddq[5];
-        }
-    }
-    acc
-}
-
-fn fix_crc(bytes: &mut [u8]) {
-    let mut c = Crc32c::new();
-    c.update(&bytes[..CRC_OFFSET]);
-    c.update(&[0; 4]);
-    c.update(&bytes[CRC_OFFSET + 4..]);
-    let crc = c.finish();
-    bytes[CRC_OFFSET..CRC_OFFSET + 4].copy_from_slice(&crc.to_le_bytes());
 }
 
 fn section_offset(bytes: &[u8], section: Section) -> usize {
