@@ -5,26 +5,15 @@
 //! Each iteration solves a batch of `BATCH` different LPs (max and min of x, as the backward
 //! pass does); criterion's time is divided by the batch size in the printed `ns/solve`.
 
+#[path = "common/rng.rs"]
+mod rng;
+
 use criterion::{Criterion, criterion_group, criterion_main};
+use rng::Rng;
 use std::hint::black_box;
 use toptrack_core::lp2d::{Bounds, Row, maximize, minimize};
 
 const BATCH: usize = 64;
-
-/// SplitMix64 for reproducible instances.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
 
 /// One stage LP with `dof` joints: `|m_j u + d_j x + g_j| ≤ τ_j`, `u = (y − x)/(2Δ)`, plus
 /// `x ≤ x_vel` and `y − x ≤ 2Δ·u_max`. The origin is feasible (|g_j| < τ_j).

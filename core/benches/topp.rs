@@ -6,7 +6,11 @@
 //!
 //! `cargo bench -p toptrack-core --bench topp`
 
+#[path = "common/rng.rs"]
+mod rng;
+
 use criterion::{Criterion, criterion_group, criterion_main};
+use rng::Rng;
 use std::hint::black_box;
 use toptrack_core::path::{CubicSpline, EndCondition, Path, PiecewiseCubic};
 use toptrack_core::topp::profile::{BatchSampler, Sampler};
@@ -18,21 +22,6 @@ const DOF: usize = 6;
 const N: usize = 500;
 const KNOTS: usize = 5;
 const SAMPLE_DT: f64 = 1e-3;
-
-/// SplitMix64 for a reproducible instance.
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
 
 /// The path, the gridpoints with their constraint coefficients and the limits.
 fn instance() -> (
