@@ -514,6 +514,31 @@ fn writer_refuses_what_the_parser_refuses() {
             given: 99
         })
     );
+    // Counts out of range: dof 0 and past the maximum, one gridpoint (no stage), one
+    // breakpoint (no path segment).
+    let mut no_dof = t.clone();
+    no_dof.dof = 0;
+    let mut many_dof = t.clone();
+    many_dof.dof = table::MAX_DOF + 1;
+    let mut no_stage = t.clone();
+    no_stage.grid.truncate(1);
+    let mut no_segment = t.clone();
+    no_segment.breakpoints.truncate(1);
+    for (bad, count, found, max) in [
+        (no_dof, Count::Dof, 0, table::MAX_DOF),
+        (many_dof, Count::Dof, table::MAX_DOF + 1, table::MAX_DOF),
+        (no_stage, Count::Stages, 0, table::MAX_STAGES),
+        (no_segment, Count::Segments, 0, table::MAX_SEGMENTS),
+    ] {
+        assert_eq!(
+            table::write(&bad.data(), &mut buf),
+            Err(TableError::CountOutOfRange {
+                count,
+                found: found as u64,
+                max: max as u64
+            })
+        );
+    }
     let mut small = vec![0u8; bytes.len() - 1];
     assert_eq!(
         table::write(&t.data(), &mut small),

@@ -6,32 +6,28 @@ use super::view::{TableView, file_crc};
 use super::{FORMAT_VERSION, HASH_LEN, HEADER_LEN, MAGIC, MAX_DOF, MAX_SEGMENTS, MAX_STAGES};
 use super::{SCALAR_F64, TableData};
 
+/// `found` when it is in `1..=max`, the error for `count` otherwise.
+fn count_in_range(count: Count, found: usize, max: usize) -> Result<usize, TableError> {
+    if found == 0 || found > max {
+        Err(TableError::CountOutOfRange {
+            count,
+            found: found as u64,
+            max: max as u64,
+        })
+    } else {
+        Ok(found)
+    }
+}
+
 /// dof, N, m and flags of `data`, with every slice length checked against them.
 fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> {
-    let dof = data.dof;
-    if dof == 0 || dof > MAX_DOF {
-        return Err(TableError::CountOutOfRange {
-            count: Count::Dof,
-            found: dof as u64,
-            max: MAX_DOF as u64,
-        });
-    }
-    let n = data.grid.len().saturating_sub(1);
-    if n == 0 || n > MAX_STAGES {
-        return Err(TableError::CountOutOfRange {
-            count: Count::Stages,
-            found: n as u64,
-            max: MAX_STAGES as u64,
-        });
-    }
-    let m = data.breakpoints.len().saturating_sub(1);
-    if m == 0 || m > MAX_SEGMENTS {
-        return Err(TableError::CountOutOfRange {
-            count: Count::Segments,
-            found: m as u64,
-            max: MAX_SEGMENTS as u64,
-        });
-    }
+    let dof = count_in_range(Count::Dof, data.dof, MAX_DOF)?;
+    let n = count_in_range(Count::Stages, data.grid.len().saturating_sub(1), MAX_STAGES)?;
+    let m = count_in_range(
+        Count::Segments,
+        data.breakpoints.len().saturating_sub(1),
+        MAX_SEGMENTS,
+    )?;
     let mut flags = 0;
     if data.scheme == crate::topp::Scheme::Interpolation {
         flags |= FLAG_INTERPOLATION;
