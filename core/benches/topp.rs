@@ -13,7 +13,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use rng::Rng;
 use std::hint::black_box;
 use toptrack_core::path::{CubicSpline, EndCondition, Path, PiecewiseCubic};
-use toptrack_core::topp::profile::{BatchSampler, Sampler};
+use toptrack_core::topp::profile::{BatchSampler, Sampler, gridpoint_times};
 use toptrack_core::topp::{
     Gridpoint, Instance, Interval, KinematicLimits, Scheme, controllable_sets, forward_pass,
 };
@@ -95,7 +95,9 @@ fn bench(c: &mut Criterion) {
             });
             // The whole trajectory into caller-owned buffers (allocated once, as a controller
             // would), and the same in chunks of 64 samples that stay in the L1 cache.
-            let count = BatchSampler::new(&path, &s, &x, &u, SAMPLE_DT)
+            let (mut t, mut sd) = (vec![0.0; s.len()], vec![0.0; s.len()]);
+            gridpoint_times(&s, &x, &mut t, &mut sd).expect("profile in time");
+            let count = BatchSampler::new(&path, &s, &t, &sd, &u, SAMPLE_DT)
                 .expect("sampler")
                 .sample_count();
             let mut q = vec![[0.0; DOF]; count];
@@ -103,7 +105,7 @@ fn bench(c: &mut Criterion) {
             group.bench_function("sample_1ms_batch", |b| {
                 b.iter(|| {
                     let mut sampler =
-                        BatchSampler::new(&path, &s, &x, &u, SAMPLE_DT).expect("sampler");
+                        BatchSampler::new(&path, &s, &t, &sd, &u, SAMPLE_DT).expect("sampler");
                     let written = sampler.fill(&mut q, &mut qd, &mut qdd).expect("fill");
                     black_box(&q);
                     black_box(&qd);
@@ -114,7 +116,7 @@ fn bench(c: &mut Criterion) {
             group.bench_function("sample_1ms_batch_chunks_64", |b| {
                 b.iter(|| {
                     let mut sampler =
-                        BatchSampler::new(&path, &s, &x, &u, SAMPLE_DT).expect("sampler");
+                        BatchSampler::new(&path, &s, &t, &sd, &u, SAMPLE_DT).expect("sampler");
                     let (q, qd, qdd) = (&mut q[..64], &mut qd[..64], &mut qdd[..64]);
                     let mut acc = 0.0;
                     while sampler.fill(q, qd, qdd).expect("fill") > 0 {

@@ -129,7 +129,16 @@ fn bench_sized<const D: usize>(
         let t2 = Instant::now();
         black_box(problem.extract_into(&mut buf)?);
         let t3 = Instant::now();
-        let sampler = || BatchSampler::new(&problem.path, &problem.s, &buf.x, &buf.u, SAMPLE_DT_S);
+        let sampler = || {
+            BatchSampler::new(
+                &problem.path,
+                &problem.s,
+                &buf.t,
+                &buf.sd,
+                &buf.u,
+                SAMPLE_DT_S,
+            )
+        };
         let count = sampler()?.sample_count();
         samples = count;
         if q.len() < count {

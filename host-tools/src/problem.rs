@@ -240,8 +240,8 @@ pub struct Solution {
     pub x: Vec<f64>,
     /// Path accelerations.
     pub u: Vec<f64>,
-    /// Stage durations \[s\].
-    pub stage_dt: Vec<f64>,
+    /// Gridpoint times \[s\] (`t_0 = 0`, `t_N` the duration).
+    pub t: Vec<f64>,
     /// Total duration \[s\].
     pub duration: f64,
 }
@@ -257,8 +257,10 @@ pub struct Buffers<const D: usize> {
     pub x: Vec<f64>,
     /// Path accelerations.
     pub u: Vec<f64>,
-    /// Stage durations.
-    pub stage_dt: Vec<f64>,
+    /// Gridpoint times \[s\].
+    pub t: Vec<f64>,
+    /// Path velocities at the gridpoints, `ṡ = √x`.
+    pub sd: Vec<f64>,
 }
 
 impl<const D: usize> Buffers<D> {
@@ -270,7 +272,8 @@ impl<const D: usize> Buffers<D> {
             k: vec![Interval::ZERO; n + 1],
             x: vec![0.0; n + 1],
             u: vec![0.0; n],
-            stage_dt: vec![0.0; n],
+            t: vec![0.0; n + 1],
+            sd: vec![0.0; n + 1],
         }
     }
 }
@@ -294,9 +297,9 @@ impl<const D: usize> Problem<D> {
         )
     }
 
-    /// Extract: stage durations and the total.
+    /// Extract: the profile in time (gridpoint times and path velocities) and its duration.
     pub fn extract_into(&self, buf: &mut Buffers<D>) -> Result<f64, ToppError> {
-        profile::stage_durations(&self.s, &buf.x, &mut buf.stage_dt)
+        profile::gridpoint_times(&self.s, &buf.x, &mut buf.t, &mut buf.sd)
     }
 
     /// Sampler of q, q̇, q̈ at [`SAMPLE_DT_S`] over the solved profile in `buf`.
@@ -370,7 +373,7 @@ impl<const D: usize> Problem<D> {
             k: buf.k.clone(),
             x: buf.x.clone(),
             u: buf.u.clone(),
-            stage_dt: buf.stage_dt.clone(),
+            t: buf.t.clone(),
             duration,
         };
         Ok((buf, sol))

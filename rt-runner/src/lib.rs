@@ -6,7 +6,8 @@
 //! (`#[repr(C)]` wire types), [`controller`] (the control-law seam), [`law`] (the TOPT law on a
 //! table), [`telemetry`] (metrics histograms and the lock-free logger), [`urdf`] (URDF → core
 //! robot model, shared with the host tools), [`sim`] (the simulated robot: plant, CAN drives), [`app`] (start-up and shutdown around the loop),
-//! [`cli`] (the command line, also run by `toptrack runner`).
+//! [`cli`] (the command line, also run by `toptrack runner`), [`cpu`] (the start-up check that
+//! the CPU has the instructions the build uses).
 #![deny(unsafe_code)]
 
 pub mod app;
@@ -14,6 +15,7 @@ pub mod bus;
 pub mod cli;
 pub mod config;
 pub mod controller;
+pub mod cpu;
 pub mod cycle;
 pub mod law;
 pub mod messages;

@@ -13,6 +13,10 @@ pub enum Buffer {
     X,
     /// Path accelerations `u` (N entries).
     U,
+    /// Gridpoint times `t` (N + 1 entries).
+    Times,
+    /// Path velocities `ṡ` at the gridpoints (N + 1 entries).
+    PathVelocities,
     /// Sampled joint velocities (as many entries as the joint positions).
     JointVelocities,
     /// Sampled joint accelerations (as many entries as the joint positions).
@@ -102,6 +106,12 @@ pub enum ToppError {
         /// The stage.
         stage: usize,
     },
+    /// A gridpoint time is not finite, negative or before the one before, or a path velocity
+    /// is not finite and ≥ 0: not a profile in time from `profile::gridpoint_times`.
+    InvalidTiming {
+        /// The first such gridpoint.
+        gridpoint: usize,
+    },
     /// The sampling period is not positive and finite, or too small for the trajectory's
     /// duration (2⁵² samples or more).
     InvalidSamplePeriod {
@@ -175,6 +185,12 @@ impl fmt::Display for ToppError {
             ToppError::ZeroVelocityStage { stage } => write!(
                 f,
                 "stage {stage}: path velocity is zero at both ends, the motion stops inside the path"
+            ),
+            ToppError::InvalidTiming { gridpoint } => write!(
+                f,
+                "gridpoint {gridpoint}: its time must be finite, ≥ 0 and not before the one \
+                 before, its path velocity finite and ≥ 0 (compute both with \
+                 topp::profile::gridpoint_times)"
             ),
             ToppError::InvalidSamplePeriod { dt_s, duration_s } => write!(
                 f,

@@ -19,13 +19,13 @@ fn sd_of(x: f64) -> f64 {
     libm::sqrt(x.max(0.0))
 }
 
-/// Calls `each(i, len_i)` with the duration `len_i = 2Δ_i / (√x_i + √x_{i+1})` of every stage
-/// in order (one square root per gridpoint), stopping at the first stage with zero velocity
-/// at both ends.
+/// Calls `each(i, ṡ_{i+1}, len_i)` with the duration `len_i = 2Δ_i / (√x_i + √x_{i+1})` of
+/// every stage in order (one square root per gridpoint), stopping at the first stage with
+/// zero velocity at both ends.
 fn for_each_stage_duration(
     s: &[f64],
     x: &[f64],
-    mut each: impl FnMut(usize, f64),
+    mut each: impl FnMut(usize, f64, f64),
 ) -> Result<(), ToppError> {
     check_len(Buffer::X, s.len(), x.len())?;
     let mut sd0 = x.first().map_or(0.0, |&x0| sd_of(x0));
@@ -38,35 +38,45 @@ fn for_each_stage_duration(
         if mean2 <= 0.0 {
             return Err(ToppError::ZeroVelocityStage { stage: i });
         }
-        each(i, 2.0 * (s1 - s0) / mean2);
+        each(i, sd1, 2.0 * (s1 - s0) / mean2);
         sd0 = sd1;
     }
     Ok(())
 }
 
-/// Durations of the N stages into `dt` (`dt[i] = 2Δ_i / (√x_i + √x_{i+1})`) and their sum,
-/// the trajectory's duration \[s\].
+/// The profile `x` on gridpoints `s` in time: into `t` the time `t_i` at which the
+/// trajectory reaches `s_i` (`t_0 = 0`, `t_{i+1} = t_i + 2Δ_i / (√x_i + √x_{i+1})`), into
+/// `sd` the path velocity `ṡ_i = √x_i` there; returns the duration `t_N` \[s\]. What
+/// [`BatchSampler`] reads.
 ///
 /// Errors: [`ToppError::ZeroVelocityStage`] when both ends of a stage have zero velocity, and
-/// buffer-length errors (`s` and `x` N + 1, `dt` N).
-pub fn stage_durations(s: &[f64], x: &[f64], dt: &mut [f64]) -> Result<f64, ToppError> {
-    let n = s.len().saturating_sub(1);
+/// buffer-length errors (`s`, `x`, `t` and `sd` N + 1).
+pub fn gridpoint_times(
+    s: &[f64],
+    x: &[f64],
+    t: &mut [f64],
+    sd: &mut [f64],
+) -> Result<f64, ToppError> {
     check_len(Buffer::X, s.len(), x.len())?;
-    check_len(Buffer::U, n, dt.len())?;
+    check_len(Buffer::Times, s.len(), t.len())?;
+    check_len(Buffer::PathVelocities, s.len(), sd.len())?;
+    if let (Some(t0), Some(sd0), Some(&x0)) = (t.first_mut(), sd.first_mut(), x.first()) {
+        (*t0, *sd0) = (0.0, sd_of(x0));
+    }
     let mut total = 0.0;
-    for_each_stage_duration(s, x, |i, len| {
-        if let Some(out) = dt.get_mut(i) {
-            *out = len;
-        }
+    for_each_stage_duration(s, x, |i, sd1, len| {
         total += len;
+        if let (Some(t1), Some(sd_out)) = (t.get_mut(i + 1), sd.get_mut(i + 1)) {
+            (*t1, *sd_out) = (total, sd1);
+        }
     })?;
     Ok(total)
 }
 
-/// Total duration \[s\] of the profile `x` on gridpoints `s`, without storing stage durations.
+/// Total duration \[s\] of the profile `x` on gridpoints `s`, without storing anything.
 pub fn duration(s: &[f64], x: &[f64]) -> Result<f64, ToppError> {
     let mut total = 0.0;
-    for_each_stage_duration(s, x, |_, len| total += len)?;
+    for_each_stage_duration(s, x, |_, _, len| total += len)?;
     Ok(total)
 }
 
@@ -138,6 +148,45 @@ impl StageConsts {
     /// The stage after this one (starting at its end time, reusing `ṡ_{i+1}`).
     fn next(&self, s: &[f64], x: &[f64], u: &[f64]) -> Self {
         Self::at(s, x, u, self.index + 1, self.t_end, self.sd1)
+    }
+
+    /// Stage `i` of a profile in time ([`gridpoint_times`]: `t` and `sd` N + 1, `u` N); an
+    /// index past the data gives a zero-length stage. The stage's values are those
+    /// [`Self::first`] and [`Self::next`] reach (the same expressions on the same operands), but
+    /// read rather than computed, so consecutive stages do not wait on each other's square
+    /// root and division.
+    fn of_gridpoint(s: &[f64], t: &[f64], sd: &[f64], u: &[f64], i: usize) -> Self {
+        let t0 = t.get(i).copied().unwrap_or(0.0);
+        let sd0 = sd.get(i).copied().unwrap_or(0.0);
+        match (s.get(i..i + 2), t.get(i + 1), sd.get(i + 1), u.get(i)) {
+            (Some(&[s0, s1]), Some(&t_end), Some(&sd1), Some(&u)) => StageConsts {
+                index: i,
+                t0,
+                len: 2.0 * (s1 - s0) / (sd0 + sd1),
+                t_end,
+                s0,
+                s1,
+                sd0,
+                sd1,
+                u,
+                half_u: 0.5 * u,
+            },
+            _ => {
+                let s0 = s.get(i).copied().unwrap_or(0.0);
+                StageConsts {
+                    index: i,
+                    t0,
+                    len: 0.0,
+                    t_end: t0,
+                    s0,
+                    s1: s0,
+                    sd0,
+                    sd1: sd0,
+                    u: 0.0,
+                    half_u: 0.0,
+                }
+            }
+        }
     }
 
     /// Stage `i` starting at `t0` with `ṡ_i = sd0`; a stage index past the data gives a

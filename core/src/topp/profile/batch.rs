@@ -2,11 +2,15 @@
 //! [`PiecewiseCubic`] path (thesis §3.2.2 and Eq. 3.2, see the parent module).
 //!
 //! The work per sample is the closed-form `s(τ)`, `ṡ(τ)` of its stage, Horner's scheme on the
-//! coefficients of its path segment, prepared once per segment, and the chain rule; the
-//! stage and the segment are cursors that only move when a sample leaves them. The loop over
-//! the joints has no branches, so the compiler vectorizes it.
+//! coefficients of its path segment, prepared once per segment, and the chain rule. The hot
+//! loop takes blocks of [`BLOCK`] samples without branches: each sample picks its stage from
+//! a window of two (the current stage and the next), and the block is checked afterwards
+//! (every sample in the window, on the segment, needing no clamping); a block that fails the
+//! check is written again sample by sample, moving the stage and segment cursors. A stage
+//! has about 18 samples at 1 ms on the benchmark instances, so a loop per stage would end in
+//! a mispredicted branch every stage.
 
-use super::{StageConsts, duration};
+use super::StageConsts;
 use crate::path::PiecewiseCubic;
 use crate::topp::{Buffer, ToppError, check_len};
 
@@ -14,10 +18,13 @@ use crate::topp::{Buffer, ToppError, check_len};
 /// integers times `dt` only while `k < 2⁵²`.
 const MAX_SAMPLES: f64 = 4_503_599_627_370_496.0; // 2^52
 
-/// Samples per block of the hot loop (`BatchSampler::run_piece`), even: enough for the
-/// processor to overlap several samples' joint arithmetic, few enough for the block's path
-/// states to stay in registers or the L1 cache (8 was the fastest of 4–32 on the benchmark).
+/// Samples per block of the hot loop (`BatchSampler::write_block`), even (the joints are
+/// written two samples at a time) and less than most stages' sample count, so that the
+/// window of two stages holds nearly every block.
 const BLOCK: usize = 8;
+
+/// `0, 1, …, BLOCK − 1` as floats: the offsets of a block's samples.
+const LANE: [f64; BLOCK] = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0];
 
 /// Samples q, q̇, q̈ of a time-parameterized [`PiecewiseCubic`] path at `t = 0, dt, 2dt, …`
 /// (every `k·dt` before the end time T) and finally at T, in O(N + samples), into
@@ -31,12 +38,14 @@ const BLOCK: usize = 8;
 ///
 /// ```
 /// use toptrack_core::path::PiecewiseCubic;
-/// use toptrack_core::topp::profile::BatchSampler;
+/// use toptrack_core::topp::profile::{BatchSampler, gridpoint_times};
 ///
 /// // q(s) = s on [0, 1], run at ṡ = 1 from s = 0 to s = 1: q(t) = t for 1 s.
 /// let path = PiecewiseCubic::<1, 2>::new(&[0.0, 1.0], &[[[0.0], [0.0], [1.0], [0.0]]])?;
 /// let (s, x, u) = ([0.0, 0.5, 1.0], [1.0, 1.0, 1.0], [0.0, 0.0]);
-/// let mut sampler = BatchSampler::new(&path, &s, &x, &u, 0.25)?;
+/// let (mut t, mut sd) = ([0.0; 3], [0.0; 3]);
+/// assert_eq!(gridpoint_times(&s, &x, &mut t, &mut sd)?, 1.0); // t = [0, 0.5, 1], ṡ = 1
+/// let mut sampler = BatchSampler::new(&path, &s, &t, &sd, &u, 0.25)?;
 /// assert_eq!(sampler.sample_count(), 5); // t = 0, 0.25, 0.5, 0.75 and the end, t = 1
 /// let (mut q, mut qd, mut qdd) = ([[0.0]; 8], [[0.0]; 8], [[0.0]; 8]);
 /// assert_eq!(sampler.fill(&mut q, &mut qd, &mut qdd)?, 5);
@@ -49,7 +58,9 @@ const BLOCK: usize = 8;
 pub struct BatchSampler<'a, const DOF: usize, const K: usize> {
     path: &'a PiecewiseCubic<DOF, K>,
     s: &'a [f64],
-    x: &'a [f64],
+    /// Gridpoint times and path velocities ([`super::gridpoint_times`]).
+    t: &'a [f64],
+    sd: &'a [f64],
     u: &'a [f64],
     /// Sampling period \[s\].
     dt: f64,
@@ -60,8 +71,11 @@ pub struct BatchSampler<'a, const DOF: usize, const K: usize> {
     before_end: i64,
     /// Index of the next sample.
     k: i64,
-    /// Stage cursor.
+    /// Stage cursor: the stage of sample `k` or one before it (those in between have no
+    /// samples).
     cur: StageConsts,
+    /// The stage after it (beyond the last stage: a stage without samples).
+    next: StageConsts,
     /// Path segment cursor.
     segment: usize,
     /// Whether the end sample is still to be written.
@@ -69,36 +83,42 @@ pub struct BatchSampler<'a, const DOF: usize, const K: usize> {
 }
 
 impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
-    /// A sampler of `path` along the profile `x`, `u` on gridpoints `s` (from
-    /// [`crate::topp::forward_pass`]) at period `dt_s` \[s\].
+    /// A sampler of `path` along a profile in time at period `dt_s` \[s\]: gridpoints `s`,
+    /// their times `t` and path velocities `sd` (from [`super::gridpoint_times`]), and the
+    /// stages' path accelerations `u` (from [`crate::topp::forward_pass`]).
     ///
-    /// Errors: buffer lengths (`s`, `x`: N + 1, `u`: N), [`ToppError::ZeroVelocityStage`],
-    /// and [`ToppError::InvalidSamplePeriod`] when `dt_s` is not positive and finite or so
-    /// small that the trajectory would have 2⁵² samples or more.
+    /// Errors: buffer lengths (`s`, `t`, `sd`: N + 1, `u`: N), [`ToppError::InvalidTiming`]
+    /// at the first gridpoint whose time is not finite, negative or before the one before or
+    /// whose path velocity is not finite and ≥ 0, and [`ToppError::InvalidSamplePeriod`] when
+    /// `dt_s` is not positive and finite or so small that the trajectory would have 2⁵²
+    /// samples or more.
     pub fn new(
         path: &'a PiecewiseCubic<DOF, K>,
         s: &'a [f64],
-        x: &'a [f64],
+        t: &'a [f64],
+        sd: &'a [f64],
         u: &'a [f64],
         dt_s: f64,
     ) -> Result<Self, ToppError> {
         let n = s.len().saturating_sub(1);
-        check_len(Buffer::X, s.len(), x.len())?;
+        check_len(Buffer::Times, s.len(), t.len())?;
+        check_len(Buffer::PathVelocities, s.len(), sd.len())?;
         check_len(Buffer::U, n, u.len())?;
-        let duration = duration(s, x)?;
-        let invalid_period = ToppError::InvalidSamplePeriod {
-            dt_s,
-            duration_s: duration,
-        };
-        // Written so that a NaN anywhere fails the check.
+        check_timing(t, sd)?;
+        let duration = t.last().copied().unwrap_or(0.0);
+        // Written so that a NaN fails the check.
         let valid = dt_s > 0.0 && dt_s.is_finite() && duration / dt_s < MAX_SAMPLES;
         if !valid {
-            return Err(invalid_period);
+            return Err(ToppError::InvalidSamplePeriod {
+                dt_s,
+                duration_s: duration,
+            });
         }
         Ok(BatchSampler {
             path,
             s,
-            x,
+            t,
+            sd,
             u,
             dt: dt_s,
             duration,
@@ -108,7 +128,8 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
                 samples_before(duration, dt_s)
             },
             k: 0,
-            cur: StageConsts::first(s, x, u),
+            cur: StageConsts::of_gridpoint(s, t, sd, u, 0),
+            next: StageConsts::of_gridpoint(s, t, sd, u, 1),
             segment: 0,
             end_pending: n > 0,
         })
@@ -142,48 +163,30 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
     ) -> Result<usize, ToppError> {
         check_len(Buffer::JointVelocities, q.len(), qd.len())?;
         check_len(Buffer::JointAccelerations, q.len(), qdd.len())?;
-        let (path, s, x, u) = (self.path, self.s, self.x, self.u);
-        let last_stage = u.len().saturating_sub(1);
-        let mut poly = SegmentPoly::of(path, self.segment);
-        let mut written = 0;
-        while self.k < self.before_end && written < q.len() {
-            // The stage of sample k: the first whose end time is not before it.
-            let t = self.k as f64 * self.dt;
-            while t > self.cur.t_end && self.cur.index < last_stage {
-                self.cur = self.cur.next(s, x, u);
+        let mut poly = SegmentPoly::of(self.path, self.segment);
+        let before_end = usize::try_from(self.before_end - self.k).unwrap_or(0);
+        let n = q.len().min(before_end);
+        let (Some(q_run), Some(qd_run), Some(qdd_run)) =
+            (q.get_mut(..n), qd.get_mut(..n), qdd.get_mut(..n))
+        else {
+            return Ok(0);
+        };
+        // Whole blocks, then the samples left over one by one.
+        let ((q_blocks, q_tail), (qd_blocks, qd_tail), (qdd_blocks, qdd_tail)) = (
+            q_run.as_chunks_mut::<BLOCK>(),
+            qd_run.as_chunks_mut::<BLOCK>(),
+            qdd_run.as_chunks_mut::<BLOCK>(),
+        );
+        let blocks = q_blocks.iter_mut().zip(qd_blocks).zip(qdd_blocks);
+        for ((q_block, qd_block), qdd_block) in blocks {
+            if !self.write_block(&poly, q_block, qd_block, qdd_block) {
+                self.write_each(&mut poly, q_block, qd_block, qdd_block);
             }
-            // Samples of this stage are at t ≤ t_{i+1}, i.e. t < next_up(t_{i+1}); on the last
-            // stage they are before the end, t < T (which is also `k < before_end`).
-            let t_bound = if self.cur.index < last_stage {
-                self.cur.t_end.next_up()
-            } else {
-                self.duration
-            };
-            let (q, qd, qdd) = (
-                q.get_mut(written..).unwrap_or_default(),
-                qd.get_mut(written..).unwrap_or_default(),
-                qdd.get_mut(written..).unwrap_or_default(),
-            );
-            let n = self.run_piece(&poly, t_bound, q, qd, qdd);
-            written += n;
-            if n == 0
-                && let (Some(q), Some(qd), Some(qdd)) =
-                    (q.first_mut(), qd.first_mut(), qdd.first_mut())
-            {
-                // Sample k is in this stage but its `s` is on another segment or needs
-                // clamping: write it here, moving the segment cursor if needed (so that even a
-                // NaN `s` makes progress).
-                let c = self.cur;
-                let t = self.k as f64 * self.dt;
-                let (s_t, sd) = c.path_state(t - c.t0);
-                if !poly.contains(s_t) {
-                    poly = SegmentPoly::of(path, path.segment_near(s_t, poly.index));
-                }
-                poly.write_at(s_t, sd, c.u, q, qd, qdd);
-                self.k += 1;
-                written += 1;
-            }
+            self.k += BLOCK as i64;
         }
+        self.write_each(&mut poly, q_tail, qd_tail, qdd_tail);
+        self.k += i64::try_from(q_tail.len()).unwrap_or(0);
+        let mut written = n;
         if self.end_pending
             && let (Some(q), Some(qd), Some(qdd)) = (
                 q.get_mut(written),
@@ -191,13 +194,14 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
                 qdd.get_mut(written),
             )
         {
+            let last_stage = self.u.len().saturating_sub(1);
             while self.cur.index < last_stage {
-                self.cur = self.cur.next(s, x, u);
+                self.advance();
             }
             let c = self.cur;
             let (s_t, sd) = c.path_state(c.len);
             if !poly.contains(s_t) {
-                poly = SegmentPoly::of(path, path.segment_near(s_t, poly.index));
+                poly = SegmentPoly::of(self.path, self.path.segment_near(s_t, poly.index));
             }
             poly.write_at(s_t, sd, c.u, q, qd, qdd);
             self.end_pending = false;
@@ -207,84 +211,125 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
         Ok(written)
     }
 
-    /// Writes samples `k, k + 1, …` into the buffers while they are in the current stage
-    /// (`t < t_bound`, see `fill`), on the segment `poly` and the buffers have room; returns
-    /// how many. The hot loop: no stores but the outputs (and the block's path states), no
-    /// searches.
+    /// Moves the stage window one stage on.
     #[inline(always)]
-    fn run_piece(
+    fn advance(&mut self) {
+        self.cur = self.next;
+        self.next = StageConsts::of_gridpoint(self.s, self.t, self.sd, self.u, self.cur.index + 1);
+    }
+
+    /// Writes samples `k, k + 1, …` (before the end, as many as the buffers are long) one by
+    /// one: the stage of each is the first whose end time is not before it, its `s` clamped
+    /// into the stage, the segment cursor `poly` moved where needed (so that even a NaN `s`
+    /// makes progress).
+    fn write_each(
         &mut self,
-        poly: &SegmentPoly<DOF>,
-        t_bound: f64,
+        poly: &mut SegmentPoly<DOF>,
         q: &mut [[f64; DOF]],
         qd: &mut [[f64; DOF]],
         qdd: &mut [[f64; DOF]],
-    ) -> usize {
-        let (c, dt) = (self.cur, self.dt);
-        // An `s` in `[lo, hi)` is inside the stage, so clamping it changes nothing, and on the
-        // segment: one test for both. The rest (rounding at the stage ends) goes to `fill`.
-        let lo = if c.s0 > poly.lo { c.s0 } else { poly.lo };
-        let hi = if c.s1 < poly.hi { c.s1 } else { poly.hi };
-        // The path state of the sample at `t` and whether it belongs to this piece:
-        // `(inside, h = s − s_k, ṡ, ṡ²)`. `!(t < t_bound)` rather than `t >= t_bound`: a NaN
-        // stops too.
-        let state = |t: f64| {
+    ) {
+        let last_stage = self.u.len().saturating_sub(1);
+        let mut k_f = self.k as f64;
+        for ((q, qd), qdd) in q.iter_mut().zip(qd.iter_mut()).zip(qdd.iter_mut()) {
+            let t = k_f * self.dt;
+            while t > self.cur.t_end && self.cur.index < last_stage {
+                self.advance();
+            }
+            let c = self.cur;
+            let (s_t, sd) = c.path_state(t - c.t0);
+            if !poly.contains(s_t) {
+                *poly = SegmentPoly::of(self.path, self.path.segment_near(s_t, poly.index));
+            }
+            poly.write_at(s_t, sd, c.u, q, qd, qdd);
+            k_f += 1.0;
+        }
+    }
+
+    /// Writes the [`BLOCK`] samples `k, k + 1, …` (all before the end) on the segment `poly`
+    /// and moves the stage window past the current stage if the block leaves it; returns
+    /// whether every sample was in the window and inside the segment and its stage (no
+    /// clamping). When not, some values are wrong and the window has not moved: `fill`
+    /// writes the block again with [`Self::write_each`]. The hot loop: no branches but the
+    /// window's move.
+    #[inline(always)]
+    fn write_block(
+        &mut self,
+        poly: &SegmentPoly<DOF>,
+        q: &mut [[f64; DOF]; BLOCK],
+        qd: &mut [[f64; DOF]; BLOCK],
+        qdd: &mut [[f64; DOF]; BLOCK],
+    ) -> bool {
+        let (a, b, dt) = (self.cur, self.next, self.dt);
+        // `k` as a float: `k as f64` and the sums `k_f + i` are exact below 2⁵² (`MAX_SAMPLES`).
+        let k_f = self.k as f64;
+        // First the path states of the whole block, then the joints two samples at a time:
+        // the joint arithmetic then waits only on loads, not on the chain k → t → τ → s, so
+        // consecutive samples overlap.
+        let (mut h, mut sd, mut sd_sq, mut sdd) =
+            ([0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK], [0.0; BLOCK]);
+        let mut inside = true;
+        for i in 0..BLOCK {
+            let t = (k_f + LANE[i]) * dt;
+            // The stage of this sample if it is in the window: the first whose end time is
+            // not before it (the last stage holds every sample before the end). Selected
+            // field by field, which the compiler turns into blends across the block.
+            let in_a = t <= a.t_end;
+            let pick = |x: f64, y: f64| if in_a { x } else { y };
+            let c = StageConsts {
+                t0: pick(a.t0, b.t0),
+                s0: pick(a.s0, b.s0),
+                s1: pick(a.s1, b.s1),
+                sd0: pick(a.sd0, b.sd0),
+                u: pick(a.u, b.u),
+                half_u: pick(a.half_u, b.half_u),
+                ..a
+            };
             let tau = t - c.t0;
             let s_t = c.s_unclamped(tau);
-            let sd = c.sd_at(tau);
-            let inside = (t < t_bound) & (lo <= s_t) & (s_t < hi);
-            (inside, s_t - poly.s_k, sd, sd * sd)
-        };
-        let mut n = 0;
-        // Block by block: first the path states of the block's samples (while they belong to
-        // the piece), two at a time so that they run as pairs, then the joints. The joint
-        // arithmetic of a sample then waits only on loads, not on the chain t → τ → s, so
-        // consecutive samples overlap.
-        loop {
-            let room = q.len().saturating_sub(n).min(BLOCK);
-            // `k` as a float: `k as f64` and the sums `k_f + 1`, `k_f + 2` are exact below 2⁵²
-            // (`MAX_SAMPLES`).
-            let mut k_f = (self.k + i64::try_from(n).unwrap_or(0)) as f64;
-            let mut h = [[0.0; 2]; BLOCK / 2];
-            let mut sd = [[0.0; 2]; BLOCK / 2];
-            let mut sd_sq = [[0.0; 2]; BLOCK / 2];
-            let mut m = 0;
-            for ((h, sd), sd_sq) in h.iter_mut().zip(&mut sd).zip(&mut sd_sq) {
-                let (in_a, h_a, sd_a, sd_sq_a) = state(k_f * dt);
-                let (in_b, h_b, sd_b, sd_sq_b) = state((k_f + 1.0) * dt);
-                (*h, *sd, *sd_sq) = ([h_a, h_b], [sd_a, sd_b], [sd_sq_a, sd_sq_b]);
-                // How many of the two belong to the piece (the first that does not ends it)
-                // and fit into the buffers.
-                let fit = room.saturating_sub(m);
-                let taken = if in_a & in_b { 2 } else { usize::from(in_a) }.min(fit);
-                m += taken;
-                if taken < 2 {
-                    break;
-                }
-                k_f += 2.0;
-            }
-            let states = h
-                .as_flattened()
-                .iter()
-                .zip(sd.as_flattened())
-                .zip(sd_sq.as_flattened());
-            let out = q
-                .iter_mut()
-                .zip(qd.iter_mut())
-                .zip(qdd.iter_mut())
-                .skip(n)
-                .take(m);
-            for (((q, qd), qdd), ((&h, &sd), &sd_sq)) in out.zip(states) {
-                poly.write(h, sd, sd_sq, c.u, q, qd, qdd);
-            }
-            n += m;
-            if m < BLOCK {
-                break;
-            }
+            let sd_t = c.sd_at(tau);
+            // In the window, and `s` in `[lo, hi)`: inside the stage, so clamping it changes
+            // nothing, and on the segment. Written so that a NaN is outside.
+            let lo = if c.s0 > poly.lo { c.s0 } else { poly.lo };
+            let hi = if c.s1 < poly.hi { c.s1 } else { poly.hi };
+            inside &= (in_a | (t <= b.t_end)) & (lo <= s_t) & (s_t < hi);
+            (h[i], sd[i], sd_sq[i], sdd[i]) = (s_t - poly.s_k, sd_t, sd_t * sd_t, c.u);
         }
-        self.k += i64::try_from(n).unwrap_or(0);
-        n
+        let states = h.as_chunks::<2>().0.iter().zip(sd.as_chunks::<2>().0);
+        let states = states.zip(sd_sq.as_chunks::<2>().0.iter().zip(sdd.as_chunks::<2>().0));
+        let outputs = q
+            .as_chunks_mut::<2>()
+            .0
+            .iter_mut()
+            .zip(qd.as_chunks_mut::<2>().0);
+        let outputs = outputs.zip(qdd.as_chunks_mut::<2>().0);
+        for (((q, qd), qdd), ((h, sd), (sd_sq, sdd))) in outputs.zip(states) {
+            poly.write_pair([*h, *sd, *sd_sq, *sdd], q, qd, qdd);
+        }
+        // The block's last sample is past the current stage: the next block starts in the
+        // next stage or later.
+        let last_t = (k_f + LANE[BLOCK - 1]) * dt;
+        if inside && last_t > a.t_end {
+            self.advance();
+        }
+        inside
     }
+}
+
+/// [`ToppError::InvalidTiming`] at the first gridpoint whose time is not finite, negative or
+/// before the one before, or whose path velocity is not finite and ≥ 0: then every stage's
+/// samples are counted in `0..2⁵²` (with the period's check in [`BatchSampler::new`]).
+fn check_timing(t: &[f64], sd: &[f64]) -> Result<(), ToppError> {
+    let mut before = 0.0;
+    for (gridpoint, (&t, &sd)) in t.iter().zip(sd).enumerate() {
+        // Written so that a NaN fails the check.
+        let valid = t >= before && t.is_finite() && sd >= 0.0 && sd.is_finite();
+        if !valid {
+            return Err(ToppError::InvalidTiming { gridpoint });
+        }
+        before = t;
+    }
+    Ok(())
 }
 
 /// `#{k ≥ 0 : k·dt < T}` for `0 ≤ T/dt < 2⁵²`: the rounded quotient, corrected by the exact
@@ -305,19 +350,16 @@ fn samples_before(duration: f64, dt: f64) -> i64 {
 /// once): `q = ((c0 h + c1) h + c2) h + c3`, `q' = (3c0 h + 2c1) h + c2`, `q'' = 6c0 h + 2c1`.
 #[derive(Debug, Clone, Copy)]
 struct SegmentPoly<const DOF: usize> {
-    /// The segment k.
-    index: usize,
+    /// The rows `c0`, `c1`, `c2`, `c3`, `3c0`, `2c1`, each twice over: the operands of two
+    /// samples' joints side by side ([`Self::write_pair`]), or of one (the first half).
+    rows: [[[f64; DOF]; 2]; 6],
     /// Its breakpoint `s_k`.
     s_k: f64,
     /// The `s` of this segment are `lo ≤ s < hi` (∓∞ at the ends, which extend).
     lo: f64,
     hi: f64,
-    c0: [f64; DOF],
-    c1: [f64; DOF],
-    c2: [f64; DOF],
-    c3: [f64; DOF],
-    c0_x3: [f64; DOF],
-    c1_x2: [f64; DOF],
+    /// The segment k.
+    index: usize,
 }
 
 impl<const DOF: usize> SegmentPoly<DOF> {
@@ -344,12 +386,7 @@ impl<const DOF: usize> SegmentPoly<DOF> {
             } else {
                 bp.get(k + 1).copied().unwrap_or(f64::INFINITY)
             },
-            c0,
-            c1,
-            c2,
-            c3,
-            c0_x3: c0.map(|c| 3.0 * c),
-            c1_x2: c1.map(|c| 2.0 * c),
+            rows: [c0, c1, c2, c3, c0.map(|c| 3.0 * c), c1.map(|c| 2.0 * c)].map(|r| [r; 2]),
         }
     }
 
@@ -360,13 +397,9 @@ impl<const DOF: usize> SegmentPoly<DOF> {
     }
 
     /// q, q̇ = p'(s) ṡ and q̈ = p'(s) s̈ + p''(s) ṡ² (thesis Eq. 3.2) at `s = s_k + h` on this
-    /// segment, given `ṡ` and `ṡ²`. `p''` reuses the product of `p'`: the rounded `6c0·h` is
-    /// twice the rounded `3c0·h` (scaling by 2 commutes with rounding above the subnormal
-    /// range), so the values are bit for bit those of [`PiecewiseCubic`]'s own evaluation
-    /// with one multiplication fewer per joint.
+    /// segment, given `ṡ` and `ṡ²`.
     #[inline(always)]
-    // Nine arrays indexed in lock-step read best (and vectorize) as one index loop.
-    #[allow(clippy::needless_range_loop, clippy::too_many_arguments)]
+    #[allow(clippy::too_many_arguments)]
     fn write(
         &self,
         h: f64,
@@ -377,14 +410,25 @@ impl<const DOF: usize> SegmentPoly<DOF> {
         qd: &mut [f64; DOF],
         qdd: &mut [f64; DOF],
     ) {
-        for j in 0..DOF {
-            let c0_x3_h = self.c0_x3[j] * h;
-            let dq = (c0_x3_h + self.c1_x2[j]) * h + self.c2[j];
-            let ddq = (c0_x3_h + c0_x3_h) + self.c1_x2[j];
-            q[j] = ((self.c0[j] * h + self.c1[j]) * h + self.c2[j]) * h + self.c3[j];
-            qd[j] = dq * sd;
-            qdd[j] = dq * sdd + ddq * sd_sq;
-        }
+        let rows = self.rows.each_ref().map(|[row, _]| row.as_slice());
+        let state = [h, sd, sd_sq, sdd].map(|v| [v; DOF]);
+        joints(rows, state.each_ref().map(|v| v.as_slice()), [q, qd, qdd]);
+    }
+
+    /// [`Self::write`] of two consecutive samples at once, as 2·DOF lanes (at six joints,
+    /// three 4-wide vectors per output, none half used).
+    #[inline(always)]
+    fn write_pair(
+        &self,
+        [h, sd, sd_sq, sdd]: [[f64; 2]; 4],
+        q: &mut [[f64; DOF]; 2],
+        qd: &mut [[f64; DOF]; 2],
+        qdd: &mut [[f64; DOF]; 2],
+    ) {
+        let rows = self.rows.each_ref().map(|r| r.as_flattened());
+        let state = [h, sd, sd_sq, sdd].map(|v| v.map(|v| [v; DOF]));
+        let outputs = [q, qd, qdd].map(|o| o.as_flattened_mut());
+        joints(rows, state.each_ref().map(|v| v.as_flattened()), outputs);
     }
 
     /// [`Self::write`] at a path state `(s, ṡ)`.
@@ -398,6 +442,45 @@ impl<const DOF: usize> SegmentPoly<DOF> {
         qdd: &mut [f64; DOF],
     ) {
         self.write(s - self.s_k, sd, sd * sd, sdd, q, qd, qdd);
+    }
+}
+
+/// The chain rule on lanes (one joint of one sample each): `rows` `c0`, `c1`, `c2`, `c3`,
+/// `3c0`, `2c1` of a segment, `state` `h = s − s_k`, `ṡ`, `ṡ²`, `s̈` per lane, into `q`, `q̇`,
+/// `q̈` (all as long as `q`): `q = ((c0 h + c1) h + c2) h + c3`, `q' = (3c0 h + 2c1) h + c2`,
+/// `q'' = 6c0 h + 2c1`, `q̇ = q' ṡ`, `q̈ = q' s̈ + q'' ṡ²`. These are the formulas of
+/// [`PiecewiseCubic`]'s own evaluation with the constant factors applied once, and `6c0·h` is
+/// computed as twice the rounded `3c0·h` (scaling by 2 commutes with rounding above the
+/// subnormal range): the values are bit for bit those of `Path::eval`, with one
+/// multiplication fewer per lane. No branches, so the compiler vectorizes across the lanes.
+#[inline(always)]
+fn joints(rows: [&[f64]; 6], state: [&[f64]; 4], [q, qd, qdd]: [&mut [f64]; 3]) {
+    let [c0, c1, c2, c3, c0_x3, c1_x2] = rows;
+    let [h, sd, sd_sq, sdd] = state;
+    let lanes = q.len();
+    let (c0, c1, c2, c3, c0_x3, c1_x2) = (
+        &c0[..lanes],
+        &c1[..lanes],
+        &c2[..lanes],
+        &c3[..lanes],
+        &c0_x3[..lanes],
+        &c1_x2[..lanes],
+    );
+    let (h, sd, sd_sq, sdd, qd, qdd) = (
+        &h[..lanes],
+        &sd[..lanes],
+        &sd_sq[..lanes],
+        &sdd[..lanes],
+        &mut qd[..lanes],
+        &mut qdd[..lanes],
+    );
+    for j in 0..lanes {
+        let c0_x3_h = c0_x3[j] * h[j];
+        let dq = (c0_x3_h + c1_x2[j]) * h[j] + c2[j];
+        let ddq = (c0_x3_h + c0_x3_h) + c1_x2[j];
+        q[j] = ((c0[j] * h[j] + c1[j]) * h[j] + c2[j]) * h[j] + c3[j];
+        qd[j] = dq * sd[j];
+        qdd[j] = dq * sdd[j] + ddq * sd_sq[j];
     }
 }
 
@@ -577,7 +660,8 @@ mod tests {
         runner()
             .run(&instance(), |(path, s, x, u, dt, chunks)| {
                 let expected = brute_force(&path, &s, &x, &u, dt);
-                let mut sampler = BatchSampler::new(&path, &s, &x, &u, dt).expect("valid");
+                let (t, sd) = in_time(&s, &x);
+                let mut sampler = BatchSampler::new(&path, &s, &t, &sd, &u, dt).expect("valid");
                 prop_assert_eq!(sampler.sample_count(), expected.len());
                 prop_assert_eq!(sampler.remaining(), expected.len());
                 let got = batch(&mut sampler, &chunks);
@@ -592,17 +676,38 @@ mod tests {
             .expect("batch sampler = brute force = iterator");
     }
 
-    /// A profile at constant `ṡ = 1` over `[0, 1]` on 4 stages.
-    fn uniform() -> (PiecewiseCubic<D, KN>, [f64; 5], [f64; 5], [f64; 4]) {
+    /// The gridpoint times and path velocities of the profile `x` on `s`.
+    fn in_time(s: &[f64], x: &[f64]) -> (Vec<f64>, Vec<f64>) {
+        let (mut t, mut sd) = (vec![0.0; s.len()], vec![0.0; s.len()]);
+        let duration = super::super::gridpoint_times(s, x, &mut t, &mut sd).expect("in time");
+        assert_eq!(t.last(), Some(&duration));
+        (t, sd)
+    }
+
+    /// A profile at constant `ṡ = 1` over `[0, 1]` on 4 stages, in time: `(path, s, t, ṡ, u)`.
+    #[allow(clippy::type_complexity)]
+    fn uniform() -> (
+        PiecewiseCubic<D, KN>,
+        [f64; 5],
+        [f64; 5],
+        [f64; 5],
+        [f64; 4],
+    ) {
         let path = PiecewiseCubic::new(&[0.0, 1.0], &[[[1.0; D], [0.0; D], [0.0; D], [0.0; D]]])
             .expect("valid");
-        (path, [0.0, 0.25, 0.5, 0.75, 1.0], [1.0; 5], [0.0; 4])
+        let s = [0.0, 0.25, 0.5, 0.75, 1.0];
+        let (t, sd) = in_time(&s, &[1.0; 5]);
+        assert_eq!(
+            (t.as_slice(), sd.as_slice()),
+            (s.as_slice(), [1.0; 5].as_slice())
+        );
+        (path, s, s, [1.0; 5], [0.0; 4])
     }
 
     #[test]
     fn end_time_on_the_grid_of_samples_is_sampled_once() {
-        let (path, s, x, u) = uniform();
-        let mut sampler = BatchSampler::new(&path, &s, &x, &u, 0.125).expect("valid");
+        let (path, s, t, sd, u) = uniform();
+        let mut sampler = BatchSampler::new(&path, &s, &t, &sd, &u, 0.125).expect("valid");
         assert_eq!(sampler.duration_s(), 1.0);
         // t = 0, 0.125, …, 0.875, then the end t = 1 (not twice).
         assert_eq!(sampler.sample_count(), 9);
@@ -617,49 +722,83 @@ mod tests {
         assert_eq!(sampler.fill(&mut q, &mut qd, &mut qdd), Ok(0));
     }
 
+    /// A sample at a stage's end time belongs to that stage, not the next (its `s̈` is that
+    /// stage's `u`): `ṡ = 1, 3, 1` at `s = 0, 1, 2`, so the stages take 0.5 s each with
+    /// `u = 4` and `−4`, and a period of 1/8 s puts samples on both ends.
+    #[test]
+    fn samples_on_a_stage_end_belong_to_the_stage_they_end() {
+        let path = PiecewiseCubic::new(&[0.0, 2.0], &[[[1.0; D], [0.0; D], [0.0; D], [0.0; D]]])
+            .expect("valid");
+        let (s, x, u) = ([0.0, 1.0, 2.0], [1.0, 9.0, 1.0], [4.0, -4.0]);
+        let (t, sd) = in_time(&s, &x);
+        assert_eq!(t, [0.0, 0.5, 1.0]);
+        let expected = brute_force(&path, &s, &x, &u, 0.125);
+        let mut sampler = BatchSampler::new(&path, &s, &t, &sd, &u, 0.125).expect("valid");
+        let got = batch(&mut sampler, &[16]);
+        assert_eq!(bits(&got), bits(&expected));
+        // At t = 0.5 (sample 4): ṡ = 3, s̈ = 4 and s = 1, so q̈ = 3s²·4 + 6s·9.
+        assert_eq!(got[4].2, [66.0; D]);
+    }
+
     #[test]
     fn errors() {
-        let (path, s, x, u) = uniform();
+        let (path, s, t, sd, u) = uniform();
         for dt in [0.0, -1e-3, f64::NAN, f64::INFINITY, 1e-300] {
             assert!(matches!(
-                BatchSampler::new(&path, &s, &x, &u, dt),
+                BatchSampler::new(&path, &s, &t, &sd, &u, dt),
                 Err(ToppError::InvalidSamplePeriod {
                     duration_s: 1.0,
                     ..
                 })
             ));
         }
-        assert_eq!(
-            BatchSampler::new(&path, &s, &x[..4], &u, 1e-3).err(),
+        let length = |buffer, expected, given| {
             Some(ToppError::BufferLength {
-                buffer: Buffer::X,
-                expected: 5,
-                given: 4
+                buffer,
+                expected,
+                given,
             })
+        };
+        assert_eq!(
+            BatchSampler::new(&path, &s, &t[..4], &sd, &u, 1e-3).err(),
+            length(Buffer::Times, 5, 4)
         );
         assert_eq!(
-            BatchSampler::new(&path, &s, &x, &u[..3], 1e-3).err(),
-            Some(ToppError::BufferLength {
-                buffer: Buffer::U,
-                expected: 4,
-                given: 3
-            })
+            BatchSampler::new(&path, &s, &t, &sd[..4], &u, 1e-3).err(),
+            length(Buffer::PathVelocities, 5, 4)
         );
-        let stop = [1.0, 0.0, 0.0, 1.0, 1.0];
         assert_eq!(
-            BatchSampler::new(&path, &s, &stop, &u, 1e-3).err(),
-            Some(ToppError::ZeroVelocityStage { stage: 1 })
+            BatchSampler::new(&path, &s, &t, &sd, &u[..3], 1e-3).err(),
+            length(Buffer::U, 4, 3)
         );
-        let mut sampler = BatchSampler::new(&path, &s, &x, &u, 1e-3).expect("valid");
+        // Times that are not finite, negative or decreasing, path velocities that are not
+        // finite or negative: the first such gridpoint.
+        let times = [
+            ([0.0, 0.25, f64::NAN, 0.75, 1.0], 2),
+            ([0.0, 0.25, 0.5, f64::INFINITY, 1.0], 3),
+            ([-0.1, 0.25, 0.5, 0.75, 1.0], 0),
+            ([0.0, 0.5, 0.25, 0.75, 1.0], 2),
+        ];
+        for (t, gridpoint) in times {
+            assert_eq!(
+                BatchSampler::new(&path, &s, &t, &sd, &u, 1e-3).err(),
+                Some(ToppError::InvalidTiming { gridpoint })
+            );
+        }
+        let (mut negative, mut nan) = (sd, sd);
+        (negative[1], nan[4]) = (-1.0, f64::NAN);
+        for (sd, gridpoint) in [(negative, 1), (nan, 4)] {
+            assert_eq!(
+                BatchSampler::new(&path, &s, &t, &sd, &u, 1e-3).err(),
+                Some(ToppError::InvalidTiming { gridpoint })
+            );
+        }
+        let mut sampler = BatchSampler::new(&path, &s, &t, &sd, &u, 1e-3).expect("valid");
         let mut q = [[0.0; D]; 4];
         let (mut qd, mut qdd) = ([[0.0; D]; 3], [[0.0; D]; 4]);
         assert_eq!(
-            sampler.fill(&mut q, &mut qd, &mut qdd),
-            Err(ToppError::BufferLength {
-                buffer: Buffer::JointVelocities,
-                expected: 4,
-                given: 3
-            })
+            sampler.fill(&mut q, &mut qd, &mut qdd).err(),
+            length(Buffer::JointVelocities, 4, 3)
         );
         assert_eq!(sampler.remaining(), 1001);
     }
@@ -667,7 +806,8 @@ mod tests {
     #[test]
     fn empty_profile_has_no_samples() {
         let (path, ..) = uniform();
-        let mut sampler = BatchSampler::new(&path, &[0.0], &[1.0], &[], 1e-3).expect("valid");
+        let mut sampler =
+            BatchSampler::new(&path, &[0.0], &[0.0], &[1.0], &[], 1e-3).expect("valid");
         assert_eq!((sampler.sample_count(), sampler.remaining()), (0, 0));
         let mut q = [[0.0; D]; 2];
         let (mut qd, mut qdd) = (q, q);
