@@ -40,10 +40,7 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    if let Err(e) = toptrack_rt::cpu::check() {
-        eprintln!("error: {e}");
-        return ExitCode::FAILURE;
-    }
+    toptrack_rt::cpu::require();
     let result = match Cli::parse().command {
         Command::Solve(args) => toptrack_tools::solve::run(&args),
         Command::Plan(args) => toptrack_tools::plan::run(&args),

@@ -240,8 +240,6 @@ pub struct Solution {
     pub x: Vec<f64>,
     /// Path accelerations.
     pub u: Vec<f64>,
-    /// Gridpoint times \[s\] (`t_0 = 0`, `t_N` the duration).
-    pub t: Vec<f64>,
     /// Total duration \[s\].
     pub duration: f64,
 }
@@ -373,7 +371,6 @@ impl<const D: usize> Problem<D> {
             k: buf.k.clone(),
             x: buf.x.clone(),
             u: buf.u.clone(),
-            t: buf.t.clone(),
             duration,
         };
         Ok((buf, sol))

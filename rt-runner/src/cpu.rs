@@ -1,6 +1,6 @@
 //! The instruction-set check at start-up: the workspace builds for x86-64-v3
 //! (`.cargo/config.toml`), and a binary run on a CPU without those instructions would die of
-//! `SIGILL` somewhere in its first vector loop. The binaries call [`check`] first and exit with
+//! `SIGILL` somewhere in its first vector loop. The binaries call [`require`] first and exit with
 //! its message instead.
 
 /// The x86-64 features this binary was compiled to use that the CPU it runs on lacks, in the
@@ -32,6 +32,15 @@ pub fn check() -> Result<(), String> {
         Ok(())
     } else {
         Err(message(&missing))
+    }
+}
+
+/// [`check`] for a binary's `main`: prints the error and exits with status 1 when the CPU
+/// lacks a feature, so that nothing compiled for the features runs.
+pub fn require() {
+    if let Err(e) = check() {
+        eprintln!("error: {e}");
+        std::process::exit(1);
     }
 }
 

@@ -2,9 +2,6 @@
 #![deny(unsafe_code)]
 
 fn main() -> std::process::ExitCode {
-    if let Err(e) = toptrack_rt::cpu::check() {
-        eprintln!("error: {e}");
-        return std::process::ExitCode::FAILURE;
-    }
+    toptrack_rt::cpu::require();
     std::process::ExitCode::from(toptrack_rt::cli::main(std::env::args().skip(1)))
 }

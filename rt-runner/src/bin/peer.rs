@@ -115,10 +115,7 @@ fn load_plant(args: &[String], dof: usize) -> Result<Plant, String> {
 }
 
 fn main() {
-    if let Err(e) = toptrack_rt::cpu::check() {
-        eprintln!("error: {e}");
-        std::process::exit(1);
-    }
+    toptrack_rt::cpu::require();
     let args: Vec<String> = std::env::args().collect();
     let robot: String = arg_or(&args, "--robot", "peer".into());
     let dof: usize = arg_or(&args, "--dof", 2).min(MAX_DOF);
