@@ -207,6 +207,14 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
                 r["robot"]["round_us_max"].as_f64().unwrap_or(f64::NAN)
             ));
         }
+        if let Some(n) = wire["reordered"].as_u64()
+            && n > 0
+        {
+            fig.push(format!(
+                "capture lines ≤ {:.1} ms out of time order ({n}, sorted)",
+                wire["max_reorder_us"].as_f64().unwrap_or(f64::NAN) / 1e3
+            ));
+        }
         if let Some(t) = wire["max_torque_ratio"].as_f64() {
             fig.push(format!("|τ|/limit {t:.3}"));
         }
@@ -316,7 +324,7 @@ mod tests {
     #[test]
     fn console_parses_results_and_verdict() {
         let text = "noise\r\n\x1bc\x1b[?7lHIL-VM booted: 6.1\r\nHIL-VM buses: vcan0 mtu 16, vcan1 mtu 72\r\n\
-                    HIL-RESULT {\"scenario\":\"nominal\",\"issue\":1,\"protocol\":\"cia402\",\"pass\":true,\"runner\":{},\"wire\":{}}\r\n\
+                    HIL-RESULT {\"scenario\":\"nominal\",\"issue\":1,\"protocol\":\"cia402\",\"pass\":true,\"runner\":{},\"wire\":{\"reordered\":3,\"max_reorder_us\":2500}}\r\n\
                     HIL-RESULT {broken\r\nHIL PASS\r\n";
         let c = parse_console(text);
         assert!(c.booted);
@@ -326,6 +334,10 @@ mod tests {
         assert_eq!(c.verdict, Some(true));
         let t = summary_table(&c.results);
         assert!(t.contains("| 1 | nominal | cia402 | PASS |"), "{t}");
+        assert!(
+            t.contains("capture lines ≤ 2.5 ms out of time order (3, sorted)"),
+            "{t}"
+        );
         assert_eq!(parse_console("HIL FAIL").verdict, Some(false));
         assert_eq!(parse_console("kernel panic").verdict, None);
     }

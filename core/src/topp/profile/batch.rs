@@ -317,8 +317,9 @@ impl<'a, const DOF: usize, const K: usize> BatchSampler<'a, DOF, K> {
 }
 
 /// [`ToppError::InvalidTiming`] at the first gridpoint whose time is not finite, negative or
-/// before the one before, or whose path velocity is not finite and ≥ 0: then every stage's
-/// samples are counted in `0..2⁵²` (with the period's check in [`BatchSampler::new`]).
+/// before the one before, or whose path velocity is not finite and ≥ 0. Past it the stages
+/// follow one another in time, so the sample index only grows, and [`BatchSampler::new`]'s
+/// period check keeps it below 2⁵², where `k as f64` is exact.
 fn check_timing(t: &[f64], sd: &[f64]) -> Result<(), ToppError> {
     let mut before = 0.0;
     for (gridpoint, (&t, &sd)) in t.iter().zip(sd).enumerate() {

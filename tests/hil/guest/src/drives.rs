@@ -242,7 +242,8 @@ fn run_bus(
                 d.tick(now, &mut out);
             }
         }
-        let mut new_round = false;
+        // Rounds that began in this batch: several when this thread fell behind the bus.
+        let mut new_rounds = 0u64;
         loop {
             let f = match sock.try_recv() {
                 Ok(Some(RxFrame::Data(f))) => f,
@@ -261,7 +262,7 @@ fn run_bus(
                                 set_actual(d, p);
                             }
                         }
-                        new_round = true;
+                        new_rounds += 1;
                     }
                     for d in &mut devices {
                         if let Device::Cia402(d) = d {
@@ -283,24 +284,32 @@ fn run_bus(
                             if !frozen(p.index, rounds) {
                                 set_actual(d, p);
                             }
-                            new_round |= k == 0;
+                            new_rounds += u64::from(k == 0);
                         }
                     }
                 }
             }
         }
-        if new_round {
-            rounds += 1;
-            let starts = faults.burst.is_some_and(|(at, _)| at == rounds)
+        // The batch's frames belong to the rounds `batch` (the current one if none began): a
+        // fault that starts in any of them starts now, and a burst that covers any drops them.
+        let batch = if new_rounds > 0 {
+            rounds + 1..=rounds + new_rounds
+        } else {
+            rounds..=rounds
+        };
+        rounds += new_rounds;
+        if new_rounds > 0 {
+            let starts_now = |at: u64| batch.contains(&at);
+            let starts = faults.burst.is_some_and(|(at, _)| starts_now(at))
                 || faults
                     .stop_answering
-                    .is_some_and(|(j, at)| at == rounds && joints.contains(&j))
+                    .is_some_and(|(j, at)| starts_now(at) && joints.contains(&j))
                 || faults
                     .emcy
-                    .is_some_and(|(j, at, _)| at == rounds && joints.contains(&j))
+                    .is_some_and(|(j, at, _)| starts_now(at) && joints.contains(&j))
                 || faults
                     .freeze
-                    .is_some_and(|(j, at)| at == rounds && joints.contains(&j));
+                    .is_some_and(|(j, at)| starts_now(at) && joints.contains(&j));
             if starts && let Ok(m) = CanFrame::new(MARKER_ID, &[0x4D]) {
                 out.push(m);
             }
@@ -308,7 +317,7 @@ fn run_bus(
                 r.store(rounds, Ordering::Relaxed);
             }
             if let Some((j, at, code)) = faults.emcy
-                && at == rounds
+                && starts_now(at)
                 && let Some(k) = joints.iter().position(|&x| x == j)
                 && let Device::Cia402(d) = &mut devices[k]
             {
@@ -317,7 +326,7 @@ fn run_bus(
         }
         let in_burst = faults
             .burst
-            .is_some_and(|(at, len)| rounds >= at && rounds < at + len);
+            .is_some_and(|(at, len)| at <= *batch.end() && *batch.start() < at + len);
         keep.clear();
         for f in &out {
             let owner = joints.iter().position(|&j| {

@@ -14,8 +14,8 @@ use toptrack_rt::bus::can::mit::{self, MitFrame, MitLimits};
 
 use crate::rig::{Protocol, Rig};
 
-/// CAN id of the harness's marker frame, sent on bus 0 at the moment a runtime fault is
-/// injected. No joint uses it, so the runner must ignore (and count) it.
+/// CAN id of the harness's marker frame, sent at the moment a runtime fault is injected, on the
+/// bus where it is injected. No joint uses it, so the runner must ignore (and count) it.
 pub const MARKER_ID: u32 = 0x7F0;
 
 /// CiA 402 controlword of the safe state the runner commands (quick stop).
@@ -71,6 +71,11 @@ pub struct WireReport {
     pub records: usize,
     /// Lines candump reported as dropped frames (`DROPCOUNT`) or that did not parse.
     pub capture_drops: usize,
+    /// Records that candump wrote after a later-stamped one (see [`check`]), and the largest
+    /// such lag in µs: how far behind the capture fell.
+    pub reordered: usize,
+    /// The largest lag of a reordered record behind the newest stamp written before it \[µs\].
+    pub max_reorder_us: u64,
     /// Command rounds per bus (SYNCs on CiA 402, commands to the first actuator on MIT).
     pub rounds: Vec<u32>,
     /// Protocol violations per bus (order, one command per joint per round, torque limits).
@@ -134,6 +139,20 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
         }
     }
     rep.records = recs.len();
+    // candump reads one frame per ready socket in turn and stamps each with its kernel receive
+    // time (SO_TIMESTAMP). When it falls behind, its lines interleave the buses out of time
+    // order: a quiet bus's frames come out ahead of a busy bus's backlog. What spans buses (the
+    // marker on one, rounds counted on bus 0, the safe state on any) needs time order, so the
+    // records are sorted by their stamps (stably: one bus's frames keep their order).
+    let mut newest = 0;
+    for r in &recs {
+        if r.time_us < newest {
+            rep.reordered += 1;
+            rep.max_reorder_us = rep.max_reorder_us.max(newest - r.time_us);
+        }
+        newest = newest.max(r.time_us);
+    }
+    recs.sort_by_key(|r| r.time_us);
     for (b, bus) in rig.buses.iter().enumerate() {
         let on_bus: Vec<_> = rig.joints.iter().filter(|j| j.bus == b).collect();
         let nodes: Vec<u8> = on_bus.iter().map(|j| j.node).collect();
@@ -231,4 +250,48 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
         .filter(|r| matches!(r.frame, RxFrame::Data(f) if (COB_EMCY + 1..COB_EMCY + 0x80).contains(&f.id) && f.len == 8))
         .count() as u32;
     rep
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use toptrack_rt::bus::can::cia402::{Rpdo1, encode_rpdo1, sync_frame};
+    use toptrack_rt::bus::can::frames::{CanFrame, write_candump_line};
+
+    fn line(out: &mut String, time_us: u64, iface: &str, f: CanFrame) {
+        write_candump_line(out, time_us, iface, &RxFrame::Data(f)).unwrap();
+        out.push('\n');
+    }
+
+    /// A capture as candump writes it when it lags: the FD bus's marker (stamped at 10.5 ms) is
+    /// written before the classic bus's backlog of SYNCs stamped 1–10 ms. Counted in time
+    /// order, the safe state comes 10 rounds after the marker, not 20; the lag is reported.
+    #[test]
+    fn rounds_after_the_marker_follow_the_stamps_not_the_line_order() {
+        let rig = Rig::bench_2dof(Protocol::Cia402, "vcan0", "vcan1");
+        let safe = Rpdo1 {
+            controlword: CW_QUICK_STOP_SAFE,
+            target_torque_permille: 0,
+        };
+        let mut text = String::new();
+        line(
+            &mut text,
+            10_500,
+            "vcan1",
+            CanFrame::new(MARKER_ID, &[0x4D]).unwrap(),
+        );
+        for k in 1..=20 {
+            line(&mut text, k * 1000, "vcan0", sync_frame());
+        }
+        line(
+            &mut text,
+            20_500,
+            "vcan0",
+            encode_rpdo1(1, &safe, false).unwrap(),
+        );
+        let rep = check(&text, &rig);
+        assert_eq!(rep.safe_state_after_marker_rounds, Some(10));
+        assert_eq!(rep.reordered, 10);
+        assert_eq!(rep.max_reorder_us, 9_500);
+    }
 }
