@@ -175,7 +175,8 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
             // Fresh states with a repeated position while moving: stopped after
             // `freeze_cycles` fresh states, held, then the safe state after the hold. In the
             // TCG guest answers are often a cycle late (a stale cycle), so the fresh states
-            // span more rounds: measured 36 (MIT) and 50 (CiA 402) rounds for 20; allowed 3×.
+            // span more rounds: measured 22–31 rounds for 20 (CiA 402 and MIT, idle and with
+            // the host's two cores busy); allowed 3×.
             Expect::Stops {
                 trigger: "frozen joint 0",
                 exit_code: 3,
