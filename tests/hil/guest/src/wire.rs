@@ -71,8 +71,7 @@ pub struct WireReport {
     pub records: usize,
     /// Lines candump reported as dropped frames (`DROPCOUNT`) or that did not parse.
     pub capture_drops: usize,
-    /// Records that candump wrote after a later-stamped one (see [`check`]), and the largest
-    /// such lag in µs: how far behind the capture fell.
+    /// Records that candump wrote after a later-stamped one (see [`check`]).
     pub reordered: usize,
     /// The largest lag of a reordered record behind the newest stamp written before it \[µs\].
     pub max_reorder_us: u64,
@@ -143,7 +142,8 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
     // time (SO_TIMESTAMP). When it falls behind, its lines interleave the buses out of time
     // order: a quiet bus's frames come out ahead of a busy bus's backlog. What spans buses (the
     // marker on one, rounds counted on bus 0, the safe state on any) needs time order, so the
-    // records are sorted by their stamps (stably: one bus's frames keep their order).
+    // records are sorted by their stamps (stably: each socket's stamps already rise, and
+    // records with equal stamps keep candump's order).
     let mut newest = 0;
     for r in &recs {
         if r.time_us < newest {
