@@ -12,6 +12,7 @@ use std::fmt::Write as _;
 pub struct Initramfs {
     out: Vec<u8>,
     dirs: BTreeSet<String>,
+    files: BTreeSet<String>,
     ino: u32,
 }
 
@@ -76,9 +77,13 @@ impl Initramfs {
         self.parents(&format!("{p}/x"));
     }
 
-    /// A regular file with permission bits `perm` (e.g. `0o755`).
+    /// A regular file with permission bits `perm` (e.g. `0o755`). A path added again is
+    /// skipped (binaries share their shared libraries).
     pub fn file(&mut self, path: &str, perm: u32, data: &[u8]) {
         let p = path.trim_start_matches('/');
+        if !self.files.insert(p.to_string()) {
+            return;
+        }
         self.parents(p);
         self.entry(p, 0o100_000 | (perm & 0o7777), data);
     }

@@ -2,13 +2,13 @@
 //! stack against emulated drives, with faults injected on the wire.
 //!
 //! The machines' own kernel has no CAN, so this boots Debian's kernel under qemu (TCG) with an
-//! initramfs made here (busybox, the four CAN modules, candump, the statically linked runner and
+//! initramfs made here (busybox, the four CAN modules, candump, the runner and
 //! `toptrack-hil-guest`); the guest runs every scenario and prints one JSON line each on the
 //! serial console, which this test parses into the summary table. Where `ip link add … type
 //! vcan` works on the host, the same guest program runs natively instead, without the VM.
 //!
 //! Ignored by default (it needs qemu and takes minutes); `.ci/run` runs it with
-//! `cargo test --release -p toptrack-tests --test hil_vcan -- --ignored --test-threads 1 --nocapture`.
+//! `cargo test --release --test hil_vcan -- --ignored --test-threads 1 --nocapture`.
 //! `TOPTRACK_HIL_ONLY=nominal,bus-down` selects scenarios, `TOPTRACK_HIL_TIMEOUT_S` bounds the VM
 //! run (default 600 s), `TOPTRACK_HIL_KERNEL` picks a kernel image.
 
@@ -106,8 +106,6 @@ const MODULES: &[(&str, &str)] = &[
     ("vcan", "drivers/net/can/vcan.ko"),
 ];
 
-const TARGET: &str = "x86_64-unknown-linux-gnu";
-
 fn workspace() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
 }
@@ -116,31 +114,27 @@ fn fail(msg: impl AsRef<str>) -> ! {
     panic!("HIL: {}", msg.as_ref())
 }
 
-/// Build `toptrack-rt` and `toptrack-hil-guest` statically (they run in a guest without shared
-/// libraries), with the workspace's `hil` profile (release without LTO: a cold build in minutes)
-/// in their own target directory, so the normal build cache stays valid.
-fn build_static() -> PathBuf {
-    let target_dir = std::env::var("TOPTRACK_HIL_TARGET_DIR")
-        .map_or_else(|_| workspace().join("target/hil"), PathBuf::from);
+/// Build `toptrack-rt` and `toptrack-hil-guest` with the release profile into the workspace's
+/// own target directory: the binaries `cargo test --release` has just built (the runner's) or
+/// reuses every dependency of (the guest), so this step compiles next to nothing. They are
+/// linked dynamically; the initramfs carries the shared libraries `ldd` lists, as it does for
+/// `candump`, and the guest CPU is QEMU's `max` model, which has the x86-64-v3 features the
+/// build targets (QEMU ≥ 7.2 emulates AVX2 and FMA in TCG; the binaries check at start-up).
+fn build_binaries() -> PathBuf {
     let t = Instant::now();
     let st = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .current_dir(workspace())
-        .args(["build", "--profile", "hil", "--bins", "--target", TARGET])
+        .args(["build", "--release", "--bins"])
         .args(["-p", "toptrack-rt", "-p", "toptrack-hil-guest"])
-        .arg("--target-dir")
-        .arg(&target_dir)
-        .env_remove("CARGO_ENCODED_RUSTFLAGS")
-        .env(
-            "RUSTFLAGS",
-            "-C target-feature=+crt-static -C strip=debuginfo",
-        )
         .status()
         .unwrap_or_else(|e| fail(format!("cannot run cargo: {e}")));
     if !st.success() {
-        fail(format!("static build failed ({st})"));
+        fail(format!("building the HIL binaries failed ({st})"));
     }
-    eprintln!("HIL: static build {:.1} s", t.elapsed().as_secs_f64());
-    target_dir.join(TARGET).join("hil")
+    eprintln!("HIL: build {:.1} s", t.elapsed().as_secs_f64());
+    let target_dir = std::env::var_os("CARGO_TARGET_DIR")
+        .map_or_else(|| workspace().join("target"), PathBuf::from);
+    target_dir.join("release")
 }
 
 fn read(p: &Path) -> Vec<u8> {
@@ -239,12 +233,13 @@ fn make_initramfs(bins: &Path, modules: &Path, out: &Path, topt: &ToptInputs) {
         }
         a.file(&format!("lib/modules/{name}.ko"), 0o644, &read(&p));
     }
-    a.file("bin/toptrack-rt", 0o755, &read(&bins.join("toptrack-rt")));
-    a.file(
-        "bin/toptrack-hil-guest",
-        0o755,
-        &read(&bins.join("toptrack-hil-guest")),
-    );
+    for name in ["toptrack-rt", "toptrack-hil-guest"] {
+        let bin = bins.join(name);
+        a.file(&format!("bin/{name}"), 0o755, &read(&bin));
+        for lib in libraries(&bin) {
+            a.file(&lib.to_string_lossy(), 0o755, &read(&lib));
+        }
+    }
     a.file(
         "hil/bench-2dof.topt",
         0o644,
@@ -324,6 +319,8 @@ fn run_vm(bins: &Path, only: &str, topt: &ToptInputs) -> String {
         .args([
             "-accel",
             "tcg",
+            "-cpu",
+            "max",
             "-smp",
             "2",
             "-m",
@@ -391,7 +388,7 @@ fn run_vm(bins: &Path, only: &str, topt: &ToptInputs) -> String {
 fn hil_vcan() {
     let only = std::env::var("TOPTRACK_HIL_ONLY").unwrap_or_else(|_| "all".into());
     let t = Instant::now();
-    let bins = build_static();
+    let bins = build_binaries();
     let topt = topt_inputs();
     let (text, mode) = match try_native(&bins, &only, &topt) {
         Some(out) => (out, "native vcan"),
