@@ -62,6 +62,7 @@ fn bench(c: &mut Criterion) {
             grid: &grid,
             bounds: &bounds,
             scheme,
+            interior: None,
         };
         let mut k = [Interval::ZERO; N + 1];
         robust_controllable_sets(&inst, &p, terminal, &mut k).expect("feasible bench instance");

@@ -63,6 +63,7 @@ fn bench(c: &mut Criterion) {
             grid: &grid,
             bounds: &bounds,
             scheme,
+            interior: None,
         };
         let mut k = vec![Interval::ZERO; N + 1];
         let mut x = vec![0.0; N + 1];

@@ -55,6 +55,7 @@ fn bench(c: &mut Criterion) {
         grid: &grid,
         bounds: &bounds,
         scheme: Scheme::Interpolation,
+        interior: None,
     };
     let mut k = vec![Interval::ZERO; n + 1];
     let mut x = vec![0.0; n + 1];

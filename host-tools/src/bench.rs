@@ -23,7 +23,7 @@ pub struct BenchArgs {
     /// Only instances whose name contains this.
     #[arg(long)]
     pub filter: Option<String>,
-    /// Schemes to run (default: both for kin instances, collocation for torq).
+    /// Schemes to run (default: both, interpolation first).
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
     /// Timed repetitions per instance (after as many warm-up runs, at most 20).
@@ -79,6 +79,13 @@ pub struct InstanceBench {
     pub solve_us: Stat,
     /// Stage durations.
     pub extract_us: Stat,
+    /// The whole solve with limits in continuous time (setup with the stage midpoints, every
+    /// round with its check and refinement, extract): what `toptrack solve` does by default.
+    pub continuous_us: Stat,
+    /// Stages after the refinement.
+    pub continuous_n: usize,
+    /// Solves the refinement took.
+    pub continuous_rounds: usize,
     /// q, q̇, q̈ at 1 ms over the whole trajectory, into one buffer per quantity.
     pub sample_us: Stat,
     /// The same samples through buffers of [`CHUNK_SAMPLES`] samples, refilled until the
@@ -109,7 +116,8 @@ fn bench_sized<const D: usize>(
     repeats: usize,
 ) -> Result<InstanceBench> {
     let warmup = repeats.min(20);
-    let mut t = [const { Vec::new() }; 6];
+    let mut t = [const { Vec::new() }; 7];
+    let (mut continuous_n, mut continuous_rounds) = (0, 0);
     // The sample buffers are the caller's, allocated once (as a controller would): timing
     // their first-touch page faults would measure the allocator, not the sampler.
     let (mut q, mut qd, mut qdd) = (Vec::new(), Vec::new(), Vec::new());
@@ -117,7 +125,7 @@ fn bench_sized<const D: usize>(
     let mut samples = 0;
     for rep in 0..warmup + repeats {
         // Fresh objects every repetition: nothing carries over but the caches.
-        let problem = Problem::<D>::from_anchor(inst, scheme.into())?;
+        let problem = Problem::<D, D>::from_anchor(inst, scheme.into())?;
         let bounds = problem.row_bounds();
         let mut buf = Buffers::new(&problem);
         let t0 = Instant::now();
@@ -161,6 +169,14 @@ fn bench_sized<const D: usize>(
         }
         black_box((&q, &qd, &qdd));
         let t6 = Instant::now();
+        let refined = problem
+            .solve()
+            .with_context(|| format!("instance {} (limits in continuous time)", inst.name))?;
+        let t7 = Instant::now();
+        black_box(&refined);
+        if let Some(r) = refined.refinement {
+            (continuous_n, continuous_rounds) = (r.n_stages, r.rounds);
+        }
         if rep >= warmup {
             let phases = [
                 (t0, t1),
@@ -169,13 +185,22 @@ fn bench_sized<const D: usize>(
                 (t3_sample, t4),
                 (t4, t5),
                 (t5, t6),
+                (t6, t7),
             ];
             for (k, (a, b)) in phases.into_iter().enumerate() {
                 t[k].push((b - a).as_secs_f64() * 1e6);
             }
         }
     }
-    let [setup, solve, extract, sample, sample_chunked, sample_memset] = t.map(Stat::of);
+    let [
+        setup,
+        solve,
+        extract,
+        sample,
+        sample_chunked,
+        sample_memset,
+        continuous,
+    ] = t.map(Stat::of);
     Ok(InstanceBench {
         name: inst.name.clone(),
         dof: inst.dof,
@@ -185,6 +210,9 @@ fn bench_sized<const D: usize>(
         setup_us: setup,
         solve_us: solve,
         extract_us: extract,
+        continuous_us: continuous,
+        continuous_n,
+        continuous_rounds,
         sample_us: sample,
         sample_chunked_us: sample_chunked,
         sample_memset_us: sample_memset,
@@ -235,8 +263,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         let inst = AnchorInstance::load(file)?;
         let schemes: Vec<SchemeArg> = match (args.scheme, inst.family) {
             (Some(s), _) => vec![s],
-            (None, Family::Kin) => vec![SchemeArg::Collocation, SchemeArg::Interpolation],
-            (None, Family::Torq) => vec![SchemeArg::Collocation],
+            (None, Family::Kin) => vec![SchemeArg::Interpolation, SchemeArg::Collocation],
+            (None, Family::Torq) => vec![SchemeArg::Interpolation, SchemeArg::Collocation],
         };
         for scheme in schemes {
             if !args.json {
@@ -258,7 +286,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     } else {
         eprintln!();
         println!(
-            "{:<18} {:>3} {:>5} {:<13} {:>15} {:>15} {:>11} {:>15} {:>15} {:>15} {:>9}",
+            "{:<18} {:>3} {:>5} {:<13} {:>15} {:>15} {:>11} {:>15} {:>15} {:>15} {:>9} {:>17} {:>9}",
             "instance",
             "dof",
             "N",
@@ -269,12 +297,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             "sample 1ms µs",
             "chunks of 64",
             "memset floor",
-            "solve/stg"
+            "solve/stg",
+            "continuous µs",
+            "N/rounds"
         );
         for b in &report.instances {
             let f = |s: Stat| format!("{:.1}/{:.1}", s.median, s.max);
             println!(
-                "{:<18} {:>3} {:>5} {:<13} {:>15} {:>15} {:>11} {:>15} {:>15} {:>15} {:>9.3}",
+                "{:<18} {:>3} {:>5} {:<13} {:>15} {:>15} {:>11} {:>15} {:>15} {:>15} {:>9.3} {:>17} {:>9}",
                 b.name,
                 b.dof,
                 b.n_stages,
@@ -285,11 +315,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 f(b.sample_us),
                 f(b.sample_chunked_us),
                 f(b.sample_memset_us),
-                b.solve_us_per_stage
+                b.solve_us_per_stage,
+                f(b.continuous_us),
+                format!("{}/{}", b.continuous_n, b.continuous_rounds)
             );
         }
         println!(
-            "(median/worst; sampling: {CHUNK_SAMPLES}-sample chunks; memset: the store floor of the whole-trajectory buffers)"
+            "(median/worst; setup/solve/extract: constraints at the gridpoints only, as toppra; continuous: the default solve, limits between gridpoints too; sampling: {CHUNK_SAMPLES}-sample chunks; memset: the store floor of the whole-trajectory buffers)"
         );
     }
     Ok(())

@@ -8,6 +8,7 @@ pub mod demo;
 pub mod demo_plot;
 pub mod dispatch;
 pub mod inspect;
+pub mod limits;
 pub mod pathfile;
 pub mod plan;
 pub mod planar;
@@ -21,6 +22,7 @@ pub mod socp;
 pub mod solve;
 pub mod table_io;
 pub mod table_summary;
+pub mod trajectory;
 /// URDF loading lives in the runner library (the runner needs it too); re-exported so
 /// `crate::urdf` keeps working here.
 pub use toptrack_rt::urdf;

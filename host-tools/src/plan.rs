@@ -15,20 +15,21 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use serde::Serialize;
-use toptrack_core::dynamics::Robot;
+use toptrack_core::dynamics::{InverseDynamics, Robot};
 use toptrack_core::hash::Sha256;
-use toptrack_core::path::Path as _;
 use toptrack_core::robust::{self, Perturbation, robust_controllable_sets, robust_one_step_set};
 use toptrack_core::table::{self, Limits, TableData, TableView};
 use toptrack_core::topp::{
-    self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme, ToppError,
+    self, Instance, Interval, JointBounds, JointConstraints, RowBounds, Scheme, ToppError,
 };
 
+use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
 use crate::pathfile::PathFile;
-use crate::problem::HostPath;
+use crate::problem::{Problem, RefinementReport, Solution};
 use crate::solve::SchemeArg;
 use crate::table_io::write_atomic;
 use crate::table_summary::{TableSummary, resolve_model};
+use crate::trajectory::{self, Profile};
 use crate::urdf::UrdfChain;
 use crate::with_dof_capacity;
 
@@ -40,10 +41,7 @@ pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
 pub const DEFAULT_GRAVITY: f64 = 9.81;
 /// Width of the terminal set `K_N = [ṡ_end², ṡ_end² + w]` (thesis: `[0, 1e-8]`).
 pub const TERMINAL_WIDTH: f64 = 1e-8;
-/// The velocity limit stored for a joint without one \[rad/s\] (the format needs finite
-/// limits; no arm comes near it) — planning uses the same value, so the table is exactly
-/// what was planned.
-pub const UNLIMITED_VELOCITY: f64 = 1e6;
+pub use crate::limits::UNLIMITED_VELOCITY;
 /// Upper end stored for a set that nothing bounds ([`robust::X_HUGE`]).
 pub const X_CAP: f64 = robust::X_HUGE;
 
@@ -91,6 +89,19 @@ pub struct PlanArgs {
     /// Scale every velocity limit.
     #[arg(long, default_value_t = 1.0)]
     pub vmax_scale: f64,
+    /// Symmetric acceleration limits, one per joint, comma separated \[rad/s²\] (default:
+    /// none), together with the torque and velocity limits.
+    #[arg(long, value_delimiter = ',')]
+    pub a_max: Option<Vec<f64>>,
+    /// Write the nominal trajectory sampled every --dt to this .json or .csv file.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Sampling period of --trajectory \[s\].
+    #[arg(long, default_value_t = 1e-3, requires = "trajectory")]
+    pub dt: f64,
+    /// Write the nominal trajectory as a piecewise polynomial in time to this .json file.
+    #[arg(long)]
+    pub spline: Option<PathBuf>,
     /// Plan without joint velocity limits (torque limits only, as in the thesis).
     #[arg(long)]
     pub no_velocity_limits: bool,
@@ -125,6 +136,8 @@ pub struct PlanOptions {
     pub v_max: Option<Vec<f64>>,
     /// Velocity scale.
     pub vmax_scale: f64,
+    /// Acceleration limits (symmetric), per joint.
+    pub a_max: Option<Vec<f64>>,
     /// No velocity limits.
     pub no_velocity_limits: bool,
 }
@@ -143,7 +156,20 @@ impl PlanOptions {
             tau_scale: 1.0,
             v_max: None,
             vmax_scale: 1.0,
+            a_max: None,
             no_velocity_limits: true,
+        }
+    }
+
+    /// The limits part.
+    pub fn limits(&self) -> LimitOptions {
+        LimitOptions {
+            tau_max: self.tau_max.clone(),
+            tau_scale: self.tau_scale,
+            v_max: self.v_max.clone(),
+            vmax_scale: self.vmax_scale,
+            a_max: self.a_max.clone(),
+            no_velocity_limits: self.no_velocity_limits,
         }
     }
 }
@@ -169,6 +195,8 @@ pub struct PlannedData {
     pub tau: (Vec<f64>, Vec<f64>),
     /// Velocity limits lo, hi.
     pub vel: (Vec<f64>, Vec<f64>),
+    /// Acceleration limits lo, hi, if any.
+    pub acc: Option<(Vec<f64>, Vec<f64>)>,
     /// K_p.
     pub kp: Vec<f64>,
     /// K_d.
@@ -208,7 +236,7 @@ impl PlannedData {
                 lo: &self.vel.0,
                 hi: &self.vel.1,
             },
-            acceleration_limits: None,
+            acceleration_limits: self.acc.as_ref().map(|(lo, hi)| Limits { lo, hi }),
             kp: &self.kp,
             kd: &self.kd,
             radius: &self.radius,
@@ -225,9 +253,10 @@ impl PlannedData {
 /// Wall-clock time of each planning phase \[ms\].
 #[derive(Debug, Clone, Copy, Default, Serialize)]
 pub struct PlanTiming {
-    /// Torque coefficients at the gridpoints.
+    /// Constraint coefficients at the gridpoints and stage midpoints.
     pub setup: f64,
-    /// Nominal controllable sets and forward pass.
+    /// Nominal controllable sets and forward pass, every round of the refinement for limits
+    /// between gridpoints with its check.
     pub nominal: f64,
     /// Robust controllable sets.
     pub robust: f64,
@@ -246,6 +275,8 @@ pub struct Plan {
     pub summary: TableSummary,
     /// Phase timings.
     pub timing: PlanTiming,
+    /// The refinement for limits between gridpoints.
+    pub refinement: RefinementReport,
 }
 
 /// Why a plan is infeasible: where, which limit binds, what to change.
@@ -302,35 +333,38 @@ pub fn plan_chain(
         dof <= 8,
         "robot {robot_label} has {dof} moving joints; at most 8 are supported"
     );
-    with_dof_capacity!(dof, D => {
+    with_dof_capacity!(dof, D, R => {
         let robot = chain
             .robot::<D>([0.0, 0.0, -opts.gravity])
             .map_err(|e| anyhow!("robot {robot_label}: {e}"))?;
-        plan_robot(&robot, robot_label, path_file, opts)
+        plan_robot::<D, R>(&robot, robot_label, &chain.joint_names, path_file, opts)
+            .map(|planned| planned.plan)
     }, else unreachable!("dof ≤ 8 checked above"))
 }
 
-fn joint_values(v: &[f64], dof: usize, what: &str) -> Result<()> {
-    ensure!(
-        v.len() == dof,
-        "--{what}: {} values given, the robot has {dof} joints (give one per joint, comma \
-         separated)",
-        v.len()
-    );
-    ensure!(
-        v.iter().all(|x| x.is_finite() && *x > 0.0),
-        "--{what}: every value must be finite and > 0"
-    );
-    Ok(())
+/// A plan with what it was computed from: the problem and its solution (for the trajectory
+/// export, the exact robust sets of `simulate --exact`).
+#[derive(Debug, Clone)]
+pub struct Planned<const D: usize, const R: usize> {
+    /// The table and its summary.
+    pub plan: Plan,
+    /// The problem (path, limits, the robot as the torque model).
+    pub problem: Problem<D, R>,
+    /// The nominal solution on the refined grid.
+    pub solution: Solution<R>,
 }
 
-/// Plan for a core robot model (`D` = its dof) along a path file.
-pub fn plan_robot<const D: usize>(
+/// Plan for a core robot model (`D` = its dof, `R` ≥ the rows its limits need: `2D` holds
+/// torques and accelerations) along a path file: the path must stay within the URDF's
+/// position limits; the nominal profile and both kinds of sets hold the limits between
+/// gridpoints too ([`Problem::solve`]).
+pub fn plan_robot<const D: usize, const R: usize>(
     robot: &Robot<D>,
     robot_label: &str,
+    joint_names: &[String],
     path_file: &PathFile,
     opts: &PlanOptions,
-) -> Result<Plan> {
+) -> Result<Planned<D, R>> {
     let dof = D;
     ensure!(
         path_file.dof() == dof,
@@ -351,86 +385,63 @@ pub fn plan_robot<const D: usize>(
         opts.kp.is_finite() && opts.kp > 0.0 && opts.kd.is_finite() && opts.kd > 0.0,
         "--kp and --kd must be finite and > 0"
     );
-    ensure!(
-        opts.tau_scale.is_finite() && opts.tau_scale > 0.0,
-        "--tau-scale must be finite and > 0"
-    );
-    ensure!(
-        opts.vmax_scale.is_finite() && opts.vmax_scale > 0.0,
-        "--vmax-scale must be finite and > 0"
-    );
 
-    // Limits.
+    // Limits, path and grid.
     let urdf = robot.limits();
-    let mut tau_max: [f64; D] = core::array::from_fn(|j| urdf[j].effort);
-    if let Some(t) = &opts.tau_max {
-        joint_values(t, dof, "tau-max")?;
-        tau_max.copy_from_slice(t);
-    }
-    let mut v_max: [f64; D] = core::array::from_fn(|j| urdf[j].velocity);
-    if let Some(v) = &opts.v_max {
-        joint_values(v, dof, "v-max")?;
-        v_max.copy_from_slice(v);
-    }
-    for j in 0..dof {
-        tau_max[j] *= opts.tau_scale;
-        v_max[j] = if opts.no_velocity_limits || !v_max[j].is_finite() {
-            UNLIMITED_VELOCITY
-        } else {
-            (v_max[j] * opts.vmax_scale).min(UNLIMITED_VELOCITY)
-        };
-        ensure!(
-            tau_max[j].is_finite() && tau_max[j] > 0.0,
-            "joint {j}: the URDF gives no finite torque (effort) limit; give --tau-max"
-        );
-        ensure!(v_max[j] > 0.0, "joint {j}: velocity limit must be > 0");
-    }
-    let limits = JointTorqueLimits {
-        v_lo: v_max.map(|v| -v),
-        v_hi: v_max,
-        tau_lo: tau_max.map(|t| -t),
-        tau_hi: tau_max,
-    };
-    let bounds = limits.row_bounds();
-
-    // Path and grid.
-    let path: HostPath<D> = path_file.spline::<D>()?;
-    let (s0, s1) = path.s_range();
-    let n = opts.n_stages;
-    let s: Vec<f64> = (0..=n)
-        .map(|i| {
-            if i == n {
-                s1
-            } else {
-                s0 + (s1 - s0) * i as f64 / n as f64
-            }
-        })
-        .collect();
+    let limits = robot_constraints(&urdf, &opts.limits())?;
+    let problem = Problem::<D, R>::for_robot(
+        robot.clone(),
+        dof,
+        path_file,
+        opts.n_stages,
+        opts.scheme,
+        limits,
+    )?;
+    check_position_limits(&problem.path, &urdf, joint_names, robot_label)?;
+    let bounds = problem.row_bounds();
     let m = path_file.motion;
     let start = Interval::point(m.sd_start * m.sd_start);
     let x_end = m.sd_end * m.sd_end;
     let terminal = Interval::new(x_end, x_end + TERMINAL_WIDTH);
-    let breakpoints = path.breakpoints().to_vec();
-    let coefficients: Vec<f64> = path.coefficients().as_flattened().as_flattened().to_vec();
+    let problem = Problem {
+        terminal,
+        ..problem
+    };
+    let breakpoints = problem.path.breakpoints().to_vec();
+    let coefficients: Vec<f64> = problem
+        .path
+        .coefficients()
+        .as_flattened()
+        .as_flattened()
+        .to_vec();
     let kp = vec![opts.kp; dof];
     let kd = vec![opts.kd; dof];
     let radius = vec![opts.radius; dof];
-
+    let tau = limits.torque.unwrap_or(JointBounds::FREE);
+    let acc = limits.acceleration;
     let inputs_hash = {
         let mut h = Sha256::new();
-        h.update(b"toptrack-plan-inputs/1");
+        h.update(b"toptrack-plan-inputs/2");
         h.update_u32(dof as u32);
-        h.update_u32(n as u32);
+        h.update_u32(opts.n_stages as u32);
         h.update_u32(match opts.scheme {
             Scheme::Collocation => 0,
             Scheme::Interpolation => 1,
         });
-        for v in [&s, &breakpoints, &coefficients] {
+        for v in [&problem.s, &breakpoints, &coefficients] {
             h.update_u64(v.len() as u64);
             h.update_f64s(v);
         }
-        for v in [limits.tau_lo, limits.tau_hi, limits.v_lo, limits.v_hi] {
+        for v in [tau.lo, tau.hi, limits.velocity.lo, limits.velocity.hi] {
             h.update_f64s(&v);
+        }
+        match &acc {
+            Some(a) => {
+                h.update_u32(1);
+                h.update_f64s(&a.lo);
+                h.update_f64s(&a.hi);
+            }
+            None => h.update_u32(0),
         }
         h.update_f64s(&kp);
         h.update_f64s(&kd);
@@ -439,44 +450,34 @@ pub fn plan_robot<const D: usize>(
         h.finish()
     };
 
-    // Setup: torque coefficients.
-    let t0 = Instant::now();
-    let mut grid: Vec<Gridpoint<D>> = s.iter().map(|&si| Gridpoint::new(si)).collect();
-    let mut cursor = 0;
-    for gp in grid.iter_mut() {
-        let pt = path.eval_with_cursor(gp.s, &mut cursor);
-        limits.fill(robot, &pt, gp);
-    }
-    let t1 = Instant::now();
-    let instance = Instance {
-        grid: &grid,
-        bounds: &bounds,
-        scheme: opts.scheme,
+    // Nominal sets and profile, limits between gridpoints included (the setup is inside: the
+    // coefficients at the gridpoints and midpoints, then each round).
+    let mut solution = match problem.solve() {
+        Ok(sol) => sol,
+        Err(e) => return Err(diagnose_topp(&problem, e, opts).into()),
     };
+    let refinement = solution
+        .refinement
+        .map(|r| RefinementReport::new(opts.n_stages, &r))
+        .ok_or_else(|| anyhow!("internal: a continuous solve without its refinement report"))?;
+    let t1 = Instant::now();
+    let n = solution.n_stages();
 
-    // Nominal sets and profile.
-    let mut k = vec![Interval::ZERO; n + 1];
-    if let Err(e) = topp::controllable_sets(&instance, terminal, &mut k) {
-        return Err(diagnose_topp(&instance, &k, e, &limits, terminal, opts).into());
+    // Robust sets (thesis Eq. 6.18–6.20): R on every torque row, none on the acceleration
+    // rows, on the refined grid with its midpoints.
+    let pert = torque_perturbation::<D, R>(&limits, opts.radius);
+    let mut rk = vec![Interval::ZERO; n + 1];
+    {
+        let instance = solution.instance(&bounds, opts.scheme);
+        if let Err(e) = robust_controllable_sets(&instance, &pert, terminal, &mut rk) {
+            return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts).into());
+        }
     }
-    let mut x = vec![0.0; n + 1];
-    let mut u = vec![0.0; n];
-    if let Err(e) = topp::forward_pass(&instance, &k, start, &mut x, &mut u) {
-        return Err(diagnose_topp(&instance, &k, e, &limits, terminal, opts).into());
-    }
-    let duration_s =
-        topp::profile::duration(&s, &x).map_err(|e| anyhow!("nominal profile: {e}"))?;
     let t2 = Instant::now();
 
-    // Robust sets.
-    let pert = Perturbation::<D>::uniform(opts.radius);
-    let mut rk = vec![Interval::ZERO; n + 1];
-    if let Err(e) = robust_controllable_sets(&instance, &pert, terminal, &mut rk) {
-        return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts).into());
-    }
-    let t3 = Instant::now();
-
     // Cap, check robust ⊆ nominal, x* ∈ K, start ∈ robust K_0.
+    let k = &mut solution.k;
+    let s = &solution.s;
     for set in k.iter_mut().chain(rk.iter_mut()) {
         set.hi = set.hi.min(X_CAP);
         set.lo = set.lo.max(0.0);
@@ -497,9 +498,9 @@ pub fn plan_robot<const D: usize>(
         // Remove the rounding: robust sets stored exactly inside the nominal ones.
         rk[i] = Interval::new(kr.lo.max(kn.lo), kr.hi.min(kn.hi).max(kr.lo.max(kn.lo)));
         ensure!(
-            kn.contains(x[i]),
+            kn.contains(solution.x[i]),
             "internal check failed: nominal x*_{i} = {:e} is outside K_{i} at s = {}",
-            x[i],
+            solution.x[i],
             s[i]
         );
     }
@@ -525,38 +526,59 @@ pub fn plan_robot<const D: usize>(
         inputs_hash,
         scheme: opts.scheme,
         dof,
-        grid: s,
+        grid: solution.s.clone(),
         breakpoints,
         coefficients,
-        tau: (limits.tau_lo.to_vec(), limits.tau_hi.to_vec()),
-        vel: (limits.v_lo.to_vec(), limits.v_hi.to_vec()),
+        tau: (tau.lo.to_vec(), tau.hi.to_vec()),
+        vel: (limits.velocity.lo.to_vec(), limits.velocity.hi.to_vec()),
+        acc: acc.map(|a| (a.lo.to_vec(), a.hi.to_vec())),
         kp,
         kd,
         radius,
-        x,
-        u,
-        k,
+        x: solution.x.clone(),
+        u: solution.u.clone(),
+        k: solution.k.clone(),
         robust_k: rk,
-        duration_s,
+        duration_s: solution.duration,
         gravity: robot.gravity_vector(),
     };
     let bytes = encode(&data)?;
-    let t4 = Instant::now();
+    let t3 = Instant::now();
     let view = TableView::parse(&bytes).context("the planned table does not parse back")?;
     let model = resolve_model::<D>(robot, robot_label);
     let summary = TableSummary::from_view(&view, Some(&model))?;
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-    Ok(Plan {
+    let plan = Plan {
         bytes,
         data,
         summary,
         timing: PlanTiming {
-            setup: ms(t0, t1),
-            nominal: ms(t1, t2),
-            robust: ms(t2, t3),
-            encode: ms(t3, t4),
+            setup: solution.timing.setup * 1e-3,
+            nominal: (solution.timing.solve + solution.timing.extract) * 1e-3,
+            robust: ms(t1, t2),
+            encode: ms(t2, t3),
         },
+        refinement,
+    };
+    Ok(Planned {
+        plan,
+        problem,
+        solution,
     })
+}
+
+/// The perturbation of the robust sets: radius `radius` on the torque rows (the first `D`
+/// rows of [`JointConstraints`]), none on the others (the rows of a kinematic limit do not
+/// depend on the dynamics model).
+pub fn torque_perturbation<const D: usize, const R: usize>(
+    limits: &JointConstraints<D>,
+    radius: f64,
+) -> Perturbation<R> {
+    let mut r = [0.0; R];
+    if limits.torque.is_some() {
+        r.iter_mut().take(D).for_each(|v| *v = radius);
+    }
+    Perturbation::per_row(r)
 }
 
 /// Encode planned data into table bytes.
@@ -569,30 +591,46 @@ pub fn encode(data: &PlannedData) -> Result<Vec<u8>> {
 }
 
 /// The joints whose limits make the one-step set of stage `i` into `target` empty: those
-/// whose rows, when freed alone, make it non-empty. `p` is the perturbation (NONE for the
-/// nominal sets).
-fn binding_joints<const D: usize>(
-    instance: &Instance<'_, D>,
+/// whose rows (torque and acceleration), when freed alone, make it non-empty. `p` is the
+/// perturbation (NONE for the nominal sets).
+fn binding_joints<const D: usize, const R: usize>(
+    instance: &Instance<'_, R>,
+    limits: &JointConstraints<D>,
     i: usize,
-    p: &Perturbation<D>,
+    p: &Perturbation<R>,
     target: Interval,
 ) -> Vec<usize> {
     let (Some(here), Some(next)) = (instance.grid.get(i), instance.grid.get(i + 1)) else {
         return vec![];
     };
+    let interior = instance.stage_points(i);
+    let rows_of = |j: usize| {
+        let torque = limits.torque.is_some().then_some(j);
+        let acc = limits
+            .acceleration
+            .is_some()
+            .then_some(limits.acceleration_row() + j);
+        [torque, acc].into_iter().flatten()
+    };
     (0..D)
         .filter(|&j| {
-            let mut b: RowBounds<D> = *instance.bounds;
-            b.lo[j] = f64::NEG_INFINITY;
-            b.hi[j] = f64::INFINITY;
-            robust_one_step_set(here, next, &b, instance.scheme, p, target).is_some()
+            let mut b: RowBounds<R> = *instance.bounds;
+            for k in rows_of(j) {
+                b.lo[k] = f64::NEG_INFINITY;
+                b.hi[k] = f64::INFINITY;
+            }
+            robust_one_step_set(here, next, interior, &b, instance.scheme, p, target).is_some()
         })
         .collect()
 }
 
 /// Joints whose static (gravity) torque alone exceeds the limit at gridpoint i.
-fn static_overload<const D: usize>(instance: &Instance<'_, D>, i: usize) -> Vec<(usize, f64, f64)> {
-    let Some(gp) = instance.grid.get(i) else {
+fn static_overload<const D: usize, const R: usize>(
+    instance: &Instance<'_, R>,
+    limits: &JointConstraints<D>,
+    i: usize,
+) -> Vec<(usize, f64, f64)> {
+    let (Some(gp), Some(_)) = (instance.grid.get(i), limits.torque) else {
         return vec![];
     };
     (0..D)
@@ -611,14 +649,14 @@ fn joints_text(js: &[usize]) -> String {
 
 fn advice<const D: usize>(
     binding: &[usize],
-    limits: &JointTorqueLimits<D>,
+    limits: &JointConstraints<D>,
     opts: &PlanOptions,
 ) -> String {
     let mut tips = Vec::new();
-    if !binding.is_empty() {
+    if let (false, Some(t)) = (binding.is_empty(), &limits.torque) {
         let list: Vec<String> = binding
             .iter()
-            .map(|&j| format!("joint {j} (±{} N·m)", limits.tau_hi[j]))
+            .map(|&j| format!("joint {j} (±{} N·m)", t.hi[j]))
             .collect();
         tips.push(format!(
             "raise the torque limit of {} (--tau-max / --tau-scale)",
@@ -630,21 +668,29 @@ fn advice<const D: usize>(
     tips.join(", or ")
 }
 
-fn diagnose_topp<const D: usize>(
-    instance: &Instance<'_, D>,
-    k: &[Interval],
+/// Why the nominal solve failed. Infeasibility is diagnosed on the given grid at its
+/// gridpoints (the stage, its s, the binding joints); where that grid is feasible and only the
+/// limits between gridpoints are not, the message says so.
+fn diagnose_topp<const D: usize, const R: usize>(
+    problem: &Problem<D, R>,
     e: ToppError,
-    limits: &JointTorqueLimits<D>,
-    terminal: Interval,
     opts: &PlanOptions,
 ) -> PlanError {
+    let bounds = problem.row_bounds();
+    let mut grid = problem.grid_buffer();
+    problem.setup(&mut grid);
+    let instance = Instance::new(&grid, &bounds, problem.scheme);
     let n = instance.n_stages();
+    let mut k = vec![Interval::ZERO; n + 1];
     let s_of = |i: usize| instance.grid.get(i).map_or(f64::NAN, |g| g.s);
-    match e {
-        ToppError::ControllableSetEmpty { gridpoint: i } if i < n => {
+    let terminal = problem.terminal;
+    let plain = topp::controllable_sets(&instance, terminal, &mut k);
+    match plain {
+        Err(ToppError::ControllableSetEmpty { gridpoint: i }) if i < n => {
             let target = k.get(i + 1).copied().unwrap_or(terminal);
-            let binding = binding_joints(instance, i, &Perturbation::NONE, target);
-            let overload = static_overload(instance, i);
+            let binding =
+                binding_joints(&instance, &problem.limits, i, &Perturbation::NONE, target);
+            let overload = static_overload(&instance, &problem.limits, i);
             let mut msg = format!(
                 "infeasible (nominal TOPP-RA, backward pass): controllable set K_{i} is empty at \
                  s = {:.6} (stage {i}, s ∈ [{:.6}, {:.6}], of {n}): no admissible path velocity \
@@ -661,8 +707,7 @@ fn diagnose_topp<const D: usize>(
             }
             if !binding.is_empty() {
                 msg.push_str(&format!(
-                    "; binding: the torque limit of {} (freeing it alone makes the stage \
-                     feasible)",
+                    "; binding: the limits of {} (freeing them alone makes the stage feasible)",
                     joints_text(&binding)
                 ));
             }
@@ -672,7 +717,10 @@ fn diagnose_topp<const D: usize>(
                     all.push(*j);
                 }
             }
-            msg.push_str(&format!(". To fix: {}", advice(&all, limits, opts)));
+            msg.push_str(&format!(
+                ". To fix: {}",
+                advice(&all, &problem.limits, opts)
+            ));
             PlanError {
                 stage_kind: "nominal",
                 gridpoint: i,
@@ -681,7 +729,7 @@ fn diagnose_topp<const D: usize>(
                 message: msg,
             }
         }
-        ToppError::ControllableSetEmpty { gridpoint } => PlanError {
+        Err(ToppError::ControllableSetEmpty { gridpoint }) => PlanError {
             stage_kind: "nominal",
             gridpoint,
             s: s_of(gridpoint),
@@ -695,21 +743,32 @@ fn diagnose_topp<const D: usize>(
                 s_of(gridpoint)
             ),
         },
-        other => PlanError {
+        Err(other) => PlanError {
             stage_kind: "nominal",
             gridpoint: 0,
             s: s_of(0),
             binding_joints: vec![],
             message: format!("infeasible (nominal TOPP-RA) at s = {}: {other}", s_of(0)),
         },
+        Ok(()) => PlanError {
+            stage_kind: "nominal",
+            gridpoint: 0,
+            s: s_of(0),
+            binding_joints: vec![],
+            message: format!(
+                "infeasible with the limits held between gridpoints: {e}. The grid's \
+                 gridpoints alone are feasible; to fix: {}",
+                advice(&[], &problem.limits, opts)
+            ),
+        },
     }
 }
 
-fn diagnose_robust<const D: usize>(
-    instance: &Instance<'_, D>,
+fn diagnose_robust<const D: usize, const R: usize>(
+    instance: &Instance<'_, R>,
     rk: &[Interval],
     e: robust::RobustError,
-    limits: &JointTorqueLimits<D>,
+    limits: &JointConstraints<D>,
     terminal: Interval,
     opts: &PlanOptions,
 ) -> PlanError {
@@ -729,15 +788,16 @@ fn diagnose_robust<const D: usize>(
     } else {
         terminal
     };
-    let pert = Perturbation::<D>::uniform(opts.radius);
+    let pert = torque_perturbation::<D, R>(limits, opts.radius);
     let mut binding = if i < n {
-        binding_joints(instance, i, &pert, target)
+        binding_joints(instance, limits, i, &pert, target)
     } else {
         vec![]
     };
     // Joints that cannot even hold still robustly there: |g_j| + R beyond the limit (the
     // robust row at u = 0, x = 0, where ‖(u, x, 1)‖ = 1).
     if binding.is_empty()
+        && limits.torque.is_some()
         && let Some(gp) = instance.grid.get(i)
     {
         binding = (0..D)
@@ -750,8 +810,13 @@ fn diagnose_robust<const D: usize>(
     // The largest R (to 2 digits) for which the robust sets exist, by bisection.
     let feasible = |r: f64| {
         let mut buf = vec![Interval::ZERO; n + 1];
-        robust_controllable_sets(instance, &Perturbation::<D>::uniform(r), terminal, &mut buf)
-            .is_ok()
+        robust_controllable_sets(
+            instance,
+            &torque_perturbation::<D, R>(limits, r),
+            terminal,
+            &mut buf,
+        )
+        .is_ok()
     };
     let (mut lo, mut hi) = (0.0, opts.radius);
     let r_max = if feasible(0.0) {
@@ -844,6 +909,9 @@ pub fn resolve_inputs(args: &PlanArgs) -> Result<(UrdfChain, String, PathFile, P
         opts.no_velocity_limits = false;
     }
     opts.vmax_scale = args.vmax_scale;
+    if args.a_max.is_some() {
+        opts.a_max = args.a_max.clone();
+    }
     opts.no_velocity_limits |= args.no_velocity_limits;
     Ok((chain, label, path_file, opts))
 }
@@ -857,26 +925,71 @@ pub struct PlanReport<'a> {
     pub summary: &'a TableSummary,
     /// Phase timings \[ms\].
     pub timing_ms: PlanTiming,
+    /// The refinement for limits between gridpoints.
+    pub refinement: RefinementReport,
 }
 
 /// Run `toptrack plan`.
 pub fn run(args: &PlanArgs) -> Result<()> {
     let t0 = Instant::now();
     let (chain, label, path_file, opts) = resolve_inputs(args)?;
-    let plan = plan_chain(&chain, &label, &path_file, &opts)?;
-    write_atomic(&args.out, &plan.bytes)
-        .with_context(|| format!("writing the table to {}", args.out.display()))?;
+    let dof = chain.dof();
+    ensure!(
+        opts.gravity.is_finite(),
+        "--gravity must be a finite number of m/s², is {}",
+        opts.gravity
+    );
+    ensure!(
+        dof <= 8,
+        "robot {label} has {dof} moving joints; at most 8 are supported"
+    );
+    let plan = with_dof_capacity!(dof, D, R => {
+        let robot = chain
+            .robot::<D>([0.0, 0.0, -opts.gravity])
+            .map_err(|e| anyhow!("robot {label}: {e}"))?;
+        let planned = plan_robot::<D, R>(&robot, &label, &chain.joint_names, &path_file, &opts)?;
+        write_atomic(&args.out, &planned.plan.bytes)
+            .with_context(|| format!("writing the table to {}", args.out.display()))?;
+        let profile = Profile {
+            dof,
+            path: &planned.problem.path,
+            s: &planned.solution.s,
+            x: &planned.solution.x,
+            u: &planned.solution.u,
+            joint_names: chain.joint_names.clone(),
+            dynamics: Some(&robot as &dyn InverseDynamics<D>),
+        };
+        if let Some(file) = &args.trajectory {
+            trajectory::write_samples(file, &profile, args.dt)?;
+        }
+        if let Some(file) = &args.spline {
+            trajectory::write_spline(file, &profile)?;
+        }
+        planned.plan
+    }, else unreachable!("dof ≤ 8 checked above"));
     let total_ms = t0.elapsed().as_secs_f64() * 1e3;
     if args.json {
         let report = PlanReport {
             out: args.out.display().to_string(),
             summary: &plan.summary,
             timing_ms: plan.timing,
+            refinement: plan.refinement,
         };
         println!("{}", serde_json::to_string(&report)?);
     } else {
         print!("{}", plan.summary.render());
         let t = plan.timing;
+        let r = plan.refinement;
+        println!(
+            "limits between gridpoints: {:.9} of the limits at most (s = {:.6}); N {} ({} \
+             breakpoints inserted, {} stages split, {} solves)",
+            r.max_ratio,
+            r.max_ratio_s,
+            r.n_stages,
+            r.breakpoints_inserted,
+            r.stages_split,
+            r.rounds
+        );
         println!(
             "wrote {} ({} bytes) in {:.2} ms (setup {:.2}, nominal {:.2}, robust {:.2}, \
              encode {:.2})",

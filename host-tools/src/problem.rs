@@ -1,15 +1,21 @@
-//! A TOPP-RA problem as the host tools hold it: the path, the grid, the constraints, the end
-//! conditions; and the phases the CLI times: setup (constraint coefficients at the
-//! gridpoints), solve (backward and forward pass), extract (durations), sample (q, q̇, q̈ at
-//! 1 ms).
+//! A TOPP-RA problem as the host tools hold it: the path, the grid, the joint limits (any mix
+//! of velocity, acceleration and torque), the end conditions; and the phases the CLI times:
+//! setup (constraint coefficients), solve, extract (the profile in time), sample.
+//!
+//! Two ways to solve:
+//! * [`Problem::solve`] — the default: limits hold **in continuous time**
+//!   ([`toptrack_core::topp::continuous`]: stage midpoints, a check of every stage, refinement
+//!   of the grid where a stage still exceeds a limit);
+//! * [`Problem::solve_at_gridpoints`] — the TOPP-RA of the thesis (and of toppra): constraints
+//!   at the gridpoints only, for comparisons and benchmarks.
 
 use anyhow::{Result, bail};
 use toptrack_core::dynamics::{InverseDynamics, Robot};
 use toptrack_core::path::{Path, PiecewiseCubic};
 use toptrack_core::topp::profile::{self, Sampler};
 use toptrack_core::topp::{
-    self, Gridpoint, Instance, Interval, JointTorqueLimits, KinematicLimits, RowBounds, Scheme,
-    ToppError,
+    self, ContinuousBuffers, ContinuousSolution, Gridpoint, Instance, Interval, JointBounds,
+    JointConstraints, PathRows, PreparedGrid, RowBounds, Scheme, ToppError,
 };
 
 use crate::anchor::{AnchorInstance, Family};
@@ -42,31 +48,21 @@ impl<const D: usize> InverseDynamics<D> for TorqueModel<D> {
     }
 }
 
-/// What limits the motion.
+/// One problem, sized for capacity `D` joints (`dof ≤ D`; the rest padded) and `R` constraint
+/// rows (at least [`JointConstraints::rows`]: `D` for one second-order kind, `2D` for torques and
+/// accelerations together).
 #[derive(Debug, Clone)]
-pub enum Constraints<const D: usize> {
-    /// Joint velocity and acceleration limits.
-    Kinematic(KinematicLimits<D>),
-    /// Joint velocity and torque limits of a dynamic model (thesis Eq. 3.5).
-    Torque {
-        /// The limits.
-        limits: JointTorqueLimits<D>,
-        /// The inverse dynamics.
-        model: TorqueModel<D>,
-    },
-}
-
-/// One problem, sized for capacity `D` joints (`dof ≤ D`; the rest padded).
-#[derive(Debug, Clone)]
-pub struct Problem<const D: usize> {
+pub struct Problem<const D: usize, const R: usize> {
     /// Real joint count.
     pub dof: usize,
     /// The path.
     pub path: HostPath<D>,
-    /// Gridpoints s_0 < … < s_N.
+    /// Gridpoints s_0 < … < s_N (before any refinement).
     pub s: Vec<f64>,
-    /// The constraints.
-    pub constraints: Constraints<D>,
+    /// The joint limits.
+    pub limits: JointConstraints<D>,
+    /// The dynamics of the torque limits (`Some` exactly when `limits.torque` is).
+    pub model: Option<TorqueModel<D>>,
     /// Discretization scheme.
     pub scheme: Scheme,
     /// Start set of x = ṡ².
@@ -76,17 +72,29 @@ pub struct Problem<const D: usize> {
 }
 
 /// Joint limits `n × [lower, upper]` padded to D joints with unbounded entries.
-fn padded<const D: usize>(lim: &[[f64; 2]]) -> ([f64; D], [f64; D]) {
-    let mut lo = [f64::NEG_INFINITY; D];
-    let mut hi = [f64::INFINITY; D];
+fn padded<const D: usize>(lim: &[[f64; 2]]) -> JointBounds<D> {
+    let mut b = JointBounds::<D>::FREE;
     for (j, [l, h]) in lim.iter().enumerate().take(D) {
-        lo[j] = *l;
-        hi[j] = *h;
+        b.lo[j] = *l;
+        b.hi[j] = *h;
     }
-    (lo, hi)
+    b
 }
 
-impl<const D: usize> Problem<D> {
+/// `n_stages` uniform stages over `[s0, s1]` (the last gridpoint exactly `s1`).
+pub fn uniform_grid(s0: f64, s1: f64, n_stages: usize) -> Vec<f64> {
+    (0..=n_stages)
+        .map(|i| {
+            if i == n_stages {
+                s1
+            } else {
+                s0 + (s1 - s0) * i as f64 / n_stages as f64
+            }
+        })
+        .collect()
+}
+
+impl<const D: usize, const R: usize> Problem<D, R> {
     /// The problem of an anchor instance under `scheme`.
     pub fn from_anchor(inst: &AnchorInstance, scheme: Scheme) -> Result<Self> {
         if inst.dof > D {
@@ -94,93 +102,84 @@ impl<const D: usize> Problem<D> {
         }
         let path = HostPath::<D>::new(&inst.spline.breakpoints, &inst.segment_coefficients::<D>())
             .map_err(|e| anyhow::anyhow!("spline of instance {}: {e}", inst.name))?;
-        let (v_lo, v_hi) = padded::<D>(&inst.vlim);
-        let constraints = match inst.family {
-            Family::Kin => {
-                let (a_lo, a_hi) = padded::<D>(inst.alim.as_deref().unwrap_or(&[]));
-                Constraints::Kinematic(KinematicLimits {
-                    v_lo,
-                    v_hi,
-                    a_lo,
-                    a_hi,
-                })
-            }
+        let velocity = padded::<D>(&inst.vlim);
+        let (limits, model) = match inst.family {
+            Family::Kin => (
+                JointConstraints {
+                    velocity,
+                    acceleration: Some(padded::<D>(inst.alim.as_deref().unwrap_or(&[]))),
+                    torque: None,
+                },
+                None,
+            ),
             Family::Torq => {
-                let (tau_lo, tau_hi) = padded::<D>(inst.tau_lim.as_deref().unwrap_or(&[]));
                 let Some(model) = &inst.model else {
                     bail!("instance {}: torq family without a model", inst.name)
                 };
-                Constraints::Torque {
-                    limits: JointTorqueLimits {
-                        v_lo,
-                        v_hi,
-                        tau_lo,
-                        tau_hi,
+                (
+                    JointConstraints {
+                        velocity,
+                        acceleration: None,
+                        torque: Some(padded::<D>(inst.tau_lim.as_deref().unwrap_or(&[]))),
                     },
-                    model: TorqueModel::Planar(PlanarChainModel::new(model)),
-                }
+                    Some(TorqueModel::Planar(PlanarChainModel::new(model))),
+                )
             }
         };
-        Ok(Problem {
-            dof: inst.dof,
+        Self::new(
+            inst.dof,
             path,
-            s: inst.gridpoints(),
-            constraints,
+            inst.gridpoints(),
+            limits,
+            model,
             scheme,
-            start: Interval::point(inst.sd_start * inst.sd_start),
-            terminal: Interval::point(inst.sd_end * inst.sd_end),
+            Interval::point(inst.sd_start * inst.sd_start),
+            Interval::point(inst.sd_end * inst.sd_end),
+        )
+    }
+
+    /// A problem, checking that the rows fit `R` and that torque limits come with a model.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        dof: usize,
+        path: HostPath<D>,
+        s: Vec<f64>,
+        limits: JointConstraints<D>,
+        model: Option<TorqueModel<D>>,
+        scheme: Scheme,
+        start: Interval,
+        terminal: Interval,
+    ) -> Result<Self> {
+        if limits.rows() > R {
+            bail!(
+                "{} constraint rows do not fit the capacity of {R}",
+                limits.rows()
+            );
+        }
+        if limits.torque.is_some() != model.is_some() {
+            bail!("torque limits need a dynamics model, and a model needs torque limits");
+        }
+        Ok(Problem {
+            dof,
+            path,
+            s,
+            limits,
+            model,
+            scheme,
+            start,
+            terminal,
         })
     }
 
-    /// Number of stages N.
-    pub fn n_stages(&self) -> usize {
-        self.s.len().saturating_sub(1)
-    }
-
-    /// Row bounds of the constraints.
-    pub fn row_bounds(&self) -> RowBounds<D> {
-        match &self.constraints {
-            Constraints::Kinematic(lim) => lim.row_bounds(),
-            Constraints::Torque { limits, .. } => limits.row_bounds(),
-        }
-    }
-
-    /// A grid buffer of the right length, for [`Problem::setup`].
-    pub fn grid_buffer(&self) -> Vec<Gridpoint<D>> {
-        self.s.iter().map(|&s| Gridpoint::new(s)).collect()
-    }
-
-    /// Setup: the constraint coefficients at every gridpoint.
-    pub fn setup(&self, grid: &mut [Gridpoint<D>]) {
-        let mut cursor = 0;
-        match &self.constraints {
-            Constraints::Kinematic(lim) => {
-                for (gp, &s) in grid.iter_mut().zip(&self.s) {
-                    let pt = self.path.eval_with_cursor(s, &mut cursor);
-                    gp.s = s;
-                    lim.fill(&pt, gp);
-                }
-            }
-            Constraints::Torque { limits, model } => {
-                for (gp, &s) in grid.iter_mut().zip(&self.s) {
-                    let pt = self.path.eval_with_cursor(s, &mut cursor);
-                    gp.s = s;
-                    limits.fill(model, &pt, gp);
-                }
-            }
-        }
-    }
-}
-
-impl<const D: usize> Problem<D> {
-    /// Torque-limited planning for a URDF robot along a path file: the URDF's joint torque
-    /// (`effort`) and velocity limits, `n_stages` uniform stages.
+    /// Torque-limited planning for a URDF robot along a path file with `n_stages` uniform
+    /// stages: `limits` as resolved by the caller (the URDF's and the command line's).
     pub fn for_robot(
         robot: Robot<D>,
         dof: usize,
         path_file: &crate::pathfile::PathFile,
         n_stages: usize,
         scheme: Scheme,
+        limits: JointConstraints<D>,
     ) -> Result<Self> {
         if path_file.dof() != dof {
             bail!(
@@ -194,61 +193,162 @@ impl<const D: usize> Problem<D> {
         }
         let path = path_file.spline::<D>()?;
         let (s0, s1) = path.s_range();
-        let mut limits = JointTorqueLimits {
-            v_lo: [f64::NEG_INFINITY; D],
-            v_hi: [f64::INFINITY; D],
-            tau_lo: [f64::NEG_INFINITY; D],
-            tau_hi: [f64::INFINITY; D],
-        };
-        for (j, lim) in robot.limits().iter().enumerate().take(dof) {
-            limits.v_lo[j] = -lim.velocity;
-            limits.v_hi[j] = lim.velocity;
-            limits.tau_lo[j] = -lim.effort;
-            limits.tau_hi[j] = lim.effort;
-        }
-        let s = (0..=n_stages)
-            .map(|i| {
-                if i == n_stages {
-                    s1
-                } else {
-                    s0 + (s1 - s0) * i as f64 / n_stages as f64
-                }
-            })
-            .collect();
         let m = path_file.motion;
-        Ok(Problem {
+        let model = limits
+            .torque
+            .is_some()
+            .then(|| TorqueModel::Robot(Box::new(robot)));
+        Self::new(
             dof,
             path,
-            s,
-            constraints: Constraints::Torque {
-                limits,
-                model: TorqueModel::Robot(Box::new(robot)),
-            },
+            uniform_grid(s0, s1, n_stages),
+            limits,
+            model,
             scheme,
-            start: Interval::point(m.sd_start * m.sd_start),
-            terminal: Interval::point(m.sd_end * m.sd_end),
-        })
+            Interval::point(m.sd_start * m.sd_start),
+            Interval::point(m.sd_end * m.sd_end),
+        )
+    }
+
+    /// Number of stages N of the given grid.
+    pub fn n_stages(&self) -> usize {
+        self.s.len().saturating_sub(1)
+    }
+
+    /// Row bounds of the constraints.
+    pub fn row_bounds(&self) -> RowBounds<R> {
+        // `new` checked that the rows fit.
+        self.limits.row_bounds::<R>().unwrap_or(RowBounds::FREE)
+    }
+
+    /// The constraint coefficients at any s (for the continuous solve and its check).
+    pub fn rows(&self) -> PathRows<'_, D, MAX_KNOTS, TorqueModel<D>> {
+        PathRows {
+            path: &self.path,
+            limits: &self.limits,
+            dynamics: self.model.as_ref(),
+        }
+    }
+
+    /// A grid buffer of the right length, for [`Problem::setup`].
+    pub fn grid_buffer(&self) -> Vec<Gridpoint<R>> {
+        self.s.iter().map(|&s| Gridpoint::new(s)).collect()
+    }
+
+    /// Setup: the constraint coefficients at every gridpoint of the given grid.
+    pub fn setup(&self, grid: &mut [Gridpoint<R>]) {
+        let mut cursor = 0;
+        for (gp, &s) in grid.iter_mut().zip(&self.s) {
+            let pt = self.path.eval_with_cursor(s, &mut cursor);
+            gp.s = s;
+            self.limits.fill(self.model.as_ref(), &pt, gp);
+        }
     }
 }
 
-/// The answer to a problem with its diagnostics.
+/// A solved problem: the (possibly refined) grid with its coefficients, the sets and the
+/// profile in time.
 #[derive(Debug, Clone)]
-pub struct Solution {
-    /// Controllable sets.
+pub struct Solution<const R: usize> {
+    /// Gridpoints `s_i` (N + 1).
+    pub s: Vec<f64>,
+    /// Their constraint coefficients.
+    pub grid: Vec<Gridpoint<R>>,
+    /// Stage midpoints (N) of a continuous solve; empty at the gridpoints only.
+    pub midpoints: Vec<Gridpoint<R>>,
+    /// Stage ends from inside (N) of a continuous solve; empty at the gridpoints only.
+    pub ends: Vec<Gridpoint<R>>,
+    /// Controllable sets (N + 1).
     pub k: Vec<Interval>,
-    /// Squared path velocities.
+    /// Squared path velocities (N + 1).
     pub x: Vec<f64>,
-    /// Path accelerations.
+    /// Path accelerations (N).
     pub u: Vec<f64>,
+    /// Gridpoint times \[s\] (N + 1).
+    pub t: Vec<f64>,
+    /// Path velocities at the gridpoints, `ṡ = √x` (N + 1).
+    pub sd: Vec<f64>,
     /// Total duration \[s\].
     pub duration: f64,
+    /// What the continuous solve did (`None` at the gridpoints only).
+    pub refinement: Option<ContinuousSolution>,
+    /// Wall-clock time of each phase.
+    pub timing: PhaseTimes,
 }
 
-/// Output buffers of one solve, allocated once and reused (benchmarks time the core alone).
+/// Wall-clock time of each phase of a solve \[µs\].
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
+pub struct PhaseTimes {
+    /// Constraint coefficients at the gridpoints (and the stage midpoints).
+    pub setup: f64,
+    /// Backward (controllable sets) and forward pass (with limits in continuous time: every
+    /// round, its check and the refinement).
+    pub solve: f64,
+    /// The profile in time: stage durations and total.
+    pub extract: f64,
+}
+
+/// How the limits between gridpoints were made to hold (the reports of `solve` and `plan`).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RefinementReport {
+    /// Stages given.
+    pub n_stages_given: usize,
+    /// Stages of the final grid.
+    pub n_stages: usize,
+    /// Path breakpoints added to the grid.
+    pub breakpoints_inserted: usize,
+    /// Stages split because a limit was still exceeded inside them.
+    pub stages_split: usize,
+    /// Solves it took (1: the first profile passed the check).
+    pub rounds: usize,
+    /// The checked maximum of every constraint ratio over the whole trajectory.
+    pub max_ratio: f64,
+    /// Where it is.
+    pub max_ratio_s: f64,
+}
+
+impl RefinementReport {
+    /// The report of a continuous solve of a grid of `n_stages_given` stages.
+    pub fn new(n_stages_given: usize, r: &ContinuousSolution) -> Self {
+        RefinementReport {
+            n_stages_given,
+            n_stages: r.n_stages,
+            breakpoints_inserted: r.breakpoints_inserted,
+            stages_split: r.stages_split,
+            rounds: r.rounds,
+            max_ratio: r.max_ratio,
+            max_ratio_s: r.max_ratio_s,
+        }
+    }
+}
+
+fn micros(a: std::time::Instant, b: std::time::Instant) -> f64 {
+    (b - a).as_secs_f64() * 1e6
+}
+
+impl<const R: usize> Solution<R> {
+    /// Number of stages N.
+    pub fn n_stages(&self) -> usize {
+        self.u.len()
+    }
+
+    /// The TOPP-RA instance this solution solves (with its interior points when continuous).
+    pub fn instance<'a>(&'a self, bounds: &'a RowBounds<R>, scheme: Scheme) -> Instance<'a, R> {
+        let inst = Instance::new(&self.grid, bounds, scheme);
+        if self.midpoints.is_empty() {
+            inst
+        } else {
+            inst.with_interior(&self.midpoints, &self.ends)
+        }
+    }
+}
+
+/// Output buffers of one gridpoint-only solve, allocated once and reused (benchmarks time the
+/// core alone).
 #[derive(Debug, Clone)]
-pub struct Buffers<const D: usize> {
+pub struct Buffers<const R: usize> {
     /// Gridpoints with constraint coefficients.
-    pub grid: Vec<Gridpoint<D>>,
+    pub grid: Vec<Gridpoint<R>>,
     /// Controllable sets.
     pub k: Vec<Interval>,
     /// Squared path velocities.
@@ -261,9 +361,9 @@ pub struct Buffers<const D: usize> {
     pub sd: Vec<f64>,
 }
 
-impl<const D: usize> Buffers<D> {
+impl<const R: usize> Buffers<R> {
     /// Buffers for `problem`.
-    pub fn new(problem: &Problem<D>) -> Self {
+    pub fn new<const D: usize>(problem: &Problem<D, R>) -> Self {
         let n = problem.n_stages();
         Buffers {
             grid: problem.grid_buffer(),
@@ -276,15 +376,211 @@ impl<const D: usize> Buffers<D> {
     }
 }
 
-impl<const D: usize> Problem<D> {
-    /// Solve: controllable sets and greedy forward pass, into `buf` (after [`Problem::setup`]
-    /// into `buf.grid`).
-    pub fn solve_into(&self, bounds: &RowBounds<D>, buf: &mut Buffers<D>) -> Result<(), ToppError> {
-        let instance = Instance {
-            grid: &buf.grid,
+/// Owned buffers of a continuous solve ([`ContinuousBuffers`]) with room for `capacity`
+/// gridpoints.
+#[derive(Debug, Clone)]
+pub struct ContinuousStore<const R: usize> {
+    grid: Vec<Gridpoint<R>>,
+    midpoints: Vec<Gridpoint<R>>,
+    ends: Vec<Gridpoint<R>>,
+    quarters: Vec<[Gridpoint<R>; 2]>,
+    stage_ratio: Vec<f64>,
+    k: Vec<Interval>,
+    x: Vec<f64>,
+    u: Vec<f64>,
+}
+
+impl<const R: usize> ContinuousStore<R> {
+    /// Room for `capacity` gridpoints (≥ 2).
+    pub fn new(capacity: usize) -> Self {
+        let c = capacity.max(2);
+        let gp = Gridpoint::new(0.0);
+        ContinuousStore {
+            grid: vec![gp; c],
+            midpoints: vec![gp; c - 1],
+            ends: vec![gp; c - 1],
+            quarters: vec![[gp; 2]; c - 1],
+            stage_ratio: vec![0.0; c - 1],
+            k: vec![Interval::ZERO; c],
+            x: vec![0.0; c],
+            u: vec![0.0; c - 1],
+        }
+    }
+
+    /// The buffers, lent to the core.
+    pub fn lend(&mut self) -> ContinuousBuffers<'_, R> {
+        ContinuousBuffers {
+            grid: &mut self.grid,
+            midpoints: &mut self.midpoints,
+            ends: &mut self.ends,
+            quarters: &mut self.quarters,
+            stage_ratio: &mut self.stage_ratio,
+            k: &mut self.k,
+            x: &mut self.x,
+            u: &mut self.u,
+        }
+    }
+
+    /// The first `n` stages' grid, midpoints, sets and profile, with the profile in time.
+    fn into_solution(
+        mut self,
+        refinement: ContinuousSolution,
+        mut timing: PhaseTimes,
+    ) -> Result<Solution<R>, ToppError> {
+        let t0 = std::time::Instant::now();
+        let n = refinement.n_stages;
+        self.grid.truncate(n + 1);
+        self.midpoints.truncate(n);
+        self.ends.truncate(n);
+        self.k.truncate(n + 1);
+        self.x.truncate(n + 1);
+        self.u.truncate(n);
+        let s: Vec<f64> = self.grid.iter().map(|g| g.s).collect();
+        let (mut t, mut sd) = (vec![0.0; n + 1], vec![0.0; n + 1]);
+        let duration = profile::gridpoint_times(&s, &self.x, &mut t, &mut sd)?;
+        timing.extract = micros(t0, std::time::Instant::now());
+        Ok(Solution {
+            s,
+            grid: self.grid,
+            midpoints: self.midpoints,
+            ends: self.ends,
+            k: self.k,
+            x: self.x,
+            u: self.u,
+            t,
+            sd,
+            duration,
+            refinement: Some(refinement),
+            timing,
+        })
+    }
+}
+
+/// Gridpoints a continuous solve may grow to at first: twice the given grid and its
+/// breakpoints (a split adds one gridpoint per stage that still exceeds a limit, and few
+/// do); [`Problem::solve`] retries with the room the core asks for when that is not enough.
+fn first_capacity(gridpoints: usize, breakpoints: usize) -> usize {
+    2 * (gridpoints + breakpoints)
+}
+
+impl<const D: usize, const R: usize> Problem<D, R> {
+    /// Solve with limits in continuous time (module doc): every constraint holds along the
+    /// whole trajectory to `1 + CONTINUOUS_RATIO_EXCESS`; the grid may be refined.
+    pub fn solve(&self) -> Result<Solution<R>, ToppError> {
+        let bounds = self.row_bounds();
+        let mut capacity = first_capacity(self.s.len(), self.path.breakpoints().len());
+        loop {
+            let mut store = ContinuousStore::<R>::new(capacity);
+            let mut timing = PhaseTimes::default();
+            let refined = {
+                let mut buf = store.lend();
+                let t0 = std::time::Instant::now();
+                let prepared = topp::prepare_grid(&self.rows(), &self.s, &mut buf);
+                let t1 = std::time::Instant::now();
+                let refined = prepared.and_then(|p| self.refine(p, &bounds, &mut buf));
+                timing.setup = micros(t0, t1);
+                timing.solve = micros(t1, std::time::Instant::now());
+                refined
+            };
+            match refined {
+                Ok(sol) => return store.into_solution(sol, timing),
+                Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
+                    capacity = 2 * gridpoints;
+                }
+                Err(e) => return Err(e),
+            }
+        }
+    }
+
+    /// The refinement phase of [`Problem::solve`] on prepared buffers (timed apart by
+    /// `toptrack solve`).
+    pub fn refine(
+        &self,
+        prepared: PreparedGrid,
+        bounds: &RowBounds<R>,
+        buf: &mut ContinuousBuffers<'_, R>,
+    ) -> Result<ContinuousSolution, ToppError> {
+        topp::refine(
+            &self.rows(),
+            prepared,
             bounds,
-            scheme: self.scheme,
+            self.scheme,
+            self.start,
+            self.terminal,
+            buf,
+        )
+    }
+
+    /// Solve at the gridpoints only (the TOPP-RA of the thesis and of toppra): constraints
+    /// hold at the gridpoints, not necessarily between them.
+    pub fn solve_at_gridpoints(&self) -> Result<Solution<R>, ToppError> {
+        let bounds = self.row_bounds();
+        let mut buf = Buffers::new(self);
+        let t0 = std::time::Instant::now();
+        self.setup(&mut buf.grid);
+        let t1 = std::time::Instant::now();
+        self.solve_into(&bounds, &mut buf)?;
+        let t2 = std::time::Instant::now();
+        let duration = self.extract_into(&mut buf)?;
+        let timing = PhaseTimes {
+            setup: micros(t0, t1),
+            solve: micros(t1, t2),
+            extract: micros(t2, std::time::Instant::now()),
         };
+        Ok(Solution {
+            s: self.s.clone(),
+            grid: buf.grid,
+            midpoints: Vec::new(),
+            ends: Vec::new(),
+            k: buf.k,
+            x: buf.x,
+            u: buf.u,
+            t: buf.t,
+            sd: buf.sd,
+            duration,
+            refinement: None,
+            timing,
+        })
+    }
+
+    /// The largest constraint ratio over the whole trajectory of `sol` and where: every
+    /// stage (cut at the path's breakpoints) checked as the continuous solve checks it
+    /// ([`toptrack_core::topp::continuous::stage_max_ratio`]: five samples per piece, a quartic
+    /// through them where a row comes near its limit). For any solution, also one found at
+    /// the gridpoints only.
+    pub fn max_ratio_continuous(&self, sol: &Solution<R>) -> (f64, f64) {
+        use toptrack_core::topp::RowSource as _;
+        let bounds = self.row_bounds();
+        let rows = self.rows();
+        let breaks = self.path.breakpoints();
+        let (mut best, mut best_s) = (0.0_f64, sol.s.first().copied().unwrap_or(0.0));
+        let mut pts = [Gridpoint::<R>::new(0.0); 5];
+        for i in 0..sol.n_stages() {
+            let (s0, s1, x0, u) = (sol.s[i], sol.s[i + 1], sol.x[i], sol.u[i]);
+            let mut cuts = vec![s0];
+            cuts.extend(breaks.iter().copied().filter(|&b| b > s0 && b < s1));
+            cuts.push(s1);
+            for w in cuts.windows(2) {
+                let (a, b) = (w[0], w[1]);
+                for (j, p) in pts.iter_mut().enumerate() {
+                    rows.fill(a + 0.25 * j as f64 * (b - a), p);
+                }
+                // The piece's end as the limit from inside it (a breakpoint of a C¹ path).
+                rows.fill_left(b, &mut pts[4]);
+                let (xa, xb) = (x0 + 2.0 * u * (a - s0), x0 + 2.0 * u * (b - s0));
+                let samples = [&pts[0], &pts[1], &pts[2], &pts[3], &pts[4]];
+                let (r, sigma) = topp::continuous::stage_max_ratio(&samples, &bounds, xa, xb, u);
+                if r > best || r.is_nan() {
+                    (best, best_s) = (r, a + sigma * (b - a));
+                }
+            }
+        }
+        (best, best_s)
+    }
+
+    /// Solve at the gridpoints into `buf` (after [`Problem::setup`] into `buf.grid`).
+    pub fn solve_into(&self, bounds: &RowBounds<R>, buf: &mut Buffers<R>) -> Result<(), ToppError> {
+        let instance = Instance::new(&buf.grid, bounds, self.scheme);
         topp::solve(
             &instance,
             self.start,
@@ -296,34 +592,35 @@ impl<const D: usize> Problem<D> {
     }
 
     /// Extract: the profile in time (gridpoint times and path velocities) and its duration.
-    pub fn extract_into(&self, buf: &mut Buffers<D>) -> Result<f64, ToppError> {
+    pub fn extract_into(&self, buf: &mut Buffers<R>) -> Result<f64, ToppError> {
         profile::gridpoint_times(&self.s, &buf.x, &mut buf.t, &mut buf.sd)
     }
 
-    /// Sampler of q, q̇, q̈ at [`SAMPLE_DT_S`] over the solved profile in `buf`.
+    /// Sampler of q, q̇, q̈ every `dt_s` over a solution.
     pub fn sampler<'a>(
         &'a self,
-        buf: &'a Buffers<D>,
+        sol: &'a Solution<R>,
+        dt_s: f64,
     ) -> Result<Sampler<'a, D, HostPath<D>>, ToppError> {
-        Sampler::new(&self.path, &self.s, &buf.x, &buf.u, SAMPLE_DT_S)
+        Sampler::new(&self.path, &sol.s, &sol.x, &sol.u, dt_s)
     }
 
     /// Largest constraint ratio at the gridpoints (every stage's rows at its `(u_i, x_i)`,
     /// and the velocity at the last gridpoint).
-    pub fn max_ratio_at_gridpoints(&self, bounds: &RowBounds<D>, buf: &Buffers<D>) -> f64 {
+    pub fn max_ratio_at_gridpoints(&self, bounds: &RowBounds<R>, sol: &Solution<R>) -> f64 {
         let mut ratio: f64 = 0.0;
-        for (i, w) in buf.grid.windows(2).enumerate() {
+        for (i, w) in sol.grid.windows(2).enumerate() {
             let r = topp::constraints::stage_constraint_ratio(
                 &w[0],
                 &w[1],
                 bounds,
                 self.scheme,
-                buf.u[i],
-                buf.x[i],
+                sol.u[i],
+                sol.x[i],
             );
             ratio = ratio.max(r);
         }
-        if let (Some(gp), Some(&x)) = (buf.grid.last(), buf.x.last())
+        if let (Some(gp), Some(&x)) = (sol.grid.last(), sol.x.last())
             && gp.x_max.is_finite()
             && gp.x_max > 0.0
         {
@@ -332,48 +629,29 @@ impl<const D: usize> Problem<D> {
         ratio
     }
 
-    /// Largest constraint ratio along the trajectory sampled at [`SAMPLE_DT_S`] (between the
-    /// gridpoints, where the discretization does not enforce the constraints exactly).
-    pub fn max_ratio_sampled(&self, buf: &Buffers<D>) -> Result<f64, ToppError> {
+    /// The joint torques of a sample (`None` without torque limits).
+    pub fn torques(&self, q: &[f64; D], qd: &[f64; D], qdd: &[f64; D]) -> Option<[f64; D]> {
+        self.model.as_ref().map(|m| m.inverse_dynamics(q, qd, qdd))
+    }
+
+    /// Largest |usage / limit| of every joint limit (velocity, acceleration, torque from the
+    /// dynamics) along the trajectory sampled every `dt_s`.
+    pub fn max_ratio_sampled(&self, sol: &Solution<R>, dt_s: f64) -> Result<f64, ToppError> {
         let mut ratio: f64 = 0.0;
-        match &self.constraints {
-            Constraints::Kinematic(lim) => {
-                for smp in self.sampler(buf)? {
-                    for j in 0..self.dof {
-                        ratio = ratio
-                            .max(limit_ratio(smp.qd[j], lim.v_lo[j], lim.v_hi[j]))
-                            .max(limit_ratio(smp.qdd[j], lim.a_lo[j], lim.a_hi[j]));
-                    }
+        let l = &self.limits;
+        for smp in self.sampler(sol, dt_s)? {
+            let tau = self.torques(&smp.q, &smp.qd, &smp.qdd);
+            for j in 0..self.dof {
+                ratio = ratio.max(limit_ratio(smp.qd[j], l.velocity.lo[j], l.velocity.hi[j]));
+                if let Some(a) = &l.acceleration {
+                    ratio = ratio.max(limit_ratio(smp.qdd[j], a.lo[j], a.hi[j]));
                 }
-            }
-            Constraints::Torque { limits, model } => {
-                for smp in self.sampler(buf)? {
-                    let tau = model.inverse_dynamics(&smp.q, &smp.qd, &smp.qdd);
-                    for (j, tau_j) in tau.iter().enumerate().take(self.dof) {
-                        ratio = ratio
-                            .max(limit_ratio(smp.qd[j], limits.v_lo[j], limits.v_hi[j]))
-                            .max(limit_ratio(*tau_j, limits.tau_lo[j], limits.tau_hi[j]));
-                    }
+                if let (Some(t), Some(tau)) = (&l.torque, &tau) {
+                    ratio = ratio.max(limit_ratio(tau[j], t.lo[j], t.hi[j]));
                 }
             }
         }
         Ok(ratio)
-    }
-
-    /// Setup, solve and extract in one go, with fresh buffers.
-    pub fn solve(&self) -> Result<(Buffers<D>, Solution), ToppError> {
-        let bounds = self.row_bounds();
-        let mut buf = Buffers::new(self);
-        self.setup(&mut buf.grid);
-        self.solve_into(&bounds, &mut buf)?;
-        let duration = self.extract_into(&mut buf)?;
-        let sol = Solution {
-            k: buf.k.clone(),
-            x: buf.x.clone(),
-            u: buf.u.clone(),
-            duration,
-        };
-        Ok((buf, sol))
     }
 }
 

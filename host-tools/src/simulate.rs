@@ -24,15 +24,14 @@ use serde::Serialize;
 use toptrack_core::dynamics::{Inertia, Mat3, Robot, Vec3};
 use toptrack_core::path::Path;
 use toptrack_core::table::{F64s, Section, TablePath, TableView};
-use toptrack_core::topp::{
-    self, Gridpoint, Instance, Interval, JointTorqueLimits, RowBounds, Scheme,
-};
+use toptrack_core::topp::{Interval, Scheme};
 use toptrack_core::tracking::{
     Gains, NominalProfile, OnlineScaling, PathState, StepOutput, Topt, TorqueBounds,
     TrajectoryTracking,
 };
 
 use crate::pathfile::PathFile;
+use crate::plan::{PlanOptions, plan_robot};
 use crate::problem::HostPath;
 use crate::solve::SchemeArg;
 use crate::table_io::{LoadedTable, table_for_robot};
@@ -57,9 +56,6 @@ pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
 pub const THESIS_INITIAL_ERROR: [f64; 6] = [
     -0.012415, -0.025610, 0.011590, 0.046835, -0.048375, 0.067245,
 ];
-
-/// Terminal set of the scenario, `ṡ² ∈ [0, 1e-8]`.
-pub const THESIS_TERMINAL: Interval = Interval { lo: 0.0, hi: 1e-8 };
 
 /// A run that has not finished after this many seconds of simulated time is stopped and
 /// reported as not done.
@@ -197,8 +193,6 @@ pub struct SimConfig {
     pub gravity: f64,
     /// ±τ_max; `None`: the URDF's effort limits.
     pub tau_max: Option<Vec<f64>>,
-    /// Terminal set of ṡ².
-    pub terminal: Interval,
     /// Discretization scheme.
     pub scheme: Scheme,
     /// Online Scaling gain.
@@ -206,7 +200,7 @@ pub struct SimConfig {
     /// RK4 sub-steps per tick.
     pub substeps: usize,
     /// Run from this table instead of planning from `path`: then `path`, `radius`,
-    /// `n_stages`, `kp`, `kd`, `tau_max`, `terminal` and `scheme` are not used (the table's
+    /// `n_stages`, `kp`, `kd`, `tau_max` and `scheme` are not used (the table's
     /// own are), and `exact` is refused.
     pub table: Option<TableSource>,
 }
@@ -247,7 +241,6 @@ impl SimConfig {
             exact: false,
             gravity: THESIS_GRAVITY,
             tau_max: Some(THESIS_TAU_MAX.to_vec()),
-            terminal: THESIS_TERMINAL,
             // First-order interpolation reproduces the thesis's nominal duration (1.0164 s vs
             // "about 1.016 s"); collocation gives 0.995 s and violates the bounds in between.
             scheme: Scheme::Interpolation,
@@ -420,23 +413,6 @@ pub struct SimOutcome {
     pub radius: f64,
 }
 
-/// The robust controllable sets `K_i` for perturbations of radius `radius` on every torque row
-/// (thesis Eq. 6.18–6.20), written into `k` (N + 1).
-pub fn robust_sets_for<const D: usize>(
-    instance: &Instance<'_, D>,
-    radius: f64,
-    terminal: Interval,
-    k: &mut [Interval],
-) -> anyhow::Result<()> {
-    toptrack_core::robust::robust_controllable_sets(
-        instance,
-        &toptrack_core::robust::Perturbation::uniform(radius),
-        terminal,
-        k,
-    )
-    .map_err(|e| anyhow::anyhow!("robust controllable sets (R = {radius}): {e}"))
-}
-
 /// `robot` with a point mass `mass_kg` at the origin of its last link frame (the flange).
 pub fn with_payload<const D: usize>(robot: &Robot<D>, mass_kg: f64) -> Result<Robot<D>> {
     let mut segments = *robot.segments();
@@ -538,92 +514,53 @@ pub struct LoopInputs<const D: usize, P> {
     pub tick_s: f64,
 }
 
-/// Source (a): plan from [`SimConfig::robot`] and [`SimConfig::path`] — the grid of N equal
-/// stages, TOPP-RA's nominal sets and profile, the robust sets ([`robust_sets_for`], or
-/// Clarabel's with [`SimConfig::exact`]) for R, the torque limits and gains of `cfg`.
+/// Source (a): plan from [`SimConfig::robot`] and [`SimConfig::path`] as `toptrack plan`
+/// does ([`crate::plan::plan_robot`]: N equal stages refined where a limit would be exceeded
+/// between gridpoints, TOPP-RA's nominal sets and profile, the robust sets for R), with the
+/// torque limits, gains and scheme of `cfg` and no velocity limits; with [`SimConfig::exact`]
+/// the robust sets are Clarabel's exact ones on the same grid instead.
 pub fn planned_inputs<const D: usize>(
     cfg: &SimConfig,
     robot: &Robot<D>,
 ) -> Result<LoopInputs<D, HostPath<D>>> {
     let path_file = PathFile::load(&cfg.path)?;
-    ensure!(
-        path_file.dof() == D,
-        "the path has {} joints, the robot {D}",
-        path_file.dof()
-    );
-    ensure!(cfg.n_stages >= 1, "--N must be at least 1");
-    let path: HostPath<D> = path_file.spline::<D>()?;
-    let tau_max: [f64; D] = match &cfg.tau_max {
-        Some(t) => t
-            .as_slice()
-            .try_into()
-            .map_err(|_| anyhow::anyhow!("{} torque bounds for {D} joints", t.len()))?,
-        None => robot.limits().map(|l| l.effort),
-    };
-    let limits = JointTorqueLimits {
-        v_lo: [f64::NEG_INFINITY; D],
-        v_hi: [f64::INFINITY; D],
-        tau_lo: tau_max.map(|t| -t),
-        tau_hi: tau_max,
-    };
-    // Nominal TOPP-RA: grid, controllable sets, greedy profile.
-    let (s0, s1) = path.s_range();
-    let n = cfg.n_stages;
-    let grid_s: Vec<f64> = (0..=n)
-        .map(|i| {
-            if i == n {
-                s1
-            } else {
-                s0 + (s1 - s0) * i as f64 / n as f64
-            }
-        })
-        .collect();
-    let mut grid: Vec<Gridpoint<D>> = grid_s.iter().map(|&s| Gridpoint::new(s)).collect();
-    for gp in &mut grid {
-        limits.fill(robot, &path.eval(gp.s), gp);
-    }
-    let bounds: RowBounds<D> = limits.row_bounds();
-    let instance = Instance {
-        grid: &grid,
-        bounds: &bounds,
+    let opts = PlanOptions {
+        n_stages: cfg.n_stages,
         scheme: cfg.scheme,
+        radius: cfg.radius,
+        kp: cfg.kp,
+        kd: cfg.kd,
+        gravity: cfg.gravity,
+        tau_max: cfg.tau_max.clone(),
+        ..PlanOptions::thesis()
     };
-    let start = Interval::point(path_file.motion.sd_start.powi(2));
-    let mut k_nominal = vec![Interval::ZERO; n + 1];
-    let mut x_nominal = vec![0.0; n + 1];
-    let mut u_nominal = vec![0.0; n];
-    topp::solve(
-        &instance,
-        start,
-        cfg.terminal,
-        &mut k_nominal,
-        &mut x_nominal,
-        &mut u_nominal,
-    )
-    .context("nominal TOPP-RA")?;
-    let mut k_robust = vec![Interval::ZERO; n + 1];
+    let names = crate::trajectory::default_joint_names(D);
+    let label = cfg.robot.display().to_string();
+    let planned = plan_robot::<D, D>(robot, &label, &names, &path_file, &opts)?;
+    let data = planned.plan.data;
+    let mut k_robust = data.robust_k;
     if cfg.exact {
+        let bounds = planned.problem.row_bounds();
+        let instance = planned.solution.instance(&bounds, cfg.scheme);
         crate::socp::exact_robust_controllable_sets(
             &instance,
             &toptrack_core::robust::Perturbation::uniform(cfg.radius),
-            cfg.terminal,
+            planned.problem.terminal,
             &mut k_robust,
         )
         .map_err(|e| anyhow::anyhow!("exact robust sets (Clarabel, R = {}): {e}", cfg.radius))?;
-    } else {
-        robust_sets_for(&instance, cfg.radius, cfg.terminal, &mut k_robust)
-            .context("robust controllable sets")?;
     }
+    let joints = |v: &[f64]| -> [f64; D] { core::array::from_fn(|j| v[j]) };
     Ok(LoopInputs {
-        path,
-        grid: grid_s,
-        k_nominal,
+        path: planned.problem.path,
+        grid: data.grid,
+        k_nominal: data.k,
         k_robust,
-        x_nominal,
-        u_nominal,
+        x_nominal: data.x,
+        u_nominal: data.u,
         torque: TorqueBounds {
-            lo: limits.tau_lo,
-            hi: limits.tau_hi,
+            lo: joints(&data.tau.0),
+            hi: joints(&data.tau.1),
         },
         gains: Gains::uniform(cfg.kp, cfg.kd),
         radius: cfg.radius,

@@ -24,7 +24,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 use toptrack_core::robust::Perturbation;
-use toptrack_core::topp::{Gridpoint, Instance, Interval, RowBounds, Scheme};
+use toptrack_core::topp::{Gridpoint, Instance, Interval, RowBounds, Scheme, StagePoints};
 
 /// One attempt of Clarabel: tolerance (gap and feasibility) and the knobs that help it past
 /// degenerate optima (several cones active at a corner of the feasible set, where interior
@@ -152,10 +152,15 @@ impl Socp {
     }
 }
 
-/// Build the stage program (without objective).
+/// Build the stage program (without objective); with the stage's interior points, the rows
+/// that hold the constraints along the stage, unperturbed, and the velocity rows, as
+/// [`toptrack_core::robust::RobustStage::new`] has them (the rows of the stage's end from its
+/// end point).
+#[allow(clippy::too_many_arguments)]
 fn build<const R: usize>(
     here: &Gridpoint<R>,
     next: &Gridpoint<R>,
+    interior: Option<StagePoints<'_, R>>,
     bounds: &RowBounds<R>,
     scheme: Scheme,
     p: &Perturbation<R>,
@@ -163,6 +168,7 @@ fn build<const R: usize>(
     vars: Vars,
 ) -> Socp {
     let two_delta = 2.0 * (next.s - here.s);
+    let end = interior.map_or(next, |p| p.end);
     let mut lin = Socp {
         a: Vec::new(),
         b: Vec::new(),
@@ -179,53 +185,78 @@ fn build<const R: usize>(
         sign: f64,
         bound: f64,
         k: usize,
+        /// A row of the midpoint certification: never perturbed.
+        nominal: bool,
     }
     let mut sides = Vec::new();
     for k in 0..R {
         let (lo, hi) = (bounds.lo[k], bounds.hi[k]);
-        let mut add = |a_lin: [f64; 2], c: f64, t: f64| {
-            if hi.is_finite() {
-                sides.push(Side {
-                    a_lin,
-                    c,
-                    t,
-                    sign: 1.0,
-                    bound: hi,
-                    k,
-                });
-            }
-            if lo.is_finite() {
-                sides.push(Side {
-                    a_lin,
-                    c,
-                    t,
-                    sign: -1.0,
-                    bound: lo,
-                    k,
-                });
+        let mut add = |a_lin: [f64; 2], c: f64, t: f64, nominal: bool| {
+            for (finite, sign, bound) in [(hi.is_finite(), 1.0, hi), (lo.is_finite(), -1.0, lo)] {
+                if finite {
+                    sides.push(Side {
+                        a_lin,
+                        c,
+                        t,
+                        sign,
+                        bound,
+                        k,
+                        nominal,
+                    });
+                }
             }
         };
-        add([here.a[k], here.b[k]], here.c[k], 0.0);
+        let g0 = ([here.a[k], here.b[k]], here.c[k]);
+        let g1 = ([end.a[k] + two_delta * end.b[k], end.b[k]], end.c[k]);
+        add(g0.0, g0.1, 0.0, false);
         if scheme == Scheme::Interpolation {
-            add(
-                [next.a[k] + two_delta * next.b[k], next.b[k]],
-                next.c[k],
-                two_delta,
+            add(g1.0, g1.1, two_delta, false);
+        }
+        if let Some(StagePoints { mid: m, .. }) = interior {
+            if scheme == Scheme::Collocation && (lo.is_finite() || hi.is_finite()) {
+                add(g1.0, g1.1, two_delta, true);
+            }
+            let delta = 0.5 * two_delta;
+            let gm = ([m.a[k] + delta * m.b[k], m.b[k]], m.c[k]);
+            let d = (
+                [0.5 * (g0.0[0] - g1.0[0]), 0.5 * (g0.0[1] - g1.0[1])],
+                0.5 * (g0.1 - g1.1),
             );
+            for sign in [1.0, -1.0] {
+                add(
+                    [gm.0[0] + sign * d.0[0], gm.0[1] + sign * d.0[1]],
+                    gm.1 + sign * d.1,
+                    0.0,
+                    true,
+                );
+            }
         }
     }
+    let mut velocity_rows = Vec::new();
+    let (x_cap, y_cap) = match interior {
+        Some(StagePoints { mid: m, .. }) => {
+            toptrack_core::topp::constraints::stage_velocity(here, m, end, |r| {
+                velocity_rows.push(r)
+            })
+        }
+        None => (here.x_max, end.x_max),
+    };
     // Linear part first (one nonnegative cone), then the SOCs.
     let t_lo = target.lo.max(0.0);
-    let t_hi = target.hi.min(next.x_max);
+    let t_hi = target.hi.min(y_cap);
     if t_hi.is_finite() {
         lin.linear([two_delta, 1.0], t_hi);
     }
     lin.linear([-two_delta, -1.0], -t_lo);
     lin.linear([0.0, -1.0], 0.0);
-    if here.x_max.is_finite() {
-        lin.linear([0.0, 1.0], here.x_max);
+    if x_cap.is_finite() {
+        lin.linear([0.0, 1.0], x_cap);
     }
-    let robust = |s: &Side| p.radius[s.k] > 0.0;
+    // The velocity rows `c_x x + c_y y + c ≤ 0`, in (u, x) with y = x + 2Δu.
+    for row in velocity_rows {
+        lin.linear([two_delta * row.b, row.a + row.b], -row.c);
+    }
+    let robust = |s: &Side| p.radius[s.k] > 0.0 && !s.nominal;
     for s in sides.iter().filter(|s| !robust(s)) {
         // sign (a z + c) ≤ sign bound
         lin.linear(
@@ -349,19 +380,24 @@ fn solve_x_with(socp: &Socp, sense: f64, attempt: Attempt) -> Result<Option<f64>
 pub fn exact_robust_one_step_set<const R: usize>(
     here: &Gridpoint<R>,
     next: &Gridpoint<R>,
+    interior: Option<StagePoints<'_, R>>,
     bounds: &RowBounds<R>,
     scheme: Scheme,
     p: &Perturbation<R>,
     target: Interval,
 ) -> Result<Option<Interval>, SocpError> {
-    if target.lo.max(0.0) > target.hi.min(next.x_max) {
+    let y_cap = match interior {
+        Some(p) => toptrack_core::topp::constraints::stage_velocity(here, p.mid, p.end, |_| ()).1,
+        None => next.x_max,
+    };
+    if target.lo.max(0.0) > target.hi.min(y_cap) {
         return Ok(None);
     }
     // Both variable sets; Clarabel's primal iterates are interior (s ∈ int K), so its errors
     // point inwards and the more extreme of the two answers is the more accurate one.
     let mut ends: Option<(f64, f64)> = None;
     for vars in [Vars::UX, Vars::XY] {
-        let socp = build(here, next, bounds, scheme, p, target, vars);
+        let socp = build(here, next, interior, bounds, scheme, p, target, vars);
         let Some(hi) = solve_x(&socp, -1.0)? else {
             return Ok(None);
         };
@@ -406,6 +442,7 @@ pub fn exact_robust_controllable_sets<const R: usize>(
         let set = exact_robust_one_step_set(
             &grid[i],
             &grid[i + 1],
+            instance.stage_points(i),
             instance.bounds,
             instance.scheme,
             p,

@@ -1,15 +1,18 @@
-//! `toptrack solve <instance.json>`: time-parameterize one anchor instance and report the
-//! answer, its admissibility and the time each phase took.
+//! `toptrack solve [<instance.json> | --robot … --path …]`: time-parameterize an anchor
+//! instance or a robot path, report the answer, its admissibility (at the gridpoints, sampled,
+//! and over the whole trajectory) and the time each phase took, and write the trajectory.
 
 use std::path::PathBuf;
-use std::time::Instant;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
+use toptrack_core::dynamics::InverseDynamics;
 use toptrack_core::topp::Scheme;
 
 use crate::anchor::AnchorInstance;
-use crate::problem::Problem;
+use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
+use crate::problem::{PhaseTimes, Problem, RefinementReport, SAMPLE_DT_S};
+use crate::trajectory::{self, Profile};
 use crate::with_dof_capacity;
 
 /// Discretization scheme on the command line.
@@ -53,29 +56,44 @@ pub struct SolveArgs {
     /// Path file (TOML; see host-tools/paths/) (default: the built-in thesis path).
     #[arg(long, conflicts_with = "instance")]
     pub path: Option<PathBuf>,
-    /// Number of stages (with --robot).
+    /// Number of stages (with --robot; the refinement for limits between gridpoints may add
+    /// some).
     #[arg(long = "N", default_value_t = 100)]
     pub n_stages: usize,
     /// Gravity magnitude along −z of the robot base \[m/s²\] (with --robot).
     #[arg(long, default_value_t = 9.81)]
     pub gravity: f64,
-    /// Discretization scheme.
-    #[arg(long, value_enum, default_value = "collocation")]
+    /// Discretization scheme (thesis §3.8.4 recommends interpolation).
+    #[arg(long, value_enum, default_value = "interpolation")]
     pub scheme: SchemeArg,
+    /// Symmetric torque limits, one per joint, comma separated \[N·m\] (default: the URDF's
+    /// effort limits).
+    #[arg(long, value_delimiter = ',', conflicts_with = "instance")]
+    pub tau_max: Option<Vec<f64>>,
+    /// Symmetric velocity limits, one per joint, comma separated \[rad/s\] (default: the
+    /// URDF's).
+    #[arg(long, value_delimiter = ',', conflicts_with = "instance")]
+    pub v_max: Option<Vec<f64>>,
+    /// Symmetric acceleration limits, one per joint, comma separated \[rad/s²\] (default:
+    /// none), together with the torque and velocity limits.
+    #[arg(long, value_delimiter = ',', conflicts_with = "instance")]
+    pub a_max: Option<Vec<f64>>,
+    /// Enforce the constraints at the gridpoints only (the TOPP-RA of the thesis and of
+    /// toppra), not between them: the limits may be exceeded between gridpoints.
+    #[arg(long)]
+    pub gridpoints_only: bool,
+    /// Write the trajectory sampled every --dt to this .json or .csv file.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Sampling period of --trajectory \[s\].
+    #[arg(long, default_value_t = 1e-3, requires = "trajectory")]
+    pub dt: f64,
+    /// Write the trajectory as a piecewise polynomial in time per joint to this .json file.
+    #[arg(long)]
+    pub spline: Option<PathBuf>,
     /// Print the full answer as JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-/// Wall-clock time of each phase \[µs\].
-#[derive(Debug, Clone, Copy, Serialize)]
-pub struct PhaseTimes {
-    /// Constraint coefficients at the gridpoints.
-    pub setup: f64,
-    /// Backward (controllable sets) and forward pass.
-    pub solve: f64,
-    /// Stage durations and total.
-    pub extract: f64,
 }
 
 /// The report of `toptrack solve --json`.
@@ -85,11 +103,15 @@ pub struct SolveReport {
     pub instance: String,
     /// Scheme used.
     pub scheme: &'static str,
+    /// Whether the limits hold between gridpoints (`false` with `--gridpoints-only`).
+    pub continuous: bool,
     /// Joints.
     pub dof: usize,
-    /// Stages.
+    /// Stages of the final grid.
     #[serde(rename = "N")]
     pub n_stages: usize,
+    /// The final gridpoints (N + 1).
+    pub s: Vec<f64>,
     /// Squared path velocities (N + 1).
     pub x: Vec<f64>,
     /// Path accelerations (N).
@@ -103,26 +125,63 @@ pub struct SolveReport {
     pub max_constraint_ratio: f64,
     /// Largest |usage / limit| sampled every 1 ms along the trajectory.
     pub max_constraint_ratio_sampled: f64,
+    /// Largest |usage / limit| over the whole trajectory: every stage checked between its
+    /// gridpoints (the check of the continuous solve; also computed with --gridpoints-only).
+    pub max_constraint_ratio_continuous: f64,
+    /// Where it is reached.
+    pub max_constraint_ratio_continuous_s: f64,
+    /// The refinement (absent with --gridpoints-only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<RefinementReport>,
     /// Phase timings \[µs\].
     pub timing_us: PhaseTimes,
 }
 
-/// Solve `inst` under `scheme`.
-pub fn solve_instance(inst: &AnchorInstance, scheme: SchemeArg) -> Result<SolveReport> {
+/// What `solve` writes besides its report.
+#[derive(Debug, Clone, Default)]
+pub struct Exports {
+    /// `--trajectory` and its `--dt`.
+    pub trajectory: Option<(PathBuf, f64)>,
+    /// `--spline`.
+    pub spline: Option<PathBuf>,
+}
+
+/// Solve `inst` under `scheme` (limits in continuous time unless `gridpoints_only`).
+pub fn solve_instance(
+    inst: &AnchorInstance,
+    scheme: SchemeArg,
+    gridpoints_only: bool,
+    exports: &Exports,
+) -> Result<SolveReport> {
     with_dof_capacity!(inst.dof, D => {
-            let problem = Problem::<D>::from_anchor(inst, scheme.into())?;
-            solve_problem(&problem, &inst.name, scheme)
+            let problem = Problem::<D, D>::from_anchor(inst, scheme.into())?;
+            let names = trajectory::default_joint_names(inst.dof);
+            solve_problem(&problem, &inst.name, scheme, gridpoints_only, &names, exports)
         },
         else anyhow::bail!("instance {} has {} joints; at most 32 are supported", inst.name, inst.dof))
 }
 
-/// Solve the torque-limited problem of a URDF robot along a path file.
+/// A robot plan's inputs besides the robot and the path.
+#[derive(Debug, Clone)]
+pub struct RobotSolve {
+    /// Stages.
+    pub n_stages: usize,
+    /// Gravity magnitude \[m/s²\].
+    pub gravity: f64,
+    /// Scheme.
+    pub scheme: SchemeArg,
+    /// The limits.
+    pub limits: LimitOptions,
+    /// Constraints at the gridpoints only.
+    pub gridpoints_only: bool,
+}
+
+/// Solve a URDF robot along a path file (files read here).
 pub fn solve_robot(
     urdf: &std::path::Path,
     path: &std::path::Path,
-    n_stages: usize,
-    gravity: f64,
-    scheme: SchemeArg,
+    opts: &RobotSolve,
+    exports: &Exports,
 ) -> Result<SolveReport> {
     let chain = crate::urdf::load_file(urdf)
         .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?;
@@ -136,81 +195,132 @@ pub fn solve_robot(
         &urdf.display().to_string(),
         &path_file,
         &name,
-        n_stages,
-        gravity,
-        scheme,
+        opts,
+        exports,
     )
 }
 
-/// Solve along a loaded robot chain and path file (`robot` and `name` label messages).
+impl RobotSolve {
+    /// `n_stages` stages, gravity 9.81 m/s², `scheme`, the URDF's limits, limits in
+    /// continuous time.
+    pub fn new(n_stages: usize, scheme: SchemeArg) -> Self {
+        RobotSolve {
+            n_stages,
+            gravity: 9.81,
+            scheme,
+            limits: LimitOptions::default(),
+            gridpoints_only: false,
+        }
+    }
+}
+
+/// Solve along a loaded robot chain and path file (`robot` and `name` label messages): the
+/// path must stay within the URDF's position limits.
 pub fn solve_chain(
     chain: &crate::urdf::UrdfChain,
     robot: &str,
     path_file: &crate::pathfile::PathFile,
     name: &str,
-    n_stages: usize,
-    gravity: f64,
-    scheme: SchemeArg,
+    opts: &RobotSolve,
+    exports: &Exports,
 ) -> Result<SolveReport> {
     let dof = chain.dof();
     anyhow::ensure!(
-        gravity.is_finite(),
-        "--gravity must be a finite number of m/s², is {gravity}"
+        opts.gravity.is_finite(),
+        "--gravity must be a finite number of m/s², is {}",
+        opts.gravity
     );
     if dof > 8 {
         anyhow::bail!("robot {robot} has {dof} moving joints; at most 8 are supported");
     }
-    with_dof_capacity!(dof, D => {
+    with_dof_capacity!(dof, D, R => {
             let model = chain
-                .robot::<D>([0.0, 0.0, -gravity])
+                .robot::<D>([0.0, 0.0, -opts.gravity])
                 .map_err(|e| anyhow::anyhow!("robot {robot}: {e}"))?;
-            let problem = Problem::<D>::for_robot(model, dof, path_file, n_stages, scheme.into())?;
-            solve_problem(&problem, name, scheme)
+            let urdf = model.limits();
+            let limits = robot_constraints(&urdf, &opts.limits)?;
+            let problem = Problem::<D, R>::for_robot(
+                model,
+                dof,
+                path_file,
+                opts.n_stages,
+                opts.scheme.into(),
+                limits,
+            )?;
+            check_position_limits(&problem.path, &urdf, &chain.joint_names, robot)?;
+            solve_problem(&problem, name, opts.scheme, opts.gridpoints_only, &chain.joint_names, exports)
         },
         else unreachable!("dof ≤ 8 checked above"))
 }
 
-/// Setup, solve and extract one problem, timing each phase.
-pub fn solve_problem<const D: usize>(
-    problem: &Problem<D>,
+/// Setup, solve and extract one problem, timing each phase, then write the exports.
+pub fn solve_problem<const D: usize, const R: usize>(
+    problem: &Problem<D, R>,
     name: &str,
     scheme: SchemeArg,
+    gridpoints_only: bool,
+    joint_names: &[String],
+    exports: &Exports,
 ) -> Result<SolveReport> {
     let bounds = problem.row_bounds();
-    let mut buf = crate::problem::Buffers::new(problem);
-    let t0 = Instant::now();
-    problem.setup(&mut buf.grid);
-    let t1 = Instant::now();
-    problem
-        .solve_into(&bounds, &mut buf)
-        .with_context(|| format!("{name} ({})", scheme.name()))?;
-    let t2 = Instant::now();
-    let duration = problem.extract_into(&mut buf)?;
-    let t3 = Instant::now();
-    let us = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
+    let context = || format!("{name} ({})", scheme.name());
+    let sol = if gridpoints_only {
+        problem.solve_at_gridpoints()
+    } else {
+        problem.solve()
+    }
+    .with_context(context)?;
+    let (ratio_continuous, ratio_continuous_s) = problem.max_ratio_continuous(&sol);
+    let profile = Profile {
+        dof: problem.dof,
+        path: &problem.path,
+        s: &sol.s,
+        x: &sol.x,
+        u: &sol.u,
+        joint_names: joint_names.to_vec(),
+        dynamics: problem.model.as_ref().map(|m| m as &dyn InverseDynamics<D>),
+    };
+    if let Some((file, dt)) = &exports.trajectory {
+        trajectory::write_samples(file, &profile, *dt)?;
+    }
+    if let Some(file) = &exports.spline {
+        trajectory::write_spline(file, &profile)?;
+    }
     Ok(SolveReport {
         instance: name.to_string(),
         scheme: scheme.name(),
+        continuous: !gridpoints_only,
         dof: problem.dof,
-        n_stages: problem.n_stages(),
-        max_constraint_ratio: problem.max_ratio_at_gridpoints(&bounds, &buf),
-        max_constraint_ratio_sampled: problem.max_ratio_sampled(&buf)?,
-        k: buf.k.iter().map(|k| [k.lo, k.hi]).collect(),
-        x: buf.x,
-        u: buf.u,
-        duration,
-        timing_us: PhaseTimes {
-            setup: us(t0, t1),
-            solve: us(t1, t2),
-            extract: us(t2, t3),
-        },
+        n_stages: sol.n_stages(),
+        max_constraint_ratio: problem.max_ratio_at_gridpoints(&bounds, &sol),
+        max_constraint_ratio_sampled: problem.max_ratio_sampled(&sol, SAMPLE_DT_S)?,
+        max_constraint_ratio_continuous: ratio_continuous,
+        max_constraint_ratio_continuous_s: ratio_continuous_s,
+        refinement: sol
+            .refinement
+            .map(|r| RefinementReport::new(problem.n_stages(), &r)),
+        k: sol.k.iter().map(|k| [k.lo, k.hi]).collect(),
+        duration: sol.duration,
+        s: sol.s,
+        x: sol.x,
+        u: sol.u,
+        timing_us: sol.timing,
     })
 }
 
 /// Run `toptrack solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
+    let exports = Exports {
+        trajectory: args.trajectory.clone().map(|f| (f, args.dt)),
+        spline: args.spline.clone(),
+    };
     let report = if let Some(instance) = &args.instance {
-        solve_instance(&AnchorInstance::load(instance)?, args.scheme)?
+        solve_instance(
+            &AnchorInstance::load(instance)?,
+            args.scheme,
+            args.gridpoints_only,
+            &exports,
+        )?
     } else {
         let (chain, robot) = match &args.robot {
             Some(urdf) => (
@@ -232,26 +342,43 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             ),
         };
         let name = path_file.name.clone().unwrap_or(label);
-        solve_chain(
-            &chain,
-            &robot,
-            &path_file,
-            &name,
-            args.n_stages,
-            args.gravity,
-            args.scheme,
-        )?
+        let opts = RobotSolve {
+            n_stages: args.n_stages,
+            gravity: args.gravity,
+            scheme: args.scheme,
+            limits: LimitOptions {
+                tau_max: args.tau_max.clone(),
+                v_max: args.v_max.clone(),
+                a_max: args.a_max.clone(),
+                ..LimitOptions::default()
+            },
+            gridpoints_only: args.gridpoints_only,
+        };
+        solve_chain(&chain, &robot, &path_file, &name, &opts, &exports)?
     };
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
     } else {
+        let refined = report.refinement.map_or_else(String::new, |r| {
+            format!(
+                " (given {}: {} breakpoints inserted, {} stages split, {} solves)",
+                r.n_stages_given, r.breakpoints_inserted, r.stages_split, r.rounds
+            )
+        });
         println!(
-            "{}: dof {}, N {}, {}\n  duration            {:.6} s\n  max constraint ratio {:.12} at gridpoints, {:.6} sampled at 1 ms\n  time                setup {:.1} µs, solve {:.1} µs, extract {:.1} µs",
+            "{}: dof {}, N {}{refined}, {}{}\n  duration            {:.6} s\n  max constraint ratio {:.9} over the whole trajectory (at s = {:.6}), {:.9} at gridpoints, {:.6} sampled at 1 ms\n  time                setup {:.1} µs, solve {:.1} µs, extract {:.1} µs",
             report.instance,
             report.dof,
             report.n_stages,
             report.scheme,
+            if report.continuous {
+                ""
+            } else {
+                ", gridpoints only"
+            },
             report.duration,
+            report.max_constraint_ratio_continuous,
+            report.max_constraint_ratio_continuous_s,
             report.max_constraint_ratio,
             report.max_constraint_ratio_sampled,
             report.timing_us.setup,

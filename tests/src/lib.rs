@@ -2,6 +2,7 @@
 //! tolerance table every golden test takes its bounds from.
 
 pub mod hil;
+pub mod paths;
 pub mod rng;
 pub mod tolerances;
 

@@ -26,6 +26,21 @@ pub const DURATION_NOT_SLOWER_REL: f64 = 2e-6;
 /// by up to `ROW_TOL` (1e-12) relative; 1e-9 is the bound.
 pub const GRIDPOINT_RATIO_EXCESS: f64 = 1e-9;
 
+// --- Limits in continuous time (the default solve: toptrack_core::topp::continuous) ---------
+
+/// Every limit along the trajectory, sampled every [`CHECK_DT_S`] from the exported q̇, q̈ (and
+/// τ from the dynamics), may exceed 1 by this: the planner's contract (the 1 + 1e-6;
+/// the planner splits stages above half of it, and its check's quartic is exact for the
+/// acceleration rows and within O(Δ⁵) for the others).
+pub const CONTINUOUS_RATIO_EXCESS: f64 = 1e-6;
+
+/// The sampling period of the independent check \[s\]: 0.1 ms, ten samples per 1 kHz tick.
+pub const CHECK_DT_S: f64 = 1e-4;
+
+/// The continuous solve's duration may exceed the gridpoint-only solve's by this, relative:
+/// the midpoint rows are conservative only near switch points, by O(Δ²) (the 0.5 %).
+pub const CONTINUOUS_DURATION_REL: f64 = 5e-3;
+
 // --- Paths against scipy's CubicSpline ----------------------------------------------------
 
 /// Our not-a-knot spline coefficients vs scipy's `CubicSpline`, relative to the largest

@@ -18,6 +18,7 @@ fn line(n: usize, a: f64, x_max: f64) -> (Vec<Gridpoint<R>>, RowBounds<R>) {
             b: [0.0, 0.0],
             c: [0.0, 0.0],
             x_max,
+            w: [0.0, 0.0],
         })
         .collect();
     (
@@ -41,6 +42,7 @@ fn solve(
         grid,
         bounds,
         scheme: Scheme::Collocation,
+        interior: None,
     };
     topp::solve(
         &inst,
@@ -112,6 +114,7 @@ fn constraint_violated_at_one_gridpoint_names_it() {
             grid: &grid,
             bounds: &bounds,
             scheme,
+            interior: None,
         };
         let mut k = vec![Interval::ZERO; n + 1];
         let got = topp::controllable_sets(&inst, Interval::point(0.0), &mut k);
@@ -170,6 +173,7 @@ fn malformed_instances_are_rejected() {
         grid: &grid,
         bounds: &bounds,
         scheme: Scheme::Collocation,
+        interior: None,
     };
     let mut k = vec![Interval::ZERO; 5];
     assert_eq!(
@@ -197,6 +201,7 @@ fn profile_lies_in_controllable_and_reachable_sets() {
         grid: &grid,
         bounds: &bounds,
         scheme: Scheme::Collocation,
+        interior: None,
     };
     let (mut k, mut l) = (vec![Interval::ZERO; n + 1], vec![Interval::ZERO; n + 1]);
     let (mut x, mut u) = (vec![0.0; n + 1], vec![0.0; n]);

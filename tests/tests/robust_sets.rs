@@ -3,6 +3,7 @@
 //! and on whole random backward passes, both schemes, feasible and infeasible cases.
 
 use toptrack_core::robust::{Perturbation, robust_controllable_sets, robust_one_step_set};
+use toptrack_core::topp::StagePoints;
 use toptrack_core::topp::{Gridpoint, Instance, Interval, RowBounds, Scheme};
 use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::tolerances::{ROBUST_GAP_REL, ROBUST_OUTSIDE_REL, ROBUST_SLIVER_REL};
@@ -139,8 +140,25 @@ fn one_step_sets_match_clarabel() {
             }
             _ => Interval::point(rng.range(0.0, 30.0)),
         };
-        let ours = robust_one_step_set(&here, &next, &bounds, scheme, &p, target);
-        let exact = exact_robust_one_step_set(&here, &next, &bounds, scheme, &p, target)
+        // Every third stage with a midpoint: the rows that hold the constraints along the
+        // stage (unperturbed) and the velocity caps, on both sides.
+        let mid = (case % 3 == 1).then(|| {
+            let mut m = Gridpoint::<R>::new(0.5 * delta);
+            for k in 0..R {
+                m.a[k] = 0.5 * (here.a[k] + next.a[k]) + rng.range(-0.3, 0.3);
+                m.b[k] = 0.5 * (here.b[k] + next.b[k]) + rng.range(-0.3, 0.3);
+                m.c[k] = 0.5 * (here.c[k] + next.c[k]) + rng.range(-1.0, 1.0);
+            }
+            m.x_max = if here.x_max.is_finite() && next.x_max.is_finite() {
+                0.5 * (here.x_max + next.x_max) * rng.range(0.9, 1.1)
+            } else {
+                f64::INFINITY
+            };
+            m
+        });
+        let interior = mid.as_ref().map(|m| StagePoints { mid: m, end: &next });
+        let ours = robust_one_step_set(&here, &next, interior, &bounds, scheme, &p, target);
+        let exact = exact_robust_one_step_set(&here, &next, interior, &bounds, scheme, &p, target)
             .unwrap_or_else(|e| panic!("case {case}: {e}"));
         if let Some(e) = exact
             && !e.hi.is_finite()
@@ -157,7 +175,12 @@ fn one_step_sets_match_clarabel() {
         {
             debug_case(&here, &next, &bounds, scheme, &p, target, ours, exact);
         }
-        stats.compare(&format!("case {case} {scheme:?}"), ours, exact);
+        let tag = if interior.is_some() {
+            " with interior points"
+        } else {
+            ""
+        };
+        stats.compare(&format!("case {case} {scheme:?}{tag}"), ours, exact);
     }
     eprintln!("one-step sets vs Clarabel: {stats:?}");
     assert!(
@@ -206,7 +229,9 @@ fn backward_passes_match_clarabel() {
     let mut rng = SplitMix64::new(0x5eed_0002);
     let mut stats = Stats::default();
     let mut passes = 0;
-    let cases = torture_cases(8);
+    // A whole pass is 100 stages of Clarabel SOCPs (≈ 0.3 s on the 2-core CI machine): CI's
+    // large torture count is capped at 60 passes (≈ 18 s) instead of 1000 (≈ 5 min).
+    let cases = torture_cases(8).min(60);
     for case in 0..cases {
         let n = 100;
         let grid = smooth_grid(&mut rng, n);
@@ -236,6 +261,7 @@ fn backward_passes_match_clarabel() {
             grid: &grid,
             bounds: &bounds,
             scheme,
+            interior: None,
         };
         let mut ours = vec![Interval::ZERO; n + 1];
         let mut exact = vec![Interval::ZERO; n + 1];
@@ -270,11 +296,19 @@ fn backward_passes_match_clarabel() {
         // Stage by stage with the same target (ours K_{i+1}): no accumulation at all.
         if r_ours.is_ok() {
             for i in 0..n {
-                let o =
-                    robust_one_step_set(&grid[i], &grid[i + 1], &bounds, scheme, &p, ours[i + 1]);
+                let o = robust_one_step_set(
+                    &grid[i],
+                    &grid[i + 1],
+                    None,
+                    &bounds,
+                    scheme,
+                    &p,
+                    ours[i + 1],
+                );
                 let e = exact_robust_one_step_set(
                     &grid[i],
                     &grid[i + 1],
+                    None,
                     &bounds,
                     scheme,
                     &p,
@@ -310,8 +344,9 @@ fn zero_radius_matches_clarabel_lp() {
         };
         let target = Interval::new(rng.range(0.0, 10.0), rng.range(10.0, 40.0));
         let p = Perturbation::NONE;
-        let ours = robust_one_step_set(&here, &next, &bounds, scheme, &p, target);
-        let exact = exact_robust_one_step_set(&here, &next, &bounds, scheme, &p, target).unwrap();
+        let ours = robust_one_step_set(&here, &next, None, &bounds, scheme, &p, target);
+        let exact =
+            exact_robust_one_step_set(&here, &next, None, &bounds, scheme, &p, target).unwrap();
         stats.compare(&format!("case {case}"), ours, exact);
     }
     eprintln!("R = 0 vs Clarabel: {stats:?}");
@@ -331,7 +366,7 @@ fn debug_case(
     use toptrack_core::robust::RobustStage;
     eprintln!("here {here:?}\nnext {next:?}\nbounds {bounds:?}\np {p:?}\ntarget {target:?}");
     eprintln!("ours {ours:?} exact {exact:?}");
-    let st = RobustStage::new(here, next, bounds, scheme, p);
+    let st = RobustStage::new(here, next, None, bounds, scheme, p);
     let t = Interval::new(target.lo.max(0.0), target.hi.min(next.x_max));
     let delta = next.s - here.s;
     for x in [ours.unwrap().hi, exact.unwrap().hi] {

@@ -14,7 +14,7 @@ mod spline;
 
 use core::fmt;
 
-pub use ppoly::PiecewiseCubic;
+pub use ppoly::{JointRange, PiecewiseCubic};
 pub use spline::{CubicSpline, EndCondition};
 
 /// `p(s)`, `p'(s)`, `p''(s)` at one path parameter.

@@ -184,6 +184,84 @@ impl<const DOF: usize, const K: usize> PiecewiseCubic<DOF, K> {
         }
     }
 
+    /// p, p', p'' at `s` as the limit from below: where `s` is an interior breakpoint `s_k`,
+    /// the segment that ends there (k − 1) instead of the one that starts there, which
+    /// [`Path::eval`] uses. The two differ where the path is only C¹ (p'' jumps) or C⁰; the
+    /// constraints of a stage that ends at `s_k` hold with the segment before it.
+    ///
+    /// ```
+    /// use toptrack_core::path::{Path, PiecewiseCubic};
+    /// // q = s² on [0, 1], then q = 2s − 1 on [1, 2]: p'' jumps from 2 to 0 at s = 1.
+    /// let coef = [[[0.0], [1.0], [0.0], [0.0]], [[0.0], [0.0], [2.0], [1.0]]];
+    /// let p = PiecewiseCubic::<1, 3>::new(&[0.0, 1.0, 2.0], &coef)?;
+    /// assert_eq!((p.eval(1.0).ddq[0], p.eval_left(1.0).ddq[0]), (0.0, 2.0));
+    /// assert_eq!(p.eval_left(1.5), p.eval(1.5));
+    /// # Ok::<(), toptrack_core::path::PathError>(())
+    /// ```
+    pub fn eval_left(&self, s: f64) -> PathPoint<DOF> {
+        let k = self.segment_of(s);
+        if k > 0 && self.breakpoints.get(k) == Some(&s) {
+            self.eval_segment(k - 1, s)
+        } else {
+            self.eval_segment(k, s)
+        }
+    }
+
+    /// The smallest and largest value of joint `j` over `[s_0, s_m]` and where they are
+    /// reached, exactly: on each segment the cubic's extremes are at its ends or at the roots
+    /// of its derivative `3c₀h² + 2c₁h + c₂` (a quadratic, solved in closed form). `None` for
+    /// `j ≥ DOF`.
+    ///
+    /// ```
+    /// use toptrack_core::path::{JointRange, PiecewiseCubic};
+    /// // q(s) = 4 s (1 − s) on [0, 1]: 0 at both ends, 1 at s = 0.5.
+    /// let p = PiecewiseCubic::<1, 2>::new(&[0.0, 1.0], &[[[0.0], [-4.0], [4.0], [0.0]]])?;
+    /// let r = p.joint_range(0).unwrap();
+    /// assert_eq!((r.max, r.s_max), (1.0, 0.5));
+    /// assert_eq!((r.min, r.s_min), (0.0, 0.0));
+    /// # Ok::<(), toptrack_core::path::PathError>(())
+    /// ```
+    pub fn joint_range(&self, j: usize) -> Option<JointRange> {
+        if j >= DOF {
+            return None;
+        }
+        let mut r = JointRange {
+            min: f64::INFINITY,
+            s_min: f64::NAN,
+            max: f64::NEG_INFINITY,
+            s_max: f64::NAN,
+        };
+        for (k, c) in self.coef.iter().enumerate() {
+            let (Some(&a), Some(&b)) = (self.breakpoints.get(k), self.breakpoints.get(k + 1))
+            else {
+                break;
+            };
+            let (c0, c1, c2, c3) = (c[0][j], c[1][j], c[2][j], c[3][j]);
+            let value = |h: f64| ((c0 * h + c1) * h + c2) * h + c3;
+            let len = b - a;
+            let mut visit = |h: f64| {
+                if (0.0..=len).contains(&h) {
+                    let v = value(h);
+                    if v < r.min {
+                        (r.min, r.s_min) = (v, a + h);
+                    }
+                    if v > r.max {
+                        (r.max, r.s_max) = (v, a + h);
+                    }
+                }
+            };
+            visit(0.0);
+            visit(len);
+            for h in quadratic_roots(3.0 * c0, 2.0 * c1, c2)
+                .into_iter()
+                .flatten()
+            {
+                visit(h);
+            }
+        }
+        Some(r)
+    }
+
     /// [`Self::segment_near`] out of line: the rare case of [`Path::eval_with_cursor`] (`s` left
     /// the cursor's segment), kept out of the sampling loop that the fast path is inlined into.
     #[cold]
@@ -504,4 +582,35 @@ mod tests {
         // A full-capacity path works (K breakpoints, K − 1 segments).
         assert!(P::new(&[0.0, 1.0, 2.0], &[seg; 2]).is_ok());
     }
+}
+
+/// The range of one joint along a path ([`PiecewiseCubic::joint_range`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointRange {
+    /// Smallest value.
+    pub min: f64,
+    /// Where it is reached (the first such s).
+    pub s_min: f64,
+    /// Largest value.
+    pub max: f64,
+    /// Where it is reached (the first such s).
+    pub s_max: f64,
+}
+
+/// Real roots of `a h² + b h + c` (a linear or constant polynomial when `a = 0`), in the
+/// cancellation-free form `q = −(b + sign(b) √D)/2`, roots `q/a` and `c/q`.
+fn quadratic_roots(a: f64, b: f64, c: f64) -> [Option<f64>; 2] {
+    if a == 0.0 {
+        return [(b != 0.0).then(|| -c / b), None];
+    }
+    let d = b * b - 4.0 * a * c;
+    if d < 0.0 {
+        return [None, None];
+    }
+    let q = -0.5 * (b + libm::copysign(libm::sqrt(d), b));
+    if q == 0.0 {
+        // b = 0 and c = 0: a double root at 0.
+        return [Some(0.0), None];
+    }
+    [Some(q / a), Some(c / q)]
 }

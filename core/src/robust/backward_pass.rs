@@ -52,7 +52,8 @@ pub fn robust_controllable_sets<const R: usize>(
         let (Some(here), Some(next)) = (grid.get(i), grid.get(i + 1)) else {
             break;
         };
-        let stage = RobustStage::new(here, next, instance.bounds, instance.scheme, p);
+        let interior = instance.stage_points(i);
+        let stage = RobustStage::new(here, next, interior, instance.bounds, instance.scheme, p);
         let Some(k_i) = stage.one_step_set(k_next) else {
             debug!("robust K_{} empty", i);
             return Err(RobustError::SetEmpty { gridpoint: i });
@@ -165,8 +166,8 @@ mod tests {
             };
             let target = Interval::new(t_lo, t_lo + rng.range(0.0, 30.0));
             let p = Perturbation::<R>::NONE;
-            let stage = RobustStage::new(&here, &next, &bounds, scheme, &p);
-            let got = robust_one_step_set(&here, &next, &bounds, scheme, &p, target);
+            let stage = RobustStage::new(&here, &next, None, &bounds, scheme, &p);
+            let got = robust_one_step_set(&here, &next, None, &bounds, scheme, &p, target);
             let x_hi = here.x_max.min(200.0);
             let n = 20000;
             let step = x_hi / n as f64;
@@ -207,11 +208,18 @@ mod tests {
         for case in 0..300 {
             let (here, next, bounds, scheme) = random_stage(&mut rng, case);
             let target = Interval::new(0.0, rng.range(1.0, 50.0));
-            let mut prev: Option<Interval> =
-                robust_one_step_set(&here, &next, &bounds, scheme, &Perturbation::NONE, target);
+            let mut prev: Option<Interval> = robust_one_step_set(
+                &here,
+                &next,
+                None,
+                &bounds,
+                scheme,
+                &Perturbation::NONE,
+                target,
+            );
             for r in [0.1, 0.5, 1.0, 2.0, 5.0] {
                 let p = Perturbation::<R>::uniform(r);
-                let k = robust_one_step_set(&here, &next, &bounds, scheme, &p, target);
+                let k = robust_one_step_set(&here, &next, None, &bounds, scheme, &p, target);
                 match (prev, k) {
                     (_, None) => {}
                     (None, Some(k)) => panic!("case {case} R={r}: {k:?} but smaller R empty"),
@@ -235,7 +243,7 @@ mod tests {
             let (here, next, bounds, scheme) = random_stage(&mut rng, case);
             let target = Interval::new(rng.range(0.0, 5.0), rng.range(5.0, 50.0));
             let p = Perturbation::<R>::uniform(rng.range(0.0, 2.0));
-            let stage = RobustStage::new(&here, &next, &bounds, scheme, &p);
+            let stage = RobustStage::new(&here, &next, None, &bounds, scheme, &p);
             let Some(k) = stage.one_step_set(target) else {
                 continue;
             };
@@ -285,7 +293,7 @@ mod tests {
                 Perturbation::per_row([1.0, 1.0, 1.0]).with_global_weight([1.0, 0.0, 0.0]),
                 Perturbation::uniform(0.0).with_global_weight([0.0, 0.0, 0.0]),
             ] {
-                let stage = RobustStage::new(&here, &next, &bounds, scheme, &p);
+                let stage = RobustStage::new(&here, &next, None, &bounds, scheme, &p);
                 for target in [
                     Interval::new(0.0, 5.0),
                     Interval::point(3.0),
@@ -343,6 +351,7 @@ mod tests {
                 grid: &grid,
                 bounds: &bounds,
                 scheme,
+                interior: None,
             };
             let mut k0 = [Interval::ZERO; 51];
             let mut k1 = [Interval::ZERO; 51];
@@ -369,6 +378,7 @@ mod tests {
                 grid,
                 bounds,
                 scheme,
+                interior: None,
             };
             let mut k = [Interval::ZERO; 21];
             robust_controllable_sets(&inst, &Perturbation::uniform(0.5), terminal, &mut k)
@@ -399,6 +409,7 @@ mod tests {
             grid: &grid,
             bounds: &bounds,
             scheme: Scheme::Collocation,
+            interior: None,
         };
         let mut k = [Interval::ZERO; 21];
         let t = Interval::new(0.0, 1e-8);

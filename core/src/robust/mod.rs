@@ -65,7 +65,7 @@ use core::fmt;
 pub use backward_pass::robust_controllable_sets;
 pub use one_step::RobustStage;
 
-use crate::topp::{Gridpoint, Interval, RowBounds, Scheme, ToppError};
+use crate::topp::{Gridpoint, Interval, RowBounds, Scheme, StagePoints, ToppError};
 
 /// Bracket tolerance on the ends of a robust set, relative part: the root finder stops when
 /// the bracket is below `X_REL_TOL · |x| + X_ABS_TOL`. Far below the 1e-9 any consumer needs,
@@ -194,17 +194,20 @@ impl From<ToppError> for RobustError {
 /// The robust one-step set `Q_i(target)` of stage i (thesis Prop. 7, Eq. 6.18–6.20): the
 /// `x ∈ [0, here.x_max]` from which some u satisfies every robust row and reaches
 /// `x + 2Δu ∈ target` (`Δ = next.s − here.s > 0`; target intersected with
-/// `[0, next.x_max]`). `None` when empty. Conservative, within [`X_REL_TOL`] of exact (module
-/// doc). Allocation-free; no validation of the inputs (see [`robust_controllable_sets`]).
+/// `[0, next.x_max]`); with the stage's interior points, also the rows that hold the
+/// constraints along the stage ([`RobustStage::new`]). `None` when empty. Conservative, within
+/// [`X_REL_TOL`] of exact (module doc). Allocation-free; no validation of the inputs (see
+/// [`robust_controllable_sets`]).
 pub fn robust_one_step_set<const R: usize>(
     here: &Gridpoint<R>,
     next: &Gridpoint<R>,
+    interior: Option<StagePoints<'_, R>>,
     bounds: &RowBounds<R>,
     scheme: Scheme,
     p: &Perturbation<R>,
     target: Interval,
 ) -> Option<Interval> {
-    RobustStage::new(here, next, bounds, scheme, p).one_step_set(target)
+    RobustStage::new(here, next, interior, bounds, scheme, p).one_step_set(target)
 }
 
 /// The closed-form interval of path accelerations u admissible for every robust row at `x`

@@ -13,7 +13,8 @@
 
 use super::row::RobustRow;
 use super::{Perturbation, X_ABS_TOL, X_HUGE, X_REL_TOL};
-use crate::topp::{Gridpoint, Interval, RowBounds, Scheme};
+use crate::topp::constraints::{SLOTS_PER_CONSTRAINT, stage_velocity};
+use crate::topp::{Gridpoint, Interval, RowBounds, Scheme, StagePoints};
 
 /// Root-finder iterations per end; the bisection safeguard reaches [`X_REL_TOL`] from a
 /// bracket of relative width 1 in ≈ 80, so this cap is only hit on absurd brackets (and then
@@ -38,7 +39,7 @@ const GROWTH_STEPS: usize = 64;
 ///   §3.8.4): `a' u + b' y + c' ± R ‖W (u, y, 1)‖` against the same bounds.
 #[derive(Debug, Clone, Copy)]
 pub struct RobustStage<const R: usize> {
-    rows: [[RobustRow; 4]; R],
+    rows: [[RobustRow; SLOTS_PER_CONSTRAINT]; R],
     m: usize,
     /// `1 / 2Δ`.
     inv_2delta: f64,
@@ -50,15 +51,84 @@ pub struct RobustStage<const R: usize> {
 
 impl<const R: usize> RobustStage<R> {
     /// The robust rows of stage i (`here` = gridpoint i, `next` = gridpoint i + 1,
-    /// `Δ = next.s − here.s`).
+    /// `Δ = next.s − here.s`), and with the stage's interior points the rows that hold the
+    /// constraints along the whole stage (those of `topp::constraints`' stage LP: the rows of
+    /// the stage's end where the scheme lacks them, the midpoint combinations, the velocity
+    /// rows), unperturbed; the scheme's rows at the stage's end are then those of its end point
+    /// ([`StagePoints::end`]). The robust sets are never larger than the nominal ones of the same
+    /// instance: every nominal row is here, the scheme's rows perturbed.
     pub fn new(
         here: &Gridpoint<R>,
         next: &Gridpoint<R>,
+        interior: Option<StagePoints<'_, R>>,
         bounds: &RowBounds<R>,
         scheme: Scheme,
         p: &Perturbation<R>,
     ) -> Self {
-        Self::with_delta(here, next, bounds, scheme, p, next.s - here.s)
+        let delta = next.s - here.s;
+        let end = interior.map_or(next, |pts| pts.end);
+        let mut stage = Self::with_delta(here, end, bounds, scheme, p, delta);
+        if let Some(pts) = interior {
+            stage.add_interior_rows(here, pts, bounds, scheme, delta);
+        }
+        stage
+    }
+
+    /// The unperturbed rows of [`Self::new`] that the interior points bring, in `(u, x)`:
+    /// `g₀ = a u + b x + c`, `g₁ = (a' + 2Δ b') u + b' x + c'` (the end point's),
+    /// `g_m = (a_m + Δ b_m) u + b_m x + c_m`, the combinations `g_m ± (g₀ − g₁)/2` against both
+    /// bounds, `g₁` itself under collocation; and the stage's velocity caps or rows
+    /// (`y = x + 2Δu`: a row `c_x x + c_y y + c` is `2Δ c_y u + (c_x + c_y) x + c`).
+    fn add_interior_rows(
+        &mut self,
+        here: &Gridpoint<R>,
+        pts: StagePoints<'_, R>,
+        bounds: &RowBounds<R>,
+        scheme: Scheme,
+        delta: f64,
+    ) {
+        let (mp, end) = (pts.mid, pts.end);
+        let flat = self.rows.as_flattened_mut();
+        let mut m = self.m;
+        let mut push_row = |row: RobustRow| {
+            if let Some(slot) = flat.get_mut(m) {
+                *slot = row;
+                m += 1;
+            }
+        };
+        let nominal = |(a, b, c): (f64, f64, f64)| RobustRow::new(a, b, c, 0.0, [1.0; 3], 0.0);
+        for k in 0..R {
+            let (lo, hi) = (bounds.lo[k], bounds.hi[k]);
+            if !lo.is_finite() && !hi.is_finite() {
+                continue;
+            }
+            let g0 = (here.a[k], here.b[k], here.c[k]);
+            let g1 = (end.a[k] + 2.0 * delta * end.b[k], end.b[k], end.c[k]);
+            let gm = (mp.a[k] + delta * mp.b[k], mp.b[k], mp.c[k]);
+            let d = (
+                0.5 * (g0.0 - g1.0),
+                0.5 * (g0.1 - g1.1),
+                0.5 * (g0.2 - g1.2),
+            );
+            let mut sides = |(a, b, c): (f64, f64, f64)| {
+                if hi.is_finite() {
+                    push_row(nominal((a, b, c - hi)));
+                }
+                if lo.is_finite() {
+                    push_row(nominal((-a, -b, lo - c)));
+                }
+            };
+            if scheme == Scheme::Collocation {
+                sides(g1);
+            }
+            sides((gm.0 + d.0, gm.1 + d.1, gm.2 + d.2));
+            sides((gm.0 - d.0, gm.1 - d.1, gm.2 - d.2));
+        }
+        let caps = stage_velocity(here, mp, end, |row| {
+            push_row(nominal((2.0 * delta * row.b, row.a + row.b, row.c)));
+        });
+        self.m = m;
+        (self.x_max, self.next_x_max) = caps;
     }
 
     /// As [`RobustStage::new`] but with the distance to the target gridpoint given: the TOPT
@@ -74,7 +144,7 @@ impl<const R: usize> RobustStage<R> {
         delta: f64,
     ) -> Self {
         let two_delta = 2.0 * delta;
-        let mut rows = [[RobustRow::FREE; 4]; R];
+        let mut rows = [[RobustRow::FREE; SLOTS_PER_CONSTRAINT]; R];
         let mut m = 0;
         {
             let flat = rows.as_flattened_mut();
@@ -365,7 +435,14 @@ mod tests {
     use crate::topp::Gridpoint;
 
     fn gp(s: f64, a: [f64; 2], b: [f64; 2], c: [f64; 2], x_max: f64) -> Gridpoint<2> {
-        Gridpoint { s, a, b, c, x_max }
+        Gridpoint {
+            s,
+            a,
+            b,
+            c,
+            x_max,
+            w: [0.0; 2],
+        }
     }
 
     #[test]
@@ -378,7 +455,7 @@ mod tests {
         };
         let p = Perturbation::per_row([0.5, 1.0]);
         for scheme in [Scheme::Collocation, Scheme::Interpolation] {
-            let st = RobustStage::new(&here, &next, &bounds, scheme, &p);
+            let st = RobustStage::new(&here, &next, None, &bounds, scheme, &p);
             let target = Interval::new(0.0, 20.0);
             for i in 0..200 {
                 let x = i as f64 * 0.1;

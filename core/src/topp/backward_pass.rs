@@ -1,7 +1,7 @@
 //! Backward pass: the controllable sets `K_N, K_{N−1}, …, K_0` (thesis Alg. 1, lines 2–5;
 //! Def. 3 and Eq. 3.8: `K_i = Q_i(K_{i+1})`, the one-step set of `K_{i+1}`).
 
-use super::constraints::stage_rows;
+use super::constraints::{stage_lp, stage_rows_buffer};
 use super::{Buffer, Instance, Interval, ToppError, check_len};
 use crate::lp2d::{self, Bounds, LpOutcome, Row};
 
@@ -31,8 +31,7 @@ pub fn controllable_sets<const R: usize>(
     {
         return Err(ToppError::InvalidTerminalSet);
     }
-    let grid = instance.grid;
-    let last = grid.get(n).map_or(f64::INFINITY, |g| g.x_max);
+    let last = instance.grid.get(n).map_or(f64::INFINITY, |g| g.x_max);
     let k_n = Interval::new(terminal.lo.max(0.0), terminal.hi.min(last));
     if k_n.lo > k_n.hi {
         return Err(ToppError::ControllableSetEmpty { gridpoint: n });
@@ -41,19 +40,19 @@ pub fn controllable_sets<const R: usize>(
         *slot = k_n;
     }
 
-    let mut buf = [[Row::ZERO; 4]; R];
+    let mut buf = stage_rows_buffer::<R>();
     let mut warm_max = [u16::MAX; 2];
     let mut warm_min = [u16::MAX; 2];
     let mut k_next = k_n;
     for i in (0..n).rev() {
-        let (Some(here), Some(next)) = (grid.get(i), grid.get(i + 1)) else {
+        let Some(stage) = stage_lp(instance, i, &mut buf) else {
             break;
         };
-        let m = stage_rows(here, next, instance.bounds, instance.scheme, &mut buf);
-        let rows = buf.as_flattened().get(..m).unwrap_or(&[]);
+        let rows = buf.as_flattened().get(..stage.m).unwrap_or(&[]);
+        let y_hi = k_next.hi.min(stage.y_cap);
         let bounds = Bounds {
             lo: [0.0, k_next.lo],
-            hi: [here.x_max, k_next.hi],
+            hi: [stage.x_cap, y_hi],
         };
         let hi = match lp2d::maximize([1.0, 0.0], rows, &bounds, warm_max) {
             LpOutcome::Optimal(sol) => {
@@ -66,8 +65,9 @@ pub fn controllable_sets<const R: usize>(
                 return Err(ToppError::ControllableSetEmpty { gridpoint: i });
             }
         };
-        let zero_controllable = clearly_feasible_at(rows, 0.0, k_next.lo)
-            || y_interval(rows, 0.0, k_next.lo, k_next.hi).is_some();
+        let zero_controllable = k_next.lo <= y_hi
+            && (clearly_feasible_at(rows, 0.0, k_next.lo)
+                || y_interval(rows, 0.0, k_next.lo, y_hi).is_some());
         let lo = if zero_controllable {
             0.0
         } else {
@@ -120,22 +120,42 @@ fn clearly_feasible_at(rows: &[Row], x: f64, y: f64) -> bool {
 }
 
 /// The interval of `y` that the stage rows allow at a fixed `x`, intersected with
-/// `[y_lo, y_hi]`; `None` when it is empty beyond rounding (relative slack
-/// [`crate::lp2d::ROW_TOL`]-scaled per row, [`super::X_TOL`] on the interval).
+/// `[y_lo, y_hi]`; `None` when it is empty beyond rounding.
 ///
 /// A row `cx x + cy y + c ≤ 0` with `cy > 0` bounds y above by `−(cx x + c) / cy`, with `cy < 0`
-/// below; with `cy = 0` it holds or not for every y.
+/// below. Each row is read with the LP's own tolerance ([`crate::lp2d::ROW_TOL`] relative to
+/// its terms, see the tolerance policy of [`crate::lp2d`]), so that an `x` the LP accepted is
+/// accepted here too:
+///
+/// * a row whose y term cannot matter over the range, `|cy|·(1 + |y_lo| + |y_hi|) ≤ t` with
+///   `t = ROW_TOL·(|cx x| + |c|)` (a joint with `p′ ≈ 0` at a gridpoint: its acceleration
+///   hardly depends on the path acceleration), holds (`cx x + c ≤ t`) or not for every y, and
+///   is not divided by its vanishing `cy` — the quotient would be rounding noise times 1/cy,
+///   the false infeasibility this rule prevents;
+/// * every other row bounds y exactly by `−(cx x + c) / cy`;
+/// * the interval may be empty by [`super::X_TOL`] relative.
 #[inline]
 pub(crate) fn y_interval(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (y_lo, y_hi);
+    let y_range = 1.0
+        + libm::fabs(y_lo)
+        + if y_hi.is_finite() {
+            libm::fabs(y_hi)
+        } else {
+            0.0
+        };
     for row in rows {
-        let rest = row.a * x + row.c;
-        if row.b > 0.0 {
+        let ax = row.a * x;
+        let rest = ax + row.c;
+        let tol = lp2d::ROW_TOL * (libm::fabs(ax) + libm::fabs(row.c));
+        if libm::fabs(row.b) * y_range <= tol {
+            if rest > tol {
+                return None;
+            }
+        } else if row.b > 0.0 {
             hi = hi.min(-rest / row.b);
-        } else if row.b < 0.0 {
+        } else {
             lo = lo.max(-rest / row.b);
-        } else if rest > lp2d::ROW_TOL * (1.0 + libm::fabs(row.c) + libm::fabs(row.a * x)) {
-            return None;
         }
     }
     let slack = super::X_TOL * (1.0 + libm::fabs(hi));

@@ -45,9 +45,28 @@ pub struct Gridpoint<const R: usize> {
     pub c: [f64; R],
     /// First-order bound on x (`+∞` when there is none).
     pub x_max: f64,
+    /// The first-order constraints behind `x_max`, one per joint (or other first-order
+    /// quantity), normalized: `w_k ṡ² ≤ 1` (joint velocities: `w_j = (p'_j / v_j)²` with the
+    /// limit on the side p'_j points to; 0 where there is none). `x_max ≤ 1 / max_k w_k`. The
+    /// stage interior bounds each of them on its own (a smooth function of s, where `x_max`,
+    /// their minimum, has kinks where the binding joint changes); all zero: only `x_max` is
+    /// known.
+    pub w: [f64; R],
 }
 
 impl<const R: usize> Gridpoint<R> {
+    /// Whether every coefficient is finite and `x_max` is not NaN and ≥ 0 (`+∞` allowed).
+    pub fn is_finite(&self) -> bool {
+        // Non-short-circuiting (`fold` with `&`): branch-free, so it vectorizes.
+        let coefficients = self.a.iter().chain(&self.b).chain(&self.c);
+        let finite = coefficients.fold(true, |ok, v| ok & v.is_finite());
+        let first_order = self
+            .w
+            .iter()
+            .fold(true, |ok, v| ok & (v.is_finite() & (*v >= 0.0)));
+        finite && first_order && self.x_max >= 0.0
+    }
+
     /// A gridpoint at `s` with all rows zero and no bound on x.
     pub const fn new(s: f64) -> Self {
         Gridpoint {
@@ -56,6 +75,7 @@ impl<const R: usize> Gridpoint<R> {
             b: [0.0; R],
             c: [0.0; R],
             x_max: f64::INFINITY,
+            w: [0.0; R],
         }
     }
 }
@@ -108,6 +128,7 @@ impl<const DOF: usize> KinematicLimits<DOF> {
         gp.b = pt.ddq;
         gp.c = [0.0; DOF];
         gp.x_max = joint_velocity_x_max(&pt.dq, &self.v_lo, &self.v_hi);
+        joint_velocity_rows(&pt.dq, &self.v_lo, &self.v_hi, &mut gp.w);
     }
 }
 
@@ -148,6 +169,114 @@ impl<const DOF: usize> JointTorqueLimits<DOF> {
         gp.b = coef.b;
         gp.c = coef.c;
         gp.x_max = joint_velocity_x_max(&pt.dq, &self.v_lo, &self.v_hi);
+        joint_velocity_rows(&pt.dq, &self.v_lo, &self.v_hi, &mut gp.w);
+    }
+}
+
+/// Lower and upper limits of one joint quantity, per joint (`lo ≤ 0 ≤ hi`; `±∞` = none).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointBounds<const DOF: usize> {
+    /// Lower limits.
+    pub lo: [f64; DOF],
+    /// Upper limits.
+    pub hi: [f64; DOF],
+}
+
+impl<const DOF: usize> JointBounds<DOF> {
+    /// No limit on any joint.
+    pub const FREE: Self = JointBounds {
+        lo: [f64::NEG_INFINITY; DOF],
+        hi: [f64::INFINITY; DOF],
+    };
+
+    /// `±limit` per joint.
+    pub fn symmetric(limit: [f64; DOF]) -> Self {
+        JointBounds {
+            lo: limit.map(|l| -l),
+            hi: limit,
+        }
+    }
+}
+
+/// Any combination of joint velocity, acceleration and torque limits on one path: the rows
+/// `lo ≤ a u + b x + c ≤ hi` of the torques (thesis Eq. 3.5, rows `0 … DOF − 1` when present)
+/// and of the accelerations (thesis Eq. 3.2, the next `DOF` rows), and the velocity bound
+/// `x_max` (thesis §3.3.1). Row capacity `R` must be at least [`JointConstraints::rows`]; the rest
+/// is padded with inert rows, so task-space rows can follow in the same gridpoint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointConstraints<const DOF: usize> {
+    /// Joint velocities [rad/s] (`lo ≤ 0 ≤ hi`).
+    pub velocity: JointBounds<DOF>,
+    /// Joint accelerations [rad/s²], or none.
+    pub acceleration: Option<JointBounds<DOF>>,
+    /// Joint torques \[N·m\] (needs a dynamics model), or none.
+    pub torque: Option<JointBounds<DOF>>,
+}
+
+impl<const DOF: usize> JointConstraints<DOF> {
+    /// Rows used: `DOF` per second-order kind present.
+    pub fn rows(&self) -> usize {
+        DOF * (usize::from(self.torque.is_some()) + usize::from(self.acceleration.is_some()))
+    }
+
+    /// The first acceleration row (after the torque rows, if any).
+    pub fn acceleration_row(&self) -> usize {
+        if self.torque.is_some() { DOF } else { 0 }
+    }
+
+    /// The rows' bounds in a capacity of `R` rows (the unused ones inert), or `None` when `R`
+    /// is smaller than [`Self::rows`].
+    pub fn row_bounds<const R: usize>(&self) -> Option<RowBounds<R>> {
+        if self.rows() > R {
+            return None;
+        }
+        let mut b = RowBounds::<R>::FREE;
+        let mut put = |first: usize, jb: &JointBounds<DOF>| {
+            for j in 0..DOF {
+                if let (Some(lo), Some(hi)) = (b.lo.get_mut(first + j), b.hi.get_mut(first + j)) {
+                    (*lo, *hi) = (jb.lo[j], jb.hi[j]);
+                }
+            }
+        };
+        if let Some(t) = &self.torque {
+            put(0, t);
+        }
+        if let Some(a) = &self.acceleration {
+            put(self.acceleration_row(), a);
+        }
+        Some(b)
+    }
+
+    /// Fill gridpoint `gp` (capacity `R` ≥ [`Self::rows`], extra rows untouched) from the path
+    /// point `pt`: torque coefficients of `dynamics` ([`torque_coefficients`], three inverse
+    /// dynamics calls; `dynamics` may be `None` only without torque limits), acceleration rows
+    /// `a = p'`, `b = p''`, `c = 0`, and [`joint_velocity_x_max`].
+    pub fn fill<const R: usize, D: InverseDynamics<DOF>>(
+        &self,
+        dynamics: Option<&D>,
+        pt: &PathPoint<DOF>,
+        gp: &mut Gridpoint<R>,
+    ) {
+        let mut put = |first: usize, a: &[f64; DOF], b: &[f64; DOF], c: &[f64; DOF]| {
+            for j in 0..DOF {
+                if let (Some(ga), Some(gb), Some(gc)) = (
+                    gp.a.get_mut(first + j),
+                    gp.b.get_mut(first + j),
+                    gp.c.get_mut(first + j),
+                ) {
+                    (*ga, *gb, *gc) = (a[j], b[j], c[j]);
+                }
+            }
+        };
+        if let (Some(_), Some(d)) = (&self.torque, dynamics) {
+            let coef = torque_coefficients(d, &pt.q, &pt.dq, &pt.ddq);
+            put(0, &coef.a, &coef.b, &coef.c);
+        }
+        if self.acceleration.is_some() {
+            put(self.acceleration_row(), &pt.dq, &pt.ddq, &[0.0; DOF]);
+        }
+        gp.x_max = joint_velocity_x_max(&pt.dq, &self.velocity.lo, &self.velocity.hi);
+        joint_velocity_rows(&pt.dq, &self.velocity.lo, &self.velocity.hi, &mut gp.w);
     }
 }
 
@@ -175,49 +304,248 @@ pub fn joint_velocity_x_max<const DOF: usize>(
     sd_max * sd_max
 }
 
-/// The LP rows of stage i in `(x, y)`, written into `rows` (capacity 4R): for every row k with a
-/// finite upper bound `(…) − hi ≤ 0`, with a finite lower bound `lo − (…) ≤ 0`; interpolation
-/// adds the same for gridpoint i + 1. Returns the number of rows written. The order is the same
-/// at every stage, so row indices can warm-start the next stage's LP.
+/// The first-order rows of joint velocity limits ([`Gridpoint::w`]): `w_j = (p'_j / v)²` with
+/// `v = v_hi` where `p'_j > 0`, `v_lo` where `p'_j < 0`, 0 where the joint stands or has no
+/// limit, into the first `DOF` entries of `w` (the rest untouched).
+pub fn joint_velocity_rows<const DOF: usize>(
+    dq: &[f64; DOF],
+    v_lo: &[f64; DOF],
+    v_hi: &[f64; DOF],
+    w: &mut [f64],
+) {
+    for (j, wj) in w.iter_mut().take(DOF).enumerate() {
+        let limit = if dq[j] > 0.0 {
+            v_hi[j]
+        } else if dq[j] < 0.0 {
+            v_lo[j]
+        } else {
+            f64::INFINITY
+        };
+        let r = dq[j] / limit;
+        *wj = if r.is_finite() { r * r } else { 0.0 };
+    }
+}
+
+/// LP rows per constraint row in a stage: its upper and lower sides at gridpoint i, at the
+/// stage's end and for the two midpoint combinations of [`stage_lp`].
+pub(crate) const ROWS_PER_CONSTRAINT: usize = 8;
+
+/// Slots per constraint row in a stage's row buffer: [`ROWS_PER_CONSTRAINT`] and two more, so
+/// that the buffer's `10 R` slots also hold the stage's velocity rows (at most two per
+/// first-order row, of which there are at most R).
+pub(crate) const SLOTS_PER_CONSTRAINT: usize = ROWS_PER_CONSTRAINT + 2;
+
+/// The row buffer of one stage LP.
+pub(crate) type StageRows<const R: usize> = [[Row; SLOTS_PER_CONSTRAINT]; R];
+
+/// An empty [`StageRows`].
+pub(crate) const fn stage_rows_buffer<const R: usize>() -> StageRows<R> {
+    [[Row::ZERO; SLOTS_PER_CONSTRAINT]; R]
+}
+
+/// One stage LP in `(x, y)` as [`stage_lp`] builds it: `m` rows in the buffer, and the stage's
+/// box `0 ≤ x ≤ x_cap`, `0 ≤ y ≤ y_cap` from the velocity bounds at its ends.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct StageLp {
+    /// Rows written.
+    pub(crate) m: usize,
+    /// Upper bound on `x = x_i`.
+    pub(crate) x_cap: f64,
+    /// Upper bound on `y = x_{i+1}`.
+    pub(crate) y_cap: f64,
+}
+
+/// The LP rows of stage i in `(x, y)`, written into `rows`, and the box on x and y (`None`
+/// past the last stage). For every row k with a finite upper bound `(…) − hi ≤ 0`, with a
+/// finite lower bound `lo − (…) ≤ 0`, in this order:
+///
+/// * gridpoint i at `(u, x)` (collocation, thesis §3.2.3), `g₀ = (b − α) x + α y + c`;
+/// * the stage's end at `(u, y)` (first-order interpolation, thesis §3.8.4, and whenever the
+///   instance has [interior points](super::Instance::interior)),
+///   `g₁ = −α' x + (α' + b') y + c'`, from gridpoint i + 1 or from the stage's end point;
+/// * with interior points: the row at the midpoint, where `u = (y − x)/2Δ` and the squared
+///   velocity is `(x + y)/2`, `g_m = (−α_m + b_m/2) x + (α_m + b_m/2) y + c_m`, enters as the
+///   two combinations `g_m ± (g₀ − g₁)/2`;
+/// * with interior points, last: the velocity rows of [`stage_velocity`] (below).
+///
+/// **Why the midpoint combinations hold the row over the whole stage.** Along the stage
+/// (`s = s_i + σΔ`, u constant, `ṡ² = (1 − σ) x + σ y`) a row is a function `g(σ)` of the path
+/// point. Where it is a quadratic in σ — joint accelerations `p' u + p'' ṡ²` on a cubic path
+/// are, exactly — it is `(1 − σ) g₀ + σ g₁ + σ(1 − σ) κ` with `κ = 4 g_m − 2 g₀ − 2 g₁`, and
+/// `(1 − σ) g₀ + σ g₁ ≤ max(g₀, g₁)`, `σ(1 − σ) ≤ 1/4`, so for `κ ≥ 0`
+/// `max g ≤ max(g₀, g₁) + κ/4 = g_m + |g₀ − g₁|/2`, and for `κ < 0` `max g ≤ max(g₀, g₁)`. The
+/// rows `g₀ ≤ hi`, `g₁ ≤ hi`, `g_m ± (g₀ − g₁)/2 ≤ hi` (all linear in `(x, y)`) therefore bound
+/// `g` by `hi` on all of `[s_i, s_{i+1}]`; likewise for `lo`. They are tight where a limit is
+/// saturated at both ends (an arc of the time-optimal profile, `g₀ = g₁`: the maximum is at
+/// the midpoint). Rows that are not quadratics (torques, velocities) are quadratics up to
+/// `O(Δ³)`; [`super::continuous`] checks what remains and refines the grid where it matters.
+///
+/// **Velocity.** The box `x ≤ x_max,i`, `y ≤ x_max` at the stage's end holds the velocity at
+/// the ends; inside, [`stage_velocity`] bounds each joint's velocity by caps on the box (or,
+/// where its bound varies wildly, two rows).
+///
+/// The row order is the same at every stage, so row indices can warm-start the next stage's
+/// LP.
 #[inline]
-pub(crate) fn stage_rows<const R: usize>(
-    here: &Gridpoint<R>,
-    next: &Gridpoint<R>,
-    bounds: &RowBounds<R>,
-    scheme: Scheme,
-    rows: &mut [[Row; 4]; R],
-) -> usize {
+pub(crate) fn stage_lp<const R: usize>(
+    instance: &super::Instance<'_, R>,
+    i: usize,
+    rows: &mut StageRows<R>,
+) -> Option<StageLp> {
+    let here = instance.grid.get(i)?;
+    let next = instance.grid.get(i + 1)?;
+    let interior = instance.stage_points(i);
+    let end = interior.map_or(next, |p| p.end);
+    let bounds = instance.bounds;
     let inv_2delta = 0.5 / (next.s - here.s);
+    let with_end = instance.scheme == Scheme::Interpolation || interior.is_some();
     let flat = rows.as_flattened_mut();
     let mut m = 0;
-    let mut push = |row: Row, m: &mut usize| {
-        if let Some(slot) = flat.get_mut(*m) {
-            *slot = row;
-            *m += 1;
+    let mut push = |g: Row, lo: f64, hi: f64| {
+        if hi.is_finite()
+            && let Some(slot) = flat.get_mut(m)
+        {
+            *slot = Row::new(g.a, g.b, g.c - hi);
+            m += 1;
+        }
+        if lo.is_finite()
+            && let Some(slot) = flat.get_mut(m)
+        {
+            *slot = Row::new(-g.a, -g.b, lo - g.c);
+            m += 1;
         }
     };
     for k in 0..R {
         let (lo, hi) = (bounds.lo[k], bounds.hi[k]);
+        if !lo.is_finite() && !hi.is_finite() {
+            continue;
+        }
         let alpha = here.a[k] * inv_2delta;
-        let (cx, cy, c) = (here.b[k] - alpha, alpha, here.c[k]);
-        if hi.is_finite() {
-            push(Row::new(cx, cy, c - hi), &mut m);
-        }
-        if lo.is_finite() {
-            push(Row::new(-cx, -cy, lo - c), &mut m);
-        }
-        if scheme == Scheme::Interpolation {
-            let alpha = next.a[k] * inv_2delta;
-            let (cx, cy, c) = (-alpha, alpha + next.b[k], next.c[k]);
-            if hi.is_finite() {
-                push(Row::new(cx, cy, c - hi), &mut m);
-            }
-            if lo.is_finite() {
-                push(Row::new(-cx, -cy, lo - c), &mut m);
+        let g0 = Row::new(here.b[k] - alpha, alpha, here.c[k]);
+        push(g0, lo, hi);
+        if with_end {
+            let alpha = end.a[k] * inv_2delta;
+            let g1 = Row::new(-alpha, alpha + end.b[k], end.c[k]);
+            push(g1, lo, hi);
+            if let Some(p) = interior {
+                let alpha = p.mid.a[k] * inv_2delta;
+                let half_b = 0.5 * p.mid.b[k];
+                let gm = Row::new(half_b - alpha, half_b + alpha, p.mid.c[k]);
+                let d = half_difference(g0, g1);
+                push(Row::new(gm.a + d.a, gm.b + d.b, gm.c + d.c), lo, hi);
+                push(Row::new(gm.a - d.a, gm.b - d.b, gm.c - d.c), lo, hi);
             }
         }
     }
-    m
+    let (x_cap, y_cap) = match interior {
+        Some(p) => stage_velocity(here, p.mid, end, |row| {
+            if let Some(slot) = flat.get_mut(m) {
+                *slot = row;
+                m += 1;
+            }
+        }),
+        None => (here.x_max, end.x_max),
+    };
+    Some(StageLp { m, x_cap, y_cap })
+}
+
+/// `(g₀ − g₁)/2`, coefficient by coefficient.
+#[inline]
+fn half_difference(g0: Row, g1: Row) -> Row {
+    Row::new(
+        0.5 * (g0.a - g1.a),
+        0.5 * (g0.b - g1.b),
+        0.5 * (g0.c - g1.c),
+    )
+}
+
+/// The velocity part of a stage with interior points: the caps `(x_cap, y_cap)` on x and y,
+/// and the velocity rows it needs, passed to `row` (at most two per first-order row; the
+/// stage buffer's spare `2R` slots hold them). Each first-order row of the gridpoints
+/// ([`Gridpoint::w`]: a joint's velocity, smooth along the stage) is bounded on its own by
+/// [`velocity_part`] from its bound `X = 1/w` at the stage's start, midpoint and end; without
+/// first-order rows (a grid built with `x_max` only) the combined `x_max` is. The caps include
+/// the ends' `x_max`.
+#[inline]
+pub fn stage_velocity<const R: usize>(
+    here: &Gridpoint<R>,
+    mid: &Gridpoint<R>,
+    end: &Gridpoint<R>,
+    mut row: impl FnMut(Row),
+) -> (f64, f64) {
+    let (mut x_cap, mut y_cap) = (here.x_max, end.x_max);
+    let mut apply = |part: (f64, f64, [Option<Row>; 2]), row: &mut dyn FnMut(Row)| {
+        x_cap = x_cap.min(part.0);
+        y_cap = y_cap.min(part.1);
+        for r in part.2.into_iter().flatten() {
+            row(r);
+        }
+    };
+    let any_rows = (0..R).any(|k| here.w[k] > 0.0 || mid.w[k] > 0.0 || end.w[k] > 0.0);
+    if !any_rows {
+        apply(velocity_part(here.x_max, mid.x_max, end.x_max), &mut row);
+        return (x_cap.max(0.0), y_cap.max(0.0));
+    }
+    // A first-order row whose bound stays above twice the box's cannot bind in the stage.
+    let reach = here.x_max.max(end.x_max);
+    let bound = |w: f64| if w > 0.0 { 1.0 / w } else { f64::INFINITY };
+    for k in 0..R {
+        let (w0, wm, w1) = (here.w[k], mid.w[k], end.w[k]);
+        if w0.max(wm).max(w1) * reach < 0.5 {
+            continue;
+        }
+        apply(velocity_part(bound(w0), bound(wm), bound(w1)), &mut row);
+    }
+    (x_cap.max(0.0), y_cap.max(0.0))
+}
+
+/// A velocity bound that varies by more than this factor over a stage is not modelled by a
+/// quadratic in the stage's velocity caps (see [`velocity_part`]).
+pub(crate) const VELOCITY_MODEL_RANGE: f64 = 4.0;
+
+/// One velocity bound over a stage: `(x_cap, y_cap, rows)` from its values `x0`, `xm`, `x1` on
+/// `ṡ²` at the stage's start, midpoint and end.
+///
+/// Where the three are finite and within [`VELOCITY_MODEL_RANGE`] of each other, the bound
+/// `X(σ)` is modelled by the quadratic through them, `ṡ²(σ)` is linear, and `ṡ² ≤ X` on the
+/// whole stage follows from two caps: for `X` concave along the stage
+/// (`κ = 4 X_m − 2 X₀ − 2 X₁ ≥ 0`) the chord lies below it, `x ≤ X₀`, `y ≤ X₁`; for `X` convex
+/// its tangent at the midpoint, `X_m + (X₁ − X₀)(σ − 1/2)`, lies below it, so
+/// `x ≤ X_m − (X₁ − X₀)/2`, `y ≤ X_m + (X₁ − X₀)/2` (and the ends' own bounds). Both are box
+/// bounds, tight where the velocity limit is an arc of the profile.
+///
+/// Elsewhere (the joint's `p′` passing near zero makes `X ∝ 1/p′²` vary wildly) the bound is
+/// the row `r(σ) = W(σ) ṡ²(σ) − 1 ≤ 0` with `W = 1/X` (0 where nothing bounds it), linear in
+/// `(x, y)` at every σ, certified by the midpoint combinations `r_m ± (r₀ − r₁)/2 ≤ 0` as the
+/// other rows are: `(W_m + W₀)/2 x + (W_m − W₁)/2 y ≤ 1`, `(W_m − W₀)/2 x + (W_m + W₁)/2 y ≤ 1`
+/// (conservative where it binds; [`super::continuous`] splits such stages).
+#[inline]
+pub fn velocity_part(x0: f64, xm: f64, x1: f64) -> (f64, f64, [Option<Row>; 2]) {
+    let finite = x0.is_finite() && xm.is_finite() && x1.is_finite();
+    let (lo, hi) = (x0.min(xm).min(x1), x0.max(xm).max(x1));
+    if finite && lo > 0.0 && hi <= VELOCITY_MODEL_RANGE * lo {
+        let kappa = 4.0 * xm - 2.0 * x0 - 2.0 * x1;
+        if kappa >= 0.0 {
+            return (x0, x1, [None, None]);
+        }
+        let half_slope = 0.5 * (x1 - x0);
+        let x_cap = x0.min(xm - half_slope).max(0.0);
+        let y_cap = x1.min(xm + half_slope).max(0.0);
+        return (x_cap, y_cap, [None, None]);
+    }
+    let w = |x: f64| if x.is_finite() { 1.0 / x } else { 0.0 };
+    let (w0, wm, w1) = (w(x0), w(xm), w(x1));
+    let rows = if !(w0.is_finite() && wm.is_finite() && w1.is_finite())
+        || (w0 == 0.0 && wm == 0.0 && w1 == 0.0)
+    {
+        [None, None]
+    } else {
+        [
+            Some(Row::new(0.5 * (wm + w0), 0.5 * (wm - w1), -1.0)),
+            Some(Row::new(0.5 * (wm - w0), 0.5 * (wm + w1), -1.0)),
+        ]
+    };
+    (x0, x1, rows)
 }
 
 /// Largest ratio `usage / limit` of the stage-i constraints at `(u, x)` (and, for
@@ -265,7 +593,7 @@ fn velocity_ratio(x_max: f64, x: f64) -> f64 {
     }
 }
 
-fn row_ratio<const R: usize>(usage: f64, bounds: &RowBounds<R>, k: usize) -> f64 {
+pub(crate) fn row_ratio<const R: usize>(usage: f64, bounds: &RowBounds<R>, k: usize) -> f64 {
     let (lo, hi) = (bounds.lo[k], bounds.hi[k]);
     if lo < 0.0 && hi > 0.0 {
         if usage >= 0.0 { usage / hi } else { usage / lo }

@@ -17,6 +17,8 @@ pub enum Buffer {
     Times,
     /// Path velocities `ṡ` at the gridpoints (N + 1 entries).
     PathVelocities,
+    /// Stage midpoints or ends (N entries each).
+    Midpoints,
     /// Sampled joint velocities (as many entries as the joint positions).
     JointVelocities,
     /// Sampled joint accelerations (as many entries as the joint positions).
@@ -40,6 +42,13 @@ pub enum ToppError {
     NonFinite {
         /// The gridpoint.
         gridpoint: usize,
+    },
+    /// A stage midpoint is not strictly inside its stage, a stage end is not at the next
+    /// gridpoint, or a coefficient of either is not finite (or its `x_max` is NaN or
+    /// negative).
+    InvalidMidpoint {
+        /// The stage.
+        stage: usize,
     },
     /// A row's bounds are NaN or `lo > hi`.
     InvalidBounds {
@@ -112,6 +121,22 @@ pub enum ToppError {
         /// The first such gridpoint.
         gridpoint: usize,
     },
+    /// Refinement for limits in continuous time would grow the grid beyond the caller's
+    /// buffers.
+    RefinementCapacity {
+        /// Gridpoints needed.
+        gridpoints: usize,
+        /// Gridpoints the buffers hold.
+        capacity: usize,
+    },
+    /// Refinement for limits in continuous time did not bring every stage within its limits
+    /// in the allowed rounds.
+    NotRefined {
+        /// The largest constraint ratio left.
+        ratio: f64,
+        /// Where.
+        s: f64,
+    },
     /// The sampling period is not positive and finite, or too small for the trajectory's
     /// duration (2⁵² samples or more).
     InvalidSamplePeriod {
@@ -138,6 +163,12 @@ impl fmt::Display for ToppError {
             ToppError::NonFinite { gridpoint } => write!(
                 f,
                 "gridpoint {gridpoint}: a constraint coefficient is not finite or x_max is negative"
+            ),
+            ToppError::InvalidMidpoint { stage } => write!(
+                f,
+                "stage {stage}: its midpoint is not strictly inside the stage or its end not at the \
+                 next gridpoint, or one of their constraint coefficients is not finite or an \
+                 x_max is negative"
             ),
             ToppError::InvalidBounds { row } => {
                 write!(f, "constraint row {row}: bounds are NaN or lower > upper")
@@ -191,6 +222,20 @@ impl fmt::Display for ToppError {
                 "gridpoint {gridpoint}: its time must be finite, ≥ 0 and not before the one \
                  before, its path velocity finite and ≥ 0 (compute both with \
                  topp::profile::gridpoint_times)"
+            ),
+            ToppError::RefinementCapacity {
+                gridpoints,
+                capacity,
+            } => write!(
+                f,
+                "refining the grid for limits between gridpoints needs {gridpoints} gridpoints, \
+                 the buffers hold {capacity}"
+            ),
+            ToppError::NotRefined { ratio, s } => write!(
+                f,
+                "the constraints still reach {ratio:.9} of their limits at s = {s} after \
+                 refining the grid {} times",
+                super::continuous::MAX_REFINEMENT_ROUNDS
             ),
             ToppError::InvalidSamplePeriod { dt_s, duration_s } => write!(
                 f,

@@ -24,6 +24,7 @@
 //! Symbols: [`crate::notation`].
 
 pub mod constraints;
+pub mod continuous;
 pub mod profile;
 
 mod backward_pass;
@@ -32,7 +33,13 @@ mod forward_pass;
 mod reachable;
 
 pub use backward_pass::controllable_sets;
-pub use constraints::{Gridpoint, JointTorqueLimits, KinematicLimits, RowBounds, Scheme};
+pub use constraints::{
+    Gridpoint, JointBounds, JointConstraints, JointTorqueLimits, KinematicLimits, RowBounds, Scheme,
+};
+pub use continuous::{
+    CONTINUOUS_RATIO_EXCESS, ContinuousBuffers, ContinuousSolution, PathRows, PreparedGrid,
+    RowSource, prepare_grid, refine, solve_continuous,
+};
 pub use error::{Buffer, ToppError};
 pub use forward_pass::forward_pass;
 pub use reachable::reachable_sets;
@@ -96,16 +103,74 @@ pub struct Instance<'a, const R: usize> {
     pub bounds: &'a RowBounds<R>,
     /// Collocation or first-order interpolation (thesis §3.2.3, §3.8.4).
     pub scheme: Scheme,
+    /// The constraint coefficients inside every stage, or `None` (the thesis's TOPP-RA).
+    /// With them every stage also bounds its rows at its end and in between (the midpoint
+    /// combinations and velocity rows of the stage LP, see [`constraints`]): the constraints
+    /// hold along the whole stage wherever they are quadratic in s, and to `O(Δ³)` elsewhere;
+    /// [`continuous`] checks and refines the rest.
+    pub interior: Option<StageInterior<'a, R>>,
+}
+
+/// The coefficients inside the N stages of an [`Instance`]: at each stage's midpoint
+/// `(s_i + s_{i+1})/2`, and at its end `s_{i+1}` as the limit from inside the stage — where
+/// `s_{i+1}` is a breakpoint of a path whose second derivative jumps there (a C¹ path), the
+/// rows of stage i end with the segment before it, not with the gridpoint's, which belong to
+/// the segment after.
+#[derive(Debug, Clone, Copy)]
+pub struct StageInterior<'a, const R: usize> {
+    /// Stage midpoints (N).
+    pub mid: &'a [Gridpoint<R>],
+    /// Stage ends from inside (N): `s` equal to the next gridpoint's.
+    pub end: &'a [Gridpoint<R>],
+}
+
+/// The interior points of one stage ([`StageInterior`]).
+#[derive(Debug, Clone, Copy)]
+pub struct StagePoints<'a, const R: usize> {
+    /// The midpoint.
+    pub mid: &'a Gridpoint<R>,
+    /// The end from inside the stage.
+    pub end: &'a Gridpoint<R>,
 }
 
 impl<'a, const R: usize> Instance<'a, R> {
+    /// An instance without interior points (the TOPP-RA of the thesis: constraints at the
+    /// gridpoints).
+    pub const fn new(grid: &'a [Gridpoint<R>], bounds: &'a RowBounds<R>, scheme: Scheme) -> Self {
+        Instance {
+            grid,
+            bounds,
+            scheme,
+            interior: None,
+        }
+    }
+
+    /// The same instance with the stages' interior points (N midpoints and N ends).
+    pub const fn with_interior(self, mid: &'a [Gridpoint<R>], end: &'a [Gridpoint<R>]) -> Self {
+        Instance {
+            interior: Some(StageInterior { mid, end }),
+            ..self
+        }
+    }
+
+    /// The interior points of stage i, if the instance has them.
+    pub fn stage_points(&self, i: usize) -> Option<StagePoints<'a, R>> {
+        let interior = self.interior?;
+        Some(StagePoints {
+            mid: interior.mid.get(i)?,
+            end: interior.end.get(i)?,
+        })
+    }
+
     /// Number of stages N (gridpoints − 1).
     pub fn n_stages(&self) -> usize {
         self.grid.len().saturating_sub(1)
     }
 
-    /// Check the grid (≥ 2 gridpoints, finite, strictly increasing `s`, `x_max ≥ 0`) and the
-    /// bounds (`lo ≤ hi`, no NaN). Every pass calls this first.
+    /// Check the grid (≥ 2 gridpoints, finite, strictly increasing `s`, `x_max ≥ 0`), the
+    /// bounds (`lo ≤ hi`, no NaN) and the interior points (N midpoints, each strictly inside
+    /// its stage, and N ends at the next gridpoint's s, all finite). Every pass calls this
+    /// first.
     pub fn validate(&self) -> Result<(), ToppError> {
         if self.grid.len() < 2 {
             return Err(ToppError::GridTooShort {
@@ -123,11 +188,24 @@ impl<'a, const R: usize> Instance<'a, R> {
                 return Err(ToppError::GridNotIncreasing { gridpoint: i });
             }
             prev = gp.s;
-            // Non-short-circuiting (`fold` with `&`): branch-free, so it vectorizes.
-            let coefficients = gp.a.iter().chain(&gp.b).chain(&gp.c);
-            let finite = coefficients.fold(true, |ok, v| ok & v.is_finite());
-            if !finite || gp.x_max.is_nan() || gp.x_max < 0.0 {
+            if !gp.is_finite() {
                 return Err(ToppError::NonFinite { gridpoint: i });
+            }
+        }
+        if let Some(interior) = self.interior {
+            check_len(Buffer::Midpoints, self.n_stages(), interior.mid.len())?;
+            check_len(Buffer::Midpoints, self.n_stages(), interior.end.len())?;
+            let stages = interior
+                .mid
+                .iter()
+                .zip(interior.end)
+                .zip(self.grid.windows(2));
+            for (i, ((m, e), w)) in stages.enumerate() {
+                let inside = w.first().is_some_and(|a| m.s > a.s)
+                    && w.get(1).is_some_and(|b| m.s < b.s && e.s == b.s);
+                if !inside || !m.is_finite() || !e.is_finite() {
+                    return Err(ToppError::InvalidMidpoint { stage: i });
+                }
             }
         }
         Ok(())

@@ -2,9 +2,9 @@
 //! `L_0 = start`, `L_{i+1}` = the `x_{i+1}` that admissible motions from `L_i` arrive with.
 
 use super::backward_pass::warm_start_of;
-use super::constraints::stage_rows;
+use super::constraints::{stage_lp, stage_rows_buffer};
 use super::{Buffer, Instance, Interval, ToppError, check_len};
-use crate::lp2d::{self, Bounds, LpOutcome, Row};
+use crate::lp2d::{self, Bounds, LpOutcome};
 
 /// Compute the reachable sets `L_i` (N + 1, into `l`) from the `start` set. Each stage takes
 /// two LPs in `(x, y)`: `max y` and `min y` with `x ∈ L_i`, `0 ≤ y ≤ x_max,i+1`.
@@ -22,8 +22,7 @@ pub fn reachable_sets<const R: usize>(
     if start.lo.is_nan() || start.hi.is_nan() || start.lo > start.hi || start.hi < 0.0 {
         return Err(ToppError::InvalidStartSet);
     }
-    let grid = instance.grid;
-    let first = grid.first().map_or(f64::INFINITY, |g| g.x_max);
+    let first = instance.grid.first().map_or(f64::INFINITY, |g| g.x_max);
     let mut l_i = Interval::new(start.lo.max(0.0), start.hi.min(first));
     if l_i.lo > l_i.hi {
         return Err(ToppError::ReachableSetEmpty { gridpoint: 0 });
@@ -31,17 +30,16 @@ pub fn reachable_sets<const R: usize>(
     if let Some(slot) = l.first_mut() {
         *slot = l_i;
     }
-    let mut buf = [[Row::ZERO; 4]; R];
+    let mut buf = stage_rows_buffer::<R>();
     let (mut warm_max, mut warm_min) = ([u16::MAX; 2], [u16::MAX; 2]);
     for i in 0..n {
-        let (Some(here), Some(next)) = (grid.get(i), grid.get(i + 1)) else {
+        let Some(stage) = stage_lp(instance, i, &mut buf) else {
             break;
         };
-        let m = stage_rows(here, next, instance.bounds, instance.scheme, &mut buf);
-        let rows = buf.as_flattened().get(..m).unwrap_or(&[]);
+        let rows = buf.as_flattened().get(..stage.m).unwrap_or(&[]);
         let bounds = Bounds {
             lo: [l_i.lo, 0.0],
-            hi: [l_i.hi, next.x_max],
+            hi: [l_i.hi.min(stage.x_cap), stage.y_cap],
         };
         let empty = ToppError::ReachableSetEmpty { gridpoint: i + 1 };
         let hi = match lp2d::maximize([0.0, 1.0], rows, &bounds, warm_max) {

@@ -1,0 +1,608 @@
+//! Limits in continuous time: a profile whose constraints hold between the gridpoints too.
+//!
+//! TOPP-RA (thesis Alg. 1) enforces the constraints at the gridpoints only; on stage i the
+//! path acceleration `u_i` is constant and `ṡ² = (1 − σ) x_i + σ x_{i+1}` moves linearly, while
+//! the coefficients `a(s), b(s), c(s)` follow the path, so a row can exceed its limit inside a
+//! stage (by `O(Δ²)`: toppra issues #56, #150, #198 report the same). The planner's contract
+//! here is instead: **every constraint holds along the whole trajectory to
+//! `1 + `[`CONTINUOUS_RATIO_EXCESS`]**. [`solve_continuous`] gets there in three steps:
+//!
+//! 1. **Certified stages.** The grid is completed with the path's breakpoints (inside a stage
+//!    the rows are then smooth in s; at a breakpoint where the path is only C¹ the stage
+//!    before it ends with the segment before it), and every stage LP carries its interior
+//!    points ([`super::Instance::interior`]): the rows of both ends and the midpoint
+//!    combinations `g_m ± (g₀ − g₁)/2`, which bound any row that is quadratic along the stage
+//!    (joint accelerations on a cubic path, exactly) and every smooth row up to `O(Δ³)`, plus
+//!    two velocity rows of the same kind — see the stage LP in [`super::constraints`].
+//! 2. **Check.** For each stage of the solved profile the constraints are evaluated at
+//!    `σ = 1/4, 3/4` besides the ends and the midpoint; each row that comes within
+//!    [`MODEL_BAND`] of its limit is interpolated through the five samples by a quartic in σ
+//!    (exact for the quadratic rows, `O(Δ⁵)` for the others) and maximized on `[0, 1]`.
+//! 3. **Refine.** Stages whose maximum exceeds `1 + `[`SPLIT_RATIO_EXCESS`] are split at their
+//!    midpoint (its coefficients and those of the quarter points, already computed, become the
+//!    new gridpoint and midpoints), and the problem is solved again; at most
+//!    [`MAX_REFINEMENT_ROUNDS`] rounds.
+//!
+//! The rows are conservative only where a limit is active at one end of a stage and not at the
+//! other (a switch point), by at most a quarter of the row's curvature over the stage, so the
+//! profile is within `O(Δ²)` of the unrefined one; on an arc of the time-optimal profile
+//! (`g₀ = g₁` at the limit) they are tight.
+//!
+//! Everything is allocation-free: the caller lends [`ContinuousBuffers`] of the capacity the
+//! refinement may grow the grid to.
+
+use super::constraints::{Gridpoint, JointConstraints, RowBounds, Scheme};
+use super::{Instance, Interval, ToppError};
+use crate::dynamics::{InverseDynamics, Robot};
+use crate::path::{Path, PiecewiseCubic};
+
+/// Every constraint holds along the trajectory to `1 + CONTINUOUS_RATIO_EXCESS` of its limit.
+pub const CONTINUOUS_RATIO_EXCESS: f64 = 1e-6;
+
+/// Stages whose checked maximum exceeds `1 + SPLIT_RATIO_EXCESS` are split: half of
+/// [`CONTINUOUS_RATIO_EXCESS`], the other half left for the error of the check's quartic
+/// (`O(Δ⁵)` of the row's variation, far smaller).
+pub const SPLIT_RATIO_EXCESS: f64 = 5e-7;
+
+/// Rows whose five samples along a stage stay below `1 − MODEL_BAND` of their limit are not
+/// interpolated: between samples σ/4 apart a smooth row moves by less than its curvature over
+/// a sixteenth of the stage, orders of magnitude below this band.
+pub const MODEL_BAND: f64 = 1e-2;
+
+/// Refinement rounds before [`ToppError::NotRefined`]: each split divides a stage's
+/// remaining excess by about 8 (it is `O(Δ³)`), so two or three rounds suffice in practice.
+pub const MAX_REFINEMENT_ROUNDS: usize = 40;
+
+/// Breakpoints closer than this (relative to the stage length) to a gridpoint are not inserted.
+const BREAKPOINT_MERGE_REL: f64 = 1e-9;
+
+/// The constraint coefficients of an instance at any path parameter: what
+/// [`super::Instance`] holds at its gridpoints, for the stages' midpoints, the check and the
+/// refinement.
+pub trait RowSource<const R: usize> {
+    /// `gp.s = s` and the rows and velocity bound at `s`.
+    fn fill(&self, s: f64, gp: &mut Gridpoint<R>);
+
+    /// The same as the limit from below `s` (they differ at a breakpoint where the path is
+    /// not C²): what a stage ending at `s` is constrained by.
+    fn fill_left(&self, s: f64, gp: &mut Gridpoint<R>);
+
+    /// The path parameters where the rows are not smooth (the path's breakpoints), increasing.
+    fn breakpoints(&self) -> &[f64];
+}
+
+/// The rows of [`JointConstraints`] along a piecewise-cubic path (torques from `dynamics`).
+#[derive(Debug, Clone, Copy)]
+pub struct PathRows<'a, const DOF: usize, const K: usize, D> {
+    /// The path.
+    pub path: &'a PiecewiseCubic<DOF, K>,
+    /// The limits.
+    pub limits: &'a JointConstraints<DOF>,
+    /// The inverse dynamics, needed with torque limits.
+    pub dynamics: Option<&'a D>,
+}
+
+impl<'a, const DOF: usize, const K: usize> PathRows<'a, DOF, K, Robot<DOF>> {
+    /// Rows without torque limits (no dynamics model).
+    pub fn kinematic(path: &'a PiecewiseCubic<DOF, K>, limits: &'a JointConstraints<DOF>) -> Self {
+        PathRows {
+            path,
+            limits,
+            dynamics: None,
+        }
+    }
+}
+
+impl<const DOF: usize, const K: usize, const R: usize, D: InverseDynamics<DOF>> RowSource<R>
+    for PathRows<'_, DOF, K, D>
+{
+    fn fill(&self, s: f64, gp: &mut Gridpoint<R>) {
+        gp.s = s;
+        let pt = self.path.eval(s);
+        self.limits.fill(self.dynamics, &pt, gp);
+    }
+
+    fn fill_left(&self, s: f64, gp: &mut Gridpoint<R>) {
+        gp.s = s;
+        let pt = self.path.eval_left(s);
+        self.limits.fill(self.dynamics, &pt, gp);
+    }
+
+    fn breakpoints(&self) -> &[f64] {
+        self.path.breakpoints()
+    }
+}
+
+/// Caller-owned buffers of [`solve_continuous`], all for one capacity `C` of gridpoints (the
+/// grid may be refined up to `C`): `grid`, `k`, `x` hold `C`, the per-stage buffers `C − 1`.
+/// After a solve the first `N + 1` (or `N`) entries hold the final grid and profile.
+#[derive(Debug)]
+pub struct ContinuousBuffers<'a, const R: usize> {
+    /// Gridpoints with their coefficients.
+    pub grid: &'a mut [Gridpoint<R>],
+    /// Stage midpoints.
+    pub midpoints: &'a mut [Gridpoint<R>],
+    /// Stage ends from inside the stage ([`super::StageInterior::end`]).
+    pub ends: &'a mut [Gridpoint<R>],
+    /// The points at a quarter and three quarters of each stage (the check's samples).
+    pub quarters: &'a mut [[Gridpoint<R>; 2]],
+    /// The checked maximum ratio of each stage.
+    pub stage_ratio: &'a mut [f64],
+    /// Controllable sets `K_i`.
+    pub k: &'a mut [Interval],
+    /// Squared path velocities `x_i`.
+    pub x: &'a mut [f64],
+    /// Path accelerations `u_i`.
+    pub u: &'a mut [f64],
+}
+
+impl<const R: usize> ContinuousBuffers<'_, R> {
+    /// The capacity in gridpoints: the smallest that every buffer allows.
+    pub fn capacity(&self) -> usize {
+        let per_stage = self
+            .midpoints
+            .len()
+            .min(self.ends.len())
+            .min(self.quarters.len())
+            .min(self.stage_ratio.len())
+            .min(self.u.len());
+        self.grid
+            .len()
+            .min(self.k.len())
+            .min(self.x.len())
+            .min(per_stage.saturating_add(1))
+    }
+}
+
+/// What [`solve_continuous`] did.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct ContinuousSolution {
+    /// Final number of stages N.
+    pub n_stages: usize,
+    /// Path breakpoints added to the grid.
+    pub breakpoints_inserted: usize,
+    /// Stages split by the refinement, over all rounds.
+    pub stages_split: usize,
+    /// Solves: 1 when the first profile passed the check.
+    pub rounds: usize,
+    /// The checked maximum of every constraint ratio over the whole trajectory.
+    pub max_ratio: f64,
+    /// Where it is.
+    pub max_ratio_s: f64,
+}
+
+/// Time-optimal parameterization whose constraints hold in continuous time (module doc):
+/// [`prepare_grid`] then [`refine`]. The final grid, sets and profile are the first
+/// `n_stages + 1` entries of `buf.grid`, `buf.k`, `buf.x` (and `n_stages` of `buf.u`,
+/// `buf.midpoints`, `buf.ends`).
+///
+/// Errors: those of [`prepare_grid`] and [`refine`].
+pub fn solve_continuous<const R: usize, S: RowSource<R>>(
+    source: &S,
+    s: &[f64],
+    bounds: &RowBounds<R>,
+    scheme: Scheme,
+    start: Interval,
+    terminal: Interval,
+    buf: &mut ContinuousBuffers<'_, R>,
+) -> Result<ContinuousSolution, ToppError> {
+    let grid = prepare_grid(source, s, buf)?;
+    refine(source, grid, bounds, scheme, start, terminal, buf)
+}
+
+/// The grid a continuous solve starts from: `(N, breakpoints inserted)` of [`prepare_grid`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PreparedGrid {
+    /// Stages.
+    pub n_stages: usize,
+    /// Path breakpoints added to the given grid.
+    pub breakpoints_inserted: usize,
+}
+
+/// Setup of a continuous solve: the grid `s` (increasing, ≥ 2 points) completed with
+/// `source`'s breakpoints that fall strictly inside a stage, its coefficients into `buf.grid`,
+/// those of the stage midpoints into `buf.midpoints` and of the stage ends, from inside, into
+/// `buf.ends` (at a breakpoint [`RowSource::fill_left`], else a copy of the next gridpoint).
+///
+/// Errors: [`ToppError::GridTooShort`], [`ToppError::GridNotIncreasing`] for `s`,
+/// [`ToppError::RefinementCapacity`] when the buffers cannot hold the grid (with the
+/// gridpoints the next step needs: the result never depends on the buffers' size).
+pub fn prepare_grid<const R: usize, S: RowSource<R>>(
+    source: &S,
+    s: &[f64],
+    buf: &mut ContinuousBuffers<'_, R>,
+) -> Result<PreparedGrid, ToppError> {
+    let capacity = buf.capacity();
+    let (n, inserted) = initial_grid(source, s, buf.grid, capacity)?;
+    let breaks = source.breakpoints();
+    let stages = buf.grid[..=n].windows(2).zip(buf.midpoints.iter_mut());
+    for ((w, m), e) in stages.zip(buf.ends.iter_mut()) {
+        source.fill(0.5 * (w[0].s + w[1].s), m);
+        if breaks.contains(&w[1].s) {
+            source.fill_left(w[1].s, e);
+        } else {
+            *e = w[1];
+        }
+    }
+    Ok(PreparedGrid {
+        n_stages: n,
+        breakpoints_inserted: inserted,
+    })
+}
+
+/// TOPP-RA ([`super::solve`]) on the prepared grid with its midpoints, the check, and
+/// refinement until every stage is within `1 + `[`SPLIT_RATIO_EXCESS`] (module doc).
+///
+/// Errors: those of [`super::solve`] on the refined instance (infeasibility names a gridpoint
+/// of the refined grid), [`ToppError::RefinementCapacity`] when the grid would outgrow the
+/// buffers, and [`ToppError::NotRefined`] after [`MAX_REFINEMENT_ROUNDS`].
+pub fn refine<const R: usize, S: RowSource<R>>(
+    source: &S,
+    grid: PreparedGrid,
+    bounds: &RowBounds<R>,
+    scheme: Scheme,
+    start: Interval,
+    terminal: Interval,
+    buf: &mut ContinuousBuffers<'_, R>,
+) -> Result<ContinuousSolution, ToppError> {
+    // Every index below is < `capacity`, which every buffer holds.
+    let capacity = buf.capacity();
+    let mut n = grid.n_stages;
+    if n + 1 > capacity {
+        return Err(ToppError::RefinementCapacity {
+            gridpoints: n + 1,
+            capacity,
+        });
+    }
+    let mut split_total = 0;
+    let mut round = 0;
+    loop {
+        round += 1;
+        let instance = Instance::new(&buf.grid[..=n], bounds, scheme)
+            .with_interior(&buf.midpoints[..n], &buf.ends[..n]);
+        super::solve(
+            &instance,
+            start,
+            terminal,
+            &mut buf.k[..=n],
+            &mut buf.x[..=n],
+            &mut buf.u[..n],
+        )?;
+        let (max_ratio, max_ratio_s, to_split) = check(source, buf, n, bounds);
+        if to_split == 0 {
+            return Ok(ContinuousSolution {
+                n_stages: n,
+                breakpoints_inserted: grid.breakpoints_inserted,
+                stages_split: split_total,
+                rounds: round,
+                max_ratio,
+                max_ratio_s,
+            });
+        }
+        if round == MAX_REFINEMENT_ROUNDS {
+            return Err(ToppError::NotRefined {
+                ratio: max_ratio,
+                s: max_ratio_s,
+            });
+        }
+        if n + to_split + 1 > capacity {
+            return Err(ToppError::RefinementCapacity {
+                gridpoints: n + to_split + 1,
+                capacity,
+            });
+        }
+        split(buf, n, to_split);
+        n += to_split;
+        split_total += to_split;
+    }
+}
+
+/// The grid `s` completed with the breakpoints of `source` that fall strictly inside a stage
+/// (not within [`BREAKPOINT_MERGE_REL`] of its ends), each point filled: `(N, inserted)`.
+fn initial_grid<const R: usize, S: RowSource<R>>(
+    source: &S,
+    s: &[f64],
+    grid: &mut [Gridpoint<R>],
+    capacity: usize,
+) -> Result<(usize, usize), ToppError> {
+    if s.len() < 2 {
+        return Err(ToppError::GridTooShort {
+            gridpoints: s.len(),
+        });
+    }
+    let mut prev = f64::NEG_INFINITY;
+    for (i, &si) in s.iter().enumerate() {
+        if !si.is_finite() || si <= prev {
+            return Err(ToppError::GridNotIncreasing { gridpoint: i });
+        }
+        prev = si;
+    }
+    let mut len = 0;
+    let mut inserted = 0;
+    let mut breaks = source.breakpoints().iter().copied().peekable();
+    let mut put = |v: f64, len: &mut usize| -> Result<(), ToppError> {
+        let gp = grid.get_mut(*len).ok_or(ToppError::RefinementCapacity {
+            gridpoints: *len + 1,
+            capacity,
+        })?;
+        source.fill(v, gp);
+        *len += 1;
+        Ok(())
+    };
+    for w in s.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        put(a, &mut len)?;
+        let margin = BREAKPOINT_MERGE_REL * (b - a);
+        while let Some(&bp) = breaks.peek() {
+            if bp >= b - margin {
+                break;
+            }
+            breaks.next();
+            if bp > a + margin {
+                put(bp, &mut len)?;
+                inserted += 1;
+            }
+        }
+    }
+    put(s[s.len() - 1], &mut len)?;
+    if len > capacity {
+        return Err(ToppError::RefinementCapacity {
+            gridpoints: len,
+            capacity,
+        });
+    }
+    Ok((len - 1, inserted))
+}
+
+/// A stage whose velocity caps sit more than this fraction below the velocity bound at its
+/// ends, while the profile rides them, gives away speed: it is split (see [`velocity_loose`]).
+const VELOCITY_LOOSE_REL: f64 = 2e-4;
+
+/// Whether the profile `(x, y)` of a stage rides velocity caps that give away more than
+/// [`VELOCITY_LOOSE_REL`] of the bound at the stage's ends (the bound bends sharply along the
+/// stage), or rides the conservative velocity rows of a stage where the bound varies too much
+/// for the caps' quadratic model (a joint's `p′` passing near zero): splitting such a stage
+/// quarters its bend, and the time it loses, until the caps are as good as the bound.
+fn velocity_loose<const R: usize>(
+    here: &Gridpoint<R>,
+    mid: &Gridpoint<R>,
+    end: &Gridpoint<R>,
+    x: f64,
+    y: f64,
+) -> bool {
+    const RIDES: f64 = 1.0 - 1e-6;
+    let mut row_rides = false;
+    let (x_cap, y_cap) = super::constraints::stage_velocity(here, mid, end, |r| {
+        row_rides |= r.a * x + r.b * y + r.c >= -1e-6;
+    });
+    let cap_loose =
+        |v: f64, cap: f64, bound: f64| v >= RIDES * cap && cap < (1.0 - VELOCITY_LOOSE_REL) * bound;
+    cap_loose(x, x_cap, here.x_max) || cap_loose(y, y_cap, end.x_max) || row_rides
+}
+
+/// Check every stage of the solved profile (quarter points into `buf.quarters`, ratios into
+/// `buf.stage_ratio`, +∞ for a stage to split): `(max ratio, its s, stages to split)`. A
+/// stage is split where a constraint exceeds `1 + `[`SPLIT_RATIO_EXCESS`] inside it, or where
+/// its velocity caps cost speed ([`velocity_loose`]).
+fn check<const R: usize, S: RowSource<R>>(
+    source: &S,
+    buf: &mut ContinuousBuffers<'_, R>,
+    n: usize,
+    bounds: &RowBounds<R>,
+) -> (f64, f64, usize) {
+    let (mut max_ratio, mut max_s, mut to_split) = (0.0_f64, buf.grid[0].s, 0);
+    for i in 0..n {
+        let here = &buf.grid[i];
+        let delta = buf.grid[i + 1].s - here.s;
+        let q = &mut buf.quarters[i];
+        source.fill(here.s + 0.25 * delta, &mut q[0]);
+        source.fill(here.s + 0.75 * delta, &mut q[1]);
+        let samples = [here, &q[0], &buf.midpoints[i], &q[1], &buf.ends[i]];
+        let (x, y) = (buf.x[i], buf.x[i + 1]);
+        let (ratio, sigma) = stage_max_ratio(&samples, bounds, x, y, buf.u[i]);
+        let split_it = ratio > 1.0 + SPLIT_RATIO_EXCESS
+            || velocity_loose(here, &buf.midpoints[i], &buf.ends[i], x, y);
+        // `split` reads the marks: a stage to split is marked +∞.
+        buf.stage_ratio[i] = if split_it { f64::INFINITY } else { ratio };
+        if split_it {
+            to_split += 1;
+        }
+        if ratio > max_ratio {
+            max_ratio = ratio;
+            max_s = here.s + sigma * delta;
+        }
+    }
+    (max_ratio, max_s, to_split)
+}
+
+/// Split every stage whose ratio exceeds `1 + SPLIT_RATIO_EXCESS` at its midpoint, in place
+/// from the back (`to_split` of them; the buffers hold `n + to_split + 1` gridpoints).
+fn split<const R: usize>(buf: &mut ContinuousBuffers<'_, R>, n: usize, to_split: usize) {
+    let mut g = n + to_split; // next gridpoint slot to write
+    let mut m = n + to_split; // one past the next midpoint slot to write
+    for i in (0..n).rev() {
+        buf.grid[g] = buf.grid[i + 1];
+        g -= 1;
+        if buf.stage_ratio[i] > 1.0 + SPLIT_RATIO_EXCESS {
+            // The second half keeps the stage's end; the first ends at the old midpoint,
+            // inside the stage where the rows are smooth.
+            let [q0, q1] = buf.quarters[i];
+            let (mid, end) = (buf.midpoints[i], buf.ends[i]);
+            buf.grid[g] = mid;
+            g -= 1;
+            buf.midpoints[m - 1] = q1;
+            buf.ends[m - 1] = end;
+            buf.midpoints[m - 2] = q0;
+            buf.ends[m - 2] = mid;
+            m -= 2;
+        } else {
+            buf.midpoints[m - 1] = buf.midpoints[i];
+            buf.ends[m - 1] = buf.ends[i];
+            m -= 1;
+        }
+    }
+    debug_assert!(g == 0 && m == 0);
+}
+
+/// The largest constraint ratio along one stage from its five samples at σ = 0, 1/4, 1/2,
+/// 3/4 and 1, with `ṡ² = x0 + σ (x1 − x0)` and path acceleration `u`: each row and the
+/// velocity ratio `√(ṡ²/x_max)` interpolated by a quartic in σ where they come within
+/// [`MODEL_BAND`] of the limit. Returns the ratio and its σ.
+pub fn stage_max_ratio<const R: usize>(
+    samples: &[&Gridpoint<R>; 5],
+    bounds: &RowBounds<R>,
+    x0: f64,
+    x1: f64,
+    u: f64,
+) -> (f64, f64) {
+    let sd_sq = |j: usize| (x0 + 0.25 * j as f64 * (x1 - x0)).max(0.0);
+    let mut best = (0.0_f64, 0.0_f64);
+    let mut keep = |r: f64, sigma: f64| {
+        if r > best.0 || r.is_nan() {
+            best = (r, sigma);
+        }
+    };
+    for k in 0..R {
+        let (lo, hi) = (bounds.lo[k], bounds.hi[k]);
+        if !lo.is_finite() && !hi.is_finite() {
+            continue;
+        }
+        let v: [f64; 5] = core::array::from_fn(|j| {
+            samples[j].a[k] * u + samples[j].b[k] * sd_sq(j) + samples[j].c[k]
+        });
+        let ratio = |usage: f64| super::constraints::row_ratio(usage, bounds, k);
+        let (mut r, mut sigma) = (0.0_f64, 0.0);
+        for (j, &vj) in v.iter().enumerate() {
+            if ratio(vj) > r {
+                (r, sigma) = (ratio(vj), 0.25 * j as f64);
+            }
+        }
+        if r >= 1.0 - MODEL_BAND {
+            let q = Quartic::through(&v);
+            let (s_max, v_max) = q.extremum(true);
+            let (s_min, v_min) = q.extremum(false);
+            if ratio(v_max) > r {
+                (r, sigma) = (ratio(v_max), s_max);
+            }
+            if ratio(v_min) > r {
+                (r, sigma) = (ratio(v_min), s_min);
+            }
+        }
+        keep(r, sigma);
+    }
+    // Velocity: ρ² = w ṡ² per first-order row (a joint's velocity, smooth along the stage),
+    // or ṡ² / x_max where the gridpoints carry no first-order rows.
+    let any_rows = (0..R).any(|k| samples.iter().any(|g| g.w[k] > 0.0));
+    let velocity = |rho_sq: [f64; 5], keep: &mut dyn FnMut(f64, f64)| {
+        let (mut r2, mut sigma) = (0.0_f64, 0.0);
+        for (j, &v) in rho_sq.iter().enumerate() {
+            if v > r2 || v.is_nan() {
+                (r2, sigma) = (v, 0.25 * j as f64);
+            }
+        }
+        if r2.is_finite() && r2 >= (1.0 - MODEL_BAND) * (1.0 - MODEL_BAND) {
+            let (s_max, v_max) = Quartic::through(&rho_sq).extremum(true);
+            if v_max > r2 {
+                (r2, sigma) = (v_max, s_max);
+            }
+        }
+        keep(libm::sqrt(r2), sigma);
+    };
+    if any_rows {
+        for k in 0..R {
+            let rho_sq: [f64; 5] = core::array::from_fn(|j| samples[j].w[k] * sd_sq(j));
+            velocity(rho_sq, &mut keep);
+        }
+    } else {
+        let rho_sq: [f64; 5] = core::array::from_fn(|j| {
+            let xm = samples[j].x_max;
+            if xm.is_finite() && xm > 0.0 {
+                sd_sq(j) / xm
+            } else if xm == 0.0 && sd_sq(j) > 0.0 {
+                f64::INFINITY
+            } else {
+                0.0
+            }
+        });
+        velocity(rho_sq, &mut keep);
+    }
+    best
+}
+
+/// The quartic through five samples at `σ = 0, 1/4, 1/2, 3/4, 1`, in Newton's forward
+/// difference form in `r = 4σ`.
+#[derive(Debug, Clone, Copy)]
+struct Quartic {
+    d: [f64; 5],
+}
+
+impl Quartic {
+    fn through(v: &[f64; 5]) -> Self {
+        let mut d = *v;
+        for order in 1..5 {
+            for j in (order..5).rev() {
+                d[j] -= d[j - 1];
+            }
+        }
+        Quartic { d }
+    }
+
+    fn at(&self, sigma: f64) -> f64 {
+        let r = 4.0 * sigma;
+        let d = &self.d;
+        // d0 + r (d1 + (r−1)/2 (d2 + (r−2)/3 (d3 + (r−3)/4 d4)))
+        d[0] + r
+            * (d[1] + 0.5 * (r - 1.0) * (d[2] + (r - 2.0) / 3.0 * (d[3] + 0.25 * (r - 3.0) * d[4])))
+    }
+
+    /// The maximum (`max = true`) or minimum on `[0, 1]` and where: a scan at σ = j/32, then
+    /// golden-section search around the best point.
+    fn extremum(&self, max: bool) -> (f64, f64) {
+        let sign = if max { 1.0 } else { -1.0 };
+        const SCAN: usize = 32;
+        let mut best = (0.0, sign * self.at(0.0));
+        for j in 1..=SCAN {
+            let s = j as f64 / SCAN as f64;
+            let v = sign * self.at(s);
+            if v > best.1 {
+                best = (s, v);
+            }
+        }
+        let h = 1.0 / SCAN as f64;
+        let (mut a, mut b) = ((best.0 - h).max(0.0), (best.0 + h).min(1.0));
+        const GOLD: f64 = 0.618_033_988_749_894_8;
+        for _ in 0..40 {
+            let c = b - GOLD * (b - a);
+            let e = a + GOLD * (b - a);
+            if sign * self.at(c) >= sign * self.at(e) {
+                b = e;
+            } else {
+                a = c;
+            }
+        }
+        let s = 0.5 * (a + b);
+        let v = sign * self.at(s);
+        let (s, v) = if v > best.1 { (s, v) } else { best };
+        (s, sign * v)
+    }
+}
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::panic)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_quartic_interpolates_its_samples_and_finds_a_quadratics_peak_exactly() {
+        let f = |s: f64| -3.0 * (s - 0.3) * (s - 0.3) + 2.0;
+        let v: [f64; 5] = core::array::from_fn(|j| f(0.25 * j as f64));
+        let q = Quartic::through(&v);
+        for (j, vj) in v.iter().enumerate() {
+            assert!((q.at(0.25 * j as f64) - vj).abs() < 1e-14);
+        }
+        let (s, m) = q.extremum(true);
+        assert!((s - 0.3).abs() < 1e-7 && (m - 2.0).abs() < 1e-14, "{s} {m}");
+        let (s, m) = q.extremum(false);
+        assert!(s == 1.0 && (m - f(1.0)).abs() < 1e-14, "{s} {m}");
+    }
+}
