@@ -6,6 +6,13 @@ use std::path::Path;
 use anyhow::{Context, Result, bail, ensure};
 use serde::Deserialize;
 
+use crate::input::{BadInputExt, InputKind, read_text};
+
+/// The most joints an instance may have (the host tools' largest capacity).
+pub const MAX_DOF: usize = 32;
+/// The most spline breakpoints an instance may have.
+pub const MAX_BREAKPOINTS: usize = 100_000;
+
 /// Which constraints an instance carries.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "lowercase")]
@@ -76,19 +83,21 @@ pub struct AnchorInstance {
 }
 
 impl AnchorInstance {
-    /// Read and check an instance file; errors name the file and what is wrong.
+    /// Read and check an instance file (a regular file of at most [`InputKind::Anchor`]'s
+    /// size limit); errors are bad input naming the file and what is wrong.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read instance file {}", path.display()))?;
-        let inst: AnchorInstance = serde_json::from_str(&text).with_context(|| {
-            format!(
-                "{} is not a toppra-anchor-instance/1 JSON file (see \
-                 shared/anchors/instances/README.md)",
-                path.display()
-            )
-        })?;
-        inst.check()
-            .with_context(|| format!("invalid instance {}", path.display()))?;
+        let text = read_text(path, InputKind::Anchor)?;
+        Self::parse(&text)
+            .with_context(|| format!("instance file {}", path.display()))
+            .bad_input()
+    }
+
+    /// Parse and check instance JSON text.
+    pub fn parse(text: &str) -> Result<Self> {
+        let inst: AnchorInstance = serde_json::from_str(text).context(
+            "not a toppra-anchor-instance/1 JSON file (see shared/anchors/instances/README.md)",
+        )?;
+        inst.check().context("invalid instance")?;
         Ok(inst)
     }
 
@@ -99,8 +108,18 @@ impl AnchorInstance {
             self.schema
         );
         let n = self.dof;
-        ensure!(n >= 1, "dof must be at least 1");
-        ensure!(self.n_stages >= 1, "N must be at least 1");
+        ensure!(
+            (1..=MAX_DOF).contains(&n),
+            "dof = {n} is outside 1..={MAX_DOF}"
+        );
+        let stages = crate::input::N_STAGES;
+        ensure!(
+            stages.contains(&self.n_stages),
+            "N = {} is outside {}..={}",
+            self.n_stages,
+            stages.start(),
+            stages.end()
+        );
         ensure!(
             self.vlim.len() == n,
             "vlim has {} rows, dof is {n}",
@@ -130,6 +149,22 @@ impl AnchorInstance {
         let bp = &self.spline.breakpoints;
         ensure!(bp.len() >= 2, "spline.breakpoints needs at least 2 entries");
         ensure!(
+            bp.len() <= MAX_BREAKPOINTS,
+            "spline.breakpoints has {} entries, at most {MAX_BREAKPOINTS} are supported",
+            bp.len()
+        );
+        ensure!(
+            bp.iter().all(|b| b.is_finite()) && bp.windows(2).all(|w| w[0] < w[1]),
+            "spline.breakpoints must be finite and strictly increasing"
+        );
+        // The grid is linspace(0, 1, N + 1): the path must be defined on all of it.
+        ensure!(
+            bp[0] <= 0.0 && bp[bp.len() - 1] >= 1.0,
+            "spline.breakpoints span [{}, {}], which does not cover the grid [0, 1]",
+            bp[0],
+            bp[bp.len() - 1]
+        );
+        ensure!(
             self.spline.coeffs.len() == 4,
             "spline.coeffs must have 4 rows (cubic, highest power first), has {}",
             self.spline.coeffs.len()
@@ -147,6 +182,10 @@ impl AnchorInstance {
                     "spline.coeffs[{k}][{seg}] has {} joints, dof is {n}",
                     c.len()
                 );
+                ensure!(
+                    c.iter().all(|v| v.is_finite()),
+                    "spline.coeffs[{k}][{seg}] has a value that is not a finite number"
+                );
             }
         }
         if self.family == Family::Torq {
@@ -157,10 +196,27 @@ impl AnchorInstance {
                 m.link_lengths.len() == n && m.masses.len() == n,
                 "model.link_lengths and model.masses need {n} entries each"
             );
+            for (key, v) in [
+                ("model.link_lengths", &m.link_lengths),
+                ("model.masses", &m.masses),
+            ] {
+                if let Some(j) = v.iter().position(|x| !(x.is_finite() && *x > 0.0)) {
+                    bail!("{key}[{j}] = {} must be finite and > 0", v[j]);
+                }
+            }
+            ensure!(
+                m.gravity.is_finite() && m.gravity.abs() <= crate::input::MAX_GRAVITY,
+                "model.gravity = {} is outside [-{g}, {g}] m/s²",
+                m.gravity,
+                g = crate::input::MAX_GRAVITY
+            );
         }
         ensure!(
-            self.sd_start >= 0.0 && self.sd_end >= 0.0,
-            "sd_start and sd_end must be ≥ 0"
+            self.sd_start.is_finite()
+                && self.sd_end.is_finite()
+                && self.sd_start >= 0.0
+                && self.sd_end >= 0.0,
+            "sd_start and sd_end must be finite and ≥ 0"
         );
         Ok(())
     }
@@ -218,8 +274,7 @@ pub struct Reference {
 impl Reference {
     /// Read a reference file.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read reference file {}", path.display()))?;
+        let text = read_text(path, InputKind::Anchor)?;
         serde_json::from_str(&text)
             .with_context(|| format!("{} is not a toppra reference file", path.display()))
     }

@@ -10,6 +10,7 @@ use serde::Serialize;
 use toptrack_core::topp::profile::BatchSampler;
 
 use crate::anchor::{AnchorInstance, Family};
+use crate::input::BadInputExt;
 use crate::problem::{Buffers, Problem, SAMPLE_DT_S};
 use crate::solve::SchemeArg;
 use crate::with_dof_capacity;
@@ -26,13 +27,16 @@ pub struct BenchArgs {
     /// Schemes to run (default: both for kin instances, collocation for torq).
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
-    /// Timed repetitions per instance (after as many warm-up runs, at most 20).
+    /// Timed repetitions per instance, 1 ..= 100000 (after as many warm-up runs, at most 20).
     #[arg(long, default_value_t = 200)]
     pub repeats: usize,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
 }
+
+/// The most timed repetitions per instance.
+pub const MAX_REPEATS: usize = 100_000;
 
 /// Median and worst of one phase \[µs\].
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -217,17 +221,17 @@ pub fn instance_files(dir: &std::path::Path, filter: Option<&str>) -> Result<Vec
 
 /// Run `toptrack bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let files = instance_files(&args.instances, args.filter.as_deref())?;
-    if files.is_empty() {
-        bail!(
-            "no instance files (*.json) in {}{}",
-            args.instances.display(),
-            args.filter
-                .as_ref()
-                .map(|f| format!(" matching {f:?}"))
-                .unwrap_or_default()
-        );
-    }
+    crate::input::in_range("--repeats", args.repeats, 1..=MAX_REPEATS)?;
+    let files = instance_files(&args.instances, args.filter.as_deref()).bad_input()?;
+    crate::input::ensure_input!(
+        !files.is_empty(),
+        "no instance files (*.json) in {}{}",
+        args.instances.display(),
+        args.filter
+            .as_ref()
+            .map(|f| format!(" matching {f:?}"))
+            .unwrap_or_default()
+    );
     let mut report = BenchReport {
         instances: Vec::new(),
     };
@@ -248,7 +252,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                     scheme.name()
                 );
             }
-            let b = with_dof_capacity!(inst.dof, D => bench_sized::<D>(&inst, scheme, args.repeats.max(1)),
+            let b = with_dof_capacity!(inst.dof, D => bench_sized::<D>(&inst, scheme, args.repeats),
                 else bail!("instance {} has {} joints; at most 32 are supported", inst.name, inst.dof))?;
             report.instances.push(b);
         }

@@ -28,7 +28,7 @@ use serde::{Deserialize, Serialize};
 use crate::pathfile::PathFile;
 use crate::plan::{PlanOptions, plan_chain};
 use crate::simulate::{self, Controller, SimConfig, THESIS_INITIAL_ERROR};
-use crate::table_io::{hex, write_atomic};
+use crate::table_io::hex;
 
 /// The runner must finish the path (≈ 1 s) plus its hold within this.
 pub const RUNNER_TIMEOUT: Duration = Duration::from_secs(60);
@@ -69,7 +69,22 @@ pub struct DemoArgs {
     /// Pace the simulated robot in real time instead of lockstep (see the module docs).
     #[arg(long)]
     pub real_time: bool,
+    /// Replace the files a previous demo left in the --keep or --plot directory (refused
+    /// otherwise: the demo never overwrites a file that was not named on the command line).
+    #[arg(long)]
+    pub force: bool,
 }
+
+/// The files the demo writes into its working directory (`--keep`).
+pub const WORK_FILES: [&str; 7] = [
+    "robot.urdf",
+    "path.toml",
+    "table.topt",
+    "runner.toml",
+    "metrics.json",
+    "sim-robot.log",
+    "runner.log",
+];
 
 /// Percentiles in µs (the runner's histograms).
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
@@ -321,10 +336,28 @@ pub struct DemoOutcome {
 pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     let work = WorkDir::new(args.keep.as_deref())?;
     let dir = &work.path;
+    // Nothing the user did not name is replaced without --force: every file is checked before
+    // the first is written (a fresh temporary directory has none).
+    let rules = crate::input::OutputRules {
+        role: "demo file",
+        inputs: &[],
+        replace: crate::input::Replace::Forced(args.force || args.keep.is_none()),
+    };
+    let plot_rules = crate::input::OutputRules {
+        role: "demo plot",
+        replace: crate::input::Replace::Forced(args.force),
+        ..rules
+    };
+    for name in WORK_FILES {
+        crate::input::check_output(&dir.join(name), &rules)?;
+    }
+    if let Some(plot_dir) = &args.plot {
+        crate::input::check_output(&crate::demo_plot::demo_plot_file(plot_dir), &plot_rules)?;
+    }
     let urdf = dir.join("robot.urdf");
     let path_toml = dir.join("path.toml");
-    std::fs::write(&urdf, crate::defaults::ROBOT_URDF)?;
-    std::fs::write(&path_toml, crate::defaults::PATH_TOML)?;
+    crate::input::write_output(&urdf, crate::defaults::ROBOT_URDF.as_bytes(), &rules)?;
+    crate::input::write_output(&path_toml, crate::defaults::PATH_TOML.as_bytes(), &rules)?;
 
     // 1. Plan.
     let chain = crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
@@ -334,20 +367,18 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     let plan = plan_chain(&chain, crate::defaults::ROBOT_NAME, &path_file, &opts)
         .context("planning the default table")?;
     let table = dir.join("table.topt");
-    write_atomic(&table, &plan.bytes)?;
+    crate::input::write_output(&table, &plan.bytes, &rules)?;
     let metrics = dir.join("metrics.json");
     let config = dir.join("runner.toml");
     let robot_name = format!("demo-{}", std::process::id());
-    std::fs::write(
-        &config,
-        runner_config(
-            &robot_name,
-            &urdf,
-            &plan.data.model_hash,
-            &metrics,
-            !args.real_time,
-        ) + DEMO_WATCHDOG,
-    )?;
+    let runner_toml = runner_config(
+        &robot_name,
+        &urdf,
+        &plan.data.model_hash,
+        &metrics,
+        !args.real_time,
+    ) + DEMO_WATCHDOG;
+    crate::input::write_output(&config, runner_toml.as_bytes(), &rules)?;
 
     // The simulator's figure first: computing it while the two processes run would load the
     // machine under them.
@@ -445,7 +476,7 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     };
     if let Some(plot_dir) = &args.plot {
         let topt = simulated.traces.get(&Controller::Topt);
-        crate::demo_plot::plot_demo(plot_dir, &trace_of(&m.trace), topt)?;
+        crate::demo_plot::plot_demo(plot_dir, &trace_of(&m.trace), topt, &plot_rules)?;
     }
     Ok(DemoOutcome {
         report,

@@ -15,17 +15,27 @@ const RUNNER: RGBColor = RGBColor(0, 114, 178);
 /// The simulator's line colour.
 const SIMULATED: RGBColor = RGBColor(213, 94, 0);
 
-/// Write `<dir>/demo.svg` (three panels) and return its path.
-pub fn plot_demo(dir: &Path, runner: &Trace, simulated: Option<&Trace>) -> Result<PathBuf> {
+/// The plot file `plot_demo` writes into `dir`.
+pub fn demo_plot_file(dir: &Path) -> PathBuf {
+    dir.join("demo.svg")
+}
+
+/// Write `<dir>/demo.svg` (three panels; atomically, under `rules`) and return its path.
+pub fn plot_demo(
+    dir: &Path,
+    runner: &Trace,
+    simulated: Option<&Trace>,
+    rules: &crate::input::OutputRules<'_>,
+) -> Result<PathBuf> {
     ensure_font()?;
     std::fs::create_dir_all(dir)
         .with_context(|| format!("cannot create the plot directory {}", dir.display()))?;
-    let file = dir.join("demo.svg");
-    {
-        let root = SVGBackend::new(&file, (1500, 450)).into_drawing_area();
+    let file = demo_plot_file(dir);
+    crate::input::write_via(&file, rules, |tmp| {
+        let root = SVGBackend::new(tmp, (1500, 450)).into_drawing_area();
         draw(&root, runner, simulated)?;
-        root.present().map_err(|e| anyhow!("plot: {e}"))?;
-    }
+        root.present().map_err(|e| anyhow!("plot: {e}"))
+    })?;
     Ok(file)
 }
 

@@ -6,7 +6,7 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result};
 use toptrack_core::table::TableView;
 
 use crate::table_io::{hex, read_table};
@@ -41,44 +41,66 @@ pub fn model_for(
     robot: Option<&std::path::Path>,
 ) -> Result<Option<ModelRef<'static>>> {
     if let Some(urdf) = robot {
-        let chain =
-            crate::urdf::load_file(urdf).map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?;
-        let label = urdf.display().to_string();
+        let (chain, label) = crate::input::load_robot(Some(urdf))?;
         let m = chain_model(&chain, view.gravity(), &label)?;
-        if m.hash != *view.model_hash() {
-            bail!(
-                "the table was planned for robot hash {}, this robot model ({label}) hashes to \
+        crate::input::ensure_input!(
+            m.hash == *view.model_hash() && m.dof == view.dof(),
+            "the table was planned for robot hash {}, this robot model ({label}) hashes to \
                  {}: re-plan with `toptrack plan --robot {label} …`",
-                hex(view.model_hash()),
-                hex(&m.hash)
-            );
-        }
+            hex(view.model_hash()),
+            hex(&m.hash)
+        );
         return Ok(Some(m));
     }
-    Ok(shipped_models(view.gravity())
+    let Some(m) = shipped_models(view.gravity())
         .into_iter()
-        .find(|m| m.hash == *view.model_hash()))
+        .find(|m| m.hash == *view.model_hash())
+    else {
+        return Ok(None);
+    };
+    // The hash covers the joint count: a table whose header disagrees was not written by
+    // `toptrack plan` for that robot (its CRC was recomputed over altered bytes).
+    crate::input::ensure_input!(
+        m.dof == view.dof(),
+        "the table has {} joints but carries the model hash of {} ({} joints): its header is \
+         inconsistent, it was not planned for that robot; re-plan",
+        view.dof(),
+        m.label,
+        m.dof
+    );
+    Ok(Some(m))
 }
 
 /// Run `toptrack inspect`.
 pub fn run(args: &InspectArgs) -> Result<()> {
+    // The plots may not replace the table, the URDF, or each other.
+    let mut inputs = vec![args.table.as_path()];
+    inputs.extend(args.robot.as_deref());
+    let rules = crate::input::named_output("plot", &inputs);
+    for out in [&args.plot, &args.torque_plot].into_iter().flatten() {
+        crate::input::check_output(out, &rules)?;
+    }
+    crate::input::ensure_input!(
+        args.plot.is_none() || args.plot != args.torque_plot,
+        "--plot and --torque-plot name the same file: give two file names"
+    );
     let bytes = read_table(&args.table)?;
     let view = TableView::parse(&bytes)?;
     let model = model_for(&view, args.robot.as_deref())?;
     let summary = TableSummary::from_view(&view, model.as_ref())?;
     if let Some(out) = &args.plot {
-        crate::plot_table::plot_phase(&view, out)
+        crate::plot_table::plot_phase(&view, out, &rules)
             .with_context(|| format!("phase plot {}", out.display()))?;
     }
     if let Some(out) = &args.torque_plot {
         let Some(m) = &model else {
-            bail!(
+            return Err(crate::input::bad(format!(
                 "--torque-plot needs the robot model: give --robot <urdf> (no shipped model \
                  hashes to {})",
                 hex(view.model_hash())
-            );
+            )));
         };
-        crate::plot_table::plot_torques(&view, m, out)
+        crate::plot_table::plot_torques(&view, m, out, &rules)
             .with_context(|| format!("torque plot {}", out.display()))?;
     }
     if args.json {

@@ -7,6 +7,7 @@ pub mod defaults;
 pub mod demo;
 pub mod demo_plot;
 pub mod dispatch;
+pub mod input;
 pub mod inspect;
 pub mod pathfile;
 pub mod plan;

@@ -6,7 +6,7 @@ use clap::{Parser, Subcommand};
 
 /// Offline tools of toptrack: solve and benchmark TOPP-RA instances, robot dynamics.
 #[derive(Parser)]
-#[command(name = "toptrack", version, about)]
+#[command(name = "toptrack", version, about, after_help = toptrack_tools::input::EXIT_CODES)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -15,20 +15,28 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Time-parameterize an anchor instance (toppra-anchor-instance/1 JSON).
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Solve(toptrack_tools::solve::SolveArgs),
     /// Plan a table (.topt): TOPP-RA, nominal profile, robust controllable sets.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Plan(toptrack_tools::plan::PlanArgs),
     /// Show a table's header, hashes and summary figures; plot its sets and torques.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Inspect(toptrack_tools::inspect::InspectArgs),
     /// Benchmark the core on a directory of instances.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Bench(toptrack_tools::bench::BenchArgs),
     /// Inverse/forward dynamics of a URDF robot at given samples.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Rnea(toptrack_tools::rnea::RneaArgs),
     /// Closed-loop simulation of the tracking controllers (thesis §6.4).
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Simulate(toptrack_tools::simulate::SimulateArgs),
     /// The simulated robot as the runner's peer (iceoryx2), with fault injection.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     SimRobot(toptrack_tools::sim_robot::SimRobotArgs),
     /// The whole system on the built-in default: plan, sim-robot and runner processes.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Demo(toptrack_tools::demo::DemoArgs),
     /// The 1 kHz runner (the `toptrack-rt` command line), started by `toptrack demo`.
     #[command(hide = true)]
@@ -57,9 +65,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            // The whole chain of context, one cause per line: what failed, where, why.
+            // The whole chain of context: what failed, where, why.
             eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            // 2 for bad input, 1 for a run that failed on its own terms (README, exit codes).
+            ExitCode::from(toptrack_tools::input::exit_code(&e))
         }
     }
 }

@@ -19,6 +19,7 @@ use anyhow::{Context, Result, bail, ensure};
 use serde::Deserialize;
 use toptrack_core::path::{CubicSpline, EndCondition};
 
+use crate::input::{BadInputExt, InputKind, read_text};
 use crate::problem::{HostPath, MAX_KNOTS};
 
 /// Spline end condition in a path file.
@@ -86,11 +87,13 @@ pub struct PathFile {
 }
 
 impl PathFile {
-    /// Read, parse and check a path file; errors name the file, the key and what to change.
+    /// Read, parse and check a path file (a regular file of at most [`InputKind::PathFile`]'s
+    /// size limit); errors are bad input naming the file, the key and what to change.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read path file {}", path.display()))?;
-        Self::parse(&text).with_context(|| format!("path file {}", path.display()))
+        let text = read_text(path, InputKind::PathFile)?;
+        Self::parse(&text)
+            .with_context(|| format!("path file {}", path.display()))
+            .bad_input()
     }
 
     /// Parse and check path-file text.

@@ -5,7 +5,8 @@
 //! Pipeline: grid → torque coefficients at every gridpoint → nominal `K_i`
 //! ([`topp::controllable_sets`]) → nominal profile ([`topp::forward_pass`]) → robust `K_i`
 //! ([`robust_controllable_sets`], upper ends capped finite) → checks (robust ⊆ nominal,
-//! `x* ∈ K`, start ∈ robust `K_0`) → [`table::write`] → [`write_atomic`].
+//! `x* ∈ K`, start ∈ robust `K_0`) → [`table::write`] →
+//! [`write_output`](crate::input::write_output) (atomic).
 //!
 //! Infeasibility is reported with the stage, its s, the joints whose limits bind there and
 //! what to change ([`PlanError`]).
@@ -15,7 +16,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use serde::Serialize;
-use toptrack_core::dynamics::Robot;
+use toptrack_core::dynamics::{JointLimits, Robot};
 use toptrack_core::hash::Sha256;
 use toptrack_core::path::Path as _;
 use toptrack_core::robust::{self, Perturbation, robust_controllable_sets, robust_one_step_set};
@@ -27,7 +28,6 @@ use toptrack_core::topp::{
 use crate::pathfile::PathFile;
 use crate::problem::HostPath;
 use crate::solve::SchemeArg;
-use crate::table_io::write_atomic;
 use crate::table_summary::{TableSummary, resolve_model};
 use crate::urdf::UrdfChain;
 use crate::with_dof_capacity;
@@ -79,21 +79,32 @@ pub struct PlanArgs {
     /// 9.797930195020351).
     #[arg(long)]
     pub gravity: Option<f64>,
-    /// Symmetric torque limits, one per joint, comma separated \[N·m\] (overrides the URDF).
-    #[arg(long, value_delimiter = ',')]
+    /// Symmetric torque limits, one per joint, comma separated \[N·m\] (overrides the URDF;
+    /// at most its rated effort unless --allow-above-rated).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub tau_max: Option<Vec<f64>>,
-    /// Scale every torque limit.
+    /// Scale every torque limit down, in (0, 1].
     #[arg(long, default_value_t = 1.0)]
     pub tau_scale: f64,
-    /// Symmetric velocity limits, one per joint, comma separated \[rad/s\].
-    #[arg(long, value_delimiter = ',', conflicts_with = "no_velocity_limits")]
+    /// Symmetric velocity limits, one per joint, comma separated \[rad/s\] (at most the URDF's
+    /// rated velocity unless --allow-above-rated).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        allow_hyphen_values = true,
+        conflicts_with = "no_velocity_limits"
+    )]
     pub v_max: Option<Vec<f64>>,
-    /// Scale every velocity limit.
+    /// Scale every velocity limit down, in (0, 1].
     #[arg(long, default_value_t = 1.0)]
     pub vmax_scale: f64,
     /// Plan without joint velocity limits (torque limits only, as in the thesis).
     #[arg(long)]
     pub no_velocity_limits: bool,
+    /// Accept --tau-max / --v-max values above the URDF's rated effort / velocity (refused
+    /// otherwise: a plan beyond the robot's rating drives it beyond its rating).
+    #[arg(long)]
+    pub allow_above_rated: bool,
     /// Output table file (written atomically; untouched on error).
     #[arg(long, default_value = "table.topt")]
     pub out: PathBuf,
@@ -799,24 +810,82 @@ fn diagnose_robust<const D: usize>(
     }
 }
 
-/// The robot chain, its label, the path file and the options of `toptrack plan` arguments.
+/// Every argument of `toptrack plan` in its range, before anything is planned or written (bad
+/// input, exit 2): N, R, the gains, the gravity, the scales (which only scale down), the
+/// per-joint limits (one per robot joint, positive, at most the URDF's rating unless
+/// `--allow-above-rated`), flags that cannot apply, and the output file.
+pub fn check_args(args: &PlanArgs, chain: &UrdfChain, path_file: &PathFile) -> Result<()> {
+    use crate::input::{self, ensure_input};
+    input::check_n_stages("--N", args.n_stages)?;
+    input::check_radius(args.radius)?;
+    input::check_gains(args.kp, args.kd)?;
+    if let Some(g) = args.gravity {
+        input::check_gravity(g)?;
+    }
+    input::check_scale("--tau-scale", args.tau_scale)?;
+    input::check_scale("--vmax-scale", args.vmax_scale)?;
+    let dof = chain.dof();
+    input::in_range("the robot's moving joints", dof, 1..=8)?;
+    ensure_input!(
+        path_file.dof() == dof,
+        "the path has {} joints but the robot has {dof}: give one waypoint value per robot joint",
+        path_file.dof()
+    );
+    let thesis = args.robot.is_none() && args.path.is_none();
+    input::refuse_flag(
+        "--vmax-scale",
+        args.vmax_scale != 1.0 && (args.no_velocity_limits || (thesis && args.v_max.is_none())),
+        "this plan has no velocity limits to scale (--no-velocity-limits, or the thesis \
+         scenario, which plans with torque limits only): give --v-max, or drop --vmax-scale",
+    )?;
+    let rated = |j: usize| chain.segments[j].limits;
+    for (flag, given, unit, rating) in [
+        (
+            "--tau-max",
+            &args.tau_max,
+            "N·m",
+            (|l: JointLimits| l.effort) as fn(_) -> f64,
+        ),
+        ("--v-max", &args.v_max, "rad/s", |l: JointLimits| l.velocity),
+    ] {
+        let Some(v) = given else { continue };
+        input::check_joint_list(
+            flag,
+            v,
+            dof,
+            |x| x > 0.0,
+            "(0, ∞): a positive, finite limit",
+        )?;
+        if args.allow_above_rated {
+            continue;
+        }
+        if let Some(j) = (0..dof).find(|&j| v[j] > rating(rated(j))) {
+            return Err(input::bad(format!(
+                "{flag}: joint {j} ({}): {} {unit} is above the URDF's rated {} {unit}; plan \
+                 within the rating, or pass --allow-above-rated if the drive really allows it",
+                chain.joint_names[j],
+                input::num(v[j]),
+                input::num(rating(rated(j)))
+            )));
+        }
+    }
+    let mut inputs: Vec<&std::path::Path> = Vec::new();
+    inputs.extend(args.robot.as_deref());
+    inputs.extend(args.path.as_deref());
+    input::check_output(&args.out, &input::named_output("table", &inputs))?;
+    Ok(())
+}
+
+/// The robot chain, its label, the path file and the options of `toptrack plan` arguments,
+/// checked by [`check_args`].
 pub fn resolve_inputs(args: &PlanArgs) -> Result<(UrdfChain, String, PathFile, PlanOptions)> {
     let thesis = args.robot.is_none() && args.path.is_none();
-    let (chain, label) = match &args.robot {
-        Some(urdf) => (
-            crate::urdf::load_file(urdf).map_err(|e| anyhow!("robot {}: {e}", urdf.display()))?,
-            urdf.display().to_string(),
-        ),
-        None => (
-            crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
-                .map_err(|e| anyhow!("built-in robot: {e}"))?,
-            crate::defaults::ROBOT_NAME.to_string(),
-        ),
-    };
+    let (chain, label) = crate::input::load_robot(args.robot.as_deref())?;
     let path_file = match &args.path {
         Some(p) => PathFile::load(p)?,
         None => PathFile::parse(crate::defaults::PATH_TOML)?,
     };
+    check_args(args, &chain, &path_file)?;
     let mut opts = if thesis {
         PlanOptions::thesis()
     } else {
@@ -864,8 +933,15 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let t0 = Instant::now();
     let (chain, label, path_file, opts) = resolve_inputs(args)?;
     let plan = plan_chain(&chain, &label, &path_file, &opts)?;
-    write_atomic(&args.out, &plan.bytes)
-        .with_context(|| format!("writing the table to {}", args.out.display()))?;
+    let mut inputs: Vec<&std::path::Path> = Vec::new();
+    inputs.extend(args.robot.as_deref());
+    inputs.extend(args.path.as_deref());
+    crate::input::write_output(
+        &args.out,
+        &plan.bytes,
+        &crate::input::named_output("table", &inputs),
+    )
+    .with_context(|| format!("writing the table to {}", args.out.display()))?;
     let total_ms = t0.elapsed().as_secs_f64() * 1e3;
     if args.json {
         let report = PlanReport {

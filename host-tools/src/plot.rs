@@ -10,7 +10,7 @@ use std::ops::Range;
 use std::path::Path;
 use std::sync::OnceLock;
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -72,28 +72,43 @@ fn label(kind: Controller) -> &'static str {
     }
 }
 
-/// Write both panels to `file` (`.svg` or `.png`).
-pub fn plot_simulation(file: &Path, out: &SimOutcome) -> Result<()> {
+/// Write both panels to `file` (`.svg` or `.png`), atomically under `rules`.
+pub fn plot_simulation(
+    file: &Path,
+    out: &SimOutcome,
+    rules: &crate::input::OutputRules<'_>,
+) -> Result<()> {
     ensure_font()?;
+    let png = plot_format(file)?;
+    let size = (1400, 600);
+    crate::input::write_via(file, rules, |tmp| {
+        if png {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            draw(&root, out)?;
+            root.present().map_err(|e| anyhow!("{e}"))
+        } else {
+            let root = SVGBackend::new(tmp, size).into_drawing_area();
+            draw(&root, out)?;
+            root.present().map_err(|e| anyhow!("{e}"))
+        }
+    })
+}
+
+/// Whether a `--plot` file is a PNG (`true`) or an SVG (`false`), by its extension; any other
+/// extension is bad input.
+pub fn plot_format(file: &Path) -> Result<bool> {
     let ext = file
         .extension()
         .and_then(|e| e.to_str())
         .map(str::to_ascii_lowercase);
-    let size = (1400, 600);
     match ext.as_deref() {
-        Some("svg") => {
-            let root = SVGBackend::new(file, size).into_drawing_area();
-            draw(&root, out)?;
-            root.present().map_err(|e| anyhow!("{e}"))?;
-        }
-        Some("png") => {
-            let root = BitMapBackend::new(file, size).into_drawing_area();
-            draw(&root, out)?;
-            root.present().map_err(|e| anyhow!("{e}"))?;
-        }
-        _ => bail!("--plot {}: give a .svg or .png file name", file.display()),
+        Some("svg") => Ok(false),
+        Some("png") => Ok(true),
+        _ => Err(crate::input::bad(format!(
+            "--plot {}: give a .svg or .png file name",
+            file.display()
+        ))),
     }
-    Ok(())
 }
 
 fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, out: &SimOutcome) -> Result<()>

@@ -9,11 +9,12 @@
 use std::path::Path;
 use std::sync::OnceLock;
 
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use toptrack_core::table::TableView;
 
+use crate::input::{OutputRules, write_via};
 use crate::plan::X_CAP;
 use crate::table_summary::{ModelRef, nominal_torques};
 
@@ -64,29 +65,29 @@ fn kind_of(out: &Path) -> Result<Kind> {
     {
         Some("svg") => Ok(Kind::Svg),
         Some("png") => Ok(Kind::Png),
-        _ => bail!("{}: plot files end in .svg or .png", out.display()),
+        _ => Err(crate::input::bad(format!(
+            "{}: plot files end in .svg or .png",
+            out.display()
+        ))),
     }
 }
 
 const SIZE: (u32, u32) = (1000, 640);
 
-/// Draw into an SVG or PNG file chosen by `out`'s extension.
+/// Draw into an SVG or PNG file chosen by `out`'s extension, written atomically under
+/// `rules` ([`write_via`]).
 fn render(
     out: &Path,
+    rules: &OutputRules<'_>,
     draw: impl Fn(DrawingArea<SVGBackend<'_>, Shift>) -> Result<()>,
     draw_png: impl Fn(DrawingArea<BitMapBackend<'_>, Shift>) -> Result<()>,
 ) -> Result<()> {
     let _ = fonts_available();
-    match kind_of(out)? {
-        Kind::Svg => {
-            let root = SVGBackend::new(out, SIZE).into_drawing_area();
-            draw(root)
-        }
-        Kind::Png => {
-            let root = BitMapBackend::new(out, SIZE).into_drawing_area();
-            draw_png(root)
-        }
-    }
+    let kind = kind_of(out)?;
+    write_via(out, rules, |tmp| match kind {
+        Kind::Svg => draw(SVGBackend::new(tmp, SIZE).into_drawing_area()),
+        Kind::Png => draw_png(BitMapBackend::new(tmp, SIZE).into_drawing_area()),
+    })
 }
 
 fn e<E: std::fmt::Display>(err: E) -> anyhow::Error {
@@ -219,9 +220,9 @@ fn draw_phase<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, p: &Phase) -> Re
 }
 
 /// Plot the (s, ṡ²) plane of `view` into `out` (.svg or .png).
-pub fn plot_phase(view: &TableView<'_>, out: &Path) -> Result<()> {
+pub fn plot_phase(view: &TableView<'_>, out: &Path, rules: &OutputRules<'_>) -> Result<()> {
     let p = phase_data(view);
-    render(out, |r| draw_phase(r, &p), |r| draw_phase(r, &p))
+    render(out, rules, |r| draw_phase(r, &p), |r| draw_phase(r, &p))
 }
 
 struct Torques {
@@ -298,7 +299,12 @@ fn draw_torques<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, t: &Torques) -
 
 /// Plot the joint torques τ = ID(p, p' ṡ, p'' ṡ² + p' s̈) of the nominal profile at the
 /// gridpoints, each as a fraction of its limit (±1 = the limit), into `out`.
-pub fn plot_torques(view: &TableView<'_>, model: &ModelRef<'_>, out: &Path) -> Result<()> {
+pub fn plot_torques(
+    view: &TableView<'_>,
+    model: &ModelRef<'_>,
+    out: &Path,
+    rules: &OutputRules<'_>,
+) -> Result<()> {
     let taus = nominal_torques(view, model);
     let lim = view.torque_limits();
     let dof = view.dof();
@@ -317,5 +323,5 @@ pub fn plot_torques(view: &TableView<'_>, model: &ModelRef<'_>, out: &Path) -> R
         s: view.grid().iter().take(view.n_stages()).collect(),
         ratio,
     };
-    render(out, |r| draw_torques(r, &t), |r| draw_torques(r, &t))
+    render(out, rules, |r| draw_torques(r, &t), |r| draw_torques(r, &t))
 }

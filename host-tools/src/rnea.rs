@@ -13,7 +13,8 @@ use serde::Serialize;
 use serde_json::Value;
 use toptrack_core::dynamics::Robot;
 
-use crate::urdf::{self, UrdfChain};
+use crate::input::BadInputExt;
+use crate::urdf::UrdfChain;
 
 /// Gravity used when `--gravity` is not given \[m/s²\] (that of the Pinocchio references).
 pub const DEFAULT_GRAVITY: f64 = 9.81;
@@ -75,8 +76,9 @@ struct Output<'a> {
 
 /// Run `toptrack rnea`.
 pub fn run(args: &RneaArgs) -> anyhow::Result<()> {
-    let chain = urdf::load_file(&args.robot)?;
-    let samples = read_samples(&args.samples, chain.dof())?;
+    crate::input::check_gravity(args.gravity)?;
+    let (chain, _) = crate::input::load_robot(Some(&args.robot))?;
+    let samples = read_samples(&args.samples, chain.dof()).bad_input()?;
     let out = evaluate(&chain, [0.0, 0.0, -args.gravity], &samples)?;
     if args.json {
         println!("{}", serde_json::to_string(&Output { samples: &out })?);
@@ -88,8 +90,7 @@ pub fn run(args: &RneaArgs) -> anyhow::Result<()> {
 
 /// Reads and checks the samples file: every vector must have `dof` finite entries.
 pub fn read_samples(path: &Path, dof: usize) -> anyhow::Result<Vec<Sample>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let text = crate::input::read_text(path, crate::input::InputKind::Samples)?;
     let doc: Value = serde_json::from_str(&text)
         .with_context(|| format!("{}: not valid JSON", path.display()))?;
     let Some(list) = doc.get("samples").and_then(Value::as_array) else {

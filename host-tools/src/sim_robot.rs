@@ -112,10 +112,10 @@ pub struct SimRobotArgs {
     pub table: Option<PathBuf>,
     /// Start position q(0) (rad), one per joint, comma separated (default: p(0) of --table,
     /// else zero).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub q0: Option<Vec<f64>>,
     /// Initial error e₀ added to the start position (rad), one per joint, comma separated.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_error: Option<Vec<f64>>,
     /// Gravity along −z (m/s²) without --table (default 9.81); with --table the plant uses the
     /// gravity the table records and --gravity is refused.
@@ -559,10 +559,10 @@ fn run_iceoryx2<const D: usize>(sim: &mut SimRobot<D>, args: &SimRobotArgs) -> R
 /// `--gravity` along −z (default 9.81 m/s²).
 fn resolve_gravity(args: &SimRobotArgs, table: Option<&TableView<'_>>) -> Result<[f64; 3]> {
     match (table, args.gravity) {
-        (Some(_), Some(_)) => bail!(
+        (Some(_), Some(_)) => Err(crate::input::bad(
             "--gravity cannot be used with --table: the table records the gravity its robot \
-             model was planned with"
-        ),
+             model was planned with",
+        )),
         (Some(t), None) => Ok(t.gravity()),
         (None, g) => {
             let g = g.unwrap_or(DEFAULT_GRAVITY);
@@ -572,17 +572,18 @@ fn resolve_gravity(args: &SimRobotArgs, table: Option<&TableView<'_>>) -> Result
     }
 }
 
+/// The largest |q0| or |initial error| accepted \[rad\].
+pub const MAX_POSITION_RAD: f64 = 1e3;
+
 fn joint_list(v: &Option<Vec<f64>>, dof: usize, what: &str) -> Result<Option<[f64; MAX_DOF]>> {
     let Some(v) = v else { return Ok(None) };
-    ensure!(
-        v.len() == dof,
-        "--{what}: {} values given, the robot has {dof} joints (one per joint, comma separated)",
-        v.len()
-    );
-    ensure!(
-        v.iter().all(|x| x.is_finite()),
-        "--{what}: every value must be finite"
-    );
+    crate::input::check_joint_list(
+        &format!("--{what}"),
+        v,
+        dof,
+        |x| x.abs() <= MAX_POSITION_RAD,
+        &format!("[-{MAX_POSITION_RAD}, {MAX_POSITION_RAD}] rad"),
+    )?;
     let mut out = [0.0; MAX_DOF];
     out[..dof].copy_from_slice(v);
     Ok(Some(out))
@@ -782,24 +783,52 @@ fn run_can<const D: usize>(args: &SimRobotArgs, plant: Plant<D>) -> Result<(SimR
     Ok((report, end))
 }
 
+/// The most cycles `--delay` may hold samples back (10 s at 1 kHz; each is a queued sample).
+pub const MAX_DELAY_CYCLES: u64 = 10_000;
+/// The most RK4 sub-steps per period.
+pub const MAX_SUBSTEPS: usize = 1000;
+/// The longest `--idle-ms`, `--wait-ms` and `--drive-timeout-ms` (10 min).
+pub const MAX_TIMEOUT_MS: u64 = 600_000;
+
+/// Every flag of `toptrack sim-robot` in its range, before anything starts (bad input, exit 2).
+pub fn check_args(args: &SimRobotArgs) -> Result<()> {
+    use crate::input;
+    toptrack_rt::config::check_robot_name("--robot-name", &args.robot_name)
+        .map_err(|e| input::bad(format!("--robot-name: {}", e.message)))?;
+    input::in_range(
+        "--period-us",
+        args.period_us,
+        toptrack_rt::config::PERIOD_US,
+    )?;
+    input::in_range("--substeps", args.substeps, 1..=MAX_SUBSTEPS)?;
+    input::in_range("--idle-ms", args.idle_ms, 1..=MAX_TIMEOUT_MS)?;
+    input::in_range("--wait-ms", args.wait_ms, 1..=MAX_TIMEOUT_MS)?;
+    input::in_range(
+        "--drive-timeout-ms",
+        args.drive_timeout_ms,
+        1..=MAX_TIMEOUT_MS,
+    )?;
+    input::in_range("--priority", args.priority, 0..=99)?;
+    input::in_range("--delay", args.delay, 0..=MAX_DELAY_CYCLES)?;
+    input::finite_in("--drop", args.drop, 0.0, 1.0, " (a probability)")?;
+    input::finite_in(
+        "--plant-payload-kg",
+        args.plant_payload_kg,
+        0.0,
+        input::MAX_PAYLOAD_KG,
+        " kg",
+    )?;
+    if let Some(g) = args.gravity {
+        input::check_gravity(g)?;
+    }
+    Ok(())
+}
+
 /// Run `toptrack sim-robot`: prints the [`SimRobotReport`] line; fails (non-zero exit) when
 /// no runner ever connected or the plant failed.
 pub fn run(args: &SimRobotArgs) -> Result<()> {
-    ensure!(
-        args.period_us > 0,
-        "--period-us must be > 0 (the runner's period_us)"
-    );
-    let (chain, label) = match &args.robot {
-        Some(p) => (
-            crate::urdf::load_file(p).map_err(|e| anyhow!("robot {}: {e}", p.display()))?,
-            p.display().to_string(),
-        ),
-        None => (
-            crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
-                .map_err(|e| anyhow!("built-in robot: {e}"))?,
-            crate::defaults::ROBOT_NAME.to_string(),
-        ),
-    };
+    check_args(args)?;
+    let (chain, label) = crate::input::load_robot(args.robot.as_deref())?;
     let dof = chain.dof();
     ensure!(
         (1..=MAX_DOF).contains(&dof),
@@ -814,13 +843,13 @@ pub fn run(args: &SimRobotArgs) -> Result<()> {
     let gravity = resolve_gravity(args, table.as_ref())?;
     if let (Some(t), Some(p)) = (&table, &args.table) {
         let hash = crate::plan::chain_model_hash(&chain, gravity)?;
-        ensure!(
+        crate::input::ensure_input!(
             t.dof() == dof,
             "table {} has {} joints, robot {label} {dof}",
             p.display(),
             t.dof()
         );
-        ensure!(
+        crate::input::ensure_input!(
             t.check_model_hash(&hash).is_ok(),
             "table {} was planned for robot hash {}, robot {label} (under the table's gravity) \
              hashes to {}: pass the URDF the table was planned with, or re-plan",

@@ -53,6 +53,9 @@ pub use crate::plan::THESIS_GRAVITY;
 /// Torque bounds of the thesis experiment, ±τ_max \[N·m\].
 pub const THESIS_TAU_MAX: [f64; 6] = [120.0, 280.0, 280.0, 120.0, 80.0, 80.0];
 
+/// The largest |initial joint error| accepted \[rad\] (a full turn).
+pub const MAX_INITIAL_ERROR_RAD: f64 = std::f64::consts::TAU;
+
 /// Initial joint error of the scenario (norm 0.1 rad).
 pub const THESIS_INITIAL_ERROR: [f64; 6] = [
     -0.012415, -0.025610, 0.011590, 0.046835, -0.048375, 0.067245,
@@ -138,7 +141,7 @@ pub struct SimulateArgs {
     pub n_stages: Option<usize>,
     /// Initial joint error e₀ = q(0) − p(0) (rad), one value per joint, comma separated
     /// (default: zero; thesis-ch6: the thesis's error of norm 0.1).
-    #[arg(long, value_delimiter = ',', num_args = 1.., allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_error: Option<Vec<f64>>,
     /// Position gain K_p (1/s²) (default: 900).
     #[arg(long)]
@@ -332,12 +335,55 @@ pub fn check_table_args(args: &SimulateArgs) -> Result<()> {
         ),
     ];
     for (option, given, why) in fixed {
-        ensure!(
+        crate::input::ensure_input!(
             !given,
             "{option} cannot be used with --table {}: the table fixes it ({why}); re-plan \
              with `toptrack plan {option} …` and simulate the new table",
             table.display()
         );
+    }
+    crate::input::ensure_input!(
+        !args.exact,
+        "--exact cannot be used with --table: the robust sets are the table's (planned by the \
+         core's conservative method); compare with Clarabel's exact sets by simulating from \
+         the robot and path file instead (--robot … --path … --exact)"
+    );
+    Ok(())
+}
+
+/// Every value of a resolved set-up in its range, before anything runs (bad input, exit 2):
+/// N, R, the gains, the gravity, the payload, the Online Scaling gain, the initial error (one
+/// finite value per robot joint), and the plot file (never one of the inputs).
+pub fn check_config(cfg: &SimConfig, plot: Option<&std::path::Path>) -> Result<()> {
+    use crate::input;
+    input::check_n_stages("--N", cfg.n_stages)?;
+    input::check_radius(cfg.radius)?;
+    input::check_gains(cfg.kp, cfg.kd)?;
+    input::check_gravity(cfg.gravity)?;
+    input::finite_in(
+        "--plant-payload-kg",
+        cfg.plant_payload_kg,
+        0.0,
+        input::MAX_PAYLOAD_KG,
+        " kg",
+    )?;
+    input::finite_in("--os-kx", cfg.os_kx, 0.0, input::MAX_GAIN, "")?;
+    let (chain, label) = input::load_robot(Some(&cfg.robot))?;
+    input::in_range("the robot's moving joints", chain.dof(), 1..=8)?;
+    if !cfg.initial_error.is_empty() {
+        input::check_joint_list(
+            "--initial-error",
+            &cfg.initial_error,
+            chain.dof(),
+            |e| e.abs() <= MAX_INITIAL_ERROR_RAD,
+            &format!("[-{MAX_INITIAL_ERROR_RAD}, {MAX_INITIAL_ERROR_RAD}] rad (robot {label})"),
+        )?;
+    }
+    if let Some(plot) = plot {
+        crate::plot::plot_format(plot)?;
+        let mut inputs = vec![cfg.robot.as_path(), cfg.path.as_path()];
+        inputs.extend(cfg.table.as_ref().map(|t| t.file.as_path()));
+        input::check_output(plot, &input::named_output("plot", &inputs))?;
     }
     Ok(())
 }
@@ -479,9 +525,7 @@ pub fn simulate_robot<const D: usize>(cfg: &SimConfig, robot: Robot<D>) -> Resul
     };
     ensure!(
         !cfg.exact,
-        "--exact cannot be used with --table: the robust sets are the table's (planned by the \
-         core's conservative method); compare with Clarabel's exact sets by simulating from \
-         the robot and path file instead (--robot … --path … --exact)"
+        "--exact cannot be used with --table (the robust sets are the table's)"
     );
     let label = cfg.robot.display().to_string();
     let (robot, loaded) = table_robot(source, robot, &label)?;
@@ -819,13 +863,28 @@ fn percentiles(v: &mut [f64]) -> TickTimes {
 pub fn run(args: &SimulateArgs) -> Result<()> {
     check_table_args(args)?;
     let cfg = SimConfig::from_args(args);
+    check_config(&cfg, args.plot.as_deref())?;
     let outcome = simulate(&cfg)?;
     if let Some(plot) = &args.plot {
-        crate::plot::plot_simulation(plot, &outcome)?;
+        let mut inputs = vec![cfg.robot.as_path(), cfg.path.as_path()];
+        inputs.extend(cfg.table.as_ref().map(|t| t.file.as_path()));
+        crate::plot::plot_simulation(plot, &outcome, &crate::input::named_output("plot", &inputs))?;
     }
     let r = &outcome.report;
+    // A run in which no controller reached the path end failed on its own terms (exit 1),
+    // after its report.
+    let none_done = r.controllers.values().all(|c| !c.done);
+    let failed = || {
+        anyhow::anyhow!(
+            "no controller reached the path end within {MAX_SIM_TIME_S} s of simulated time \
+             (done false): the tracking failed"
+        )
+    };
     if args.json {
         println!("{}", serde_json::to_string_pretty(r)?);
+        if none_done {
+            return Err(failed());
+        }
         return Ok(());
     }
     println!(
@@ -865,6 +924,9 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     }
     if let Some(plot) = &args.plot {
         println!("plots written to {}", plot.display());
+    }
+    if none_done {
+        return Err(failed());
     }
     Ok(())
 }

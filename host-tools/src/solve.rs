@@ -40,6 +40,9 @@ impl SchemeArg {
     }
 }
 
+/// Stages when `--N` is not given.
+pub const DEFAULT_STAGES: usize = 100;
+
 /// Arguments of `toptrack solve`.
 #[derive(clap::Args, Debug)]
 pub struct SolveArgs {
@@ -53,12 +56,13 @@ pub struct SolveArgs {
     /// Path file (TOML; see host-tools/paths/) (default: the built-in thesis path).
     #[arg(long, conflicts_with = "instance")]
     pub path: Option<PathBuf>,
-    /// Number of stages (with --robot).
-    #[arg(long = "N", default_value_t = 100)]
-    pub n_stages: usize,
-    /// Gravity magnitude along −z of the robot base \[m/s²\] (with --robot).
-    #[arg(long, default_value_t = 9.81)]
-    pub gravity: f64,
+    /// Number of stages (default 100; not with an instance, whose N is its own).
+    #[arg(long = "N")]
+    pub n_stages: Option<usize>,
+    /// Gravity magnitude along −z of the robot base \[m/s²\] (default 9.81; not with an
+    /// instance, whose model is its own).
+    #[arg(long)]
+    pub gravity: Option<f64>,
     /// Discretization scheme.
     #[arg(long, value_enum, default_value = "collocation")]
     pub scheme: SchemeArg,
@@ -124,8 +128,7 @@ pub fn solve_robot(
     gravity: f64,
     scheme: SchemeArg,
 ) -> Result<SolveReport> {
-    let chain = crate::urdf::load_file(urdf)
-        .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?;
+    let (chain, _) = crate::input::load_robot(Some(urdf))?;
     let path_file = crate::pathfile::PathFile::load(path)?;
     let name = path_file
         .name
@@ -209,21 +212,20 @@ pub fn solve_problem<const D: usize>(
 
 /// Run `toptrack solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
+    use crate::input;
+    if args.instance.is_some() {
+        let why = "an instance fixes it (its own N and model); edit the instance instead";
+        input::refuse_flag("--N", args.n_stages.is_some(), why)?;
+        input::refuse_flag("--gravity", args.gravity.is_some(), why)?;
+    }
+    let n_stages = args.n_stages.unwrap_or(DEFAULT_STAGES);
+    input::check_n_stages("--N", n_stages)?;
+    let gravity = args.gravity.unwrap_or(crate::plan::DEFAULT_GRAVITY);
+    input::check_gravity(gravity)?;
     let report = if let Some(instance) = &args.instance {
         solve_instance(&AnchorInstance::load(instance)?, args.scheme)?
     } else {
-        let (chain, robot) = match &args.robot {
-            Some(urdf) => (
-                crate::urdf::load_file(urdf)
-                    .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?,
-                urdf.display().to_string(),
-            ),
-            None => (
-                crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
-                    .map_err(|e| anyhow::anyhow!("built-in robot: {e}"))?,
-                crate::defaults::ROBOT_NAME.to_string(),
-            ),
-        };
+        let (chain, robot) = input::load_robot(args.robot.as_deref())?;
         let (path_file, label) = match &args.path {
             Some(p) => (crate::pathfile::PathFile::load(p)?, p.display().to_string()),
             None => (
@@ -231,14 +233,22 @@ pub fn run(args: &SolveArgs) -> Result<()> {
                 "built-in thesis path".to_string(),
             ),
         };
+        input::ensure_input!(
+            path_file.dof() == chain.dof(),
+            "the path has {} joints but robot {robot} has {}: give one waypoint value per robot \
+             joint",
+            path_file.dof(),
+            chain.dof()
+        );
+        input::in_range("the robot's moving joints", chain.dof(), 1..=8)?;
         let name = path_file.name.clone().unwrap_or(label);
         solve_chain(
             &chain,
             &robot,
             &path_file,
             &name,
-            args.n_stages,
-            args.gravity,
+            n_stages,
+            gravity,
             args.scheme,
         )?
     };

@@ -1,66 +1,39 @@
-//! Table files on disk: atomic writes, reads with clear errors, and loading a table for a
+//! Table files on disk: bounded reads with clear errors, and loading a table for a
 //! given robot model (the model hash must match: a table never drives another robot).
 //!
-//! `toptrack plan` writes with [`write_atomic`]; `toptrack inspect` reads with [`read_table`];
+//! `toptrack plan` writes with [`write_output`](crate::input::write_output); `toptrack inspect`
+//! reads with [`read_table`];
 //! `toptrack simulate --table` (and any other consumer that has a robot model) calls
 //! [`load_table_for_robot`] or [`load_table_for_chain`].
 
-use std::fs;
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Result, anyhow};
 use toptrack_core::dynamics::Robot;
 use toptrack_core::table::{TableError, TableView};
 
+use crate::input::{InputKind, ensure_input, read_bounded};
 use crate::urdf::UrdfChain;
 
-/// Write `bytes` to `path` atomically: a temporary file in the same directory, `fsync`, then
-/// `rename` over `path` (and `fsync` of the directory). On any error the temporary file is
-/// removed and `path` is left as it was: never a half-written table.
+/// Write table `bytes` to `path`, a file the caller named, atomically
+/// ([`write_output`](crate::input::write_output): temporary file, `fsync`, `rename`; a device,
+/// a FIFO or a directory at `path` is refused, a symlink written through; on any error `path` is
+/// left as it was). Commands with input files use `write_output` with their inputs.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
-        _ => PathBuf::from("."),
-    };
-    let name = path
-        .file_name()
-        .ok_or_else(|| anyhow!("{}: not a file name", path.display()))?
-        .to_string_lossy()
-        .into_owned();
-    let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
-    let result = (|| -> Result<()> {
-        let mut f = fs::OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .open(&tmp)
-            .with_context(|| format!("cannot create {}", tmp.display()))?;
-        f.write_all(bytes)
-            .with_context(|| format!("cannot write {}", tmp.display()))?;
-        f.sync_all()
-            .with_context(|| format!("cannot sync {}", tmp.display()))?;
-        drop(f);
-        fs::rename(&tmp, path)
-            .with_context(|| format!("cannot rename {} to {}", tmp.display(), path.display()))?;
-        // Make the rename itself durable (best effort: not every filesystem allows it).
-        if let Ok(d) = fs::File::open(&dir) {
-            let _ = d.sync_all();
-        }
-        Ok(())
-    })();
-    if result.is_err() {
-        let _ = fs::remove_file(&tmp);
-    }
-    result
+    crate::input::write_output(path, bytes, &crate::input::named_output("table", &[]))?;
+    Ok(())
 }
 
-/// Read a table file and validate it ([`TableView::parse`]); errors name the file and say
-/// what is wrong with it.
+/// Read a table file (a regular file of at most [`InputKind::Table`]'s size limit: a device,
+/// a FIFO or an oversized file is refused before it is read) and validate it
+/// ([`TableView::parse`]); errors name the file and say what is wrong with it.
 pub fn read_table(path: &Path) -> Result<Vec<u8>> {
-    let bytes =
-        fs::read(path).with_context(|| format!("cannot read table file {}", path.display()))?;
+    let bytes = read_bounded(path, InputKind::Table)?;
     if let Err(e) = TableView::parse(&bytes) {
-        bail!("table file {} is not a valid table: {e}", path.display());
+        return Err(anyhow::Error::new(e).context(format!(
+            "table file {} is not a valid table",
+            path.display()
+        )));
     }
     Ok(bytes)
 }
@@ -137,23 +110,21 @@ fn check_robot(
     dof: usize,
     robot_label: &str,
 ) -> Result<()> {
-    if view.dof() != dof {
-        bail!(
-            "table {} was planned for a robot with {} joints, robot {robot_label} has {dof}: \
+    ensure_input!(
+        view.dof() == dof,
+        "table {} was planned for a robot with {} joints, robot {robot_label} has {dof}: \
              re-plan with `toptrack plan --robot {robot_label} …`",
-            table.display(),
-            view.dof()
-        );
-    }
-    if view.check_model_hash(model_hash).is_err() {
-        bail!(
-            "table {} was planned for robot hash {}, this robot model ({robot_label}) hashes to \
+        table.display(),
+        view.dof()
+    );
+    ensure_input!(
+        view.check_model_hash(model_hash).is_ok(),
+        "table {} was planned for robot hash {}, this robot model ({robot_label}) hashes to \
              {}: re-plan with `toptrack plan --robot {robot_label} …`",
-            table.display(),
-            hex(view.model_hash()),
-            hex(model_hash)
-        );
-    }
+        table.display(),
+        hex(view.model_hash()),
+        hex(model_hash)
+    );
     Ok(())
 }
 
@@ -162,21 +133,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn atomic_write_replaces_and_leaves_no_temp() {
+    fn an_invalid_table_is_bad_input_naming_the_file() {
         let dir = std::env::temp_dir().join(format!("toptrack-io-{}", std::process::id()));
-        fs::create_dir_all(&dir).unwrap();
+        std::fs::create_dir_all(&dir).unwrap();
         let p = dir.join("a.topt");
-        write_atomic(&p, b"one").unwrap();
-        write_atomic(&p, b"two").unwrap();
-        assert_eq!(fs::read(&p).unwrap(), b"two");
-        let names: Vec<_> = fs::read_dir(&dir)
-            .unwrap()
-            .map(|e| e.unwrap().file_name())
-            .collect();
-        assert_eq!(names.len(), 1, "{names:?}");
-        assert!(write_atomic(&dir.join("missing/a.topt"), b"x").is_err());
-        let err = read_table(&p).unwrap_err().to_string();
-        assert!(err.contains("not a valid table"), "{err}");
-        fs::remove_dir_all(&dir).unwrap();
+        std::fs::write(&p, b"two").unwrap();
+        let err = read_table(&p).unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(
+            msg.contains("not a valid table") && msg.contains("a.topt"),
+            "{msg}"
+        );
+        assert_eq!(crate::input::exit_code(&err), 2);
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

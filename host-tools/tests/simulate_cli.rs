@@ -71,7 +71,10 @@ fn bad_input_is_explained() {
                 .current_dir(repo_root())
                 .args(["simulate", "--initial-error", "0.1,0.2"]),
         );
-    assert!(err.contains("--initial-error needs 6 values"), "{err}");
+    assert!(
+        err.contains("--initial-error: 2 values given, the robot has 6 joints"),
+        "{err}"
+    );
     let err = fails(toptrack().args(["simulate", "--plot", "x.pdf", "--controller", "tt"]));
     assert!(err.contains(".svg or .png"), "{err}");
 }

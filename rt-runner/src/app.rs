@@ -15,7 +15,7 @@ use crate::config::{Config, Transport, parse_hash};
 use crate::controller::Controller;
 use crate::cycle::{MonotonicClock, Outcome, Params, RunState, Runner};
 use crate::telemetry::{LogDrain, MetricsReport, TraceSample, TrackingErrorProbe, TrackingSummary};
-use crate::{rt, telemetry};
+use crate::{files, rt, telemetry};
 
 /// Start-up failure (before the loop), with a message for the operator.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -69,13 +69,20 @@ pub struct RunReport {
     pub metrics: MetricsReport,
 }
 
-/// The loop parameters for a table and a config.
+/// The position window when neither `watchdog.q_min`/`q_max` nor a robot model gives one (the
+/// hold law without `robot.urdf`) \[rad\].
+pub const FALLBACK_Q_WINDOW: f64 = 1e3;
+
+/// The loop parameters for a table and a config. `position_limits` are the robot's own joint
+/// position limits `[lower, upper]` (the URDF of the table's robot): the watchdog's position
+/// window where `watchdog.q_min` / `q_max` are absent (±[`FALLBACK_Q_WINDOW`] without a model).
 ///
 /// # Errors
 /// Table limits of the wrong size, or a per-joint config array of the wrong length.
 pub fn params<const DOF: usize>(
     cfg: &Config,
     table: &TableView<'_>,
+    position_limits: Option<[[f64; 2]; DOF]>,
 ) -> Result<Params<DOF>, AppError> {
     cfg.check_dof(DOF).map_err(|x| e(x.to_string()))?;
     let arr = |v: &toptrack_core::table::F64s<'_>, what: &str| -> Result<[f64; DOF], AppError> {
@@ -89,8 +96,9 @@ pub fn params<const DOF: usize>(
         arr(&vl.hi, "velocity limits")?,
     );
     let w = &cfg.watchdog;
-    let from_cfg = |v: &Option<Vec<f64>>, d: f64| -> [f64; DOF] {
-        let mut out = [d; DOF];
+    let window = position_limits.unwrap_or([[-FALLBACK_Q_WINDOW, FALLBACK_Q_WINDOW]; DOF]);
+    let from_cfg = |v: &Option<Vec<f64>>, side: usize| -> [f64; DOF] {
+        let mut out: [f64; DOF] = core::array::from_fn(|j| window[j][side]);
         if let Some(v) = v {
             out.copy_from_slice(v);
         }
@@ -112,8 +120,8 @@ pub fn params<const DOF: usize>(
         max_seq_gap: w.max_seq_gap,
         freeze_cycles: w.freeze_cycles,
         freeze_min_speed: w.freeze_min_speed,
-        q_min: from_cfg(&w.q_min, -1e3),
-        q_max: from_cfg(&w.q_max, 1e3),
+        q_min: from_cfg(&w.q_min, 0),
+        q_max: from_cfg(&w.q_max, 1),
         qd_max,
         tau_min: arr(&tl.lo, "torque limits")?,
         tau_max: arr(&tl.hi, "torque limits")?,
@@ -257,20 +265,21 @@ pub fn open_bus(cfg: &Config, dof: usize) -> Result<Box<dyn Bus>, AppError> {
 }
 
 /// Run one table with controller `make_ctrl()` (constructed in the RT thread). Logger, signals,
-/// `mlockall`, RT thread, metrics.
+/// `mlockall`, RT thread, metrics. `position_limits`: see [`params`].
 ///
 /// # Errors
 /// Start-up failures; a run that ends in `Fault` is an `Ok` report with a non-zero exit code.
 pub fn run<const DOF: usize, C, F>(
     cfg: &Config,
     table: &TableView<'_>,
+    position_limits: Option<[[f64; 2]; DOF]>,
     make_ctrl: F,
 ) -> Result<RunReport, AppError>
 where
     C: Controller<DOF>,
     F: FnOnce() -> C + Send,
 {
-    let params = params::<DOF>(cfg, table)?;
+    let params = params::<DOF>(cfg, table, position_limits)?;
     let path = table
         .path::<DOF>()
         .map_err(|x| e(format!("table: path: {x:?}")))?;
@@ -357,14 +366,26 @@ pub fn start_logging(cfg: &Config) -> Result<LogDrain, AppError> {
     LogDrain::spawn().map_err(|x| e(format!("cannot spawn the logger thread: {x}")))
 }
 
-/// Write the report as JSON.
+/// Write the report as JSON, atomically ([`files::write_output`]); `inputs` are the run's
+/// input files (table, config, URDF), which the metrics file may not be.
 ///
 /// # Errors
-/// I/O.
-pub fn write_report(path: &Path, report: &RunReport) -> Result<(), AppError> {
+/// A metrics path that is not a regular file or is an input, or I/O.
+pub fn write_report(path: &Path, report: &RunReport, inputs: &[&Path]) -> Result<(), AppError> {
     let text = serde_json::to_string_pretty(report).map_err(|x| e(x.to_string()))?;
-    std::fs::write(path, text + "\n")
-        .map_err(|x| e(format!("cannot write {}: {x}", path.display())))
+    files::write_output(path, (text + "\n").as_bytes(), &metrics_rules(inputs))
+        .map_err(|x| e(x.to_string()))
+}
+
+/// The output rules of the metrics file: the user named it (`metrics`), and it may not be one
+/// of the run's `inputs`.
+#[must_use]
+pub fn metrics_rules<'a>(inputs: &'a [&'a Path]) -> files::OutputRules<'a> {
+    files::OutputRules {
+        role: "config key `metrics`:",
+        inputs,
+        replace: files::Replace::Named,
+    }
 }
 
 #[cfg(test)]

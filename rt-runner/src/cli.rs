@@ -4,12 +4,13 @@
 
 use std::path::PathBuf;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result, bail, ensure};
 use toptrack_core::table::TableView;
 
 use crate::app::{self, RunReport};
 use crate::config::{Config, Transport};
 use crate::controller::PdHold;
+use crate::files;
 use crate::law::{LawInputs, SetKind, TableLaw};
 
 const USAGE: &str = "\
@@ -78,13 +79,31 @@ fn parse_args(mut it: impl Iterator<Item = String>) -> Result<Option<Args>> {
     }))
 }
 
+/// The command-line flags that override a config key: a range error of the key names the flag.
+const FLAG_KEYS: [(&str, &str); 8] = [
+    ("--robot", "robot.name"),
+    ("--period-us", "period_us"),
+    ("--cpu", "cpu"),
+    ("--priority", "priority"),
+    ("--log-level", "log_level"),
+    ("--metrics", "metrics"),
+    ("--hold-ms", "stop.hold_ms"),
+    ("--stale-cycles", "watchdog.stale_cycles"),
+];
+
 fn apply(cfg: &mut Config, overrides: &[(String, String)]) -> Result<Law> {
     let mut law = Law::Topt;
     for (k, v) in overrides {
-        let num = || {
-            v.parse::<u64>()
-                .with_context(|| format!("{k}: `{v}` is not a number"))
-        };
+        // Every number flag: an integer of its type, else an error naming the flag and range.
+        fn num<T: std::str::FromStr + core::fmt::Display>(
+            k: &str,
+            v: &str,
+            min: T,
+            max: T,
+        ) -> Result<T> {
+            v.parse::<T>()
+                .map_err(|_| anyhow::anyhow!("{k}: `{v}` is not an integer in {min}..={max}"))
+        }
         match k.as_str() {
             "--transport" => {
                 cfg.transport = match v.as_str() {
@@ -94,31 +113,50 @@ fn apply(cfg: &mut Config, overrides: &[(String, String)]) -> Result<Law> {
                 }
             }
             "--robot" => cfg.robot.name.clone_from(v),
-            "--period-us" => cfg.period_us = num()?,
-            "--cpu" => cfg.cpu = Some(usize::try_from(num()?)?),
-            "--priority" => cfg.priority = i32::try_from(num()?)?,
+            "--period-us" => cfg.period_us = num(k, v, 0, u64::MAX)?,
+            "--cpu" => cfg.cpu = Some(num(k, v, 0, crate::config::MAX_CPU)?),
+            "--priority" => cfg.priority = num(k, v, 0, 99)?,
             "--no-mlock" => cfg.lock_memory = false,
             "--log-level" => cfg.log_level.clone_from(v),
             "--metrics" => cfg.metrics = Some(PathBuf::from(v)),
-            "--max-cycles" => cfg.max_cycles = num()?,
-            "--hold-ms" => cfg.stop.hold_ms = num()?,
-            "--stale-cycles" => cfg.watchdog.stale_cycles = u32::try_from(num()?)?,
+            "--max-cycles" => cfg.max_cycles = num(k, v, 0, u64::MAX)?,
+            "--hold-ms" => cfg.stop.hold_ms = num(k, v, 0, crate::config::MAX_HOLD_MS)?,
+            "--stale-cycles" => cfg.watchdog.stale_cycles = num(k, v, 1, 10_000)?,
             "--urdf" => cfg.robot.urdf = Some(PathBuf::from(v)),
             "--controller" => {
                 law = match v.split_once(':') {
                     None if v == "topt" => Law::Topt,
                     None if v == "hold" => Law::Hold(u64::MAX),
-                    Some(("hold", n)) => Law::Hold(
-                        n.parse()
-                            .with_context(|| format!("--controller: bad cycle count `{n}`"))?,
-                    ),
+                    Some(("hold", n)) => Law::Hold(n.parse().map_err(|_| {
+                        anyhow::anyhow!(
+                            "--controller: bad cycle count `{n}` (an integer in 0..={})",
+                            u64::MAX
+                        )
+                    })?),
                     _ => bail!("--controller: `{v}` is not topt | hold[:<cycles>]"),
                 }
             }
-            _ => bail!("unknown option `{k}`\n\n{USAGE}"),
+            _ => bail!("unknown option `{k}`"),
         }
     }
-    cfg.validate().map_err(anyhow::Error::msg)?;
+    cfg.validate().map_err(|e| {
+        match FLAG_KEYS
+            .iter()
+            .find(|(flag, key)| *key == e.key && overrides.iter().any(|(k, _)| k == flag))
+        {
+            Some((flag, _)) => anyhow::anyhow!("{flag}: {}", e.message),
+            None => anyhow::Error::msg(e),
+        }
+    })?;
+    if let Some(cpu) = cfg.cpu {
+        let n = crate::rt::configured_cpus();
+        ensure!(
+            cpu < n,
+            "config key `cpu` (or --cpu): CPU {cpu} does not exist, this machine has {n} CPUs \
+             (0..={})",
+            n.saturating_sub(1)
+        );
+    }
     Ok(law)
 }
 
@@ -126,6 +164,9 @@ fn apply(cfg: &mut Config, overrides: &[(String, String)]) -> Result<Law> {
 /// then the loop.
 fn run_topt<const DOF: usize>(cfg: &Config, table: &TableView<'_>) -> Result<RunReport> {
     let robot = app::load_robot::<DOF>(cfg, table)?;
+    // The watchdog's default position window: the URDF's joint limits of the table's robot.
+    let limits = robot.limits();
+    let window = core::array::from_fn(|j| [limits[j].lower, limits[j].upper]);
     let inputs = LawInputs::new(table, robot)?;
     let law = TableLaw::new(&inputs, cfg.period_us as f64 * 1e-6)?;
     let sets = match inputs.set_kind() {
@@ -137,7 +178,12 @@ fn run_topt<const DOF: usize>(cfg: &Config, table: &TableView<'_>) -> Result<Run
         table.grid().len(),
         app::hex(table.model_hash())
     );
-    Ok(app::run::<DOF, _, _>(cfg, table, move || law)?)
+    Ok(app::run::<DOF, _, _>(
+        cfg,
+        table,
+        Some(window),
+        move || law,
+    )?)
 }
 
 fn run_hold<const DOF: usize>(
@@ -146,7 +192,7 @@ fn run_hold<const DOF: usize>(
     finish: u64,
 ) -> Result<RunReport> {
     log::warn!("--controller hold: PD hold of the first measured position, not the TOPT law");
-    Ok(app::run::<DOF, _, _>(cfg, table, move || {
+    Ok(app::run::<DOF, _, _>(cfg, table, None, move || {
         PdHold::<DOF>::new(50.0, 10.0, finish)
     })?)
 }
@@ -162,15 +208,27 @@ macro_rules! dispatch {
 }
 
 fn run(args: impl Iterator<Item = String>) -> Result<u8> {
-    let Some(args) = parse_args(args).context(USAGE)? else {
+    let Some(args) = parse_args(args)? else {
         println!("{USAGE}");
         return Ok(0);
     };
     let mut cfg = Config::load(&args.config).map_err(anyhow::Error::msg)?;
     let law = apply(&mut cfg, &args.overrides)?;
+    if cfg.transport == Transport::Can {
+        let table = cfg.can.clone().unwrap_or_default();
+        crate::bus::can::CanConfig::from_toml_value(toml::Value::Table(table))
+            .map_err(|e| anyhow::anyhow!("config {}: {e}", args.config.display()))?;
+    }
+    // The metrics file may not be one of the inputs (checked before anything runs).
+    let mut inputs = vec![args.table.as_path(), args.config.as_path()];
+    if let Some(u) = &cfg.robot.urdf {
+        inputs.push(u.as_path());
+    }
+    if let Some(p) = &cfg.metrics {
+        files::check_output(p, &app::metrics_rules(&inputs))?;
+    }
+    let bytes = files::read_bounded(&args.table, files::InputKind::Table)?;
     let drain = app::start_logging(&cfg)?;
-    let bytes = std::fs::read(&args.table)
-        .with_context(|| format!("cannot read table {}", args.table.display()))?;
     let urdf = match law {
         Law::Topt => app::UrdfUse::Loaded,
         Law::Hold(_) => app::UrdfUse::Ignored,
@@ -192,7 +250,7 @@ fn run(args: impl Iterator<Item = String>) -> Result<u8> {
     // The exit code says what happened to the robot; an unwritable metrics file must not
     // replace it.
     if let Some(p) = &cfg.metrics
-        && let Err(err) = app::write_report(p, &report)
+        && let Err(err) = app::write_report(p, &report, &inputs)
     {
         eprintln!("toptrack-rt: {err}");
     }
@@ -201,12 +259,16 @@ fn run(args: impl Iterator<Item = String>) -> Result<u8> {
 
 /// The whole runner CLI: `args` are the arguments after the program name (`--table …
 /// --config …`); returns the process exit code (see `USAGE`: 0 finished, 1 signal/cycle limit,
-/// 2 bad input, 3 safety stop, 4 fault). Errors before the loop are printed to stderr (exit 2).
+/// 2 bad input, 3 safety stop, 4 fault). Errors before the loop are printed to stderr (exit 2),
+/// the error first, then where to find the usage.
 pub fn main(args: impl Iterator<Item = String>) -> u8 {
     match run(args) {
         Ok(code) => code,
         Err(err) => {
-            eprintln!("toptrack-rt: {err:#}");
+            eprintln!(
+                "toptrack-rt: error: {err:#}\n(exit code 2: bad input, nothing was commanded; \
+                 `toptrack-rt --help` lists the options)"
+            );
             2
         }
     }

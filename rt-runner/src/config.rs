@@ -171,6 +171,119 @@ pub struct Config {
     pub can: Option<toml::Table>,
 }
 
+/// `period_us`: 50 µs (20 kHz) to 1 s.
+pub const PERIOD_US: std::ops::RangeInclusive<u64> = 50..=1_000_000;
+/// `cpu`: the largest CPU index `sched_setaffinity` can name (`CPU_SETSIZE` − 1); the machine's
+/// own count is checked at start-up.
+pub const MAX_CPU: usize = 1023;
+/// `trace_cycles`: at most 10 min at 1 kHz (32 bytes per cycle, ≈ 19 MB).
+pub const MAX_TRACE_CYCLES: usize = 600_000;
+/// `watchdog.stale_cycles`, `watchdog.stop_stale_cycles`.
+pub const WATCHDOG_CYCLES: std::ops::RangeInclusive<u32> = 1..=10_000;
+/// `watchdog.arm_timeout_ms`: up to 10 min.
+pub const TIMEOUT_MS: std::ops::RangeInclusive<u64> = 1..=600_000;
+/// `watchdog.max_seq_gap`.
+pub const MAX_SEQ_GAP: u64 = 1_000_000;
+/// `watchdog.freeze_cycles` (0 = off).
+pub const MAX_FREEZE_CYCLES: u32 = 100_000;
+/// `watchdog.velocity_margin`: a factor ≥ 1 on the table's limits (below 1 the planned motion
+/// itself would trip the watchdog), at most 10 (beyond that the check means nothing).
+pub const VELOCITY_MARGIN: std::ops::RangeInclusive<f64> = 1.0..=10.0;
+/// The largest joint speed a config may name \[rad/s\] (`qd_max`, `freeze_min_speed`).
+pub const MAX_SPEED: f64 = 1000.0;
+/// The largest joint position a config may name \[rad or m\] (`q_min`, `q_max`).
+pub const MAX_POSITION: f64 = 1000.0;
+/// `stop.hold_ms`: up to 10 min.
+pub const MAX_HOLD_MS: u64 = 600_000;
+/// The longest robot name (iceoryx2 service names `toptrack/<name>/…`).
+pub const MAX_NAME_LEN: usize = 64;
+
+/// `value` of `key` must lie in `range` (`unit` in the message).
+fn in_range<T: PartialOrd + core::fmt::Display>(
+    key: &str,
+    value: T,
+    range: std::ops::RangeInclusive<T>,
+    unit: &str,
+) -> Result<(), ConfigError> {
+    if range.contains(&value) {
+        return Ok(());
+    }
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    Err(err(
+        key,
+        format!(
+            "{value}{unit} is outside {}..={}",
+            range.start(),
+            range.end()
+        ),
+    ))
+}
+
+/// Every entry of the per-joint list `key` passes `ok` (`what` says the range), and the list
+/// has at most [`MAX_DOF`](crate::messages::MAX_DOF) entries.
+fn check_list(
+    key: &str,
+    v: &[f64],
+    ok: impl Fn(f64) -> bool,
+    what: &str,
+) -> Result<(), ConfigError> {
+    let max = crate::messages::MAX_DOF;
+    if v.is_empty() || v.len() > max {
+        return Err(err(
+            key,
+            format!("has {} entries: give one per joint (1..={max})", v.len()),
+        ));
+    }
+    if let Some(j) = v.iter().position(|&x| !ok(x)) {
+        return Err(err(key, format!("joint {j}: {} is not {what}", v[j])));
+    }
+    Ok(())
+}
+
+/// A robot name (`robot.name`, `sim-robot --robot-name`): 1..=[`MAX_NAME_LEN`] characters of
+/// `[A-Za-z0-9_-]` (it becomes part of iceoryx2 service names).
+///
+/// # Errors
+/// Names `key` and the rule.
+pub fn check_robot_name(key: &str, name: &str) -> Result<(), ConfigError> {
+    if name.is_empty()
+        || name.len() > MAX_NAME_LEN
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
+    {
+        return Err(err(
+            key,
+            format!(
+                "`{name}` must be 1..={MAX_NAME_LEN} characters of [A-Za-z0-9_-] (it names the \
+                 iceoryx2 services toptrack/<name>/state and …/command)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// serde's "missing field `x`" as a message that says what to add.
+fn missing_field(msg: &str) -> Option<ConfigError> {
+    let field = msg.strip_prefix("missing field `")?.split('`').next()?;
+    Some(match field {
+        "robot" => err(
+            "robot",
+            "the [robot] section is missing: add\n[robot]\nname = \"<robot name>\"\nurdf = \
+             \"<robot.urdf>\"",
+        ),
+        "transport" => err(
+            "transport",
+            "missing: add transport = \"iceoryx2\" (or \"can\" with a [can] section) at the top",
+        ),
+        other => err(other, format!("missing: add `{other} = …`")),
+    })
+}
+
 const fn default_period() -> u64 {
     1000
 }
@@ -221,6 +334,9 @@ impl Config {
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
         let cfg: Self = toml::from_str(text).map_err(|e| {
             let msg = e.message().to_string();
+            if let Some(missing) = missing_field(&msg) {
+                return missing;
+            }
             let key = match e.span() {
                 Some(span) => key_at(text, span.start),
                 None => String::new(),
@@ -231,13 +347,14 @@ impl Config {
         Ok(cfg)
     }
 
-    /// Read a file.
+    /// Read a file (a regular file of at most
+    /// [`InputKind::RunnerConfig`](crate::files::InputKind)'s size limit).
     ///
     /// # Errors
     /// I/O (key `""`) or parse errors.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| err("", format!("cannot read {}: {e}", path.display())))?;
+        let text = crate::files::read_text(path, crate::files::InputKind::RunnerConfig)
+            .map_err(|e| err("", e.to_string()))?;
         Self::from_toml(&text)
     }
 
@@ -246,11 +363,9 @@ impl Config {
     /// # Errors
     /// The first bad key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !(50..=1_000_000).contains(&self.period_us) {
-            return Err(err(
-                "period_us",
-                format!("{} µs is outside 50..=1000000", self.period_us),
-            ));
+        in_range("period_us", self.period_us, PERIOD_US, "µs")?;
+        if let Some(cpu) = self.cpu {
+            in_range("cpu", cpu, 0..=MAX_CPU, "")?;
         }
         if !(0..=99).contains(&self.priority) {
             return Err(err(
@@ -267,14 +382,22 @@ impl Config {
                 ),
             ));
         }
-        if self.robot.name.is_empty()
-            || !self
-                .robot
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
+        if let Some(m) = &self.metrics
+            && m.as_os_str().is_empty()
         {
-            return Err(err("robot.name", "must be non-empty [A-Za-z0-9_-]"));
+            return Err(err("metrics", "is empty: give a file path or leave it out"));
+        }
+        in_range(
+            "trace_cycles",
+            self.trace_cycles,
+            0..=MAX_TRACE_CYCLES,
+            "cycles",
+        )?;
+        check_robot_name("robot.name", &self.robot.name)?;
+        if let Some(u) = &self.robot.urdf
+            && u.as_os_str().is_empty()
+        {
+            return Err(err("robot.urdf", "is empty: give the URDF's path"));
         }
         if let Some(h) = &self.robot.model_hash
             && parse_hash(h).is_none()
@@ -282,34 +405,83 @@ impl Config {
             return Err(err("robot.model_hash", "must be 64 hex digits"));
         }
         let w = &self.watchdog;
-        if w.stale_cycles == 0 {
-            return Err(err("watchdog.stale_cycles", "must be ≥ 1"));
-        }
-        if w.stop_stale_cycles == 0 {
-            return Err(err("watchdog.stop_stale_cycles", "must be ≥ 1"));
-        }
-        if !(w.velocity_margin.is_finite() && w.velocity_margin > 0.0) {
-            return Err(err("watchdog.velocity_margin", "must be finite and > 0"));
-        }
-        if !(w.freeze_min_speed.is_finite() && w.freeze_min_speed > 0.0) {
+        in_range(
+            "watchdog.stale_cycles",
+            w.stale_cycles,
+            WATCHDOG_CYCLES,
+            "cycles",
+        )?;
+        in_range(
+            "watchdog.stop_stale_cycles",
+            w.stop_stale_cycles,
+            WATCHDOG_CYCLES,
+            "cycles",
+        )?;
+        in_range(
+            "watchdog.arm_timeout_ms",
+            w.arm_timeout_ms,
+            TIMEOUT_MS,
+            "ms",
+        )?;
+        in_range("watchdog.max_seq_gap", w.max_seq_gap, 0..=MAX_SEQ_GAP, "")?;
+        in_range(
+            "watchdog.freeze_cycles",
+            w.freeze_cycles,
+            0..=MAX_FREEZE_CYCLES,
+            "cycles",
+        )?;
+        if !VELOCITY_MARGIN.contains(&w.velocity_margin) {
             return Err(err(
-                "watchdog.freeze_min_speed",
-                "must be finite and > 0 rad/s (set watchdog.freeze_cycles = 0 to turn freeze detection off)",
+                "watchdog.velocity_margin",
+                format!(
+                    "{} is outside [{}, {}] (a factor on the table's velocity limits)",
+                    w.velocity_margin,
+                    VELOCITY_MARGIN.start(),
+                    VELOCITY_MARGIN.end()
+                ),
             ));
         }
-        for (key, v) in [
-            ("watchdog.q_min", &w.q_min),
-            ("watchdog.q_max", &w.q_max),
-            ("watchdog.qd_max", &w.qd_max),
-        ] {
-            if let Some(v) = v
-                && v.iter().any(|x| x.is_nan())
-            {
-                return Err(err(key, "NaN entry"));
+        if !(w.freeze_min_speed > 0.0 && w.freeze_min_speed <= MAX_SPEED) {
+            return Err(err(
+                "watchdog.freeze_min_speed",
+                format!(
+                    "{} is outside (0, {MAX_SPEED}] rad/s (set watchdog.freeze_cycles = 0 to turn \
+                     freeze detection off)",
+                    w.freeze_min_speed
+                ),
+            ));
+        }
+        for (key, v) in [("watchdog.q_min", &w.q_min), ("watchdog.q_max", &w.q_max)] {
+            if let Some(v) = v {
+                check_list(
+                    key,
+                    v,
+                    |x| x.is_finite() && x.abs() <= MAX_POSITION,
+                    &format!("finite, within ±{MAX_POSITION} rad"),
+                )?;
             }
         }
-        if self.transport == Transport::Can && self.can.is_none() {
-            return Err(err("can", "transport = \"can\" needs a [can] section"));
+        if let Some(v) = &w.qd_max {
+            check_list(
+                "watchdog.qd_max",
+                v,
+                |x| x > 0.0 && x <= MAX_SPEED,
+                &format!("in (0, {MAX_SPEED}] rad/s"),
+            )?;
+        }
+        in_range("stop.hold_ms", self.stop.hold_ms, 0..=MAX_HOLD_MS, "ms")?;
+        match (self.transport, &self.can) {
+            (Transport::Can, None) => {
+                return Err(err("can", "transport = \"can\" needs a [can] section"));
+            }
+            (Transport::Iceoryx2 | Transport::Replay, Some(_)) => {
+                return Err(err(
+                    "can",
+                    "a [can] section applies only to transport = \"can\": remove it or set \
+                     transport = \"can\"",
+                ));
+            }
+            _ => {}
         }
         Ok(())
     }
@@ -335,9 +507,12 @@ impl Config {
             }
         }
         if let (Some(lo), Some(hi)) = (&w.q_min, &w.q_max)
-            && let Some(j) = (0..dof).find(|&j| lo[j] > hi[j])
+            && let Some(j) = (0..dof).find(|&j| lo[j] >= hi[j])
         {
-            return Err(err("watchdog.q_min", format!("joint {j}: q_min > q_max")));
+            return Err(err(
+                "watchdog.q_min",
+                format!("joint {j}: q_min {} is not below q_max {}", lo[j], hi[j]),
+            ));
         }
         Ok(())
     }

@@ -7,7 +7,8 @@
 //! table), [`telemetry`] (metrics histograms and the lock-free logger), [`urdf`] (URDF → core
 //! robot model, shared with the host tools), [`sim`] (the simulated robot: plant, CAN drives), [`app`] (start-up and shutdown around the loop),
 //! [`cli`] (the command line, also run by `toptrack runner`), [`cpu`] (the start-up check that
-//! the CPU has the instructions the build uses).
+//! the CPU has the instructions the build uses), [`files`] (the bounded reader and the safe
+//! writer every input and output of both binaries goes through).
 #![deny(unsafe_code)]
 
 pub mod app;
@@ -17,6 +18,7 @@ pub mod config;
 pub mod controller;
 pub mod cpu;
 pub mod cycle;
+pub mod files;
 pub mod law;
 pub mod messages;
 pub mod rt;

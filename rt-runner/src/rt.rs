@@ -87,6 +87,15 @@ pub fn current_policy() -> i32 {
     unsafe { libc::sched_getscheduler(0) }
 }
 
+/// The CPUs this machine has (configured, isolated ones included: `_SC_NPROCESSORS_CONF`);
+/// at least 1.
+#[must_use]
+pub fn configured_cpus() -> usize {
+    // SAFETY: sysconf reads a system constant; no memory is passed.
+    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_CONF) };
+    usize::try_from(n).unwrap_or(1).max(1)
+}
+
 /// Pin the calling thread to `cpu`.
 ///
 /// # Errors

@@ -98,6 +98,28 @@ pub enum UrdfError {
         /// What the core found.
         error: DynamicsError,
     },
+    /// The document is too deep or too large to be a robot description (checked before it is
+    /// parsed, so that parsing stays linear and never recurses without bound).
+    TooComplex(String),
+    /// The root element is not `<robot>` (an SDF file, a xacro template, …).
+    NotUrdf {
+        /// The root element's name.
+        root: String,
+    },
+    /// Two links or two joints share a name.
+    Duplicate {
+        /// `"link"` or `"joint"`.
+        what: &'static str,
+        /// The name.
+        name: String,
+    },
+    /// A value out of its physical range, naming the element and the field.
+    BadValue {
+        /// `link 'l1'` or `joint 'j1'`.
+        element: String,
+        /// The field and what it must be (`mass -1 kg: must be finite and in [0, 1e5] kg`).
+        message: String,
+    },
     /// The chain's dof differs from the compile-time `DOF` asked for.
     DofMismatch {
         /// `DOF`.
@@ -156,6 +178,17 @@ impl fmt::Display for UrdfError {
             ),
             UrdfError::NoMovingJoints => write!(f, "the model has no moving joint"),
             UrdfError::Model { joint, error } => write!(f, "joint '{joint}': {error}"),
+            UrdfError::TooComplex(msg) => write!(f, "not a robot description: {msg}"),
+            UrdfError::NotUrdf { root } => write!(
+                f,
+                "the root element is <{root}>, not <robot>: this is not a URDF (SDF and xacro \
+                 files must be converted to URDF first, e.g. with `gz sdf -p` / `xacro`)"
+            ),
+            UrdfError::Duplicate { what, name } => write!(
+                f,
+                "two {what}s are named '{name}': every {what} name must be unique"
+            ),
+            UrdfError::BadValue { element, message } => write!(f, "{element}: {message}"),
             UrdfError::DofMismatch { expected, found } => write!(
                 f,
                 "the URDF chain has {found} moving joints, the caller expects {expected}"
@@ -166,20 +199,247 @@ impl fmt::Display for UrdfError {
 
 impl std::error::Error for UrdfError {}
 
-/// Loads the serial chain of a URDF file.
+/// The deepest element nesting accepted (a URDF needs 4: `robot > link > inertial > inertia`;
+/// Gazebo and transmission extensions a few more).
+pub const MAX_DEPTH: usize = 32;
+/// The most XML elements accepted (the shipped URDFs have ≈ 100; a 1000-link model ≈ 10 000).
+pub const MAX_ELEMENTS: usize = 200_000;
+/// The largest |coordinate| of an origin \[m\].
+pub const MAX_LENGTH_M: f64 = 1e3;
+/// The largest link mass \[kg\].
+pub const MAX_MASS_KG: f64 = 1e5;
+/// The largest entry of a rotational inertia \[kg·m²\].
+pub const MAX_INERTIA: f64 = 1e5;
+/// The largest joint effort limit \[N·m or N\].
+pub const MAX_EFFORT: f64 = 1e7;
+/// The largest joint velocity limit \[rad/s or m/s\].
+pub const MAX_VELOCITY: f64 = 1e6;
+/// The largest |joint position limit| \[rad or m\].
+pub const MAX_POSITION: f64 = 1e3;
+
+/// Loads the serial chain of a URDF file (a regular file of at most
+/// [`InputKind::Urdf`](crate::files::InputKind)'s size limit).
 pub fn load_file(path: &Path) -> Result<UrdfChain, UrdfError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| UrdfError::Parse(format!("{}: {e}", path.display())))?;
+    let text = crate::files::read_text(path, crate::files::InputKind::Urdf)
+        .map_err(|e| UrdfError::Parse(e.to_string()))?;
     parse_str(&text).map_err(|e| match e {
         UrdfError::Parse(msg) => UrdfError::Parse(format!("{}: {msg}", path.display())),
         other => other,
     })
 }
 
-/// Parses the serial chain of a URDF document.
+/// Parses the serial chain of a URDF document: first a linear, non-recursive scan bounds its
+/// depth ([`MAX_DEPTH`]) and size ([`MAX_ELEMENTS`]) and checks the root is `<robot>`, then
+/// the URDF parser reads it and every value is checked against its physical range.
 pub fn parse_str(text: &str) -> Result<UrdfChain, UrdfError> {
+    prescan(text)?;
     let urdf = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
+    check_values(&urdf)?;
     chain_from_urdf(&urdf)
+}
+
+/// Depth, element count and root element, by a streaming pass that keeps only a counter.
+fn prescan(text: &str) -> Result<(), UrdfError> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(text);
+    let (mut depth, mut elements) = (0usize, 0usize);
+    let mut root: Option<String> = None;
+    loop {
+        let event = reader.read_event().map_err(|e| {
+            UrdfError::Parse(format!(
+                "not well-formed XML at byte {}: {e}",
+                reader.error_position()
+            ))
+        })?;
+        let name = match &event {
+            Event::Start(e) | Event::Empty(e) => {
+                Some(String::from_utf8_lossy(e.local_name().as_ref()).into_owned())
+            }
+            _ => None,
+        };
+        if let Some(name) = name {
+            elements += 1;
+            if depth == 0 {
+                match &root {
+                    None => root = Some(name),
+                    Some(_) => {
+                        return Err(UrdfError::Parse(
+                            "more than one root element (a URDF has one <robot>)".into(),
+                        ));
+                    }
+                }
+            }
+        }
+        match event {
+            Event::Start(_) => {
+                depth += 1;
+                if depth > MAX_DEPTH {
+                    return Err(UrdfError::TooComplex(format!(
+                        "elements nested deeper than {MAX_DEPTH} levels (a URDF needs about 5)"
+                    )));
+                }
+            }
+            Event::End(_) => depth = depth.saturating_sub(1),
+            Event::Eof => break,
+            _ => {}
+        }
+        if elements > MAX_ELEMENTS {
+            return Err(UrdfError::TooComplex(format!(
+                "more than {MAX_ELEMENTS} elements"
+            )));
+        }
+    }
+    match root {
+        Some(r) if r == "robot" => Ok(()),
+        Some(root) => Err(UrdfError::NotUrdf { root }),
+        None => Err(UrdfError::Parse("no XML element in the file".into())),
+    }
+}
+
+/// The eigenvalues of a symmetric 3×3 matrix (closed form, Smith 1961), ascending.
+fn symmetric_eigenvalues(m: [[f64; 3]; 3]) -> [f64; 3] {
+    let p1 = m[0][1] * m[0][1] + m[0][2] * m[0][2] + m[1][2] * m[1][2];
+    let q = (m[0][0] + m[1][1] + m[2][2]) / 3.0;
+    if p1 == 0.0 {
+        let mut d = [m[0][0], m[1][1], m[2][2]];
+        d.sort_by(f64::total_cmp);
+        return d;
+    }
+    let p2 = (m[0][0] - q).powi(2) + (m[1][1] - q).powi(2) + (m[2][2] - q).powi(2) + 2.0 * p1;
+    let p = (p2 / 6.0).sqrt();
+    let b = |i: usize, j: usize| (m[i][j] - if i == j { q } else { 0.0 }) / p;
+    let det = b(0, 0) * (b(1, 1) * b(2, 2) - b(1, 2) * b(2, 1))
+        - b(0, 1) * (b(1, 0) * b(2, 2) - b(1, 2) * b(2, 0))
+        + b(0, 2) * (b(1, 0) * b(2, 1) - b(1, 1) * b(2, 0));
+    let phi = (det / 2.0).clamp(-1.0, 1.0).acos() / 3.0;
+    let hi = q + 2.0 * p * phi.cos();
+    let lo = q + 2.0 * p * (phi + 2.0 * std::f64::consts::FRAC_PI_3).cos();
+    [lo, 3.0 * q - hi - lo, hi]
+}
+
+/// Every number of the document in its physical range, and unique names.
+fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
+    let mut names = std::collections::HashSet::new();
+    for l in &urdf.links {
+        if !names.insert(l.name.as_str()) {
+            return Err(UrdfError::Duplicate {
+                what: "link",
+                name: l.name.clone(),
+            });
+        }
+    }
+    names.clear();
+    for j in &urdf.joints {
+        if !names.insert(j.name.as_str()) {
+            return Err(UrdfError::Duplicate {
+                what: "joint",
+                name: j.name.clone(),
+            });
+        }
+    }
+    let bad = |element: String, message: String| UrdfError::BadValue { element, message };
+    let check_pose = |element: &dyn Fn() -> String, pose: &urdf_rs::Pose| {
+        if let Some(v) = pose.xyz.0.iter().find(|v| !(v.abs() <= MAX_LENGTH_M)) {
+            return Err(bad(
+                element(),
+                format!("origin xyz {v} m: must be finite and within ±{MAX_LENGTH_M:e} m"),
+            ));
+        }
+        if let Some(v) = pose.rpy.0.iter().find(|v| !(v.abs() <= 1e3)) {
+            return Err(bad(
+                element(),
+                format!("origin rpy {v} rad: must be finite and within ±1e3 rad"),
+            ));
+        }
+        Ok(())
+    };
+    for l in &urdf.links {
+        let element = || format!("link '{}'", l.name);
+        let i = &l.inertial;
+        let m = i.mass.value;
+        if !(0.0..=MAX_MASS_KG).contains(&m) {
+            return Err(bad(
+                element(),
+                format!("mass {m} kg: must be finite and in [0, {MAX_MASS_KG:e}] kg"),
+            ));
+        }
+        check_pose(&|| format!("link '{}' <inertial>", l.name), &i.origin)?;
+        let t = &i.inertia;
+        let entries = [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz];
+        if let Some(v) = entries.iter().find(|v| !(v.abs() <= MAX_INERTIA)) {
+            return Err(bad(
+                element(),
+                format!("inertia entry {v} kg·m²: must be finite and within ±{MAX_INERTIA:e}"),
+            ));
+        }
+        let e = symmetric_eigenvalues([
+            [t.ixx, t.ixy, t.ixz],
+            [t.ixy, t.iyy, t.iyz],
+            [t.ixz, t.iyz, t.izz],
+        ]);
+        let tol = 1e-9 * (e[0].abs() + e[1].abs() + e[2].abs()) + 1e-300;
+        if e[0] < -tol {
+            return Err(bad(
+                element(),
+                format!(
+                    "the inertia tensor has a negative principal moment {:.6e} kg·m²: it must                      be positive semi-definite",
+                    e[0]
+                ),
+            ));
+        }
+        // Principal moments of a real body: each at most the sum of the other two.
+        if e[2] > e[0] + e[1] + tol {
+            return Err(bad(
+                element(),
+                format!(
+                    "the principal moments {:.6e}, {:.6e}, {:.6e} kg·m² violate the triangle                      inequality (the largest exceeds the sum of the other two): no body has                      this inertia",
+                    e[0], e[1], e[2]
+                ),
+            ));
+        }
+    }
+    for j in &urdf.joints {
+        let element = || format!("joint '{}'", j.name);
+        check_pose(&element, &j.origin)?;
+        if let Some(v) = j.axis.xyz.0.iter().find(|v| !v.is_finite()) {
+            return Err(bad(element(), format!("axis entry {v}: must be finite")));
+        }
+        let lim = &j.limit;
+        if !(lim.effort.abs() <= MAX_EFFORT) {
+            return Err(bad(
+                element(),
+                format!(
+                    "limit effort {}: must be finite and at most {MAX_EFFORT:e}",
+                    lim.effort
+                ),
+            ));
+        }
+        if !(lim.velocity.abs() <= MAX_VELOCITY) {
+            return Err(bad(
+                element(),
+                format!(
+                    "limit velocity {}: must be finite and at most {MAX_VELOCITY:e}",
+                    lim.velocity
+                ),
+            ));
+        }
+        if matches!(
+            j.joint_type,
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
+        ) && !(lim.lower.abs() <= MAX_POSITION
+            && lim.upper.abs() <= MAX_POSITION
+            && lim.lower <= lim.upper)
+        {
+            return Err(bad(
+                element(),
+                format!(
+                    "limit lower {} / upper {}: must be finite, within ±{MAX_POSITION:e} and                      lower ≤ upper",
+                    lim.lower, lim.upper
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 impl UrdfChain {

@@ -46,7 +46,7 @@ fn run(
         "transport = \"replay\"\n[robot]\nname = \"law\"\n[stop]\nhold_ms = 300\n",
     )
     .unwrap();
-    let params = toptrack_rt::app::params::<2>(&cfg, table).unwrap();
+    let params = toptrack_rt::app::params::<2>(&cfg, table, None).unwrap();
     let law = TableLaw::new(inputs, DT).unwrap();
     let q0 = inputs.path().eval(0.0).q;
     let bus = PlantBus::new(common::law_robot(), q0, DT, 10_000);

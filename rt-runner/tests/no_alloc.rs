@@ -112,7 +112,7 @@ fn the_topt_law_allocates_nothing_over_a_path_stop_and_hold() {
         "transport = \"replay\"\nperiod_us = 200\n[robot]\nname = \"law\"\n[stop]\nhold_ms = 20\n",
     )
     .unwrap();
-    let params = toptrack_rt::app::params::<2>(&cfg, &table).unwrap();
+    let params = toptrack_rt::app::params::<2>(&cfg, &table, None).unwrap();
     let mut r = Runner::new(bus, law, MonotonicClock, params, &STOP_LAW);
     r.bring_up();
     let (outcome, n) = counted(|| r.run());

@@ -251,8 +251,9 @@ impl fmt::Display for TableError {
             ),
             TableError::TrailingBytes { expected, len } => write!(
                 f,
-                "{len} bytes given but the table header says the file is {expected} bytes; \
-                 pass exactly the file (TableView::file_len gives its length)"
+                "the file is {len} bytes but its table header says {expected}: bytes were \
+                 appended after the table, or it is not the file `toptrack plan` wrote; copy \
+                 the original again or re-plan"
             ),
             TableError::BadMagic { found } => write!(
                 f,
