@@ -28,7 +28,7 @@ pub struct BenchArgs {
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
     /// Timed repetitions per instance, 1 ..= 100000 (after as many warm-up runs, at most 20).
-    #[arg(long, default_value_t = 200)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 200)]
     pub repeats: usize,
     /// Print JSON.
     #[arg(long)]

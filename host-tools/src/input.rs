@@ -116,11 +116,7 @@ pub fn in_range<T: PartialOrd + fmt::Display>(
 
 /// A number shortened for messages (`1e308`, not 309 digits).
 pub fn num(v: f64) -> String {
-    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
-        format!("{v:e}")
-    } else {
-        format!("{v}")
-    }
+    toptrack_rt::config::short_number(v)
 }
 
 /// A finite `value` of `what` in `[lo, hi]` (`unit` in the message), else bad input.

@@ -22,6 +22,9 @@ use toptrack_core::path::{CubicSpline, EndCondition};
 use crate::input::{BadInputExt, InputKind, read_text};
 use crate::problem::{HostPath, MAX_KNOTS};
 
+/// The largest |waypoint coordinate|, |derivative| and |knot| of a path file (rad or m).
+pub const MAX_COORDINATE: f64 = 1e3;
+
 /// Spline end condition in a path file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -116,6 +119,11 @@ impl PathFile {
             "spline.waypoints: give at least two waypoints of at least one joint"
         );
         ensure!(
+            n <= crate::anchor::MAX_DOF,
+            "spline.waypoints[0] has {n} joints, at most {} are supported",
+            crate::anchor::MAX_DOF
+        );
+        ensure!(
             sp.waypoints.len() >= 2,
             "spline.waypoints: {} waypoint given, at least 2 are needed",
             sp.waypoints.len()
@@ -132,11 +140,24 @@ impl PathFile {
                  value per joint",
                 w.len()
             );
-            if let Some(j) = w.iter().position(|v| !v.is_finite()) {
-                bail!("spline.waypoints[{k}][{j}] is not a finite number");
+            if let Some(j) = w.iter().position(|v| !(v.abs() <= MAX_COORDINATE)) {
+                bail!(
+                    "spline.waypoints[{k}][{j}] = {} is outside [-{MAX_COORDINATE}, \
+                     {MAX_COORDINATE}] (rad or m)",
+                    crate::input::num(w[j])
+                );
             }
         }
+        ensure!(
+            sp.waypoints.iter().any(|w| w != &sp.waypoints[0]),
+            "spline.waypoints: every waypoint is the same, so the path does not move: give a \
+             path that goes somewhere"
+        );
         if let Some(knots) = &sp.knots {
+            ensure!(
+                knots.iter().all(|k| k.abs() <= MAX_COORDINATE),
+                "spline.knots must be finite and within ±{MAX_COORDINATE}"
+            );
             ensure!(
                 knots.len() == sp.waypoints.len(),
                 "spline.knots has {} entries but there are {} waypoints (one knot per waypoint)",
@@ -164,7 +185,7 @@ impl PathFile {
                         bail!("spline.end = \"clamped\" needs spline.{key} ({n} values)")
                     };
                     ensure!(
-                        d.len() == n && d.iter().all(|v| v.is_finite()),
+                        d.len() == n && d.iter().all(|v| v.abs() <= MAX_COORDINATE),
                         "spline.{key} needs {n} finite values, has {}",
                         d.len()
                     );

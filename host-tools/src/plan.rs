@@ -60,31 +60,31 @@ pub struct PlanArgs {
     #[arg(long)]
     pub path: Option<PathBuf>,
     /// Number of stages N.
-    #[arg(long = "N", default_value_t = 100)]
+    #[arg(long = "N", allow_negative_numbers = true, default_value_t = 100)]
     pub n_stages: usize,
     /// Discretization scheme (interpolation: torques bounded between gridpoints too, and the
     /// scheme that reproduces the thesis experiment).
     #[arg(long, value_enum, default_value = "interpolation")]
     pub scheme: SchemeArg,
     /// Perturbation radius R of every torque row (thesis Eq. 6.16).
-    #[arg(long = "R", default_value_t = 0.5)]
+    #[arg(long = "R", allow_negative_numbers = true, default_value_t = 0.5)]
     pub radius: f64,
     /// Proportional gain K_p \[1/s²\] (every joint).
-    #[arg(long, default_value_t = 900.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 900.0)]
     pub kp: f64,
     /// Derivative gain K_d \[1/s\] (every joint).
-    #[arg(long, default_value_t = 60.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 60.0)]
     pub kd: f64,
     /// Gravity magnitude along −z of the base \[m/s²\] (default 9.81; thesis scenario
     /// 9.797930195020351).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gravity: Option<f64>,
     /// Symmetric torque limits, one per joint, comma separated \[N·m\] (overrides the URDF;
     /// at most its rated effort unless --allow-above-rated).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub tau_max: Option<Vec<f64>>,
     /// Scale every torque limit down, in (0, 1].
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub tau_scale: f64,
     /// Symmetric velocity limits, one per joint, comma separated \[rad/s\] (at most the URDF's
     /// rated velocity unless --allow-above-rated).
@@ -96,7 +96,7 @@ pub struct PlanArgs {
     )]
     pub v_max: Option<Vec<f64>>,
     /// Scale every velocity limit down, in (0, 1].
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1.0)]
     pub vmax_scale: f64,
     /// Plan without joint velocity limits (torque limits only, as in the thesis).
     #[arg(long)]

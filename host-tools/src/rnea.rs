@@ -32,7 +32,7 @@ pub struct RneaArgs {
     #[arg(long)]
     pub samples: PathBuf,
     /// Gravity magnitude \[m/s²\], acting along −z of the base frame.
-    #[arg(long, default_value_t = DEFAULT_GRAVITY)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = DEFAULT_GRAVITY)]
     pub gravity: f64,
     /// Print JSON instead of a table.
     #[arg(long)]

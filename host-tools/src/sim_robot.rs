@@ -45,6 +45,7 @@ use toptrack_rt::rt;
 use toptrack_rt::sim::SplitMix64;
 use toptrack_rt::sim::can_robot::{CanFaults, CanRobot, RobotOptions, RoundSpan};
 
+use crate::input::BadInputExt;
 use crate::plan::DEFAULT_GRAVITY;
 use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
 use crate::table_io::{hex, read_table};
@@ -119,25 +120,25 @@ pub struct SimRobotArgs {
     pub initial_error: Option<Vec<f64>>,
     /// Gravity along −z (m/s²) without --table (default 9.81); with --table the plant uses the
     /// gravity the table records and --gravity is refused.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gravity: Option<f64>,
     /// Point mass (kg) at the flange that the runner's model does not know.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub plant_payload_kg: f64,
     /// RK4 sub-steps per period.
-    #[arg(long, default_value_t = PLANT_SUBSTEPS)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = PLANT_SUBSTEPS)]
     pub substeps: usize,
     /// Plant period (µs): the runner's `period_us` (--transport can: taken from --config).
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1000)]
     pub period_us: u64,
     /// The runner is gone when no new command arrived for this long (ms).
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 500)]
     pub idle_ms: u64,
     /// Give up when no first command arrives within this time (ms).
-    #[arg(long, default_value_t = 20_000)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 20_000)]
     pub wait_ms: u64,
     /// SCHED_FIFO priority of the robot loop (0: normal scheduling; refused → best effort).
-    #[arg(long, default_value_t = 49)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 49)]
     pub priority: i32,
     /// Runner config (runner.toml) with the `[can]` joint map (`--transport can`, required):
     /// one emulated drive per joint on its interface, node id, protocol and scaling.
@@ -145,14 +146,14 @@ pub struct SimRobotArgs {
     pub config: Option<PathBuf>,
     /// --transport can: the emulated drives' own command timeout (ms); without commands for
     /// this long a CiA 402 drive quick-stops (EMCY 0x8250), an MIT actuator applies zero torque.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 100)]
     pub drive_timeout_ms: u64,
     /// Drop each state sample with this probability (CAN: each cyclic answer frame — TPDO, MIT
     /// reply — from the first torque round on).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub drop: f64,
     /// Seed of the random drops.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
     pub seed: u64,
     /// Drop `<n>` consecutive samples from cycle `<cycle>` on (`<n>@<cycle>`). Fault cycles
     /// count plant periods from the first command (cycle 1 applies it), in real time and
@@ -161,11 +162,11 @@ pub struct SimRobotArgs {
     #[arg(long)]
     pub drop_burst: Option<At>,
     /// Publish every sample this many cycles late (iceoryx2 only).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0)]
     pub delay: u64,
     /// After this cycle (from the first command), repeat the last sample verbatim (a frozen
     /// sensor; CAN: the drives keep answering the values of that round).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub freeze_after: Option<u64>,
     /// Joint `<joint>`'s drive faults at cycle `<cycle>` from the first command
     /// (`<joint>@<cycle>`): fault status, its torque off (CAN: CiA 402 *Fault* + EMCY 0x2310;
@@ -174,7 +175,7 @@ pub struct SimRobotArgs {
     pub drive_fault: Option<At>,
     /// Stop publishing after this many cycles from the first command (keep receiving; CAN: the
     /// drives send nothing).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub stop_answering_after: Option<u64>,
 }
 
@@ -253,13 +254,13 @@ impl Faults {
     /// # Errors
     /// A probability outside [0, 1] or a drive-fault joint beyond `dof`.
     pub fn from_args(args: &SimRobotArgs, dof: usize) -> Result<Self> {
-        ensure!(
+        crate::input::ensure_input!(
             (0.0..=1.0).contains(&args.drop),
             "--drop {}: a probability must be in [0, 1]",
             args.drop
         );
         if let Some(f) = args.drive_fault {
-            ensure!(
+            crate::input::ensure_input!(
                 (f.what as usize) < dof,
                 "--drive-fault {}@{}: joint {} does not exist (the robot has joints 0..{dof})",
                 f.what,
@@ -607,10 +608,6 @@ fn run_robot<const D: usize>(
             *q += e;
         }
     }
-    ensure!(
-        args.plant_payload_kg.is_finite() && args.plant_payload_kg >= 0.0,
-        "--plant-payload-kg must be a finite mass ≥ 0"
-    );
     let plant = Plant::new(with_payload(&robot, args.plant_payload_kg)?, q0, [0.0; D]);
     if args.transport == TransportArg::Can {
         return run_can(args, plant);
@@ -697,9 +694,9 @@ pub fn can_faults(args: &SimRobotArgs, dof: usize) -> Result<CanFaults> {
 }
 
 fn run_can<const D: usize>(args: &SimRobotArgs, plant: Plant<D>) -> Result<(SimRobotReport, End)> {
-    let (map, period_s) = can_map(args)?;
-    let faults = can_faults(args, D)?;
-    ensure!(
+    let (map, period_s) = can_map(args).bad_input()?;
+    let faults = can_faults(args, D).bad_input()?;
+    crate::input::ensure_input!(
         map.joints.len() == D,
         "config key `can.joints`: {} joints configured, the robot has {D} (both sides must map \
          every joint)",

@@ -134,36 +134,36 @@ pub struct SimulateArgs {
     #[arg(long, value_enum)]
     pub controller: Option<ControllerArg>,
     /// Perturbation radius R of the robust sets (thesis Eq. 6.16) (default: 0.5).
-    #[arg(long = "R")]
+    #[arg(long = "R", allow_negative_numbers = true)]
     pub radius: Option<f64>,
     /// Number of stages N (default: 100).
-    #[arg(long = "N")]
+    #[arg(long = "N", allow_negative_numbers = true)]
     pub n_stages: Option<usize>,
     /// Initial joint error e₀ = q(0) − p(0) (rad), one value per joint, comma separated
     /// (default: zero; thesis-ch6: the thesis's error of norm 0.1).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_error: Option<Vec<f64>>,
     /// Position gain K_p (1/s²) (default: 900).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub kp: Option<f64>,
     /// Velocity gain K_d (1/s) (default: 60).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub kd: Option<f64>,
     /// Point mass (kg) added at the flange (last link frame origin) of the plant only.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub plant_payload_kg: f64,
     /// Compute the robust sets exactly with Clarabel (second-order cone programs) instead of
     /// the core's conservative closed-form method.
     #[arg(long)]
     pub exact: bool,
     /// Gravity along −z (m/s²) (default: 9.81; thesis-ch6: 9.797930195020351).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gravity: Option<f64>,
     /// Discretization scheme of the sets (default: interpolation).
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
     /// Online Scaling gain k_x on ṡ² (default: 10).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub os_kx: Option<f64>,
     /// Print the report as JSON.
     #[arg(long)]

@@ -57,11 +57,11 @@ pub struct SolveArgs {
     #[arg(long, conflicts_with = "instance")]
     pub path: Option<PathBuf>,
     /// Number of stages (default 100; not with an instance, whose N is its own).
-    #[arg(long = "N")]
+    #[arg(long = "N", allow_negative_numbers = true)]
     pub n_stages: Option<usize>,
     /// Gravity magnitude along −z of the robot base \[m/s²\] (default 9.81; not with an
     /// instance, whose model is its own).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gravity: Option<f64>,
     /// Discretization scheme.
     #[arg(long, value_enum, default_value = "collocation")]

@@ -382,7 +382,7 @@ pub fn write_report(path: &Path, report: &RunReport, inputs: &[&Path]) -> Result
 #[must_use]
 pub fn metrics_rules<'a>(inputs: &'a [&'a Path]) -> files::OutputRules<'a> {
     files::OutputRules {
-        role: "config key `metrics`:",
+        role: "metrics file (config key `metrics` / --metrics)",
         inputs,
         replace: files::Replace::Named,
     }

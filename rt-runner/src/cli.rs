@@ -113,7 +113,10 @@ fn apply(cfg: &mut Config, overrides: &[(String, String)]) -> Result<Law> {
                 }
             }
             "--robot" => cfg.robot.name.clone_from(v),
-            "--period-us" => cfg.period_us = num(k, v, 0, u64::MAX)?,
+            "--period-us" => {
+                let r = crate::config::PERIOD_US;
+                cfg.period_us = num(k, v, *r.start(), *r.end())?;
+            }
             "--cpu" => cfg.cpu = Some(num(k, v, 0, crate::config::MAX_CPU)?),
             "--priority" => cfg.priority = num(k, v, 0, 99)?,
             "--no-mlock" => cfg.lock_memory = false,
@@ -217,7 +220,7 @@ fn run(args: impl Iterator<Item = String>) -> Result<u8> {
     if cfg.transport == Transport::Can {
         let table = cfg.can.clone().unwrap_or_default();
         crate::bus::can::CanConfig::from_toml_value(toml::Value::Table(table))
-            .map_err(|e| anyhow::anyhow!("config {}: {e}", args.config.display()))?;
+            .map_err(|e| anyhow::anyhow!("config {}: [can]: {e}", args.config.display()))?;
     }
     // The metrics file may not be one of the inputs (checked before anything runs).
     let mut inputs = vec![args.table.as_path(), args.config.as_path()];

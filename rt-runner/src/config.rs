@@ -198,6 +198,16 @@ pub const MAX_HOLD_MS: u64 = 600_000;
 /// The longest robot name (iceoryx2 service names `toptrack/<name>/…`).
 pub const MAX_NAME_LEN: usize = 64;
 
+/// A number for messages: `1e308`, not 309 digits (exponent form outside [1e-4, 1e9)).
+#[must_use]
+pub fn short_number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
 /// `value` of `key` must lie in `range` (`unit` in the message).
 fn in_range<T: PartialOrd + core::fmt::Display>(
     key: &str,
@@ -435,7 +445,7 @@ impl Config {
                 "watchdog.velocity_margin",
                 format!(
                     "{} is outside [{}, {}] (a factor on the table's velocity limits)",
-                    w.velocity_margin,
+                    short_number(w.velocity_margin),
                     VELOCITY_MARGIN.start(),
                     VELOCITY_MARGIN.end()
                 ),
@@ -447,7 +457,7 @@ impl Config {
                 format!(
                     "{} is outside (0, {MAX_SPEED}] rad/s (set watchdog.freeze_cycles = 0 to turn \
                      freeze detection off)",
-                    w.freeze_min_speed
+                    short_number(w.freeze_min_speed)
                 ),
             ));
         }

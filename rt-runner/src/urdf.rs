@@ -342,13 +342,19 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
         if let Some(v) = pose.xyz.0.iter().find(|v| !(v.abs() <= MAX_LENGTH_M)) {
             return Err(bad(
                 element(),
-                format!("origin xyz {v} m: must be finite and within ±{MAX_LENGTH_M:e} m"),
+                format!(
+                    "origin xyz {} m: must be finite and within ±{MAX_LENGTH_M:e} m",
+                    crate::config::short_number(*v)
+                ),
             ));
         }
         if let Some(v) = pose.rpy.0.iter().find(|v| !(v.abs() <= 1e3)) {
             return Err(bad(
                 element(),
-                format!("origin rpy {v} rad: must be finite and within ±1e3 rad"),
+                format!(
+                    "origin rpy {} rad: must be finite and within ±1e3 rad",
+                    crate::config::short_number(*v)
+                ),
             ));
         }
         Ok(())
@@ -360,7 +366,10 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
         if !(0.0..=MAX_MASS_KG).contains(&m) {
             return Err(bad(
                 element(),
-                format!("mass {m} kg: must be finite and in [0, {MAX_MASS_KG:e}] kg"),
+                format!(
+                    "mass {} kg: must be finite and in [0, {MAX_MASS_KG:e}] kg",
+                    crate::config::short_number(m)
+                ),
             ));
         }
         check_pose(&|| format!("link '{}' <inertial>", l.name), &i.origin)?;
@@ -369,7 +378,10 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
         if let Some(v) = entries.iter().find(|v| !(v.abs() <= MAX_INERTIA)) {
             return Err(bad(
                 element(),
-                format!("inertia entry {v} kg·m²: must be finite and within ±{MAX_INERTIA:e}"),
+                format!(
+                    "inertia entry {} kg·m²: must be finite and within ±{MAX_INERTIA:e}",
+                    crate::config::short_number(*v)
+                ),
             ));
         }
         let e = symmetric_eigenvalues([
@@ -382,7 +394,7 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
             return Err(bad(
                 element(),
                 format!(
-                    "the inertia tensor has a negative principal moment {:.6e} kg·m²: it must                      be positive semi-definite",
+                    "the inertia tensor has a negative principal moment {:.6e} kg·m²: it must be positive semi-definite",
                     e[0]
                 ),
             ));
@@ -392,7 +404,7 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
             return Err(bad(
                 element(),
                 format!(
-                    "the principal moments {:.6e}, {:.6e}, {:.6e} kg·m² violate the triangle                      inequality (the largest exceeds the sum of the other two): no body has                      this inertia",
+                    "the principal moments {:.6e}, {:.6e}, {:.6e} kg·m² violate the triangle inequality (the largest exceeds the sum of the other two): no body has this inertia",
                     e[0], e[1], e[2]
                 ),
             ));
@@ -419,7 +431,7 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
                 element(),
                 format!(
                     "limit velocity {}: must be finite and at most {MAX_VELOCITY:e}",
-                    lim.velocity
+                    crate::config::short_number(lim.velocity)
                 ),
             ));
         }
@@ -433,8 +445,9 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
             return Err(bad(
                 element(),
                 format!(
-                    "limit lower {} / upper {}: must be finite, within ±{MAX_POSITION:e} and                      lower ≤ upper",
-                    lim.lower, lim.upper
+                    "limit lower {} / upper {}: must be finite, within ±{MAX_POSITION:e} and lower ≤ upper",
+                    crate::config::short_number(lim.lower),
+                    crate::config::short_number(lim.upper)
                 ),
             ));
         }
