@@ -16,4 +16,6 @@ unset RUSTFLAGS
 # Seed the corpus with valid tables (small: the fuzzer mutates them faster).
 CORPUS=fuzz/corpus/parse_table
 cargo run --quiet --release -p toptrack-core --example table_seed -- "$CORPUS"
-cargo fuzz run parse_table "$CORPUS" -- -max_total_time="$SECS" -max_len=16384 -timeout=10
+# The target directory shared with host-tools/fuzz/run.sh (libfuzzer-sys is built once).
+cargo fuzz run --target-dir ../target/fuzz parse_table "$CORPUS" -- -max_total_time="$SECS" -max_len=16384 -timeout=10 \
+  -rss_limit_mb=2048 -malloc_limit_mb=1024

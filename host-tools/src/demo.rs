@@ -334,6 +334,11 @@ pub struct DemoOutcome {
 /// Run the demo (see the module docs); `exe` is the `toptrack` executable to start the two
 /// processes from.
 pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
+    crate::input::refuse_flag(
+        "--force",
+        args.force && args.keep.is_none() && args.plot.is_none(),
+        "it replaces files in the --keep or --plot directory, and neither is given",
+    )?;
     let work = WorkDir::new(args.keep.as_deref())?;
     let dir = &work.path;
     // Nothing the user did not name is replaced without --force: every file is checked before

@@ -304,7 +304,9 @@ mod tests {
             err("[spline]\nend = \"clamped\"\nwaypoints = [[0], [1]]\n")
                 .contains("start_derivative")
         );
-        assert!(err("[spline]\nwaypoints = [[0], [0]]\n").contains("repeats"));
+        assert!(err("[spline]\nwaypoints = [[0], [1], [1]]\n").contains("repeats"));
+        assert!(err("[spline]\nwaypoints = [[0], [0]]\n").contains("does not move"));
+        assert!(err("[spline]\nwaypoints = [[0], [1e200]]\n").contains("1e200"));
         assert!(
             err("[spline]\nwaypoints = [[0], [1]]\n[motion]\nsd_end = -1\n").contains("sd_end")
         );

@@ -818,6 +818,12 @@ pub fn check_args(args: &SimRobotArgs) -> Result<()> {
     if let Some(g) = args.gravity {
         input::check_gravity(g)?;
     }
+    input::refuse_flag(
+        "--config",
+        args.config.is_some() && args.transport != TransportArg::Can,
+        "the runner config only maps CAN drives (--transport can); over iceoryx2 pass \
+         --robot-name and --period-us",
+    )?;
     Ok(())
 }
 

@@ -576,6 +576,11 @@ fn cases() -> Vec<Case> {
     v.push(sim_robot("--transport can", &["--config"]));
     v.push(sim_robot("--transport can --config r.toml", &["[can]"]));
     v.push(sim_robot(
+        "--config r.toml",
+        &["--config", "--transport can"],
+    ));
+    v.push(case("demo --force", 2, &["--force", "--keep"]));
+    v.push(sim_robot(
         "--table t.topt --gravity 9.8",
         &["--gravity", "--table"],
     ));

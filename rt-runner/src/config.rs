@@ -1,38 +1,39 @@
-//! `runner.toml`: serde with `deny_unknown_fields`; [`Config::validate`] names the offending key.
+//! `runner.toml`: serde with `deny_unknown_fields`; [`Config::validate`] checks every key
+//! against its range at load and names the offending key and the range.
 //!
 //! ```toml
-//! transport = "iceoryx2"        # or "can"
-//! period_us = 1000              # default 1000
-//! cpu = 2                       # optional: pin the RT thread
-//! priority = 80                 # SCHED_FIFO priority, 0 = normal scheduling; default 80
+//! transport = "iceoryx2"        # or "can" (then [can] is required; [can] is refused otherwise)
+//! period_us = 1000              # 50 ..= 1000000; default 1000
+//! cpu = 2                       # optional: pin the RT thread; 0 ..= 1023 and < this machine's CPUs
+//! priority = 80                 # SCHED_FIFO priority 0 ..= 99, 0 = normal scheduling; default 80
 //! lock_memory = true            # mlockall; default true
 //! log_level = "info"            # error | warn | info | debug | trace | off
-//! metrics = "metrics.json"      # optional
+//! metrics = "metrics.json"      # optional; never the table, the config or the URDF
 //! max_cycles = 0                # optional: stop (path-preserving) after this many cycles; 0 = no limit
-//! trace_cycles = 0              # optional: put the first n cycles' (t, s, ṡ, ‖q − p(s)‖) into the metrics JSON
+//! trace_cycles = 0              # optional, ≤ 600000: put the first n cycles' (t, s, ṡ, ‖q − p(s)‖) into the metrics JSON
 //! lockstep = false              # simulated robots only: skip a cycle without a fresh state instead of stepping on the last one
 //!
 //! [robot]
-//! name = "vs060"                # iceoryx2 services toptrack/<name>/state and …/command
+//! name = "vs060"                # 1..=64 of [A-Za-z0-9_-]: iceoryx2 services toptrack/<name>/state and …/command
 //! urdf = "robot.urdf"           # the robot's dynamics for the TOPT law (required by --controller topt)
 //! model_hash = "…64 hex…"       # optional; must equal the table's model hash when given
 //!
 //! [watchdog]
-//! stale_cycles = 3              # no fresh state for this many cycles → stop
-//! stop_stale_cycles = 3         # … and this many more while stopping → fault (safe state)
-//! arm_timeout_ms = 2000         # no first state within this → fault
-//! max_seq_gap = 0               # tolerated missing sequence numbers between fresh states
-//! q_min = [-3.1, …]             # optional, per joint, rad
-//! q_max = [3.1, …]
-//! qd_max = [4.0, …]             # optional, rad/s; default: table velocity limits × velocity_margin
-//! velocity_margin = 1.5
-//! freeze_cycles = 20            # position bit-identical in this many consecutive fresh states …
-//! freeze_min_speed = 0.05       # … while the drive reports |q̇| ≥ this (rad/s) → frozen joint, stop; 0 cycles = off
+//! stale_cycles = 3              # 1 ..= 10000: no fresh state for this many cycles → stop
+//! stop_stale_cycles = 3         # 1 ..= 10000: … and this many more while stopping → fault (safe state)
+//! arm_timeout_ms = 2000         # 1 ..= 600000: no first state within this → fault
+//! max_seq_gap = 0               # ≤ 1000000 tolerated missing sequence numbers between fresh states
+//! q_min = [-3.1, …]             # optional, per joint, rad, finite within ±1000, q_min < q_max;
+//! q_max = [3.1, …]              # default: the URDF's joint position limits (robot.urdf)
+//! qd_max = [4.0, …]             # optional, rad/s in (0, 1000]; default: table velocity limits × velocity_margin
+//! velocity_margin = 1.5         # 1 ..= 10
+//! freeze_cycles = 20            # ≤ 100000: position bit-identical in this many consecutive fresh states …
+//! freeze_min_speed = 0.05       # … while the drive reports |q̇| ≥ this (rad/s, (0, 1000]) → frozen joint, stop; 0 cycles = off
 //!
 //! [stop]
-//! hold_ms = 500                 # hold after the path end / a completed stop, then safe state and exit
+//! hold_ms = 500                 # ≤ 600000: hold after the path end / a completed stop, then safe state and exit
 //!
-//! [can]                         # opaque here; parsed by the SocketCAN transport
+//! [can]                         # opaque here; parsed at load by the SocketCAN transport's CanConfig
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -649,6 +650,57 @@ mod tests {
         }
         let c = Config::from_toml(&format!("{MIN}[watchdog]\nq_min = [0.0]\n")).unwrap();
         assert_eq!(c.check_dof(2).unwrap_err().key, "watchdog.q_min");
+    }
+
+    #[test]
+    fn every_key_is_range_checked_at_load() {
+        let cases = [
+            (
+                "",
+                "[watchdog]\narm_timeout_ms = 18446744073710",
+                "watchdog.arm_timeout_ms",
+            ),
+            ("", "[stop]\nhold_ms = 18446744073710", "stop.hold_ms"),
+            ("", "[watchdog]\nqd_max = [-1.0]", "watchdog.qd_max"),
+            ("", "[watchdog]\nqd_max = [0.0]", "watchdog.qd_max"),
+            ("", "[watchdog]\nq_min = [inf]", "watchdog.q_min"),
+            (
+                "",
+                "[watchdog]\nvelocity_margin = 1e308",
+                "watchdog.velocity_margin",
+            ),
+            (
+                "",
+                "[watchdog]\nstale_cycles = 10001",
+                "watchdog.stale_cycles",
+            ),
+            (
+                "",
+                "[watchdog]\nfreeze_cycles = 100001",
+                "watchdog.freeze_cycles",
+            ),
+            ("", "[can]\nbuses = []", "can"),
+            ("trace_cycles = 100000000000\n", "", "trace_cycles"),
+            ("cpu = 1024\n", "", "cpu"),
+            ("metrics = \"\"\n", "", "metrics"),
+        ];
+        for (top, rest, key) in cases {
+            let text = format!("{top}{MIN}{rest}\n");
+            let e = Config::from_toml(&text).unwrap_err();
+            assert_eq!(e.key, key, "{text}: {e}");
+        }
+        let e = Config::from_toml(&format!("{MIN}[watchdog]\nvelocity_margin = 1e308\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1e308") && e.contains("[1, 10]"), "{e}");
+        let e = Config::from_toml("transport = \"iceoryx2\"\n").unwrap_err();
+        assert_eq!(e.key, "robot", "{e}");
+        assert!(e.to_string().contains("[robot] section is missing"), "{e}");
+        let c = Config::from_toml(&format!(
+            "{MIN}[watchdog]\nq_min = [1.0, 0.0]\nq_max = [1.0, 1.0]\n"
+        ))
+        .unwrap();
+        assert!(c.check_dof(2).unwrap_err().message.contains("not below"));
     }
 
     #[test]

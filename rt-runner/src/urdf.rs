@@ -726,4 +726,67 @@ mod tests {
             })
         );
     }
+
+    #[test]
+    fn deep_large_and_foreign_documents_are_refused_before_parsing() {
+        let deep = format!(
+            "<robot name=\"d\">{}{}</robot>",
+            "<a>".repeat(20_000),
+            "</a>".repeat(20_000)
+        );
+        let t0 = std::time::Instant::now();
+        let e = parse_str(&deep).unwrap_err();
+        assert!(matches!(e, UrdfError::TooComplex(_)), "{e}");
+        assert!(t0.elapsed().as_secs() < 1, "{:?}", t0.elapsed());
+        let wide = format!(
+            "<robot name=\"w\">{}</robot>",
+            "<a/>".repeat(MAX_ELEMENTS + 1)
+        );
+        assert!(matches!(parse_str(&wide), Err(UrdfError::TooComplex(_))));
+        let e = parse_str("<sdf version=\"1.6\"><model name=\"m\"/></sdf>").unwrap_err();
+        assert_eq!(e, UrdfError::NotUrdf { root: "sdf".into() });
+        assert!(matches!(parse_str("<robot"), Err(UrdfError::Parse(_))));
+    }
+
+    #[test]
+    fn values_out_of_their_physical_range_name_the_element() {
+        let ok = two_link("");
+        for (from, to, words) in [
+            ("<mass value=\"1\"", "<mass value=\"-1\"", "mass -1"),
+            ("<mass value=\"1\"", "<mass value=\"NaN\"", "mass NaN"),
+            ("ixx=\"0.01\"", "ixx=\"1\"", "triangle inequality"),
+            ("ixx=\"0.01\"", "ixx=\"-0.01\"", "principal moment"),
+            (
+                "xyz=\"0 0 0.5\"",
+                "xyz=\"1e308 0 0.5\"",
+                "joint 'j2': origin xyz 1e308",
+            ),
+            ("effort=\"10\"", "effort=\"1e300\"", "limit effort 1e300"),
+            (
+                "<link name=\"l2\">",
+                "<link name=\"l1\">",
+                "two links are named 'l1'",
+            ),
+        ] {
+            assert!(ok.contains(from), "{from}");
+            let e = parse_str(&ok.replacen(from, to, 1))
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(words), "{to}: {e}");
+        }
+        let e = parse_str(&ok.replacen("name=\"j2\"", "name=\"j1\"", 1)).unwrap_err();
+        assert!(e.to_string().contains("two joints are named 'j1'"), "{e}");
+    }
+
+    #[test]
+    fn eigenvalues_of_symmetric_matrices() {
+        let e = symmetric_eigenvalues([[2.0, 1.0, 0.0], [1.0, 2.0, 0.0], [0.0, 0.0, 5.0]]);
+        for (got, want) in e.iter().zip([1.0, 3.0, 5.0]) {
+            assert!((got - want).abs() < 1e-12, "{e:?}");
+        }
+        assert_eq!(
+            symmetric_eigenvalues([[3.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 2.0]]),
+            [1.0, 2.0, 3.0]
+        );
+    }
 }
