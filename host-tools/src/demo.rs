@@ -25,6 +25,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use serde::{Deserialize, Serialize};
 
+use crate::input::BadInputExt;
 use crate::pathfile::PathFile;
 use crate::plan::{PlanOptions, plan_chain};
 use crate::simulate::{self, Controller, SimConfig, THESIS_INITIAL_ERROR};
@@ -264,7 +265,8 @@ impl WorkDir {
             ),
         };
         std::fs::create_dir_all(&path)
-            .with_context(|| format!("cannot create the demo directory {}", path.display()))?;
+            .with_context(|| format!("cannot create the demo directory {}", path.display()))
+            .bad_input()?;
         Ok(WorkDir { path, remove })
     }
 }

@@ -25,6 +25,11 @@ use crate::problem::{HostPath, MAX_KNOTS};
 /// The largest |waypoint coordinate|, |derivative| and |knot| of a path file (rad or m).
 pub const MAX_COORDINATE: f64 = 1e3;
 
+/// `|v| ≤ max` for a finite `v` (false for NaN).
+fn within(v: f64, max: f64) -> bool {
+    v.is_finite() && v.abs() <= max
+}
+
 /// Spline end condition in a path file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
@@ -140,7 +145,7 @@ impl PathFile {
                  value per joint",
                 w.len()
             );
-            if let Some(j) = w.iter().position(|v| !(v.abs() <= MAX_COORDINATE)) {
+            if let Some(j) = w.iter().position(|v| !within(*v, MAX_COORDINATE)) {
                 bail!(
                     "spline.waypoints[{k}][{j}] = {} is outside [-{MAX_COORDINATE}, \
                      {MAX_COORDINATE}] (rad or m)",

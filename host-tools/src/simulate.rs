@@ -370,6 +370,17 @@ pub fn check_config(cfg: &SimConfig, plot: Option<&std::path::Path>) -> Result<(
     input::finite_in("--os-kx", cfg.os_kx, 0.0, input::MAX_GAIN, "")?;
     let (chain, label) = input::load_robot(Some(&cfg.robot))?;
     input::in_range("the robot's moving joints", chain.dof(), 1..=8)?;
+    if cfg.table.is_none() {
+        let path = PathFile::load(&cfg.path)?;
+        input::ensure_input!(
+            path.dof() == chain.dof(),
+            "the path {} has {} joints but robot {label} has {}: give one waypoint value per \
+             robot joint",
+            cfg.path.display(),
+            path.dof(),
+            chain.dof()
+        );
+    }
     if !cfg.initial_error.is_empty() {
         input::check_joint_list(
             "--initial-error",

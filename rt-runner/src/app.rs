@@ -426,6 +426,25 @@ mod tests {
     }
 
     #[test]
+    fn the_default_q_window_is_the_urdfs_position_limits() {
+        let t = TableView::parse(TABLE).unwrap();
+        let robot = load_robot::<2>(&cfg(""), &t).unwrap();
+        let l = robot.limits();
+        let window = core::array::from_fn(|j| [l[j].lower, l[j].upper]);
+        let p = params::<2>(&cfg(""), &t, Some(window)).unwrap();
+        for (j, lim) in l.iter().enumerate() {
+            assert!(lim.lower.is_finite() && lim.lower > -FALLBACK_Q_WINDOW);
+            assert_eq!((p.q_min[j], p.q_max[j]), (lim.lower, lim.upper));
+        }
+        // The config's window wins; without a model the fallback applies.
+        let own = cfg("[watchdog]\nq_min = [-1.0, -2.0]\nq_max = [1.0, 2.0]\n");
+        let p = params::<2>(&own, &t, Some(window)).unwrap();
+        assert_eq!((p.q_min, p.q_max), ([-1.0, -2.0], [1.0, 2.0]));
+        let p = params::<2>(&cfg(""), &t, None).unwrap();
+        assert_eq!(p.q_max, [FALLBACK_Q_WINDOW; 2]);
+    }
+
+    #[test]
     fn the_robot_is_built_as_plan_built_it() {
         let t = TableView::parse(TABLE).unwrap();
         let robot = load_robot::<2>(&cfg(""), &t).unwrap();

@@ -68,7 +68,7 @@ impl InputKind {
 /// A size in bytes as people read it (`128 MiB`, `4096 bytes`).
 #[must_use]
 pub fn size_text(bytes: u64) -> String {
-    if bytes >= MIB && bytes % MIB == 0 {
+    if bytes >= MIB && bytes.is_multiple_of(MIB) {
         format!("{} MiB", bytes / MIB)
     } else {
         format!("{bytes} bytes")
@@ -78,8 +78,10 @@ pub fn size_text(bytes: u64) -> String {
 /// Why a file could not be read or written.
 #[derive(Debug)]
 pub enum FileProblem {
-    /// The operating system's error.
-    Io(io::Error),
+    /// The operating system's error while reading (opening, listing) the file.
+    Read(io::Error),
+    /// The operating system's error while writing the file (or its temporary file).
+    Write(io::Error),
     /// Not a regular file (`what` it is instead: "a FIFO", "a directory", …).
     NotRegular(&'static str),
     /// Larger than the kind's limit.
@@ -117,7 +119,8 @@ impl fmt::Display for FileError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         let (p, role) = (self.path.display(), &self.role);
         match &self.problem {
-            FileProblem::Io(e) => write!(f, "{role} {p}: {e}"),
+            FileProblem::Read(e) => write!(f, "cannot read {role} {p}: {e}"),
+            FileProblem::Write(e) => write!(f, "cannot write {role} {p}: {e}"),
             FileProblem::NotRegular(what) => write!(
                 f,
                 "{role} {p} is {what}, not a regular file: give the path of a regular file"
@@ -188,8 +191,8 @@ pub fn read_bounded(path: &Path, kind: InputKind) -> Result<Vec<u8>, FileError> 
         .read(true)
         .custom_flags(libc::O_NONBLOCK | libc::O_NOCTTY)
         .open(path)
-        .map_err(|e| fail(FileProblem::Io(e)))?;
-    let meta = file.metadata().map_err(|e| fail(FileProblem::Io(e)))?;
+        .map_err(|e| fail(FileProblem::Read(e)))?;
+    let meta = file.metadata().map_err(|e| fail(FileProblem::Read(e)))?;
     if !meta.is_file() {
         return Err(fail(FileProblem::NotRegular(type_text(meta.file_type()))));
     }
@@ -205,7 +208,7 @@ pub fn read_bounded(path: &Path, kind: InputKind) -> Result<Vec<u8>, FileError> 
     (&mut file)
         .take(limit + 1)
         .read_to_end(&mut bytes)
-        .map_err(|e| fail(FileProblem::Io(e)))?;
+        .map_err(|e| fail(FileProblem::Read(e)))?;
     if bytes.len() as u64 > limit {
         return Err(fail(FileProblem::TooLarge {
             len: bytes.len() as u64,
@@ -269,15 +272,15 @@ pub fn check_output(
             Err(e) if e.kind() == io::ErrorKind::NotFound => {
                 return Err(fail(FileProblem::DanglingSymlink));
             }
-            Err(e) => return Err(fail(FileProblem::Io(e))),
+            Err(e) => return Err(fail(FileProblem::Write(e))),
         },
         Ok(_) => path.to_path_buf(),
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
             return Ok((path.to_path_buf(), None));
         }
-        Err(e) => return Err(fail(FileProblem::Io(e))),
+        Err(e) => return Err(fail(FileProblem::Write(e))),
     };
-    let meta = fs::metadata(&target).map_err(|e| fail(FileProblem::Io(e)))?;
+    let meta = fs::metadata(&target).map_err(|e| fail(FileProblem::Write(e)))?;
     if !meta.is_file() {
         return Err(fail(FileProblem::NotRegular(type_text(meta.file_type()))));
     }
@@ -329,7 +332,7 @@ pub fn write_output_via(
         _ => PathBuf::from("."),
     };
     let Some(name) = target.file_name() else {
-        return Err(fail(FileProblem::Io(io::Error::new(
+        return Err(fail(FileProblem::Write(io::Error::new(
             io::ErrorKind::InvalidInput,
             "not a file name",
         ))));
@@ -359,7 +362,7 @@ pub fn write_output_via(
     })();
     if let Err(e) = result {
         let _ = fs::remove_file(&tmp);
-        return Err(fail(FileProblem::Io(e)));
+        return Err(fail(FileProblem::Write(e)));
     }
     Ok(())
 }

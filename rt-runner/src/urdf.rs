@@ -317,6 +317,11 @@ fn symmetric_eigenvalues(m: [[f64; 3]; 3]) -> [f64; 3] {
     [lo, 3.0 * q - hi - lo, hi]
 }
 
+/// `|v| ≤ max` for a finite `v` (false for NaN).
+fn within(v: f64, max: f64) -> bool {
+    v.is_finite() && v.abs() <= max
+}
+
 /// Every number of the document in its physical range, and unique names.
 fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
     let mut names = std::collections::HashSet::new();
@@ -339,7 +344,7 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
     }
     let bad = |element: String, message: String| UrdfError::BadValue { element, message };
     let check_pose = |element: &dyn Fn() -> String, pose: &urdf_rs::Pose| {
-        if let Some(v) = pose.xyz.0.iter().find(|v| !(v.abs() <= MAX_LENGTH_M)) {
+        if let Some(v) = pose.xyz.0.iter().find(|v| !within(**v, MAX_LENGTH_M)) {
             return Err(bad(
                 element(),
                 format!(
@@ -348,7 +353,7 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
                 ),
             ));
         }
-        if let Some(v) = pose.rpy.0.iter().find(|v| !(v.abs() <= 1e3)) {
+        if let Some(v) = pose.rpy.0.iter().find(|v| !within(**v, 1e3)) {
             return Err(bad(
                 element(),
                 format!(
@@ -375,7 +380,7 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
         check_pose(&|| format!("link '{}' <inertial>", l.name), &i.origin)?;
         let t = &i.inertia;
         let entries = [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz];
-        if let Some(v) = entries.iter().find(|v| !(v.abs() <= MAX_INERTIA)) {
+        if let Some(v) = entries.iter().find(|v| !within(**v, MAX_INERTIA)) {
             return Err(bad(
                 element(),
                 format!(
@@ -417,16 +422,16 @@ fn check_values(urdf: &urdf_rs::Robot) -> Result<(), UrdfError> {
             return Err(bad(element(), format!("axis entry {v}: must be finite")));
         }
         let lim = &j.limit;
-        if !(lim.effort.abs() <= MAX_EFFORT) {
+        if !within(lim.effort, MAX_EFFORT) {
             return Err(bad(
                 element(),
                 format!(
                     "limit effort {}: must be finite and at most {MAX_EFFORT:e}",
-                    lim.effort
+                    crate::config::short_number(lim.effort)
                 ),
             ));
         }
-        if !(lim.velocity.abs() <= MAX_VELOCITY) {
+        if !within(lim.velocity, MAX_VELOCITY) {
             return Err(bad(
                 element(),
                 format!(
