@@ -886,7 +886,14 @@ fn fixtures(dir: &Path, table: &[u8], extra: &[(&'static str, String)]) {
         .unwrap()
         .success();
     assert!(ok, "mkfifo");
-    for sub in ["keep", "plots", "anchors", "fifo_anchors", "empty_dir"] {
+    for sub in [
+        "keep",
+        "plots",
+        "anchors",
+        "fifo_anchors",
+        "empty_dir",
+        "huge_anchors",
+    ] {
         fs::create_dir(dir.join(sub)).unwrap();
     }
     w("keep/table.topt", b"a table the user keeps");
