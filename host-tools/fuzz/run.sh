@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Fuzz the parsers of the host tools and the runner for a bounded time each:
-# `host-tools/fuzz/run.sh [seconds per target]` (default 15). Targets: parse_urdf,
-# parse_runner_config, parse_path_file, parse_anchor (the table has its own, core/fuzz/run.sh).
+# `host-tools/fuzz/run.sh [seconds per target]` (default 15; two targets run at a time).
+# Targets: parse_urdf, parse_runner_config, parse_path_file, parse_anchor (the table has its
+# own, core/fuzz/run.sh).
 # Each corpus is seeded with the shipped files of its kind. Memory is capped (-rss_limit_mb,
 # -malloc_limit_mb): an input that makes a parser allocate without bound is a crash.
 # Installs cargo-fuzz if missing; on a stable toolchain RUSTC_BOOTSTRAP=1 unlocks the
@@ -41,13 +42,29 @@ printf '%s' '{"schema": "toppra-anchor-instance/1", "name": "t", "family": "kin"
 TARGET_DIR="$REPO/target/fuzz"
 cargo fuzz build --target-dir "$TARGET_DIR"
 mkdir -p logs
-for target in parse_urdf parse_runner_config parse_path_file parse_anchor; do
-  log="logs/$target.log"
-  if ! cargo fuzz run --target-dir "$TARGET_DIR" "$target" "corpus/$target" -- -max_total_time="$SECS" -max_len=16384 \
-      -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 -print_final_stats=1 >"$log" 2>&1; then
-    tail -n 60 "$log"
-    echo "fuzz $target failed: the input is in host-tools/fuzz/artifacts/$target/"
-    exit 1
-  fi
-  echo "fuzz $target: $(grep -E '^Done' "$log" | tail -n 1)"
+fuzz() {   # fuzz <target>: run it for SECS, its output in logs/<target>.log
+  cargo fuzz run --target-dir "$TARGET_DIR" "$1" "corpus/$1" -- -max_total_time="$SECS" \
+    -max_len=16384 -timeout=10 -rss_limit_mb=2048 -malloc_limit_mb=1024 -print_final_stats=1 \
+    >"logs/$1.log" 2>&1
+}
+# Two targets at a time (one per core of the CI machine).
+failed=()
+for pair in "parse_urdf parse_runner_config" "parse_path_file parse_anchor"; do
+  pids=()
+  for target in $pair; do
+    fuzz "$target" &
+    pids+=("$!:$target")
+  done
+  for entry in "${pids[@]}"; do
+    if wait "${entry%%:*}"; then
+      echo "fuzz ${entry#*:}: $(grep -E '^Done' "logs/${entry#*:}.log" | tail -n 1)"
+    else
+      failed+=("${entry#*:}")
+    fi
+  done
 done
+for target in "${failed[@]}"; do
+  tail -n 60 "logs/$target.log"
+  echo "fuzz $target failed: the input is in host-tools/fuzz/artifacts/$target/"
+done
+[ ${#failed[@]} -eq 0 ]
