@@ -12,6 +12,10 @@
 //!
 //! The cases cover each defect of the issue and each flag and config key by kind (negative,
 //! zero, huge, NaN, wrong count). They run on a few threads; the whole suite takes seconds.
+//!
+//! `TOPTRACK_BAD_INPUT_EXE=<path>` runs the table against another build of `toptrack` (an older
+//! one, to see which cases it fails; cap its memory with `ulimit -v`, some of those inputs make
+//! an unbounded build allocate without limit).
 
 mod common;
 
@@ -770,6 +774,22 @@ fn cases() -> Vec<Case> {
         2,
         &["no instance files"],
     ));
+    v.push(case(
+        "bench --instances huge_anchors",
+        2,
+        &["N = 18446744073709551615"],
+    ));
+    // ---- Runs that fail on their own terms: exit 1, and nothing written.
+    v.push(case(
+        "plan --tau-max 1,1,1,1,1,1 --out x.topt",
+        1,
+        &["infeasible"],
+    ));
+    v.push(case(
+        "plan --R 200 --out t.topt",
+        1,
+        &["infeasible", "lower --R"],
+    ));
     v
 }
 
@@ -902,6 +922,10 @@ fn fixtures(dir: &Path, table: &[u8], extra: &[(&'static str, String)]) {
         "anchors/inst.json",
         instance("10", "[0.0, 1.0]", "").as_bytes(),
     );
+    w(
+        "huge_anchors/huge.json",
+        instance("18446744073709551615", "[0.0, 1.0]", "").as_bytes(),
+    );
     Command::new("mkfifo")
         .arg(dir.join("fifo_anchors/a.json"))
         .status()
@@ -944,6 +968,14 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, String> {
     out
 }
 
+/// The binary under test: this build's `toptrack`, or `TOPTRACK_BAD_INPUT_EXE`.
+fn exe() -> PathBuf {
+    std::env::var_os("TOPTRACK_BAD_INPUT_EXE").map_or_else(
+        || PathBuf::from(env!("CARGO_BIN_EXE_toptrack")),
+        PathBuf::from,
+    )
+}
+
 /// Runs one case; `Err` says what went wrong.
 fn run_case(i: usize, c: &Case, table: &[u8], root: &Path) -> Result<Duration, String> {
     let dir = root.join(format!("case{i}"));
@@ -957,7 +989,7 @@ fn run_case(i: usize, c: &Case, table: &[u8], root: &Path) -> Result<Duration, S
         .map(str::to_string)
         .collect();
     let t0 = Instant::now();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_toptrack"))
+    let mut child = Command::new(exe())
         .args(&args)
         .current_dir(&dir)
         .stdin(Stdio::null())
