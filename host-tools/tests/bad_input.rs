@@ -10,6 +10,11 @@
 //! * leave every byte of its directory as it was (inputs and unnamed outputs), except the
 //!   outputs a succeeding control case names, and leave `/dev/null` a character device.
 //!
+//! The device-node outputs are the case directory's own `null` (a character device made with
+//! `mknod` as root, else a symlink to `/dev/null`, which a regression would replace instead of
+//! the device): a build that replaces its output with a regular file never breaks the
+//! machine's `/dev/null`.
+//!
 //! The cases cover each defect of the issue and each flag and config key by kind (negative,
 //! zero, huge, NaN, wrong count). They run on a few threads; the whole suite takes seconds.
 //!
@@ -171,11 +176,7 @@ fn cases() -> Vec<Case> {
     let nan6 = "NaN,0,0,0,0,0";
     let mut v = vec![
         // ---- Data loss: outputs that are devices, FIFOs, symlinks, inputs, unnamed files.
-        case(
-            "plan --out /dev/null",
-            2,
-            &["/dev/null", "character device"],
-        ),
+        case("plan --out null", 2, &["null", "character device"]),
         case("plan --out fifo", 2, &["fifo", "FIFO"]),
         case("plan --out {dir}", 2, &["directory"]),
         case(
@@ -609,7 +610,7 @@ fn cases() -> Vec<Case> {
         ("--robot", "a/b"),
         ("--controller", "hold:-1"),
         ("--controller", "pid"),
-        ("--metrics", "/dev/null"),
+        ("--metrics", "null"),
         ("--metrics", "t.topt"),
     ] {
         v.push(case(
@@ -899,6 +900,17 @@ fn fixtures(dir: &Path, table: &[u8], extra: &[(&'static str, String)]) {
     std::os::unix::fs::symlink("old.topt", dir.join("table-link.topt")).unwrap();
     std::os::unix::fs::symlink("path.toml", dir.join("link.toml")).unwrap();
     std::os::unix::fs::symlink("nowhere.topt", dir.join("dangling.topt")).unwrap();
+    // A device node of the case's own (/dev/null's numbers), or a link to /dev/null.
+    let null = dir.join("null");
+    let made = Command::new("mknod")
+        .arg(&null)
+        .args(["c", "1", "3"])
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !made {
+        std::os::unix::fs::symlink("/dev/null", &null).unwrap();
+    }
     let ok = Command::new("mkfifo")
         .arg(dir.join("fifo"))
         .arg(dir.join("fifo.svg"))
@@ -957,6 +969,8 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, String> {
                 "dir".to_string()
             } else if t.is_fifo() {
                 "fifo".to_string()
+            } else if t.is_char_device() {
+                "character device".to_string()
             } else if m.len() > 1 << 20 {
                 format!("big {}", m.len())
             } else {

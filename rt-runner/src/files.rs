@@ -450,15 +450,21 @@ mod tests {
         write_output(&p, b"two", &NAMED).unwrap();
         assert_eq!(fs::read(&p).unwrap(), b"two");
         assert_eq!(d.names(), ["a.topt"]);
-        // A device node stays a device node.
-        let e = write_output(Path::new("/dev/null"), b"x", &NAMED).unwrap_err();
+        // A device node stays a device node: a node of the test's own (made as root; else a
+        // symlink to /dev/null, which a regression would replace instead of the device).
+        let null = d.0.join("null");
+        let made = std::process::Command::new("mknod")
+            .arg(&null)
+            .args(["c", "1", "3"])
+            .stderr(std::process::Stdio::null())
+            .status()
+            .is_ok_and(|s| s.success());
+        if !made {
+            std::os::unix::fs::symlink("/dev/null", &null).unwrap();
+        }
+        let e = write_output(&null, b"x", &NAMED).unwrap_err();
         assert!(e.to_string().contains("character device"), "{e}");
-        assert!(
-            fs::metadata("/dev/null")
-                .unwrap()
-                .file_type()
-                .is_char_device()
-        );
+        assert!(fs::metadata(&null).unwrap().file_type().is_char_device());
         let fifo = d.0.join("fifo");
         mkfifo(&fifo);
         let e = write_output(&fifo, b"x", &NAMED).unwrap_err();
