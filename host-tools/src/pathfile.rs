@@ -19,7 +19,16 @@ use anyhow::{Context, Result, bail, ensure};
 use serde::Deserialize;
 use toptrack_core::path::{CubicSpline, EndCondition};
 
+use crate::input::{BadInputExt, InputKind, read_text};
 use crate::problem::{HostPath, MAX_KNOTS};
+
+/// The largest |waypoint coordinate|, |derivative| and |knot| of a path file (rad or m).
+pub const MAX_COORDINATE: f64 = 1e3;
+
+/// `|v| ≤ max` for a finite `v` (false for NaN).
+fn within(v: f64, max: f64) -> bool {
+    v.is_finite() && v.abs() <= max
+}
 
 /// Spline end condition in a path file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Default)]
@@ -86,11 +95,13 @@ pub struct PathFile {
 }
 
 impl PathFile {
-    /// Read, parse and check a path file; errors name the file, the key and what to change.
+    /// Read, parse and check a path file (a regular file of at most [`InputKind::PathFile`]'s
+    /// size limit); errors are bad input naming the file, the key and what to change.
     pub fn load(path: &Path) -> Result<Self> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("cannot read path file {}", path.display()))?;
-        Self::parse(&text).with_context(|| format!("path file {}", path.display()))
+        let text = read_text(path, InputKind::PathFile)?;
+        Self::parse(&text)
+            .with_context(|| format!("path file {}", path.display()))
+            .bad_input()
     }
 
     /// Parse and check path-file text.
@@ -113,6 +124,11 @@ impl PathFile {
             "spline.waypoints: give at least two waypoints of at least one joint"
         );
         ensure!(
+            n <= crate::anchor::MAX_DOF,
+            "spline.waypoints[0] has {n} joints, at most {} are supported",
+            crate::anchor::MAX_DOF
+        );
+        ensure!(
             sp.waypoints.len() >= 2,
             "spline.waypoints: {} waypoint given, at least 2 are needed",
             sp.waypoints.len()
@@ -129,11 +145,24 @@ impl PathFile {
                  value per joint",
                 w.len()
             );
-            if let Some(j) = w.iter().position(|v| !v.is_finite()) {
-                bail!("spline.waypoints[{k}][{j}] is not a finite number");
+            if let Some(j) = w.iter().position(|v| !within(*v, MAX_COORDINATE)) {
+                bail!(
+                    "spline.waypoints[{k}][{j}] = {} is outside [-{MAX_COORDINATE}, \
+                     {MAX_COORDINATE}] (rad or m)",
+                    crate::input::num(w[j])
+                );
             }
         }
+        ensure!(
+            sp.waypoints.iter().any(|w| w != &sp.waypoints[0]),
+            "spline.waypoints: every waypoint is the same, so the path does not move: give a \
+             path that goes somewhere"
+        );
         if let Some(knots) = &sp.knots {
+            ensure!(
+                knots.iter().all(|k| k.abs() <= MAX_COORDINATE),
+                "spline.knots must be finite and within ±{MAX_COORDINATE}"
+            );
             ensure!(
                 knots.len() == sp.waypoints.len(),
                 "spline.knots has {} entries but there are {} waypoints (one knot per waypoint)",
@@ -161,7 +190,7 @@ impl PathFile {
                         bail!("spline.end = \"clamped\" needs spline.{key} ({n} values)")
                     };
                     ensure!(
-                        d.len() == n && d.iter().all(|v| v.is_finite()),
+                        d.len() == n && d.iter().all(|v| v.abs() <= MAX_COORDINATE),
                         "spline.{key} needs {n} finite values, has {}",
                         d.len()
                     );
@@ -280,7 +309,9 @@ mod tests {
             err("[spline]\nend = \"clamped\"\nwaypoints = [[0], [1]]\n")
                 .contains("start_derivative")
         );
-        assert!(err("[spline]\nwaypoints = [[0], [0]]\n").contains("repeats"));
+        assert!(err("[spline]\nwaypoints = [[0], [1], [1]]\n").contains("repeats"));
+        assert!(err("[spline]\nwaypoints = [[0], [0]]\n").contains("does not move"));
+        assert!(err("[spline]\nwaypoints = [[0], [1e200]]\n").contains("1e200"));
         assert!(
             err("[spline]\nwaypoints = [[0], [1]]\n[motion]\nsd_end = -1\n").contains("sd_end")
         );

@@ -45,6 +45,7 @@ use toptrack_rt::rt;
 use toptrack_rt::sim::SplitMix64;
 use toptrack_rt::sim::can_robot::{CanFaults, CanRobot, RobotOptions, RoundSpan};
 
+use crate::input::BadInputExt;
 use crate::plan::DEFAULT_GRAVITY;
 use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
 use crate::table_io::{hex, read_table};
@@ -112,32 +113,32 @@ pub struct SimRobotArgs {
     pub table: Option<PathBuf>,
     /// Start position q(0) (rad), one per joint, comma separated (default: p(0) of --table,
     /// else zero).
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub q0: Option<Vec<f64>>,
     /// Initial error e₀ added to the start position (rad), one per joint, comma separated.
-    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_error: Option<Vec<f64>>,
     /// Gravity along −z (m/s²) without --table (default 9.81); with --table the plant uses the
     /// gravity the table records and --gravity is refused.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub gravity: Option<f64>,
     /// Point mass (kg) at the flange that the runner's model does not know.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub plant_payload_kg: f64,
     /// RK4 sub-steps per period.
-    #[arg(long, default_value_t = PLANT_SUBSTEPS)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = PLANT_SUBSTEPS)]
     pub substeps: usize,
     /// Plant period (µs): the runner's `period_us` (--transport can: taken from --config).
-    #[arg(long, default_value_t = 1000)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1000)]
     pub period_us: u64,
     /// The runner is gone when no new command arrived for this long (ms).
-    #[arg(long, default_value_t = 500)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 500)]
     pub idle_ms: u64,
     /// Give up when no first command arrives within this time (ms).
-    #[arg(long, default_value_t = 20_000)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 20_000)]
     pub wait_ms: u64,
     /// SCHED_FIFO priority of the robot loop (0: normal scheduling; refused → best effort).
-    #[arg(long, default_value_t = 49)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 49)]
     pub priority: i32,
     /// Runner config (runner.toml) with the `[can]` joint map (`--transport can`, required):
     /// one emulated drive per joint on its interface, node id, protocol and scaling.
@@ -145,14 +146,14 @@ pub struct SimRobotArgs {
     pub config: Option<PathBuf>,
     /// --transport can: the emulated drives' own command timeout (ms); without commands for
     /// this long a CiA 402 drive quick-stops (EMCY 0x8250), an MIT actuator applies zero torque.
-    #[arg(long, default_value_t = 100)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 100)]
     pub drive_timeout_ms: u64,
     /// Drop each state sample with this probability (CAN: each cyclic answer frame — TPDO, MIT
     /// reply — from the first torque round on).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
     pub drop: f64,
     /// Seed of the random drops.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1)]
     pub seed: u64,
     /// Drop `<n>` consecutive samples from cycle `<cycle>` on (`<n>@<cycle>`). Fault cycles
     /// count plant periods from the first command (cycle 1 applies it), in real time and
@@ -161,11 +162,11 @@ pub struct SimRobotArgs {
     #[arg(long)]
     pub drop_burst: Option<At>,
     /// Publish every sample this many cycles late (iceoryx2 only).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0)]
     pub delay: u64,
     /// After this cycle (from the first command), repeat the last sample verbatim (a frozen
     /// sensor; CAN: the drives keep answering the values of that round).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub freeze_after: Option<u64>,
     /// Joint `<joint>`'s drive faults at cycle `<cycle>` from the first command
     /// (`<joint>@<cycle>`): fault status, its torque off (CAN: CiA 402 *Fault* + EMCY 0x2310;
@@ -174,7 +175,7 @@ pub struct SimRobotArgs {
     pub drive_fault: Option<At>,
     /// Stop publishing after this many cycles from the first command (keep receiving; CAN: the
     /// drives send nothing).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub stop_answering_after: Option<u64>,
 }
 
@@ -253,13 +254,13 @@ impl Faults {
     /// # Errors
     /// A probability outside [0, 1] or a drive-fault joint beyond `dof`.
     pub fn from_args(args: &SimRobotArgs, dof: usize) -> Result<Self> {
-        ensure!(
+        crate::input::ensure_input!(
             (0.0..=1.0).contains(&args.drop),
             "--drop {}: a probability must be in [0, 1]",
             args.drop
         );
         if let Some(f) = args.drive_fault {
-            ensure!(
+            crate::input::ensure_input!(
                 (f.what as usize) < dof,
                 "--drive-fault {}@{}: joint {} does not exist (the robot has joints 0..{dof})",
                 f.what,
@@ -559,10 +560,10 @@ fn run_iceoryx2<const D: usize>(sim: &mut SimRobot<D>, args: &SimRobotArgs) -> R
 /// `--gravity` along −z (default 9.81 m/s²).
 fn resolve_gravity(args: &SimRobotArgs, table: Option<&TableView<'_>>) -> Result<[f64; 3]> {
     match (table, args.gravity) {
-        (Some(_), Some(_)) => bail!(
+        (Some(_), Some(_)) => Err(crate::input::bad(
             "--gravity cannot be used with --table: the table records the gravity its robot \
-             model was planned with"
-        ),
+             model was planned with",
+        )),
         (Some(t), None) => Ok(t.gravity()),
         (None, g) => {
             let g = g.unwrap_or(DEFAULT_GRAVITY);
@@ -572,17 +573,18 @@ fn resolve_gravity(args: &SimRobotArgs, table: Option<&TableView<'_>>) -> Result
     }
 }
 
+/// The largest |q0| or |initial error| accepted \[rad\].
+pub const MAX_POSITION_RAD: f64 = 1e3;
+
 fn joint_list(v: &Option<Vec<f64>>, dof: usize, what: &str) -> Result<Option<[f64; MAX_DOF]>> {
     let Some(v) = v else { return Ok(None) };
-    ensure!(
-        v.len() == dof,
-        "--{what}: {} values given, the robot has {dof} joints (one per joint, comma separated)",
-        v.len()
-    );
-    ensure!(
-        v.iter().all(|x| x.is_finite()),
-        "--{what}: every value must be finite"
-    );
+    crate::input::check_joint_list(
+        &format!("--{what}"),
+        v,
+        dof,
+        |x| x.abs() <= MAX_POSITION_RAD,
+        &format!("[-{MAX_POSITION_RAD}, {MAX_POSITION_RAD}] rad"),
+    )?;
     let mut out = [0.0; MAX_DOF];
     out[..dof].copy_from_slice(v);
     Ok(Some(out))
@@ -606,10 +608,6 @@ fn run_robot<const D: usize>(
             *q += e;
         }
     }
-    ensure!(
-        args.plant_payload_kg.is_finite() && args.plant_payload_kg >= 0.0,
-        "--plant-payload-kg must be a finite mass ≥ 0"
-    );
     let plant = Plant::new(with_payload(&robot, args.plant_payload_kg)?, q0, [0.0; D]);
     if args.transport == TransportArg::Can {
         return run_can(args, plant);
@@ -696,9 +694,9 @@ pub fn can_faults(args: &SimRobotArgs, dof: usize) -> Result<CanFaults> {
 }
 
 fn run_can<const D: usize>(args: &SimRobotArgs, plant: Plant<D>) -> Result<(SimRobotReport, End)> {
-    let (map, period_s) = can_map(args)?;
-    let faults = can_faults(args, D)?;
-    ensure!(
+    let (map, period_s) = can_map(args).bad_input()?;
+    let faults = can_faults(args, D).bad_input()?;
+    crate::input::ensure_input!(
         map.joints.len() == D,
         "config key `can.joints`: {} joints configured, the robot has {D} (both sides must map \
          every joint)",
@@ -782,24 +780,58 @@ fn run_can<const D: usize>(args: &SimRobotArgs, plant: Plant<D>) -> Result<(SimR
     Ok((report, end))
 }
 
+/// The most cycles `--delay` may hold samples back (10 s at 1 kHz; each is a queued sample).
+pub const MAX_DELAY_CYCLES: u64 = 10_000;
+/// The most RK4 sub-steps per period.
+pub const MAX_SUBSTEPS: usize = 1000;
+/// The longest `--idle-ms`, `--wait-ms` and `--drive-timeout-ms` (10 min).
+pub const MAX_TIMEOUT_MS: u64 = 600_000;
+
+/// Every flag of `toptrack sim-robot` in its range, before anything starts (bad input, exit 2).
+pub fn check_args(args: &SimRobotArgs) -> Result<()> {
+    use crate::input;
+    toptrack_rt::config::check_robot_name("--robot-name", &args.robot_name)
+        .map_err(|e| input::bad(format!("--robot-name: {}", e.message)))?;
+    input::in_range(
+        "--period-us",
+        args.period_us,
+        toptrack_rt::config::PERIOD_US,
+    )?;
+    input::in_range("--substeps", args.substeps, 1..=MAX_SUBSTEPS)?;
+    input::in_range("--idle-ms", args.idle_ms, 1..=MAX_TIMEOUT_MS)?;
+    input::in_range("--wait-ms", args.wait_ms, 1..=MAX_TIMEOUT_MS)?;
+    input::in_range(
+        "--drive-timeout-ms",
+        args.drive_timeout_ms,
+        1..=MAX_TIMEOUT_MS,
+    )?;
+    input::in_range("--priority", args.priority, 0..=99)?;
+    input::in_range("--delay", args.delay, 0..=MAX_DELAY_CYCLES)?;
+    input::finite_in("--drop", args.drop, 0.0, 1.0, " (a probability)")?;
+    input::finite_in(
+        "--plant-payload-kg",
+        args.plant_payload_kg,
+        0.0,
+        input::MAX_PAYLOAD_KG,
+        " kg",
+    )?;
+    if let Some(g) = args.gravity {
+        input::check_gravity(g)?;
+    }
+    input::refuse_flag(
+        "--config",
+        args.config.is_some() && args.transport != TransportArg::Can,
+        "the runner config only maps CAN drives (--transport can); over iceoryx2 pass \
+         --robot-name and --period-us",
+    )?;
+    Ok(())
+}
+
 /// Run `toptrack sim-robot`: prints the [`SimRobotReport`] line; fails (non-zero exit) when
 /// no runner ever connected or the plant failed.
 pub fn run(args: &SimRobotArgs) -> Result<()> {
-    ensure!(
-        args.period_us > 0,
-        "--period-us must be > 0 (the runner's period_us)"
-    );
-    let (chain, label) = match &args.robot {
-        Some(p) => (
-            crate::urdf::load_file(p).map_err(|e| anyhow!("robot {}: {e}", p.display()))?,
-            p.display().to_string(),
-        ),
-        None => (
-            crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
-                .map_err(|e| anyhow!("built-in robot: {e}"))?,
-            crate::defaults::ROBOT_NAME.to_string(),
-        ),
-    };
+    check_args(args)?;
+    let (chain, label) = crate::input::load_robot(args.robot.as_deref())?;
     let dof = chain.dof();
     ensure!(
         (1..=MAX_DOF).contains(&dof),
@@ -814,13 +846,13 @@ pub fn run(args: &SimRobotArgs) -> Result<()> {
     let gravity = resolve_gravity(args, table.as_ref())?;
     if let (Some(t), Some(p)) = (&table, &args.table) {
         let hash = crate::plan::chain_model_hash(&chain, gravity)?;
-        ensure!(
+        crate::input::ensure_input!(
             t.dof() == dof,
             "table {} has {} joints, robot {label} {dof}",
             p.display(),
             t.dof()
         );
-        ensure!(
+        crate::input::ensure_input!(
             t.check_model_hash(&hash).is_ok(),
             "table {} was planned for robot hash {}, robot {label} (under the table's gravity) \
              hashes to {}: pass the URDF the table was planned with, or re-plan",

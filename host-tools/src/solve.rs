@@ -43,6 +43,9 @@ impl SchemeArg {
     }
 }
 
+/// Stages when `--N` is not given.
+pub const DEFAULT_STAGES: usize = 100;
+
 /// Arguments of `toptrack solve`.
 #[derive(clap::Args, Debug)]
 pub struct SolveArgs {
@@ -56,13 +59,14 @@ pub struct SolveArgs {
     /// Path file (TOML; see host-tools/paths/) (default: the built-in thesis path).
     #[arg(long, conflicts_with = "instance")]
     pub path: Option<PathBuf>,
-    /// Number of stages (with --robot; the refinement for limits between gridpoints may add
-    /// some).
-    #[arg(long = "N", default_value_t = 100)]
-    pub n_stages: usize,
-    /// Gravity magnitude along −z of the robot base \[m/s²\] (with --robot).
-    #[arg(long, default_value_t = 9.81)]
-    pub gravity: f64,
+    /// Number of stages (default 100; not with an instance, whose N is its own); the
+    /// refinement for limits between gridpoints may add some.
+    #[arg(long = "N", allow_negative_numbers = true)]
+    pub n_stages: Option<usize>,
+    /// Gravity magnitude along −z of the robot base \[m/s²\] (default 9.81; not with an
+    /// instance, whose model is its own).
+    #[arg(long, allow_negative_numbers = true)]
+    pub gravity: Option<f64>,
     /// Discretization scheme (thesis §3.8.4 recommends interpolation).
     #[arg(long, value_enum, default_value = "interpolation")]
     pub scheme: SchemeArg,
@@ -144,6 +148,8 @@ pub struct Exports {
     pub trajectory: Option<(PathBuf, f64)>,
     /// `--spline`.
     pub spline: Option<PathBuf>,
+    /// The command's input files, which the exports may not overwrite.
+    pub inputs: Vec<PathBuf>,
 }
 
 /// Solve `inst` under `scheme` (limits in continuous time unless `gridpoints_only`).
@@ -183,8 +189,7 @@ pub fn solve_robot(
     opts: &RobotSolve,
     exports: &Exports,
 ) -> Result<SolveReport> {
-    let chain = crate::urdf::load_file(urdf)
-        .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?;
+    let (chain, _) = crate::input::load_robot(Some(urdf))?;
     let path_file = crate::pathfile::PathFile::load(path)?;
     let name = path_file
         .name
@@ -280,11 +285,13 @@ pub fn solve_problem<const D: usize, const R: usize>(
         joint_names: joint_names.to_vec(),
         dynamics: problem.model.as_ref().map(|m| m as &dyn InverseDynamics<D>),
     };
+    let mut inputs: Vec<&std::path::Path> = exports.inputs.iter().map(PathBuf::as_path).collect();
     if let Some((file, dt)) = &exports.trajectory {
-        trajectory::write_samples(file, &profile, *dt)?;
+        trajectory::write_samples(file, &profile, *dt, &inputs)?;
+        inputs.push(file);
     }
     if let Some(file) = &exports.spline {
-        trajectory::write_spline(file, &profile)?;
+        trajectory::write_spline(file, &profile, &inputs)?;
     }
     Ok(SolveReport {
         instance: name.to_string(),
@@ -310,9 +317,24 @@ pub fn solve_problem<const D: usize, const R: usize>(
 
 /// Run `toptrack solve`.
 pub fn run(args: &SolveArgs) -> Result<()> {
+    use crate::input;
+    if args.instance.is_some() {
+        let why = "an instance fixes it (its own N and model); edit the instance instead";
+        input::refuse_flag("--N", args.n_stages.is_some(), why)?;
+        input::refuse_flag("--gravity", args.gravity.is_some(), why)?;
+    }
+    let n_stages = args.n_stages.unwrap_or(DEFAULT_STAGES);
+    input::check_n_stages("--N", n_stages)?;
+    let gravity = args.gravity.unwrap_or(crate::plan::DEFAULT_GRAVITY);
+    input::check_gravity(gravity)?;
+    let mut inputs: Vec<PathBuf> = Vec::new();
+    inputs.extend(args.instance.clone());
+    inputs.extend(args.robot.clone());
+    inputs.extend(args.path.clone());
     let exports = Exports {
         trajectory: args.trajectory.clone().map(|f| (f, args.dt)),
         spline: args.spline.clone(),
+        inputs,
     };
     let report = if let Some(instance) = &args.instance {
         solve_instance(
@@ -322,18 +344,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             &exports,
         )?
     } else {
-        let (chain, robot) = match &args.robot {
-            Some(urdf) => (
-                crate::urdf::load_file(urdf)
-                    .map_err(|e| anyhow::anyhow!("robot {}: {e}", urdf.display()))?,
-                urdf.display().to_string(),
-            ),
-            None => (
-                crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
-                    .map_err(|e| anyhow::anyhow!("built-in robot: {e}"))?,
-                crate::defaults::ROBOT_NAME.to_string(),
-            ),
-        };
+        let (chain, robot) = input::load_robot(args.robot.as_deref())?;
         let (path_file, label) = match &args.path {
             Some(p) => (crate::pathfile::PathFile::load(p)?, p.display().to_string()),
             None => (
@@ -341,10 +352,18 @@ pub fn run(args: &SolveArgs) -> Result<()> {
                 "built-in thesis path".to_string(),
             ),
         };
+        input::ensure_input!(
+            path_file.dof() == chain.dof(),
+            "the path has {} joints but robot {robot} has {}: give one waypoint value per robot \
+             joint",
+            path_file.dof(),
+            chain.dof()
+        );
+        input::in_range("the robot's moving joints", chain.dof(), 1..=8)?;
         let name = path_file.name.clone().unwrap_or(label);
         let opts = RobotSolve {
-            n_stages: args.n_stages,
-            gravity: args.gravity,
+            n_stages,
+            gravity,
             scheme: args.scheme,
             limits: LimitOptions {
                 tau_max: args.tau_max.clone(),

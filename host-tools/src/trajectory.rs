@@ -27,8 +27,8 @@ use serde::Serialize;
 use toptrack_core::dynamics::InverseDynamics;
 use toptrack_core::topp::profile::{Sampler, gridpoint_times};
 
+use crate::input::{named_output, write_output};
 use crate::problem::HostPath;
-use crate::table_io::write_atomic;
 
 /// Most samples a `--trajectory` file may hold (10 million: ≈ 2.8 h at 1 ms, a few GB of
 /// text); a smaller `--dt` is refused with the count it would need.
@@ -75,9 +75,15 @@ struct Samples<'a> {
     tau: Option<Vec<Vec<f64>>>,
 }
 
-/// Write the trajectory sampled every `dt_s` to `file` (`.json` or `.csv`, atomically);
-/// returns the number of samples.
-pub fn write_samples<const D: usize>(file: &Path, p: &Profile<'_, D>, dt_s: f64) -> Result<usize> {
+/// Write the trajectory sampled every `dt_s` to `file` (`.json` or `.csv`, atomically, never
+/// over one of the command's `inputs` or a file that is not regular); returns the number of
+/// samples.
+pub fn write_samples<const D: usize>(
+    file: &Path,
+    p: &Profile<'_, D>,
+    dt_s: f64,
+    inputs: &[&Path],
+) -> Result<usize> {
     let csv = match file.extension().and_then(|e| e.to_str()) {
         Some("json") => false,
         Some("csv") => true,
@@ -125,7 +131,7 @@ pub fn write_samples<const D: usize>(file: &Path, p: &Profile<'_, D>, dt_s: f64)
     } else {
         serde_json::to_string(&out)?
     };
-    write_atomic(file, text.as_bytes())
+    write_output(file, text.as_bytes(), &named_output("trajectory", inputs))
         .with_context(|| format!("writing the trajectory to {}", file.display()))?;
     Ok(out.t.len())
 }
@@ -174,8 +180,12 @@ struct Spline<'a> {
 }
 
 /// Write the trajectory as a piecewise polynomial in time (module doc) to `file` (`.json`,
-/// atomically); returns the number of pieces.
-pub fn write_spline<const D: usize>(file: &Path, p: &Profile<'_, D>) -> Result<usize> {
+/// as [`write_samples`] writes); returns the number of pieces.
+pub fn write_spline<const D: usize>(
+    file: &Path,
+    p: &Profile<'_, D>,
+    inputs: &[&Path],
+) -> Result<usize> {
     ensure!(
         file.extension().and_then(|e| e.to_str()) == Some("json"),
         "--spline {}: the file name must end in .json",
@@ -191,8 +201,12 @@ pub fn write_spline<const D: usize>(file: &Path, p: &Profile<'_, D>) -> Result<u
         breakpoints,
         coefficients,
     };
-    write_atomic(file, serde_json::to_string(&out)?.as_bytes())
-        .with_context(|| format!("writing the spline to {}", file.display()))?;
+    write_output(
+        file,
+        serde_json::to_string(&out)?.as_bytes(),
+        &named_output("spline", inputs),
+    )
+    .with_context(|| format!("writing the spline to {}", file.display()))?;
     Ok(pieces)
 }
 

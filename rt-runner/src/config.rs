@@ -1,38 +1,39 @@
-//! `runner.toml`: serde with `deny_unknown_fields`; [`Config::validate`] names the offending key.
+//! `runner.toml`: serde with `deny_unknown_fields`; [`Config::validate`] checks every key
+//! against its range at load and names the offending key and the range.
 //!
 //! ```toml
-//! transport = "iceoryx2"        # or "can"
-//! period_us = 1000              # default 1000
-//! cpu = 2                       # optional: pin the RT thread
-//! priority = 80                 # SCHED_FIFO priority, 0 = normal scheduling; default 80
+//! transport = "iceoryx2"        # or "can" (then [can] is required; [can] is refused otherwise)
+//! period_us = 1000              # 50 ..= 1000000; default 1000
+//! cpu = 2                       # optional: pin the RT thread; 0 ..= 1023 and < this machine's CPUs
+//! priority = 80                 # SCHED_FIFO priority 0 ..= 99, 0 = normal scheduling; default 80
 //! lock_memory = true            # mlockall; default true
 //! log_level = "info"            # error | warn | info | debug | trace | off
-//! metrics = "metrics.json"      # optional
+//! metrics = "metrics.json"      # optional; never the table, the config or the URDF
 //! max_cycles = 0                # optional: stop (path-preserving) after this many cycles; 0 = no limit
-//! trace_cycles = 0              # optional: put the first n cycles' (t, s, ṡ, ‖q − p(s)‖) into the metrics JSON
+//! trace_cycles = 0              # optional, ≤ 600000: put the first n cycles' (t, s, ṡ, ‖q − p(s)‖) into the metrics JSON
 //! lockstep = false              # simulated robots only: skip a cycle without a fresh state instead of stepping on the last one
 //!
 //! [robot]
-//! name = "vs060"                # iceoryx2 services toptrack/<name>/state and …/command
+//! name = "vs060"                # 1..=64 of [A-Za-z0-9_-]: iceoryx2 services toptrack/<name>/state and …/command
 //! urdf = "robot.urdf"           # the robot's dynamics for the TOPT law (required by --controller topt)
 //! model_hash = "…64 hex…"       # optional; must equal the table's model hash when given
 //!
 //! [watchdog]
-//! stale_cycles = 3              # no fresh state for this many cycles → stop
-//! stop_stale_cycles = 3         # … and this many more while stopping → fault (safe state)
-//! arm_timeout_ms = 2000         # no first state within this → fault
-//! max_seq_gap = 0               # tolerated missing sequence numbers between fresh states
-//! q_min = [-3.1, …]             # optional, per joint, rad
-//! q_max = [3.1, …]
-//! qd_max = [4.0, …]             # optional, rad/s; default: table velocity limits × velocity_margin
-//! velocity_margin = 1.5
-//! freeze_cycles = 20            # position bit-identical in this many consecutive fresh states …
-//! freeze_min_speed = 0.05       # … while the drive reports |q̇| ≥ this (rad/s) → frozen joint, stop; 0 cycles = off
+//! stale_cycles = 3              # 1 ..= 10000: no fresh state for this many cycles → stop
+//! stop_stale_cycles = 3         # 1 ..= 10000: … and this many more while stopping → fault (safe state)
+//! arm_timeout_ms = 2000         # 1 ..= 600000: no first state within this → fault
+//! max_seq_gap = 0               # ≤ 1000000 tolerated missing sequence numbers between fresh states
+//! q_min = [-3.1, …]             # optional, per joint, rad, finite within ±1000, q_min < q_max;
+//! q_max = [3.1, …]              # default: the URDF's joint position limits (robot.urdf)
+//! qd_max = [4.0, …]             # optional, rad/s in (0, 1000]; default: table velocity limits × velocity_margin
+//! velocity_margin = 1.5         # 1 ..= 10
+//! freeze_cycles = 20            # ≤ 100000: position bit-identical in this many consecutive fresh states …
+//! freeze_min_speed = 0.05       # … while the drive reports |q̇| ≥ this (rad/s, (0, 1000]) → frozen joint, stop; 0 cycles = off
 //!
 //! [stop]
-//! hold_ms = 500                 # hold after the path end / a completed stop, then safe state and exit
+//! hold_ms = 500                 # ≤ 600000: hold after the path end / a completed stop, then safe state and exit
 //!
-//! [can]                         # opaque here; parsed by the SocketCAN transport
+//! [can]                         # opaque here; parsed at load by the SocketCAN transport's CanConfig
 //! ```
 
 use std::path::{Path, PathBuf};
@@ -171,6 +172,129 @@ pub struct Config {
     pub can: Option<toml::Table>,
 }
 
+/// `period_us`: 50 µs (20 kHz) to 1 s.
+pub const PERIOD_US: std::ops::RangeInclusive<u64> = 50..=1_000_000;
+/// `cpu`: the largest CPU index `sched_setaffinity` can name (`CPU_SETSIZE` − 1); the machine's
+/// own count is checked at start-up.
+pub const MAX_CPU: usize = 1023;
+/// `trace_cycles`: at most 10 min at 1 kHz (32 bytes per cycle, ≈ 19 MB).
+pub const MAX_TRACE_CYCLES: usize = 600_000;
+/// `watchdog.stale_cycles`, `watchdog.stop_stale_cycles`.
+pub const WATCHDOG_CYCLES: std::ops::RangeInclusive<u32> = 1..=10_000;
+/// `watchdog.arm_timeout_ms`: up to 10 min.
+pub const TIMEOUT_MS: std::ops::RangeInclusive<u64> = 1..=600_000;
+/// `watchdog.max_seq_gap`.
+pub const MAX_SEQ_GAP: u64 = 1_000_000;
+/// `watchdog.freeze_cycles` (0 = off).
+pub const MAX_FREEZE_CYCLES: u32 = 100_000;
+/// `watchdog.velocity_margin`: a factor ≥ 1 on the table's limits (below 1 the planned motion
+/// itself would trip the watchdog), at most 10 (beyond that the check means nothing).
+pub const VELOCITY_MARGIN: std::ops::RangeInclusive<f64> = 1.0..=10.0;
+/// The largest joint speed a config may name \[rad/s\] (`qd_max`, `freeze_min_speed`).
+pub const MAX_SPEED: f64 = 1000.0;
+/// The largest joint position a config may name \[rad or m\] (`q_min`, `q_max`).
+pub const MAX_POSITION: f64 = 1000.0;
+/// `stop.hold_ms`: up to 10 min.
+pub const MAX_HOLD_MS: u64 = 600_000;
+/// The longest robot name (iceoryx2 service names `toptrack/<name>/…`).
+pub const MAX_NAME_LEN: usize = 64;
+
+/// A number for messages: `1e308`, not 309 digits (exponent form outside [1e-4, 1e9)).
+#[must_use]
+pub fn short_number(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
+}
+
+/// `value` of `key` must lie in `range` (`unit` in the message).
+fn in_range<T: PartialOrd + core::fmt::Display>(
+    key: &str,
+    value: T,
+    range: std::ops::RangeInclusive<T>,
+    unit: &str,
+) -> Result<(), ConfigError> {
+    if range.contains(&value) {
+        return Ok(());
+    }
+    let unit = if unit.is_empty() {
+        String::new()
+    } else {
+        format!(" {unit}")
+    };
+    Err(err(
+        key,
+        format!(
+            "{value}{unit} is outside {}..={}",
+            range.start(),
+            range.end()
+        ),
+    ))
+}
+
+/// Every entry of the per-joint list `key` passes `ok` (`what` says the range), and the list
+/// has at most [`MAX_DOF`](crate::messages::MAX_DOF) entries.
+fn check_list(
+    key: &str,
+    v: &[f64],
+    ok: impl Fn(f64) -> bool,
+    what: &str,
+) -> Result<(), ConfigError> {
+    let max = crate::messages::MAX_DOF;
+    if v.is_empty() || v.len() > max {
+        return Err(err(
+            key,
+            format!("has {} entries: give one per joint (1..={max})", v.len()),
+        ));
+    }
+    if let Some(j) = v.iter().position(|&x| !ok(x)) {
+        return Err(err(key, format!("joint {j}: {} is not {what}", v[j])));
+    }
+    Ok(())
+}
+
+/// A robot name (`robot.name`, `sim-robot --robot-name`): 1..=[`MAX_NAME_LEN`] characters of
+/// `[A-Za-z0-9_-]` (it becomes part of iceoryx2 service names).
+///
+/// # Errors
+/// Names `key` and the rule.
+pub fn check_robot_name(key: &str, name: &str) -> Result<(), ConfigError> {
+    if name.is_empty()
+        || name.len() > MAX_NAME_LEN
+        || !name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
+    {
+        return Err(err(
+            key,
+            format!(
+                "`{name}` must be 1..={MAX_NAME_LEN} characters of [A-Za-z0-9_-] (it names the \
+                 iceoryx2 services toptrack/<name>/state and …/command)"
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// serde's "missing field `x`" as a message that says what to add.
+fn missing_field(msg: &str) -> Option<ConfigError> {
+    let field = msg.strip_prefix("missing field `")?.split('`').next()?;
+    Some(match field {
+        "robot" => err(
+            "robot",
+            "the [robot] section is missing: add\n[robot]\nname = \"<robot name>\"\nurdf = \
+             \"<robot.urdf>\"",
+        ),
+        "transport" => err(
+            "transport",
+            "missing: add transport = \"iceoryx2\" (or \"can\" with a [can] section) at the top",
+        ),
+        other => err(other, format!("missing: add `{other} = …`")),
+    })
+}
+
 const fn default_period() -> u64 {
     1000
 }
@@ -221,6 +345,9 @@ impl Config {
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
         let cfg: Self = toml::from_str(text).map_err(|e| {
             let msg = e.message().to_string();
+            if let Some(missing) = missing_field(&msg) {
+                return missing;
+            }
             let key = match e.span() {
                 Some(span) => key_at(text, span.start),
                 None => String::new(),
@@ -231,13 +358,14 @@ impl Config {
         Ok(cfg)
     }
 
-    /// Read a file.
+    /// Read a file (a regular file of at most
+    /// [`InputKind::RunnerConfig`](crate::files::InputKind)'s size limit).
     ///
     /// # Errors
     /// I/O (key `""`) or parse errors.
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| err("", format!("cannot read {}: {e}", path.display())))?;
+        let text = crate::files::read_text(path, crate::files::InputKind::RunnerConfig)
+            .map_err(|e| err("", e.to_string()))?;
         Self::from_toml(&text)
     }
 
@@ -246,11 +374,9 @@ impl Config {
     /// # Errors
     /// The first bad key.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        if !(50..=1_000_000).contains(&self.period_us) {
-            return Err(err(
-                "period_us",
-                format!("{} µs is outside 50..=1000000", self.period_us),
-            ));
+        in_range("period_us", self.period_us, PERIOD_US, "µs")?;
+        if let Some(cpu) = self.cpu {
+            in_range("cpu", cpu, 0..=MAX_CPU, "")?;
         }
         if !(0..=99).contains(&self.priority) {
             return Err(err(
@@ -267,14 +393,22 @@ impl Config {
                 ),
             ));
         }
-        if self.robot.name.is_empty()
-            || !self
-                .robot
-                .name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || "_-".contains(c))
+        if let Some(m) = &self.metrics
+            && m.as_os_str().is_empty()
         {
-            return Err(err("robot.name", "must be non-empty [A-Za-z0-9_-]"));
+            return Err(err("metrics", "is empty: give a file path or leave it out"));
+        }
+        in_range(
+            "trace_cycles",
+            self.trace_cycles,
+            0..=MAX_TRACE_CYCLES,
+            "cycles",
+        )?;
+        check_robot_name("robot.name", &self.robot.name)?;
+        if let Some(u) = &self.robot.urdf
+            && u.as_os_str().is_empty()
+        {
+            return Err(err("robot.urdf", "is empty: give the URDF's path"));
         }
         if let Some(h) = &self.robot.model_hash
             && parse_hash(h).is_none()
@@ -282,34 +416,83 @@ impl Config {
             return Err(err("robot.model_hash", "must be 64 hex digits"));
         }
         let w = &self.watchdog;
-        if w.stale_cycles == 0 {
-            return Err(err("watchdog.stale_cycles", "must be ≥ 1"));
-        }
-        if w.stop_stale_cycles == 0 {
-            return Err(err("watchdog.stop_stale_cycles", "must be ≥ 1"));
-        }
-        if !(w.velocity_margin.is_finite() && w.velocity_margin > 0.0) {
-            return Err(err("watchdog.velocity_margin", "must be finite and > 0"));
-        }
-        if !(w.freeze_min_speed.is_finite() && w.freeze_min_speed > 0.0) {
+        in_range(
+            "watchdog.stale_cycles",
+            w.stale_cycles,
+            WATCHDOG_CYCLES,
+            "cycles",
+        )?;
+        in_range(
+            "watchdog.stop_stale_cycles",
+            w.stop_stale_cycles,
+            WATCHDOG_CYCLES,
+            "cycles",
+        )?;
+        in_range(
+            "watchdog.arm_timeout_ms",
+            w.arm_timeout_ms,
+            TIMEOUT_MS,
+            "ms",
+        )?;
+        in_range("watchdog.max_seq_gap", w.max_seq_gap, 0..=MAX_SEQ_GAP, "")?;
+        in_range(
+            "watchdog.freeze_cycles",
+            w.freeze_cycles,
+            0..=MAX_FREEZE_CYCLES,
+            "cycles",
+        )?;
+        if !VELOCITY_MARGIN.contains(&w.velocity_margin) {
             return Err(err(
-                "watchdog.freeze_min_speed",
-                "must be finite and > 0 rad/s (set watchdog.freeze_cycles = 0 to turn freeze detection off)",
+                "watchdog.velocity_margin",
+                format!(
+                    "{} is outside [{}, {}] (a factor on the table's velocity limits)",
+                    short_number(w.velocity_margin),
+                    VELOCITY_MARGIN.start(),
+                    VELOCITY_MARGIN.end()
+                ),
             ));
         }
-        for (key, v) in [
-            ("watchdog.q_min", &w.q_min),
-            ("watchdog.q_max", &w.q_max),
-            ("watchdog.qd_max", &w.qd_max),
-        ] {
-            if let Some(v) = v
-                && v.iter().any(|x| x.is_nan())
-            {
-                return Err(err(key, "NaN entry"));
+        if !(w.freeze_min_speed > 0.0 && w.freeze_min_speed <= MAX_SPEED) {
+            return Err(err(
+                "watchdog.freeze_min_speed",
+                format!(
+                    "{} is outside (0, {MAX_SPEED}] rad/s (set watchdog.freeze_cycles = 0 to turn \
+                     freeze detection off)",
+                    short_number(w.freeze_min_speed)
+                ),
+            ));
+        }
+        for (key, v) in [("watchdog.q_min", &w.q_min), ("watchdog.q_max", &w.q_max)] {
+            if let Some(v) = v {
+                check_list(
+                    key,
+                    v,
+                    |x| x.is_finite() && x.abs() <= MAX_POSITION,
+                    &format!("finite, within ±{MAX_POSITION} rad"),
+                )?;
             }
         }
-        if self.transport == Transport::Can && self.can.is_none() {
-            return Err(err("can", "transport = \"can\" needs a [can] section"));
+        if let Some(v) = &w.qd_max {
+            check_list(
+                "watchdog.qd_max",
+                v,
+                |x| x > 0.0 && x <= MAX_SPEED,
+                &format!("in (0, {MAX_SPEED}] rad/s"),
+            )?;
+        }
+        in_range("stop.hold_ms", self.stop.hold_ms, 0..=MAX_HOLD_MS, "ms")?;
+        match (self.transport, &self.can) {
+            (Transport::Can, None) => {
+                return Err(err("can", "transport = \"can\" needs a [can] section"));
+            }
+            (Transport::Iceoryx2 | Transport::Replay, Some(_)) => {
+                return Err(err(
+                    "can",
+                    "a [can] section applies only to transport = \"can\": remove it or set \
+                     transport = \"can\"",
+                ));
+            }
+            _ => {}
         }
         Ok(())
     }
@@ -335,9 +518,12 @@ impl Config {
             }
         }
         if let (Some(lo), Some(hi)) = (&w.q_min, &w.q_max)
-            && let Some(j) = (0..dof).find(|&j| lo[j] > hi[j])
+            && let Some(j) = (0..dof).find(|&j| lo[j] >= hi[j])
         {
-            return Err(err("watchdog.q_min", format!("joint {j}: q_min > q_max")));
+            return Err(err(
+                "watchdog.q_min",
+                format!("joint {j}: q_min {} is not below q_max {}", lo[j], hi[j]),
+            ));
         }
         Ok(())
     }
@@ -464,6 +650,57 @@ mod tests {
         }
         let c = Config::from_toml(&format!("{MIN}[watchdog]\nq_min = [0.0]\n")).unwrap();
         assert_eq!(c.check_dof(2).unwrap_err().key, "watchdog.q_min");
+    }
+
+    #[test]
+    fn every_key_is_range_checked_at_load() {
+        let cases = [
+            (
+                "",
+                "[watchdog]\narm_timeout_ms = 18446744073710",
+                "watchdog.arm_timeout_ms",
+            ),
+            ("", "[stop]\nhold_ms = 18446744073710", "stop.hold_ms"),
+            ("", "[watchdog]\nqd_max = [-1.0]", "watchdog.qd_max"),
+            ("", "[watchdog]\nqd_max = [0.0]", "watchdog.qd_max"),
+            ("", "[watchdog]\nq_min = [inf]", "watchdog.q_min"),
+            (
+                "",
+                "[watchdog]\nvelocity_margin = 1e308",
+                "watchdog.velocity_margin",
+            ),
+            (
+                "",
+                "[watchdog]\nstale_cycles = 10001",
+                "watchdog.stale_cycles",
+            ),
+            (
+                "",
+                "[watchdog]\nfreeze_cycles = 100001",
+                "watchdog.freeze_cycles",
+            ),
+            ("", "[can]\nbuses = []", "can"),
+            ("trace_cycles = 100000000000\n", "", "trace_cycles"),
+            ("cpu = 1024\n", "", "cpu"),
+            ("metrics = \"\"\n", "", "metrics"),
+        ];
+        for (top, rest, key) in cases {
+            let text = format!("{top}{MIN}{rest}\n");
+            let e = Config::from_toml(&text).unwrap_err();
+            assert_eq!(e.key, key, "{text}: {e}");
+        }
+        let e = Config::from_toml(&format!("{MIN}[watchdog]\nvelocity_margin = 1e308\n"))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("1e308") && e.contains("[1, 10]"), "{e}");
+        let e = Config::from_toml("transport = \"iceoryx2\"\n").unwrap_err();
+        assert_eq!(e.key, "robot", "{e}");
+        assert!(e.to_string().contains("[robot] section is missing"), "{e}");
+        let c = Config::from_toml(&format!(
+            "{MIN}[watchdog]\nq_min = [1.0, 0.0]\nq_max = [1.0, 1.0]\n"
+        ))
+        .unwrap();
+        assert!(c.check_dof(2).unwrap_err().message.contains("not below"));
     }
 
     #[test]

@@ -109,7 +109,7 @@ fn every_anchor_instance_holds_its_limits_between_gridpoints() {
             let traj = out.join(format!("{}-{}.json", inst.name, scheme.name()));
             let exports = Exports {
                 trajectory: Some((traj.clone(), tol::CHECK_DT_S)),
-                spline: None,
+                ..Exports::default()
             };
             let plain = solve_instance(&inst, scheme, true, &Exports::default())
                 .unwrap_or_else(|e| panic!("{tag}: {e:#}"));
@@ -212,7 +212,7 @@ fn shipped_robots_hold_torque_velocity_and_acceleration_limits_between_gridpoint
                 };
                 let exports = Exports {
                     trajectory: Some((traj.clone(), tol::CHECK_DT_S)),
-                    spline: None,
+                    ..Exports::default()
                 };
                 let (urdf, pf) = (models_dir().join(robot), paths_dir().join(path));
                 let cont = solve_robot(&urdf, &pf, &opts, &exports)
