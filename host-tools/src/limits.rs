@@ -9,8 +9,8 @@ use toptrack_core::topp::{JointBounds, JointConstraints};
 
 use crate::problem::HostPath;
 
-/// The velocity limit used for a joint without one \[rad/s\] (tables need finite limits; no
-/// arm comes near it), in planning and in the table alike.
+/// The velocity limit a table stores for a joint without one \[rad/s\] (the format needs
+/// finite limits; no arm comes near it). Planning itself leaves such a joint unbounded.
 pub const UNLIMITED_VELOCITY: f64 = 1e6;
 
 /// What the command line says about the limits (`None`: the URDF's).
@@ -62,8 +62,9 @@ pub fn joint_values(v: &[f64], dof: usize, flag: &str) -> Result<()> {
 }
 
 /// The constraints of a robot plan: torque limits (the URDF's `effort` unless `--tau-max`,
-/// times `--tau-scale`), velocity limits (the URDF's unless `--v-max`, times `--vmax-scale`,
-/// [`UNLIMITED_VELOCITY`] where there is none or with `no_velocity_limits`) and acceleration
+/// times `--tau-scale`), velocity limits (the URDF's unless `--v-max`, times `--vmax-scale`;
+/// none where the URDF gives none or at least [`UNLIMITED_VELOCITY`], or with
+/// `no_velocity_limits`) and acceleration
 /// limits with `--a-max`. `D` is the robot's joint count.
 pub fn robot_constraints<const D: usize>(
     urdf: &[UrdfLimits; D],
@@ -95,10 +96,10 @@ pub fn robot_constraints<const D: usize>(
             tau[j].is_finite() && tau[j] > 0.0,
             "joint {j}: the URDF gives no finite torque (effort) limit; give --tau-max"
         );
-        v[j] = if opts.no_velocity_limits || !v[j].is_finite() {
-            UNLIMITED_VELOCITY
+        v[j] = if opts.no_velocity_limits || !v[j].is_finite() || v[j] >= UNLIMITED_VELOCITY {
+            f64::INFINITY
         } else {
-            (v[j] * opts.vmax_scale).min(UNLIMITED_VELOCITY)
+            v[j] * opts.vmax_scale
         };
         ensure!(v[j] > 0.0, "joint {j}: velocity limit must be > 0");
     }

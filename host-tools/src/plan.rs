@@ -26,7 +26,7 @@ use toptrack_core::topp::{
 
 use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
 use crate::pathfile::PathFile;
-use crate::problem::{Problem, RefinementReport, Solution};
+use crate::problem::{LimitsAt, Problem, RefinementReport, Solution};
 use crate::solve::SchemeArg;
 use crate::table_summary::{TableSummary, resolve_model};
 use crate::trajectory::{self, Profile};
@@ -112,6 +112,11 @@ pub struct PlanArgs {
     /// Plan without joint velocity limits (torque limits only, as in the thesis).
     #[arg(long)]
     pub no_velocity_limits: bool,
+    /// Where the limits hold: `continuous` (along the whole trajectory, between gridpoints
+    /// too; the grid may be refined) or `gridpoints` (the thesis's TOPP-RA: at the gridpoints
+    /// only, on exactly --N stages).
+    #[arg(long, value_enum, default_value = "continuous")]
+    pub limits: LimitsAt,
     /// Accept --tau-max / --v-max values above the URDF's rated effort / velocity (refused
     /// otherwise: a plan beyond the robot's rating drives it beyond its rating).
     #[arg(long)]
@@ -151,6 +156,8 @@ pub struct PlanOptions {
     pub a_max: Option<Vec<f64>>,
     /// No velocity limits.
     pub no_velocity_limits: bool,
+    /// Where the limits hold.
+    pub limits: LimitsAt,
 }
 
 impl PlanOptions {
@@ -169,6 +176,7 @@ impl PlanOptions {
             vmax_scale: 1.0,
             a_max: None,
             no_velocity_limits: true,
+            limits: LimitsAt::Continuous,
         }
     }
 
@@ -286,8 +294,8 @@ pub struct Plan {
     pub summary: TableSummary,
     /// Phase timings.
     pub timing: PlanTiming,
-    /// The refinement for limits between gridpoints.
-    pub refinement: RefinementReport,
+    /// The refinement for limits between gridpoints (`None` with [`LimitsAt::Gridpoints`]).
+    pub refinement: Option<RefinementReport>,
 }
 
 /// Why a plan is infeasible: where, which limit binds, what to change.
@@ -463,14 +471,13 @@ pub fn plan_robot<const D: usize, const R: usize>(
 
     // Nominal sets and profile, limits between gridpoints included (the setup is inside: the
     // coefficients at the gridpoints and midpoints, then each round).
-    let mut solution = match problem.solve() {
+    let mut solution = match problem.solve_with(opts.limits) {
         Ok(sol) => sol,
         Err(e) => return Err(diagnose_topp(&problem, e, opts).into()),
     };
     let refinement = solution
         .refinement
-        .map(|r| RefinementReport::new(opts.n_stages, &r))
-        .ok_or_else(|| anyhow!("internal: a continuous solve without its refinement report"))?;
+        .map(|r| RefinementReport::new(opts.n_stages, &r));
     let t1 = Instant::now();
     let n = solution.n_stages();
 
@@ -541,7 +548,18 @@ pub fn plan_robot<const D: usize, const R: usize>(
         breakpoints,
         coefficients,
         tau: (tau.lo.to_vec(), tau.hi.to_vec()),
-        vel: (limits.velocity.lo.to_vec(), limits.velocity.hi.to_vec()),
+        vel: (
+            limits
+                .velocity
+                .lo
+                .map(|v| v.max(-UNLIMITED_VELOCITY))
+                .to_vec(),
+            limits
+                .velocity
+                .hi
+                .map(|v| v.min(UNLIMITED_VELOCITY))
+                .to_vec(),
+        ),
         acc: acc.map(|a| (a.lo.to_vec(), a.hi.to_vec())),
         kp,
         kd,
@@ -982,6 +1000,7 @@ pub fn resolve_inputs(args: &PlanArgs) -> Result<(UrdfChain, String, PathFile, P
         opts.a_max = args.a_max.clone();
     }
     opts.no_velocity_limits |= args.no_velocity_limits;
+    opts.limits = args.limits;
     Ok((chain, label, path_file, opts))
 }
 
@@ -994,8 +1013,9 @@ pub struct PlanReport<'a> {
     pub summary: &'a TableSummary,
     /// Phase timings \[ms\].
     pub timing_ms: PlanTiming,
-    /// The refinement for limits between gridpoints.
-    pub refinement: RefinementReport,
+    /// The refinement for limits between gridpoints (absent with `--limits gridpoints`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refinement: Option<RefinementReport>,
 }
 
 /// Run `toptrack plan`.
@@ -1052,17 +1072,22 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     } else {
         print!("{}", plan.summary.render());
         let t = plan.timing;
-        let r = plan.refinement;
-        println!(
-            "limits between gridpoints: {:.9} of the limits at most (s = {:.6}); N {} ({} \
-             breakpoints inserted, {} stages split, {} solves)",
-            r.max_ratio,
-            r.max_ratio_s,
-            r.n_stages,
-            r.breakpoints_inserted,
-            r.stages_split,
-            r.rounds
-        );
+        match plan.refinement {
+            Some(r) => println!(
+                "limits between gridpoints: {:.9} of the limits at most (s = {:.6}); N {} ({} \
+                 breakpoints inserted, {} stages split, {} solves)",
+                r.max_ratio,
+                r.max_ratio_s,
+                r.n_stages,
+                r.breakpoints_inserted,
+                r.stages_split,
+                r.rounds
+            ),
+            None => println!(
+                "limits at the gridpoints only (--limits gridpoints): they may be exceeded \
+                 between gridpoints"
+            ),
+        }
         println!(
             "wrote {} ({} bytes) in {:.2} ms (setup {:.2}, nominal {:.2}, robust {:.2}, \
              encode {:.2})",

@@ -30,6 +30,27 @@ pub type HostPath<const D: usize> = PiecewiseCubic<D, MAX_KNOTS>;
 /// Sampling period of trajectories and of the between-gridpoint checks \[s\].
 pub const SAMPLE_DT_S: f64 = 1e-3;
 
+/// Where the constraints are enforced (`--limits`).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum LimitsAt {
+    /// Along the whole trajectory, between gridpoints too ([`Problem::solve`]; the default).
+    #[default]
+    Continuous,
+    /// At the gridpoints only: the TOPP-RA of the thesis and of toppra
+    /// ([`Problem::solve_at_gridpoints`]); the limits may be exceeded between gridpoints.
+    Gridpoints,
+}
+
+impl LimitsAt {
+    /// The name in reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            LimitsAt::Continuous => "continuous",
+            LimitsAt::Gridpoints => "gridpoints",
+        }
+    }
+}
+
 /// Where joint torques come from.
 #[derive(Debug, Clone)]
 pub enum TorqueModel<const D: usize> {
@@ -456,14 +477,25 @@ impl<const R: usize> ContinuousStore<R> {
     }
 }
 
-/// Gridpoints a continuous solve may grow to at first: twice the given grid and its
-/// breakpoints (a split adds one gridpoint per stage that still exceeds a limit, and few
-/// do); [`Problem::solve`] retries with the room the core asks for when that is not enough.
+/// Gridpoints a continuous solve may grow to at first: the given grid and its breakpoints and
+/// a quarter more (a split adds one gridpoint per stage that still exceeds a limit, and few
+/// do; fresh buffers cost page faults, so they are not oversized); [`Problem::solve`] retries
+/// with twice the room the core asks for when that is not enough.
 fn first_capacity(gridpoints: usize, breakpoints: usize) -> usize {
-    2 * (gridpoints + breakpoints)
+    let n = gridpoints + breakpoints;
+    n + n / 4 + 8
 }
 
 impl<const D: usize, const R: usize> Problem<D, R> {
+    /// Solve with the constraints held where `limits` says: [`Problem::solve`] or
+    /// [`Problem::solve_at_gridpoints`].
+    pub fn solve_with(&self, limits: LimitsAt) -> Result<Solution<R>, ToppError> {
+        match limits {
+            LimitsAt::Continuous => self.solve(),
+            LimitsAt::Gridpoints => self.solve_at_gridpoints(),
+        }
+    }
+
     /// Solve with limits in continuous time (module doc): every constraint holds along the
     /// whole trajectory to `1 + CONTINUOUS_RATIO_EXCESS`; the grid may be refined.
     pub fn solve(&self) -> Result<Solution<R>, ToppError> {

@@ -32,7 +32,7 @@ use toptrack_core::tracking::{
 
 use crate::pathfile::PathFile;
 use crate::plan::{PlanOptions, plan_robot};
-use crate::problem::HostPath;
+use crate::problem::{HostPath, LimitsAt};
 use crate::solve::SchemeArg;
 use crate::table_io::{LoadedTable, table_for_robot};
 use crate::with_dof_capacity;
@@ -158,6 +158,11 @@ pub struct SimulateArgs {
     /// Discretization scheme of the sets (default: interpolation).
     #[arg(long, value_enum)]
     pub scheme: Option<SchemeArg>,
+    /// Where the planned limits hold: `continuous` (between gridpoints too; the default) or
+    /// `gridpoints` (the thesis's TOPP-RA; the default of --scenario thesis-ch6, which
+    /// reproduces the thesis's experiment).
+    #[arg(long, value_enum)]
+    pub limits: Option<LimitsAt>,
     /// Online Scaling gain k_x on ṡ² (default: 10).
     #[arg(long, allow_negative_numbers = true)]
     pub os_kx: Option<f64>,
@@ -198,6 +203,8 @@ pub struct SimConfig {
     pub tau_max: Option<Vec<f64>>,
     /// Discretization scheme.
     pub scheme: Scheme,
+    /// Where the planned limits hold.
+    pub limits: LimitsAt,
     /// Online Scaling gain.
     pub os_kx: f64,
     /// RK4 sub-steps per tick.
@@ -247,6 +254,11 @@ impl SimConfig {
             // First-order interpolation reproduces the thesis's nominal duration (1.0164 s vs
             // "about 1.016 s"); collocation gives 0.995 s and violates the bounds in between.
             scheme: Scheme::Interpolation,
+            // The thesis planned at the gridpoints only (its TOPP-RA, §3.8.4): its nominal
+            // profile exceeds the torque limits between gridpoints by up to 1.7 %, which is part
+            // of why its baselines lose the path (0.49 rad); planned with limits between
+            // gridpoints (`--limits continuous`, the planner's default) they lose less (README).
+            limits: LimitsAt::Gridpoints,
             // k_x = 10 reproduces the thesis's OS row (0.491 rad, 1.017 s); 20 gives 0.21 rad,
             // ≥ 50 keeps the error at its initial 0.1 rad (see README).
             os_kx: 10.0,
@@ -263,6 +275,7 @@ impl SimConfig {
                 initial_error: Vec::new(),
                 gravity: 9.81,
                 tau_max: None,
+                limits: LimitsAt::Continuous,
                 ..Self::thesis_ch6()
             },
         };
@@ -286,7 +299,7 @@ impl SimConfig {
         set!(radius <- args.radius, n_stages <- args.n_stages, kp <- args.kp, kd <- args.kd,
              gravity <- args.gravity, os_kx <- args.os_kx,
              initial_error <- args.initial_error.clone(),
-             scheme <- args.scheme.map(Scheme::from));
+             scheme <- args.scheme.map(Scheme::from), limits <- args.limits);
         cfg.plant_payload_kg = args.plant_payload_kg;
         cfg.exact = args.exact;
         cfg.table = args
@@ -318,6 +331,11 @@ pub fn check_table_args(args: &SimulateArgs) -> Result<()> {
             "--scheme",
             args.scheme.is_some(),
             "the table's sets were computed with its scheme",
+        ),
+        (
+            "--limits",
+            args.limits.is_some(),
+            "the table's profile and sets were planned with its limits",
         ),
         ("--kp", args.kp.is_some(), "the table's gains"),
         ("--kd", args.kd.is_some(), "the table's gains"),
@@ -587,6 +605,7 @@ pub fn planned_inputs<const D: usize>(
         kd: cfg.kd,
         gravity: cfg.gravity,
         tau_max: cfg.tau_max.clone(),
+        limits: cfg.limits,
         ..PlanOptions::thesis()
     };
     let names = crate::trajectory::default_joint_names(D);

@@ -11,7 +11,7 @@ use toptrack_core::topp::Scheme;
 
 use crate::anchor::AnchorInstance;
 use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
-use crate::problem::{PhaseTimes, Problem, RefinementReport, SAMPLE_DT_S};
+use crate::problem::{LimitsAt, PhaseTimes, Problem, RefinementReport, SAMPLE_DT_S};
 use crate::trajectory::{self, Profile};
 use crate::with_dof_capacity;
 
@@ -82,10 +82,11 @@ pub struct SolveArgs {
     /// none), together with the torque and velocity limits.
     #[arg(long, value_delimiter = ',', conflicts_with = "instance")]
     pub a_max: Option<Vec<f64>>,
-    /// Enforce the constraints at the gridpoints only (the TOPP-RA of the thesis and of
-    /// toppra), not between them: the limits may be exceeded between gridpoints.
-    #[arg(long)]
-    pub gridpoints_only: bool,
+    /// Where the constraints hold: `continuous` (along the whole trajectory, between
+    /// gridpoints too) or `gridpoints` (at the gridpoints only: the TOPP-RA of the thesis and of
+    /// toppra; the limits may be exceeded between gridpoints).
+    #[arg(long, value_enum, default_value = "continuous")]
+    pub limits: LimitsAt,
     /// Write the trajectory sampled every --dt to this .json or .csv file.
     #[arg(long)]
     pub trajectory: Option<PathBuf>,
@@ -107,8 +108,8 @@ pub struct SolveReport {
     pub instance: String,
     /// Scheme used.
     pub scheme: &'static str,
-    /// Whether the limits hold between gridpoints (`false` with `--gridpoints-only`).
-    pub continuous: bool,
+    /// Where the constraints hold: `continuous` or `gridpoints` (`--limits`).
+    pub limits: &'static str,
     /// Joints.
     pub dof: usize,
     /// Stages of the final grid.
@@ -130,11 +131,11 @@ pub struct SolveReport {
     /// Largest |usage / limit| sampled every 1 ms along the trajectory.
     pub max_constraint_ratio_sampled: f64,
     /// Largest |usage / limit| over the whole trajectory: every stage checked between its
-    /// gridpoints (the check of the continuous solve; also computed with --gridpoints-only).
+    /// gridpoints (the check of the continuous solve; also computed with --limits gridpoints).
     pub max_constraint_ratio_continuous: f64,
     /// Where it is reached.
     pub max_constraint_ratio_continuous_s: f64,
-    /// The refinement (absent with --gridpoints-only).
+    /// The refinement (absent with --limits gridpoints).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement: Option<RefinementReport>,
     /// Phase timings \[µs\].
@@ -152,17 +153,17 @@ pub struct Exports {
     pub inputs: Vec<PathBuf>,
 }
 
-/// Solve `inst` under `scheme` (limits in continuous time unless `gridpoints_only`).
+/// Solve `inst` under `scheme`, the constraints held where `limits` says.
 pub fn solve_instance(
     inst: &AnchorInstance,
     scheme: SchemeArg,
-    gridpoints_only: bool,
+    limits: LimitsAt,
     exports: &Exports,
 ) -> Result<SolveReport> {
     with_dof_capacity!(inst.dof, D => {
             let problem = Problem::<D, D>::from_anchor(inst, scheme.into())?;
             let names = trajectory::default_joint_names(inst.dof);
-            solve_problem(&problem, &inst.name, scheme, gridpoints_only, &names, exports)
+            solve_problem(&problem, &inst.name, scheme, limits, &names, exports)
         },
         else anyhow::bail!("instance {} has {} joints; at most 32 are supported", inst.name, inst.dof))
 }
@@ -178,8 +179,8 @@ pub struct RobotSolve {
     pub scheme: SchemeArg,
     /// The limits.
     pub limits: LimitOptions,
-    /// Constraints at the gridpoints only.
-    pub gridpoints_only: bool,
+    /// Where the constraints hold.
+    pub enforce: LimitsAt,
 }
 
 /// Solve a URDF robot along a path file (files read here).
@@ -214,7 +215,7 @@ impl RobotSolve {
             gravity: 9.81,
             scheme,
             limits: LimitOptions::default(),
-            gridpoints_only: false,
+            enforce: LimitsAt::Continuous,
         }
     }
 }
@@ -253,7 +254,7 @@ pub fn solve_chain(
                 limits,
             )?;
             check_position_limits(&problem.path, &urdf, &chain.joint_names, robot)?;
-            solve_problem(&problem, name, opts.scheme, opts.gridpoints_only, &chain.joint_names, exports)
+            solve_problem(&problem, name, opts.scheme, opts.enforce, &chain.joint_names, exports)
         },
         else unreachable!("dof ≤ 8 checked above"))
 }
@@ -263,18 +264,13 @@ pub fn solve_problem<const D: usize, const R: usize>(
     problem: &Problem<D, R>,
     name: &str,
     scheme: SchemeArg,
-    gridpoints_only: bool,
+    limits: LimitsAt,
     joint_names: &[String],
     exports: &Exports,
 ) -> Result<SolveReport> {
     let bounds = problem.row_bounds();
     let context = || format!("{name} ({})", scheme.name());
-    let sol = if gridpoints_only {
-        problem.solve_at_gridpoints()
-    } else {
-        problem.solve()
-    }
-    .with_context(context)?;
+    let sol = problem.solve_with(limits).with_context(context)?;
     let (ratio_continuous, ratio_continuous_s) = problem.max_ratio_continuous(&sol);
     let profile = Profile {
         dof: problem.dof,
@@ -296,7 +292,7 @@ pub fn solve_problem<const D: usize, const R: usize>(
     Ok(SolveReport {
         instance: name.to_string(),
         scheme: scheme.name(),
-        continuous: !gridpoints_only,
+        limits: limits.name(),
         dof: problem.dof,
         n_stages: sol.n_stages(),
         max_constraint_ratio: problem.max_ratio_at_gridpoints(&bounds, &sol),
@@ -340,7 +336,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
         solve_instance(
             &AnchorInstance::load(instance)?,
             args.scheme,
-            args.gridpoints_only,
+            args.limits,
             &exports,
         )?
     } else {
@@ -371,7 +367,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
                 a_max: args.a_max.clone(),
                 ..LimitOptions::default()
             },
-            gridpoints_only: args.gridpoints_only,
+            enforce: args.limits,
         };
         solve_chain(&chain, &robot, &path_file, &name, &opts, &exports)?
     };
@@ -390,10 +386,10 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             report.dof,
             report.n_stages,
             report.scheme,
-            if report.continuous {
-                ""
+            if report.limits == LimitsAt::Gridpoints.name() {
+                ", limits at the gridpoints only"
             } else {
-                ", gridpoints only"
+                ""
             },
             report.duration,
             report.max_constraint_ratio_continuous,

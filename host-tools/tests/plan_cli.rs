@@ -74,7 +74,11 @@ fn default_plan_is_the_thesis_scenario() {
     let v = succeeds_json(&mut plan(&["--json"], &table, None));
     let s = &v["summary"];
     assert_eq!(s["dof"], 6);
-    assert_eq!(s["N"], 100);
+    // 100 stages given, refined where a torque limit would be exceeded between gridpoints.
+    let r = &v["refinement"];
+    assert_eq!(r["n_stages_given"], 100);
+    assert_eq!(s["N"], r["n_stages"]);
+    assert!(r["max_ratio"].as_f64().unwrap() <= 1.0 + 1e-6, "{r}");
     assert_eq!(s["R"], 0.5);
     assert_eq!(s["scheme"], "interpolation");
     assert_eq!(s["kp"][0], 900.0);

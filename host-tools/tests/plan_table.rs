@@ -83,7 +83,12 @@ fn thesis_plan_round_trips_through_a_file_bit_for_bit() {
     assert_eq!(bytes, plan.bytes);
     assert_round_trip(&plan, &bytes);
     let s = &plan.summary;
-    assert_eq!((s.dof, s.n_stages, s.scheme), (6, 100, "interpolation"));
+    let refined = plan.refinement.expect("limits in continuous time");
+    assert_eq!(
+        (s.dof, s.n_stages, s.scheme),
+        (6, refined.n_stages, "interpolation")
+    );
+    assert!(refined.n_stages >= 100 && refined.max_ratio <= 1.0 + 1e-6);
     let d = s.duration_s.unwrap();
     assert!(d > 0.9 && d < 1.1, "thesis duration {d}");
     // Robust sets inside the nominal ones, x* in K, start (rest) in robust K_0.

@@ -35,7 +35,15 @@ fn plan_then_simulate_table_reports_the_thesis_scenario() {
     let table = table
         .to_str()
         .unwrap_or_else(|| panic!("temp path not UTF-8"));
-    succeeds(&mut toptrack(&["plan", "--out", table]));
+    // The thesis's experiment plans at the gridpoints only (`simulate --scenario thesis-ch6`'s
+    // default), so the table must too for the two to agree.
+    succeeds(&mut toptrack(&[
+        "plan",
+        "--limits",
+        "gridpoints",
+        "--out",
+        table,
+    ]));
 
     let planned = succeeds(&mut toptrack(&[
         "simulate",

@@ -18,12 +18,19 @@ fn solve_json_has_the_interface_fields() {
             .args(["solve", "--json", "--scheme", "interpolation"])
             .arg(anchors().join("kin_n6_N100_s0.json")),
     );
-    assert_eq!(v["x"].as_array().unwrap().len(), 101);
-    assert_eq!(v["u"].as_array().unwrap().len(), 100);
-    assert_eq!(v["K"].as_array().unwrap().len(), 101);
+    // N is the final grid's: the refinement for limits between gridpoints may add stages.
+    let n = v["N"].as_u64().unwrap() as usize;
+    assert!(n >= 100);
+    assert_eq!(v["refinement"]["n_stages_given"], 100);
+    assert_eq!(v["s"].as_array().unwrap().len(), n + 1);
+    assert_eq!(v["x"].as_array().unwrap().len(), n + 1);
+    assert_eq!(v["u"].as_array().unwrap().len(), n);
+    assert_eq!(v["K"].as_array().unwrap().len(), n + 1);
     assert_eq!(v["K"][0].as_array().unwrap().len(), 2);
     assert!(v["duration"].as_f64().unwrap() > 0.0);
     assert!(v["max_constraint_ratio"].as_f64().unwrap() <= 1.0 + 1e-9);
+    assert!(v["max_constraint_ratio_continuous"].as_f64().unwrap() <= 1.0 + 1e-6);
+    assert_eq!(v["limits"], "continuous");
     for phase in ["setup", "solve", "extract"] {
         assert!(v["timing_us"][phase].as_f64().unwrap() >= 0.0, "{phase}");
     }

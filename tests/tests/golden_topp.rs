@@ -4,6 +4,7 @@
 use toptrack_tests::{anchor_instances_dir, tolerances as tol};
 use toptrack_tools::anchor::{AnchorInstance, Family, Reference};
 use toptrack_tools::bench::instance_files;
+use toptrack_tools::problem::LimitsAt;
 use toptrack_tools::solve::{Exports, SchemeArg, solve_instance};
 
 fn max_abs(v: impl Iterator<Item = f64>) -> f64 {
@@ -19,7 +20,7 @@ fn check_instance(inst: &AnchorInstance, reference: &Reference) -> Vec<String> {
             other => panic!("{}: unknown scheme {other}", inst.name),
         };
         let tag = format!("{} {scheme_name}", inst.name);
-        let got = match solve_instance(inst, scheme, true, &Exports::default()) {
+        let got = match solve_instance(inst, scheme, LimitsAt::Gridpoints, &Exports::default()) {
             Ok(r) => r,
             Err(e) => {
                 failures.push(format!("{tag}: solve failed: {e:#}"));

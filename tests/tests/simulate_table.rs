@@ -11,6 +11,7 @@ use toptrack_tests::tolerances::{
 };
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::plan::{DEFAULT_GRAVITY, PlanOptions, plan_chain};
+use toptrack_tools::problem::LimitsAt;
 use toptrack_tools::simulate::{
     Controller, SimConfig, SimOutcome, SimulateArgs, TableSource, check_table_args, shipped_file,
     simulate,
@@ -45,6 +46,16 @@ fn thesis_table(name: &str) -> PathBuf {
         &PlanOptions::thesis(),
         name,
     )
+}
+
+/// `toptrack plan --limits gridpoints`: the thesis scenario planned as the thesis planned it,
+/// what `simulate --scenario thesis-ch6` plans.
+fn thesis_table_at_gridpoints(name: &str) -> PathBuf {
+    let opts = PlanOptions {
+        limits: LimitsAt::Gridpoints,
+        ..PlanOptions::thesis()
+    };
+    planned_table("denso_vs060.urdf", "thesis_ch6.toml", &opts, name)
 }
 
 /// What `toptrack plan --robot <urdf> --path <file>` uses: g = 9.81, the URDF's limits.
@@ -83,14 +94,30 @@ fn set_bits(v: &[Interval]) -> Vec<u64> {
         .collect()
 }
 
-/// `toptrack plan` then `simulate --scenario thesis-ch6 --table` against
-/// `simulate --scenario thesis-ch6`: plan and simulate build the same grid, sets and profile
-/// to the bit, so all three controllers report the same figures.
+/// `toptrack plan --limits gridpoints` then `simulate --scenario thesis-ch6 --table` against
+/// `simulate --scenario thesis-ch6`, and `toptrack plan` (limits in continuous time) against
+/// `simulate --scenario thesis-ch6 --limits continuous`: plan and simulate build the same grid,
+/// sets and profile to the bit, so all three controllers report the same figures.
 #[test]
 fn thesis_table_drives_the_same_closed_loop_as_planning() {
-    let planned = run(&SimConfig::thesis_ch6());
-    let table = thesis_table("thesis.topt");
-    let tabled = run(&with_table(SimConfig::thesis_ch6(), table));
+    let continuous = SimConfig {
+        limits: LimitsAt::Continuous,
+        ..SimConfig::thesis_ch6()
+    };
+    for (cfg, table) in [
+        (
+            SimConfig::thesis_ch6(),
+            thesis_table_at_gridpoints("thesis-gridpoints.topt"),
+        ),
+        (continuous, thesis_table("thesis.topt")),
+    ] {
+        same_closed_loop(&cfg, table);
+    }
+}
+
+fn same_closed_loop(cfg: &SimConfig, table: PathBuf) {
+    let planned = run(cfg);
+    let tabled = run(&with_table(cfg.clone(), table));
     assert_eq!(bits(&tabled.grid), bits(&planned.grid));
     assert_eq!(bits(&tabled.x_nominal), bits(&planned.x_nominal));
     assert_eq!(bits(&tabled.u_nominal), bits(&planned.u_nominal));

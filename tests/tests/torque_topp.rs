@@ -7,6 +7,7 @@
 use std::path::PathBuf;
 
 use toptrack_tests::{models_dir, tolerances as tol};
+use toptrack_tools::problem::LimitsAt;
 use toptrack_tools::solve::{Exports, RobotSolve, SchemeArg, SolveReport, solve_robot};
 
 fn paths_dir() -> PathBuf {
@@ -20,7 +21,7 @@ fn at_gridpoints(
     scheme: SchemeArg,
 ) -> anyhow::Result<SolveReport> {
     let opts = RobotSolve {
-        gridpoints_only: true,
+        enforce: LimitsAt::Gridpoints,
         ..RobotSolve::new(n, scheme)
     };
     solve_robot(

@@ -136,6 +136,34 @@ fn clearly_feasible_at(rows: &[Row], x: f64, y: f64) -> bool {
 /// * the interval may be empty by [`super::X_TOL`] relative.
 #[inline]
 pub(crate) fn y_interval(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
+    // Every row divided by its y coefficient first (the common case, and the cheap one); only
+    // when that comes out empty are the rows with a vanishing y coefficient read as above.
+    let (mut lo, mut hi) = (y_lo, y_hi);
+    let mut flat = false;
+    for row in rows {
+        let rest = row.a * x + row.c;
+        if row.b > 0.0 {
+            hi = hi.min(-rest / row.b);
+        } else if row.b < 0.0 {
+            lo = lo.max(-rest / row.b);
+        } else {
+            flat = true;
+        }
+    }
+    if !flat && within_slack(lo, hi) {
+        return Some((lo, hi));
+    }
+    y_interval_tolerant(rows, x, y_lo, y_hi)
+}
+
+/// Whether `[lo, hi]` is non-empty but for [`super::X_TOL`] relative.
+#[inline]
+fn within_slack(lo: f64, hi: f64) -> bool {
+    lo <= hi + super::X_TOL * (1.0 + libm::fabs(hi))
+}
+
+/// [`y_interval`] with the LP's tolerance on the rows whose y term cannot matter.
+fn y_interval_tolerant(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (y_lo, y_hi);
     let y_range = 1.0
         + libm::fabs(y_lo)
@@ -158,8 +186,7 @@ pub(crate) fn y_interval(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(
             lo = lo.max(-rest / row.b);
         }
     }
-    let slack = super::X_TOL * (1.0 + libm::fabs(hi));
-    if lo <= hi + slack {
+    if within_slack(lo, hi) {
         Some((lo, hi))
     } else {
         None

@@ -55,16 +55,20 @@ pub struct Gridpoint<const R: usize> {
 }
 
 impl<const R: usize> Gridpoint<R> {
-    /// Whether every coefficient is finite and `x_max` is not NaN and ≥ 0 (`+∞` allowed).
+    /// Whether every coefficient is finite, every first-order row finite and ≥ 0, and `x_max`
+    /// not NaN and ≥ 0 (`+∞` allowed).
     pub fn is_finite(&self) -> bool {
-        // Non-short-circuiting (`fold` with `&`): branch-free, so it vectorizes.
-        let coefficients = self.a.iter().chain(&self.b).chain(&self.c);
-        let finite = coefficients.fold(true, |ok, v| ok & v.is_finite());
-        let first_order = self
-            .w
-            .iter()
-            .fold(true, |ok, v| ok & (v.is_finite() & (*v >= 0.0)));
-        finite && first_order && self.x_max >= 0.0
+        // One index loop, non-short-circuiting (`&`): branch-free, so it vectorizes.
+        let mut ok = self.x_max >= 0.0;
+        for k in 0..R {
+            let w = self.w[k];
+            ok &= self.a[k].is_finite()
+                & self.b[k].is_finite()
+                & self.c[k].is_finite()
+                & w.is_finite()
+                & (w >= 0.0);
+        }
+        ok
     }
 
     /// A gridpoint at `s` with all rows zero and no bound on x.

@@ -216,8 +216,9 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
     let (n, inserted) = initial_grid(source, s, buf.grid, capacity)?;
     let breaks = source.breakpoints();
     let stages = buf.grid[..=n].windows(2).zip(buf.midpoints.iter_mut());
-    for ((w, m), e) in stages.zip(buf.ends.iter_mut()) {
+    for (((w, m), e), q) in stages.zip(buf.ends.iter_mut()).zip(buf.quarters.iter_mut()) {
         source.fill(0.5 * (w[0].s + w[1].s), m);
+        q[0].s = f64::NAN; // filled by the first check
         if breaks.contains(&w[1].s) {
             source.fill_left(w[1].s, e);
         } else {
@@ -356,7 +357,7 @@ fn initial_grid<const R: usize, S: RowSource<R>>(
 
 /// A stage whose velocity caps sit more than this fraction below the velocity bound at its
 /// ends, while the profile rides them, gives away speed: it is split (see [`velocity_loose`]).
-const VELOCITY_LOOSE_REL: f64 = 2e-4;
+const VELOCITY_LOOSE_REL: f64 = 2e-3;
 
 /// Whether the profile `(x, y)` of a stage rides velocity caps that give away more than
 /// [`VELOCITY_LOOSE_REL`] of the bound at the stage's ends (the bound bends sharply along the
@@ -395,8 +396,12 @@ fn check<const R: usize, S: RowSource<R>>(
         let here = &buf.grid[i];
         let delta = buf.grid[i + 1].s - here.s;
         let q = &mut buf.quarters[i];
-        source.fill(here.s + 0.25 * delta, &mut q[0]);
-        source.fill(here.s + 0.75 * delta, &mut q[1]);
+        // The quarter points do not depend on the profile: computed once per stage (a stage
+        // keeps them across rounds; `split` marks the new halves' as missing).
+        if q[0].s.is_nan() {
+            source.fill(here.s + 0.25 * delta, &mut q[0]);
+            source.fill(here.s + 0.75 * delta, &mut q[1]);
+        }
         let samples = [here, &q[0], &buf.midpoints[i], &q[1], &buf.ends[i]];
         let (x, y) = (buf.x[i], buf.x[i + 1]);
         let (ratio, sigma) = stage_max_ratio(&samples, bounds, x, y, buf.u[i]);
@@ -434,10 +439,13 @@ fn split<const R: usize>(buf: &mut ContinuousBuffers<'_, R>, n: usize, to_split:
             buf.ends[m - 1] = end;
             buf.midpoints[m - 2] = q0;
             buf.ends[m - 2] = mid;
+            buf.quarters[m - 1][0].s = f64::NAN;
+            buf.quarters[m - 2][0].s = f64::NAN;
             m -= 2;
         } else {
             buf.midpoints[m - 1] = buf.midpoints[i];
             buf.ends[m - 1] = buf.ends[i];
+            buf.quarters[m - 1] = buf.quarters[i];
             m -= 1;
         }
     }
@@ -555,37 +563,58 @@ impl Quartic {
             * (d[1] + 0.5 * (r - 1.0) * (d[2] + (r - 2.0) / 3.0 * (d[3] + 0.25 * (r - 3.0) * d[4])))
     }
 
-    /// The maximum (`max = true`) or minimum on `[0, 1]` and where: a scan at σ = j/32, then
-    /// golden-section search around the best point.
+    /// The maximum (`max = true`) or minimum on `[0, 1]` and where: Newton's method on the
+    /// derivative from the best of the five samples (exact in one step for a quadratic),
+    /// kept if it stays within a quarter of the stage of that sample and improves on it.
     fn extremum(&self, max: bool) -> (f64, f64) {
         let sign = if max { 1.0 } else { -1.0 };
-        const SCAN: usize = 32;
         let mut best = (0.0, sign * self.at(0.0));
-        for j in 1..=SCAN {
-            let s = j as f64 / SCAN as f64;
+        for j in 1..5 {
+            let s = 0.25 * j as f64;
             let v = sign * self.at(s);
             if v > best.1 {
                 best = (s, v);
             }
         }
-        let h = 1.0 / SCAN as f64;
-        let (mut a, mut b) = ((best.0 - h).max(0.0), (best.0 + h).min(1.0));
-        const GOLD: f64 = 0.618_033_988_749_894_8;
-        for _ in 0..40 {
-            let c = b - GOLD * (b - a);
-            let e = a + GOLD * (b - a);
-            if sign * self.at(c) >= sign * self.at(e) {
-                b = e;
-            } else {
-                a = c;
+        let c = self.monomial();
+        let (lo, hi) = ((best.0 - 0.25).max(0.0), (best.0 + 0.25).min(1.0));
+        let mut s = best.0;
+        for _ in 0..NEWTON_ITERS {
+            let d1 = c[1] + s * (2.0 * c[2] + s * (3.0 * c[3] + s * 4.0 * c[4]));
+            let d2 = 2.0 * c[2] + s * (6.0 * c[3] + s * 12.0 * c[4]);
+            if sign * d2 >= 0.0 {
+                break; // not concave towards the extremum sought: keep the sample
             }
+            let next = s - d1 / d2;
+            if !(next >= lo && next <= hi) {
+                break;
+            }
+            s = next;
         }
-        let s = 0.5 * (a + b);
         let v = sign * self.at(s);
         let (s, v) = if v > best.1 { (s, v) } else { best };
         (s, sign * v)
     }
+
+    /// The coefficients in σ, `Σ c_k σ^k`, from the forward differences
+    /// (`r = 4σ`, `binom(r, k) = r(r−1)…(r−k+1)/k!` expanded).
+    fn monomial(&self) -> [f64; 5] {
+        let [d0, d1, d2, d3, d4] = self.d;
+        // In r: d0 + d1 r + d2 (r² − r)/2 + d3 (r³ − 3r² + 2r)/6 + d4 (r⁴ − 6r³ + 11r² − 6r)/24.
+        let r = [
+            d0,
+            d1 - d2 / 2.0 + d3 / 3.0 - d4 / 4.0,
+            d2 / 2.0 - d3 / 2.0 + 11.0 * d4 / 24.0,
+            d3 / 6.0 - d4 / 4.0,
+            d4 / 24.0,
+        ];
+        [r[0], 4.0 * r[1], 16.0 * r[2], 64.0 * r[3], 256.0 * r[4]]
+    }
 }
+
+/// Newton steps of [`Quartic::extremum`]: quadratic convergence from a start within a
+/// quarter stage of the extremum.
+const NEWTON_ITERS: usize = 6;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::panic)]
@@ -604,5 +633,16 @@ mod tests {
         assert!((s - 0.3).abs() < 1e-7 && (m - 2.0).abs() < 1e-14, "{s} {m}");
         let (s, m) = q.extremum(false);
         assert!(s == 1.0 && (m - f(1.0)).abs() < 1e-14, "{s} {m}");
+        // A true quartic: the maximum of σ(1 − σ)(σ − 0.2)² + 1 on [0, 1] is at σ = 0.7 + …
+        let g = |s: f64| s * (1.0 - s) * (s - 0.2) * (s - 0.2) + 1.0;
+        let v: [f64; 5] = core::array::from_fn(|j| g(0.25 * j as f64));
+        let (s, m) = Quartic::through(&v).extremum(true);
+        let fine = (0..=100_000)
+            .map(|k| g(k as f64 * 1e-5))
+            .fold(f64::NEG_INFINITY, f64::max);
+        assert!(
+            (m - fine).abs() < 1e-12 && (g(s) - m).abs() < 1e-12,
+            "{s} {m} {fine}"
+        );
     }
 }

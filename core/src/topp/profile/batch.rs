@@ -411,9 +411,29 @@ impl<const DOF: usize> SegmentPoly<DOF> {
         qd: &mut [f64; DOF],
         qdd: &mut [f64; DOF],
     ) {
-        let rows = self.rows.each_ref().map(|[row, _]| row.as_slice());
-        let state = [h, sd, sd_sq, sdd].map(|v| [v; DOF]);
-        joints(rows, state.each_ref().map(|v| v.as_slice()), [q, qd, qdd]);
+        // Written out rather than with `array::map`, which is not inlined in every build
+        // (parallel codegen units without LTO): this is the sampling hot loop.
+        let [c0, c1, c2, c3, c0_x3, c1_x2] = &self.rows;
+        let rows = [
+            c0[0].as_slice(),
+            c1[0].as_slice(),
+            c2[0].as_slice(),
+            c3[0].as_slice(),
+            c0_x3[0].as_slice(),
+            c1_x2[0].as_slice(),
+        ];
+        let state = [[h; DOF], [sd; DOF], [sd_sq; DOF], [sdd; DOF]];
+        let [h, sd, sd_sq, sdd] = &state;
+        joints(
+            rows,
+            [
+                h.as_slice(),
+                sd.as_slice(),
+                sd_sq.as_slice(),
+                sdd.as_slice(),
+            ],
+            [q, qd, qdd],
+        );
     }
 
     /// [`Self::write`] of two consecutive samples at once, as 2·DOF lanes (at six joints,
@@ -426,10 +446,33 @@ impl<const DOF: usize> SegmentPoly<DOF> {
         qd: &mut [[f64; DOF]; 2],
         qdd: &mut [[f64; DOF]; 2],
     ) {
-        let rows = self.rows.each_ref().map(|r| r.as_flattened());
-        let state = [h, sd, sd_sq, sdd].map(|v| v.map(|v| [v; DOF]));
-        let outputs = [q, qd, qdd].map(|o| o.as_flattened_mut());
-        joints(rows, state.each_ref().map(|v| v.as_flattened()), outputs);
+        // Written out rather than with `array::map` (see `write`).
+        let [c0, c1, c2, c3, c0_x3, c1_x2] = &self.rows;
+        let rows = [
+            c0.as_flattened(),
+            c1.as_flattened(),
+            c2.as_flattened(),
+            c3.as_flattened(),
+            c0_x3.as_flattened(),
+            c1_x2.as_flattened(),
+        ];
+        let lanes = |v: [f64; 2]| [[v[0]; DOF], [v[1]; DOF]];
+        let state = [lanes(h), lanes(sd), lanes(sd_sq), lanes(sdd)];
+        let [h, sd, sd_sq, sdd] = &state;
+        joints(
+            rows,
+            [
+                h.as_flattened(),
+                sd.as_flattened(),
+                sd_sq.as_flattened(),
+                sdd.as_flattened(),
+            ],
+            [
+                q.as_flattened_mut(),
+                qd.as_flattened_mut(),
+                qdd.as_flattened_mut(),
+            ],
+        );
     }
 
     /// [`Self::write`] at a path state `(s, ṡ)`.
