@@ -223,6 +223,12 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
         if let Some(t) = wire["max_torque_ratio"].as_f64() {
             fig.push(format!("|τ|/limit {t:.3}"));
         }
+        if let Some(m) = wire["max_rx_per_round"].as_array()
+            && m.iter().any(|v| v.as_u64().unwrap_or(0) > 64)
+        {
+            let v: Vec<String> = m.iter().map(|v| fmt_opt(v, 0)).collect();
+            fig.push(format!("≤ {} frames to read in one round", v.join("/")));
+        }
         if let Some(ms) = wire["drive_timeout_emcy_ms"].as_array()
             && ms.iter().any(|m| !m.is_null())
         {
@@ -245,6 +251,15 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
                 {
                     fig.push(format!(
                         "{iface}: bad DLC {d}, unknown ids {u}, error frames {e}"
+                    ));
+                }
+                let (hits, refused) = (get("rx_budget_hits"), get("rounds_failed"));
+                if [&hits, &refused]
+                    .iter()
+                    .any(|x| x.as_str() != "0" && x.as_str() != "-")
+                {
+                    fig.push(format!(
+                        "{iface}: poll budget hit {hits}×, {refused} rounds refused by the kernel"
                     ));
                 }
             }

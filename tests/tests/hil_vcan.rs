@@ -7,8 +7,9 @@
 //! serial console, which this test parses into the summary table. Where `ip link add … type
 //! vcan` works on the host, the same guest program runs natively instead, without the VM.
 //!
-//! Ignored by default (it needs qemu and takes minutes); `.ci/run` runs it with
-//! `cargo test --release --test hil_vcan -- --ignored --test-threads 1 --nocapture`.
+//! Ignored by default (it needs qemu and takes minutes); `.ci/run` runs it after the test step
+//! with `cargo test --release -- --ignored --exact hil_vcan --test-threads 1 --nocapture` (the
+//! same build as `cargo test --release`: nothing is compiled again).
 //! `TOPTRACK_HIL_ONLY=nominal,bus-down` selects scenarios, `TOPTRACK_HIL_TIMEOUT_S` bounds the VM
 //! run (default 600 s), `TOPTRACK_HIL_KERNEL` picks a kernel image.
 
@@ -114,9 +115,10 @@ fn fail(msg: impl AsRef<str>) -> ! {
     panic!("HIL: {}", msg.as_ref())
 }
 
-/// Build `toptrack-rt` and `toptrack-hil-guest` with the release profile into the workspace's
-/// own target directory: the binaries `cargo test --release` has just built (the runner's) or
-/// reuses every dependency of (the guest), so this step compiles next to nothing. They are
+/// The release binaries `toptrack-rt` and `toptrack-hil-guest`, as `cargo test --release`
+/// builds them (both packages have integration tests, so it builds their binaries): the same
+/// command with `--no-run` here is a no-op after the test step (CI's order), and builds them
+/// on a fresh tree. Same package selection, so the same features and no rebuild. They are
 /// linked dynamically; the initramfs carries the shared libraries `ldd` lists, as it does for
 /// `candump`, and the guest CPU is QEMU's `max` model, which has the x86-64-v3 features the
 /// build targets (QEMU ≥ 7.2 emulates AVX2 and FMA in TCG; the binaries check at start-up).
@@ -124,8 +126,8 @@ fn build_binaries() -> PathBuf {
     let t = Instant::now();
     let st = Command::new(std::env::var("CARGO").unwrap_or_else(|_| "cargo".into()))
         .current_dir(workspace())
-        .args(["build", "--release", "--bins"])
-        .args(["-p", "toptrack-rt", "-p", "toptrack-hil-guest"])
+        .args(["test", "--release", "--no-run"])
+        .stdout(Stdio::null())
         .status()
         .unwrap_or_else(|e| fail(format!("cannot run cargo: {e}")));
     if !st.success() {
@@ -134,7 +136,13 @@ fn build_binaries() -> PathBuf {
     eprintln!("HIL: build {:.1} s", t.elapsed().as_secs_f64());
     let target_dir = std::env::var_os("CARGO_TARGET_DIR")
         .map_or_else(|| workspace().join("target"), PathBuf::from);
-    target_dir.join("release")
+    let bins = target_dir.join("release");
+    for name in ["toptrack-rt", "toptrack-hil-guest"] {
+        if !bins.join(name).is_file() {
+            fail(format!("{} was not built", bins.join(name).display()));
+        }
+    }
+    bins
 }
 
 fn read(p: &Path) -> Vec<u8> {

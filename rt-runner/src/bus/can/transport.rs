@@ -42,6 +42,11 @@ pub struct BusCounters {
     pub tx_full: u64,
     /// Polls that stopped at the frame budget with frames still waiting.
     pub rx_budget_hits: u64,
+    /// Command rounds whose every frame on this bus was sent (the joints' commands and, on a
+    /// CiA 402 bus, the SYNC).
+    pub rounds: u64,
+    /// Command rounds of which some frame on this bus could not be sent.
+    pub rounds_failed: u64,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -74,6 +79,8 @@ pub struct CanBus<S: CanIo> {
     joints: [Option<Joint>; MAX_DOF],
     dof: usize,
     counters: Vec<BusCounters>,
+    /// Per bus: whether a frame of the command round being sent was refused.
+    round_failed: Vec<bool>,
     seq: u64,
     last_stamp_ns: u64,
     lost: Option<usize>,
@@ -123,6 +130,7 @@ impl<S: CanIo> CanBus<S> {
             fd,
             joints,
             counters: vec![BusCounters::default(); n],
+            round_failed: vec![false; n],
             seq: 0,
             last_stamp_ns: 0,
             lost: None,
@@ -146,7 +154,13 @@ impl<S: CanIo> CanBus<S> {
     }
 
     fn tx(&mut self, bus: usize, f: &CanFrame) -> Result<(), BusError> {
-        match self.sockets[bus].send(f) {
+        let sent = self.sockets[bus].send(f);
+        if sent.is_err()
+            && let Some(failed) = self.round_failed.get_mut(bus)
+        {
+            *failed = true;
+        }
+        match sent {
             Ok(()) => {
                 self.counters[bus].tx += 1;
                 Ok(())
@@ -587,6 +601,7 @@ impl<S: CanIo> Bus for CanBus<S> {
     fn send(&mut self, cmd: &JointCommand) -> Result<(), BusError> {
         let mode = cmd.mode().unwrap_or(CommandMode::SafeState);
         let mut first_err = None;
+        self.round_failed.fill(false);
         for i in 0..self.dof {
             if let Err(e) = self.send_joint(i, cmd.tau[i], mode) {
                 first_err.get_or_insert(e);
@@ -594,6 +609,13 @@ impl<S: CanIo> Bus for CanBus<S> {
         }
         if let Err(e) = self.send_sync() {
             first_err.get_or_insert(e);
+        }
+        for (c, &failed) in self.counters.iter_mut().zip(&self.round_failed) {
+            if failed {
+                c.rounds_failed += 1;
+            } else {
+                c.rounds += 1;
+            }
         }
         match (first_err, self.lost) {
             (_, Some(_)) => Err(BusError::Lost),
@@ -623,7 +645,7 @@ impl<S: CanIo> Drop for CanBus<S> {
     fn drop(&mut self) {
         for (b, c) in self.cfg.buses.iter().zip(&self.counters) {
             log::info!(
-                "CAN counters {}: rx={} tx={} error_frames={} remote_frames={} unknown_ids={} bad_dlc={} emcy={} tx_full={} rx_budget_hits={}",
+                "CAN counters {}: rx={} tx={} error_frames={} remote_frames={} unknown_ids={} bad_dlc={} emcy={} tx_full={} rx_budget_hits={} rounds={} rounds_failed={}",
                 b.interface,
                 c.rx,
                 c.tx,
@@ -633,7 +655,9 @@ impl<S: CanIo> Drop for CanBus<S> {
                 c.bad_dlc,
                 c.emcy,
                 c.tx_full,
-                c.rx_budget_hits
+                c.rx_budget_hits,
+                c.rounds,
+                c.rounds_failed
             );
         }
     }

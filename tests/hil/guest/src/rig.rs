@@ -80,6 +80,8 @@ pub struct Rig {
     /// MIT packing ranges of every actuator (written to the runner's config unless they are
     /// the mini cheetah's default, and used to decode the capture).
     pub mit_limits: MitLimits,
+    /// Frames the runner drains per bus and cycle at most (`[can] rx_budget`).
+    pub rx_budget: u32,
 }
 
 impl Rig {
@@ -115,6 +117,7 @@ impl Rig {
             stop_stale_cycles: 100,
             hold_ms: 50,
             mit_limits: MitLimits::MINI_CHEETAH,
+            rx_budget: 256,
         }
     }
 
@@ -163,11 +166,12 @@ impl Rig {
              [robot]\nname = \"hil\"\n\
              [watchdog]\nstale_cycles = {}\nstop_stale_cycles = {}\narm_timeout_ms = 5000\n\
              [stop]\nhold_ms = {}\n\
-             [can]\nheartbeat_timeout_ms = 1000\ndrive_heartbeat_ms = 20\nsdo_timeout_ms = 1000\nenable_timeout_ms = 10000\n",
+             [can]\nheartbeat_timeout_ms = 1000\ndrive_heartbeat_ms = 20\nsdo_timeout_ms = 1000\nenable_timeout_ms = 10000\nrx_budget = {}\n",
             (self.period_s * 1e6).round() as u64,
             self.stale_cycles,
             self.stop_stale_cycles,
-            self.hold_ms
+            self.hold_ms,
+            self.rx_budget
         );
         for b in &self.buses {
             let _ = writeln!(

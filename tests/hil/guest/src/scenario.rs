@@ -580,13 +580,30 @@ fn evaluate(
                     tail()
                 ),
             );
-            need(
-                wire.rounds.iter().all(|&r| u64::from(r) >= HOLD_CYCLES),
-                format!(
-                    "only {:?} command rounds on the wire (≥ {HOLD_CYCLES} expected)",
-                    wire.rounds
-                ),
-            );
+            // Every command round the runner sent is on the wire, and the runner sent one in
+            // every cycle of the hold, or counted what the kernel refused (under the flood a
+            // slow guest's socket queue can fill: ENOBUFS, counted as `rounds_failed`). Judged
+            // against the runner's own counts in this run, not a guest speed.
+            for (b, bus) in rig.buses.iter().enumerate() {
+                let sent = counter(runner, &bus.iface, "rounds");
+                let failed = counter(runner, &bus.iface, "rounds_failed").unwrap_or(0);
+                let on_wire = wire.rounds.get(b).copied().map(u64::from);
+                need(
+                    sent.is_some_and(|n| on_wire.is_some_and(|w| w >= n)),
+                    format!(
+                        "{}: {on_wire:?} rounds on the wire, the runner sent {sent:?}",
+                        bus.iface
+                    ),
+                );
+                need(
+                    sent.is_some_and(|n| n + failed >= HOLD_CYCLES),
+                    format!(
+                        "{}: the runner sent {sent:?} rounds and had {failed} refused, fewer \
+                         than the {HOLD_CYCLES} cycles of the hold",
+                        bus.iface
+                    ),
+                );
+            }
             if let Some((r, rel)) = reference {
                 need(
                     (max_err - r).abs() <= rel * r,
@@ -596,12 +613,26 @@ fn evaluate(
                 );
             }
             if sc.fault == Fault::Malformed {
-                for b in &rig.buses {
-                    for key in ["bad_dlc", "unknown_ids", "error_frames", "rx_budget_hits"] {
+                for (i, b) in rig.buses.iter().enumerate() {
+                    for key in ["bad_dlc", "unknown_ids", "error_frames"] {
                         let n = counter(runner, &b.iface, key);
                         need(
                             n.is_some_and(|n| n > 0),
                             format!("{}: runner counter {key} = {n:?}, expected > 0", b.iface),
+                        );
+                    }
+                    // The poll's budget can only be hit where more frames than the budget
+                    // arrived within one round: expected exactly then (the capture counts them).
+                    let most = wire.max_rx_per_round.get(i).copied().unwrap_or(0);
+                    let hits = counter(runner, &b.iface, "rx_budget_hits");
+                    if most > rig.rx_budget {
+                        need(
+                            hits.is_some_and(|n| n > 0),
+                            format!(
+                                "{}: {most} frames arrived within one round (budget {}), but \
+                                 rx_budget_hits = {hits:?}",
+                                b.iface, rig.rx_budget
+                            ),
                         );
                     }
                 }

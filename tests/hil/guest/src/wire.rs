@@ -77,6 +77,9 @@ pub struct WireReport {
     pub max_reorder_us: u64,
     /// Command rounds per bus (SYNCs on CiA 402, commands to the first actuator on MIT).
     pub rounds: Vec<u32>,
+    /// Per bus, the most frames the runner had to read in one round: frames not sent by the
+    /// runner between two consecutive rounds (what its poll drains in one cycle).
+    pub max_rx_per_round: Vec<u32>,
     /// Protocol violations per bus (order, one command per joint per round, torque limits).
     pub violations: Vec<u32>,
     /// The first violation, as text.
@@ -124,6 +127,44 @@ fn is_round(rec: &LogRecord<'_>, rig: &Rig, bus: usize) -> bool {
                 )
         }
     }
+}
+
+/// Whether `f` on a bus is one the runner sends: SYNC, NMT, RPDO1 and SDO requests to the
+/// bus's CiA 402 drives, commands (and motor-mode frames) to its MIT actuators.
+fn sent_by_runner(f: &toptrack_rt::bus::can::frames::CanFrame, rig: &Rig, bus: usize) -> bool {
+    let Some(id) = f.std_id().map(u32::from) else {
+        return false;
+    };
+    rig.joints.iter().filter(|j| j.bus == bus).any(|j| {
+        let node = u32::from(j.node);
+        match rig.protocol {
+            Protocol::Cia402 => {
+                id == COB_SYNC
+                    || id == cia402::COB_NMT
+                    || id == COB_RPDO1 + node
+                    || id == cia402::COB_SDO_RX + node
+            }
+            Protocol::Mit => id == node,
+        }
+    })
+}
+
+/// The most frames the runner had to read between two consecutive rounds on `bus` (time
+/// order): every frame on the bus but its own.
+fn max_rx_per_round(recs: &[LogRecord<'_>], rig: &Rig, bus: usize) -> u32 {
+    let (mut max, mut n) = (0, 0);
+    for r in recs.iter().filter(|r| r.iface == rig.buses[bus].iface) {
+        if is_round(r, rig, bus) {
+            max = max.max(n);
+            n = 0;
+            continue;
+        }
+        let mine = matches!(r.frame, RxFrame::Data(f) if sent_by_runner(&f, rig, bus));
+        if !mine {
+            n += 1;
+        }
+    }
+    max.max(n)
 }
 
 /// Check a capture against the rig.
@@ -205,6 +246,7 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
             }
         };
         rep.rounds.push(r.cycles);
+        rep.max_rx_per_round.push(max_rx_per_round(&recs, rig, b));
         rep.violations.push(r.violations);
         if rep.first_violation.is_none()
             && let Some((at, v)) = r.first
