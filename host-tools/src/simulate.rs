@@ -11,7 +11,7 @@
 //!   `tests/tests/simulate_thesis.rs` against 100 sub-steps.
 //! * **Inputs** ([`LoopInputs`]: path, grid, nominal profile, nominal and robust sets, torque
 //!   limits, gains, R, tick) from one of two sources: planned from a URDF and a path file
-//!   ([`planned_inputs`]: TOPP-RA, and the robust sets through [`robust_sets_for`]), or read
+//!   ([`planned_inputs`]: TOPP-RA and the robust sets through [`crate::plan::plan_robot`]), or read
 //!   from a table written by `toptrack plan` ([`table_inputs`], `--table`), which must have
 //!   been planned for the robot model ([`load_table_for_robot`](crate::table_io::load_table_for_robot)).
 

@@ -22,6 +22,29 @@ pub const DURATION_REL: f64 = 5e-5;
 /// 2e-6 admits that dip and nothing systematic (the other 35 runs are faster than toppra's).
 pub const DURATION_NOT_SLOWER_REL: f64 = 2e-6;
 
+/// Durations on the degenerate instances (`tests/data/degenerate`: stop points, standing joints,
+/// collinear waypoints) against toppra's, relative. At a stop point every joint's `p′` is zero,
+/// so rows lose their path-acceleration term and stage LPs become degenerate; toppra's seidel
+/// wrapper settles those vertices with absolute tolerances (~1e-10), ours with relative ones,
+/// and the greedy passes can take different sides of them: measured up to 3.6e-4 (collocation),
+/// 0 beyond 5e-5 with interpolation. 1e-3 bounds that and still catches a wrong profile.
+pub const DEGENERATE_DURATION_REL: f64 = 1e-3;
+
+/// A path velocity squared below this at an interior gridpoint is a stall: the profile
+/// (ours exactly at 0, toppra's at the 1e-8 absolute back-off of its seidel wrapper, measured
+/// 3e-8–1e-7) stops there. Where collocation rides the top of the controllable sets near a
+/// zero-inertia point the maximal transition is not monotone (thesis §3.8.2–3.8.3, 2Δ·b/a ≈ 1.9
+/// on `deg_zeroslope_n2_N281_s5`) and the greedy pass may stall; the admissible speeds of a
+/// moving profile are orders above this (x ≥ 1e-3 on every other gridpoint of the set).
+pub const STALL_X: f64 = 1e-6;
+
+/// Durations against toppra's where either profile stalls at an interior gridpoint
+/// ([`STALL_X`]), relative: both crawl through the stall, and which vertex of a degenerate
+/// stage each takes next decides the rest (`deg_zeroslope_n2_N117_s6`, collocation: toppra
+/// reaches x = 0.0137 past stage 33 where ours stays at 0; measured +4.8e-3). 1e-2 bounds that;
+/// a profile wrong anywhere else differs by far more.
+pub const STALL_DURATION_REL: f64 = 1e-2;
+
 /// Largest |usage / limit| at the gridpoints may exceed 1 by this: the LP accepts rows violated
 /// by up to `ROW_TOL` (1e-12) relative; 1e-9 is the bound.
 pub const GRIDPOINT_RATIO_EXCESS: f64 = 1e-9;

@@ -510,7 +510,7 @@ pub(crate) const VELOCITY_MODEL_RANGE: f64 = 4.0;
 /// One velocity bound over a stage: `(x_cap, y_cap, rows)` from its values `x0`, `xm`, `x1` on
 /// `ṡ²` at the stage's start, midpoint and end.
 ///
-/// Where the three are finite and within [`VELOCITY_MODEL_RANGE`] of each other, the bound
+/// Where the three are finite and within a factor of 4 of each other (`VELOCITY_MODEL_RANGE`), the bound
 /// `X(σ)` is modelled by the quadratic through them, `ṡ²(σ)` is linear, and `ṡ² ≤ X` on the
 /// whole stage follows from two caps: for `X` concave along the stage
 /// (`κ = 4 X_m − 2 X₀ − 2 X₁ ≥ 0`) the chord lies below it, `x ≤ X₀`, `y ≤ X₁`; for `X` convex

@@ -320,7 +320,7 @@ fn initial_grid<const R: usize, S: RowSource<R>>(
     }
     let mut len = 0;
     let mut inserted = 0;
-    let mut breaks = source.breakpoints().iter().copied().peekable();
+    let breaks = source.breakpoints();
     let mut put = |v: f64, len: &mut usize| -> Result<(), ToppError> {
         let gp = grid.get_mut(*len).ok_or(ToppError::RefinementCapacity {
             gridpoints: *len + 1,
@@ -330,22 +330,42 @@ fn initial_grid<const R: usize, S: RowSource<R>>(
         *len += 1;
         Ok(())
     };
-    for w in s.windows(2) {
+    // A breakpoint within the merge margin of a gridpoint moves the gridpoint onto it (a grid
+    // computed as `i·step` and knots computed as `i/N` differ by an ulp): then the stages on
+    // either side are each on one segment, and the one before ends with its own segment.
+    let snap = |v: f64, margin: f64| {
+        breaks
+            .iter()
+            .copied()
+            .find(|&b| (b - v).abs() <= margin)
+            .unwrap_or(v)
+    };
+    let mut next_break = 0;
+    for (i, w) in s.windows(2).enumerate() {
         let (a, b) = (w[0], w[1]);
-        put(a, &mut len)?;
         let margin = BREAKPOINT_MERGE_REL * (b - a);
-        while let Some(&bp) = breaks.peek() {
+        let before = if i == 0 {
+            margin
+        } else {
+            margin.min(BREAKPOINT_MERGE_REL * (a - s[i - 1]))
+        };
+        put(snap(a, before), &mut len)?;
+        while let Some(&bp) = breaks.get(next_break) {
             if bp >= b - margin {
                 break;
             }
-            breaks.next();
+            next_break += 1;
             if bp > a + margin {
                 put(bp, &mut len)?;
                 inserted += 1;
             }
         }
     }
-    put(s[s.len() - 1], &mut len)?;
+    let (last, before_last) = (s[s.len() - 1], s[s.len() - 2]);
+    put(
+        snap(last, BREAKPOINT_MERGE_REL * (last - before_last)),
+        &mut len,
+    )?;
     if len > capacity {
         return Err(ToppError::RefinementCapacity {
             gridpoints: len,

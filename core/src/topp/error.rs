@@ -215,7 +215,10 @@ impl fmt::Display for ToppError {
             ),
             ToppError::ZeroVelocityStage { stage } => write!(
                 f,
-                "stage {stage}: path velocity is zero at both ends, the motion stops inside the path"
+                "stage {stage}: path velocity is zero at both ends, the motion stops inside the \
+                 path: the limits leave no speed there, or the greedy pass stalled near a \
+                 zero-inertia point where it is not optimal (thesis §3.8.3; plan with more \
+                 gridpoints, --limits continuous or the other --scheme)"
             ),
             ToppError::InvalidTiming { gridpoint } => write!(
                 f,
