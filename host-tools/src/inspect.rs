@@ -3,11 +3,20 @@
 //!
 //! The limits that are active need the robot's dynamics: `--robot` (checked against the
 //! table's model hash), else the shipped models that hash to the table's.
+//!
+//! `--trajectory FILE [--dt S]` and `--spline FILE.json` export the table's nominal profile
+//! as `toptrack plan` does (formats in [`crate::trajectory`]): the path and profile read from
+//! the file, `tau` and the URDF's joint names when the robot model is known.
 
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use toptrack_core::dynamics::InverseDynamics;
 use toptrack_core::table::TableView;
+
+use crate::problem::HostPath;
+use crate::trajectory::{self, Profile};
+use crate::with_dof_capacity;
 
 use crate::table_io::{hex, read_table};
 use crate::table_summary::{ModelRef, TableSummary, chain_model, shipped_models};
@@ -32,6 +41,74 @@ pub struct InspectArgs {
     /// match).
     #[arg(long)]
     pub robot: Option<PathBuf>,
+    /// Write the nominal trajectory sampled every --dt to this .json or .csv file.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Sampling period of --trajectory \[s\].
+    #[arg(long, default_value_t = 1e-3, requires = "trajectory")]
+    pub dt: f64,
+    /// Write the nominal trajectory as a piecewise polynomial in time to this .json file.
+    #[arg(long)]
+    pub spline: Option<PathBuf>,
+}
+
+/// [`ModelRef`]'s dynamics as the exporters take them (`D` = the model's joint count).
+struct ModelDynamics<'m, 'a>(&'m ModelRef<'a>);
+
+impl<const D: usize> InverseDynamics<D> for ModelDynamics<'_, '_> {
+    fn inverse_dynamics(&self, q: &[f64; D], qd: &[f64; D], qdd: &[f64; D]) -> [f64; D] {
+        let tau = (self.0.inverse_dynamics)(q, qd, qdd);
+        core::array::from_fn(|j| tau.get(j).copied().unwrap_or(f64::NAN))
+    }
+}
+
+/// Write `--trajectory` and `--spline` of the table's nominal profile.
+fn export_nominal(
+    view: &TableView<'_>,
+    model: Option<&ModelRef<'_>>,
+    args: &InspectArgs,
+    inputs: &[&std::path::Path],
+) -> Result<()> {
+    let dof = view.dof();
+    let n = view.n_stages();
+    with_dof_capacity!(dof, D => {
+        crate::input::ensure_input!(D == dof, "the table has {dof} joints; at most 8 are supported");
+        let raw: Vec<f64> = view.coefficients().iter().collect();
+        let coef: Vec<[[f64; D]; 4]> = raw
+            .chunks_exact(4 * D)
+            .map(|seg| core::array::from_fn(|d| core::array::from_fn(|j| seg[d * D + j])))
+            .collect();
+        let breakpoints: Vec<f64> = view.breakpoints().iter().collect();
+        let path = HostPath::<D>::new(&breakpoints, &coef).map_err(|e| {
+            crate::input::bad(format!(
+                "the table's path cannot be exported: {e} (at most {} segments)",
+                crate::problem::MAX_KNOTS - 1
+            ))
+        })?;
+        let s: Vec<f64> = view.grid().iter().collect();
+        let x: Vec<f64> = (0..=n).filter_map(|i| view.x_nominal(i)).collect();
+        let u: Vec<f64> = (0..n).filter_map(|i| view.u_nominal(i)).collect();
+        let dynamics = model.map(ModelDynamics);
+        let profile = Profile {
+            dof,
+            path: &path,
+            s: &s,
+            x: &x,
+            u: &u,
+            joint_names: model.map_or_else(
+                || trajectory::default_joint_names(dof),
+                |m| m.joint_names.clone(),
+            ),
+            dynamics: dynamics.as_ref().map(|d| d as &dyn InverseDynamics<D>),
+        };
+        if let Some(file) = &args.trajectory {
+            trajectory::write_samples(file, &profile, args.dt, inputs)?;
+        }
+        if let Some(file) = &args.spline {
+            trajectory::write_spline(file, &profile, inputs)?;
+        }
+        Ok(())
+    }, else Err(crate::input::bad(format!("the table has {dof} joints; at most 8 are supported"))))
 }
 
 /// The robot model for `view`, under the table's gravity: `--robot` (must match), else the
@@ -77,13 +154,18 @@ pub fn run(args: &InspectArgs) -> Result<()> {
     let mut inputs = vec![args.table.as_path()];
     inputs.extend(args.robot.as_deref());
     let rules = crate::input::named_output("plot", &inputs);
-    for out in [&args.plot, &args.torque_plot].into_iter().flatten() {
-        crate::input::check_output(out, &rules)?;
-    }
-    crate::input::ensure_input!(
-        args.plot.is_none() || args.plot != args.torque_plot,
-        "--plot and --torque-plot name the same file: give two file names"
-    );
+    let plots: Vec<&std::path::Path> = [&args.plot, &args.torque_plot]
+        .into_iter()
+        .flatten()
+        .map(PathBuf::as_path)
+        .collect();
+    trajectory::check_requests(
+        args.trajectory.as_deref(),
+        args.dt,
+        args.spline.as_deref(),
+        &plots,
+        &inputs,
+    )?;
     let bytes = read_table(&args.table)?;
     let view = TableView::parse(&bytes)?;
     let model = model_for(&view, args.robot.as_deref())?;
@@ -102,6 +184,9 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         };
         crate::plot_table::plot_torques(&view, m, out, &rules)
             .with_context(|| format!("torque plot {}", out.display()))?;
+    }
+    if args.trajectory.is_some() || args.spline.is_some() {
+        export_nominal(&view, model.as_ref(), args, &inputs)?;
     }
     if args.json {
         println!("{}", serde_json::to_string(&summary)?);

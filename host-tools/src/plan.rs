@@ -574,7 +574,7 @@ pub fn plan_robot<const D: usize, const R: usize>(
     let bytes = encode(&data)?;
     let t3 = Instant::now();
     let view = TableView::parse(&bytes).context("the planned table does not parse back")?;
-    let model = resolve_model::<D>(robot, robot_label);
+    let model = resolve_model::<D>(robot, robot_label, joint_names);
     let summary = TableSummary::from_view(&view, Some(&model))?;
     let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
     let plan = Plan {
@@ -1030,11 +1030,21 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let mut inputs: Vec<&std::path::Path> = Vec::new();
     inputs.extend(args.robot.as_deref());
     inputs.extend(args.path.as_deref());
+    trajectory::check_requests(
+        args.trajectory.as_deref(),
+        args.dt,
+        args.spline.as_deref(),
+        &[&args.out],
+        &inputs,
+    )?;
     let plan = with_dof_capacity!(dof, D, R => {
         let robot = chain
             .robot::<D>([0.0, 0.0, -opts.gravity])
             .map_err(|e| anyhow!("robot {label}: {e}"))?;
         let planned = plan_robot::<D, R>(&robot, &label, &chain.joint_names, &path_file, &opts)?;
+        if args.trajectory.is_some() {
+            trajectory::check_sample_count(planned.solution.duration, args.dt)?;
+        }
         crate::input::write_output(
             &args.out,
             &planned.plan.bytes,

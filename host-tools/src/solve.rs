@@ -327,6 +327,14 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     inputs.extend(args.instance.clone());
     inputs.extend(args.robot.clone());
     inputs.extend(args.path.clone());
+    let input_paths: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
+    trajectory::check_requests(
+        args.trajectory.as_deref(),
+        args.dt,
+        args.spline.as_deref(),
+        &[],
+        &input_paths,
+    )?;
     let exports = Exports {
         trajectory: args.trajectory.clone().map(|f| (f, args.dt)),
         spline: args.spline.clone(),

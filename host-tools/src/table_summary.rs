@@ -28,6 +28,8 @@ pub struct ModelRef<'a> {
     pub dof: usize,
     /// What to call it.
     pub label: String,
+    /// The moving joints' names (URDF order).
+    pub joint_names: Vec<String>,
     /// τ = ID(q, q̇, q̈).
     #[allow(clippy::type_complexity)]
     pub inverse_dynamics: Box<dyn Fn(&[f64], &[f64], &[f64]) -> Vec<f64> + 'a>,
@@ -43,11 +45,16 @@ impl std::fmt::Debug for ModelRef<'_> {
 }
 
 /// A [`ModelRef`] of a core robot.
-pub fn resolve_model<'a, const D: usize>(robot: &'a Robot<D>, label: &str) -> ModelRef<'a> {
+pub fn resolve_model<'a, const D: usize>(
+    robot: &'a Robot<D>,
+    label: &str,
+    joint_names: &[String],
+) -> ModelRef<'a> {
     ModelRef {
         hash: robot.model_hash(),
         dof: D,
         label: label.to_string(),
+        joint_names: joint_names.to_vec(),
         inverse_dynamics: Box::new(move |q, qd, qdd| {
             let arr = |v: &[f64]| -> [f64; D] { core::array::from_fn(|j| v[j]) };
             robot
@@ -73,6 +80,7 @@ pub fn chain_model(chain: &UrdfChain, gravity: [f64; 3], label: &str) -> Result<
             hash,
             dof,
             label: label.to_string(),
+            joint_names: chain.joint_names.clone(),
             inverse_dynamics: Box::new(move |q, qd, qdd| {
                 let arr = |v: &[f64]| -> [f64; D] { core::array::from_fn(|j| v[j]) };
                 robot.inverse_dynamics(&arr(q), &arr(qd), &arr(qdd)).to_vec()

@@ -22,12 +22,12 @@
 use std::fmt::Write as _;
 use std::path::Path;
 
-use anyhow::{Context, Result, bail, ensure};
+use anyhow::{Context, Result};
 use serde::Serialize;
 use toptrack_core::dynamics::InverseDynamics;
 use toptrack_core::topp::profile::{Sampler, gridpoint_times};
 
-use crate::input::{named_output, write_output};
+use crate::input::{bad, check_output, ensure_input, named_output, write_output};
 use crate::problem::HostPath;
 
 /// Most samples a `--trajectory` file may hold (10 million: ≈ 2.8 h at 1 ms, a few GB of
@@ -75,6 +75,72 @@ struct Samples<'a> {
     tau: Option<Vec<Vec<f64>>>,
 }
 
+/// Whether `file` is a `--trajectory` CSV (else JSON; any other extension is bad input).
+fn is_csv(file: &Path) -> Result<bool> {
+    match file.extension().and_then(|e| e.to_str()) {
+        Some("json") => Ok(false),
+        Some("csv") => Ok(true),
+        _ => Err(bad(format!(
+            "--trajectory {}: the file name must end in .json or .csv (the format)",
+            file.display()
+        ))),
+    }
+}
+
+/// Check what `--trajectory`, `--dt` and `--spline` ask for before anything is planned or
+/// written: the formats, `--dt` in (0, 1] s, and every output of the command (these and
+/// `others`, e.g. the table) a writable file that is none of the `inputs` and no other output.
+pub fn check_requests(
+    trajectory: Option<&Path>,
+    dt_s: f64,
+    spline: Option<&Path>,
+    others: &[&Path],
+    inputs: &[&Path],
+) -> Result<()> {
+    if let Some(file) = trajectory {
+        is_csv(file)?;
+        ensure_input!(
+            dt_s.is_finite() && dt_s > 0.0 && dt_s <= 1.0,
+            "--dt must be in (0, 1] s, is {dt_s}"
+        );
+    }
+    if let Some(file) = spline {
+        ensure_input!(
+            file.extension().and_then(|e| e.to_str()) == Some("json"),
+            "--spline {}: the file name must end in .json",
+            file.display()
+        );
+    }
+    let rules = named_output("output", inputs);
+    let mut targets = Vec::new();
+    for file in trajectory
+        .into_iter()
+        .chain(spline)
+        .chain(others.iter().copied())
+    {
+        let (target, _) = check_output(file, &rules)?;
+        ensure_input!(
+            !targets.contains(&target),
+            "{} is named for two outputs: give each output its own file",
+            file.display()
+        );
+        targets.push(target);
+    }
+    Ok(())
+}
+
+/// Refuse a `--dt` that would write more than [`MAX_SAMPLES`] samples over `duration_s`.
+pub fn check_sample_count(duration_s: f64, dt_s: f64) -> Result<()> {
+    let count = (duration_s / dt_s).floor() + 2.0;
+    if count.is_nan() || count > MAX_SAMPLES {
+        return Err(bad(format!(
+            "--dt {dt_s} s over the {duration_s:.3} s trajectory would write {count:.0} \
+             samples, more than {MAX_SAMPLES:.0}: choose a larger --dt"
+        )));
+    }
+    Ok(())
+}
+
 /// Write the trajectory sampled every `dt_s` to `file` (`.json` or `.csv`, atomically, never
 /// over one of the command's `inputs` or a file that is not regular); returns the number of
 /// samples.
@@ -84,25 +150,10 @@ pub fn write_samples<const D: usize>(
     dt_s: f64,
     inputs: &[&Path],
 ) -> Result<usize> {
-    let csv = match file.extension().and_then(|e| e.to_str()) {
-        Some("json") => false,
-        Some("csv") => true,
-        _ => bail!(
-            "--trajectory {}: the file name must end in .json or .csv (the format)",
-            file.display()
-        ),
-    };
-    ensure!(
-        dt_s.is_finite() && dt_s > 0.0 && dt_s <= 1.0,
-        "--dt must be in (0, 1] s, is {dt_s}"
-    );
+    check_requests(Some(file), dt_s, None, &[], inputs)?;
+    let csv = is_csv(file)?;
     let duration = duration_of(p)?;
-    let count = (duration / dt_s).floor() + 2.0;
-    ensure!(
-        count <= MAX_SAMPLES,
-        "--dt {dt_s} s over the {duration:.3} s trajectory would write {count:.0} samples, more \
-         than {MAX_SAMPLES:.0}: choose a larger --dt"
-    );
+    check_sample_count(duration, dt_s)?;
     let mut out = Samples {
         joint_names: &p.joint_names,
         dt: dt_s,
@@ -186,11 +237,7 @@ pub fn write_spline<const D: usize>(
     p: &Profile<'_, D>,
     inputs: &[&Path],
 ) -> Result<usize> {
-    ensure!(
-        file.extension().and_then(|e| e.to_str()) == Some("json"),
-        "--spline {}: the file name must end in .json",
-        file.display()
-    );
+    check_requests(None, 0.0, Some(file), &[], inputs)?;
     let (breakpoints, coefficients) = spline_pieces(p)?;
     let duration = breakpoints.last().copied().unwrap_or(0.0);
     let pieces = coefficients.len();

@@ -212,8 +212,73 @@ fn cases() -> Vec<Case> {
         case(
             "inspect t.topt --plot a.svg --torque-plot a.svg",
             2,
-            &["same file"],
+            &["two outputs"],
         ),
+        // ---- The trajectory exports (issue 15): format, --dt, outputs checked before anything
+        // is planned or written.
+        case(
+            "solve --trajectory t.txt",
+            2,
+            &["--trajectory", ".json or .csv"],
+        ),
+        case("solve --spline s.csv", 2, &["--spline", ".json"]),
+        case("solve --trajectory t.json --dt 0", 2, &["--dt", "(0, 1]"]),
+        case(
+            "solve --trajectory t.json --dt=-1e-3",
+            2,
+            &["--dt", "(0, 1]"],
+        ),
+        case("solve --trajectory t.json --dt NaN", 2, &["--dt", "(0, 1]"]),
+        case("solve --trajectory t.json --dt 2", 2, &["--dt", "(0, 1]"]),
+        case("solve --dt 0.01", 2, &["--trajectory"]),
+        case(
+            "solve --trajectory t.json --dt 1e-12",
+            2,
+            &["samples", "choose a larger --dt"],
+        ),
+        case(
+            "solve --trajectory t.json --spline t.json",
+            2,
+            &["two outputs"],
+        ),
+        case("solve --trajectory fifo.csv", 2, &["FIFO"]),
+        case(
+            "plan --out new.topt --trajectory t.json --dt 1e-12",
+            2,
+            &["samples", "choose a larger --dt"],
+        ),
+        case(
+            "plan --out new.topt --spline new.topt",
+            2,
+            &["--spline", ".json"],
+        ),
+        case(
+            "plan --out new.json --trajectory new.json",
+            2,
+            &["two outputs"],
+        ),
+        case(
+            "plan --robot robot.urdf --path path.toml --out new.topt --trajectory path.csv",
+            0,
+            &[],
+        )
+        .changes("new.topt")
+        .changes("path.csv"),
+        case("inspect t.topt --trajectory t.topt", 2, &[".json or .csv"]),
+        case("inspect t.topt --trajectory t.csv --dt 0", 2, &["--dt"]),
+        case(
+            "inspect t.topt --trajectory a.json --plot a.json",
+            2,
+            &["two outputs"],
+        ),
+        case(
+            "inspect t.topt --trajectory out.csv --spline out.json",
+            0,
+            &[],
+        )
+        .changes("out.csv")
+        .changes("out.json"),
+        case("solve --limits everywhere", 2, &["--limits", "continuous"]),
         // ---- Crashes, hangs, unbounded memory.
         case("solve --robot deep.urdf", 2, &["deeper than 32"]),
         case(
@@ -914,6 +979,7 @@ fn fixtures(dir: &Path, table: &[u8], extra: &[(&'static str, String)]) {
     let ok = Command::new("mkfifo")
         .arg(dir.join("fifo"))
         .arg(dir.join("fifo.svg"))
+        .arg(dir.join("fifo.csv"))
         .status()
         .unwrap()
         .success();
