@@ -151,6 +151,14 @@ pub const TOPT_ROBUST_ERROR_GROWTH: f64 = 1.05;
 /// 1.021 s). Not a tolerance but the scenario parameter the payload test needs.
 pub const TOPT_PAYLOAD_RADIUS: f64 = 8.0;
 
+/// TOPT's max error with an unmodelled flange payload (kg, rad) under the thesis radius
+/// R = 0.5, which does not cover it: the fallback of issue 17 item 1 (least torque violation
+/// within the set interval, reference governor) must keep the loop from running away. The
+/// thesis implementation's fallback reached 1.27 / 2.20 rad; this law 0.34 / 0.89 rad
+/// (measured 2026-12-23). The bounds lie between, so a runaway fails the test; bounding the
+/// error by the initial error needs the disturbance observer (issue 17 item 2).
+pub const TOPT_UNMODELLED_PAYLOAD_MAX_ERROR_RAD: [(f64, f64); 2] = [(0.5, 0.6), (1.0, 1.3)];
+
 /// Plant accuracy: RK4 with 10 sub-steps (0.1 ms) per 1 ms tick against 100 sub-steps, max
 /// joint position difference after one tick from the same state, over the scenario's motion
 /// \[rad\]. Measured 2.3e-9 rad (the wrist joints at their fastest); RK4's error scales as h⁴, so

@@ -8,6 +8,7 @@ use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::tolerances::{
     BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL,
     TOPT_MAX_ERROR_RAD, TOPT_PAYLOAD_RADIUS, TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,
+    TOPT_UNMODELLED_PAYLOAD_MAX_ERROR_RAD,
 };
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::simulate::{
@@ -131,6 +132,23 @@ fn thesis_radius_does_not_cover_a_1_kg_payload() {
     cfg.plant_payload_kg = 1.0;
     let out = simulate(&cfg).unwrap_or_else(|err| panic!("{err:#}"));
     assert!(out.report.controllers["topt"].clamped_ticks > 0);
+}
+
+/// Under R = 0.5 an unmodelled payload makes the torque and set intervals miss each other for
+/// hundreds of ticks; the fallback must not run away (issue 17: with the thesis's fallback the
+/// error reached 1.27 rad at 0.5 kg and 2.20 rad at 1 kg) and the run must still end.
+#[test]
+fn an_unmodelled_payload_under_the_thesis_radius_does_not_run_away() {
+    for (kg, bound) in TOPT_UNMODELLED_PAYLOAD_MAX_ERROR_RAD {
+        let mut cfg = SimConfig::thesis_ch6();
+        cfg.controllers = vec![Controller::Topt];
+        cfg.plant_payload_kg = kg;
+        let out = simulate(&cfg).unwrap_or_else(|err| panic!("{kg} kg: {err:#}"));
+        let c = &out.report.controllers["topt"];
+        println!("{kg} kg: {c:?}");
+        assert!(c.done && c.infeasible_ticks > 0, "{kg} kg: {c:?}");
+        assert!(c.max_error_rad <= bound, "{kg} kg: {c:?}");
+    }
 }
 
 /// RK4 with 10 sub-steps per tick against 100, on the scenario's motion: the feed-forward

@@ -7,7 +7,7 @@
 //! * [`TrajectoryTracking`] (TT, thesis ref. \[120\]): computed torque (thesis Eq. 6.5) on the
 //!   nominal time-optimal *trajectory* `q_d(t) = p(s*(t))`, clamped to the bounds.
 
-use super::law::finish;
+use super::law::{PathAdvance, finish};
 use super::{
     ComputedTorque, DELTA_MIN, Gains, JointState, PathState, Slice, StepOutput, StepStatus,
     TorqueBounds, TrackingDynamics, TrackingError, clip, validate_grid, validate_params,
@@ -229,6 +229,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> OnlineScaling
             &ct,
             &self.bounds,
             u,
+            PathAdvance::Commanded,
             state,
             self.dt_s,
             self.profile.s_end(),

@@ -19,8 +19,10 @@
 //! [`ComputedTorque`]. With zero tracking error `E u + F` is the nominal inverse-dynamics torque
 //! `a u + b x + c` of thesis Eq. (3.5).
 //!
-//! The path state `(s, ṡ)` is advanced by the chosen `u` over one tick exactly (constant
-//! acceleration): `s += ṡ dt + u dt²/2`, `ṡ += u dt`, `ṡ ≥ 0`.
+//! The path state `(s, ṡ)` is advanced over one tick exactly (constant acceleration):
+//! `s += ṡ dt + u dt²/2`, `ṡ += u dt`, `ṡ ≥ 0`. The baselines advance it by the chosen `u`;
+//! [`Topt`] advances it by the path acceleration the *clamped* torque produces
+//! ([`ComputedTorque::path_acceleration`], a reference governor: `s` never outruns the arm).
 //!
 //! Symbols: [`crate::notation`].
 
@@ -49,8 +51,9 @@ pub const E_ZERO: f64 = 1e-12;
 /// of the tick (ṡ dt at ṡ ≈ 0.01 already covers it).
 pub const S_DONE_TOL: f64 = 1e-5;
 
-/// Smallest remaining distance `δ = s_j − s` the robust-set interval divides by, so that the
-/// interval stays finite when `s` sits on (or, after the last gridpoint, past) `s_j`.
+/// Smallest remaining distance `δ` a steering interval `(K − x)/(2δ)` divides by (the Online
+/// Scaling terminal guard; the floor of [`next_gridpoint`] at rest), so that it stays finite
+/// when `s` sits on (or past) its target.
 pub const DELTA_MIN: f64 = 1e-12;
 
 /// A torque is reported as clamped only when `E u + F` leaves a bound by more than this,
@@ -217,6 +220,9 @@ pub struct ComputedTorque<const DOF: usize> {
     pub E: [f64; DOF],
     /// `F = M(q)(p''(s) ṡ² − K_d ė − K_p e) + C(q, q̇) q̇ + g(q)` (the thesis's `b̂ ṡ² + ĉ`).
     pub F: [f64; DOF],
+    /// The commanded joint acceleration per unit path acceleration, `∂q̈/∂u`: the path tangent
+    /// `p'(s)` for [`Self::new`] (so `E = M(q) dq_du`).
+    pub dq_du: [f64; DOF],
 }
 
 #[allow(non_snake_case)]
@@ -269,7 +275,13 @@ impl<const DOF: usize> ComputedTorque<DOF> {
             E[i] = ei;
             F[i] += fi;
         }
-        ComputedTorque { e, ed, E, F }
+        ComputedTorque {
+            e,
+            ed,
+            E,
+            F,
+            dq_du: *dq_du,
+        }
     }
 
     /// `τ(u) = E u + F`.
@@ -303,6 +315,111 @@ impl<const DOF: usize> ComputedTorque<DOF> {
         (lo, hi)
     }
 
+    /// The worst torque violation at `u` \[N·m\]:
+    /// `V(u) = max_j max(0, E_j u + F_j − τ_max,j, τ_min,j − E_j u − F_j)`, zero exactly on the
+    /// torque-feasible interval. Convex and piecewise linear in `u` (a maximum of affine
+    /// functions).
+    pub fn worst_violation(&self, bounds: &TorqueBounds<DOF>, u: f64) -> f64 {
+        let tau = self.torque(u);
+        let mut v: f64 = 0.0;
+        for ((t, lo), hi) in tau.iter().zip(&bounds.lo).zip(&bounds.hi) {
+            v = v.max(t - hi).max(lo - t);
+        }
+        v
+    }
+
+    /// The set of minimisers of the worst torque violation [`Self::worst_violation`] over
+    /// `u ∈ [lo, hi]` (`lo ≤ hi`), as `(least, greatest)`: the fallback of the TOPT law when the
+    /// torque-feasible interval is empty or misses the set interval (thesis §6.3.3 gives no rule
+    /// there; see [`Topt::step`]).
+    ///
+    /// Exact, `O(DOF²)`, no allocation. Each joint with `|E_j| > E_ZERO` contributes one
+    /// increasing line `α_i u + β_i` (its upper violation if `E_j > 0`, else its lower one) and
+    /// one decreasing line `γ_k u + η_k`; a joint with `|E_j| ≤ E_ZERO` a constant. With
+    /// `g` = the maximum of the increasing lines and `h` that of the decreasing ones, `g ≥ h`
+    /// exactly for `u ≥ u* = min_i max_k u_ik`, `u_ik` the crossing of lines i and k (the
+    /// breakpoints), so `V = max(g, h, c₀)` is least at `u*` with value `V* = V(u*)`; its
+    /// minimisers are `{g ≤ V*} ∩ {h ≤ V*} = [max_k (V* − η_k)/γ_k, min_i (V* − β_i)/α_i]`
+    /// (the whole line when no joint depends on `u`). That interval is then clipped into
+    /// `[lo, hi]`: `V` is convex, so over `[lo, hi]` it is least at the point nearest to its
+    /// minimisers. When the torque interval is not empty `V* = 0` and the minimisers are that
+    /// interval.
+    #[allow(clippy::needless_range_loop)] // E, F and the bounds in lock-step
+    pub fn least_violation(&self, bounds: &TorqueBounds<DOF>, lo: f64, hi: f64) -> (f64, f64) {
+        // Lines (slope, offset) per joint: increasing and decreasing.
+        let mut rising = [(0.0, 0.0); DOF];
+        let mut falling = [(0.0, 0.0); DOF];
+        let mut lines = 0;
+        let mut floor: f64 = 0.0;
+        for j in 0..DOF {
+            let (e, f) = (self.E[j], self.F[j]);
+            let over = (e, f - bounds.hi[j]); // E u + F − τ_max
+            let under = (-e, bounds.lo[j] - f); // τ_min − E u − F
+            if e > E_ZERO {
+                (rising[lines], falling[lines]) = (over, under);
+                lines += 1;
+            } else if e < -E_ZERO {
+                (rising[lines], falling[lines]) = (under, over);
+                lines += 1;
+            } else {
+                floor = floor.max(over.1).max(under.1);
+            }
+        }
+        let (rising, falling) = (&rising[..lines], &falling[..lines]);
+        let (mut least, mut greatest) = (f64::NEG_INFINITY, f64::INFINITY);
+        if lines > 0 {
+            let mut u_star = f64::INFINITY;
+            for &(a, b) in rising {
+                let mut crossing = f64::NEG_INFINITY;
+                for &(c, d) in falling {
+                    crossing = crossing.max((d - b) / (a - c));
+                }
+                u_star = u_star.min(crossing);
+            }
+            let v_star = self.worst_violation(bounds, u_star).max(floor);
+            for &(a, b) in rising {
+                greatest = greatest.min((v_star - b) / a);
+            }
+            for &(c, d) in falling {
+                least = least.max((v_star - d) / c);
+            }
+            // Rounding can cross the two ends of a single minimiser; u* is one.
+            least = least.min(u_star);
+            greatest = greatest.max(u_star);
+        }
+        if greatest < lo {
+            (lo, lo)
+        } else if least > hi {
+            (hi, hi)
+        } else {
+            (least.max(lo), greatest.min(hi))
+        }
+    }
+
+    /// The path acceleration the torque `tau` produces under the model, when `E u + F` was
+    /// commanded (`tau` is that torque after clamping): the component along the path tangent
+    /// of the model's joint acceleration `q̈ = M⁻¹(τ − C q̇ − g)` in the kinetic-energy metric,
+    ///
+    /// `u_τ = u + p'ᵀ(τ − (E u + F)) / (p'ᵀ E)`, `p' = dq_du`, `p'ᵀ E = p'ᵀ M p' > 0`,
+    ///
+    /// i.e. the least-squares `u` in the `M⁻¹`-weighted torque norm, or the power balance along
+    /// the path of the reduced dynamics (thesis Eq. 3.5 premultiplied by `p'ᵀ`). `u_τ = u` when
+    /// nothing was clamped; `u` itself where the path does not move the joints (`p'ᵀ E` ≤
+    /// [`E_ZERO`]).
+    pub fn path_acceleration(&self, tau: &[f64; DOF], u: f64) -> f64 {
+        let commanded = self.torque(u);
+        let (mut power, mut inertia) = (0.0, 0.0);
+        for j in 0..DOF {
+            power += self.dq_du[j] * (tau[j] - commanded[j]);
+            inertia += self.dq_du[j] * self.E[j];
+        }
+        if inertia > E_ZERO {
+            u + power / inertia
+        } else {
+            u
+        }
+    }
+
     /// Norm of the position error `‖e‖₂` \[rad\].
     pub fn error_norm(&self) -> f64 {
         libm::sqrt(self.e.iter().map(|v| v * v).sum())
@@ -316,15 +433,24 @@ pub fn clip(v: f64, lo: f64, hi: f64) -> f64 {
     v.max(lo).min(hi)
 }
 
-/// The next gridpoint `j` (the first with `s_j > s`, at most N) and the remaining distance
-/// `δ = max(s_j − s, DELTA_MIN)` (ARCHITECTURE.md step 4: the remaining distance, not the full
-/// stage length).
+/// The gridpoint `j` the set interval steers toward and the remaining distance `δ = s_j − s`
+/// (ARCHITECTURE.md step 4: the remaining distance, not the full stage length).
+///
+/// `j` is the first gridpoint at least one tick's braking distance `½ ṡ dt` ahead (at most N;
+/// at rest, the first with `s_j > s`), and `δ ≥ max(½ ṡ dt, DELTA_MIN)`. The thesis aims at
+/// the next gridpoint however close: in the tick that crosses it `1/(2δ)` grows without bound
+/// (set intervals of −5847 were seen there), although that tick lands past `s_j` whatever `u`
+/// is. Aiming at the one after keeps the interval to the scale of a stage; at the path end,
+/// the floor makes the lower end of the set interval `−ṡ/dt` at worst (to rest within the
+/// tick), the deceleration the path state can still realise. In every tick that does not
+/// cross a gridpoint this is the thesis's rule (Table 6.1 is unchanged).
 #[inline]
-pub fn next_gridpoint(grid: &[f64], s: f64) -> (usize, f64) {
+pub fn next_gridpoint(grid: &[f64], s: f64, sd: f64, dt_s: f64) -> (usize, f64) {
     let n = grid.len().saturating_sub(1);
-    let j = grid.partition_point(|&g| g <= s).min(n);
+    let reach = (0.5 * sd.max(0.0) * dt_s).max(DELTA_MIN);
+    let j = grid.partition_point(|&g| g < s + reach).min(n);
     let s_j = grid.get(j).copied().unwrap_or(s);
-    (j, (s_j - s).max(DELTA_MIN))
+    (j, (s_j - s).max(reach))
 }
 
 /// The interval of `u` that steers `x` into `K_j` over the remaining distance `δ`:
@@ -368,8 +494,12 @@ pub struct StepOutput<const DOF: usize> {
     pub tau: [f64; DOF],
     /// `E u + F` before clamping \[N·m\] (equal to `tau` unless `status.clamped`).
     pub tau_unclamped: [f64; DOF],
-    /// The path acceleration used \[1/s²\].
+    /// The path acceleration commanded, `τ = E u + F` before clamping \[1/s²\].
     pub u: f64,
+    /// The path acceleration the path state was advanced by \[1/s²\]: `u`, except for
+    /// [`Topt`] on a clamped tick, where it is what the clamped torque produces
+    /// ([`ComputedTorque::path_acceleration`]).
+    pub u_path: f64,
     /// Path state after the tick.
     pub next: PathState,
     /// Position error norm `‖q − p(s)‖` at the start of the tick \[rad\] (for TT, `‖q − q_d‖`).
@@ -396,6 +526,7 @@ impl<const DOF: usize> StepOutput<DOF> {
             tau,
             tau_unclamped,
             u,
+            u_path: u,
             next,
             error_norm: ct.error_norm(),
             status,
@@ -588,7 +719,7 @@ pub(crate) mod test_support {
 }
 
 #[cfg(test)]
-#[allow(clippy::panic, clippy::needless_range_loop)] // tests fail by panicking
+#[allow(clippy::panic, clippy::needless_range_loop, non_snake_case)] // tests fail by panicking; E, F
 mod tests {
     extern crate std;
     use super::*;
@@ -605,13 +736,140 @@ mod tests {
         assert!((n.s - 0.5e-6).abs() < 1e-18);
     }
 
+    /// Random-case count of the least-violation property test (raise it for a long run).
+    const CASES: u32 = 512;
+    /// Points of the brute-force grid over the range.
+    const GRID_POINTS: usize = 20_001;
+
+    /// `ComputedTorque` of three joints with the given `E`, `F` (no error, unit tangent).
+    fn ct3(E: [f64; 3], F: [f64; 3]) -> ComputedTorque<3> {
+        ComputedTorque {
+            e: [0.0; 3],
+            ed: [0.0; 3],
+            E,
+            F,
+            dq_du: [1.0; 3],
+        }
+    }
+
+    /// `E_j`: zero (the joint does not depend on u) one time in six, else ±[0.05, 20].
+    fn e_strategy() -> impl proptest::strategy::Strategy<Value = f64> {
+        use proptest::prelude::*;
+        prop_oneof![
+            1 => Just(0.0),
+            5 => (0.05f64..20.0, any::<bool>()).prop_map(|(m, neg)| if neg { -m } else { m }),
+        ]
+    }
+
+    /// Against brute force: the worst violation on a fine grid of the range `[lo, hi]`, for
+    /// random `E`, `F`, bounds (torque intervals empty or not) and ranges. The exact minimiser
+    /// is no worse than any grid point, and the greatest (least) grid point within `tol` of the
+    /// grid's minimum is within two grid steps of the greatest (least) minimiser returned.
+    #[test]
+    fn least_violation_matches_a_brute_force_minimiser_on_a_fine_grid() {
+        use proptest::prelude::*;
+        use proptest::test_runner::{Config, RngAlgorithm, TestRng, TestRunner};
+        let mut runner = TestRunner::new_with_rng(
+            Config {
+                cases: CASES,
+                failure_persistence: None,
+                ..Config::default()
+            },
+            TestRng::from_seed(RngAlgorithm::ChaCha, &[17u8; 32]),
+        );
+        // E_j, F_j, τ_min,j, τ_max,j.
+        let joint = || (e_strategy(), -100.0f64..100.0, -50.0f64..0.0, 0.0f64..50.0);
+        let case = ([joint(), joint(), joint()], -200.0f64..200.0, 0.0f64..200.0);
+        let result = runner.run(&case, |(joints, lo, width)| {
+            let hi = lo + width;
+            let ct = ct3(joints.map(|j| j.0), joints.map(|j| j.1));
+            let bounds = TorqueBounds {
+                lo: joints.map(|j| j.2),
+                hi: joints.map(|j| j.3),
+            };
+            let (least, greatest) = ct.least_violation(&bounds, lo, hi);
+            prop_assert!(lo <= least && least <= greatest && greatest <= hi);
+            let v = |u: f64| ct.worst_violation(&bounds, u);
+            let step = width / (GRID_POINTS - 1) as f64;
+            let grid = (0..GRID_POINTS).map(|k| lo + step * k as f64);
+            let v_min = grid.clone().map(v).fold(f64::INFINITY, f64::min);
+            // Rounding of V at |u| ≤ 200, |E| ≤ 20, |F| ≤ 100.
+            let tol = 1e-9;
+            prop_assert!(v(greatest) <= v_min + tol, "{} > {v_min}", v(greatest));
+            prop_assert!(v(least) <= v_min + tol, "{} > {v_min}", v(least));
+            // The slopes are ≥ 0.05, so two grid steps past a minimiser V rises by ≥ 0.1 step.
+            let near = |u: f64| v(u) <= v_min + tol.max(0.05 * step);
+            let grid_greatest = grid.clone().filter(|&u| near(u)).fold(lo, f64::max);
+            let grid_least = grid.filter(|&u| near(u)).fold(hi, f64::min);
+            prop_assert!((grid_greatest - greatest).abs() <= 2.0 * step + tol);
+            prop_assert!((grid_least - least).abs() <= 2.0 * step + tol);
+            Ok(())
+        });
+        if let Err(e) = result {
+            std::panic!("{e}");
+        }
+    }
+
+    #[test]
+    fn least_violation_edge_cases() {
+        let b = TorqueBounds::symmetric([5.0, 3.0, 1.0]);
+        // Non-empty torque interval [-3, 2] (joints 0, 1): V = 0 there, so the minimisers are
+        // that interval clipped into the range.
+        let ct = ct3([2.0, -1.0, 0.0], [1.0, 0.0, 0.5]);
+        assert_eq!(ct.least_violation(&b, -10.0, 10.0), (-3.0, 2.0));
+        assert_eq!(ct.least_violation(&b, 0.0, 1.0), (0.0, 1.0));
+        assert_eq!(ct.least_violation(&b, 5.0, 7.0), (5.0, 5.0));
+        assert_eq!(ct.least_violation(&b, -9.0, -7.0), (-7.0, -7.0));
+        // Empty: joint 0 wants u ≥ 4 (τ₀ = u − 9 ≥ −5), joint 1 u ≤ 1 (τ₁ = u + 2 ≤ 3): the
+        // worst violation is least where both violate equally, u = 2.5, by 1.5.
+        let ct = ct3([1.0, 1.0, 0.0], [-9.0, 2.0, 0.0]);
+        let (least, greatest) = ct.least_violation(&b, -100.0, 100.0);
+        assert!((least - 2.5).abs() < 1e-12 && (greatest - 2.5).abs() < 1e-12);
+        assert!((ct.worst_violation(&b, 2.5) - 1.5).abs() < 1e-12);
+        // A constant violation of 4 (joint 2: F = 5, bound 1) dominates: the plateau where the
+        // others violate by ≤ 4 is [0, 5].
+        let ct = ct3([1.0, 1.0, 0.0], [-9.0, 2.0, 5.0]);
+        assert_eq!(ct.least_violation(&b, -100.0, 100.0), (0.0, 5.0));
+        // No joint depends on u: everything in the range is a minimiser.
+        let ct = ct3([0.0; 3], [9.0, 0.0, 0.0]);
+        assert_eq!(ct.least_violation(&b, -1.0, 4.0), (-1.0, 4.0));
+    }
+
+    #[test]
+    fn path_acceleration_of_the_clamped_torque() {
+        // M = diag(1, 2), p' = (1, 1): E = (1, 2), F = (0, 0); u = 3 asks τ = (3, 6).
+        let ct = ComputedTorque::<2> {
+            e: [0.0; 2],
+            ed: [0.0; 2],
+            E: [1.0, 2.0],
+            F: [0.0, 0.0],
+            dq_du: [1.0, 1.0],
+        };
+        assert_eq!(ct.path_acceleration(&ct.torque(3.0), 3.0), 3.0);
+        // Joint 1 clamped to 3: the power lost along p' is 3 of p'ᵀMp' = 3, so u drops by 1.
+        assert_eq!(ct.path_acceleration(&[3.0, 3.0], 3.0), 2.0);
+        // A tangent that does not move the joints: u unchanged.
+        let still = ComputedTorque {
+            dq_du: [0.0; 2],
+            E: [0.0; 2],
+            ..ct
+        };
+        assert_eq!(still.path_acceleration(&[1.0, 1.0], 3.0), 3.0);
+    }
+
     #[test]
     fn next_gridpoint_is_strictly_ahead() {
         let grid = [0.0, 0.5, 1.0];
-        assert_eq!(next_gridpoint(&grid, 0.0), (1, 0.5));
-        assert_eq!(next_gridpoint(&grid, 0.5).0, 2);
-        let (j, d) = next_gridpoint(&grid, 1.2);
-        assert_eq!((j, d), (2, DELTA_MIN));
+        assert_eq!(next_gridpoint(&grid, 0.0, 0.0, 1e-3), (1, 0.5));
+        assert_eq!(next_gridpoint(&grid, 0.5, 0.0, 1e-3).0, 2);
+        assert_eq!(next_gridpoint(&grid, 1.2, 0.0, 1e-3), (2, DELTA_MIN));
+        // Within one tick's braking distance (ṡ = 2, dt = 1 ms: 1e-3) of a gridpoint: the next
+        // one; of the end: floored.
+        let (j, d) = next_gridpoint(&grid, 0.5 - 1e-9, 2.0, 1e-3);
+        assert!(j == 2 && (d - (0.5 + 1e-9)).abs() < 1e-15, "{j} {d}");
+        assert_eq!(next_gridpoint(&grid, 1.0 - 1e-9, 2.0, 1e-3), (2, 1e-3));
+        assert_eq!(next_gridpoint(&grid, 0.2, 2.0, 1e-3), (1, 0.3));
+        assert_eq!(next_gridpoint(&grid, -1e-9, 0.0, 1e-3), (0, 1e-9));
     }
 
     #[test]
@@ -621,6 +879,7 @@ mod tests {
             ed: [0.0; 2],
             E: [2.0, -1.0],
             F: [1.0, 0.0],
+            dq_du: [1.0, 1.0],
         };
         let b = TorqueBounds::symmetric([5.0, 3.0]);
         let (lo, hi) = ct.feasible_u(&b);

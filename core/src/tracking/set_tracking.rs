@@ -83,7 +83,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SetTracking<'
         let pt = self.path.eval(state.s.max(s0).min(s1));
         let ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, sd, meas);
         let torque = ct.feasible_u(&self.bounds);
-        let (j, delta) = next_gridpoint(self.grid, state.s);
+        let (j, delta) = next_gridpoint(self.grid, state.s, state.sd, self.dt_s);
         let k_j = self.k.get(j).copied().unwrap_or(Interval::ZERO);
         let set = set_interval(k_j, state.x(), delta);
         TickIntervals { ct, torque, set }
