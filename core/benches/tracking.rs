@@ -2,7 +2,10 @@
 //! dynamics included (one mass matrix, one RNEA for `C q̇ + g`, the path, both intervals).
 //!
 //! Criterion gives the median; a manual loop of [`MANUAL_TICKS`] timed ticks gives the tail
-//! (p99.9 and worst), as the issue asks (target ≤ 5 µs median, ≤ 20 µs p99.9).
+//! (p99.9 and worst), as the issue asks (target ≤ 5 µs median, ≤ 20 µs p99.9). The tick with
+//! the disturbance observer (issue 17: its update, the compensated step and its record, one
+//! more mass matrix and `C q̇ + g`) is timed beside the tick without, alternating in the same
+//! loop, so the two share the machine's state.
 
 use std::hint::black_box;
 use std::time::Instant;
@@ -10,7 +13,9 @@ use std::time::Instant;
 use criterion::{Criterion, criterion_group, criterion_main};
 use toptrack_core::path::{CubicSpline, EndCondition, Path, PiecewiseCubic};
 use toptrack_core::topp::{self, Gridpoint, Instance, Interval, JointTorqueLimits, Scheme};
-use toptrack_core::tracking::{Gains, JointState, PathState, Topt, TorqueBounds};
+use toptrack_core::tracking::{
+    DEFAULT_OBSERVER_GAIN, DisturbanceObserver, Gains, JointState, PathState, Topt, TorqueBounds,
+};
 
 mod common;
 use common::denso_vs060;
@@ -103,23 +108,49 @@ fn bench(c: &mut Criterion) {
         })
     });
 
-    let mut times = Vec::with_capacity(MANUAL_TICKS);
+    let mut observer =
+        DisturbanceObserver::<6>::new(DEFAULT_OBSERVER_GAIN, 1e-3).expect("observer");
+    let mut observed_tick = |st: &PathState, meas: &JointState<6>| {
+        let r = observer.update(&robot, meas);
+        let out = law.step_compensated(st, meas, &r);
+        observer.record(&out.tau);
+        out
+    };
+    let mut i = 0;
+    c.bench_function("topt_tick_6dof_observer", |b| {
+        b.iter(|| {
+            let (st, meas) = &samples[i % samples.len()];
+            i += 1;
+            observed_tick(black_box(st), black_box(meas))
+        })
+    });
+
+    let mut plain = Vec::with_capacity(MANUAL_TICKS);
+    let mut observed = Vec::with_capacity(MANUAL_TICKS);
     for t in 0..MANUAL_TICKS {
         let (st, meas) = &samples[t % samples.len()];
         let t0 = Instant::now();
         black_box(law.step(black_box(st), black_box(meas)));
-        times.push(t0.elapsed().as_nanos() as f64 * 1e-3);
+        plain.push(t0.elapsed().as_nanos() as f64 * 1e-3);
+        let t0 = Instant::now();
+        black_box(observed_tick(black_box(st), black_box(meas)));
+        observed.push(t0.elapsed().as_nanos() as f64 * 1e-3);
     }
-    times.sort_by(f64::total_cmp);
-    let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
-    println!(
-        "topt_tick_6dof manual loop ({MANUAL_TICKS} ticks): p50 {:.3} µs, p99 {:.3} µs, \
-         p99.9 {:.3} µs, max {:.3} µs",
-        at(0.5),
-        at(0.99),
-        at(0.999),
-        at(1.0)
-    );
+    for (name, times) in [
+        ("topt_tick_6dof", &mut plain),
+        ("topt_tick_6dof_observer", &mut observed),
+    ] {
+        times.sort_by(f64::total_cmp);
+        let at = |q: f64| times[((times.len() - 1) as f64 * q).round() as usize];
+        println!(
+            "{name} manual loop ({MANUAL_TICKS} ticks): p50 {:.3} µs, p99 {:.3} µs, \
+             p99.9 {:.3} µs, max {:.3} µs",
+            at(0.5),
+            at(0.99),
+            at(0.999),
+            at(1.0)
+        );
+    }
 }
 
 criterion_group!(benches, bench);

@@ -26,8 +26,8 @@ use toptrack_core::path::Path;
 use toptrack_core::table::{F64s, Section, TablePath, TableView};
 use toptrack_core::topp::{Interval, Scheme};
 use toptrack_core::tracking::{
-    Gains, NominalProfile, OnlineScaling, PathState, StepOutput, Topt, TorqueBounds,
-    TrajectoryTracking,
+    DEFAULT_OBSERVER_GAIN, DisturbanceObserver, Gains, NominalProfile, OnlineScaling, PathState,
+    StepOutput, Topt, TorqueBounds, TrajectoryTracking,
 };
 
 use crate::pathfile::PathFile;
@@ -166,12 +166,29 @@ pub struct SimulateArgs {
     /// Online Scaling gain k_x on ṡ² (default: 10).
     #[arg(long, allow_negative_numbers = true)]
     pub os_kx: Option<f64>,
+    /// TOPT's disturbance observer (the momentum observer of the unmodelled joint torque,
+    /// compensated in the computed torque): `on` (the default) or `off` (the thesis's law).
+    #[arg(long, value_enum, default_value_t = ObserverArg::On)]
+    pub observer: ObserverArg,
+    /// The observer's bandwidth K_O (1/s), in (0, 1/tick] (default: 50).
+    #[arg(long, allow_negative_numbers = true)]
+    pub observer_gain: Option<f64>,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
     /// Write the plots (.svg or .png by extension).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+}
+
+/// `--observer`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum ObserverArg {
+    /// Estimate and compensate the unmodelled joint torque.
+    #[default]
+    On,
+    /// The thesis's law: the model's torque only.
+    Off,
 }
 
 /// A fully resolved simulation set-up.
@@ -209,6 +226,8 @@ pub struct SimConfig {
     pub os_kx: f64,
     /// RK4 sub-steps per tick.
     pub substeps: usize,
+    /// TOPT's disturbance observer bandwidth K_O \[1/s\]; `None`: off (the thesis's law).
+    pub observer_gain: Option<f64>,
     /// Run from this table instead of planning from `path`: then `path`, `radius`,
     /// `n_stages`, `kp`, `kd`, `tau_max` and `scheme` are not used (the table's
     /// own are), and `exact` is refused.
@@ -263,6 +282,7 @@ impl SimConfig {
             // ≥ 50 keeps the error at its initial 0.1 rad (see README).
             os_kx: 10.0,
             substeps: PLANT_SUBSTEPS,
+            observer_gain: Some(DEFAULT_OBSERVER_GAIN),
             table: None,
         }
     }
@@ -301,6 +321,10 @@ impl SimConfig {
              initial_error <- args.initial_error.clone(),
              scheme <- args.scheme.map(Scheme::from), limits <- args.limits);
         cfg.plant_payload_kg = args.plant_payload_kg;
+        cfg.observer_gain = match args.observer {
+            ObserverArg::On => Some(args.observer_gain.unwrap_or(DEFAULT_OBSERVER_GAIN)),
+            ObserverArg::Off => None,
+        };
         cfg.exact = args.exact;
         cfg.table = args
             .table
@@ -371,6 +395,9 @@ pub fn check_config(cfg: &SimConfig, plot: Option<&std::path::Path>) -> Result<(
     input::check_radius(cfg.radius)?;
     input::check_gains(cfg.kp, cfg.kd)?;
     input::check_gravity(cfg.gravity)?;
+    if let Some(gain) = cfg.observer_gain {
+        input::positive_up_to("--observer-gain", gain, 1.0 / TICK_S, " 1/s (1/tick)")?;
+    }
     input::finite_in(
         "--plant-payload-kg",
         cfg.plant_payload_kg,
@@ -450,6 +477,8 @@ pub struct TickTimes {
 pub struct SimReport {
     /// Duration of the nominal time-optimal profile (TOPP-RA) \[s\].
     pub topp_duration_s: f64,
+    /// TOPT's disturbance observer bandwidth K_O \[1/s\]; `null`: off (the thesis's law).
+    pub observer_gain_per_s: Option<f64>,
     /// Per controller ("topt", "os", "tt").
     pub controllers: BTreeMap<String, ControllerReport>,
 }
@@ -729,12 +758,25 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
         let mut ticks = 0usize;
         let mut last: Option<StepOutput<D>> = None;
         let max_ticks = (MAX_SIM_TIME_S / tick_s) as usize;
+        // TOPT's observer (the baselines are the thesis's, without one).
+        let mut observer = match (kind, cfg.observer_gain) {
+            (Controller::Topt, Some(gain)) => Some(DisturbanceObserver::<D>::new(gain, tick_s)?),
+            _ => None,
+        };
         while ticks < max_ticks {
             let meas = plant.state();
             let t = ticks as f64 * tick_s;
             let t0 = Instant::now();
             let out = match kind {
-                Controller::Topt => topt.step(&state, &meas),
+                Controller::Topt => match observer.as_mut() {
+                    Some(obs) => {
+                        let r = obs.update(robot, &meas);
+                        let out = topt.step_compensated(&state, &meas, &r);
+                        obs.record(&out.tau);
+                        out
+                    }
+                    None => topt.step(&state, &meas),
+                },
                 Controller::Os => os.step(&state, &meas),
                 Controller::Tt => tt.step(t, &meas),
             };
@@ -798,6 +840,7 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
     Ok(SimOutcome {
         report: SimReport {
             topp_duration_s,
+            observer_gain_per_s: cfg.observer_gain,
             controllers,
         },
         traces,
@@ -855,10 +898,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         return Ok(());
     }
     println!(
-        "nominal time-optimal duration {:.4} s ({} stages, R = {})",
+        "nominal time-optimal duration {:.4} s ({} stages, R = {}); TOPT's disturbance \
+         observer {}",
         r.topp_duration_s,
         outcome.grid.len() - 1,
-        outcome.radius
+        outcome.radius,
+        r.observer_gain_per_s
+            .map_or_else(|| "off".to_string(), |k| format!("on (K_O = {k} 1/s)"))
     );
     println!(
         "{:<6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>8} {:>7} {:>17}",

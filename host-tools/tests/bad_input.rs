@@ -546,6 +546,18 @@ fn cases() -> Vec<Case> {
         case("simulate --kp -1", 2, &["--kp"]),
         case("simulate --kd -60", 2, &["--kd"]),
         case("simulate --kd NaN", 2, &["--kd"]),
+        case(
+            "simulate --observer-gain 0",
+            2,
+            &["--observer-gain", "(0, 1000]"],
+        ),
+        case(
+            "simulate --observer-gain 1e4",
+            2,
+            &["--observer-gain", "(0, 1000]"],
+        ),
+        case("simulate --observer-gain NaN", 2, &["--observer-gain"]),
+        case("simulate --observer maybe", 2, &["--observer"]),
         case("demo --kp 1", 2, &["--kp"]),
     ];
     // ---- Every flag by kind: negative, zero, huge, NaN, wrong count.

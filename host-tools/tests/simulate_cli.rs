@@ -18,6 +18,11 @@ fn thesis_scenario_json_has_the_interface_fields_and_plots_render() {
                 .arg(plot),
         );
         assert!(v["topp_duration_s"].as_f64().unwrap() > 1.0);
+        assert_eq!(
+            v["observer_gain_per_s"].as_f64(),
+            Some(50.0),
+            "on by default"
+        );
         for key in ["topt", "os", "tt"] {
             let c = &v["controllers"][key];
             for field in [

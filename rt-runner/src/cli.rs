@@ -171,7 +171,11 @@ fn run_topt<const DOF: usize>(cfg: &Config, table: &TableView<'_>) -> Result<Run
     let limits = robot.limits();
     let window = core::array::from_fn(|j| [limits[j].lower, limits[j].upper]);
     let inputs = LawInputs::new(table, robot)?;
-    let law = TableLaw::new(&inputs, cfg.period_us as f64 * 1e-6)?;
+    let law = TableLaw::new(
+        &inputs,
+        cfg.period_us as f64 * 1e-6,
+        cfg.law.observer_gain(),
+    )?;
     let sets = match inputs.set_kind() {
         SetKind::Robust => "robust",
         SetKind::Nominal => "nominal",

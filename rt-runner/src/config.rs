@@ -33,6 +33,10 @@
 //! [stop]
 //! hold_ms = 500                 # ≤ 600000: hold after the path end / a completed stop, then safe state and exit
 //!
+//! [law]
+//! observer = true               # TOPT's disturbance observer (false: the thesis's law exactly)
+//! observer_gain = 50.0          # its bandwidth K_O, 1/s, in (0, 1e6 / period_us]
+//!
 //! [can]                         # opaque here; parsed at load by the SocketCAN transport's CanConfig
 //! ```
 
@@ -126,6 +130,34 @@ impl Default for Stop {
     }
 }
 
+/// `[law]`: the TOPT law's disturbance observer
+/// ([`toptrack_core::tracking::DisturbanceObserver`]).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Law {
+    /// Estimate and compensate the unmodelled joint torque.
+    pub observer: bool,
+    /// The observer's bandwidth K_O \[1/s\].
+    pub observer_gain: f64,
+}
+
+impl Default for Law {
+    fn default() -> Self {
+        Self {
+            observer: true,
+            observer_gain: toptrack_core::tracking::DEFAULT_OBSERVER_GAIN,
+        }
+    }
+}
+
+impl Law {
+    /// The observer's gain, `None` when it is off.
+    #[must_use]
+    pub fn observer_gain(&self) -> Option<f64> {
+        self.observer.then_some(self.observer_gain)
+    }
+}
+
 /// The whole file.
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -167,6 +199,9 @@ pub struct Config {
     /// `[stop]`.
     #[serde(default)]
     pub stop: Stop,
+    /// `[law]`.
+    #[serde(default)]
+    pub law: Law,
     /// `[can]`, for the SocketCAN transport.
     #[serde(default)]
     pub can: Option<toml::Table>,
@@ -481,6 +516,20 @@ impl Config {
             )?;
         }
         in_range("stop.hold_ms", self.stop.hold_ms, 0..=MAX_HOLD_MS, "ms")?;
+        // K_O dt ≤ 1: above it the discrete observer overshoots.
+        let max_gain = 1e6 / self.period_us as f64;
+        let gain = self.law.observer_gain;
+        if !(gain.is_finite() && gain > 0.0 && gain <= max_gain) {
+            return Err(err(
+                "law.observer_gain",
+                format!(
+                    "{} is outside (0, {}] 1/s (1/period; set law.observer = false to turn the \
+                     observer off)",
+                    short_number(gain),
+                    short_number(max_gain)
+                ),
+            ));
+        }
         match (self.transport, &self.can) {
             (Transport::Can, None) => {
                 return Err(err("can", "transport = \"can\" needs a [can] section"));
@@ -643,6 +692,19 @@ mod tests {
                 format!("{MIN}[watchdog]\nfreeze_min_speed = 0.0\n"),
                 "watchdog.freeze_min_speed",
             ),
+            (
+                format!("{MIN}[law]\nobserver_gain = 0.0\n"),
+                "law.observer_gain",
+            ),
+            // Above 1/period (1000 1/s at the default 1 ms).
+            (
+                format!("{MIN}[law]\nobserver_gain = 1000.5\n"),
+                "law.observer_gain",
+            ),
+            (
+                format!("{MIN}[law]\nobserver_gain = nan\n"),
+                "law.observer_gain",
+            ),
         ];
         for (text, key) in cases {
             let e = Config::from_toml(&text).unwrap_err();
@@ -650,6 +712,15 @@ mod tests {
         }
         let c = Config::from_toml(&format!("{MIN}[watchdog]\nq_min = [0.0]\n")).unwrap();
         assert_eq!(c.check_dof(2).unwrap_err().key, "watchdog.q_min");
+        // The observer: on by default; off leaves the gain unused; 1/period is accepted.
+        assert_eq!(
+            Config::from_toml(MIN).unwrap().law.observer_gain(),
+            Some(toptrack_core::tracking::DEFAULT_OBSERVER_GAIN)
+        );
+        let off = Config::from_toml(&format!("{MIN}[law]\nobserver = false\n")).unwrap();
+        assert_eq!(off.law.observer_gain(), None);
+        let fast = Config::from_toml(&format!("{MIN}[law]\nobserver_gain = 1000.0\n")).unwrap();
+        assert_eq!(fast.law.observer_gain(), Some(1000.0));
     }
 
     #[test]

@@ -13,7 +13,8 @@ use toptrack_core::path::Path;
 use toptrack_core::table::{TablePath, TableView};
 use toptrack_core::topp::Interval;
 use toptrack_core::tracking::{
-    self, Gains, JointState, PathState, SafeStop, StepOutput, Topt, TorqueBounds,
+    self, DisturbanceObserver, Gains, JointState, PathState, SafeStop, StepOutput, Topt,
+    TorqueBounds,
 };
 
 use crate::controller::{ControlOutput, Controller, JointSample, StepStatus};
@@ -148,6 +149,13 @@ type TableStop<'a, const DOF: usize> = SafeStop<'a, DOF, TablePath<'a, DOF>, Rob
 pub struct TableLaw<'a, const DOF: usize> {
     topt: TableTopt<'a, DOF>,
     stop: TableStop<'a, DOF>,
+    robot: &'a Robot<DOF>,
+    /// The disturbance observer whose estimate both controllers compensate (`None`: the
+    /// thesis's law).
+    observer: Option<DisturbanceObserver<DOF>>,
+    /// The stamp of the last sample the observer was updated with (a repeated stamp is a
+    /// stale sample: the observer skips it).
+    observed_stamp_ns: Option<u64>,
     state: PathState,
     s_start: f64,
     /// Whether the "path end outside the terminal set" warning was logged (once per run).
@@ -155,13 +163,23 @@ pub struct TableLaw<'a, const DOF: usize> {
 }
 
 impl<'a, const DOF: usize> TableLaw<'a, DOF> {
-    /// The law over `inputs` with tick `dt_s` \[s\] (the runner's period).
+    /// The law over `inputs` with tick `dt_s` \[s\] (the runner's period) and, with
+    /// `observer_gain` = `Some(K_O)`, the disturbance observer of that bandwidth
+    /// (`runner.toml` `[law]`).
     ///
     /// # Errors
-    /// [`LawError::Tracking`] when the core rejects the grid, the sets, the limits, the gains or
-    /// `dt_s`.
-    pub fn new(inputs: &'a LawInputs<'_, DOF>, dt_s: f64) -> Result<Self, LawError> {
+    /// [`LawError::Tracking`] when the core rejects the grid, the sets, the limits, the gains,
+    /// `dt_s` or the observer gain.
+    pub fn new(
+        inputs: &'a LawInputs<'_, DOF>,
+        dt_s: f64,
+        observer_gain: Option<f64>,
+    ) -> Result<Self, LawError> {
         let i = inputs;
+        let observer = observer_gain
+            .map(|gain| DisturbanceObserver::new(gain, dt_s))
+            .transpose()
+            .map_err(LawError::Tracking)?;
         let topt = Topt::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
             .map_err(LawError::Tracking)?;
         let stop = SafeStop::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
@@ -170,6 +188,9 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
         Ok(Self {
             topt,
             stop,
+            robot: &i.robot,
+            observer,
+            observed_stamp_ns: None,
             state: PathState {
                 s: s_start,
                 sd: 0.0,
@@ -212,6 +233,31 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
     }
 }
 
+/// One tick of `controller` (TOPT or the stop) from `sample`, with the observer's compensation
+/// when it is on: update from a fresh sample (a repeated stamp skips the tick), step, record the
+/// torque applied.
+fn observed_step<const DOF: usize>(
+    observer: &mut Option<DisturbanceObserver<DOF>>,
+    observed_stamp_ns: &mut Option<u64>,
+    robot: &Robot<DOF>,
+    sample: &JointSample<DOF>,
+    controller: impl Fn(&JointState<DOF>, &[f64; DOF]) -> StepOutput<DOF>,
+) -> StepOutput<DOF> {
+    let meas = joint_state(sample);
+    let Some(obs) = observer else {
+        return controller(&meas, &[0.0; DOF]);
+    };
+    if *observed_stamp_ns == Some(sample.stamp_ns) {
+        obs.skip_tick();
+        return controller(&meas, &obs.estimate());
+    }
+    *observed_stamp_ns = Some(sample.stamp_ns);
+    let r = obs.update(robot, &meas);
+    let out = controller(&meas, &r);
+    obs.record(&out.tau);
+    out
+}
+
 fn joint_state<const DOF: usize>(m: &JointSample<DOF>) -> JointState<DOF> {
     JointState { q: m.q, qd: m.qd }
 }
@@ -225,10 +271,21 @@ impl<const DOF: usize> Controller<DOF> for TableLaw<'_, DOF> {
             sd: 0.0,
         };
         self.terminal_miss_logged = false;
+        if let Some(obs) = &mut self.observer {
+            obs.reset();
+        }
+        self.observed_stamp_ns = None;
     }
 
     fn step(&mut self, state: &JointSample<DOF>, _dt: f64) -> ControlOutput<DOF> {
-        let out = self.topt.step(&self.state, &joint_state(state));
+        let (topt, path_state) = (&self.topt, self.state);
+        let out = observed_step(
+            &mut self.observer,
+            &mut self.observed_stamp_ns,
+            self.robot,
+            state,
+            |meas, r| topt.step_compensated(&path_state, meas, r),
+        );
         let status = if out.status.done {
             if !out.status.in_terminal_set && !self.terminal_miss_logged {
                 self.terminal_miss_logged = true;
@@ -247,7 +304,14 @@ impl<const DOF: usize> Controller<DOF> for TableLaw<'_, DOF> {
     }
 
     fn stop_step(&mut self, state: &JointSample<DOF>, _dt: f64) -> ControlOutput<DOF> {
-        let out = self.stop.step(&self.state, &joint_state(state));
+        let (stop, path_state) = (&self.stop, self.state);
+        let out = observed_step(
+            &mut self.observer,
+            &mut self.observed_stamp_ns,
+            self.robot,
+            state,
+            |meas, r| stop.step_compensated(&path_state, meas, r),
+        );
         let status = if out.status.done {
             StepStatus::Holding
         } else if out.status.fallback {
@@ -293,7 +357,7 @@ mod tests {
         );
         assert_eq!(e.unwrap_err(), LawError::Dof { table: 2, law: 3 });
         assert!(matches!(
-            TableLaw::new(&inputs, 0.0),
+            TableLaw::new(&inputs, 0.0, None),
             Err(LawError::Tracking(
                 tracking::TrackingError::InvalidParameter
             ))
@@ -304,7 +368,7 @@ mod tests {
     fn first_step_accelerates_from_rest_on_the_path() {
         let t = TableView::parse(TABLE).unwrap();
         let inputs = LawInputs::<2>::new(&t, robot()).unwrap();
-        let mut law = TableLaw::new(&inputs, 1e-3).unwrap();
+        let mut law = TableLaw::new(&inputs, 1e-3, None).unwrap();
         let q0 = inputs.path().eval(0.0).q;
         law.start(&sample(q0, [0.0; 2]));
         let out = law.step(&sample(q0, [0.0; 2]), 1e-3);
@@ -312,7 +376,7 @@ mod tests {
         assert!(out.u > 0.0 && out.sd > 0.0 && out.s > 0.0, "{out:?}");
         assert_eq!(law.path_state().sd, out.sd);
         // The stop from rest holds at once: ṡ = 0 → Holding, u = 0.
-        let mut held = TableLaw::new(&inputs, 1e-3).unwrap();
+        let mut held = TableLaw::new(&inputs, 1e-3, None).unwrap();
         held.start(&sample(q0, [0.0; 2]));
         let hold = held.stop_step(&sample(q0, [0.0; 2]), 1e-3);
         assert_eq!(
@@ -325,7 +389,7 @@ mod tests {
     fn non_finite_measurement_fails_without_moving_the_path_state() {
         let t = TableView::parse(TABLE).unwrap();
         let inputs = LawInputs::<2>::new(&t, robot()).unwrap();
-        let mut law = TableLaw::new(&inputs, 1e-3).unwrap();
+        let mut law = TableLaw::new(&inputs, 1e-3, None).unwrap();
         let q0 = inputs.path().eval(0.0).q;
         law.start(&sample(q0, [0.0; 2]));
         let _ = law.step(&sample(q0, [0.0; 2]), 1e-3);

@@ -47,7 +47,7 @@ fn run(
     )
     .unwrap();
     let params = toptrack_rt::app::params::<2>(&cfg, table, None).unwrap();
-    let law = TableLaw::new(inputs, DT).unwrap();
+    let law = TableLaw::new(inputs, DT, cfg.law.observer_gain()).unwrap();
     let q0 = inputs.path().eval(0.0).q;
     let bus = PlantBus::new(common::law_robot(), q0, DT, 10_000);
     let mut r = Runner::new(bus, law, MockClock::new(), params, stop);

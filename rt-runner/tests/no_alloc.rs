@@ -11,6 +11,7 @@ use std::sync::atomic::AtomicBool;
 
 use toptrack_core::path::Path;
 use toptrack_core::table::TableView;
+use toptrack_core::tracking::DEFAULT_OBSERVER_GAIN;
 
 use toptrack_rt::bus::replay::{Inject, ReplayBus};
 use toptrack_rt::controller::PdHold;
@@ -102,7 +103,7 @@ fn the_topt_law_allocates_nothing_over_a_path_stop_and_hold() {
     let period_s = 200e-6;
     // Wrapped as the runner wraps it: the tracking-error probe with a pre-reserved trace.
     let law = TrackingErrorProbe::new(
-        TableLaw::new(&inputs, period_s).unwrap(),
+        TableLaw::new(&inputs, period_s, Some(DEFAULT_OBSERVER_GAIN)).unwrap(),
         table.path::<2>().unwrap(),
         period_s,
         4000,

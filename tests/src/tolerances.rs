@@ -154,9 +154,11 @@ pub const TOPT_PAYLOAD_RADIUS: f64 = 8.0;
 /// TOPT's max error with an unmodelled flange payload (kg, rad) under the thesis radius
 /// R = 0.5, which does not cover it: the fallback of issue 17 item 1 (least torque violation
 /// within the set interval, reference governor) must keep the loop from running away. The
-/// thesis implementation's fallback reached 1.27 / 2.20 rad; this law 0.34 / 0.89 rad
-/// (measured 2026-12-23). The bounds lie between, so a runaway fails the test; bounding the
-/// error by the initial error needs the disturbance observer (issue 17 item 2).
+/// thesis implementation's fallback reached 1.27 / 2.20 rad; this law 0.34 / 0.89 rad without
+/// the disturbance observer, 0.26 / 0.78 rad with it (measured 2026-12-23). The bounds lie
+/// between, so a runaway fails the test. R = 0.5 does not cover the payload's torque, so the
+/// torque bounds are still left on some ticks: holding the error to the initial error needs
+/// sets that cover it (issue 17 item 3, R from the payload).
 pub const TOPT_UNMODELLED_PAYLOAD_MAX_ERROR_RAD: [(f64, f64); 2] = [(0.5, 0.6), (1.0, 1.3)];
 
 /// Plant accuracy: RK4 with 10 sub-steps (0.1 ms) per 1 ms tick against 100 sub-steps, max
@@ -183,9 +185,13 @@ pub const SIM_TABLE_VS_PLANNED_ABS: f64 = 0.0;
 // --- Hardware-in-the-loop over vcan (tests/tests/hil_vcan.rs) -----------------------------
 
 /// "Tracking unaffected" by dropped frames, bursts within the watchdog and malformed traffic:
-/// the max hold error of the faulted run within this fraction of the fault-free run's. The
+/// the max hold error of the faulted run at most this fraction above the fault-free run's. The
 /// plant runs in lockstep, so the only difference is the stale cycles in which the runner
-/// reuses the last state (one period of extra delay each); 5 % is the issue's figure.
+/// reuses the last state (one period of extra delay each); 5 % is the issue's figure. The bound
+/// is one-sided since 2026-12-23: a cold CI run under host load measured the fault-free CiA 402
+/// run at 0.08861 rad (|τ|/limit 0.280, a deeper initial sag) while all of its faulted runs gave
+/// 0.08036–0.08044 rad and the fault-free run of the previous CI run 0.08056 rad; the
+/// two-sided check failed four faulted runs for tracking *better* than the reference.
 pub const HIL_UNAFFECTED_REL: f64 = 0.05;
 
 /// HIL scenario 1 (TOPT over vcan, the thesis scenario): the runner's max tracking error within

@@ -151,6 +151,46 @@ fn an_unmodelled_payload_under_the_thesis_radius_does_not_run_away() {
     }
 }
 
+/// The disturbance observer (issue 17 item 2): with the exact model it changes nothing that
+/// Table 6.1 measures (`--observer off` is the thesis's law), and under sets that cover an
+/// unmodelled 1 kg payload (R = 8) it removes most of the steady error the payload leaves
+/// (measured: final error 0.076 rad off, 0.015 rad on) and most of the fallback ticks.
+#[test]
+fn the_observer_keeps_table_6_1_and_removes_the_steady_error_of_a_payload() {
+    let mut cfg = SimConfig::thesis_ch6();
+    cfg.controllers = vec![Controller::Topt];
+    let run = |cfg: &SimConfig| {
+        let out = simulate(cfg).unwrap_or_else(|err| panic!("{err:#}"));
+        out.report.controllers["topt"].clone()
+    };
+    for gain in [Some(toptrack_core::tracking::DEFAULT_OBSERVER_GAIN), None] {
+        cfg.observer_gain = gain;
+        let c = run(&cfg);
+        assert!(c.max_error_rad <= TOPT_MAX_ERROR_RAD, "{gain:?}: {c:?}");
+        let rel = (c.duration_s - TOPT_THESIS_DURATION_S).abs() / TOPT_THESIS_DURATION_S;
+        assert!(
+            rel <= TOPT_DURATION_REL && c.clamped_ticks == 0,
+            "{gain:?}: {c:?}"
+        );
+    }
+    cfg.radius = TOPT_PAYLOAD_RADIUS;
+    cfg.plant_payload_kg = 1.0;
+    cfg.observer_gain = None;
+    let off = run(&cfg);
+    cfg.observer_gain = Some(toptrack_core::tracking::DEFAULT_OBSERVER_GAIN);
+    let on = run(&cfg);
+    println!("1 kg, R = 8: observer off {off:?}\n             on  {on:?}");
+    assert!(
+        on.clamped_ticks == 0 && off.clamped_ticks == 0,
+        "{on:?} {off:?}"
+    );
+    assert!(
+        on.final_error_rad < 0.5 * off.final_error_rad,
+        "{on:?} {off:?}"
+    );
+    assert!(on.infeasible_ticks < off.infeasible_ticks, "{on:?} {off:?}");
+}
+
 /// RK4 with 10 sub-steps per tick against 100, on the scenario's motion: the feed-forward
 /// torques of the nominal trajectory, held over each 1 ms tick, from the path start. Compared
 /// per tick (both from the same state): the open loop is unstable, so a global comparison would

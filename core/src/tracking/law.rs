@@ -100,11 +100,23 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF,
     ///
     /// See the [module docs](self) for why steps 4–6 differ from the thesis.
     pub fn step(&self, state: &PathState, meas: &JointState<DOF>) -> StepOutput<DOF> {
+        self.step_compensated(state, meas, &[0.0; DOF])
+    }
+
+    /// [`Self::step`] with the computed torque compensating an estimate `disturbance` of the
+    /// unmodelled joint torque (`F − r`, [`ComputedTorque::compensate`]; the estimate of a
+    /// [`super::DisturbanceObserver`]). Zero gives [`Self::step`] bit for bit.
+    pub fn step_compensated(
+        &self,
+        state: &PathState,
+        meas: &JointState<DOF>,
+        disturbance: &[f64; DOF],
+    ) -> StepOutput<DOF> {
         let TickIntervals {
             ct,
             torque: (u_lo, u_hi),
             set: (r_lo, r_hi),
-        } = self.inputs.intervals(state, state.sd, meas);
+        } = self.inputs.intervals(state, state.sd, meas, disturbance);
         let lo = u_lo.max(r_lo);
         let hi = u_hi.min(r_hi);
         let mut status = StepStatus::default();

@@ -28,6 +28,7 @@
 
 pub mod baselines;
 pub mod law;
+pub mod observer;
 pub mod safe_stop;
 mod set_tracking;
 
@@ -35,6 +36,7 @@ use core::fmt;
 
 pub use baselines::{NominalProfile, OnlineScaling, TrajectoryTracking};
 pub use law::Topt;
+pub use observer::{DEFAULT_OBSERVER_GAIN, DisturbanceObserver};
 pub use safe_stop::SafeStop;
 
 use crate::dynamics::Robot;
@@ -281,6 +283,16 @@ impl<const DOF: usize> ComputedTorque<DOF> {
             E,
             F,
             dq_du: *dq_du,
+        }
+    }
+
+    /// Compensates an estimate of the unmodelled joint torque `r` (the plant obeys
+    /// `M q̈ + n = τ + r`, [`DisturbanceObserver`]): `F ← F − r`, so `E u + F` is the torque the
+    /// plant needs and the torque-feasible interval is that of it. `r = 0` leaves `F` bit for bit.
+    #[inline]
+    pub fn compensate(&mut self, r: &[f64; DOF]) {
+        for (f, r) in self.F.iter_mut().zip(r) {
+            *f -= r;
         }
     }
 

@@ -45,6 +45,17 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
     /// with `ṡ = 0` (computed torque toward `p(s_N)` at rest, not along the tangent extrapolated
     /// past the end), and a deceleration that would carry `s` past `s_N` ends there, at rest.
     pub fn step(&self, state: &PathState, meas: &JointState<DOF>) -> StepOutput<DOF> {
+        self.step_compensated(state, meas, &[0.0; DOF])
+    }
+
+    /// [`Self::step`] with the computed torque compensating the unmodelled joint torque
+    /// `disturbance` (as [`super::Topt::step_compensated`]).
+    pub fn step_compensated(
+        &self,
+        state: &PathState,
+        meas: &JointState<DOF>,
+        disturbance: &[f64; DOF],
+    ) -> StepOutput<DOF> {
         let s_end = self.inputs.s_end();
         let state = &if state.s >= s_end {
             PathState { s: s_end, sd: 0.0 }
@@ -52,7 +63,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
             *state
         };
         let sd = state.sd.max(0.0);
-        let tick = self.inputs.intervals(state, sd, meas);
+        let tick = self.inputs.intervals(state, sd, meas, disturbance);
         let dt_s = self.inputs.dt_s;
         let mut status = StepStatus::default();
         let (u, next) = if sd > 0.0 {
@@ -67,7 +78,11 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
                 status.fallback = true;
                 clip(u_stop, u_lo, u_hi)
             };
-            let next = state.advance(u, dt_s);
+            let mut next = state.advance(u, dt_s);
+            if u <= u_stop {
+                // To rest within the tick: exactly, not `ṡ + (−ṡ/dt) dt` to rounding.
+                next.sd = 0.0;
+            }
             if next.s >= s_end {
                 (u, PathState { s: s_end, sd: 0.0 })
             } else {

@@ -71,17 +71,20 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SetTracking<'
     /// Steps 1–4 at the path state `state` and the measured joint state `meas`, the computed
     /// torque taken at path velocity `sd`: `e = q − p(s)`, `ė = q̇ − p'(s) ṡ` at `s` clamped
     /// into the path's range, `τ(u) = E u + F`, its torque-feasible interval, and the set
-    /// interval of the next gridpoint for `x = state.x()`.
+    /// interval of the next gridpoint for `x = state.x()`; the computed torque compensates the
+    /// unmodelled torque `disturbance` ([`ComputedTorque::compensate`]; zero: none).
     #[inline]
     pub(super) fn intervals(
         &self,
         state: &PathState,
         sd: f64,
         meas: &JointState<DOF>,
+        disturbance: &[f64; DOF],
     ) -> TickIntervals<DOF> {
         let (s0, s1) = self.path.s_range();
         let pt = self.path.eval(state.s.max(s0).min(s1));
-        let ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, sd, meas);
+        let mut ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, sd, meas);
+        ct.compensate(disturbance);
         let torque = ct.feasible_u(&self.bounds);
         let (j, delta) = next_gridpoint(self.grid, state.s, state.sd, self.dt_s);
         let k_j = self.k.get(j).copied().unwrap_or(Interval::ZERO);

@@ -604,9 +604,12 @@ fn evaluate(
                     ),
                 );
             }
+            // One-sided: a fault must not make tracking worse. The fault-free run's own hold
+            // error varies with the guest's timing at bring-up (the load sags joint 0 before
+            // the PD catches it), so a faulted run may track better than it (tolerances.rs).
             if let Some((r, rel)) = reference {
                 need(
-                    (max_err - r).abs() <= rel * r,
+                    max_err - r <= rel * r,
                     format!(
                         "tracking affected: max hold error {max_err:.5} rad vs {r:.5} rad fault-free"
                     ),
