@@ -120,6 +120,12 @@ export PATH=/bin:/usr/bin
 mount -t proc proc /proc; mount -t sysfs sys /sys; mount -t devtmpfs dev /dev; mount -t tmpfs tmp /tmp
 echo "HIL-VM booted: $(uname -r)"
 for m in {mods}; do insmod /lib/modules/$m.ko || echo "HIL-VM insmod $m failed"; done
+# vcan delivers every frame to the local sockets through the kernel's per-CPU input backlog
+# (netif_rx), which drops silently beyond netdev_max_backlog (1000). Under the malformed-traffic
+# flood a slow TCG guest overflowed it: SYNCs the runner had sent never reached the drives or
+# candump (1483 of 1550 rounds on the wire, no socket overflow). A real bus has no such queue;
+# the rig gives it room for every frame of a run, and the suite checks it dropped none.
+echo 1000000 > /proc/sys/net/core/netdev_max_backlog
 if ip link add dev vcan0 type vcan && ip link set vcan0 mtu 16 && ip link set up vcan0 \
    && ip link add dev vcan1 type vcan && ip link set up vcan1; then
   echo "HIL-VM buses: vcan0 mtu $(cat /sys/class/net/vcan0/mtu), vcan1 mtu $(cat /sys/class/net/vcan1/mtu)"
@@ -263,6 +269,11 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
                     ));
                 }
             }
+        }
+        if let Some(n) = r["wire"]["kernel_backlog_drops"].as_u64()
+            && n > 0
+        {
+            fig.push(format!("guest kernel input backlog dropped {n} frames"));
         }
         if let Some(f) = r["failures"].as_array()
             && !f.is_empty()

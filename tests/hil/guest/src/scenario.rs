@@ -353,13 +353,17 @@ pub fn run(
 ) -> ScenarioResult {
     let t0 = Instant::now();
     let mut failures = Vec::new();
-    let (runner, wire, drives) = match execute(sc, rig, env) {
+    let backlog_before = crate::wire::kernel_backlog_drops();
+    let (runner, mut wire, drives) = match execute(sc, rig, env) {
         Ok(x) => x,
         Err(e) => {
             failures.push(e);
             (RunnerReport::default(), WireReport::default(), Vec::new())
         }
     };
+    if let (Some(a), Some(b)) = (backlog_before, crate::wire::kernel_backlog_drops()) {
+        wire.kernel_backlog_drops = b.saturating_sub(a);
+    }
     let max_hold_error_rad = drives
         .iter()
         .flat_map(|d| d.max_hold_error.iter().copied())
@@ -553,6 +557,15 @@ fn evaluate(
             wire.capture_drops
         ),
     );
+    // A bus taken down drops what is in flight on it; everywhere else nothing may be lost.
+    need(
+        sc.fault == Fault::BusDown || wire.kernel_backlog_drops == 0,
+        format!(
+            "the guest kernel's input backlog dropped {} frames (net.core.netdev_max_backlog): \
+             frames sent never reached the drives or the capture",
+            wire.kernel_backlog_drops
+        ),
+    );
     need(
         wire.violations.iter().all(|&v| v == 0),
         format!(
@@ -580,18 +593,24 @@ fn evaluate(
                     tail()
                 ),
             );
-            // Every command round the runner sent is on the wire, and the runner sent one in
+            // Every command round the runner sent reached the drives, and the runner sent one in
             // every cycle of the hold, or counted what the kernel refused (under the flood a
             // slow guest's socket queue can fill: ENOBUFS, counted as `rounds_failed`). Judged
             // against the runner's own counts in this run, not a guest speed.
             for (b, bus) in rig.buses.iter().enumerate() {
                 let sent = counter(runner, &bus.iface, "rounds");
                 let failed = counter(runner, &bus.iface, "rounds_failed").unwrap_or(0);
-                let on_wire = wire.rounds.get(b).copied().map(u64::from);
+                // Counted by the bus's receivers, the drives: under the malformed-traffic flood
+                // candump (a third socket, on a TCG guest) fell behind and missed up to 10 % of
+                // the SYNCs without reporting a socket overflow (1390 of 1550 on vcan0, no
+                // DROPCOUNT, no backlog drop). The capture's count is reported beside it.
+                let received = drives.get(b).map(|d| d.rounds);
+                let on_wire = wire.rounds.get(b).copied();
                 need(
-                    sent.is_some_and(|n| on_wire.is_some_and(|w| w >= n)),
+                    sent.is_some_and(|n| received.is_some_and(|r| r >= n)),
                     format!(
-                        "{}: {on_wire:?} rounds on the wire, the runner sent {sent:?}",
+                        "{}: the drives received {received:?} rounds, the runner sent {sent:?} \
+                         (the capture saw {on_wire:?})",
                         bus.iface
                     ),
                 );
@@ -626,9 +645,14 @@ fn evaluate(
                     }
                     // The poll's budget can only be hit where more frames than the budget
                     // arrived within one round: expected exactly then (the capture counts them).
+                    // The count is one only where the capture saw every round of the bus: a
+                    // missed SYNC merges two rounds (measured: 328 "in one round" against a
+                    // budget of 256, no budget hit, in a run whose capture missed rounds).
                     let most = wire.max_rx_per_round.get(i).copied().unwrap_or(0);
                     let hits = counter(runner, &b.iface, "rx_budget_hits");
-                    if most > rig.rx_budget {
+                    let every_round = counter(runner, &b.iface, "rounds")
+                        .is_some_and(|n| wire.rounds.get(i).is_some_and(|&w| u64::from(w) >= n));
+                    if every_round && most > rig.rx_budget {
                         need(
                             hits.is_some_and(|n| n > 0),
                             format!(

@@ -71,6 +71,10 @@ pub struct WireReport {
     pub records: usize,
     /// Lines candump reported as dropped frames (`DROPCOUNT`) or that did not parse.
     pub capture_drops: usize,
+    /// Frames the guest kernel's input backlog dropped during the scenario (the `dropped`
+    /// column of `/proc/net/softnet_stat`, summed over CPUs, after less before): frames sent
+    /// successfully that no socket received ([`kernel_backlog_drops`]).
+    pub kernel_backlog_drops: u64,
     /// Records that candump wrote after a later-stamped one (see [`check`]).
     pub reordered: usize,
     /// The largest lag of a reordered record behind the newest stamp written before it \[µs\].
@@ -292,6 +296,21 @@ pub fn check(text: &str, rig: &Rig) -> WireReport {
         .filter(|r| matches!(r.frame, RxFrame::Data(f) if (COB_EMCY + 1..COB_EMCY + 0x80).contains(&f.id) && f.len == 8))
         .count() as u32;
     rep
+}
+
+/// The kernel's input-backlog drops so far: the second (hex) column of
+/// `/proc/net/softnet_stat`, summed over CPUs. vcan delivers every frame to the local sockets
+/// through that backlog, which drops silently when it is full. `None` if unreadable.
+#[must_use]
+pub fn kernel_backlog_drops() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/net/softnet_stat").ok()?;
+    text.lines()
+        .map(|l| {
+            l.split_whitespace()
+                .nth(1)
+                .and_then(|c| u64::from_str_radix(c, 16).ok())
+        })
+        .sum()
 }
 
 #[cfg(test)]
