@@ -600,14 +600,16 @@ fn evaluate(
             for (b, bus) in rig.buses.iter().enumerate() {
                 let sent = counter(runner, &bus.iface, "rounds");
                 let failed = counter(runner, &bus.iface, "rounds_failed").unwrap_or(0);
-                // Counted by the bus's receivers, the drives: under the malformed-traffic flood
-                // candump (a third socket, on a TCG guest) fell behind and missed up to 10 % of
-                // the SYNCs without reporting a socket overflow (1390 of 1550 on vcan0, no
-                // DROPCOUNT, no backlog drop). The capture's count is reported beside it.
+                // vcan hands every frame to every socket, so a round one receiver saw was on
+                // the bus. Under the malformed-traffic flood on a TCG guest either receiver can
+                // fall behind and lose frames at its own socket without reporting it: candump
+                // saw 1390 of 1550 SYNCs (the drives all of them), and in another run the drives
+                // 1546 of 1550 (candump all of them). So the bound is on the better of the two.
                 let received = drives.get(b).map(|d| d.rounds);
                 let on_wire = wire.rounds.get(b).copied();
+                let seen = received.max(on_wire.map(u64::from));
                 need(
-                    sent.is_some_and(|n| received.is_some_and(|r| r >= n)),
+                    sent.is_some_and(|n| seen.is_some_and(|r| r >= n)),
                     format!(
                         "{}: the drives received {received:?} rounds, the runner sent {sent:?} \
                          (the capture saw {on_wire:?})",
