@@ -22,7 +22,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow, bail, ensure};
+use anyhow::{Context, Result, anyhow, bail};
 use serde::{Deserialize, Serialize};
 
 use crate::input::BadInputExt;
@@ -74,6 +74,15 @@ pub struct DemoArgs {
     /// otherwise: the demo never overwrites a file that was not named on the command line).
     #[arg(long)]
     pub force: bool,
+    /// Point mass (kg) at the flange of the simulated robot that the runner's model does not
+    /// know, in [0, 10000] (default: 0).
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.0)]
+    pub plant_payload_kg: f64,
+    /// The simulated robot's start q(0) − p(0) (rad), one value per joint, comma separated
+    /// (default: the thesis's error of norm 0.1). The runner refuses to arm beyond its start
+    /// tolerance (0.2 rad).
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
+    pub initial_error: Option<Vec<f64>>,
 }
 
 /// The files the demo writes into its working directory (`--keep`).
@@ -133,6 +142,15 @@ pub struct DemoReport {
     pub simulated_final_error_rad: f64,
     /// `toptrack simulate`'s TOPT duration \[s\].
     pub simulated_duration_s: f64,
+    /// The runner's exit code (0 done, 2 refused to arm, 3 safety stop, 4 fault).
+    pub exit_code: Option<i32>,
+    /// What ended tracking when it was not the path end (a following error, a refused start,
+    /// a watchdog), else `null`.
+    pub stop_reason: Option<String>,
+    /// The simulated robot's unmodelled payload \[kg\].
+    pub plant_payload_kg: f64,
+    /// ‖q(0) − p(0)‖ of the simulated robot \[rad\].
+    pub initial_error_rad: f64,
 }
 
 /// The error figures of one TOPT run, from its trace (the error at each step, at the step's
@@ -341,6 +359,27 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         args.force && args.keep.is_none() && args.plot.is_none(),
         "it replaces files in the --keep or --plot directory, and neither is given",
     )?;
+    crate::input::finite_in(
+        "--plant-payload-kg",
+        args.plant_payload_kg,
+        0.0,
+        crate::input::MAX_PAYLOAD_KG,
+        " kg",
+    )?;
+    let initial_error = args
+        .initial_error
+        .clone()
+        .unwrap_or_else(|| THESIS_INITIAL_ERROR.to_vec());
+    crate::input::check_joint_list(
+        "--initial-error",
+        &initial_error,
+        THESIS_INITIAL_ERROR.len(),
+        |e| e.abs() <= simulate::MAX_INITIAL_ERROR_RAD,
+        &format!(
+            "[-{m}, {m}] rad (the built-in robot)",
+            m = simulate::MAX_INITIAL_ERROR_RAD
+        ),
+    )?;
     let work = WorkDir::new(args.keep.as_deref())?;
     let dir = &work.path;
     // Nothing the user did not name is replaced without --force: every file is checked before
@@ -388,11 +427,15 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     crate::input::write_output(&config, runner_toml.as_bytes(), &rules)?;
 
     // The simulator's figure first: computing it while the two processes run would load the
-    // machine under them.
+    // machine under them. Unsupervised: it is the law's figure for the comparison, whatever
+    // the runner's supervision then does with the run.
     let sim_cfg = SimConfig {
         robot: urdf.clone(),
         path: path_toml.clone(),
         controllers: vec![Controller::Topt],
+        plant_payload_kg: args.plant_payload_kg,
+        initial_error: initial_error.clone(),
+        supervision: None,
         ..SimConfig::thesis_ch6()
     };
     let simulated = simulate::simulate(&sim_cfg).context("the simulator's reference run")?;
@@ -422,7 +465,8 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         .arg(&urdf)
         .arg("--table")
         .arg(&table)
-        .arg(format!("--initial-error={}", join(&THESIS_INITIAL_ERROR)))
+        .arg(format!("--initial-error={}", join(&initial_error)))
+        .arg(format!("--plant-payload-kg={:e}", args.plant_payload_kg))
         .args(["--idle-ms", &SIM_ROBOT_IDLE_MS.to_string()])
         .stdout(Stdio::piped())
         .stderr(std::fs::File::create(&sim_log)?);
@@ -480,6 +524,13 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         final_error_rad: figures.final_rad,
         simulated_final_error_rad: simulated_figures.final_rad,
         simulated_duration_s: simulated_topt.duration_s,
+        exit_code: runner_status.code(),
+        stop_reason: m
+            .trigger
+            .clone()
+            .filter(|t| !m.completed || t != "path finished"),
+        plant_payload_kg: args.plant_payload_kg,
+        initial_error_rad: initial_error.iter().map(|e| e * e).sum::<f64>().sqrt(),
     };
     if let Some(plot_dir) = &args.plot {
         let topt = simulated.traces.get(&Controller::Topt);
@@ -584,13 +635,25 @@ pub fn run(args: &DemoArgs) -> Result<()> {
             println!("files kept in {}", out.dir.display());
         }
     }
-    ensure!(
-        r.completed,
-        "the demo did not complete: runner {} ({})",
+    if r.completed {
+        return Ok(());
+    }
+    let message = format!(
+        "the demo did not complete: runner {} ({}), exit {}",
         r.final_state,
-        out.trigger.as_deref().unwrap_or("-")
+        out.trigger.as_deref().unwrap_or("-"),
+        r.exit_code
+            .map_or_else(|| "by a signal".to_string(), |c| c.to_string())
     );
-    Ok(())
+    // The runner's own verdict is the demo's: a refused start is bad input, a safety stop 3,
+    // a fault 4; anything else failed (1).
+    match r.exit_code.and_then(|c| u8::try_from(c).ok()) {
+        Some(crate::input::EXIT_BAD_INPUT) => Err(crate::input::bad(message)),
+        Some(code @ (crate::input::EXIT_SAFETY_STOP | crate::input::EXIT_FAULT)) => {
+            Err(anyhow::Error::new(crate::input::EndedRun { code, message }))
+        }
+        _ => bail!(message),
+    }
 }
 
 #[cfg(test)]
@@ -620,6 +683,10 @@ mod tests {
             final_error_rad: final_error,
             simulated_final_error_rad: 0.004,
             simulated_duration_s: 1.0,
+            exit_code: Some(0),
+            stop_reason: None,
+            plant_payload_kg: 0.0,
+            initial_error_rad: 0.1,
         }
     }
 

@@ -3,14 +3,15 @@
 //! [`toptrack_rt::files`], shared with the runner).
 //!
 //! **Exit codes** (both binaries, [`EXIT_CODES`]): 0 done; 1 a run that failed on its own
-//! terms (an infeasible plan, a lost path, a stopped run); 2 bad input (usage, an unreadable or
-//! invalid file, a value out of range — the message says which and the allowed range); 3 a
-//! safety stop; 4 a fault with the safe state commanded (the runner).
+//! terms (an infeasible plan, a path end not reached); 2 bad input (usage, an unreadable or
+//! invalid file, a value out of range — the message says which and the allowed range — or an
+//! arm away from the path's start); 3 a safety stop; 4 a fault with the safe state commanded.
 //!
 //! An error is bad input when its chain holds a [`BadInput`] (made by [`bad`] or
 //! [`BadInputExt::bad_input`]), or one of the loaders' typed errors: a file error
 //! ([`FileError`]), a URDF error, a runner-config error, a table error ([`exit_code`]). Every
-//! other error is a failed run (1). Usage errors are clap's, which exits 2 itself.
+//! other error is a failed run (1), except an [`EndedRun`], which carries its code (3 a
+//! safety stop, 4 a fault). Usage errors are clap's, which exits 2 itself.
 
 use std::fmt;
 use std::ops::RangeInclusive;
@@ -25,16 +26,40 @@ pub use toptrack_rt::files::{
 pub const EXIT_CODES: &str = "\
 Exit codes:
   0  done
-  1  the run failed on its own terms (an infeasible plan, a lost path, a stopped run)
+  1  the run failed on its own terms (an infeasible plan, a path end not reached)
   2  bad input: usage, an unreadable or invalid file, a value out of range (the message says
-     which and the allowed range); nothing was written
-  3  safety stop (the runner)
-  4  fault, safe state commanded (the runner)";
+     which and the allowed range), an arm away from the path's start; nothing was written
+  3  safety stop: a run that lost the path was stopped along it and held (runner, demo,
+     simulate)
+  4  fault: the safe state was commanded (runner, demo)";
 
 /// Exit code of a run that failed on its own terms.
 pub const EXIT_FAILED: u8 = 1;
 /// Exit code of bad input.
 pub const EXIT_BAD_INPUT: u8 = 2;
+/// Exit code of a safety stop.
+pub const EXIT_SAFETY_STOP: u8 = 3;
+/// Exit code of a fault with the safe state commanded.
+pub const EXIT_FAULT: u8 = 4;
+
+/// A run that ended on a safety stop ([`EXIT_SAFETY_STOP`]: supervision stopped a run that
+/// lost the path) or a fault ([`EXIT_FAULT`]: the runner commanded the safe state): the
+/// message says which run and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct EndedRun {
+    /// The exit code.
+    pub code: u8,
+    /// What happened.
+    pub message: String,
+}
+
+impl fmt::Display for EndedRun {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
+impl std::error::Error for EndedRun {}
 
 /// Bad input: the message says what was wrong, where, and the allowed range.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -87,7 +112,12 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
             || e.is::<toptrack_rt::config::ConfigError>()
             || e.is::<toptrack_core::table::TableError>()
     });
-    if is_bad { EXIT_BAD_INPUT } else { EXIT_FAILED }
+    if is_bad {
+        return EXIT_BAD_INPUT;
+    }
+    err.chain()
+        .find_map(|e| e.downcast_ref::<EndedRun>().map(|r| r.code))
+        .unwrap_or(EXIT_FAILED)
 }
 
 /// Stages N: from 2 (one stage has no interior gridpoint to check) to the table format's
@@ -265,6 +295,13 @@ mod tests {
         assert_eq!(exit_code(&bad("x")), 2);
         assert_eq!(exit_code(&bad("x").context("while planning")), 2);
         assert_eq!(exit_code(&anyhow::anyhow!("infeasible")), 1);
+        for code in [EXIT_SAFETY_STOP, EXIT_FAULT] {
+            let ended = anyhow::Error::new(EndedRun {
+                code,
+                message: "following error".into(),
+            });
+            assert_eq!(exit_code(&ended.context("simulate")), code);
+        }
         let r: Result<(), std::io::Error> = Err(std::io::Error::other("io"));
         assert_eq!(exit_code(&r.bad_input().unwrap_err()), 2);
         let urdf = toptrack_rt::urdf::parse_str("<sdf/>").unwrap_err();

@@ -25,9 +25,13 @@ use toptrack_core::dynamics::{Inertia, Mat3, Robot, Vec3};
 use toptrack_core::path::Path;
 use toptrack_core::table::{F64s, Section, TablePath, TableView};
 use toptrack_core::topp::{Interval, Scheme};
+use toptrack_core::tracking::supervision::{
+    DEFAULT_FOLLOWING_ERROR_RAD, DEFAULT_MAX_FALLBACK_TICKS, DEFAULT_START_TOLERANCE_RAD,
+    MAX_FALLBACK_TICKS, MAX_WINDOW_RAD,
+};
 use toptrack_core::tracking::{
     DEFAULT_OBSERVER_GAIN, DisturbanceObserver, Gains, NominalProfile, OnlineScaling, PathState,
-    StepOutput, Topt, TorqueBounds, TrajectoryTracking,
+    SafeStop, StepOutput, SupervisionLimits, Supervisor, Topt, TorqueBounds, TrajectoryTracking,
 };
 
 use crate::pathfile::PathFile;
@@ -63,6 +67,11 @@ pub const THESIS_INITIAL_ERROR: [f64; 6] = [
 /// A run that has not finished after this many seconds of simulated time is stopped and
 /// reported as not done.
 pub const MAX_SIM_TIME_S: f64 = 10.0;
+
+/// After a supervision stop has brought the path to rest, the hold that `simulate` runs
+/// before it ends the run \[ticks\] (the runner's default `hold_ms` is 500; 0.1 s shows that
+/// the hold holds).
+pub const STOP_HOLD_TICKS: usize = 100;
 
 /// Which controllers to run.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -173,6 +182,22 @@ pub struct SimulateArgs {
     /// The observer's bandwidth K_O (1/s), in (0, 1/tick] (default: 50).
     #[arg(long, allow_negative_numbers = true)]
     pub observer_gain: Option<f64>,
+    /// Supervision of every controller (the runner's rule, `core::tracking::supervision`):
+    /// `on` (the default) stops a run that lost the path (following error, fallback run) with
+    /// the path-preserving stop and refuses a start away from p(0); `off` runs to the end
+    /// whatever happens (the thesis's experiment).
+    #[arg(long, value_enum, default_value_t = SupervisionArg::On)]
+    pub supervision: SupervisionArg,
+    /// Following-error window (rad) on ‖q − p(s)‖ and on every joint's |q_j − p_j(s)|, in
+    /// (0, 100] (default: 1).
+    #[arg(long, allow_negative_numbers = true)]
+    pub following_error: Option<f64>,
+    /// Start tolerance (rad) on ‖q(0) − p(0)‖, in (0, 100] (default: 0.2).
+    #[arg(long, allow_negative_numbers = true)]
+    pub start_tolerance: Option<f64>,
+    /// Consecutive fallback ticks that stop the run, 1..=10000 (default: 500).
+    #[arg(long, allow_negative_numbers = true)]
+    pub max_fallback_ticks: Option<i64>,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
@@ -189,6 +214,72 @@ pub enum ObserverArg {
     On,
     /// The thesis's law: the model's torque only.
     Off,
+}
+
+/// `--supervision`.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SupervisionArg {
+    /// Start check, following-error windows and the fallback-run limit.
+    #[default]
+    On,
+    /// No supervision: every run goes to its end.
+    Off,
+}
+
+/// The supervision settings of `simulate` (and `demo`'s runner): one window for the norm and
+/// every joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Supervision {
+    /// Following-error window \[rad\].
+    pub following_error_rad: f64,
+    /// Start tolerance \[rad\].
+    pub start_tolerance_rad: f64,
+    /// Consecutive fallback ticks that stop the run.
+    pub max_fallback_ticks: i64,
+}
+
+impl Default for Supervision {
+    fn default() -> Self {
+        Self {
+            following_error_rad: DEFAULT_FOLLOWING_ERROR_RAD,
+            start_tolerance_rad: DEFAULT_START_TOLERANCE_RAD,
+            max_fallback_ticks: i64::from(DEFAULT_MAX_FALLBACK_TICKS),
+        }
+    }
+}
+
+impl Supervision {
+    /// Every value in its range (bad input naming the option and the range).
+    pub fn check(&self) -> Result<()> {
+        use crate::input;
+        input::positive_up_to(
+            "--following-error",
+            self.following_error_rad,
+            MAX_WINDOW_RAD,
+            " rad",
+        )?;
+        input::positive_up_to(
+            "--start-tolerance",
+            self.start_tolerance_rad,
+            MAX_WINDOW_RAD,
+            " rad",
+        )?;
+        input::in_range(
+            "--max-fallback-ticks",
+            self.max_fallback_ticks,
+            1..=i64::from(MAX_FALLBACK_TICKS),
+        )
+    }
+
+    /// The core's limits for D joints (checked values).
+    pub fn limits<const D: usize>(&self) -> SupervisionLimits<D> {
+        SupervisionLimits {
+            joint_window_rad: [self.following_error_rad; D],
+            norm_window_rad: self.following_error_rad,
+            max_fallback_ticks: u32::try_from(self.max_fallback_ticks).unwrap_or(u32::MAX),
+            start_tolerance_rad: self.start_tolerance_rad,
+        }
+    }
 }
 
 /// A fully resolved simulation set-up.
@@ -228,6 +319,8 @@ pub struct SimConfig {
     pub substeps: usize,
     /// TOPT's disturbance observer bandwidth K_O \[1/s\]; `None`: off (the thesis's law).
     pub observer_gain: Option<f64>,
+    /// Supervision of every controller; `None`: off.
+    pub supervision: Option<Supervision>,
     /// Run from this table instead of planning from `path`: then `path`, `radius`,
     /// `n_stages`, `kp`, `kd`, `tau_max` and `scheme` are not used (the table's
     /// own are), and `exact` is refused.
@@ -283,6 +376,7 @@ impl SimConfig {
             os_kx: 10.0,
             substeps: PLANT_SUBSTEPS,
             observer_gain: Some(DEFAULT_OBSERVER_GAIN),
+            supervision: Some(Supervision::default()),
             table: None,
         }
     }
@@ -324,6 +418,17 @@ impl SimConfig {
         cfg.observer_gain = match args.observer {
             ObserverArg::On => Some(args.observer_gain.unwrap_or(DEFAULT_OBSERVER_GAIN)),
             ObserverArg::Off => None,
+        };
+        cfg.supervision = match args.supervision {
+            SupervisionArg::On => {
+                let d = Supervision::default();
+                Some(Supervision {
+                    following_error_rad: args.following_error.unwrap_or(d.following_error_rad),
+                    start_tolerance_rad: args.start_tolerance.unwrap_or(d.start_tolerance_rad),
+                    max_fallback_ticks: args.max_fallback_ticks.unwrap_or(d.max_fallback_ticks),
+                })
+            }
+            SupervisionArg::Off => None,
         };
         cfg.exact = args.exact;
         cfg.table = args
@@ -386,6 +491,23 @@ pub fn check_table_args(args: &SimulateArgs) -> Result<()> {
     Ok(())
 }
 
+/// With `--supervision off` the supervision's settings would do nothing: refused.
+pub fn check_supervision_args(args: &SimulateArgs) -> Result<()> {
+    if args.supervision == SupervisionArg::Off {
+        for (option, given) in [
+            ("--following-error", args.following_error.is_some()),
+            ("--start-tolerance", args.start_tolerance.is_some()),
+            ("--max-fallback-ticks", args.max_fallback_ticks.is_some()),
+        ] {
+            crate::input::ensure_input!(
+                !given,
+                "{option} has no effect with --supervision off: drop one of them"
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Every value of a resolved set-up in its range, before anything runs (bad input, exit 2):
 /// N, R, the gains, the gravity, the payload, the Online Scaling gain, the initial error (one
 /// finite value per robot joint), and the plot file (never one of the inputs).
@@ -397,6 +519,9 @@ pub fn check_config(cfg: &SimConfig, plot: Option<&std::path::Path>) -> Result<(
     input::check_gravity(cfg.gravity)?;
     if let Some(gain) = cfg.observer_gain {
         input::positive_up_to("--observer-gain", gain, 1.0 / TICK_S, " 1/s (1/tick)")?;
+    }
+    if let Some(sup) = &cfg.supervision {
+        sup.check()?;
     }
     input::finite_in(
         "--plant-payload-kg",
@@ -446,6 +571,19 @@ pub struct ControllerReport {
     pub done: bool,
     /// Whether the final path velocity landed in the terminal set.
     pub in_terminal_set: bool,
+    /// Whether supervision stopped the run (then `done` is false): the path-preserving stop,
+    /// then [`STOP_HOLD_TICKS`] of hold.
+    pub stopped: bool,
+    /// Why it stopped (`stopped`), e.g. "following error: ‖q − p(s)‖ = 1.0042 rad (window 1
+    /// rad)".
+    pub stop_reason: Option<String>,
+    /// `following_error` or `fallback_run` (`stopped`).
+    pub stop_kind: Option<&'static str>,
+    /// Whether the stop itself lost the path (error beyond twice the window) and the run
+    /// ended in the safe state instead of a hold.
+    pub safe_state: bool,
+    /// The longest run of consecutive fallback ticks.
+    pub longest_fallback_run: u32,
     /// Max over time of ‖q − p(s)‖ (TOPT, OS) or ‖q − q_d(t)‖ (TT) \[rad\].
     pub max_error_rad: f64,
     /// The same at the end \[rad\].
@@ -746,6 +884,19 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
     let topt = Topt::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
     let os = OnlineScaling::new(path, robot, profile, tb, gains, cfg.os_kx, tick_s)?;
     let tt = TrajectoryTracking::new(path, robot, profile, tb, gains, tick_s)?;
+    let stop = SafeStop::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
+    let mut supervisor = cfg
+        .supervision
+        .map(|sup| Supervisor::<D>::new(sup.limits::<D>()))
+        .transpose()?;
+    if let Some(sup) = &supervisor {
+        sup.check_start(&q0, &p0.q).map_err(|refused| {
+            crate::input::bad(format!(
+                "refusing to start: {refused} (--initial-error; --start-tolerance sets the \
+                 tolerance)"
+            ))
+        })?;
+    }
 
     let mut controllers = BTreeMap::new();
     let mut traces = BTreeMap::new();
@@ -763,26 +914,33 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
             (Controller::Topt, Some(gain)) => Some(DisturbanceObserver::<D>::new(gain, tick_s)?),
             _ => None,
         };
+        if let Some(sup) = supervisor.as_mut() {
+            sup.reset();
+        }
+        // Supervision: the trip, then the ticks held at rest after the stop.
+        let mut trip = None;
+        let (mut held, mut safe_state) = (0usize, false);
+        let (mut fallback_run, mut longest_fallback_run) = (0u32, 0u32);
         while ticks < max_ticks {
             let meas = plant.state();
             let t = ticks as f64 * tick_s;
             let t0 = Instant::now();
-            let out = match kind {
-                Controller::Topt => match observer.as_mut() {
-                    Some(obs) => {
-                        let r = obs.update(robot, &meas);
-                        let out = topt.step_compensated(&state, &meas, &r);
-                        obs.record(&out.tau);
-                        out
-                    }
-                    None => topt.step(&state, &meas),
-                },
-                Controller::Os => os.step(&state, &meas),
-                Controller::Tt => tt.step(t, &meas),
+            let r = match observer.as_mut() {
+                Some(obs) => obs.update(robot, &meas),
+                None => [0.0; D],
             };
+            let out = match (trip.is_some(), kind) {
+                (true, _) => stop.step_compensated(&state, &meas, &r),
+                (false, Controller::Topt) => topt.step_compensated(&state, &meas, &r),
+                (false, Controller::Os) => os.step(&state, &meas),
+                (false, Controller::Tt) => tt.step(t, &meas),
+            };
+            if let Some(obs) = observer.as_mut() {
+                obs.record(&out.tau);
+            }
             times.push(t0.elapsed().as_secs_f64() * 1e6);
-            let (s_shown, x_shown) = match kind {
-                Controller::Tt => {
+            let (s_shown, x_shown) = match (trip.is_some(), kind) {
+                (false, Controller::Tt) => {
                     let (r, _) = profile.at_time(t);
                     (r.s, r.x())
                 }
@@ -794,6 +952,10 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
             trace.error.push(out.error_norm);
             max_err = max_err.max(out.error_norm);
             infeasible += usize::from(out.status.fallback);
+            if trip.is_none() {
+                fallback_run = if out.status.fallback { fallback_run + 1 } else { 0 };
+                longest_fallback_run = longest_fallback_run.max(fallback_run);
+            }
             clamped += usize::from(out.status.clamped);
             ratio = ratio.max(tb.ratio(&out.tau_unclamped));
             plant
@@ -802,7 +964,29 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
             state = out.next;
             ticks += 1;
             last = Some(out);
-            if out.status.done {
+            let Some(sup) = supervisor.as_mut() else {
+                if out.status.done {
+                    break;
+                }
+                continue;
+            };
+            if trip.is_some() {
+                // The stop: watched against twice the window, then held at rest.
+                if sup.watch_stop(&out).is_some() {
+                    safe_state = true;
+                    break;
+                }
+                held += usize::from(out.status.done);
+                if held >= STOP_HOLD_TICKS {
+                    break;
+                }
+            } else if let Some(why) = sup.watch(&out) {
+                trip = Some(why);
+                // TT's path state is its reference's; the stop starts from there.
+                if kind == Controller::Tt {
+                    state = profile.at_time(t + tick_s).0;
+                }
+            } else if out.status.done {
                 break;
             }
         }
@@ -825,8 +1009,19 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
             kind.key().to_string(),
             ControllerReport {
                 duration_s: ticks as f64 * tick_s,
-                done: status.done,
-                in_terminal_set: status.in_terminal_set,
+                done: status.done && trip.is_none(),
+                in_terminal_set: status.in_terminal_set && trip.is_none(),
+                stopped: trip.is_some(),
+                stop_reason: trip.map(|why| {
+                    if safe_state {
+                        format!("{why}; the stop lost the path too: safe state")
+                    } else {
+                        why.to_string()
+                    }
+                }),
+                stop_kind: trip.map(|why| why.kind()),
+                safe_state,
+                longest_fallback_run,
                 max_error_rad: max_err,
                 final_error_rad: final_err,
                 infeasible_ticks: infeasible,
@@ -872,6 +1067,7 @@ fn percentiles(v: &mut [f64]) -> TickTimes {
 /// Run `toptrack simulate`.
 pub fn run(args: &SimulateArgs) -> Result<()> {
     check_table_args(args)?;
+    check_supervision_args(args)?;
     let cfg = SimConfig::from_args(args);
     check_config(&cfg, args.plot.as_deref())?;
     let outcome = simulate(&cfg)?;
@@ -881,21 +1077,34 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         crate::plot::plot_simulation(plot, &outcome, &crate::input::named_output("plot", &inputs))?;
     }
     let r = &outcome.report;
-    // A run in which no controller reached the path end failed on its own terms (exit 1),
-    // after its report.
-    let none_done = r.controllers.values().all(|c| !c.done);
-    let failed = || {
-        anyhow::anyhow!(
-            "no controller reached the path end within {MAX_SIM_TIME_S} s of simulated time \
-             (done false): the tracking failed"
-        )
+    // A run that supervision stopped is a safety stop (exit 3); one in which no controller
+    // reached the path end failed on its own terms (exit 1); both after the report.
+    let verdict = || -> Result<()> {
+        let stops: Vec<String> = r
+            .controllers
+            .iter()
+            .filter_map(|(k, c)| c.stop_reason.as_ref().map(|why| format!("{k}: {why}")))
+            .collect();
+        if !stops.is_empty() {
+            return Err(anyhow::Error::new(crate::input::EndedRun {
+                code: crate::input::EXIT_SAFETY_STOP,
+                message: format!(
+                    "stopped by supervision (the path-preserving stop, then hold): {}",
+                    stops.join("; ")
+                ),
+            }));
+        }
+        if r.controllers.values().all(|c| !c.done) {
+            bail!(
+                "no controller reached the path end within {MAX_SIM_TIME_S} s of simulated \
+                 time (done false): the tracking failed"
+            );
+        }
+        Ok(())
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(r)?);
-        if none_done {
-            return Err(failed());
-        }
-        return Ok(());
+        return verdict();
     }
     println!(
         "nominal time-optimal duration {:.4} s ({} stages, R = {}); TOPT's disturbance \
@@ -907,7 +1116,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .map_or_else(|| "off".to_string(), |k| format!("on (K_O = {k} 1/s)"))
     );
     println!(
-        "{:<6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>8} {:>7} {:>17}",
+        "{:<6} {:>9} {:>10} {:>10} {:>10} {:>8} {:>8} {:>7} {:>17}  stop",
         "ctrl",
         "dur [s]",
         "max e",
@@ -921,7 +1130,7 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
     for kind in [Controller::Topt, Controller::Os, Controller::Tt] {
         if let Some(c) = r.controllers.get(kind.key()) {
             println!(
-                "{:<6} {:>9.3} {:>10.4} {:>10.2e} {:>10} {:>8} {:>8.3} {:>7} {:>8.2}/{:<8.2}",
+                "{:<6} {:>9.3} {:>10.4} {:>10.2e} {:>10} {:>8} {:>8.3} {:>7} {:>8.2}/{:<8.2}  {}",
                 kind.key(),
                 c.duration_s,
                 c.max_error_rad,
@@ -931,15 +1140,13 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
                 c.max_torque_ratio,
                 c.done,
                 c.tick_us.p50,
-                c.tick_us.p99
+                c.tick_us.p99,
+                c.stop_reason.as_deref().unwrap_or("-")
             );
         }
     }
     if let Some(plot) = &args.plot {
         println!("plots written to {}", plot.display());
     }
-    if none_done {
-        return Err(failed());
-    }
-    Ok(())
+    verdict()
 }

@@ -83,3 +83,58 @@ fn bad_input_is_explained() {
     let err = fails(toptrack().args(["simulate", "--plot", "x.pdf", "--controller", "tt"]));
     assert!(err.contains(".svg or .png"), "{err}");
 }
+
+/// Supervision as a user meets it (issue 17 item 4): a run that loses the path is stopped,
+/// reported with its reason in the JSON and exits 3; a start away from p(0) is refused with
+/// exit 2 before anything runs.
+#[test]
+fn a_lost_path_stops_with_exit_3_and_a_far_start_is_refused_with_exit_2() {
+    let out = toptrack()
+        .current_dir(repo_root())
+        .args([
+            "simulate",
+            "--scenario",
+            "thesis-ch6",
+            "--controller",
+            "topt",
+            "--plant-payload-kg",
+            "5",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(3), "{out:?}");
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let c = &v["controllers"]["topt"];
+    assert_eq!(c["stopped"], true, "{c}");
+    assert_eq!(c["done"], false, "{c}");
+    assert_eq!(c["stop_kind"], "following_error", "{c}");
+    let why = c["stop_reason"].as_str().unwrap();
+    assert!(why.contains("following error"), "{why}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("stopped by supervision"), "{stderr}");
+
+    let out = toptrack()
+        .current_dir(repo_root())
+        .args(["simulate", "--initial-error=0.5,0,0,0,0,0", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2), "{out:?}");
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("refusing to start")
+            && stderr.contains("joint 0 is 0.5000 rad off")
+            && stderr.contains("move it to p(s_0) first"),
+        "{stderr}"
+    );
+    assert!(out.stdout.is_empty(), "nothing reported for a run that never ran");
+    // Out-of-range settings name the option and the range.
+    for (option, value, range) in [
+        ("--following-error", "0", "(0, 100]"),
+        ("--start-tolerance", "1e9", "(0, 100]"),
+        ("--max-fallback-ticks", "0", "1..=10000"),
+    ] {
+        let err = fails(toptrack().args(["simulate", option, value]));
+        assert!(err.contains(option) && err.contains(range), "{err}");
+    }
+}

@@ -34,9 +34,12 @@ OPTIONS (override the config file):
 EXIT CODES:
     0  path finished (held, then safe state)
     1  stopped by SIGINT/SIGTERM or --max-cycles (path-preserving stop, held)
-    2  bad usage, config, URDF or table (nothing was commanded)
-    3  stopped by a safety trigger (stale/invalid state, sequence, drive fault, lost bus; held)
-    4  fault: the stop was impossible (no state) or the law failed; safe state commanded";
+    2  bad usage, config, URDF or table, or the arm too far from the path's start to arm
+       (watchdog.start_tolerance_rad; nothing was commanded)
+    3  stopped by a safety trigger (stale/invalid state, sequence, drive fault, lost bus,
+       following error, fallback run, the robot's NO_COMMAND; held)
+    4  fault: the stop was impossible (no state, the stop lost the path, the robot's brakes set
+       while tracking) or the law failed; safe state commanded";
 
 /// Which law drives the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -175,7 +178,8 @@ fn run_topt<const DOF: usize>(cfg: &Config, table: &TableView<'_>) -> Result<Run
         &inputs,
         cfg.period_us as f64 * 1e-6,
         cfg.law.observer_gain(),
-    )?;
+    )?
+    .with_supervision(cfg.watchdog.supervision::<DOF>())?;
     let sets = match inputs.set_kind() {
         SetKind::Robust => "robust",
         SetKind::Nominal => "nominal",

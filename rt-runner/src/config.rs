@@ -29,6 +29,10 @@
 //! velocity_margin = 1.5         # 1 ..= 10
 //! freeze_cycles = 20            # ≤ 100000: position bit-identical in this many consecutive fresh states …
 //! freeze_min_speed = 0.05       # … while the drive reports |q̇| ≥ this (rad/s, (0, 1000]) → frozen joint, stop; 0 cycles = off
+//! following_error_rad = 1.0     # (0, 100]: ‖q − p(s)‖ (and each |q_j − p_j(s)|) beyond this → path-preserving stop (exit 3); twice it while stopping → safe state (exit 4)
+//! following_error_joint_rad = [0.5, …]  # optional, per joint, (0, 100] rad: tighter windows for single joints
+//! max_fallback_ticks = 500      # 1 ..= 10000 consecutive cycles outside the robust sets → stop
+//! start_tolerance_rad = 0.2     # (0, 100]: refuse to arm when ‖q − p(0)‖ exceeds it (exit 2; move the arm to p(0) first)
 //!
 //! [stop]
 //! hold_ms = 500                 # ≤ 600000: hold after the path end / a completed stop, then safe state and exit
@@ -43,6 +47,7 @@
 use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
+use toptrack_core::tracking::supervision;
 
 /// Which transport.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
@@ -97,6 +102,34 @@ pub struct Watchdog {
     /// The reported speed above which an unchanged position is a frozen drive, rad/s. Choose
     /// `freeze_min_speed · freeze_cycles · period` of at least a few encoder counts.
     pub freeze_min_speed: f64,
+    /// Following-error window on `‖q − p(s)‖` and, where `following_error_joint_rad` is
+    /// absent, on every `|q_j − p_j(s)|` \[rad\] (`core::tracking::supervision`).
+    pub following_error_rad: f64,
+    /// Per-joint following-error windows \[rad\].
+    pub following_error_joint_rad: Option<Vec<f64>>,
+    /// Consecutive fallback cycles that stop the run.
+    pub max_fallback_ticks: u32,
+    /// Largest `‖q − p(s_0)‖` at which the runner arms \[rad\].
+    pub start_tolerance_rad: f64,
+}
+
+impl Watchdog {
+    /// The supervision's limits for a `DOF`-joint table (after [`Config::check_dof`]).
+    #[must_use]
+    pub fn supervision<const DOF: usize>(&self) -> toptrack_core::tracking::SupervisionLimits<DOF> {
+        let joint = |j: usize| {
+            self.following_error_joint_rad
+                .as_ref()
+                .and_then(|v| v.get(j).copied())
+                .unwrap_or(self.following_error_rad)
+        };
+        toptrack_core::tracking::SupervisionLimits {
+            joint_window_rad: core::array::from_fn(joint),
+            norm_window_rad: self.following_error_rad,
+            max_fallback_ticks: self.max_fallback_ticks,
+            start_tolerance_rad: self.start_tolerance_rad,
+        }
+    }
 }
 
 impl Default for Watchdog {
@@ -112,6 +145,10 @@ impl Default for Watchdog {
             velocity_margin: 1.5,
             freeze_cycles: 20,
             freeze_min_speed: 0.05,
+            following_error_rad: supervision::DEFAULT_FOLLOWING_ERROR_RAD,
+            following_error_joint_rad: None,
+            max_fallback_ticks: supervision::DEFAULT_MAX_FALLBACK_TICKS,
+            start_tolerance_rad: supervision::DEFAULT_START_TOLERANCE_RAD,
         }
     }
 }
@@ -515,6 +552,35 @@ impl Config {
                 &format!("in (0, {MAX_SPEED}] rad/s"),
             )?;
         }
+        for (key, v) in [
+            ("watchdog.following_error_rad", w.following_error_rad),
+            ("watchdog.start_tolerance_rad", w.start_tolerance_rad),
+        ] {
+            if !(v > 0.0 && v <= supervision::MAX_WINDOW_RAD) {
+                return Err(err(
+                    key,
+                    format!(
+                        "{} is outside (0, {}] rad",
+                        short_number(v),
+                        supervision::MAX_WINDOW_RAD
+                    ),
+                ));
+            }
+        }
+        if let Some(v) = &w.following_error_joint_rad {
+            check_list(
+                "watchdog.following_error_joint_rad",
+                v,
+                |x| x > 0.0 && x <= supervision::MAX_WINDOW_RAD,
+                &format!("in (0, {}] rad", supervision::MAX_WINDOW_RAD),
+            )?;
+        }
+        in_range(
+            "watchdog.max_fallback_ticks",
+            w.max_fallback_ticks,
+            1..=supervision::MAX_FALLBACK_TICKS,
+            "cycles",
+        )?;
         in_range("stop.hold_ms", self.stop.hold_ms, 0..=MAX_HOLD_MS, "ms")?;
         // K_O dt ≤ 1: above it the discrete observer overshoots.
         let max_gain = 1e6 / self.period_us as f64;
@@ -556,6 +622,7 @@ impl Config {
             ("watchdog.q_min", &w.q_min),
             ("watchdog.q_max", &w.q_max),
             ("watchdog.qd_max", &w.qd_max),
+            ("watchdog.following_error_joint_rad", &w.following_error_joint_rad),
         ] {
             if let Some(v) = v
                 && v.len() != dof
@@ -705,6 +772,22 @@ mod tests {
                 format!("{MIN}[law]\nobserver_gain = nan\n"),
                 "law.observer_gain",
             ),
+            (
+                format!("{MIN}[watchdog]\nfollowing_error_rad = 0.0\n"),
+                "watchdog.following_error_rad",
+            ),
+            (
+                format!("{MIN}[watchdog]\nstart_tolerance_rad = 1e9\n"),
+                "watchdog.start_tolerance_rad",
+            ),
+            (
+                format!("{MIN}[watchdog]\nmax_fallback_ticks = 0\n"),
+                "watchdog.max_fallback_ticks",
+            ),
+            (
+                format!("{MIN}[watchdog]\nfollowing_error_joint_rad = [0.5, -1.0]\n"),
+                "watchdog.following_error_joint_rad",
+            ),
         ];
         for (text, key) in cases {
             let e = Config::from_toml(&text).unwrap_err();
@@ -712,6 +795,19 @@ mod tests {
         }
         let c = Config::from_toml(&format!("{MIN}[watchdog]\nq_min = [0.0]\n")).unwrap();
         assert_eq!(c.check_dof(2).unwrap_err().key, "watchdog.q_min");
+        // Supervision: defaults of the core; a per-joint window overrides the norm's per joint.
+        let sup = Config::from_toml(MIN).unwrap().watchdog.supervision::<2>();
+        assert_eq!(sup, toptrack_core::tracking::SupervisionLimits::default());
+        let c = Config::from_toml(&format!(
+            "{MIN}[watchdog]\nfollowing_error_rad = 0.8\nfollowing_error_joint_rad = [0.3, 0.5]\n"
+        ))
+        .unwrap();
+        let sup = c.watchdog.supervision::<2>();
+        assert_eq!((sup.joint_window_rad, sup.norm_window_rad), ([0.3, 0.5], 0.8));
+        assert_eq!(
+            c.check_dof(3).unwrap_err().key,
+            "watchdog.following_error_joint_rad"
+        );
         // The observer: on by default; off leaves the gain unused; 1/period is accepted.
         assert_eq!(
             Config::from_toml(MIN).unwrap().law.observer_gain(),

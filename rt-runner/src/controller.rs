@@ -2,6 +2,8 @@
 //! `core::tracking` (TOPT step and path-preserving safe stop) and by the [`PdHold`] test law. The runner owns the timing, the watchdog, the
 //! torque clamp and the transport; the controller owns the path state (s, ṡ).
 
+use toptrack_core::tracking::{StartRefused, Trip};
+
 /// The measured joint state handed to the controller (first `DOF` joints of a
 /// [`JointState`](crate::messages::JointState), already checked finite and in range).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -81,6 +83,20 @@ pub trait Controller<const DOF: usize> {
     /// s = 0, ṡ = 0, or the path point nearest `state.q`).
     fn start(&mut self, state: &JointSample<DOF>);
 
+    /// Whether tracking may begin from `state` (the first valid state, before
+    /// [`Controller::start`]): refused when the arm is too far from the path's start
+    /// (`core::tracking::supervision`). Required, like [`Controller::trip`], so that a wrapper
+    /// cannot drop the supervision by not forwarding it.
+    ///
+    /// # Errors
+    /// Why not, naming the joint and the error.
+    fn check_start(&self, state: &JointSample<DOF>) -> Result<(), StartRefused>;
+
+    /// What the supervision found in the last [`Controller::step`] (a following error, a
+    /// fallback run: the runner stops along the path) or [`Controller::stop_step`] (the stop
+    /// lost the path: the runner goes to the safe state).
+    fn trip(&self) -> Option<Trip>;
+
     /// One tracking step of length `dt` seconds (the nominal period): τ, u and the new (s, ṡ).
     fn step(&mut self, state: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF>;
 
@@ -134,6 +150,15 @@ impl<const DOF: usize> Controller<DOF> for PdHold<DOF> {
         self.target = state.q;
         self.steps = 0;
         self.s = 0.0;
+    }
+
+    /// No supervision: the hold has no path to be away from.
+    fn check_start(&self, _: &JointSample<DOF>) -> Result<(), StartRefused> {
+        Ok(())
+    }
+
+    fn trip(&self) -> Option<Trip> {
+        None
     }
 
     fn step(&mut self, state: &JointSample<DOF>, _dt: f64) -> ControlOutput<DOF> {

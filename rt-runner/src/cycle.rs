@@ -14,6 +14,7 @@ use crate::bus::{Bus, BusError};
 use crate::controller::{ControlOutput, Controller, JointSample, StepStatus};
 use crate::messages::{CommandMode, JointCommand, JointState, MAX_DOF, status};
 use crate::telemetry::Metrics;
+use toptrack_core::tracking::{StartRefused, Trip};
 
 /// Time source and pacing.
 pub trait Clock {
@@ -188,6 +189,19 @@ pub enum Reason {
     NoState,
     /// The controller returned `Failed` or a non-finite torque.
     ControllerFailed,
+    /// The first state is too far from the path's start: nothing was commanded (exit 2).
+    StartRefused(StartRefused),
+    /// Supervision: the arm lost the path (following error) or the law left its sets for too
+    /// long (fallback run): path-preserving stop.
+    Supervision(Trip),
+    /// Supervision during the stop: the arm drifts off the path it is stopping on: safe state.
+    StopLostPath(Trip),
+    /// The robot side engaged its brakes or safe torque off ([`status::SAFE_STATE`]) after it
+    /// had released them for tracking: no torque is applied, so no stop along the path either.
+    RobotSafeState,
+    /// The robot side reports that the command stream stopped ([`status::NO_COMMAND`], its
+    /// own watchdog fired).
+    RobotSawNoCommand,
     /// The loop panicked (in the law, the transport or the runner itself).
     Panicked,
 }
@@ -227,6 +241,16 @@ impl fmt::Display for Reason {
             Self::BusLost(e) => write!(f, "{e}"),
             Self::NoState => write!(f, "no joint state: zero torque / safe state"),
             Self::ControllerFailed => write!(f, "controller failed"),
+            Self::StartRefused(r) => write!(f, "refusing to arm: {r}"),
+            Self::Supervision(t) => write!(f, "{t}"),
+            Self::StopLostPath(t) => write!(f, "the stop lost the path: {t}: safe state"),
+            Self::RobotSafeState => write!(
+                f,
+                "the robot engaged its brakes / safe torque off while tracking (SAFE_STATE)"
+            ),
+            Self::RobotSawNoCommand => {
+                write!(f, "the robot reports the command stream stopped (NO_COMMAND)")
+            }
             Self::Panicked => write!(f, "the RT loop panicked: safe state"),
         }
     }
@@ -343,10 +367,12 @@ pub struct Outcome {
 
 impl Outcome {
     /// 0: path finished and held; 1: stopped by a signal or the cycle limit (held);
+    /// 2: refused to arm (the arm is away from the path's start; nothing was commanded);
     /// 3: stopped by a safety trigger (held); 4: fault (safe state).
     #[must_use]
     pub fn exit_code(&self) -> u8 {
         match (self.final_state, self.trigger) {
+            (_, Some(Reason::StartRefused(_))) => 2,
             (RunState::Done, Some(Reason::PathFinished)) => 0,
             (RunState::Done, Some(Reason::Signal | Reason::CycleLimit)) => 1,
             (RunState::Done, _) => 3,
@@ -387,6 +413,9 @@ pub struct Runner<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> {
     /// while reporting motion (see [`Params::freeze_cycles`]).
     frozen_for: [u32; DOF],
     stale: u32,
+    /// A fresh state without [`status::SAFE_STATE`] was seen since tracking began: the robot
+    /// released its brakes for the motion, and setting them again is a fault.
+    released: bool,
     armed_cycles: u64,
     hold: u64,
     cmd_seq: u64,
@@ -429,6 +458,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             last_seq: None,
             frozen_for: [0; DOF],
             stale: 0,
+            released: false,
             armed_cycles: 0,
             hold: 0,
             cmd_seq: 0,
@@ -565,6 +595,17 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
         if flag.is_none() && msg.status & status::NOT_ENABLED != 0 {
             flag = Some(Reason::DriveNotEnabled);
         }
+        // The brakes hold the robot until the first torque arrives, so SAFE_STATE is normal
+        // until the robot has released them once.
+        let tracking = matches!(self.state, RunState::Tracking | RunState::Stopping);
+        if msg.status & status::SAFE_STATE == 0 {
+            self.released |= tracking;
+        } else if flag.is_none() && self.released {
+            flag = Some(Reason::RobotSafeState);
+        }
+        if flag.is_none() && msg.status & status::NO_COMMAND != 0 {
+            flag = Some(Reason::RobotSawNoCommand);
+        }
         let frozen = self.update_freeze(&sample);
         if flag.is_none() {
             flag = frozen;
@@ -663,10 +704,15 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
         if self.state == RunState::Armed {
             match (classified_fresh, trigger) {
                 (true, None) => {
-                    if let Some(s) = self.last {
-                        self.ctrl.start(&s);
+                    let refused = self.last.and_then(|s| self.ctrl.check_start(&s).err());
+                    if let Some(r) = refused {
+                        self.transition(RunState::Fault, Reason::StartRefused(r));
+                    } else {
+                        if let Some(s) = self.last {
+                            self.ctrl.start(&s);
+                        }
+                        self.transition(RunState::Tracking, Reason::FirstState);
                     }
-                    self.transition(RunState::Tracking, Reason::FirstState);
                 }
                 // A bad or flagged first state: never arm on a broken robot.
                 (_, Some(r)) if !matches!(r, Reason::BusLost(_)) => {
@@ -709,7 +755,13 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                 None
             };
             if let Some(r) = why {
-                self.transition(RunState::Stopping, r);
+                // Brakes on: nothing to stop along the path with.
+                let to = if r == Reason::RobotSafeState {
+                    RunState::Fault
+                } else {
+                    RunState::Stopping
+                };
+                self.transition(to, r);
             } else if let Some(s) = self.last {
                 let out = self.ctrl.step(&s, dt);
                 if !Self::output_ok(&out) {
@@ -719,7 +771,9 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                     if out.status == StepStatus::Fallback {
                         self.fallback_ticks += 1;
                     }
-                    if out.status == StepStatus::Finished {
+                    if let Some(trip) = self.ctrl.trip() {
+                        self.transition(RunState::Stopping, Reason::Supervision(trip));
+                    } else if out.status == StepStatus::Finished {
                         self.transition(RunState::Stopping, Reason::PathFinished);
                     }
                     self.send(now, Some(&out));
@@ -732,9 +786,15 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
         if matches!(self.state, RunState::Stopping | RunState::Done) {
             if self.stale >= self.params.stale_cycles + self.params.stop_stale_cycles {
                 self.transition(RunState::Fault, Reason::NoState);
+            } else if trigger == Some(Reason::RobotSafeState) {
+                self.transition(RunState::Fault, Reason::RobotSafeState);
             } else if let Some(s) = self.last {
                 let out = self.ctrl.stop_step(&s, dt);
-                if Self::output_ok(&out) {
+                if let Some(trip) = self.ctrl.trip() {
+                    self.transition(RunState::Fault, Reason::StopLostPath(trip));
+                } else if !Self::output_ok(&out) {
+                    self.transition(RunState::Fault, Reason::ControllerFailed);
+                } else {
                     self.s = out.s;
                     if self.state == RunState::Stopping && out.status == StepStatus::Holding {
                         self.transition(RunState::Done, Reason::StopComplete);
@@ -754,7 +814,6 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                     self.cycle += 1;
                     return false;
                 }
-                self.transition(RunState::Fault, Reason::ControllerFailed);
             } else {
                 self.transition(RunState::Fault, Reason::NoState);
             }

@@ -13,8 +13,8 @@ use toptrack_core::path::Path;
 use toptrack_core::table::{TablePath, TableView};
 use toptrack_core::topp::Interval;
 use toptrack_core::tracking::{
-    self, DisturbanceObserver, Gains, JointState, PathState, SafeStop, StepOutput, Topt,
-    TorqueBounds,
+    self, DisturbanceObserver, Gains, JointState, PathState, SafeStop, StartRefused, StepOutput,
+    SupervisionLimits, Supervisor, Topt, TorqueBounds, Trip,
 };
 
 use crate::controller::{ControlOutput, Controller, JointSample, StepStatus};
@@ -156,8 +156,15 @@ pub struct TableLaw<'a, const DOF: usize> {
     /// The stamp of the last sample the observer was updated with (a repeated stamp is a
     /// stale sample: the observer skips it).
     observed_stamp_ns: Option<u64>,
+    /// The supervision (start check, following-error windows, fallback-run limit;
+    /// `None`: none, [`TableLaw::with_supervision`]).
+    supervisor: Option<Supervisor<DOF>>,
+    /// What the supervision found in the last step.
+    trip: Option<Trip>,
     state: PathState,
     s_start: f64,
+    /// `p(s_start)`: where the arm must be to start.
+    path_start: [f64; DOF],
     /// Whether the "path end outside the terminal set" warning was logged (once per run).
     terminal_miss_logged: bool,
 }
@@ -185,19 +192,33 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
         let stop = SafeStop::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
             .map_err(LawError::Tracking)?;
         let s_start = i.path.s_range().0;
+        let path_start = i.path.eval(s_start).q;
         Ok(Self {
             topt,
             stop,
             robot: &i.robot,
             observer,
             observed_stamp_ns: None,
+            supervisor: None,
+            trip: None,
             state: PathState {
                 s: s_start,
                 sd: 0.0,
             },
             s_start,
+            path_start,
             terminal_miss_logged: false,
         })
+    }
+
+    /// The law under supervision with `limits` (`runner.toml` `[watchdog]`): the start check
+    /// of [`Controller::check_start`] and the trips of [`Controller::trip`].
+    ///
+    /// # Errors
+    /// [`LawError::Tracking`] when the limits are out of range.
+    pub fn with_supervision(mut self, limits: SupervisionLimits<DOF>) -> Result<Self, LawError> {
+        self.supervisor = Some(Supervisor::new(limits).map_err(LawError::Tracking)?);
+        Ok(self)
     }
 
     /// The path state `(s, ṡ)`.
@@ -275,6 +296,21 @@ impl<const DOF: usize> Controller<DOF> for TableLaw<'_, DOF> {
             obs.reset();
         }
         self.observed_stamp_ns = None;
+        self.trip = None;
+        if let Some(sup) = &mut self.supervisor {
+            sup.reset();
+        }
+    }
+
+    fn check_start(&self, state: &JointSample<DOF>) -> Result<(), StartRefused> {
+        match &self.supervisor {
+            Some(sup) => sup.check_start(&state.q, &self.path_start),
+            None => Ok(()),
+        }
+    }
+
+    fn trip(&self) -> Option<Trip> {
+        self.trip
     }
 
     fn step(&mut self, state: &JointSample<DOF>, _dt: f64) -> ControlOutput<DOF> {
@@ -286,6 +322,7 @@ impl<const DOF: usize> Controller<DOF> for TableLaw<'_, DOF> {
             state,
             |meas, r| topt.step_compensated(&path_state, meas, r),
         );
+        self.trip = self.supervisor.as_mut().and_then(|sup| sup.watch(&out));
         let status = if out.status.done {
             if !out.status.in_terminal_set && !self.terminal_miss_logged {
                 self.terminal_miss_logged = true;
@@ -312,6 +349,7 @@ impl<const DOF: usize> Controller<DOF> for TableLaw<'_, DOF> {
             state,
             |meas, r| stop.step_compensated(&path_state, meas, r),
         );
+        self.trip = self.supervisor.as_ref().and_then(|sup| sup.watch_stop(&out));
         let status = if out.status.done {
             StepStatus::Holding
         } else if out.status.fallback {
@@ -400,5 +438,48 @@ mod tests {
         assert_eq!(law.path_state(), before);
         let out = law.stop_step(&sample(q0, [f64::INFINITY, 0.0]), 1e-3);
         assert_eq!(out.status, StepStatus::Failed);
+    }
+
+    #[test]
+    fn supervision_refuses_a_far_start_and_trips_on_a_following_error() {
+        let t = TableView::parse(TABLE).unwrap();
+        let inputs = LawInputs::<2>::new(&t, robot()).unwrap();
+        let limits = SupervisionLimits {
+            joint_window_rad: [0.3, 0.3],
+            norm_window_rad: 0.3,
+            max_fallback_ticks: 100,
+            start_tolerance_rad: 0.1,
+        };
+        let mut law = TableLaw::new(&inputs, 1e-3, Some(50.0))
+            .unwrap()
+            .with_supervision(limits)
+            .unwrap();
+        let q0 = inputs.path().eval(0.0).q;
+        assert_eq!(law.check_start(&sample(q0, [0.0; 2])), Ok(()));
+        let far = [q0[0], q0[1] + 0.5];
+        let refused = law.check_start(&sample(far, [0.0; 2])).unwrap_err();
+        assert_eq!(refused.joint, 1);
+        assert!((refused.norm_rad - 0.5).abs() < 1e-12, "{refused:?}");
+        law.start(&sample(q0, [0.0; 2]));
+        let _ = law.step(&sample(q0, [0.0; 2]), 1e-3);
+        assert_eq!(law.trip(), None);
+        let _ = law.step(&sample(far, [0.0; 2]), 1e-3);
+        assert!(
+            matches!(law.trip(), Some(Trip::JointError { joint: 1, .. })),
+            "{:?}",
+            law.trip()
+        );
+        // The stop allows twice the window: 0.5 < 0.6.
+        let _ = law.stop_step(&sample(far, [0.0; 2]), 1e-3);
+        assert_eq!(law.trip(), None);
+        let farther = [q0[0], q0[1] + 0.7];
+        let _ = law.stop_step(&sample(farther, [0.0; 2]), 1e-3);
+        assert!(law.trip().is_some());
+        // Out-of-range limits are refused.
+        let bad = SupervisionLimits {
+            norm_window_rad: -1.0,
+            ..limits
+        };
+        assert!(TableLaw::new(&inputs, 1e-3, None).unwrap().with_supervision(bad).is_err());
     }
 }

@@ -10,6 +10,7 @@ use std::time::Duration;
 
 use serde::Serialize;
 use toptrack_core::path::Path;
+use toptrack_core::tracking::{StartRefused, Trip};
 
 use crate::controller::{ControlOutput, Controller, JointSample};
 
@@ -478,6 +479,14 @@ impl<const DOF: usize, C: Controller<DOF>, P: Path<DOF>> Controller<DOF>
         self.sd = 0.0;
         self.cursor = 0;
         self.inner.start(state);
+    }
+
+    fn check_start(&self, state: &JointSample<DOF>) -> Result<(), StartRefused> {
+        self.inner.check_start(state)
+    }
+
+    fn trip(&self) -> Option<Trip> {
+        self.inner.trip()
     }
 
     fn step(&mut self, state: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {

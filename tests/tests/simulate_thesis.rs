@@ -143,12 +143,65 @@ fn an_unmodelled_payload_under_the_thesis_radius_does_not_run_away() {
         let mut cfg = SimConfig::thesis_ch6();
         cfg.controllers = vec![Controller::Topt];
         cfg.plant_payload_kg = kg;
+        // The law alone: supervision would stop a runaway before the bound.
+        cfg.supervision = None;
         let out = simulate(&cfg).unwrap_or_else(|err| panic!("{kg} kg: {err:#}"));
         let c = &out.report.controllers["topt"];
         println!("{kg} kg: {c:?}");
         assert!(c.done && c.infeasible_ticks > 0, "{kg} kg: {c:?}");
         assert!(c.max_error_rad <= bound, "{kg} kg: {c:?}");
     }
+}
+
+/// Supervision (issue 17 item 4) with its defaults on the thesis scenario: TOPT keeps the path
+/// with an unmodelled 1 kg (0.78 rad, under the 1 rad window) and is stopped with 5 kg (the
+/// error passes 1 rad 0.2 s in); a tighter window and a fallback limit of one tick trip where
+/// they must; a start 1 rad/joint away is refused as bad input naming joint and error.
+#[test]
+fn supervision_stops_a_lost_path_and_refuses_a_start_away_from_it() {
+    let topt = |cfg: &SimConfig| {
+        let out = simulate(cfg).unwrap_or_else(|err| panic!("{err:#}"));
+        out.report.controllers["topt"].clone()
+    };
+    let mut cfg = SimConfig::thesis_ch6();
+    cfg.controllers = vec![Controller::Topt];
+    cfg.plant_payload_kg = 1.0;
+    let kept = topt(&cfg);
+    assert!(kept.done && !kept.stopped, "{kept:?}");
+    cfg.plant_payload_kg = 5.0;
+    let lost = topt(&cfg);
+    println!("1 kg {kept:?}\n5 kg {lost:?}");
+    assert!(!lost.done && lost.stopped, "{lost:?}");
+    assert_eq!(lost.stop_kind, Some("following_error"), "{lost:?}");
+    assert!(lost.stop_reason.as_deref().unwrap().contains("window 1 rad"));
+    assert!(lost.duration_s < 0.5, "stopped early: {lost:?}");
+
+    cfg.plant_payload_kg = 0.5;
+    let mut sup = cfg.supervision.unwrap();
+    sup.max_fallback_ticks = 1;
+    cfg.supervision = Some(sup);
+    let c = topt(&cfg);
+    assert_eq!(c.stop_kind, Some("fallback_run"), "{c:?}");
+    assert!(!c.safe_state, "the stop holds the arm on the path: {c:?}");
+
+    // The thesis's initial error (norm 0.1) is 0.1 above a 0.05 window at the first tick.
+    cfg.plant_payload_kg = 0.0;
+    cfg.supervision = Some(toptrack_tools::simulate::Supervision {
+        following_error_rad: 0.05,
+        ..Default::default()
+    });
+    let c = topt(&cfg);
+    assert!(c.stopped && c.duration_s < 0.2, "{c:?}");
+
+    cfg.supervision = Some(Default::default());
+    cfg.initial_error = vec![1.0; 6];
+    let err = simulate(&cfg).unwrap_err();
+    assert_eq!(toptrack_tools::input::exit_code(&err), 2, "{err:#}");
+    let msg = format!("{err:#}");
+    assert!(
+        msg.contains("2.4495 rad from the path's start") && msg.contains("joint 0 is 1.0000 rad off"),
+        "{msg}"
+    );
 }
 
 /// The disturbance observer (issue 17 item 2): with the exact model it changes nothing that

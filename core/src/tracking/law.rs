@@ -189,6 +189,7 @@ pub(super) fn finish<const DOF: usize>(
         u,
         u_path,
         next,
+        error: ct.e,
         error_norm: ct.error_norm(),
         status,
     }

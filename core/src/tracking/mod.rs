@@ -6,6 +6,7 @@
 //! | [`law`] | [`Topt`]: greedy path acceleration inside the robust controllable sets, computed torque | thesis §6.3.3, Conjecture 1; ARCHITECTURE.md "The TOPT control law" |
 //! | [`baselines`] | [`OnlineScaling`] (track the nominal `ṡ²*(s)`) and [`TrajectoryTracking`] (computed torque on `q_d(t)`) | thesis §6.4, refs \[32\], \[120\] |
 //! | [`safe_stop`] | [`SafeStop`]: the strongest admissible deceleration along the path, then hold | ARCHITECTURE.md "rt-runner" |
+//! | [`supervision`] | [`Supervisor`]: start check, following-error windows, fallback-run limit (runner and `simulate` alike) | issue 17 item 4 |
 //!
 //! All controllers share the computed-torque tracking controller of thesis Eq. (6.5), written
 //! with the error `e = q − p(s)` (the thesis uses `p − q`, so its `+K_p e + K_d ė` become
@@ -31,6 +32,7 @@ pub mod law;
 pub mod observer;
 pub mod safe_stop;
 mod set_tracking;
+pub mod supervision;
 
 use core::fmt;
 
@@ -38,6 +40,7 @@ pub use baselines::{NominalProfile, OnlineScaling, TrajectoryTracking};
 pub use law::Topt;
 pub use observer::{DEFAULT_OBSERVER_GAIN, DisturbanceObserver};
 pub use safe_stop::SafeStop;
+pub use supervision::{StartRefused, SupervisionLimits, Supervisor, Trip};
 
 use crate::dynamics::Robot;
 use crate::path::PathPoint;
@@ -514,7 +517,9 @@ pub struct StepOutput<const DOF: usize> {
     pub u_path: f64,
     /// Path state after the tick.
     pub next: PathState,
-    /// Position error norm `‖q − p(s)‖` at the start of the tick \[rad\] (for TT, `‖q − q_d‖`).
+    /// Position error `e = q − p(s)` at the start of the tick \[rad\] (for TT, `q − q_d`).
+    pub error: [f64; DOF],
+    /// Its norm `‖e‖₂` \[rad\].
     pub error_norm: f64,
     /// Flags.
     pub status: StepStatus,
@@ -540,6 +545,7 @@ impl<const DOF: usize> StepOutput<DOF> {
             u,
             u_path: u,
             next,
+            error: ct.e,
             error_norm: ct.error_norm(),
             status,
         }

@@ -426,6 +426,12 @@ fn torques_are_clamped_to_the_table_limits() {
 
 struct Broken;
 impl Controller<DOF> for Broken {
+    fn check_start(&self, _: &JointSample<DOF>) -> Result<(), StartRefused> {
+        Ok(())
+    }
+    fn trip(&self) -> Option<Trip> {
+        None
+    }
     fn start(&mut self, _: &JointSample<DOF>) {}
     fn step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
         ControlOutput {
@@ -465,6 +471,12 @@ struct Scripted {
     stop_calls: u32,
 }
 impl Controller<DOF> for Scripted {
+    fn check_start(&self, _: &JointSample<DOF>) -> Result<(), StartRefused> {
+        Ok(())
+    }
+    fn trip(&self) -> Option<Trip> {
+        None
+    }
     fn start(&mut self, _: &JointSample<DOF>) {
         self.sd = 0.5;
     }
@@ -577,6 +589,12 @@ struct PanicsAt {
     at: u64,
 }
 impl Controller<DOF> for PanicsAt {
+    fn check_start(&self, _: &JointSample<DOF>) -> Result<(), StartRefused> {
+        Ok(())
+    }
+    fn trip(&self) -> Option<Trip> {
+        None
+    }
     fn start(&mut self, s: &JointSample<DOF>) {
         self.hold.start(s);
     }
@@ -660,6 +678,12 @@ fn a_panicking_transport_still_gets_the_safe_state_and_a_second_panic_is_contain
 /// `torque / damping`); the stop holds with zero torque.
 struct Push(f64);
 impl Controller<DOF> for Push {
+    fn check_start(&self, _: &JointSample<DOF>) -> Result<(), StartRefused> {
+        Ok(())
+    }
+    fn trip(&self) -> Option<Trip> {
+        None
+    }
     fn start(&mut self, _: &JointSample<DOF>) {}
     fn step(&mut self, _: &JointSample<DOF>, _: f64) -> ControlOutput<DOF> {
         ControlOutput {
@@ -728,4 +752,136 @@ fn a_freeze_interrupted_by_one_fresh_value_starts_counting_again() {
     // 210 differs from 209, 211 differs from 210 (back to the frozen value): counting from 212.
     assert_eq!(t.cycle, 211 + 20, "{t:?}");
     assert!(matches!(t.reason, Reason::FrozenJoint { joint: 0, .. }));
+}
+
+#[test]
+fn brakes_set_again_while_tracking_fault_but_brakes_before_the_first_torque_do_not() {
+    let brakes = Inject::Status {
+        bits: status::SAFE_STATE,
+        mask: 0,
+        code: 0,
+    };
+    // A robot that never reports its brakes released: they are the holding brakes of the arm
+    // before motion, not a fault (the iceoryx2 sim-robot reports them until the first torque).
+    let mut r = runner(bus().inject(0, brakes), 50);
+    assert_eq!(drive(&mut r, 1000).exit_code(), 0);
+    // Released, then set again at cycle 25: no torque reaches the arm, no stop along the path.
+    let (r, o) = run_hold(bus().inject(25, brakes));
+    assert_eq!(o.final_state, RunState::Fault);
+    assert_eq!(o.trigger, Some(Reason::RobotSafeState));
+    assert_eq!(o.exit_code(), 4);
+    assert_eq!(r.last_command().mode(), Some(CommandMode::SafeState));
+    assert_eq!(first_stop(&r).to, RunState::Fault);
+}
+
+#[test]
+fn a_robot_that_saw_the_commands_stop_is_stopped_along_the_path() {
+    let no_command = Inject::Status {
+        bits: status::NO_COMMAND,
+        mask: 0,
+        code: 0,
+    };
+    let (_, o, t) = stopped(bus().inject(25, no_command));
+    assert_eq!((t.cycle, t.reason), (25, Reason::RobotSawNoCommand));
+    assert_eq!(o.exit_code(), 3);
+}
+
+/// A PD hold whose supervision refuses the start, trips at a tracking step, or trips during
+/// the stop.
+struct Supervised {
+    pd: PdHold<DOF>,
+    refuse_start: bool,
+    trip_at_step: u64,
+    trip_at_stop_step: u64,
+    steps: u64,
+    stop_steps: u64,
+    trip: Option<Trip>,
+}
+
+const TRIP: Trip = Trip::ErrorNorm {
+    norm_rad: 1.5,
+    window_rad: 1.0,
+};
+
+fn supervised(refuse_start: bool, trip_at_step: u64, trip_at_stop_step: u64) -> Supervised {
+    Supervised {
+        pd: hold(u64::MAX),
+        refuse_start,
+        trip_at_step,
+        trip_at_stop_step,
+        steps: 0,
+        stop_steps: 0,
+        trip: None,
+    }
+}
+
+impl Controller<DOF> for Supervised {
+    fn start(&mut self, s: &JointSample<DOF>) {
+        self.pd.start(s);
+    }
+    fn check_start(&self, s: &JointSample<DOF>) -> Result<(), StartRefused> {
+        if self.refuse_start {
+            Err(StartRefused {
+                joint: 1,
+                joint_error_rad: s.q[1],
+                norm_rad: 0.5,
+                tolerance_rad: 0.2,
+            })
+        } else {
+            Ok(())
+        }
+    }
+    fn trip(&self) -> Option<Trip> {
+        self.trip
+    }
+    fn step(&mut self, s: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.steps += 1;
+        self.trip = (self.steps == self.trip_at_step).then_some(TRIP);
+        self.pd.step(s, dt)
+    }
+    fn stop_step(&mut self, s: &JointSample<DOF>, dt: f64) -> ControlOutput<DOF> {
+        self.stop_steps += 1;
+        self.trip = (self.stop_steps == self.trip_at_stop_step).then_some(TRIP);
+        let mut out = self.pd.stop_step(s, dt);
+        // Decelerating for 5 steps, then holding.
+        if self.stop_steps < 5 {
+            out.status = StepStatus::Running;
+        }
+        out
+    }
+}
+
+#[test]
+fn supervision_refuses_the_start_stops_on_a_trip_and_faults_when_the_stop_loses_the_path() {
+    // Refused at the first state: nothing but the safe state is ever commanded, exit 2.
+    let mut r = runner_of(bus(), supervised(true, 0, 0), 50.0);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.final_state, RunState::Fault);
+    assert!(matches!(
+        o.trigger,
+        Some(Reason::StartRefused(StartRefused { joint: 1, .. }))
+    ));
+    assert_eq!(o.exit_code(), 2);
+    assert!(
+        r.bus
+            .sent
+            .iter()
+            .all(|c| c.mode() == Some(CommandMode::SafeState))
+    );
+    // A trip at step 30: path-preserving stop, hold, exit 3.
+    let mut r = runner_of(bus(), supervised(false, 30, 0), 50.0);
+    let o = drive(&mut r, 1000);
+    assert_eq!(first_stop(&r).reason, Reason::Supervision(TRIP));
+    assert_eq!((o.final_state, o.exit_code()), (RunState::Done, 3));
+    assert_eq!(r.bus.safe_state_calls, 1, "the safe state after the hold");
+    // The stop itself trips: safe state at once, exit 4.
+    let mut r = runner_of(bus(), supervised(false, 30, 3), 50.0);
+    let o = drive(&mut r, 1000);
+    assert_eq!(o.trigger, Some(Reason::Supervision(TRIP)));
+    assert_eq!(
+        r.transitions().last().unwrap().reason,
+        Reason::StopLostPath(TRIP)
+    );
+    assert_eq!((o.final_state, o.exit_code()), (RunState::Fault, 4));
+    assert_eq!(r.last_command().mode(), Some(CommandMode::SafeState));
 }

@@ -646,15 +646,21 @@ fn evaluate(
                         );
                     }
                     // The poll's budget can only be hit where more frames than the budget
-                    // arrived within one round: expected exactly then (the capture counts them).
-                    // The count is one only where the capture saw every round of the bus: a
+                    // arrived within one round (the capture counts them between SYNCs). The
+                    // count is one only where the capture saw every round of the bus: a
                     // missed SYNC merges two rounds (measured: 328 "in one round" against a
                     // budget of 256, no budget hit, in a run whose capture missed rounds).
+                    // And the runner's poll windows are the SYNC rounds shifted by its compute
+                    // time, which varies from cycle to cycle: frames that arrive while it
+                    // computes are read in the next poll. So a hit is expected only beyond the
+                    // budget by a quarter (measured: 264 frames in one round against 256, no
+                    // hit, every round captured, host under two busy loops; over 27 runs the
+                    // runs with hits had 240–383 at most in one round, 1–17 hits).
                     let most = wire.max_rx_per_round.get(i).copied().unwrap_or(0);
                     let hits = counter(runner, &b.iface, "rx_budget_hits");
                     let every_round = counter(runner, &b.iface, "rounds")
                         .is_some_and(|n| wire.rounds.get(i).is_some_and(|&w| u64::from(w) >= n));
-                    if every_round && most > rig.rx_budget {
+                    if every_round && most > rig.rx_budget + rig.rx_budget / 4 {
                         need(
                             hits.is_some_and(|n| n > 0),
                             format!(
