@@ -953,7 +953,11 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
             max_err = max_err.max(out.error_norm);
             infeasible += usize::from(out.status.fallback);
             if trip.is_none() {
-                fallback_run = if out.status.fallback { fallback_run + 1 } else { 0 };
+                fallback_run = if out.status.fallback {
+                    fallback_run + 1
+                } else {
+                    0
+                };
                 longest_fallback_run = longest_fallback_run.max(fallback_run);
             }
             clamped += usize::from(out.status.clamped);

@@ -428,11 +428,52 @@ fn cases() -> Vec<Case> {
             &["--plant-payload-kg", "[0, 10000]"],
         ),
         case("simulate --os-kx=-10", 2, &["--os-kx"]),
+        // A lost path: supervision stops it (exit 3); unsupervised the run fails (exit 1).
         case(
             "simulate --controller topt --plant-payload-kg 100 --json",
+            3,
+            &["stopped by supervision", "following error"],
+        ),
+        case(
+            "simulate --controller topt --plant-payload-kg 100 --supervision off --json",
             1,
             &["no controller reached"],
         ),
+        case(
+            "simulate --initial-error=0.3,0,0,0,0,0 --controller topt",
+            2,
+            &[
+                "refusing to start",
+                "joint 0 is 0.3000 rad off",
+                "--start-tolerance",
+            ],
+        ),
+        case(
+            "simulate --following-error 0",
+            2,
+            &["--following-error", "(0, 100]"],
+        ),
+        case(
+            "simulate --start-tolerance NaN",
+            2,
+            &["--start-tolerance", "(0, 100]"],
+        ),
+        case(
+            "simulate --max-fallback-ticks 10001",
+            2,
+            &["--max-fallback-ticks", "1..=10000"],
+        ),
+        case(
+            "simulate --supervision off --following-error 0.5",
+            2,
+            &["--following-error has no effect with --supervision off"],
+        ),
+        case(
+            "demo --plant-payload-kg -1",
+            2,
+            &["--plant-payload-kg", "[0, 10000]"],
+        ),
+        case("demo --initial-error 0.1", 2, &["--initial-error"]),
         sim_robot(
             "--period-us 18446744073709551615",
             &["--period-us", "50..=1000000"],

@@ -273,7 +273,16 @@ fn a_drive_fault_stops_the_runner_and_the_robot_ends_braked() {
     let ro = wait(r, Duration::from_secs(60));
     let po = wait(robot, Duration::from_secs(30));
     let log = runner_log(&s);
-    assert_eq!(ro.status.code(), Some(3), "{log}");
+    // The faulted drive (joint 2) applies no torque: the stop brings the path to rest, and
+    // the hold keeps the arm there (exit 3) unless the unpowered joint sags beyond twice the
+    // following-error window first; then supervision sends the safe state (exit 4; measured:
+    // 2.0 rad 167 ms into the hold).
+    let code = ro.status.code();
+    assert!(
+        code == Some(3)
+            || (code == Some(4) && log.contains("Done -> Fault: the stop lost the path")),
+        "exit {code:?}: {log}"
+    );
     let m = metrics(&s);
     let trigger = m["trigger"].as_str().unwrap();
     assert!(

@@ -127,7 +127,10 @@ fn a_lost_path_stops_with_exit_3_and_a_far_start_is_refused_with_exit_2() {
             && stderr.contains("move it to p(s_0) first"),
         "{stderr}"
     );
-    assert!(out.stdout.is_empty(), "nothing reported for a run that never ran");
+    assert!(
+        out.stdout.is_empty(),
+        "nothing reported for a run that never ran"
+    );
     // Out-of-range settings name the option and the range.
     for (option, value, range) in [
         ("--following-error", "0", "(0, 100]"),

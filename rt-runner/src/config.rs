@@ -622,7 +622,10 @@ impl Config {
             ("watchdog.q_min", &w.q_min),
             ("watchdog.q_max", &w.q_max),
             ("watchdog.qd_max", &w.qd_max),
-            ("watchdog.following_error_joint_rad", &w.following_error_joint_rad),
+            (
+                "watchdog.following_error_joint_rad",
+                &w.following_error_joint_rad,
+            ),
         ] {
             if let Some(v) = v
                 && v.len() != dof
@@ -803,7 +806,10 @@ mod tests {
         ))
         .unwrap();
         let sup = c.watchdog.supervision::<2>();
-        assert_eq!((sup.joint_window_rad, sup.norm_window_rad), ([0.3, 0.5], 0.8));
+        assert_eq!(
+            (sup.joint_window_rad, sup.norm_window_rad),
+            ([0.3, 0.5], 0.8)
+        );
         assert_eq!(
             c.check_dof(3).unwrap_err().key,
             "watchdog.following_error_joint_rad"

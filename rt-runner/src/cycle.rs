@@ -249,7 +249,10 @@ impl fmt::Display for Reason {
                 "the robot engaged its brakes / safe torque off while tracking (SAFE_STATE)"
             ),
             Self::RobotSawNoCommand => {
-                write!(f, "the robot reports the command stream stopped (NO_COMMAND)")
+                write!(
+                    f,
+                    "the robot reports the command stream stopped (NO_COMMAND)"
+                )
             }
             Self::Panicked => write!(f, "the RT loop panicked: safe state"),
         }

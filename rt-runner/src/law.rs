@@ -349,7 +349,10 @@ impl<const DOF: usize> Controller<DOF> for TableLaw<'_, DOF> {
             state,
             |meas, r| stop.step_compensated(&path_state, meas, r),
         );
-        self.trip = self.supervisor.as_ref().and_then(|sup| sup.watch_stop(&out));
+        self.trip = self
+            .supervisor
+            .as_ref()
+            .and_then(|sup| sup.watch_stop(&out));
         let status = if out.status.done {
             StepStatus::Holding
         } else if out.status.fallback {
@@ -480,6 +483,11 @@ mod tests {
             norm_window_rad: -1.0,
             ..limits
         };
-        assert!(TableLaw::new(&inputs, 1e-3, None).unwrap().with_supervision(bad).is_err());
+        assert!(
+            TableLaw::new(&inputs, 1e-3, None)
+                .unwrap()
+                .with_supervision(bad)
+                .is_err()
+        );
     }
 }

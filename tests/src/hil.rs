@@ -204,13 +204,14 @@ pub fn summary_table(results: &[serde_json::Value]) -> String {
         let runner = &r["runner"];
         let wire = &r["wire"];
         let mut fig = Vec::new();
-        if let (Some(e), Some(sim)) = (
-            r["max_error_rad"].as_f64(),
-            r["simulated_max_error_rad"].as_f64(),
-        ) {
+        if let Some(e) = r["max_error_rad"].as_f64() {
+            // The TOPT runs; the nominal one against simulate's figure.
+            let versus = r["simulated_max_error_rad"]
+                .as_f64()
+                .map(|sim| format!(" vs simulate {sim:.5} ({:+.2} %)", (e - sim) / sim * 100.0))
+                .unwrap_or_default();
             fig.push(format!(
-                "max error {e:.5} rad vs simulate {sim:.5} ({:+.2} %), {} runner cycles ({} on a stale state, {} waited for the robot), robot {:.0} µs/round (max {:.0})",
-                (e - sim) / sim * 100.0,
+                "max error {e:.5} rad{versus}, {} runner cycles ({} on a stale state, {} waited for the robot), robot {:.0} µs/round (max {:.0})",
                 fmt_opt(&runner["cycles"], 0),
                 fmt_opt(&r["stale_rounds"], 0),
                 fmt_opt(&r["lockstep_waits"], 0),

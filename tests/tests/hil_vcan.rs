@@ -38,6 +38,8 @@ const EXPECTED: &[(&str, &[&str])] = &[
     ("malformed", &["cia402", "mit"]),
     ("runner-killed", &["cia402", "mit"]),
     ("topt-closed-loop", &["cia402", "mit"]),
+    ("topt-payload", &["cia402", "mit"]),
+    ("topt-far-start", &["cia402", "mit"]),
 ];
 
 /// Control period of scenario 1 in the guest \[µs\], and of `simulate`'s reference figure: the

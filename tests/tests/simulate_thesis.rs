@@ -173,7 +173,12 @@ fn supervision_stops_a_lost_path_and_refuses_a_start_away_from_it() {
     println!("1 kg {kept:?}\n5 kg {lost:?}");
     assert!(!lost.done && lost.stopped, "{lost:?}");
     assert_eq!(lost.stop_kind, Some("following_error"), "{lost:?}");
-    assert!(lost.stop_reason.as_deref().unwrap().contains("window 1 rad"));
+    assert!(
+        lost.stop_reason
+            .as_deref()
+            .unwrap()
+            .contains("window 1 rad")
+    );
     assert!(lost.duration_s < 0.5, "stopped early: {lost:?}");
 
     cfg.plant_payload_kg = 0.5;
@@ -199,7 +204,8 @@ fn supervision_stops_a_lost_path_and_refuses_a_start_away_from_it() {
     assert_eq!(toptrack_tools::input::exit_code(&err), 2, "{err:#}");
     let msg = format!("{err:#}");
     assert!(
-        msg.contains("2.4495 rad from the path's start") && msg.contains("joint 0 is 1.0000 rad off"),
+        msg.contains("2.4495 rad from the path's start")
+            && msg.contains("joint 0 is 1.0000 rad off"),
         "{msg}"
     );
 }

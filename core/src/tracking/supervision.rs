@@ -245,7 +245,7 @@ impl<const DOF: usize> Supervisor<DOF> {
         for (j, (a, b)) in q.iter().zip(p0).enumerate() {
             let e = a - b;
             sq += e * e;
-            if !(libm::fabs(e) <= libm::fabs(worst)) {
+            if !at_most(libm::fabs(e), libm::fabs(worst)) {
                 (joint, worst) = (j, e);
             }
         }
@@ -290,9 +290,14 @@ impl<const DOF: usize> Supervisor<DOF> {
     }
 
     fn error_trip(&self, out: &StepOutput<DOF>, factor: f64) -> Option<Trip> {
-        for (joint, (&e, &w)) in out.error.iter().zip(&self.limits.joint_window_rad).enumerate() {
+        for (joint, (&e, &w)) in out
+            .error
+            .iter()
+            .zip(&self.limits.joint_window_rad)
+            .enumerate()
+        {
             let window_rad = w * factor;
-            if !(libm::fabs(e) <= window_rad) {
+            if !at_most(libm::fabs(e), window_rad) {
                 return Some(Trip::JointError {
                     joint,
                     error_rad: e,
@@ -301,7 +306,7 @@ impl<const DOF: usize> Supervisor<DOF> {
             }
         }
         let window_rad = self.limits.norm_window_rad * factor;
-        if !(out.error_norm <= window_rad) {
+        if !at_most(out.error_norm, window_rad) {
             return Some(Trip::ErrorNorm {
                 norm_rad: out.error_norm,
                 window_rad,
@@ -311,7 +316,13 @@ impl<const DOF: usize> Supervisor<DOF> {
     }
 }
 
+/// `value ≤ bound`, false when either is NaN: a NaN error trips every check.
+fn at_most(value: f64, bound: f64) -> bool {
+    value <= bound
+}
+
 #[cfg(test)]
+#[allow(clippy::unwrap_used, clippy::panic)] // tests fail by panicking
 mod tests {
     extern crate std;
     use std::string::ToString;
@@ -369,7 +380,10 @@ mod tests {
             s.watch(&output([0.29, 0.55], false)),
             Some(Trip::ErrorNorm { window_rad, .. }) if window_rad == 0.6
         ));
-        assert!(s.watch(&output([f64::NAN, 0.0], false)).is_some(), "NaN trips");
+        assert!(
+            s.watch(&output([f64::NAN, 0.0], false)).is_some(),
+            "NaN trips"
+        );
     }
 
     #[test]
@@ -378,7 +392,11 @@ mod tests {
         for _ in 0..3 {
             assert_eq!(s.watch(&output([0.0; 2], true)), None);
         }
-        assert_eq!(s.watch(&output([0.0; 2], false)), None, "a good tick resets");
+        assert_eq!(
+            s.watch(&output([0.0; 2], false)),
+            None,
+            "a good tick resets"
+        );
         for _ in 0..3 {
             assert_eq!(s.watch(&output([0.0; 2], true)), None);
         }

@@ -148,16 +148,21 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let topt_wanted = args
-        .only
-        .as_ref()
-        .is_none_or(|o| o.iter().any(|n| n == topt::NAME));
-    if let Some(env) = topt_env.filter(|_| topt_wanted) {
-        for &p in &args.protocols {
-            let r = topt::run(p, &args.buses.0, &args.buses.1, &env);
-            ran += 1;
-            let printed = print_result(&r, topt::NAME);
-            all_pass &= r.pass && printed;
+    if let Some(env) = topt_env {
+        for variant in topt::Variant::ALL {
+            let wanted = args
+                .only
+                .as_ref()
+                .is_none_or(|o| o.iter().any(|n| n == variant.name()));
+            if !wanted {
+                continue;
+            }
+            for &p in &args.protocols {
+                let r = topt::run(p, &args.buses.0, &args.buses.1, &env, variant);
+                ran += 1;
+                let printed = print_result(&r, variant.name());
+                all_pass &= r.pass && printed;
+            }
         }
     }
     if ran == 0 {

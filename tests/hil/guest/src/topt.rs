@@ -9,6 +9,13 @@
 //! (exit 0, final state Done), no command computed from a stale state (`stale_rounds`), no
 //! torque outside the table's limits on the wire, the protocol order per round, and the
 //! runner's max tracking error within the host's tolerance of `toptrack simulate`'s figure.
+//!
+//! Two more runs of the same loop check the supervision (issue 17 item 4) end to end:
+//! `topt-payload` puts [`PAYLOAD_KG`] at the plant's flange that the runner's model does not
+//! know (the runner must stop on "following error", hold, exit 3: `toptrack simulate` and the
+//! iceoryx2 demo stop at 0.18 s on ‖e‖ = 1.023 rad and hold), and `topt-far-start` starts the
+//! plant [`FAR_START_RAD`] off p(0) on joint 0 (the runner must refuse to arm, exit 2, and put
+//! no torque on the wire).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -30,6 +37,38 @@ use crate::wire::{self, Capture, WireReport};
 
 /// Scenario name.
 pub const NAME: &str = "topt-closed-loop";
+
+/// The unmodelled flange payload of `topt-payload` \[kg\]: lost path, a stop that holds (5 kg
+/// would make the stop lose the path too: exit 4, README "Supervision").
+pub const PAYLOAD_KG: f64 = 2.0;
+/// Joint 0's start offset of `topt-far-start` \[rad\] (start tolerance 0.2 rad).
+pub const FAR_START_RAD: f64 = 0.5;
+
+/// The runs of the TOPT loop.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Variant {
+    /// The thesis scenario: completes, tracking as `simulate`.
+    Nominal,
+    /// [`PAYLOAD_KG`] unmodelled: stopped on following error, exit 3.
+    Payload,
+    /// [`FAR_START_RAD`] off p(0): refused, exit 2.
+    FarStart,
+}
+
+impl Variant {
+    /// All, in the order they run.
+    pub const ALL: [Self; 3] = [Self::Nominal, Self::Payload, Self::FarStart];
+
+    /// Scenario name.
+    #[must_use]
+    pub const fn name(self) -> &'static str {
+        match self {
+            Self::Nominal => NAME,
+            Self::Payload => "topt-payload",
+            Self::FarStart => "topt-far-start",
+        }
+    }
+}
 /// Joints of the thesis robot.
 const DOF: usize = 6;
 /// Whole-run limit; a runner still running then is killed and the scenario fails.
@@ -90,8 +129,9 @@ pub struct ToptResult {
     pub wall_s: f64,
     /// The runner's max ‖q − p(s)‖ \[rad\].
     pub max_error_rad: Option<f64>,
-    /// `toptrack simulate`'s figure \[rad\].
-    pub simulated_max_error_rad: f64,
+    /// `toptrack simulate`'s figure \[rad\] (the nominal run's; `None` for the variants,
+    /// which end by design before the path does).
+    pub simulated_max_error_rad: Option<f64>,
     /// (runner − simulate) / simulate.
     pub rel_error_diff: Option<f64>,
     /// Tracking duration the runner reports \[s\].
@@ -167,13 +207,21 @@ fn start_robot(
     Ok(RobotThread { stop, handle })
 }
 
-/// The plant at `p(s₀) + e₀`, at rest, under the table's gravity.
-fn plant(env: &ToptEnv, view: &TableView<'_>) -> Result<Plant<DOF>, String> {
+/// The plant at `p(s₀) + e₀`, at rest, under the table's gravity (with the variant's payload
+/// or start offset).
+fn plant(env: &ToptEnv, view: &TableView<'_>, variant: Variant) -> Result<Plant<DOF>, String> {
+    use toptrack_core::dynamics::{Inertia, Mat3, Robot, Vec3};
     let chain = toptrack_rt::urdf::load_file(&env.urdf)
         .map_err(|e| format!("{}: {e}", env.urdf.display()))?;
-    let robot = chain
+    let mut robot = chain
         .robot::<DOF>(view.gravity())
         .map_err(|e| format!("{}: {e}", env.urdf.display()))?;
+    if variant == Variant::Payload {
+        // A point mass at the origin of the last link's frame, as `simulate --plant-payload-kg`.
+        let mut segments = *robot.segments();
+        segments[DOF - 1].inertia += Inertia::from_com(PAYLOAD_KG, Vec3::ZERO, Mat3::ZERO);
+        robot = Robot::new(segments, robot.gravity_vector()).map_err(|e| format!("{e}"))?;
+    }
     let path = view
         .path::<DOF>()
         .map_err(|e| format!("table path: {e:?}"))?;
@@ -184,22 +232,32 @@ fn plant(env: &ToptEnv, view: &TableView<'_>) -> Result<Plant<DOF>, String> {
             env.initial_error.len()
         ));
     }
-    let q0 = std::array::from_fn(|j| p0[j] + env.initial_error[j]);
+    let offset = |j: usize| match variant {
+        Variant::FarStart if j == 0 => FAR_START_RAD,
+        _ => 0.0,
+    };
+    let q0 = std::array::from_fn(|j| p0[j] + env.initial_error[j] + offset(j));
     Ok(Plant::new(robot, q0, [0.0; DOF]))
 }
 
-/// Run scenario 1 for `protocol` on the buses `classic`, `fd`.
-pub fn run(protocol: Protocol, classic: &str, fd: &str, env: &ToptEnv) -> ToptResult {
+/// Run `variant` of scenario 1 for `protocol` on the buses `classic`, `fd`.
+pub fn run(
+    protocol: Protocol,
+    classic: &str,
+    fd: &str,
+    env: &ToptEnv,
+    variant: Variant,
+) -> ToptResult {
     let t0 = Instant::now();
     let mut res = ToptResult {
-        scenario: NAME.into(),
+        scenario: variant.name().into(),
         issue: 1,
         protocol,
         pass: false,
         failures: Vec::new(),
         wall_s: 0.0,
         max_error_rad: None,
-        simulated_max_error_rad: env.simulated_max_error,
+        simulated_max_error_rad: (variant == Variant::Nominal).then_some(env.simulated_max_error),
         rel_error_diff: None,
         duration_s: None,
         stale_rounds: 0,
@@ -208,7 +266,7 @@ pub fn run(protocol: Protocol, classic: &str, fd: &str, env: &ToptEnv) -> ToptRe
         runner: RunnerReport::default(),
         wire: WireReport::default(),
     };
-    if let Err(e) = execute(protocol, classic, fd, env, &mut res) {
+    if let Err(e) = execute(protocol, classic, fd, env, variant, &mut res) {
         res.failures.push(e);
     }
     res.pass = res.failures.is_empty();
@@ -221,6 +279,7 @@ fn execute(
     classic: &str,
     fd: &str,
     env: &ToptEnv,
+    variant: Variant,
     res: &mut ToptResult,
 ) -> Result<(), String> {
     let bytes = std::fs::read(&env.table).map_err(|e| format!("{}: {e}", env.table.display()))?;
@@ -228,7 +287,9 @@ fn execute(
     let tau_max: Vec<f64> = view.torque_limits().hi.iter().collect();
     let mut rig = Rig::thesis_vs060(protocol, classic, fd, &tau_max);
     rig.period_s = env.period_us as f64 * 1e-6;
-    let dir = env.work.join(format!("{NAME}-{}", protocol.name()));
+    let dir = env
+        .work
+        .join(format!("{}-{}", variant.name(), protocol.name()));
     std::fs::create_dir_all(&dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let metrics = dir.join("metrics.json");
     let config = dir.join("runner.toml");
@@ -250,7 +311,7 @@ fn execute(
         .map_err(|e| e.to_string())?;
     let capture = Capture::start(&rig, &dir.join("capture.log").display().to_string())?;
     let period_s = cfg.period_us as f64 * 1e-6;
-    let robot = start_robot(&can, plant(env, &view)?, period_s, env.substeps)?;
+    let robot = start_robot(&can, plant(env, &view, variant)?, period_s, env.substeps)?;
     let log_path = dir.join("runner.log");
     let log = std::fs::File::create(&log_path).map_err(|e| e.to_string())?;
     let mut child = Command::new(&env.runner)
@@ -317,37 +378,88 @@ fn execute(
         status.is_some(),
         format!("the runner did not finish within {} s", TIMEOUT.as_secs()),
     );
-    need(
-        res.runner.exit_code == Some(0)
-            && res.runner.completed
-            && res.runner.final_state.as_deref() == Some("Done"),
-        format!(
-            "runner did not complete: exit {:?}, state {:?}, trigger {:?}, log {:?}",
-            res.runner.exit_code,
-            res.runner.final_state,
-            res.runner.trigger,
-            tail()
-        ),
-    );
     let sim = env.simulated_max_error;
-    res.rel_error_diff = res.max_error_rad.map(|e| (e - sim) / sim);
-    // The comparison with simulate holds for a lockstep loop: every command computed from the
-    // answer to the previous round, which the lockstep runner guarantees.
-    need(
-        res.stale_rounds == 0,
-        format!(
-            "{} commands computed from a stale state (lockstep runner), in rounds {stale_at:?} of {rounds}",
-            res.stale_rounds
+    if variant == Variant::Nominal {
+        res.rel_error_diff = res.max_error_rad.map(|e| (e - sim) / sim);
+    }
+    let (exit, trigger) = (res.runner.exit_code, res.runner.trigger.clone());
+    match variant {
+        Variant::Nominal => {
+            need(
+                exit == Some(0)
+                    && res.runner.completed
+                    && res.runner.final_state.as_deref() == Some("Done"),
+                format!(
+                    "runner did not complete: exit {exit:?}, state {:?}, trigger {trigger:?}, \
+                     log {:?}",
+                    res.runner.final_state,
+                    tail()
+                ),
+            );
+            // The comparison with simulate holds for a lockstep loop: every command computed
+            // from the answer to the previous round, which the lockstep runner guarantees.
+            need(
+                res.stale_rounds == 0,
+                format!(
+                    "{} commands computed from a stale state (lockstep runner), in rounds \
+                     {stale_at:?} of {rounds}",
+                    res.stale_rounds
+                ),
+            );
+            need(
+                res.rel_error_diff.is_some_and(|d| d.abs() <= env.rel),
+                format!(
+                    "max tracking error {:?} rad vs simulate's {sim:.5} rad (±{:.0} % allowed)",
+                    res.max_error_rad,
+                    env.rel * 100.0
+                ),
+            );
+        }
+        Variant::Payload => need(
+            exit == Some(3)
+                && res.runner.final_state.as_deref() == Some("Done")
+                && trigger
+                    .as_deref()
+                    .is_some_and(|t| t.contains("following error")),
+            format!(
+                "expected a stop on following error, held (exit 3): exit {exit:?}, state {:?}, \
+                 trigger {trigger:?}, log {:?}",
+                res.runner.final_state,
+                tail()
+            ),
         ),
-    );
-    need(
-        res.rel_error_diff.is_some_and(|d| d.abs() <= env.rel),
-        format!(
-            "max tracking error {:?} rad vs simulate's {sim:.5} rad (±{:.0} % allowed)",
-            res.max_error_rad,
-            env.rel * 100.0
-        ),
-    );
+        Variant::FarStart => {
+            need(
+                exit == Some(2)
+                    && trigger
+                        .as_deref()
+                        .is_some_and(|t| t.contains("refusing to arm")),
+                format!(
+                    "expected a refused start (exit 2): exit {exit:?}, trigger {trigger:?}, log \
+                     {:?}",
+                    tail()
+                ),
+            );
+            // Zero torque on the wire: CiA 402 encodes it exactly (‰ of the rated torque);
+            // MIT's 12-bit t_ff over [t_min, t_max] has no code for zero and sends half a
+            // step (measured: 0.0009 of the limit), so one step is allowed.
+            let step = match protocol {
+                Protocol::Cia402 => 0.0,
+                Protocol::Mit => {
+                    let limit = tau_max.iter().fold(f64::INFINITY, |m, &t| m.min(t));
+                    (rig.mit_limits.t_max - rig.mit_limits.t_min) / 4095.0 / limit
+                }
+            };
+            need(
+                res.wire.max_torque_ratio <= step,
+                format!(
+                    "torque on the wire ({:.4} of the limit, one code step {step:.4}) although \
+                     the start was refused",
+                    res.wire.max_torque_ratio
+                ),
+            );
+        }
+    }
     let w = &res.wire;
     need(
         w.capture_drops == 0,
