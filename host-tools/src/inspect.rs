@@ -41,15 +41,9 @@ pub struct InspectArgs {
     /// match).
     #[arg(long)]
     pub robot: Option<PathBuf>,
-    /// Write the nominal trajectory sampled every --dt to this .json or .csv file.
-    #[arg(long)]
-    pub trajectory: Option<PathBuf>,
-    /// Sampling period of --trajectory \[s\].
-    #[arg(long, default_value_t = 1e-3, requires = "trajectory")]
-    pub dt: f64,
-    /// Write the nominal trajectory as a piecewise polynomial in time to this .json file.
-    #[arg(long)]
-    pub spline: Option<PathBuf>,
+    /// The trajectory exports.
+    #[command(flatten)]
+    pub export: crate::trajectory::ExportArgs,
 }
 
 /// [`ModelRef`]'s dynamics as the exporters take them (`D` = the model's joint count).
@@ -101,10 +95,10 @@ fn export_nominal(
             ),
             dynamics: dynamics.as_ref().map(|d| d as &dyn InverseDynamics<D>),
         };
-        if let Some(file) = &args.trajectory {
-            trajectory::write_samples(file, &profile, args.dt, inputs)?;
+        if let Some(file) = &args.export.trajectory {
+            trajectory::write_samples(file, &profile, args.export.dt, inputs)?;
         }
-        if let Some(file) = &args.spline {
+        if let Some(file) = &args.export.spline {
             trajectory::write_spline(file, &profile, inputs)?;
         }
         Ok(())
@@ -159,13 +153,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         .flatten()
         .map(PathBuf::as_path)
         .collect();
-    trajectory::check_requests(
-        args.trajectory.as_deref(),
-        args.dt,
-        args.spline.as_deref(),
-        &plots,
-        &inputs,
-    )?;
+    trajectory::check_requests(&args.export, &plots, &inputs)?;
     let bytes = read_table(&args.table)?;
     let view = TableView::parse(&bytes)?;
     let model = model_for(&view, args.robot.as_deref())?;
@@ -185,7 +173,7 @@ pub fn run(args: &InspectArgs) -> Result<()> {
         crate::plot_table::plot_torques(&view, m, out, &rules)
             .with_context(|| format!("torque plot {}", out.display()))?;
     }
-    if args.trajectory.is_some() || args.spline.is_some() {
+    if args.export.any() {
         export_nominal(&view, model.as_ref(), args, &inputs)?;
     }
     if args.json {

@@ -100,15 +100,9 @@ pub struct PlanArgs {
     /// none), together with the torque and velocity limits.
     #[arg(long, value_delimiter = ',')]
     pub a_max: Option<Vec<f64>>,
-    /// Write the nominal trajectory sampled every --dt to this .json or .csv file.
-    #[arg(long)]
-    pub trajectory: Option<PathBuf>,
-    /// Sampling period of --trajectory \[s\].
-    #[arg(long, default_value_t = 1e-3, requires = "trajectory")]
-    pub dt: f64,
-    /// Write the nominal trajectory as a piecewise polynomial in time to this .json file.
-    #[arg(long)]
-    pub spline: Option<PathBuf>,
+    /// The trajectory exports.
+    #[command(flatten)]
+    pub export: crate::trajectory::ExportArgs,
     /// Plan without joint velocity limits (torque limits only, as in the thesis).
     #[arg(long)]
     pub no_velocity_limits: bool,
@@ -1030,20 +1024,14 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let mut inputs: Vec<&std::path::Path> = Vec::new();
     inputs.extend(args.robot.as_deref());
     inputs.extend(args.path.as_deref());
-    trajectory::check_requests(
-        args.trajectory.as_deref(),
-        args.dt,
-        args.spline.as_deref(),
-        &[&args.out],
-        &inputs,
-    )?;
+    trajectory::check_requests(&args.export, &[&args.out], &inputs)?;
     let plan = with_dof_capacity!(dof, D, R => {
         let robot = chain
             .robot::<D>([0.0, 0.0, -opts.gravity])
             .map_err(|e| anyhow!("robot {label}: {e}"))?;
         let planned = plan_robot::<D, R>(&robot, &label, &chain.joint_names, &path_file, &opts)?;
-        if args.trajectory.is_some() {
-            trajectory::check_sample_count(planned.solution.duration, args.dt)?;
+        if args.export.trajectory.is_some() {
+            trajectory::check_sample_count(planned.solution.duration, args.export.dt)?;
         }
         crate::input::write_output(
             &args.out,
@@ -1062,10 +1050,10 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             joint_names: chain.joint_names.clone(),
             dynamics: Some(&robot as &dyn InverseDynamics<D>),
         };
-        if let Some(file) = &args.trajectory {
-            trajectory::write_samples(file, &profile, args.dt, &inputs)?;
+        if let Some(file) = &args.export.trajectory {
+            trajectory::write_samples(file, &profile, args.export.dt, &inputs)?;
         }
-        if let Some(file) = &args.spline {
+        if let Some(file) = &args.export.spline {
             trajectory::write_spline(file, &profile, &inputs)?;
         }
         planned.plan

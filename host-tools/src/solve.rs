@@ -87,15 +87,9 @@ pub struct SolveArgs {
     /// toppra; the limits may be exceeded between gridpoints).
     #[arg(long, value_enum, default_value = "continuous")]
     pub limits: LimitsAt,
-    /// Write the trajectory sampled every --dt to this .json or .csv file.
-    #[arg(long)]
-    pub trajectory: Option<PathBuf>,
-    /// Sampling period of --trajectory \[s\].
-    #[arg(long, default_value_t = 1e-3, requires = "trajectory")]
-    pub dt: f64,
-    /// Write the trajectory as a piecewise polynomial in time per joint to this .json file.
-    #[arg(long)]
-    pub spline: Option<PathBuf>,
+    /// The trajectory exports.
+    #[command(flatten)]
+    pub export: crate::trajectory::ExportArgs,
     /// Print the full answer as JSON.
     #[arg(long)]
     pub json: bool,
@@ -328,16 +322,10 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     inputs.extend(args.robot.clone());
     inputs.extend(args.path.clone());
     let input_paths: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
-    trajectory::check_requests(
-        args.trajectory.as_deref(),
-        args.dt,
-        args.spline.as_deref(),
-        &[],
-        &input_paths,
-    )?;
+    trajectory::check_requests(&args.export, &[], &input_paths)?;
     let exports = Exports {
-        trajectory: args.trajectory.clone().map(|f| (f, args.dt)),
-        spline: args.spline.clone(),
+        trajectory: args.export.trajectory.clone().map(|f| (f, args.export.dt)),
+        spline: args.export.spline.clone(),
         inputs,
     };
     let report = if let Some(instance) = &args.instance {

@@ -20,7 +20,7 @@
 //!   power first, as the path files and tables store the path).
 
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use serde::Serialize;
@@ -87,10 +87,46 @@ fn is_csv(file: &Path) -> Result<bool> {
     }
 }
 
+/// `--trajectory`, `--dt`, `--spline`: the trajectory exports of `solve`, `plan` and
+/// `inspect` (one definition, flattened into each command).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct ExportArgs {
+    /// Write the (nominal) trajectory t, q, q̇, q̈ (and τ with a robot model) sampled every
+    /// --dt to this .json or .csv file.
+    #[arg(long)]
+    pub trajectory: Option<PathBuf>,
+    /// Sampling period of --trajectory (s), in (0, 1].
+    #[arg(long, default_value_t = 1e-3, requires = "trajectory")]
+    pub dt: f64,
+    /// Write the (nominal) trajectory as a piecewise polynomial in time per joint to this
+    /// .json file.
+    #[arg(long)]
+    pub spline: Option<PathBuf>,
+}
+
+impl ExportArgs {
+    /// Whether any export is asked for.
+    #[must_use]
+    pub const fn any(&self) -> bool {
+        self.trajectory.is_some() || self.spline.is_some()
+    }
+}
+
 /// Check what `--trajectory`, `--dt` and `--spline` ask for before anything is planned or
 /// written: the formats, `--dt` in (0, 1] s, and every output of the command (these and
 /// `others`, e.g. the table) a writable file that is none of the `inputs` and no other output.
-pub fn check_requests(
+pub fn check_requests(exports: &ExportArgs, others: &[&Path], inputs: &[&Path]) -> Result<()> {
+    check_outputs(
+        exports.trajectory.as_deref(),
+        exports.dt,
+        exports.spline.as_deref(),
+        others,
+        inputs,
+    )
+}
+
+/// [`check_requests`] on the files themselves.
+fn check_outputs(
     trajectory: Option<&Path>,
     dt_s: f64,
     spline: Option<&Path>,
@@ -150,7 +186,7 @@ pub fn write_samples<const D: usize>(
     dt_s: f64,
     inputs: &[&Path],
 ) -> Result<usize> {
-    check_requests(Some(file), dt_s, None, &[], inputs)?;
+    check_outputs(Some(file), dt_s, None, &[], inputs)?;
     let csv = is_csv(file)?;
     let duration = duration_of(p)?;
     check_sample_count(duration, dt_s)?;
@@ -237,7 +273,7 @@ pub fn write_spline<const D: usize>(
     p: &Profile<'_, D>,
     inputs: &[&Path],
 ) -> Result<usize> {
-    check_requests(None, 0.0, Some(file), &[], inputs)?;
+    check_outputs(None, 0.0, Some(file), &[], inputs)?;
     let (breakpoints, coefficients) = spline_pieces(p)?;
     let duration = breakpoints.last().copied().unwrap_or(0.0);
     let pieces = coefficients.len();
