@@ -176,11 +176,12 @@ pub fn all(protocol: Protocol, rig: &Rig) -> Vec<Scenario> {
             // `freeze_cycles` fresh states, held, then the safe state after the hold. In the
             // TCG guest answers are often a cycle late (a stale cycle), so the fresh states
             // span more rounds: measured 22–31 rounds for 20 (CiA 402 and MIT, idle and with
-            // the host's two cores busy); allowed 3×.
+            // the host's two cores busy), and 62 (132 to the safe state, MIT) with two busy
+            // loops and a cargo build on the host's two cores; allowed 5×.
             Expect::Stops {
                 trigger: "frozen joint 0",
                 exit_code: 3,
-                max_rounds: 3 * toptrack_rt::config::Watchdog::default().freeze_cycles + hold + 20,
+                max_rounds: 5 * toptrack_rt::config::Watchdog::default().freeze_cycles + hold + 20,
             },
         ),
         s("malformed", 4, Fault::Malformed, Expect::Completes),
