@@ -646,27 +646,35 @@ fn evaluate(
                             format!("{}: runner counter {key} = {n:?}, expected > 0", b.iface),
                         );
                     }
-                    // The poll's budget can only be hit where more frames than the budget
-                    // arrived within one round (the capture counts them between SYNCs). The
-                    // count is one only where the capture saw every round of the bus: a
-                    // missed SYNC merges two rounds (measured: 328 "in one round" against a
-                    // budget of 256, no budget hit, in a run whose capture missed rounds).
-                    // And the runner's poll windows are the SYNC rounds shifted by its compute
-                    // time, which varies from cycle to cycle: frames that arrive while it
-                    // computes are read in the next poll. So a hit is expected only beyond the
-                    // budget by a quarter (measured: 264 frames in one round against 256, no
-                    // hit, every round captured, host under two busy loops; over 27 runs the
-                    // runs with hits had 240–383 at most in one round, 1–17 hits).
+                    // The poll budget against what the capture saw. The capture counts frames
+                    // between two SYNCs (kernel receive stamps, the same for every socket on
+                    // vcan); the runner's poll windows are those rounds shifted by its compute
+                    // time, so a round's frames can be read by two polls. Hence, soundly: more
+                    // than twice the budget in one round means some poll met the budget, and a
+                    // poll that met it read at least the budget within one poll window, so
+                    // some round had at least half the budget. A bare "more than the budget"
+                    // failed: 257, 264 and 330 frames in one round with no hit, every round
+                    // captured (two of them idle), and 240 with a hit.
                     let most = wire.max_rx_per_round.get(i).copied().unwrap_or(0);
                     let hits = counter(runner, &b.iface, "rx_budget_hits");
                     let every_round = counter(runner, &b.iface, "rounds")
                         .is_some_and(|n| wire.rounds.get(i).is_some_and(|&w| u64::from(w) >= n));
-                    if every_round && most > rig.rx_budget + rig.rx_budget / 4 {
+                    if every_round && most > 2 * rig.rx_budget {
                         need(
                             hits.is_some_and(|n| n > 0),
                             format!(
-                                "{}: {most} frames arrived within one round (budget {}), but \
-                                 rx_budget_hits = {hits:?}",
+                                "{}: {most} frames arrived within one round (over twice the \
+                                 budget {}), but rx_budget_hits = {hits:?}",
+                                b.iface, rig.rx_budget
+                            ),
+                        );
+                    }
+                    if hits.is_some_and(|n| n > 0) {
+                        need(
+                            2 * most >= rig.rx_budget,
+                            format!(
+                                "{}: the poll budget {} was hit {hits:?} times, but the capture \
+                                 saw at most {most} frames in one round",
                                 b.iface, rig.rx_budget
                             ),
                         );
