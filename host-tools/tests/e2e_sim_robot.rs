@@ -330,3 +330,42 @@ fn a_dropped_burst_longer_than_the_watchdog_stops_the_runner() {
     let dropped = j["injected"]["dropped"].as_u64().expect("dropped count");
     assert!((1..=10).contains(&dropped), "{j}");
 }
+
+/// Supervision end to end over iceoryx2 (issue 17 item 4): an unmodelled 2 kg at the flange
+/// makes the runner stop on following error and hold (the demo exits 3 with the reason in its
+/// JSON); an arm 0.5 rad from p(0) is refused before any torque (exit 2).
+#[test]
+fn demo_stops_on_following_error_and_refuses_a_far_start() {
+    let _g = serial();
+    let run = |args: &[&str]| {
+        let out = toptrack()
+            .arg("demo")
+            .args(args)
+            .arg("--json")
+            .output()
+            .unwrap();
+        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+        let v: serde_json::Value = serde_json::from_str(&stdout)
+            .unwrap_or_else(|e| panic!("{e}: {stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+        (out.status.code(), v)
+    };
+    let (code, v) = run(&["--plant-payload-kg", "2"]);
+    assert_eq!(code, Some(3), "{v}");
+    assert_eq!(
+        (v["exit_code"].as_i64(), v["completed"].as_bool()),
+        (Some(3), Some(false))
+    );
+    assert_eq!(v["final_state"], "Done", "held, then the safe state: {v}");
+    assert_eq!(v["plant_payload_kg"], 2.0, "{v}");
+    let why = v["stop_reason"].as_str().unwrap_or_default();
+    assert!(why.starts_with("following error"), "{v}");
+
+    let (code, v) = run(&["--initial-error=0.5,0,0,0,0,0"]);
+    assert_eq!(code, Some(2), "{v}");
+    let why = v["stop_reason"].as_str().unwrap_or_default();
+    assert!(
+        why.contains("refusing to arm") && why.contains("joint 0 is 0.5000 rad off"),
+        "{v}"
+    );
+    assert_eq!(v["duration_s"], 0.0, "no tracking: {v}");
+}
