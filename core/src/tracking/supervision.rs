@@ -200,7 +200,6 @@ impl fmt::Display for StartRefused {
 pub struct Supervisor<const DOF: usize> {
     limits: SupervisionLimits<DOF>,
     fallback_run: u32,
-    longest_fallback_run: u32,
 }
 
 impl<const DOF: usize> Supervisor<DOF> {
@@ -213,7 +212,6 @@ impl<const DOF: usize> Supervisor<DOF> {
         Ok(Self {
             limits,
             fallback_run: 0,
-            longest_fallback_run: 0,
         })
     }
 
@@ -223,16 +221,9 @@ impl<const DOF: usize> Supervisor<DOF> {
         &self.limits
     }
 
-    /// For a new run: the fallback counters back to zero.
+    /// For a new run: the fallback run back to zero.
     pub fn reset(&mut self) {
         self.fallback_run = 0;
-        self.longest_fallback_run = 0;
-    }
-
-    /// The longest run of consecutive fallback ticks seen since [`Self::reset`].
-    #[must_use]
-    pub const fn longest_fallback_run(&self) -> u32 {
-        self.longest_fallback_run
     }
 
     /// Whether tracking may begin at `q` on a path starting at `p0 = p(s_0)`: refused when
@@ -266,7 +257,6 @@ impl<const DOF: usize> Supervisor<DOF> {
     pub fn watch(&mut self, out: &StepOutput<DOF>) -> Option<Trip> {
         if out.status.fallback {
             self.fallback_run = self.fallback_run.saturating_add(1);
-            self.longest_fallback_run = self.longest_fallback_run.max(self.fallback_run);
         } else {
             self.fallback_run = 0;
         }
@@ -404,9 +394,14 @@ mod tests {
             s.watch(&output([0.0; 2], true)),
             Some(Trip::FallbackRun { ticks: 4 })
         );
-        assert_eq!(s.longest_fallback_run(), 4);
         s.reset();
-        assert_eq!(s.longest_fallback_run(), 0);
+        for _ in 0..3 {
+            assert_eq!(
+                s.watch(&output([0.0; 2], true)),
+                None,
+                "reset clears the run"
+            );
+        }
     }
 
     #[test]
