@@ -23,6 +23,7 @@ fn main() {
                 acceleration: false,
                 interpolation: true,
                 duration: false,
+                coverage: false,
             },
         ),
         ("seed_dof2_n4.topt", Shape::full(2, 4, 3)),

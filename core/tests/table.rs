@@ -82,6 +82,25 @@ fn assert_same(v: &TableView<'_>, t: &OwnedTable) {
     assert_eq!(bits(v.kp().iter()), bits(t.kp.iter().copied()));
     assert_eq!(bits(v.kd().iter()), bits(t.kd.iter().copied()));
     assert_eq!(bits(v.radius().iter()), bits(t.radius.iter().copied()));
+    let cov = v.coverage().map(|c| {
+        let head = [
+            c.error_radius_rad,
+            c.error_rate_radius_rad_s,
+            c.payload_kg,
+            c.base_radius,
+            c.operating_point.0,
+            c.operating_point.1,
+        ];
+        let rows: Vec<f64> = (0..v.dof()).flat_map(|k| c.row(k).unwrap()).collect();
+        assert_eq!(c.row(v.dof()), None);
+        (bits(head), bits(rows))
+    });
+    assert_eq!(
+        cov,
+        t.coverage
+            .as_ref()
+            .map(|(h, rows)| (bits(h.iter().copied()), bits(rows.iter().copied())))
+    );
     assert_eq!(
         bits(v.section(Section::XNominal).iter()),
         bits(t.x_nominal.iter().copied())
@@ -399,6 +418,22 @@ fn targeted_corruptions_give_their_error() {
         case(&|b| set_f64(b, Section::Radius, 3, -1e-3)),
         TableError::NegativeRadius { row: 3 }
     );
+    // The coverage section: its head (payload) and a row bound.
+    assert_eq!(
+        case(&|b| set_f64(b, Section::Coverage, 2, -1.0)),
+        TableError::NegativeCoverage { index: 2 }
+    );
+    assert_eq!(
+        case(&|b| set_f64(b, Section::Coverage, 6 + 7, -1e-9)),
+        TableError::NegativeCoverage { index: 13 }
+    );
+    assert_eq!(
+        case(&|b| set_f64(b, Section::Coverage, 0, f64::NAN)),
+        TableError::NonFinite {
+            section: Section::Coverage,
+            index: 0
+        }
+    );
     // K empty at gridpoint 10 (lo > hi), then below zero at gridpoint 12.
     assert_eq!(
         case(&|b| {
@@ -624,9 +659,9 @@ fn shape() -> impl Strategy<Value = (u64, Shape)> {
         1usize..=8,
         1usize..=64,
         1usize..=12,
-        any::<[bool; 4]>(),
+        any::<[bool; 5]>(),
     )
-        .prop_map(|(seed, dof, n, m, [r, a, i, d])| {
+        .prop_map(|(seed, dof, n, m, [r, a, i, d, c])| {
             (
                 seed,
                 Shape {
@@ -637,6 +672,7 @@ fn shape() -> impl Strategy<Value = (u64, Shape)> {
                     acceleration: a,
                     interpolation: i,
                     duration: d,
+                    coverage: c,
                 },
             )
         })

@@ -83,6 +83,15 @@ pub struct DemoArgs {
     /// tolerance (0.2 rad).
     #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
     pub initial_error: Option<Vec<f64>>,
+    /// Plan robust sets that cover an unknown payload at the flange up to this mass \[kg\], on
+    /// top of the thesis's R = 0.5 (as `plan --payload-kg`).
+    #[arg(long, allow_negative_numbers = true)]
+    pub payload_kg: Option<f64>,
+    /// Plan robust sets that cover a tracking error up to this norm \[rad\] (as `plan
+    /// --error-radius`); the runner's following-error windows and start tolerance then
+    /// default to it.
+    #[arg(long, allow_negative_numbers = true)]
+    pub error_radius: Option<f64>,
 }
 
 /// The files the demo writes into its working directory (`--keep`).
@@ -151,6 +160,9 @@ pub struct DemoReport {
     pub plant_payload_kg: f64,
     /// ‖q(0) − p(0)‖ of the simulated robot \[rad\].
     pub initial_error_rad: f64,
+    /// What the table's robust sets were derived to cover (`--payload-kg`, `--error-radius`),
+    /// `null` for the thesis's bare R.
+    pub coverage: Option<crate::coverage::CoverageInputs>,
 }
 
 /// The error figures of one TOPT run, from its trace (the error at each step, at the step's
@@ -366,6 +378,14 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         crate::input::MAX_PAYLOAD_KG,
         " kg",
     )?;
+    let coverage = crate::plan::coverage_inputs(
+        args.error_radius,
+        args.payload_kg,
+        PlanOptions::thesis().radius,
+    );
+    if let Some(c) = &coverage {
+        c.validate()?;
+    }
     let initial_error = args
         .initial_error
         .clone()
@@ -409,7 +429,8 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
     let chain = crate::urdf::parse_str(crate::defaults::ROBOT_URDF)
         .map_err(|e| anyhow!("built-in robot: {e}"))?;
     let path_file = PathFile::parse(crate::defaults::PATH_TOML).context("built-in path")?;
-    let opts = PlanOptions::thesis();
+    let mut opts = PlanOptions::thesis();
+    opts.coverage = coverage;
     let plan = plan_chain(&chain, crate::defaults::ROBOT_NAME, &path_file, &opts)
         .context("planning the default table")?;
     let table = dir.join("table.topt");
@@ -434,6 +455,7 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         path: path_toml.clone(),
         controllers: vec![Controller::Topt],
         plant_payload_kg: args.plant_payload_kg,
+        coverage,
         initial_error: initial_error.clone(),
         supervision: None,
         ..SimConfig::thesis_ch6()
@@ -525,12 +547,10 @@ pub fn run_demo(args: &DemoArgs, exe: &Path) -> Result<DemoOutcome> {
         simulated_final_error_rad: simulated_figures.final_rad,
         simulated_duration_s: simulated_topt.duration_s,
         exit_code: runner_status.code(),
-        stop_reason: m
-            .trigger
-            .clone()
-            .filter(|t| !m.completed || t != "path finished"),
+        stop_reason: m.trigger.clone().filter(|_| !m.completed),
         plant_payload_kg: args.plant_payload_kg,
         initial_error_rad: initial_error.iter().map(|e| e * e).sum::<f64>().sqrt(),
+        coverage,
     };
     if let Some(plot_dir) = &args.plot {
         let topt = simulated.traces.get(&Controller::Topt);
@@ -687,6 +707,7 @@ mod tests {
             stop_reason: None,
             plant_payload_kg: 0.0,
             initial_error_rad: 0.1,
+            coverage: None,
         }
     }
 

@@ -3,6 +3,7 @@
 
 pub mod anchor;
 pub mod bench;
+pub mod coverage;
 pub mod defaults;
 pub mod demo;
 pub mod demo_plot;

@@ -24,6 +24,7 @@ use toptrack_core::topp::{
     self, Instance, Interval, JointBounds, JointConstraints, RowBounds, Scheme, ToppError,
 };
 
+use crate::coverage::{Coverage, CoverageInputs};
 use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
 use crate::pathfile::PathFile;
 use crate::problem::{LimitsAt, Problem, RefinementReport, Solution};
@@ -64,9 +65,18 @@ pub struct PlanArgs {
     /// scheme that reproduces the thesis experiment).
     #[arg(long, value_enum, default_value = "interpolation")]
     pub scheme: SchemeArg,
-    /// Perturbation radius R of every torque row (thesis Eq. 6.16).
+    /// Perturbation radius R of every torque row (thesis Eq. 6.16); with --error-radius or
+    /// --payload-kg, the ball added to what they derive (0 for the derived bound alone).
     #[arg(long = "R", allow_negative_numbers = true, default_value_t = 0.5)]
     pub radius: f64,
+    /// The robust sets cover a tracking error up to this norm \[rad\]: R of each torque row
+    /// derived from it, the payload and --R (default 0 with --payload-kg).
+    #[arg(long, allow_negative_numbers = true)]
+    pub error_radius: Option<f64>,
+    /// The robust sets cover an unknown payload at the flange up to this mass \[kg\]: R of each
+    /// torque row derived from it, the error radius and --R (default 0 with --error-radius).
+    #[arg(long, allow_negative_numbers = true)]
+    pub payload_kg: Option<f64>,
     /// Proportional gain K_p \[1/s²\] (every joint).
     #[arg(long, allow_negative_numbers = true, default_value_t = 900.0)]
     pub kp: f64,
@@ -152,6 +162,9 @@ pub struct PlanOptions {
     pub no_velocity_limits: bool,
     /// Where the limits hold.
     pub limits: LimitsAt,
+    /// Derive the perturbation from an error radius and a payload instead of `radius`
+    /// ([`crate::coverage`]).
+    pub coverage: Option<CoverageInputs>,
 }
 
 impl PlanOptions {
@@ -171,6 +184,7 @@ impl PlanOptions {
             a_max: None,
             no_velocity_limits: true,
             limits: LimitsAt::Continuous,
+            coverage: None,
         }
     }
 
@@ -228,6 +242,10 @@ pub struct PlannedData {
     pub duration_s: f64,
     /// Gravity of the robot model \[m/s²\], base frame.
     pub gravity: [f64; 3],
+    /// What the radii cover, when they were derived (`--error-radius`, `--payload-kg`).
+    pub coverage: Option<Coverage>,
+    /// Its per-row bounds `(a, b, c)` flat, as the table stores them (empty without).
+    pub coverage_bounds: Vec<f64>,
 }
 
 impl PlannedData {
@@ -258,6 +276,14 @@ impl PlannedData {
             k: &self.k,
             robust_k: Some(&self.robust_k),
             duration_s: Some(self.duration_s),
+            coverage: self.coverage.as_ref().map(|c| table::Coverage {
+                error_radius_rad: c.inputs.error_radius_rad,
+                error_rate_radius_rad_s: c.error_rate_radius_rad_s,
+                payload_kg: c.inputs.payload_kg,
+                base_radius: c.inputs.base_radius,
+                operating_point: c.operating_point,
+                row_bounds: &self.coverage_bounds,
+            }),
             gravity: self.gravity,
         }
     }
@@ -429,12 +455,18 @@ pub fn plan_robot<const D: usize, const R: usize>(
         .to_vec();
     let kp = vec![opts.kp; dof];
     let kd = vec![opts.kd; dof];
-    let radius = vec![opts.radius; dof];
     let tau = limits.torque.unwrap_or(JointBounds::FREE);
+    if opts.coverage.is_some() {
+        ensure!(
+            limits.torque.is_some(),
+            "--error-radius and --payload-kg bound the perturbation of the torque rows, and this \
+             plan has no torque limits: give the robot's torque limits, or drop both"
+        );
+    }
     let acc = limits.acceleration;
     let inputs_hash = {
         let mut h = Sha256::new();
-        h.update(b"toptrack-plan-inputs/2");
+        h.update(b"toptrack-plan-inputs/3");
         h.update_u32(dof as u32);
         h.update_u32(opts.n_stages as u32);
         h.update_u32(match opts.scheme {
@@ -458,7 +490,16 @@ pub fn plan_robot<const D: usize, const R: usize>(
         }
         h.update_f64s(&kp);
         h.update_f64s(&kd);
-        h.update_f64s(&radius);
+        match opts.coverage {
+            Some(c) => {
+                h.update_u32(1);
+                h.update_f64s(&[c.error_radius_rad, c.payload_kg, c.base_radius]);
+            }
+            None => {
+                h.update_u32(0);
+                h.update_f64s(&[opts.radius]);
+            }
+        }
         h.update_f64s(&[start.lo, start.hi, terminal.lo, terminal.hi]);
         h.finish()
     };
@@ -475,14 +516,29 @@ pub fn plan_robot<const D: usize, const R: usize>(
     let t1 = Instant::now();
     let n = solution.n_stages();
 
-    // Robust sets (thesis Eq. 6.18–6.20): R on every torque row, none on the acceleration
-    // rows, on the refined grid with its midpoints.
-    let pert = torque_perturbation::<D, R>(&limits, opts.radius);
+    // Robust sets (thesis Eq. 6.18–6.20): R on every torque row (given, or derived from the
+    // error radius and the payload), none on the acceleration rows, on the refined grid with
+    // its midpoints.
+    let coverage = match opts.coverage {
+        Some(c) => Some(derive_coverage(robot, &problem, &solution, opts, c)?),
+        None => None,
+    };
+    let (pert, radius) = match &coverage {
+        Some(c) => {
+            let pert = c.perturbation::<R>();
+            let radius = pert.radius[..dof].to_vec();
+            (pert, radius)
+        }
+        None => (
+            torque_perturbation::<D, R>(&limits, opts.radius),
+            vec![opts.radius; dof],
+        ),
+    };
     let mut rk = vec![Interval::ZERO; n + 1];
     {
         let instance = solution.instance(&bounds, opts.scheme);
         if let Err(e) = robust_controllable_sets(&instance, &pert, terminal, &mut rk) {
-            return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts).into());
+            return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts, &pert).into());
         }
     }
     let t2 = Instant::now();
@@ -519,9 +575,24 @@ pub fn plan_robot<const D: usize, const R: usize>(
     if !rk[0].contains(start.hi) {
         let msg = format!(
             "infeasible (robust, gridpoint 0, s = {}): the start ṡ_0² = {:e} is outside the \
-             robust controllable set K_0 = [{:e}, {:e}] for R = {}: the tracker could not start \
-             robustly. Lower --R, change [motion] sd_start, or raise the torque limits",
-            s[0], start.hi, rk[0].lo, rk[0].hi, opts.radius
+             robust controllable set K_0 = [{:e}, {:e}] for {}: the tracker could not start \
+             robustly. Lower {}, change [motion] sd_start, or raise the torque limits",
+            s[0],
+            start.hi,
+            rk[0].lo,
+            rk[0].hi,
+            match opts.coverage {
+                Some(c) => format!(
+                    "the perturbation of --error-radius {} rad, --payload-kg {} kg and --R {}",
+                    c.error_radius_rad, c.payload_kg, c.base_radius
+                ),
+                None => format!("R = {}", opts.radius),
+            },
+            if opts.coverage.is_some() {
+                "--error-radius / --payload-kg / --R"
+            } else {
+                "--R"
+            }
         );
         return Err(PlanError {
             stage_kind: "robust",
@@ -564,6 +635,11 @@ pub fn plan_robot<const D: usize, const R: usize>(
         robust_k: rk,
         duration_s: solution.duration,
         gravity: robot.gravity_vector(),
+        coverage_bounds: coverage
+            .iter()
+            .flat_map(|c| c.total.iter().flat_map(|r| [r.a, r.b, r.c]))
+            .collect(),
+        coverage,
     };
     let bytes = encode(&data)?;
     let t3 = Instant::now();
@@ -588,6 +664,53 @@ pub fn plan_robot<const D: usize, const R: usize>(
         problem,
         solution,
     })
+}
+
+/// The perturbation bounds of the torque rows for `inputs` along the planned path
+/// ([`crate::coverage::derive`]): at every gridpoint and stage midpoint of the (refined) grid,
+/// with the path velocity bounded by the nominal controllable sets (at a midpoint, the larger
+/// of its stage's two ends), the ellipsoids tight at the nominal profile's root-mean-square
+/// `|u*|` and `x*`.
+fn derive_coverage<const D: usize, const R: usize>(
+    robot: &Robot<D>,
+    problem: &Problem<D, R>,
+    solution: &Solution<R>,
+    opts: &PlanOptions,
+    inputs: CoverageInputs,
+) -> Result<Coverage> {
+    let (s, k) = (&solution.s, &solution.k);
+    let mut at = Vec::with_capacity(2 * s.len());
+    let mut x_hi = Vec::with_capacity(2 * s.len());
+    for i in 0..s.len() {
+        at.push(s[i]);
+        x_hi.push(k[i].hi);
+        if i + 1 < s.len() {
+            at.push(0.5 * (s[i] + s[i + 1]));
+            x_hi.push(k[i].hi.max(k[i + 1].hi));
+        }
+    }
+    if let Some(i) = x_hi.iter().position(|x| !(x.is_finite() && *x < X_CAP)) {
+        bail!(
+            "--error-radius / --payload-kg: the path velocity is unbounded at s = {} (no limit \
+             bounds ṡ there), so no perturbation bound holds: give velocity limits (--v-max)",
+            at[i]
+        );
+    }
+    let samples = crate::coverage::Samples {
+        path: &problem.path,
+        s: &at,
+        x_hi: &x_hi,
+        operating_point: (rms(&solution.u), rms(&solution.x)),
+    };
+    crate::coverage::derive(robot, samples, &[opts.kp; D], &[opts.kd; D], inputs)
+}
+
+/// Root mean square of `v` (0 when empty).
+fn rms(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
 }
 
 /// The perturbation of the robust sets: radius `radius` on the torque rows (the first `D`
@@ -794,6 +917,7 @@ fn diagnose_robust<const D: usize, const R: usize>(
     limits: &JointConstraints<D>,
     terminal: Interval,
     opts: &PlanOptions,
+    pert: &Perturbation<R>,
 ) -> PlanError {
     let n = instance.n_stages();
     let s_of = |i: usize| instance.grid.get(i).map_or(f64::NAN, |g| g.s);
@@ -811,38 +935,36 @@ fn diagnose_robust<const D: usize, const R: usize>(
     } else {
         terminal
     };
-    let pert = torque_perturbation::<D, R>(limits, opts.radius);
     let mut binding = if i < n {
-        binding_joints(instance, limits, i, &pert, target)
+        binding_joints(instance, limits, i, pert, target)
     } else {
         vec![]
     };
-    // Joints that cannot even hold still robustly there: |g_j| + R beyond the limit (the
-    // robust row at u = 0, x = 0, where ‖(u, x, 1)‖ = 1).
+    // Joints that cannot even hold still robustly there: |g_j| plus the robust term at u = 0,
+    // x = 0 (R_j w_1, with ‖W (0, 0, 1)‖ = w_1) beyond the limit.
     if binding.is_empty()
         && limits.torque.is_some()
         && let Some(gp) = instance.grid.get(i)
     {
         binding = (0..D)
             .filter(|&j| {
-                gp.c[j] + opts.radius > instance.bounds.hi[j]
-                    || gp.c[j] - opts.radius < instance.bounds.lo[j]
+                let hold = pert.radius[j] * pert.weight_of(j)[2];
+                gp.c[j] + hold > instance.bounds.hi[j] || gp.c[j] - hold < instance.bounds.lo[j]
             })
             .collect();
     }
-    // The largest R (to 2 digits) for which the robust sets exist, by bisection.
-    let feasible = |r: f64| {
-        let mut buf = vec![Interval::ZERO; n + 1];
-        robust_controllable_sets(
-            instance,
-            &torque_perturbation::<D, R>(limits, r),
-            terminal,
-            &mut buf,
-        )
-        .is_ok()
+    // The largest share of the perturbation (to 2 digits) for which the robust sets exist,
+    // by bisection on a scale of every radius.
+    let scaled = |k: f64| Perturbation {
+        radius: pert.radius.map(|r| k * r),
+        weight: pert.weight,
     };
-    let (mut lo, mut hi) = (0.0, opts.radius);
-    let r_max = if feasible(0.0) {
+    let feasible = |k: f64| {
+        let mut buf = vec![Interval::ZERO; n + 1];
+        robust_controllable_sets(instance, &scaled(k), terminal, &mut buf).is_ok()
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    let share = if feasible(0.0) {
         for _ in 0..14 {
             let mid = 0.5 * (lo + hi);
             if feasible(mid) {
@@ -855,27 +977,39 @@ fn diagnose_robust<const D: usize, const R: usize>(
     } else {
         None
     };
+    let covers = match opts.coverage {
+        Some(c) => format!(
+            "the perturbation of --error-radius {} rad, --payload-kg {} kg and --R {}",
+            c.error_radius_rad, c.payload_kg, c.base_radius
+        ),
+        None => format!("R = {}", opts.radius),
+    };
     let mut msg = format!(
-        "infeasible (robust controllable sets, R = {}): robust K_{i} is empty at s = {:.6} \
+        "infeasible (robust controllable sets, {covers}): robust K_{i} is empty at s = {:.6} \
          (stage {i} of {n}; the nominal sets exist): no path velocity there reaches the end \
          under every perturbation",
-        opts.radius,
         s_of(i)
     );
     if !binding.is_empty() {
         msg.push_str(&format!(
             "; binding: the torque limit of {} (freeing it alone makes the stage robust \
-             feasible, or |g| + R exceeds it there)",
+             feasible, or |g| plus the perturbation exceeds it there)",
             joints_text(&binding)
         ));
     }
     msg.push_str(". To fix: ");
-    if let Some(r) = r_max {
-        msg.push_str(&format!(
+    match (share, opts.coverage) {
+        (Some(k), None) => msg.push_str(&format!(
             "lower --R to at most ≈ {:.3} (the largest radius for which the robust sets \
              exist), or ",
-            r
-        ));
+            k * opts.radius
+        )),
+        (Some(k), Some(_)) => msg.push_str(&format!(
+            "cover less: the robust sets exist for ≈ {:.0} % of this perturbation (its main \
+             term grows linearly with --error-radius, --payload-kg and --R), or ",
+            100.0 * k
+        )),
+        (None, _) => {}
     }
     msg.push_str(&advice(&binding, limits, opts));
     PlanError {
@@ -887,6 +1021,20 @@ fn diagnose_robust<const D: usize, const R: usize>(
     }
 }
 
+/// The coverage of `--error-radius` and `--payload-kg` on top of `--R` (`None` when neither
+/// is given: the bare `--R`).
+pub fn coverage_inputs(
+    error_radius: Option<f64>,
+    payload_kg: Option<f64>,
+    radius: f64,
+) -> Option<CoverageInputs> {
+    (error_radius.is_some() || payload_kg.is_some()).then(|| CoverageInputs {
+        error_radius_rad: error_radius.unwrap_or(0.0),
+        payload_kg: payload_kg.unwrap_or(0.0),
+        base_radius: radius,
+    })
+}
+
 /// Every argument of `toptrack plan` in its range, before anything is planned or written (bad
 /// input, exit 2): N, R, the gains, the gravity, the scales (which only scale down), the
 /// per-joint limits (one per robot joint, positive, at most the URDF's rating unless
@@ -895,6 +1043,9 @@ pub fn check_args(args: &PlanArgs, chain: &UrdfChain, path_file: &PathFile) -> R
     use crate::input::{self, ensure_input};
     input::check_n_stages("--N", args.n_stages)?;
     input::check_radius(args.radius)?;
+    if let Some(c) = coverage_inputs(args.error_radius, args.payload_kg, args.radius) {
+        c.validate()?;
+    }
     input::check_gains(args.kp, args.kd)?;
     if let Some(g) = args.gravity {
         input::check_gravity(g)?;
@@ -976,6 +1127,7 @@ pub fn resolve_inputs(args: &PlanArgs) -> Result<(UrdfChain, String, PathFile, P
     opts.n_stages = args.n_stages;
     opts.scheme = args.scheme.into();
     opts.radius = args.radius;
+    opts.coverage = coverage_inputs(args.error_radius, args.payload_kg, args.radius);
     opts.kp = args.kp;
     opts.kd = args.kd;
     if let Some(g) = args.gravity {

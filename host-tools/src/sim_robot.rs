@@ -45,9 +45,10 @@ use toptrack_rt::rt;
 use toptrack_rt::sim::SplitMix64;
 use toptrack_rt::sim::can_robot::{CanFaults, CanRobot, RobotOptions, RoundSpan};
 
+use crate::coverage::with_payload;
 use crate::input::BadInputExt;
 use crate::plan::DEFAULT_GRAVITY;
-use crate::simulate::{PLANT_SUBSTEPS, Plant, with_payload};
+use crate::simulate::{PLANT_SUBSTEPS, Plant};
 use crate::table_io::{hex, read_table};
 use crate::with_dof_capacity;
 

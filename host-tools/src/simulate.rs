@@ -21,19 +21,19 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail, ensure};
 use serde::Serialize;
-use toptrack_core::dynamics::{Inertia, Mat3, Robot, Vec3};
+use toptrack_core::dynamics::Robot;
 use toptrack_core::path::Path;
 use toptrack_core::table::{F64s, Section, TablePath, TableView};
 use toptrack_core::topp::{Interval, Scheme};
 use toptrack_core::tracking::supervision::{
-    DEFAULT_FOLLOWING_ERROR_RAD, DEFAULT_MAX_FALLBACK_TICKS, DEFAULT_START_TOLERANCE_RAD,
-    MAX_FALLBACK_TICKS, MAX_WINDOW_RAD,
+    DEFAULT_MAX_FALLBACK_TICKS, MAX_FALLBACK_TICKS, MAX_WINDOW_RAD,
 };
 use toptrack_core::tracking::{
     DEFAULT_OBSERVER_GAIN, DisturbanceObserver, Gains, NominalProfile, OnlineScaling, PathState,
     SafeStop, StepOutput, SupervisionLimits, Supervisor, Topt, TorqueBounds, TrajectoryTracking,
 };
 
+use crate::coverage::with_payload;
 use crate::pathfile::PathFile;
 use crate::plan::{PlanOptions, plan_robot};
 use crate::problem::{HostPath, LimitsAt};
@@ -141,6 +141,14 @@ pub struct SimulateArgs {
     /// Perturbation radius R of the robust sets (thesis Eq. 6.16) (default: 0.5).
     #[arg(long = "R", allow_negative_numbers = true)]
     pub radius: Option<f64>,
+    /// Robust sets that cover a tracking error up to this norm \[rad\] (as `plan
+    /// --error-radius`: R of each torque row derived, --R added).
+    #[arg(long, allow_negative_numbers = true)]
+    pub error_radius: Option<f64>,
+    /// Robust sets that cover an unknown payload at the flange up to this mass \[kg\] (as
+    /// `plan --payload-kg`; the plant's payload is --plant-payload-kg).
+    #[arg(long, allow_negative_numbers = true)]
+    pub payload_kg: Option<f64>,
     /// Number of stages N (default: 100).
     #[arg(long = "N", allow_negative_numbers = true)]
     pub n_stages: Option<usize>,
@@ -227,13 +235,14 @@ pub enum SupervisionArg {
 }
 
 /// The supervision settings of `simulate` (and `demo`'s runner): one window for the norm and
-/// every joint.
+/// every joint. A window or tolerance left `None` is derived from the plan's error radius when
+/// it has one ([`SupervisionLimits::covering`]), else the core's default.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Supervision {
     /// Following-error window \[rad\].
-    pub following_error_rad: f64,
+    pub following_error_rad: Option<f64>,
     /// Start tolerance \[rad\].
-    pub start_tolerance_rad: f64,
+    pub start_tolerance_rad: Option<f64>,
     /// Consecutive fallback ticks that stop the run.
     pub max_fallback_ticks: i64,
 }
@@ -241,8 +250,8 @@ pub struct Supervision {
 impl Default for Supervision {
     fn default() -> Self {
         Self {
-            following_error_rad: DEFAULT_FOLLOWING_ERROR_RAD,
-            start_tolerance_rad: DEFAULT_START_TOLERANCE_RAD,
+            following_error_rad: None,
+            start_tolerance_rad: None,
             max_fallback_ticks: i64::from(DEFAULT_MAX_FALLBACK_TICKS),
         }
     }
@@ -252,18 +261,14 @@ impl Supervision {
     /// Every value in its range (bad input naming the option and the range).
     pub fn check(&self) -> Result<()> {
         use crate::input;
-        input::positive_up_to(
-            "--following-error",
-            self.following_error_rad,
-            MAX_WINDOW_RAD,
-            " rad",
-        )?;
-        input::positive_up_to(
-            "--start-tolerance",
-            self.start_tolerance_rad,
-            MAX_WINDOW_RAD,
-            " rad",
-        )?;
+        for (option, value) in [
+            ("--following-error", self.following_error_rad),
+            ("--start-tolerance", self.start_tolerance_rad),
+        ] {
+            if let Some(v) = value {
+                input::positive_up_to(option, v, MAX_WINDOW_RAD, " rad")?;
+            }
+        }
         input::in_range(
             "--max-fallback-ticks",
             self.max_fallback_ticks,
@@ -271,13 +276,20 @@ impl Supervision {
         )
     }
 
-    /// The core's limits for D joints (checked values).
-    pub fn limits<const D: usize>(&self) -> SupervisionLimits<D> {
+    /// The core's limits for D joints (checked values), for a plan whose robust sets cover a
+    /// tracking error up to `error_radius_rad` (`None`: R was given as such).
+    pub fn limits<const D: usize>(&self, error_radius_rad: Option<f64>) -> SupervisionLimits<D> {
+        let base =
+            error_radius_rad.map_or_else(SupervisionLimits::default, SupervisionLimits::covering);
+        let window = self.following_error_rad.unwrap_or(base.norm_window_rad);
         SupervisionLimits {
-            joint_window_rad: [self.following_error_rad; D],
-            norm_window_rad: self.following_error_rad,
+            joint_window_rad: match self.following_error_rad {
+                Some(w) => [w; D],
+                None => base.joint_window_rad,
+            },
+            norm_window_rad: window,
             max_fallback_ticks: u32::try_from(self.max_fallback_ticks).unwrap_or(u32::MAX),
-            start_tolerance_rad: self.start_tolerance_rad,
+            start_tolerance_rad: self.start_tolerance_rad.unwrap_or(base.start_tolerance_rad),
         }
     }
 }
@@ -293,6 +305,8 @@ pub struct SimConfig {
     pub controllers: Vec<Controller>,
     /// Perturbation radius R.
     pub radius: f64,
+    /// R derived from an error radius and a payload instead ([`crate::coverage`]).
+    pub coverage: Option<crate::coverage::CoverageInputs>,
     /// Stages N.
     pub n_stages: usize,
     /// e₀ (empty: zero).
@@ -355,6 +369,7 @@ impl SimConfig {
             path: shipped_file("paths/thesis_ch6.toml"),
             controllers: vec![Controller::Topt, Controller::Os, Controller::Tt],
             radius: 0.5,
+            coverage: None,
             n_stages: 100,
             initial_error: THESIS_INITIAL_ERROR.to_vec(),
             kp: 900.0,
@@ -415,6 +430,7 @@ impl SimConfig {
              initial_error <- args.initial_error.clone(),
              scheme <- args.scheme.map(Scheme::from), limits <- args.limits);
         cfg.plant_payload_kg = args.plant_payload_kg;
+        cfg.coverage = crate::plan::coverage_inputs(args.error_radius, args.payload_kg, cfg.radius);
         cfg.observer_gain = match args.observer {
             ObserverArg::On => Some(args.observer_gain.unwrap_or(DEFAULT_OBSERVER_GAIN)),
             ObserverArg::Off => None,
@@ -423,8 +439,8 @@ impl SimConfig {
             SupervisionArg::On => {
                 let d = Supervision::default();
                 Some(Supervision {
-                    following_error_rad: args.following_error.unwrap_or(d.following_error_rad),
-                    start_tolerance_rad: args.start_tolerance.unwrap_or(d.start_tolerance_rad),
+                    following_error_rad: args.following_error,
+                    start_tolerance_rad: args.start_tolerance,
                     max_fallback_ticks: args.max_fallback_ticks.unwrap_or(d.max_fallback_ticks),
                 })
             }
@@ -453,6 +469,16 @@ pub fn check_table_args(args: &SimulateArgs) -> Result<()> {
         (
             "--R",
             args.radius.is_some(),
+            "the table's robust sets were computed for its R",
+        ),
+        (
+            "--error-radius",
+            args.error_radius.is_some(),
+            "the table's robust sets were computed for its R",
+        ),
+        (
+            "--payload-kg",
+            args.payload_kg.is_some(),
             "the table's robust sets were computed for its R",
         ),
         ("--N", args.n_stages.is_some(), "the table's grid"),
@@ -515,6 +541,9 @@ pub fn check_config(cfg: &SimConfig, plot: Option<&std::path::Path>) -> Result<(
     use crate::input;
     input::check_n_stages("--N", cfg.n_stages)?;
     input::check_radius(cfg.radius)?;
+    if let Some(c) = &cfg.coverage {
+        c.validate()?;
+    }
     input::check_gains(cfg.kp, cfg.kd)?;
     input::check_gravity(cfg.gravity)?;
     if let Some(gain) = cfg.observer_gain {
@@ -655,15 +684,6 @@ pub struct SimOutcome {
     pub radius: f64,
 }
 
-/// `robot` with a point mass `mass_kg` at the origin of its last link frame (the flange).
-pub fn with_payload<const D: usize>(robot: &Robot<D>, mass_kg: f64) -> Result<Robot<D>> {
-    let mut segments = *robot.segments();
-    if let Some(last) = segments.last_mut() {
-        last.inertia += Inertia::from_com(mass_kg, Vec3::ZERO, Mat3::ZERO);
-    }
-    Robot::new(segments, robot.gravity_vector()).map_err(|e| anyhow::anyhow!("payload: {e}"))
-}
-
 /// Run the configured simulation.
 pub fn simulate(cfg: &SimConfig) -> Result<SimOutcome> {
     let chain = crate::urdf::load_file(&cfg.robot)
@@ -748,6 +768,9 @@ pub struct LoopInputs<const D: usize, P> {
     pub gains: Gains<D>,
     /// Perturbation radius R of the robust sets (the largest over the joints).
     pub radius: f64,
+    /// The tracking error norm the robust sets cover, when R was derived from it (the
+    /// supervision's windows default to it).
+    pub error_radius_rad: Option<f64>,
     /// Path velocity at the start `ṡ(0)`.
     pub sd_start: f64,
     /// Control period \[s\].
@@ -768,6 +791,7 @@ pub fn planned_inputs<const D: usize>(
         n_stages: cfg.n_stages,
         scheme: cfg.scheme,
         radius: cfg.radius,
+        coverage: cfg.coverage,
         kp: cfg.kp,
         kd: cfg.kd,
         gravity: cfg.gravity,
@@ -781,6 +805,11 @@ pub fn planned_inputs<const D: usize>(
     let data = planned.plan.data;
     let mut k_robust = data.robust_k;
     if cfg.exact {
+        ensure!(
+            cfg.coverage.is_none(),
+            "--exact computes the robust sets for a uniform --R with Clarabel; drop \
+             --error-radius / --payload-kg or --exact"
+        );
         let bounds = planned.problem.row_bounds();
         let instance = planned.solution.instance(&bounds, cfg.scheme);
         crate::socp::exact_robust_controllable_sets(
@@ -804,7 +833,8 @@ pub fn planned_inputs<const D: usize>(
             hi: joints(&data.tau.1),
         },
         gains: Gains::uniform(cfg.kp, cfg.kd),
-        radius: cfg.radius,
+        radius: data.radius.iter().fold(0.0, |a: f64, &r| a.max(r)),
+        error_radius_rad: data.coverage.as_ref().map(|c| c.inputs.error_radius_rad),
         sd_start: path_file.motion.sd_start,
         tick_s: TICK_S,
     })
@@ -846,6 +876,7 @@ pub fn table_inputs<'a, const D: usize>(
             kd: joints(view.kd(), "K_d")?,
         },
         radius: view.radius().iter().fold(0.0, f64::max),
+        error_radius_rad: view.coverage().map(|c| c.error_radius_rad),
         tick_s: TICK_S,
     })
 }
@@ -868,6 +899,7 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
         torque: tb,
         gains,
         radius,
+        error_radius_rad,
         sd_start: sd0,
         tick_s,
     } = inputs;
@@ -887,13 +919,20 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
     let stop = SafeStop::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
     let mut supervisor = cfg
         .supervision
-        .map(|sup| Supervisor::<D>::new(sup.limits::<D>()))
+        .map(|sup| Supervisor::<D>::new(sup.limits::<D>(*error_radius_rad)))
         .transpose()?;
     if let Some(sup) = &supervisor {
         sup.check_start(&q0, &p0.q).map_err(|refused| {
+            let derived = match (error_radius_rad, cfg.supervision) {
+                (Some(e), Some(s)) if *e > 0.0 && s.start_tolerance_rad.is_none() => format!(
+                    "; it defaults to the plan's --error-radius {e} rad, the error its robust \
+                     sets cover"
+                ),
+                _ => String::new(),
+            };
             crate::input::bad(format!(
                 "refusing to start: {refused} (--initial-error; --start-tolerance sets the \
-                 tolerance)"
+                 tolerance{derived})"
             ))
         })?;
     }

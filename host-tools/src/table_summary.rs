@@ -172,6 +172,12 @@ pub struct TableSummary {
     /// Perturbation radius (the largest over the joints).
     #[serde(rename = "R")]
     pub radius: f64,
+    /// Perturbation radius of each torque row.
+    #[serde(rename = "R_per_row")]
+    pub radius_per_row: Vec<f64>,
+    /// What R covers, when the planner derived it (`plan --error-radius / --payload-kg`);
+    /// `null` for a radius given as `--R`.
+    pub coverage: Option<CoverageSummary>,
     /// K_p per joint.
     pub kp: Vec<f64>,
     /// K_d per joint.
@@ -193,6 +199,23 @@ pub struct TableSummary {
     /// Limits active along the nominal profile, when a robot model with the table's hash
     /// was at hand.
     pub limits_active: Option<Vec<JointUsage>>,
+}
+
+/// What the radii of a table cover ([`toptrack_core::table::CoverageView`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CoverageSummary {
+    /// The admissible tracking error norm \[rad\].
+    pub error_radius_rad: f64,
+    /// The error-rate radius \[rad/s\].
+    pub error_rate_radius_rad_s: f64,
+    /// The unknown payload at the flange \[kg\].
+    pub payload_kg: f64,
+    /// The ball added to each bound (`--R`).
+    pub base_radius: f64,
+    /// `(|u|, x)` at which the covering ellipsoids are tight.
+    pub operating_point: [f64; 2],
+    /// Per torque row, the bounds `[|Δ_a|, |Δ_b|, |Δ_c|]` (thesis Eq. 6.15).
+    pub row_bounds: Vec<[f64; 3]>,
 }
 
 /// p, p', p'' of the table's path at s, for any dof (Horner, highest power first).
@@ -365,6 +388,15 @@ impl TableSummary {
             },
             duration_s: view.duration_s(),
             radius: view.radius().iter().fold(0.0, f64::max),
+            radius_per_row: view.radius().iter().collect(),
+            coverage: view.coverage().map(|c| CoverageSummary {
+                error_radius_rad: c.error_radius_rad,
+                error_rate_radius_rad_s: c.error_rate_radius_rad_s,
+                payload_kg: c.payload_kg,
+                base_radius: c.base_radius,
+                operating_point: [c.operating_point.0, c.operating_point.1],
+                row_bounds: (0..dof).filter_map(|k| c.row(k)).collect(),
+            }),
             kp: view.kp().iter().collect(),
             kd: view.kd().iter().collect(),
             torque_limits,
@@ -416,7 +448,49 @@ impl TableSummary {
             "  max path velocity   ṡ = {:.6} 1/s",
             self.sd_nominal_max
         );
-        let _ = writeln!(o, "  R                   {}", self.radius);
+        match &self.coverage {
+            None => {
+                let _ = writeln!(
+                    o,
+                    "  R                   {} (given; plan with --error-radius / --payload-kg to \
+                     derive it from what it must cover)",
+                    self.radius
+                );
+            }
+            Some(c) => {
+                let _ = writeln!(
+                    o,
+                    "  R per torque row    {} (derived)",
+                    self.radius_per_row
+                        .iter()
+                        .map(|r| format!("{r:.4}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+                let _ = writeln!(
+                    o,
+                    "  R covers            tracking error ‖e‖ ≤ {} rad, ‖ė‖ ≤ {:.4} rad/s; an \
+                     unknown payload at the flange ≤ {} kg; and a ball of radius {} (--R)",
+                    c.error_radius_rad, c.error_rate_radius_rad_s, c.payload_kg, c.base_radius
+                );
+                let _ = writeln!(
+                    o,
+                    "                      joint  |Δa| ≤      |Δb| ≤      |Δc| ≤ [N·m]  \
+                     (|Δc| / τ_max)"
+                );
+                for (j, [a, b, cc]) in c.row_bounds.iter().enumerate() {
+                    let tau_max = self
+                        .torque_limits
+                        .get(j)
+                        .map_or(f64::NAN, |[lo, hi]| hi.min(-lo));
+                    let _ = writeln!(
+                        o,
+                        "                      {j:>5}  {a:<10.4}  {b:<10.4}  {cc:<10.4}  ({:.1} %)",
+                        100.0 * cc / tau_max
+                    );
+                }
+            }
+        }
         let _ = writeln!(
             o,
             "  gains               K_p [{}], K_d [{}]",

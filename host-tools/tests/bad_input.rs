@@ -600,11 +600,38 @@ fn cases() -> Vec<Case> {
         case("simulate --observer-gain NaN", 2, &["--observer-gain"]),
         case("simulate --observer maybe", 2, &["--observer"]),
         case("demo --kp 1", 2, &["--kp"]),
+        // ---- Issue 17 item 3: R from an error radius and a payload.
+        case(
+            "plan --error-radius 2",
+            2,
+            &["--error-radius", "[0, 1]", "tracking error"],
+        ),
+        case("plan --payload-kg -1", 2, &["--payload-kg", "kg"]),
+        // The plan's robust sets cannot cover it: infeasible, on its own terms, with the share
+        // that could be covered.
+        case(
+            "plan --error-radius 0.1",
+            1,
+            &["--error-radius 0.1", "cover less", "%"],
+        ),
+        // A plan that covers 0.01 rad refuses the thesis's 0.1 rad initial error at the start.
+        case(
+            "simulate --scenario thesis-ch6 --error-radius 0.01",
+            2,
+            &["refusing to start", "--error-radius 0.01"],
+        ),
+        case(
+            "simulate --table table.topt --payload-kg 1",
+            2,
+            &["--payload-kg", "table"],
+        ),
     ];
     // ---- Every flag by kind: negative, zero, huge, NaN, wrong count.
     for (flag, values) in [
         ("--N", &["-1", "0", "NaN", "1e9"][..]),
         ("--R", &["-1", "NaN", "inf", "1e308"]),
+        ("--error-radius", &["-1", "NaN", "inf", "2"]),
+        ("--payload-kg", &["-1", "NaN", "inf", "1e308"]),
         ("--kp", &["-1", "0", "NaN", "inf"]),
         ("--kd", &["-1", "0", "NaN", "1e308"]),
         ("--gravity", &["NaN", "inf", "1e308", "-1e6"]),
@@ -639,6 +666,8 @@ fn cases() -> Vec<Case> {
         ("--kd", &["0", "-inf"]),
         ("--gravity", &["NaN", "1e308"]),
         ("--plant-payload-kg", &["-1", "NaN", "1e308"]),
+        ("--error-radius", &["-1", "NaN", "1.5"]),
+        ("--payload-kg", &["-1", "inf"]),
         ("--os-kx", &["-1", "NaN", "inf"]),
         (
             "--initial-error",

@@ -331,25 +331,27 @@ fn a_dropped_burst_longer_than_the_watchdog_stops_the_runner() {
     assert!((1..=10).contains(&dropped), "{j}");
 }
 
+/// `toptrack demo <args> --json`: its exit code and its JSON.
+fn demo_json(args: &[&str]) -> (Option<i32>, serde_json::Value) {
+    let out = toptrack()
+        .arg("demo")
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    let v: serde_json::Value = serde_json::from_str(&stdout)
+        .unwrap_or_else(|e| panic!("{e}: {stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
+    (out.status.code(), v)
+}
+
 /// Supervision end to end over iceoryx2 (issue 17 item 4): an unmodelled 2 kg at the flange
 /// makes the runner stop on following error and hold (the demo exits 3 with the reason in its
 /// JSON); an arm 0.5 rad from p(0) is refused before any torque (exit 2).
 #[test]
 fn demo_stops_on_following_error_and_refuses_a_far_start() {
     let _g = serial();
-    let run = |args: &[&str]| {
-        let out = toptrack()
-            .arg("demo")
-            .args(args)
-            .arg("--json")
-            .output()
-            .unwrap();
-        let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-        let v: serde_json::Value = serde_json::from_str(&stdout)
-            .unwrap_or_else(|e| panic!("{e}: {stdout}\n{}", String::from_utf8_lossy(&out.stderr)));
-        (out.status.code(), v)
-    };
-    let (code, v) = run(&["--plant-payload-kg", "2"]);
+    let (code, v) = demo_json(&["--plant-payload-kg", "2"]);
     assert_eq!(code, Some(3), "{v}");
     assert_eq!(
         (v["exit_code"].as_i64(), v["completed"].as_bool()),
@@ -360,7 +362,7 @@ fn demo_stops_on_following_error_and_refuses_a_far_start() {
     let why = v["stop_reason"].as_str().unwrap_or_default();
     assert!(why.starts_with("following error"), "{v}");
 
-    let (code, v) = run(&["--initial-error=0.5,0,0,0,0,0"]);
+    let (code, v) = demo_json(&["--initial-error=0.5,0,0,0,0,0"]);
     assert_eq!(code, Some(2), "{v}");
     let why = v["stop_reason"].as_str().unwrap_or_default();
     assert!(
@@ -368,4 +370,26 @@ fn demo_stops_on_following_error_and_refuses_a_far_start() {
         "{v}"
     );
     assert_eq!(v["duration_s"], 0.0, "no tracking: {v}");
+}
+
+/// R from what the user knows, end to end over iceoryx2 (issue 17 item 3): a table planned to
+/// cover a 1 kg payload (`--payload-kg 1`) runs with that payload unmodelled on the robot and no
+/// torque clamp; a table planned to cover ‖e‖ ≤ 0.01 rad makes the runner's start tolerance
+/// 0.01 rad (runner.toml is silent), so the thesis's 0.1 rad initial error is refused (exit 2).
+#[test]
+fn demo_runs_a_table_that_covers_its_payload_and_derives_the_windows_from_its_error_radius() {
+    let _g = serial();
+    let (code, v) = demo_json(&["--plant-payload-kg", "1", "--payload-kg", "1"]);
+    assert_eq!(code, Some(0), "{v}");
+    assert_eq!(v["completed"], true, "{v}");
+    assert_eq!(v["clamped_ticks"], 0, "{v}");
+    assert_eq!(v["coverage"]["payload_kg"], 1.0, "{v}");
+
+    let (code, v) = demo_json(&["--error-radius", "0.01"]);
+    assert_eq!(code, Some(2), "{v}");
+    let why = v["stop_reason"].as_str().unwrap_or_default();
+    assert!(
+        why.contains("refusing to arm") && why.contains("0.01"),
+        "{v}"
+    );
 }

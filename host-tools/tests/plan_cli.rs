@@ -67,6 +67,81 @@ fn inspect_prints_the_figures_plan_printed() {
     }
 }
 
+/// R from what the user knows (issue 17 item 3): `--error-radius` and `--payload-kg` derive R
+/// per torque row; the table records what R covers and inspect prints it (text and JSON); a
+/// larger payload derives larger radii on every joint that carries it; a bare --R records
+/// none.
+#[test]
+fn a_derived_radius_is_recorded_and_inspect_says_what_it_covers() {
+    let dir = temp_dir("coverage");
+    let table = dir.join("covered.topt");
+    let planned = succeeds(&mut plan(
+        &["--error-radius", "0.001", "--payload-kg", "1"],
+        &table,
+        None,
+    ));
+    assert!(planned.contains("R covers"), "{planned}");
+    let text = succeeds(toptrack().arg("inspect").arg(&table));
+    assert!(
+        text.contains("R per torque row") && text.contains("(derived)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("‖e‖ ≤ 0.001 rad") && text.contains("payload at the flange ≤ 1 kg"),
+        "{text}"
+    );
+    let v = succeeds_json(toptrack().args(["inspect", "--json"]).arg(&table));
+    let cov = &v["coverage"];
+    assert_eq!(
+        (cov["error_radius_rad"].as_f64(), cov["payload_kg"].as_f64()),
+        (Some(0.001), Some(1.0)),
+        "{v}"
+    );
+    assert_eq!(cov["base_radius"].as_f64(), Some(0.5), "{v}");
+    assert!((cov["error_rate_radius_rad_s"].as_f64().unwrap() - 0.03).abs() < 1e-12);
+    let radii = |v: &serde_json::Value| -> Vec<f64> {
+        v["R_per_row"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_f64().unwrap())
+            .collect()
+    };
+    let one = radii(&v);
+    assert_eq!(one.len(), 6);
+    assert_eq!(cov["row_bounds"].as_array().unwrap().len(), 6);
+    assert!(
+        one.iter().all(|r| *r > 0.5),
+        "above the base radius: {one:?}"
+    );
+
+    let heavier = dir.join("heavier.topt");
+    succeeds(&mut plan(
+        &["--error-radius", "0.001", "--payload-kg", "2"],
+        &heavier,
+        None,
+    ));
+    let two = radii(&succeeds_json(
+        toptrack().args(["inspect", "--json"]).arg(&heavier),
+    ));
+    // (A point mass on the last joint's axis puts no torque on that joint.)
+    for (j, (a, b)) in one.iter().zip(&two).enumerate() {
+        assert!(b >= a, "joint {j}: 2 kg derives {b}, 1 kg {a}");
+        assert!(
+            j == 5 || b > a,
+            "joint {j} carries the payload: {b} against {a}"
+        );
+    }
+
+    let bare = dir.join("bare.topt");
+    succeeds(&mut plan(&["--R", "0.7"], &bare, None));
+    let v = succeeds_json(toptrack().args(["inspect", "--json"]).arg(&bare));
+    assert!(v["coverage"].is_null(), "{v}");
+    assert_eq!(radii(&v), vec![0.7; 6]);
+    let text = succeeds(toptrack().arg("inspect").arg(&bare));
+    assert!(text.contains("R                   0.7 (given"), "{text}");
+}
+
 #[test]
 fn default_plan_is_the_thesis_scenario() {
     let dir = temp_dir("thesis");

@@ -179,7 +179,10 @@ fn run_topt<const DOF: usize>(cfg: &Config, table: &TableView<'_>) -> Result<Run
         cfg.period_us as f64 * 1e-6,
         cfg.law.observer_gain(),
     )?
-    .with_supervision(cfg.watchdog.supervision::<DOF>())?;
+    .with_supervision(
+        cfg.watchdog
+            .supervision::<DOF>(table.coverage().map(|c| c.error_radius_rad)),
+    )?;
     let sets = match inputs.set_kind() {
         SetKind::Robust => "robust",
         SetKind::Nominal => "nominal",

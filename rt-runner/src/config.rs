@@ -29,10 +29,10 @@
 //! velocity_margin = 1.5         # 1 ..= 10
 //! freeze_cycles = 20            # ≤ 100000: position bit-identical in this many consecutive fresh states …
 //! freeze_min_speed = 0.05       # … while the drive reports |q̇| ≥ this (rad/s, (0, 1000]) → frozen joint, stop; 0 cycles = off
-//! following_error_rad = 1.0     # (0, 100]: ‖q − p(s)‖ (and each |q_j − p_j(s)|) beyond this → path-preserving stop (exit 3); twice it while stopping → safe state (exit 4)
+//! following_error_rad = 1.0     # (0, 100]: ‖q − p(s)‖ (and each |q_j − p_j(s)|) beyond this → path-preserving stop (exit 3); twice it while stopping → safe state (exit 4); default: the table's error radius when it was planned with --error-radius, else 1.0
 //! following_error_joint_rad = [0.5, …]  # optional, per joint, (0, 100] rad: tighter windows for single joints
 //! max_fallback_ticks = 500      # 1 ..= 10000 consecutive cycles outside the robust sets → stop
-//! start_tolerance_rad = 0.2     # (0, 100]: refuse to arm when ‖q − p(0)‖ exceeds it (exit 2; move the arm to p(0) first)
+//! start_tolerance_rad = 0.2     # (0, 100]: refuse to arm when ‖q − p(0)‖ exceeds it (exit 2; move the arm to p(0) first); default: the table's error radius, else 0.2
 //!
 //! [stop]
 //! hold_ms = 500                 # ≤ 600000: hold after the path end / a completed stop, then safe state and exit
@@ -103,31 +103,48 @@ pub struct Watchdog {
     /// `freeze_min_speed · freeze_cycles · period` of at least a few encoder counts.
     pub freeze_min_speed: f64,
     /// Following-error window on `‖q − p(s)‖` and, where `following_error_joint_rad` is
-    /// absent, on every `|q_j − p_j(s)|` \[rad\] (`core::tracking::supervision`).
-    pub following_error_rad: f64,
+    /// absent, on every `|q_j − p_j(s)|` \[rad\] (`core::tracking::supervision`); `None`:
+    /// derived from the table ([`Watchdog::supervision`]).
+    pub following_error_rad: Option<f64>,
     /// Per-joint following-error windows \[rad\].
     pub following_error_joint_rad: Option<Vec<f64>>,
     /// Consecutive fallback cycles that stop the run.
     pub max_fallback_ticks: u32,
-    /// Largest `‖q − p(s_0)‖` at which the runner arms \[rad\].
-    pub start_tolerance_rad: f64,
+    /// Largest `‖q − p(s_0)‖` at which the runner arms \[rad\]; `None`: derived from the
+    /// table.
+    pub start_tolerance_rad: Option<f64>,
 }
 
 impl Watchdog {
-    /// The supervision's limits for a `DOF`-joint table (after [`Config::check_dof`]).
+    /// The supervision's limits for a `DOF`-joint table (after [`Config::check_dof`]) whose
+    /// robust sets cover a tracking error up to `error_radius_rad` (the table's coverage
+    /// section; `None` for a table planned with a bare R): the keys given here, the others
+    /// derived from that radius ([`SupervisionLimits::covering`]) or the core's defaults.
+    ///
+    /// [`SupervisionLimits::covering`]: toptrack_core::tracking::SupervisionLimits::covering
     #[must_use]
-    pub fn supervision<const DOF: usize>(&self) -> toptrack_core::tracking::SupervisionLimits<DOF> {
+    pub fn supervision<const DOF: usize>(
+        &self,
+        error_radius_rad: Option<f64>,
+    ) -> toptrack_core::tracking::SupervisionLimits<DOF> {
+        use toptrack_core::tracking::SupervisionLimits;
+        let base = error_radius_rad.map_or_else(
+            SupervisionLimits::<DOF>::default,
+            SupervisionLimits::covering,
+        );
+        let norm = self.following_error_rad.unwrap_or(base.norm_window_rad);
         let joint = |j: usize| {
             self.following_error_joint_rad
                 .as_ref()
                 .and_then(|v| v.get(j).copied())
-                .unwrap_or(self.following_error_rad)
+                .or(self.following_error_rad)
+                .unwrap_or(base.joint_window_rad[j])
         };
-        toptrack_core::tracking::SupervisionLimits {
+        SupervisionLimits {
             joint_window_rad: core::array::from_fn(joint),
-            norm_window_rad: self.following_error_rad,
+            norm_window_rad: norm,
             max_fallback_ticks: self.max_fallback_ticks,
-            start_tolerance_rad: self.start_tolerance_rad,
+            start_tolerance_rad: self.start_tolerance_rad.unwrap_or(base.start_tolerance_rad),
         }
     }
 }
@@ -145,10 +162,10 @@ impl Default for Watchdog {
             velocity_margin: 1.5,
             freeze_cycles: 20,
             freeze_min_speed: 0.05,
-            following_error_rad: supervision::DEFAULT_FOLLOWING_ERROR_RAD,
+            following_error_rad: None,
             following_error_joint_rad: None,
             max_fallback_ticks: supervision::DEFAULT_MAX_FALLBACK_TICKS,
-            start_tolerance_rad: supervision::DEFAULT_START_TOLERANCE_RAD,
+            start_tolerance_rad: None,
         }
     }
 }
@@ -556,6 +573,7 @@ impl Config {
             ("watchdog.following_error_rad", w.following_error_rad),
             ("watchdog.start_tolerance_rad", w.start_tolerance_rad),
         ] {
+            let Some(v) = v else { continue };
             if !(v > 0.0 && v <= supervision::MAX_WINDOW_RAD) {
                 return Err(err(
                     key,
@@ -799,13 +817,37 @@ mod tests {
         let c = Config::from_toml(&format!("{MIN}[watchdog]\nq_min = [0.0]\n")).unwrap();
         assert_eq!(c.check_dof(2).unwrap_err().key, "watchdog.q_min");
         // Supervision: defaults of the core; a per-joint window overrides the norm's per joint.
-        let sup = Config::from_toml(MIN).unwrap().watchdog.supervision::<2>();
+        let sup = Config::from_toml(MIN)
+            .unwrap()
+            .watchdog
+            .supervision::<2>(None);
         assert_eq!(sup, toptrack_core::tracking::SupervisionLimits::default());
+        // A table that covers ‖e‖ ≤ 0.05: its radius where runner.toml is silent.
+        let sup = Config::from_toml(MIN)
+            .unwrap()
+            .watchdog
+            .supervision::<2>(Some(0.05));
+        assert_eq!(
+            (
+                sup.joint_window_rad,
+                sup.norm_window_rad,
+                sup.start_tolerance_rad
+            ),
+            ([0.05; 2], 0.05, 0.05)
+        );
+        let given = Config::from_toml(&format!("{MIN}[watchdog]\nstart_tolerance_rad = 0.3\n"))
+            .unwrap()
+            .watchdog
+            .supervision::<2>(Some(0.05));
+        assert_eq!(
+            (given.norm_window_rad, given.start_tolerance_rad),
+            (0.05, 0.3)
+        );
         let c = Config::from_toml(&format!(
             "{MIN}[watchdog]\nfollowing_error_rad = 0.8\nfollowing_error_joint_rad = [0.3, 0.5]\n"
         ))
         .unwrap();
-        let sup = c.watchdog.supervision::<2>();
+        let sup = c.watchdog.supervision::<2>(Some(0.05));
         assert_eq!(
             (sup.joint_window_rad, sup.norm_window_rad),
             ([0.3, 0.5], 0.8)

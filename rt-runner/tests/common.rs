@@ -37,6 +37,7 @@ pub fn table_bytes() -> Vec<u8> {
         robust_k: None,
         duration_s: Some(1.5),
         gravity: [0.0, 0.0, -9.81],
+        coverage: None,
     };
     let mut buf = vec![0u8; 4096];
     let n = table::write(&data, &mut buf).expect("table");

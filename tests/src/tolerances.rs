@@ -147,9 +147,19 @@ pub const BASELINE_MIN_ERROR_RAD: f64 = 0.4;
 pub const TOPT_ROBUST_ERROR_GROWTH: f64 = 1.05;
 
 /// Perturbation radius that covers an unknown flange payload up to 1 kg on the Denso VS-060
-/// (measured: R = 4 still clamps with 1 kg, R = 8 holds with 0 clamps at 1.093 s instead of
-/// 1.021 s). Not a tolerance but the scenario parameter the payload test needs.
+/// (measured: R = 4 still clamps with 1 kg, R = 8 holds with 0 clamps at 1.107 s instead of
+/// 1.021 s, observer on). `--payload-kg 1` derives the radii instead (COVERED_PAYLOAD_DURATION_REL). Not a tolerance but the scenario parameter the payload test needs.
 pub const TOPT_PAYLOAD_RADIUS: f64 = 8.0;
+
+/// TOPT's duration relative to the nominal optimum under robust sets derived for an unknown
+/// flange payload on top of the thesis's R = 0.5 (`--payload-kg M`, issue 17 item 3) with that
+/// payload on the plant, per M (kg, bound): measured on the thesis scenario at most 1.0616
+/// (0.5 kg) and 1.1226 (1 kg) over the thesis's and 20 random initial errors (1.055 and 1.115
+/// from the thesis's; 2026-12-24); the bounds add 0.5 % so a more conservative derivation fails
+/// the test. The issue's target is 1.03: covering every payload
+/// in [0, M] anywhere on the path (a box of the three coefficient perturbations, thesis
+/// Eq. 6.15) costs more than that.
+pub const COVERED_PAYLOAD_DURATION_REL: [(f64, f64); 2] = [(0.5, 1.067), (1.0, 1.128)];
 
 /// TOPT's max error with an unmodelled flange payload (kg, rad) under the thesis radius
 /// R = 0.5, which does not cover it: the fallback of issue 17 item 1 (least torque violation

@@ -6,10 +6,11 @@ use toptrack_core::path::Path;
 use toptrack_core::tracking::NominalProfile;
 use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::tolerances::{
-    BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL,
-    TOPT_MAX_ERROR_RAD, TOPT_PAYLOAD_RADIUS, TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S,
-    TOPT_UNMODELLED_PAYLOAD_MAX_ERROR_RAD,
+    BASELINE_MIN_ERROR_RAD, CLOSED_LOOP_SUBSTEP_ERROR_ABS, COVERED_PAYLOAD_DURATION_REL,
+    PLANT_SUBSTEP_Q_ABS, TOPT_DURATION_REL, TOPT_MAX_ERROR_RAD, TOPT_PAYLOAD_RADIUS,
+    TOPT_ROBUST_ERROR_GROWTH, TOPT_THESIS_DURATION_S, TOPT_UNMODELLED_PAYLOAD_MAX_ERROR_RAD,
 };
+use toptrack_tools::coverage::CoverageInputs;
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::simulate::{
     Controller, Plant, SimConfig, SimOutcome, THESIS_GRAVITY, TICK_S, simulate,
@@ -69,11 +70,17 @@ fn topt_reproduces_table_6_1() {
 /// TOPT from 20 seeded random initial errors of norm ≤ 0.1 rad (random directions), with a
 /// random plant payload in `[0, payload_max_kg]` the controller does not know, under
 /// perturbation radius `radius`: it must finish without a torque clamp and its error must stay
-/// within [`TOPT_ROBUST_ERROR_GROWTH`] × the initial error norm — or, with a payload, × the
-/// larger of that and the error the payload causes by itself from a zero initial error (a PD
-/// computed-torque law leaves a steady error under an unmodeled load: ≈ 0.03 rad at 1 kg, from
-/// the light wrist joints).
+/// within [`TOPT_ROBUST_ERROR_GROWTH`] × the initial error norm — or, with a payload, × the sum
+/// of that and the error the payload causes by itself from a zero initial error (a PD
+/// computed-torque law leaves an error under an unmodeled load until the observer has it:
+/// ≈ 0.02 rad at 1 kg, from the light wrist joints; the error dynamics are linear while the
+/// torques hold, so the two add at most).
 fn check_robust(seed: u64, radius: f64, payload_max_kg: f64) {
+    check_robust_with(seed, payload_max_kg, |cfg| cfg.radius = radius);
+}
+
+/// [`check_robust`] with the robust sets `cover` sets up.
+fn check_robust_with(seed: u64, payload_max_kg: f64, cover: impl Fn(&mut SimConfig)) {
     let mut rng = SplitMix64::new(seed);
     for case in 0..20 {
         let mut e: Vec<f64> = (0..6).map(|_| rng.range(-1.0, 1.0)).collect();
@@ -83,7 +90,7 @@ fn check_robust(seed: u64, radius: f64, payload_max_kg: f64) {
         let mut cfg = SimConfig::thesis_ch6();
         cfg.controllers = vec![Controller::Topt];
         cfg.initial_error = e.clone();
-        cfg.radius = radius;
+        cover(&mut cfg);
         cfg.plant_payload_kg = rng.range(0.0, payload_max_kg);
         let out = simulate(&cfg).unwrap_or_else(|err| panic!("case {case}: {err:#}"));
         let c = &out.report.controllers["topt"];
@@ -96,12 +103,12 @@ fn check_robust(seed: u64, radius: f64, payload_max_kg: f64) {
             0.0
         };
         let tag = format!(
-            "R = {radius}, case {case} (‖e₀‖ = {target}, {} kg)",
-            cfg.plant_payload_kg
+            "R = {} / {:?}, case {case} (‖e₀‖ = {target}, {} kg)",
+            cfg.radius, cfg.coverage, cfg.plant_payload_kg
         );
         assert!(c.done, "{tag}: {c:?}");
         assert_eq!(c.clamped_ticks, 0, "{tag}: {c:?}");
-        let bound = TOPT_ROBUST_ERROR_GROWTH * target.max(payload_error).max(1e-3);
+        let bound = TOPT_ROBUST_ERROR_GROWTH * (target + payload_error).max(1e-3);
         assert!(
             c.max_error_rad <= bound,
             "{tag}: payload alone {payload_error}: {c:?}"
@@ -121,6 +128,130 @@ fn topt_is_robust_to_random_initial_errors() {
 #[test]
 fn topt_is_robust_to_payloads_up_to_1_kg_with_a_larger_radius() {
     check_robust(0x70_97_c7, TOPT_PAYLOAD_RADIUS, 1.0);
+}
+
+/// R from what the user knows (issue 17 item 3): robust sets derived for an unknown payload up
+/// to 1 kg on top of the thesis's R = 0.5 (`--payload-kg 1`) hold the guarantee for any payload
+/// in [0, 1] kg and the random initial errors, like R = 8 chosen by hand.
+#[test]
+fn a_radius_derived_for_a_payload_covers_every_payload_up_to_it() {
+    check_robust_with(0x70_97_c8, 1.0, |cfg| {
+        cfg.coverage = Some(CoverageInputs {
+            error_radius_rad: 0.0,
+            payload_kg: 1.0,
+            base_radius: cfg.radius,
+        });
+    });
+}
+
+/// The issue's figures for a payload the plan covers: 0.5 kg and 1 kg unmodelled on the plant,
+/// robust sets derived for it on top of the thesis's R = 0.5 (`--payload-kg M` with the
+/// defaults), the thesis's and 20 seeded initial errors of norm ≤ 0.1 rad: the payload adds no
+/// torque clamp to the run without it, its error never exceeds the initial error norm by more
+/// than 5 % (a payload the observer has not yet estimated adds its own error: allowed as in
+/// [`check_robust`]), and the duration stays within [`COVERED_PAYLOAD_DURATION_REL`].
+///
+/// Some initial errors cannot be corrected within the torque limits even at rest (the PD term
+/// `M K_p e₀` of the first tick alone exceeds a joint's limit: measured 2 of these 21, one of
+/// them 1 tick at 1.037 × the limit with or without payload, for R up to 2): those ticks are the
+/// initial error's, not the payload's, and at most 2 of the 21 cases may have them.
+#[test]
+fn a_covered_payload_never_clamps_and_costs_the_stated_duration() {
+    let thesis_error = SimConfig::thesis_ch6().initial_error;
+    let run = |cfg: &SimConfig| {
+        let out = simulate(cfg).unwrap_or_else(|err| panic!("{err:#}"));
+        (
+            out.report.topp_duration_s,
+            out.report.controllers["topt"].clone(),
+        )
+    };
+    for (kg, duration_rel) in COVERED_PAYLOAD_DURATION_REL {
+        let mut cfg = SimConfig::thesis_ch6();
+        cfg.controllers = vec![Controller::Topt];
+        cfg.plant_payload_kg = kg;
+        cfg.coverage = Some(CoverageInputs {
+            error_radius_rad: 0.0,
+            payload_kg: kg,
+            base_radius: cfg.radius,
+        });
+        let mut alone = cfg.clone();
+        alone.initial_error = vec![0.0; 6];
+        let payload_error = run(&alone).1.max_error_rad;
+        let mut rng = SplitMix64::new(0x70_97_c9);
+        let (mut worst, mut start_limited) = (0.0f64, 0);
+        for case in 0..=20 {
+            let e: Vec<f64> = if case == 0 {
+                thesis_error.clone()
+            } else {
+                let v: Vec<f64> = (0..6).map(|_| rng.range(-1.0, 1.0)).collect();
+                let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+                let target = rng.range(0.0, 0.1);
+                v.iter().map(|x| x * target / n).collect()
+            };
+            let norm = e.iter().map(|x| x * x).sum::<f64>().sqrt();
+            cfg.initial_error = e;
+            let (topp, c) = run(&cfg);
+            let mut without = SimConfig::thesis_ch6();
+            without.controllers = vec![Controller::Topt];
+            without.initial_error = cfg.initial_error.clone();
+            let reference = run(&without).1;
+            let tag = format!(
+                "{kg} kg, case {case} (e₀ = {:?}, ‖e₀‖ = {norm:.4})",
+                cfg.initial_error
+            );
+            assert!(c.done, "{tag}: {c:?}");
+            assert!(
+                c.clamped_ticks <= reference.clamped_ticks,
+                "{tag}: the payload adds clamps: {c:?} against {reference:?}"
+            );
+            start_limited += usize::from(reference.clamped_ticks > 0);
+            let bound = TOPT_ROBUST_ERROR_GROWTH * (norm + payload_error);
+            assert!(
+                c.max_error_rad <= bound,
+                "{tag}: payload alone {payload_error}: {c:?}"
+            );
+            assert!(
+                c.duration_s <= duration_rel * topp,
+                "{tag}: {c:?} against {topp} s"
+            );
+            worst = worst.max(c.duration_s / topp);
+        }
+        println!(
+            "{kg} kg covered: duration at most {worst:.4} × the optimum; {start_limited} of 21 \
+             initial errors clamp at the start without the payload too"
+        );
+        assert!(start_limited <= 2, "{kg} kg: {start_limited} cases");
+    }
+}
+
+/// What any law that keeps the torque limits must pay for a payload, known or not: the
+/// time-optimal duration of the thesis path with the payload *in the model* is 2.5 % (0.5 kg)
+/// and 5.0 % (1 kg) above the optimum without it (measured 1.0435 / 1.0684 s against
+/// 1.0179 s), so the issue's "≤ 1.03 × the nominal optimum" cannot hold at 1 kg; a robust
+/// plan for an unknown payload in [0, M] is slower still ([`COVERED_PAYLOAD_DURATION_REL`]).
+#[test]
+fn a_known_payload_already_costs_time_at_the_optimum() {
+    let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let robot: Robot<6> = chain.robot([0.0, 0.0, -THESIS_GRAVITY]).unwrap();
+    let path = PathFile::parse(toptrack_tools::defaults::PATH_TOML).unwrap();
+    let opts = toptrack_tools::plan::PlanOptions::thesis();
+    let names = toptrack_tools::trajectory::default_joint_names(6);
+    let optimum = |r: &Robot<6>| {
+        toptrack_tools::plan::plan_robot::<6, 6>(r, "denso", &names, &path, &opts)
+            .unwrap_or_else(|e| panic!("{e:#}"))
+            .solution
+            .duration
+    };
+    let t0 = optimum(&robot);
+    for (kg, at_least) in [(0.5, 1.02), (1.0, 1.045)] {
+        let loaded = toptrack_tools::coverage::with_payload(&robot, kg).unwrap();
+        let t = optimum(&loaded);
+        println!(
+            "{kg} kg in the model: {t:.4} s against {t0:.4} s ({:.4})",
+            t / t0
+        );
+        assert!(t >= at_least * t0, "{kg} kg: {t} against {t0}");
+    }
 }
 
 /// Where R = 0.5 stops holding: a 1 kg payload makes TOPT clamp torques (so the checks above
@@ -192,7 +323,7 @@ fn supervision_stops_a_lost_path_and_refuses_a_start_away_from_it() {
     // The thesis's initial error (norm 0.1) is 0.1 above a 0.05 window at the first tick.
     cfg.plant_payload_kg = 0.0;
     cfg.supervision = Some(toptrack_tools::simulate::Supervision {
-        following_error_rad: 0.05,
+        following_error_rad: Some(0.05),
         ..Default::default()
     });
     let c = topt(&cfg);

@@ -166,6 +166,11 @@ pub enum TableError {
         /// The torque row (joint).
         row: usize,
     },
+    /// A value of the robust-set coverage section is negative.
+    NegativeCoverage {
+        /// Its index in the section.
+        index: usize,
+    },
     /// A controllable set is empty (`lo > hi`) or reaches below `x = ṡ² = 0`.
     BadSet {
         /// [`Section::ControllableSets`] or [`Section::RobustSets`].
@@ -354,6 +359,11 @@ impl fmt::Display for TableError {
                 f,
                 "table perturbation radius R of torque row {row} is negative; \
                  give --R ≥ 0 and {REPLAN}"
+            ),
+            TableError::NegativeCoverage { index } => write!(
+                f,
+                "table `robust-set coverage` value {index} is negative (radii, payload and \
+                 bounds are ≥ 0); {REPLAN}"
             ),
             TableError::BadSet { section, index } => write!(
                 f,

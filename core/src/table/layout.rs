@@ -1,4 +1,4 @@
-//! Byte layout of format version 2: header offsets, flags, sections and their sizes.
+//! Byte layout of format version 3: header offsets, flags, sections and their sizes.
 
 /// The section directory starts here: 16 bytes (offset `u64`, length `u64`) per [`Section`].
 pub(super) const DIRECTORY_OFFSET: usize = 128;
@@ -29,9 +29,15 @@ pub const FLAG_ROBUST_SETS: u32 = 1 << 1;
 pub const FLAG_ACCELERATION_LIMITS: u32 = 1 << 2;
 /// Flag bit: the header's nominal duration field holds a value.
 pub const FLAG_DURATION: u32 = 1 << 3;
-/// Every flag bit format version 2 defines; others must be zero.
-pub const FLAGS_KNOWN: u32 =
-    FLAG_INTERPOLATION | FLAG_ROBUST_SETS | FLAG_ACCELERATION_LIMITS | FLAG_DURATION;
+/// Flag bit: the [`Section::Coverage`] section is present (non-empty): the radii were derived
+/// from an error radius and a payload.
+pub const FLAG_COVERAGE: u32 = 1 << 4;
+/// Every flag bit format version 3 defines; others must be zero.
+pub const FLAGS_KNOWN: u32 = FLAG_INTERPOLATION
+    | FLAG_ROBUST_SETS
+    | FLAG_ACCELERATION_LIMITS
+    | FLAG_DURATION
+    | FLAG_COVERAGE;
 
 /// A fixed header field whose value is prescribed by the format version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -95,10 +101,18 @@ pub enum Section {
     /// model (mounting and site), so a controller rebuilds the planner's dynamics from the URDF
     /// and this vector, and the model hash then confirms it.
     Gravity,
+    /// What the perturbation radii cover, when they were derived (flag
+    /// [`FLAG_COVERAGE`]): [`COVERAGE_SCALARS`] inputs, then `(a, b, c)` bounds per torque row,
+    /// or empty.
+    Coverage,
 }
 
 /// Number of sections (directory entries).
-pub const SECTION_COUNT: usize = 13;
+pub const SECTION_COUNT: usize = 14;
+
+/// The scalars of [`Section::Coverage`] before the per-row bounds: error radius \[rad\],
+/// error-rate radius \[rad/s\], payload \[kg\], base radius, operating `|u|` and `x`.
+pub const COVERAGE_SCALARS: usize = 6;
 
 impl Section {
     /// All sections in directory order.
@@ -116,6 +130,7 @@ impl Section {
         Section::ControllableSets,
         Section::RobustSets,
         Section::Gravity,
+        Section::Coverage,
     ];
 
     /// Name as printed in messages.
@@ -134,6 +149,7 @@ impl Section {
             Section::ControllableSets => "controllable sets",
             Section::RobustSets => "robust controllable sets",
             Section::Gravity => "gravity",
+            Section::Coverage => "robust-set coverage",
         }
     }
 
@@ -155,6 +171,13 @@ impl Section {
             }
             Section::Radius => dof,
             Section::Gravity => 3,
+            Section::Coverage => {
+                if flags & FLAG_COVERAGE != 0 {
+                    COVERAGE_SCALARS as u64 + 3 * dof
+                } else {
+                    0
+                }
+            }
             Section::ControllableSets => 2 * (n_stages + 1),
             Section::RobustSets => {
                 if flags & FLAG_ROBUST_SETS != 0 {
@@ -167,7 +190,7 @@ impl Section {
     }
 }
 
-/// Total file length of format version 2 with the sections stored contiguously in directory
+/// Total file length of format version 3 with the sections stored contiguously in directory
 /// order after the header (what [`super::write`] produces), in bytes.
 pub const fn canonical_len(dof: u64, n_stages: u64, n_segments: u64, flags: u32) -> u64 {
     let mut total = super::HEADER_LEN as u64;

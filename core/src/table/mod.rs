@@ -8,33 +8,33 @@
 //! where. It never panics and never reads out of bounds, whatever the bytes. Symbols:
 //! [`crate::notation`].
 //!
-//! # Format, version 2
+//! # Format, version 3
 //!
 //! Little-endian throughout. Scalars are IEEE-754 binary64 (`f64`). The file is a fixed
-//! 336-byte header followed by 13 sections, each starting on an 8-byte boundary (offsets are
+//! 352-byte header followed by 14 sections, each starting on an 8-byte boundary (offsets are
 //! relative to the start of the file), in directory order, without overlap. [`write()`] stores
-//! them contiguously, so the file length is exactly `336 + 8 × (number of f64)`.
+//! them contiguously, so the file length is exactly `352 + 8 × (number of f64)`.
 //!
 //! ## Header
 //!
 //! | offset | size | type | field | meaning |
 //! |---:|---:|---|---|---|
 //! | 0 | 8 | `[u8; 8]` | magic | `TOPTRACK` (ASCII) |
-//! | 8 | 4 | `u32` | format version | `2` (version 1 had no gravity section) |
+//! | 8 | 4 | `u32` | format version | `3` (version 2 had no coverage section, version 1 no gravity section) |
 //! | 12 | 4 | `u32` | scalar type | `1` = f64 (IEEE-754 binary64, little-endian) |
-//! | 16 | 4 | `u32` | header length | `336` |
-//! | 20 | 4 | `u32` | flags | bit 0: interpolation scheme (clear: collocation); bit 1: robust sets present; bit 2: acceleration limits present; bit 3: nominal duration present; other bits 0 |
+//! | 16 | 4 | `u32` | header length | `352` |
+//! | 20 | 4 | `u32` | flags | bit 0: interpolation scheme (clear: collocation); bit 1: robust sets present; bit 2: acceleration limits present; bit 3: nominal duration present; bit 4: coverage present; other bits 0 |
 //! | 24 | 4 | `u32` | dof | joints, 1 ..= 64 |
 //! | 28 | 4 | `u32` | N | stages, 1 ..= 2²⁰ (gridpoints N + 1) |
 //! | 32 | 4 | `u32` | m | path segments, 1 ..= 2²⁰ (breakpoints m + 1) |
-//! | 36 | 4 | `u32` | section count | `13` |
+//! | 36 | 4 | `u32` | section count | `14` |
 //! | 40 | 8 | `u64` | total length | bytes in the file, header included |
 //! | 48 | 4 | `u32` | CRC-32C | Castagnoli, over bytes `0 .. total length` with these 4 bytes counted as zero |
 //! | 52 | 4 | `u32` | reserved | `0` |
 //! | 56 | 8 | `f64` | nominal duration | time-optimal duration \[s\] when flag bit 3 is set (finite, > 0); otherwise all-zero bytes |
 //! | 64 | 32 | `[u8; 32]` | robot model hash | computed by the host (SHA-256 of the canonical robot model); compared, never computed, by the core |
 //! | 96 | 32 | `[u8; 32]` | planning inputs hash | computed by the host (SHA-256 of path, limits and options) |
-//! | 128 | 208 | `[(u64, u64); 13]` | section directory | per section in the order below: byte offset, byte length |
+//! | 128 | 224 | `[(u64, u64); 14]` | section directory | per section in the order below: byte offset, byte length |
 //!
 //! ## Sections
 //!
@@ -53,6 +53,7 @@
 //! | 10 | controllable sets `K_i` | 2 (N + 1) | `lo_0, hi_0, lo_1, hi_1, …` | finite, `0 ≤ lo ≤ hi` |
 //! | 11 | robust controllable sets | 2 (N + 1), or 0 without flag bit 1 | as `K_i` | finite, `0 ≤ lo ≤ hi`, inside `K_i` (within [`SET_TOL`]) |
 //! | 12 | gravity \[m/s²\] | 3 | `g_x, g_y, g_z` in the robot's base frame (the robot model's gravity; covered by the model hash) | finite |
+//! | 13 | robust-set coverage | 6 + 3 · dof, or 0 without flag bit 4 | error radius E \[rad\], error-rate radius \[rad/s\], payload \[kg\], base radius, operating `\|u\|`, `x`; then per torque row the bounds on `\|Δ_a\|, \|Δ_b\|, \|Δ_c\|` (thesis Eq. 6.15) the radii were derived from | finite, ≥ 0 |
 //!
 //! Unbounded velocities (`K_hi = +∞`) are not representable: the planner stores a finite cap.
 //!
@@ -84,6 +85,7 @@
 //!     robust_k: None,
 //!     duration_s: Some(1.5),
 //!     gravity: [0.0, 0.0, -9.81],
+//!     coverage: None,
 //! };
 //! let mut buf = [0u8; 1024];
 //! let len = table::write(&data, &mut buf)?;
@@ -103,10 +105,10 @@ mod write;
 pub use crc32c::{Crc32c, crc32c};
 pub use error::{Count, Gain, TableError};
 pub use layout::{
-    CRC_OFFSET, FLAG_ACCELERATION_LIMITS, FLAG_DURATION, FLAG_INTERPOLATION, FLAG_ROBUST_SETS,
-    FLAGS_KNOWN, HeaderField, SECTION_COUNT, Section,
+    COVERAGE_SCALARS, CRC_OFFSET, FLAG_ACCELERATION_LIMITS, FLAG_COVERAGE, FLAG_DURATION,
+    FLAG_INTERPOLATION, FLAG_ROBUST_SETS, FLAGS_KNOWN, HeaderField, SECTION_COUNT, Section,
 };
-pub use view::{F64s, Intervals, LimitsView, TablePath, TableView};
+pub use view::{CoverageView, F64s, Intervals, LimitsView, TablePath, TableView};
 pub use write::{encoded_len, write};
 
 use crate::topp::{Interval, Scheme};
@@ -114,7 +116,7 @@ use crate::topp::{Interval, Scheme};
 /// The first eight bytes of every table file.
 pub const MAGIC: [u8; 8] = *b"TOPTRACK";
 /// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 /// Scalar type tag: IEEE-754 binary64, little-endian.
 pub const SCALAR_F64: u32 = 1;
 /// Length of each stored hash (SHA-256 on the host).
@@ -195,4 +197,25 @@ pub struct TableData<'a> {
     pub duration_s: Option<f64>,
     /// Gravitational acceleration in the base frame \[m/s²\] the dynamics were built with.
     pub gravity: [f64; 3],
+    /// What the radii cover, when they were derived from an error radius and a payload.
+    pub coverage: Option<Coverage<'a>>,
+}
+
+/// What the perturbation radii of a table cover ([`Section::Coverage`]): the planner's inputs
+/// and the bounds on the perturbations `|Δ_a|, |Δ_b|, |Δ_c|` of each torque row (thesis
+/// Eq. 6.15) the radii were derived from. Every value finite and ≥ 0.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Coverage<'a> {
+    /// The admissible tracking error norm E \[rad\].
+    pub error_radius_rad: f64,
+    /// The error-rate radius Ė used \[rad/s\].
+    pub error_rate_radius_rad_s: f64,
+    /// The unknown payload at the flange covered, up to \[kg\].
+    pub payload_kg: f64,
+    /// The ball added to each bound (the planner's `--R`).
+    pub base_radius: f64,
+    /// `(|u|, x)` at which each row's covering ellipsoid is tight.
+    pub operating_point: (f64, f64),
+    /// `(a, b, c)` bounds per torque row, flat: `3 · dof` values.
+    pub row_bounds: &'a [f64],
 }

@@ -167,7 +167,36 @@ pub struct TableView<'a> {
     k: Intervals<'a>,
     robust_k: Option<Intervals<'a>>,
     gravity: [f64; 3],
+    coverage: Option<CoverageView<'a>>,
     sections: [F64s<'a>; SECTION_COUNT],
+}
+
+/// What the perturbation radii of a table cover ([`Section::Coverage`], zero-copy; the
+/// writer's side is [`super::Coverage`]). Every value is finite and ≥ 0.
+#[derive(Debug, Clone, Copy)]
+pub struct CoverageView<'a> {
+    /// The admissible tracking error norm E \[rad\].
+    pub error_radius_rad: f64,
+    /// The error-rate radius Ė used \[rad/s\].
+    pub error_rate_radius_rad_s: f64,
+    /// The unknown payload at the flange covered, up to \[kg\].
+    pub payload_kg: f64,
+    /// The ball added to each bound (the planner's `--R`).
+    pub base_radius: f64,
+    /// `(|u|, x)` at which each row's covering ellipsoid is tight.
+    pub operating_point: (f64, f64),
+    row_bounds: F64s<'a>,
+}
+
+impl CoverageView<'_> {
+    /// The `(a, b, c)` bounds on `|Δ_a|, |Δ_b|, |Δ_c|` of torque row k, `None` past the last.
+    pub fn row(&self, k: usize) -> Option<[f64; 3]> {
+        Some([
+            self.row_bounds.get(3 * k)?,
+            self.row_bounds.get(3 * k + 1)?,
+            self.row_bounds.get(3 * k + 2)?,
+        ])
+    }
 }
 
 /// Header field readers. Callers have checked `h.len() ≥ HEADER_LEN`; the fallbacks are
@@ -489,6 +518,7 @@ impl<'a> TableView<'a> {
             k,
             robust_k,
             gravity,
+            coverage,
         ] = sections;
         let all_sections = sections;
 
@@ -587,6 +617,27 @@ impl<'a> TableView<'a> {
         }
         check_finite(gravity, Section::Gravity)?;
         let gravity = gravity.to_array::<3>().unwrap_or([0.0; 3]);
+        let coverage = if flags & FLAG_COVERAGE != 0 {
+            check_finite(coverage, Section::Coverage)?;
+            if let Some(index) = coverage.iter().position(|v| v < 0.0) {
+                return Err(TableError::NegativeCoverage { index });
+            }
+            let (head, rows) = coverage
+                .raw
+                .split_at_checked(COVERAGE_SCALARS)
+                .unwrap_or((coverage.raw, &[]));
+            let at = |i: usize| head.get(i).map_or(0.0, f);
+            Some(CoverageView {
+                error_radius_rad: at(0),
+                error_rate_radius_rad_s: at(1),
+                payload_kg: at(2),
+                base_radius: at(3),
+                operating_point: (at(4), at(5)),
+                row_bounds: F64s { raw: rows },
+            })
+        } else {
+            None
+        };
         let k = k_sets;
         let robust_k = r_sets;
 
@@ -623,6 +674,7 @@ impl<'a> TableView<'a> {
             k,
             robust_k,
             gravity,
+            coverage,
             sections: all_sections,
         })
     }
@@ -821,6 +873,12 @@ impl<'a> TableView<'a> {
     /// used ([`Section::Gravity`]).
     pub const fn gravity(&self) -> [f64; 3] {
         self.gravity
+    }
+
+    /// What the perturbation radii cover, when the planner derived them from an error radius
+    /// and a payload ([`Section::Coverage`]); `None` for a radius given as such.
+    pub const fn coverage(&self) -> Option<CoverageView<'a>> {
+        self.coverage
     }
 
     /// Path breakpoints `b_0 < … < b_m`.

@@ -41,6 +41,9 @@ fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> 
     if data.duration_s.is_some() {
         flags |= FLAG_DURATION;
     }
+    if data.coverage.is_some() {
+        flags |= FLAG_COVERAGE;
+    }
     let check = |section: Section, expected: usize, given: usize| {
         if expected == given {
             Ok(())
@@ -73,6 +76,9 @@ fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> 
     if let Some(r) = data.robust_k {
         check(Section::RobustSets, n + 1, r.len())?;
     }
+    if let Some(c) = &data.coverage {
+        check(Section::Coverage, 3 * dof, c.row_bounds.len())?;
+    }
     Ok((dof, n, m, flags))
 }
 
@@ -102,7 +108,7 @@ fn put_f64s(dst: &mut [u8], src: impl Iterator<Item = f64>) {
     }
 }
 
-/// Encode `data` into `out` (format version 2, sections contiguous in directory order) and
+/// Encode `data` into `out` (format version 3, sections contiguous in directory order) and
 /// return the number of bytes written, [`encoded_len`].
 ///
 /// The written bytes are then validated with [`TableView::parse`]; if the parser rejects them
@@ -176,6 +182,19 @@ pub fn write(data: &TableData<'_>, out: &mut [u8]) -> Result<usize, TableError> 
                 }
             }
             Section::Gravity => put_f64s(dst, data.gravity.iter().copied()),
+            Section::Coverage => {
+                if let Some(c) = &data.coverage {
+                    let head = [
+                        c.error_radius_rad,
+                        c.error_rate_radius_rad_s,
+                        c.payload_kg,
+                        c.base_radius,
+                        c.operating_point.0,
+                        c.operating_point.1,
+                    ];
+                    put_f64s(dst, head.into_iter().chain(c.row_bounds.iter().copied()));
+                }
+            }
         }
         offset += bytes;
     }

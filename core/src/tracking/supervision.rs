@@ -88,6 +88,23 @@ impl<const DOF: usize> Default for SupervisionLimits<DOF> {
 }
 
 impl<const DOF: usize> SupervisionLimits<DOF> {
+    /// The defaults for a table whose robust sets were derived to cover a tracking error
+    /// `‖e‖ ≤ error_radius_rad` (`plan --error-radius`, issue 17 item 3): the windows on every
+    /// joint and on the norm and the start tolerance at that radius, where the plan's guarantee
+    /// ends; the fallback limit [`DEFAULT_MAX_FALLBACK_TICKS`]. A radius that is not in
+    /// `(0, MAX_WINDOW_RAD]` (a table that covers a payload only) gives [`Self::default`].
+    pub fn covering(error_radius_rad: f64) -> Self {
+        if !(error_radius_rad > 0.0 && error_radius_rad <= MAX_WINDOW_RAD) {
+            return Self::default();
+        }
+        Self {
+            joint_window_rad: [error_radius_rad; DOF],
+            norm_window_rad: error_radius_rad,
+            max_fallback_ticks: DEFAULT_MAX_FALLBACK_TICKS,
+            start_tolerance_rad: error_radius_rad,
+        }
+    }
+
     /// Every window and the tolerance finite in `(0, MAX_WINDOW_RAD]`, the fallback limit in
     /// `1..=MAX_FALLBACK_TICKS`.
     ///
@@ -342,6 +359,24 @@ mod tests {
             norm_window_rad: 0.6,
             max_fallback_ticks: 3,
             start_tolerance_rad: 0.2,
+        }
+    }
+
+    #[test]
+    fn a_covered_error_radius_sets_the_windows_and_the_start_tolerance() {
+        let c = SupervisionLimits::<2>::covering(0.05);
+        assert_eq!(
+            (c.joint_window_rad, c.norm_window_rad, c.start_tolerance_rad),
+            ([0.05; 2], 0.05, 0.05)
+        );
+        assert_eq!(c.max_fallback_ticks, DEFAULT_MAX_FALLBACK_TICKS);
+        assert!(c.validate().is_ok());
+        // A payload-only table (E = 0), or nonsense: the defaults.
+        for e in [0.0, -1.0, f64::NAN, 2.0 * MAX_WINDOW_RAD] {
+            assert_eq!(
+                SupervisionLimits::<2>::covering(e),
+                SupervisionLimits::default()
+            );
         }
     }
 

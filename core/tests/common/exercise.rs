@@ -44,6 +44,13 @@ pub fn exercise(v: &TableView<'_>) -> f64 {
     }
     acc += v.kp().iter().sum::<f64>() + v.kd().iter().sum::<f64>() + v.radius().iter().sum::<f64>();
     acc += v.duration_s().unwrap_or(0.0) + f64::from(v.crc()) + v.flags() as f64;
+    if let Some(c) = v.coverage() {
+        acc += c.error_radius_rad + c.error_rate_radius_rad_s + c.payload_kg + c.base_radius;
+        acc += c.operating_point.0 + c.operating_point.1;
+        for k in 0..=v.dof() {
+            acc += c.row(k).map_or(0.0, |r| r.iter().sum());
+        }
+    }
     let _ = (
         v.scheme(),
         v.has_robust_sets(),

@@ -35,6 +35,7 @@ pub struct Shape {
     pub acceleration: bool,
     pub interpolation: bool,
     pub duration: bool,
+    pub coverage: bool,
 }
 
 impl Shape {
@@ -47,6 +48,7 @@ impl Shape {
             acceleration: true,
             interpolation: false,
             duration: true,
+            coverage: true,
         }
     }
 }
@@ -73,6 +75,8 @@ pub struct OwnedTable {
     pub robust_k: Option<Vec<Interval>>,
     pub duration_s: Option<f64>,
     pub gravity: [f64; 3],
+    /// The coverage section: its 6 scalars, then 3 bounds per joint.
+    pub coverage: Option<([f64; 6], Vec<f64>)>,
 }
 
 fn limits(rng: &mut Rng, dof: usize, scale: f64) -> (Vec<f64>, Vec<f64>) {
@@ -160,6 +164,10 @@ impl OwnedTable {
                 rng.range(-1.0, 1.0),
                 -rng.range(0.0, 10.0),
             ],
+            coverage: shape.coverage.then(|| {
+                let head = core::array::from_fn(|_| rng.range(0.0, 2.0));
+                (head, (0..3 * dof).map(|_| rng.range(0.0, 50.0)).collect())
+            }),
         }
     }
 
@@ -190,6 +198,17 @@ impl OwnedTable {
             robust_k: self.robust_k.as_deref(),
             duration_s: self.duration_s,
             gravity: self.gravity,
+            coverage: self
+                .coverage
+                .as_ref()
+                .map(|(h, rows)| toptrack_core::table::Coverage {
+                    error_radius_rad: h[0],
+                    error_rate_radius_rad_s: h[1],
+                    payload_kg: h[2],
+                    base_radius: h[3],
+                    operating_point: (h[4], h[5]),
+                    row_bounds: rows,
+                }),
         }
     }
 
