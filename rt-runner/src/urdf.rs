@@ -483,7 +483,9 @@ impl UrdfChain {
                 | DynamicsError::InvalidOrigin { joint }
                 | DynamicsError::InvalidLimits { joint }
                 | DynamicsError::MassMatrixSingular { joint } => Some(joint),
-                DynamicsError::InvalidInertia { link } => Some(link),
+                DynamicsError::InvalidInertia { link } | DynamicsError::BadFrame { link } => {
+                    Some(link)
+                }
                 DynamicsError::InvalidGravity => None,
             };
             UrdfError::Model {

@@ -88,6 +88,11 @@ pub const DYN_REF_REL: f64 = 1e-9;
 /// Forward dynamics vs Pinocchio's ABA, relative 2-norm per sample: M⁻¹ amplifies rounding by
 /// cond(M), which reaches ~1e5 on the light UR5e wrist (accelerations up to 1e5 rad/s²).
 pub const DYN_REF_FD_REL: f64 = 1e-8;
+/// Frame pose, velocity and classical acceleration vs Pinocchio (`tests/data/frames_pinocchio.json`),
+/// ‖ours − theirs‖ ≤ this × (1 + ‖theirs‖) per quantity: the same forward recursion on the same
+/// URDF values differs by operation order only (~1e-15 measured); 1e-12 is the bound.
+/// Also the path coefficients against the frame's motion at `(p, p' ṡ, p' s̈ + p'' ṡ²)`.
+pub const FRAME_REF_REL: f64 = 1e-12;
 /// RNEA(q, q̇, q̈) = M q̈ + n and RNEA(q, 0, 0) = g, relative to the largest term: one model, two
 /// algorithms, rounding only.
 pub const DYN_IDENTITY_REL: f64 = 1e-12;

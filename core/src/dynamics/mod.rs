@@ -11,6 +11,7 @@
 //! | `rnea` | inverse dynamics, gravity, `C q̇`, `C q̇ + g` | RBDA Table 5.1 (recursive Newton–Euler) |
 //! | `crba` | mass matrix `M(q)` | RBDA Table 6.2 (composite-rigid-body algorithm) |
 //! | `forward` | `q̈ = M⁻¹(τ − C q̇ − g)` by Cholesky | RBDA §6.1, §6.5 |
+//! | [`frame`] | pose, velocity, classical acceleration of a link frame; their path coefficients | RBDA Table 5.1 (forward pass), §2.11 |
 //! | [`torque`] | `a`, `b`, `c` of `τ = a s̈ + b ṡ² + c` along a path | thesis Eq. (3.5) |
 //!
 //! Everything is fixed-size (`[f64; DOF]`, `[[f64; DOF]; DOF]`) and allocation-free. The spatial
@@ -20,6 +21,7 @@
 
 mod crba;
 mod forward;
+pub mod frame;
 pub mod model;
 mod rnea;
 pub mod spatial;
@@ -27,6 +29,7 @@ pub mod torque;
 
 use core::fmt;
 
+pub use frame::{FrameMotion, FramePathCoefficients, FrameRef};
 pub use model::{JointKind, JointLimits, Robot, Segment};
 pub use spatial::{Force, Inertia, Mat3, Motion, Transform, Vec3};
 pub use torque::{TorqueCoefficients, torque_coefficients};
@@ -92,11 +95,20 @@ pub enum DynamicsError {
         /// Row of the failing pivot.
         joint: usize,
     },
+    /// A frame on a link the chain does not have, or with an offset that is not finite.
+    BadFrame {
+        /// The link asked for.
+        link: usize,
+    },
 }
 
 impl fmt::Display for DynamicsError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            DynamicsError::BadFrame { link } => write!(
+                f,
+                "frame on link {link}: no such link in the chain, or its offset is not finite"
+            ),
             DynamicsError::InvalidAxis { joint } => {
                 write!(f, "joint {joint}: axis is zero or not finite")
             }
