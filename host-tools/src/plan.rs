@@ -456,12 +456,11 @@ pub fn plan_robot<const D: usize, const R: usize>(
     let kp = vec![opts.kp; dof];
     let kd = vec![opts.kd; dof];
     let tau = limits.torque.unwrap_or(JointBounds::FREE);
-    if opts.coverage.is_some() {
-        ensure!(
-            limits.torque.is_some(),
+    if opts.coverage.is_some() && limits.torque.is_none() {
+        return Err(crate::input::bad(
             "--error-radius and --payload-kg bound the perturbation of the torque rows, and this \
-             plan has no torque limits: give the robot's torque limits, or drop both"
-        );
+             plan has no torque limits: give the robot's torque limits, or drop both",
+        ));
     }
     let acc = limits.acceleration;
     let inputs_hash = {
@@ -690,11 +689,11 @@ fn derive_coverage<const D: usize, const R: usize>(
         }
     }
     if let Some(i) = x_hi.iter().position(|x| !(x.is_finite() && *x < X_CAP)) {
-        bail!(
+        return Err(crate::input::bad(format!(
             "--error-radius / --payload-kg: the path velocity is unbounded at s = {} (no limit \
              bounds ṡ there), so no perturbation bound holds: give velocity limits (--v-max)",
             at[i]
-        );
+        )));
     }
     let samples = crate::coverage::Samples {
         path: &problem.path,

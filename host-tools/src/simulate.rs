@@ -805,11 +805,12 @@ pub fn planned_inputs<const D: usize>(
     let data = planned.plan.data;
     let mut k_robust = data.robust_k;
     if cfg.exact {
-        ensure!(
-            cfg.coverage.is_none(),
-            "--exact computes the robust sets for a uniform --R with Clarabel; drop \
-             --error-radius / --payload-kg or --exact"
-        );
+        if cfg.coverage.is_some() {
+            return Err(crate::input::bad(
+                "--exact computes the robust sets for a uniform --R with Clarabel; drop \
+                 --error-radius / --payload-kg or --exact",
+            ));
+        }
         let bounds = planned.problem.row_bounds();
         let instance = planned.solution.instance(&bounds, cfg.scheme);
         crate::socp::exact_robust_controllable_sets(

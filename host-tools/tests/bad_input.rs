@@ -625,6 +625,11 @@ fn cases() -> Vec<Case> {
             2,
             &["--payload-kg", "table"],
         ),
+        case(
+            "simulate --exact --payload-kg 1",
+            2,
+            &["--exact", "--payload-kg"],
+        ),
     ];
     // ---- Every flag by kind: negative, zero, huge, NaN, wrong count.
     for (flag, values) in [
