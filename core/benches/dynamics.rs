@@ -5,7 +5,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use toptrack_core::dynamics::torque_coefficients;
+use toptrack_core::dynamics::{FrameRef, Vec3, torque_coefficients};
+use toptrack_core::path::PathPoint;
 
 mod common;
 use common::denso_vs060;
@@ -54,6 +55,33 @@ fn bench(c: &mut Criterion) {
         b.iter(|| {
             for (p, dp, ddp) in &grid {
                 black_box(torque_coefficients(&robot, p, dp, ddp));
+            }
+        })
+    });
+
+    // Frame kinematics (issue 18): the flange frame with a 5 cm tool offset.
+    let flange = FrameRef {
+        link: 5,
+        offset: Vec3([0.0, 0.0, 0.05]),
+    };
+    c.bench_function("frame_motion_6dof", |b| {
+        b.iter(|| {
+            robot.frame_motion(
+                black_box(flange),
+                black_box(&q),
+                black_box(&qd),
+                black_box(&qdd),
+            )
+        })
+    });
+    let points: Vec<PathPoint<6>> = grid
+        .iter()
+        .map(|&(q, dq, ddq)| PathPoint { q, dq, ddq })
+        .collect();
+    c.bench_function("frame_path_coefficients_500_gridpoints", |b| {
+        b.iter(|| {
+            for pt in &points {
+                black_box(robot.frame_path_coefficients(flange, pt).ok());
             }
         })
     });
