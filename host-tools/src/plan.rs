@@ -162,8 +162,8 @@ pub struct PlanOptions {
     pub no_velocity_limits: bool,
     /// Where the limits hold.
     pub limits: LimitsAt,
-    /// Derive the perturbation from an error radius and a payload instead of `radius`
-    /// ([`crate::coverage`]).
+    /// Derive the perturbation of each torque row from an error radius and a payload, with
+    /// `radius` added on each bound ([`crate::coverage`]); `None`: `radius` as such.
     pub coverage: Option<CoverageInputs>,
 }
 

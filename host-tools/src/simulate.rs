@@ -305,7 +305,8 @@ pub struct SimConfig {
     pub controllers: Vec<Controller>,
     /// Perturbation radius R.
     pub radius: f64,
-    /// R derived from an error radius and a payload instead ([`crate::coverage`]).
+    /// R of each torque row derived from an error radius and a payload, `radius` added on each
+    /// bound ([`crate::coverage`]); `None`: `radius` as such.
     pub coverage: Option<crate::coverage::CoverageInputs>,
     /// Stages N.
     pub n_stages: usize,

@@ -174,15 +174,28 @@ fn run_topt<const DOF: usize>(cfg: &Config, table: &TableView<'_>) -> Result<Run
     let limits = robot.limits();
     let window = core::array::from_fn(|j| [limits[j].lower, limits[j].upper]);
     let inputs = LawInputs::new(table, robot)?;
+    let covered = table.coverage().map(|c| c.error_radius_rad);
+    let supervision = cfg.watchdog.supervision::<DOF>(covered);
+    log::info!(
+        "supervision: following error ≤ {} rad (norm), start tolerance {} rad, {} fallback \
+         cycles{}",
+        supervision.norm_window_rad,
+        supervision.start_tolerance_rad,
+        supervision.max_fallback_ticks,
+        match covered {
+            Some(e) if e > 0.0 => format!(
+                "; the table's robust sets cover ‖e‖ ≤ {e} rad (the default of the keys \
+                 runner.toml leaves out)"
+            ),
+            _ => String::new(),
+        }
+    );
     let law = TableLaw::new(
         &inputs,
         cfg.period_us as f64 * 1e-6,
         cfg.law.observer_gain(),
     )?
-    .with_supervision(
-        cfg.watchdog
-            .supervision::<DOF>(table.coverage().map(|c| c.error_radius_rad)),
-    )?;
+    .with_supervision(supervision)?;
     let sets = match inputs.set_kind() {
         SetKind::Robust => "robust",
         SetKind::Nominal => "nominal",
