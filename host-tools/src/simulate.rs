@@ -647,6 +647,12 @@ pub struct SimReport {
     pub topp_duration_s: f64,
     /// TOPT's disturbance observer bandwidth K_O \[1/s\]; `null`: off (the thesis's law).
     pub observer_gain_per_s: Option<f64>,
+    /// The largest perturbation radius of the robust sets TOPT keeps ṡ² in.
+    #[serde(rename = "R")]
+    pub radius: f64,
+    /// The tracking error norm the robust sets were derived to cover (`--error-radius`; 0 for
+    /// a payload only); `null` for a radius given as such.
+    pub covered_error_radius_rad: Option<f64>,
     /// Per controller ("topt", "os", "tt").
     pub controllers: BTreeMap<String, ControllerReport>,
 }
@@ -1081,6 +1087,8 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
         report: SimReport {
             topp_duration_s,
             observer_gain_per_s: cfg.observer_gain,
+            radius: *radius,
+            covered_error_radius_rad: *error_radius_rad,
             controllers,
         },
         traces,

@@ -23,6 +23,8 @@ fn thesis_scenario_json_has_the_interface_fields_and_plots_render() {
             Some(50.0),
             "on by default"
         );
+        assert_eq!(v["R"].as_f64(), Some(0.5), "the thesis's R");
+        assert!(v["covered_error_radius_rad"].is_null(), "a bare R: {v}");
         for key in ["topt", "os", "tt"] {
             let c = &v["controllers"][key];
             for field in [
@@ -54,6 +56,27 @@ fn thesis_scenario_json_has_the_interface_fields_and_plots_render() {
         text.contains("<text") && text.contains("TOPT"),
         "SVG has no labels"
     );
+}
+
+/// R derived for a payload (issue 17 item 3): the report names the largest radius and what
+/// error it covers (0 rad: the payload only), and TOPT keeps the torque limits with it.
+#[test]
+fn a_derived_radius_is_reported() {
+    let v = succeeds_json(toptrack().args([
+        "simulate",
+        "--scenario",
+        "thesis-ch6",
+        "--controller",
+        "topt",
+        "--payload-kg",
+        "1",
+        "--plant-payload-kg",
+        "1",
+        "--json",
+    ]));
+    assert!(v["R"].as_f64().unwrap() > 0.5, "{v}");
+    assert_eq!(v["covered_error_radius_rad"].as_f64(), Some(0.0), "{v}");
+    assert_eq!(v["controllers"]["topt"]["clamped_ticks"], 0, "{v}");
 }
 
 #[test]
