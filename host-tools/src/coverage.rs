@@ -228,8 +228,8 @@ fn ball_bound<const D: usize, const N: usize>(
     let values: Vec<[[f64; D]; N]> = dirs.iter().map(|d| f(&d.map(|x| r * x))).collect();
     let mut grad_sq = [[0.0f64; D]; N];
     let mut even = [[0.0f64; D]; N];
-    // `directions` pairs each direction with its opposite: (d, −d) at (2t, 2t + 1), the axes
-    // at t = 0, 2D + …; identify them by their entries.
+    // Every direction's opposite is in `dirs` too (`directions` lists both signs); each pair is
+    // taken once, found by its entries.
     for (t, d) in dirs.iter().enumerate() {
         let Some(u) = dirs
             .iter()
