@@ -40,3 +40,24 @@ pub fn torture_cases(default: usize) -> usize {
 pub fn models_dir() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../host-tools/models")
 }
+
+/// Every number of a JSON value, depth first (a reference file's nested arrays, flattened).
+///
+/// # Panics
+/// On a value that is not a number or an array of them.
+pub fn json_floats(v: &serde_json::Value) -> Vec<f64> {
+    match v {
+        serde_json::Value::Array(items) => items.iter().flat_map(json_floats).collect(),
+        serde_json::Value::Number(n) => vec![n.as_f64().expect("finite number")],
+        other => panic!("expected numbers, found {other}"),
+    }
+}
+
+/// A committed or shared JSON reference file, parsed.
+///
+/// # Panics
+/// When it cannot be read or is not JSON (naming the file).
+pub fn read_json(path: &std::path::Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}

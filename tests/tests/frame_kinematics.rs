@@ -6,28 +6,19 @@
 use serde_json::Value;
 use toptrack_core::dynamics::{FrameMotion, FrameRef, Motion, Robot, Vec3};
 use toptrack_core::path::Path;
-use toptrack_tests::models_dir;
 use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::tolerances::FRAME_REF_REL;
+use toptrack_tests::{json_floats, models_dir, read_json};
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::urdf;
 
 fn reference() -> Value {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("data/frames_pinocchio.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).expect("reference is JSON")
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    match v {
-        Value::Array(items) => items.iter().flat_map(floats).collect(),
-        Value::Number(n) => vec![n.as_f64().expect("finite number")],
-        other => panic!("expected numbers, found {other}"),
-    }
+    read_json(&path)
 }
 
 fn array<const N: usize>(v: &Value) -> [f64; N] {
-    floats(v).try_into().expect("the expected count")
+    json_floats(v).try_into().expect("the expected count")
 }
 
 /// `‖a − b‖ ≤ FRAME_REF_REL (1 + ‖b‖)`, or the message.
@@ -73,7 +64,11 @@ fn compare<const D: usize>(robot: &Robot<D>, r: &Value, label: &str) -> usize {
             &array::<3>(&case["position"]),
         );
         let rot: Vec<f64> = fm.rotation.0.iter().flatten().copied().collect();
-        check(&format!("{tag} rotation"), &rot, &floats(&case["rotation"]));
+        check(
+            &format!("{tag} rotation"),
+            &rot,
+            &json_floats(&case["rotation"]),
+        );
         let v = motion(&fm.velocity);
         let a = motion(&fm.acceleration);
         check(

@@ -5,25 +5,16 @@
 use serde_json::Value;
 use toptrack_core::dynamics::Robot;
 use toptrack_tests::tolerances::{DYN_REF_FD_REL, DYN_REF_REL};
-use toptrack_tests::{dynamics_reference_dir, models_dir};
+use toptrack_tests::{dynamics_reference_dir, json_floats, models_dir, read_json};
 use toptrack_tools::urdf;
 
 fn reference() -> Value {
     let path = dynamics_reference_dir().join("ref_ur5e.json");
-    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    serde_json::from_str(&text).expect("reference is JSON")
-}
-
-fn floats(v: &Value) -> Vec<f64> {
-    match v {
-        Value::Array(items) => items.iter().flat_map(floats).collect(),
-        Value::Number(n) => vec![n.as_f64().expect("finite number")],
-        other => panic!("expected numbers, found {other}"),
-    }
+    read_json(&path)
 }
 
 fn array6(v: &Value) -> [f64; 6] {
-    floats(v).try_into().expect("6 values")
+    json_floats(v).try_into().expect("6 values")
 }
 
 /// ‖a − b‖ / ‖b‖.
@@ -56,13 +47,13 @@ fn ur5e(reference: &Value) -> Robot<6> {
         ("velocity_limit", limits.map(|l| l.velocity)),
         ("effort_limit", limits.map(|l| l.effort)),
     ] {
-        assert_eq!(floats(&model[field]), expected, "{field}");
+        assert_eq!(json_floats(&model[field]), expected, "{field}");
     }
     robot
 }
 
 fn array3(v: &Value) -> [f64; 3] {
-    floats(v).try_into().expect("3 values")
+    json_floats(v).try_into().expect("3 values")
 }
 
 #[test]
@@ -82,12 +73,15 @@ fn ur5e_matches_pinocchio() {
             .forward_dynamics(&q, &qd, &array6(&s["tau"]))
             .expect("M positive definite");
         let errors = [
-            rel_err(&robot.inverse_dynamics(&q, &qd, &qdd), &floats(&s["tau"])),
-            rel_err(&m, &floats(&s["M"])),
-            rel_err(&robot.nonlinear_effects(&q, &qd), &floats(&s["nle"])),
-            rel_err(&robot.gravity(&q), &floats(&s["g"])),
-            rel_err(&qdd_fd, &floats(&s["qdd_fd"])),
-            rel_err(&qdd_of_tau, &floats(&s["qdd_aba_of_tau"])),
+            rel_err(
+                &robot.inverse_dynamics(&q, &qd, &qdd),
+                &json_floats(&s["tau"]),
+            ),
+            rel_err(&m, &json_floats(&s["M"])),
+            rel_err(&robot.nonlinear_effects(&q, &qd), &json_floats(&s["nle"])),
+            rel_err(&robot.gravity(&q), &json_floats(&s["g"])),
+            rel_err(&qdd_fd, &json_floats(&s["qdd_fd"])),
+            rel_err(&qdd_of_tau, &json_floats(&s["qdd_aba_of_tau"])),
         ];
         for (k, (name, tol)) in [
             ("tau", DYN_REF_REL),
@@ -108,7 +102,7 @@ fn ur5e_matches_pinocchio() {
             worst[k] = worst[k].max(errors[k]);
         }
         // C q̇ alone: Pinocchio's `c` (no gravity).
-        let c_err = rel_err(&robot.coriolis(&q, &qd), &floats(&s["c"]));
+        let c_err = rel_err(&robot.coriolis(&q, &qd), &json_floats(&s["c"]));
         assert!(
             c_err <= DYN_REF_REL,
             "sample {i}: C q̇ relative error {c_err:e}"
