@@ -63,6 +63,7 @@ fn bench(c: &mut Criterion) {
             bounds: &bounds,
             scheme,
             interior: None,
+            general: None,
         };
         let mut k = [Interval::ZERO; N + 1];
         robust_controllable_sets(&inst, &p, terminal, &mut k).expect("feasible bench instance");

@@ -64,6 +64,7 @@ fn bench(c: &mut Criterion) {
             bounds: &bounds,
             scheme,
             interior: None,
+            general: None,
         };
         let mut k = vec![Interval::ZERO; N + 1];
         let mut x = vec![0.0; N + 1];

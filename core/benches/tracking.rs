@@ -61,6 +61,7 @@ fn bench(c: &mut Criterion) {
         bounds: &bounds,
         scheme: Scheme::Interpolation,
         interior: None,
+        general: None,
     };
     let mut k = vec![Interval::ZERO; n + 1];
     let mut x = vec![0.0; n + 1];

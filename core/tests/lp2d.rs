@@ -6,7 +6,9 @@
 
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
-use toptrack_core::lp2d::{Active, Bounds, LpOutcome, LpSolution, Row, maximize, minimize};
+use toptrack_core::lp2d::{
+    Active, Bounds, LpOutcome, LpSolution, Row, maximize, maximize_parts, minimize, minimize_parts,
+};
 
 /// Brute-force tolerances: `STRICT` decides "certainly feasible", `LOOSE` "feasible at all"
 /// (both relative to the magnitude of the row's terms, like `ROW_TOL`); the solver (1e-12) must
@@ -393,6 +395,21 @@ proptest! {
     #[test]
     fn minimize_matches_brute_force(c in case()) {
         run(&c, true)?;
+    }
+
+    /// Rows split over two slices at any point are the same LP, processed in the same order:
+    /// the outcome (point, value, active rows by their index in the whole) is bit-identical.
+    #[test]
+    fn two_slices_are_one_lp(c in case()) {
+        for split in 0..=c.rows.len() {
+            let (first, second) = c.rows.split_at(split);
+            let whole = maximize(c.obj, &c.rows, &c.bounds, c.hint);
+            let parts = maximize_parts(c.obj, [first, second], &c.bounds, c.hint);
+            prop_assert_eq!(whole, parts, "maximize, split at {}", split);
+            let whole = minimize(c.obj, &c.rows, &c.bounds, c.hint);
+            let parts = minimize_parts(c.obj, [first, second], &c.bounds, c.hint);
+            prop_assert_eq!(whole, parts, "minimize, split at {}", split);
+        }
     }
 }
 

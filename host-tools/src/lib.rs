@@ -24,6 +24,7 @@ pub mod socp;
 pub mod solve;
 pub mod table_io;
 pub mod table_summary;
+pub mod task_space;
 pub mod trajectory;
 /// URDF loading lives in the runner library (the runner needs it too); re-exported so
 /// `crate::urdf` keeps working here.

@@ -11,15 +11,19 @@
 
 use anyhow::{Result, bail};
 use toptrack_core::dynamics::{InverseDynamics, Robot};
+use toptrack_core::lp2d::Row;
 use toptrack_core::path::{Path, PiecewiseCubic};
+use toptrack_core::topp::continuous::GeneralBuffers;
 use toptrack_core::topp::profile::{self, Sampler};
 use toptrack_core::topp::{
-    self, ContinuousBuffers, ContinuousSolution, Gridpoint, Instance, Interval, JointBounds,
-    JointConstraints, PathRows, PreparedGrid, RowBounds, Scheme, ToppError,
+    self, ContinuousBuffers, ContinuousSolution, GeneralRows, Gridpoint, Instance, Interval,
+    JointBounds, JointConstraints, PreparedGrid, RowBounds, RowCoefficients, RowSource, Scheme,
+    ToppError,
 };
 
 use crate::anchor::{AnchorInstance, Family};
 use crate::planar::PlanarChainModel;
+use crate::task_space::TaskSpace;
 
 /// Capacity of path breakpoints on the host.
 pub const MAX_KNOTS: usize = 64;
@@ -90,6 +94,8 @@ pub struct Problem<const D: usize, const R: usize> {
     pub start: Interval,
     /// Terminal set of x.
     pub terminal: Interval,
+    /// Task-space limits (frame speed and acceleration), or none.
+    pub task: Option<TaskSpace<D>>,
 }
 
 /// Joint limits `n × [lower, upper]` padded to D joints with unbounded entries.
@@ -189,7 +195,33 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             scheme,
             start,
             terminal,
+            task: None,
         })
+    }
+
+    /// The same problem with task-space limits: the speed limits take the first-order rows
+    /// after the joints' (`R − D` of them at most).
+    pub fn with_task_space(mut self, task: TaskSpace<D>) -> Result<Self> {
+        if task.speeds.len() > R - D {
+            return Err(crate::input::bad(format!(
+                "--frame-speed given {} times: at most {} frame speed limits fit a {D}-joint \
+                 capacity",
+                task.speeds.len(),
+                R - D
+            )));
+        }
+        self.task = Some(task);
+        Ok(self)
+    }
+
+    /// General rows per point (the task-space acceleration polytopes' facets).
+    pub fn general_rows(&self) -> usize {
+        self.general_limits().len()
+    }
+
+    /// The general rows' limits.
+    pub fn general_limits(&self) -> &[f64] {
+        self.task.as_ref().map_or(&[], |t| t.general_limits())
     }
 
     /// Torque-limited planning for a URDF robot along a path file with `n_stages` uniform
@@ -243,12 +275,8 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     }
 
     /// The constraint coefficients at any s (for the continuous solve and its check).
-    pub fn rows(&self) -> PathRows<'_, D, MAX_KNOTS, TorqueModel<D>> {
-        PathRows {
-            path: &self.path,
-            limits: &self.limits,
-            dynamics: self.model.as_ref(),
-        }
+    pub fn rows(&self) -> ProblemRows<'_, D, R> {
+        ProblemRows { problem: self }
     }
 
     /// A grid buffer of the right length, for [`Problem::setup`].
@@ -262,7 +290,66 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         for (gp, &s) in grid.iter_mut().zip(&self.s) {
             let pt = self.path.eval_with_cursor(s, &mut cursor);
             gp.s = s;
-            self.limits.fill(self.model.as_ref(), &pt, gp);
+            self.fill_point(&pt, gp);
+        }
+    }
+
+    /// Setup of the general rows: their coefficients at every gridpoint into `general`
+    /// ([`Problem::general_rows`] per gridpoint, point-major).
+    pub fn setup_general(&self, general: &mut [RowCoefficients]) {
+        let (Some(task), m) = (&self.task, self.general_rows()) else {
+            return;
+        };
+        let mut cursor = 0;
+        for (&s, out) in self.s.iter().zip(general.chunks_mut(m)) {
+            task.fill_general(&self.path.eval_with_cursor(s, &mut cursor), out);
+        }
+    }
+
+    /// The fixed rows and first-order rows at one path point.
+    fn fill_point(&self, pt: &toptrack_core::path::PathPoint<D>, gp: &mut Gridpoint<R>) {
+        self.limits.fill(self.model.as_ref(), pt, gp);
+        if let Some(task) = &self.task {
+            task.fill_first_order(pt, D, gp);
+        }
+    }
+}
+
+/// The rows of a [`Problem`] at any s: its joint limits, its task-space limits' first-order
+/// rows and general rows ([`RowSource`] of the continuous solve).
+#[derive(Debug, Clone, Copy)]
+pub struct ProblemRows<'a, const D: usize, const R: usize> {
+    problem: &'a Problem<D, R>,
+}
+
+impl<const D: usize, const R: usize> RowSource<R> for ProblemRows<'_, D, R> {
+    fn fill(&self, s: f64, gp: &mut Gridpoint<R>) {
+        gp.s = s;
+        self.problem.fill_point(&self.problem.path.eval(s), gp);
+    }
+
+    fn fill_left(&self, s: f64, gp: &mut Gridpoint<R>) {
+        gp.s = s;
+        self.problem.fill_point(&self.problem.path.eval_left(s), gp);
+    }
+
+    fn breakpoints(&self) -> &[f64] {
+        self.problem.path.breakpoints()
+    }
+
+    fn general_limits(&self) -> &[f64] {
+        self.problem.general_limits()
+    }
+
+    fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
+        if let Some(task) = &self.problem.task {
+            let path = &self.problem.path;
+            let pt = if left {
+                path.eval_left(s)
+            } else {
+                path.eval(s)
+            };
+            task.fill_general(&pt, out);
         }
     }
 }
@@ -380,13 +467,21 @@ pub struct Buffers<const R: usize> {
     pub t: Vec<f64>,
     /// Path velocities at the gridpoints, `ṡ = √x`.
     pub sd: Vec<f64>,
+    /// The general rows' coefficients at the gridpoints (point-major).
+    pub general: Vec<RowCoefficients>,
+    /// Their stage LP rows.
+    pub general_stages: Vec<Row>,
 }
 
 impl<const R: usize> Buffers<R> {
     /// Buffers for `problem`.
     pub fn new<const D: usize>(problem: &Problem<D, R>) -> Self {
         let n = problem.n_stages();
+        let m = problem.general_rows();
+        let per_stage = topp::general::rows_per_stage(m, problem.scheme, false);
         Buffers {
+            general: vec![RowCoefficients::ZERO; (n + 1) * m],
+            general_stages: vec![Row::ZERO; n * per_stage],
             grid: problem.grid_buffer(),
             k: vec![Interval::ZERO; n + 1],
             x: vec![0.0; n + 1],
@@ -409,14 +504,25 @@ pub struct ContinuousStore<const R: usize> {
     k: Vec<Interval>,
     x: Vec<f64>,
     u: Vec<f64>,
+    general_grid: Vec<RowCoefficients>,
+    general_midpoints: Vec<RowCoefficients>,
+    general_ends: Vec<RowCoefficients>,
+    general_quarters: Vec<RowCoefficients>,
+    general_stage_rows: Vec<Row>,
 }
 
 impl<const R: usize> ContinuousStore<R> {
-    /// Room for `capacity` gridpoints (≥ 2).
-    pub fn new(capacity: usize) -> Self {
+    /// Room for `capacity` gridpoints (≥ 2) and `m` general rows per point.
+    pub fn new(capacity: usize, m: usize) -> Self {
         let c = capacity.max(2);
         let gp = Gridpoint::new(0.0);
+        let zero = RowCoefficients::ZERO;
         ContinuousStore {
+            general_grid: vec![zero; c * m],
+            general_midpoints: vec![zero; (c - 1) * m],
+            general_ends: vec![zero; (c - 1) * m],
+            general_quarters: vec![zero; 2 * (c - 1) * m],
+            general_stage_rows: vec![Row::ZERO; 4 * (c - 1) * m],
             grid: vec![gp; c],
             midpoints: vec![gp; c - 1],
             ends: vec![gp; c - 1],
@@ -439,6 +545,13 @@ impl<const R: usize> ContinuousStore<R> {
             k: &mut self.k,
             x: &mut self.x,
             u: &mut self.u,
+            general: GeneralBuffers {
+                grid: &mut self.general_grid,
+                midpoints: &mut self.general_midpoints,
+                ends: &mut self.general_ends,
+                quarters: &mut self.general_quarters,
+                stage_rows: &mut self.general_stage_rows,
+            },
         }
     }
 
@@ -502,7 +615,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         let bounds = self.row_bounds();
         let mut capacity = first_capacity(self.s.len(), self.path.breakpoints().len());
         loop {
-            let mut store = ContinuousStore::<R>::new(capacity);
+            let mut store = ContinuousStore::<R>::new(capacity, self.general_rows());
             let mut timing = PhaseTimes::default();
             let refined = {
                 let mut buf = store.lend();
@@ -550,6 +663,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         let mut buf = Buffers::new(self);
         let t0 = std::time::Instant::now();
         self.setup(&mut buf.grid);
+        self.setup_general(&mut buf.general);
         let t1 = std::time::Instant::now();
         self.solve_into(&bounds, &mut buf)?;
         let t2 = std::time::Instant::now();
@@ -587,6 +701,9 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         let breaks = self.path.breakpoints();
         let (mut best, mut best_s) = (0.0_f64, sol.s.first().copied().unwrap_or(0.0));
         let mut pts = [Gridpoint::<R>::new(0.0); 5];
+        let limit = self.general_limits();
+        let m = limit.len();
+        let mut general = vec![RowCoefficients::ZERO; 5 * m];
         for i in 0..sol.n_stages() {
             let (s0, s1, x0, u) = (sol.s[i], sol.s[i + 1], sol.x[i], sol.u[i]);
             let mut cuts = vec![s0];
@@ -605,6 +722,19 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 if r > best || r.is_nan() {
                     (best, best_s) = (r, a + sigma * (b - a));
                 }
+                if m > 0 {
+                    for (j, out) in general.chunks_mut(m).enumerate() {
+                        let at = a + 0.25 * j as f64 * (b - a);
+                        rows.fill_general(at, j == 4, out);
+                    }
+                    let c: Vec<&[RowCoefficients]> = general.chunks(m).collect();
+                    let samples = [c[0], c[1], c[2], c[3], c[4]];
+                    let (r, sigma) =
+                        topp::continuous::general_stage_max_ratio(&samples, limit, xa, xb, u);
+                    if r > best || r.is_nan() {
+                        (best, best_s) = (r, a + sigma * (b - a));
+                    }
+                }
             }
         }
         (best, best_s)
@@ -612,7 +742,23 @@ impl<const D: usize, const R: usize> Problem<D, R> {
 
     /// Solve at the gridpoints into `buf` (after [`Problem::setup`] into `buf.grid`).
     pub fn solve_into(&self, bounds: &RowBounds<R>, buf: &mut Buffers<R>) -> Result<(), ToppError> {
-        let instance = Instance::new(&buf.grid, bounds, self.scheme);
+        let mut instance = Instance::new(&buf.grid, bounds, self.scheme);
+        let limit = self.general_limits();
+        if !limit.is_empty() {
+            let rows = GeneralRows {
+                limit,
+                grid: &buf.general,
+                mid: &[],
+                end: &[],
+            };
+            let stages = topp::general::build_stages(
+                &buf.grid,
+                &rows,
+                self.scheme,
+                &mut buf.general_stages,
+            )?;
+            instance = instance.with_general(stages);
+        }
         topp::solve(
             &instance,
             self.start,
@@ -652,6 +798,21 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             );
             ratio = ratio.max(r);
         }
+        let limit = self.general_limits();
+        if !limit.is_empty() {
+            let rows = self.rows();
+            let mut c = vec![RowCoefficients::ZERO; limit.len()];
+            for i in 0..sol.n_stages() {
+                let (u, x) = (sol.u[i], sol.x[i]);
+                rows.fill_general(sol.s[i], false, &mut c);
+                ratio = ratio.max(topp::general::max_ratio_at(limit, &c, u, x).0);
+                if self.scheme == Scheme::Interpolation {
+                    rows.fill_general(sol.s[i + 1], false, &mut c);
+                    let y = sol.x[i + 1];
+                    ratio = ratio.max(topp::general::max_ratio_at(limit, &c, u, y).0);
+                }
+            }
+        }
         if let (Some(gp), Some(&x)) = (sol.grid.last(), sol.x.last())
             && gp.x_max.is_finite()
             && gp.x_max > 0.0
@@ -667,12 +828,16 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     }
 
     /// Largest |usage / limit| of every joint limit (velocity, acceleration, torque from the
-    /// dynamics) along the trajectory sampled every `dt_s`.
+    /// dynamics) and task-space limit (a frame's speed and acceleration norms) along the
+    /// trajectory sampled every `dt_s`.
     pub fn max_ratio_sampled(&self, sol: &Solution<R>, dt_s: f64) -> Result<f64, ToppError> {
         let mut ratio: f64 = 0.0;
         let l = &self.limits;
         for smp in self.sampler(sol, dt_s)? {
             let tau = self.torques(&smp.q, &smp.qd, &smp.qdd);
+            if let Some(task) = &self.task {
+                ratio = ratio.max(task.ratio_at(&smp.q, &smp.qd, &smp.qdd));
+            }
             for j in 0..self.dof {
                 ratio = ratio.max(limit_ratio(smp.qd[j], l.velocity.lo[j], l.velocity.hi[j]));
                 if let Some(a) = &l.acceleration {

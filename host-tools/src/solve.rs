@@ -12,6 +12,9 @@ use toptrack_core::topp::Scheme;
 use crate::anchor::AnchorInstance;
 use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
 use crate::problem::{LimitsAt, PhaseTimes, Problem, RefinementReport, SAMPLE_DT_S};
+use crate::task_space::{
+    BallPolytope, DEFAULT_BALL_ERROR, FrameLimit, TaskSpace, parse_frame_limit,
+};
 use crate::trajectory::{self, Profile};
 use crate::with_dof_capacity;
 
@@ -87,6 +90,28 @@ pub struct SolveArgs {
     /// toppra; the limits may be exceeded between gridpoints).
     #[arg(long, value_enum, default_value = "continuous")]
     pub limits: LimitsAt,
+    /// Linear speed limit of a frame fixed to a link, `LINK:OFFSET:V`: a URDF link, the
+    /// frame's origin `x,y,z` in that link's frame \[m\] and the largest speed V \[m/s\]
+    /// (e.g. `Flange:0,0,0.05:1.5`); repeatable.
+    #[arg(
+        long = "frame-speed",
+        value_name = "LINK:OFFSET:V",
+        conflicts_with = "instance"
+    )]
+    pub frame_speed: Vec<String>,
+    /// Linear acceleration limit of a frame fixed to a link, `LINK:OFFSET:A` \[m/s²\]: the norm
+    /// ball approximated from inside by a polytope (never above A, conservative by at most
+    /// `--frame-accel-error`); repeatable.
+    #[arg(
+        long = "frame-accel",
+        value_name = "LINK:OFFSET:A",
+        conflicts_with = "instance"
+    )]
+    pub frame_accel: Vec<String>,
+    /// The largest fraction of a `--frame-accel` limit its polytope may give away in any
+    /// direction, in [0.005, 0.25] (default 0.02: 162 facets; 0.01: 362).
+    #[arg(long = "frame-accel-error", default_value_t = crate::task_space::DEFAULT_BALL_ERROR)]
+    pub frame_accel_error: f64,
     /// The trajectory exports.
     #[command(flatten)]
     pub export: crate::trajectory::ExportArgs,
@@ -132,8 +157,39 @@ pub struct SolveReport {
     /// The refinement (absent with --limits gridpoints).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub refinement: Option<RefinementReport>,
+    /// The task-space limits (absent without `--frame-speed`/`--frame-accel`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub task_space: Option<TaskSpaceReport>,
     /// Phase timings \[µs\].
     pub timing_us: PhaseTimes,
+}
+
+/// The task-space limits of a solve.
+#[derive(Debug, Clone, Serialize)]
+pub struct TaskSpaceReport {
+    /// `--frame-speed` as given.
+    pub frame_speed: Vec<String>,
+    /// `--frame-accel` as given.
+    pub frame_accel: Vec<String>,
+    /// Facets of each acceleration limit's polytope.
+    pub accel_facets: usize,
+    /// The polytope's stated error: it admits at least `1 − error` of the limit in every
+    /// direction, never more than the limit.
+    pub accel_error: f64,
+    /// General constraint rows per gridpoint.
+    pub general_rows: usize,
+}
+
+impl TaskSpaceReport {
+    fn of<const D: usize>(task: &TaskSpace<D>) -> Self {
+        TaskSpaceReport {
+            frame_speed: task.speeds.iter().map(|l| l.spec.clone()).collect(),
+            frame_accel: task.accelerations.iter().map(|l| l.spec.clone()).collect(),
+            accel_facets: task.ball.normals.len(),
+            accel_error: task.ball.error(),
+            general_rows: task.general_limits().len(),
+        }
+    }
 }
 
 /// What `solve` writes besides its report.
@@ -175,6 +231,12 @@ pub struct RobotSolve {
     pub limits: LimitOptions,
     /// Where the constraints hold.
     pub enforce: LimitsAt,
+    /// `--frame-speed` specs.
+    pub frame_speed: Vec<String>,
+    /// `--frame-accel` specs.
+    pub frame_accel: Vec<String>,
+    /// `--frame-accel-error`.
+    pub frame_accel_error: f64,
 }
 
 /// Solve a URDF robot along a path file (files read here).
@@ -210,6 +272,9 @@ impl RobotSolve {
             scheme,
             limits: LimitOptions::default(),
             enforce: LimitsAt::Continuous,
+            frame_speed: Vec::new(),
+            frame_accel: Vec::new(),
+            frame_accel_error: DEFAULT_BALL_ERROR,
         }
     }
 }
@@ -248,9 +313,36 @@ pub fn solve_chain(
                 limits,
             )?;
             check_position_limits(&problem.path, &urdf, &chain.joint_names, robot)?;
+            let problem = match task_space::<D>(chain, opts)? {
+                Some(task) => problem.with_task_space(task)?,
+                None => problem,
+            };
             solve_problem(&problem, name, opts.scheme, opts.enforce, &chain.joint_names, exports)
         },
         else unreachable!("dof ≤ 8 checked above"))
+}
+
+/// The task-space limits of `opts` on `chain` (`None` without any).
+fn task_space<const D: usize>(
+    chain: &crate::urdf::UrdfChain,
+    opts: &RobotSolve,
+) -> Result<Option<TaskSpace<D>>> {
+    if opts.frame_speed.is_empty() && opts.frame_accel.is_empty() {
+        return Ok(None);
+    }
+    let parse = |flag: &str, specs: &[String]| -> Result<Vec<FrameLimit>> {
+        specs
+            .iter()
+            .map(|spec| parse_frame_limit(flag, spec, chain))
+            .collect()
+    };
+    let speeds = parse("frame-speed", &opts.frame_speed)?;
+    let accelerations = parse("frame-accel", &opts.frame_accel)?;
+    let robot = chain
+        .robot::<D>([0.0, 0.0, -opts.gravity])
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    let ball = BallPolytope::with_error(opts.frame_accel_error)?;
+    Ok(Some(TaskSpace::new(robot, speeds, accelerations, ball)))
 }
 
 /// Setup, solve and extract one problem, timing each phase, then write the exports.
@@ -296,6 +388,7 @@ pub fn solve_problem<const D: usize, const R: usize>(
         refinement: sol
             .refinement
             .map(|r| RefinementReport::new(problem.n_stages(), &r)),
+        task_space: problem.task.as_ref().map(TaskSpaceReport::of),
         k: sol.k.iter().map(|k| [k.lo, k.hi]).collect(),
         duration: sol.duration,
         s: sol.s,
@@ -364,6 +457,9 @@ pub fn run(args: &SolveArgs) -> Result<()> {
                 ..LimitOptions::default()
             },
             enforce: args.limits,
+            frame_speed: args.frame_speed.clone(),
+            frame_accel: args.frame_accel.clone(),
+            frame_accel_error: args.frame_accel_error,
         };
         solve_chain(&chain, &robot, &path_file, &name, &opts, &exports)?
     };
@@ -396,6 +492,23 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             report.timing_us.solve,
             report.timing_us.extract,
         );
+        if let Some(t) = &report.task_space {
+            let accel = if t.frame_accel.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    " ({} facets each, within {:.2} % of the limit: {} general rows per gridpoint)",
+                    t.accel_facets,
+                    100.0 * t.accel_error,
+                    t.general_rows
+                )
+            };
+            println!(
+                "  task space          {} frame speed, {} frame acceleration limits{accel}",
+                t.frame_speed.len(),
+                t.frame_accel.len(),
+            );
+        }
     }
     Ok(())
 }

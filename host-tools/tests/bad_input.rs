@@ -202,6 +202,41 @@ fn cases() -> Vec<Case> {
         // A symlink to a regular file is written through (control: exit 0, the link stays).
         case("plan --out table-link.topt", 0, &[]).changes("old.topt"),
         case("demo --keep keep", 2, &["keep/table.topt", "--force"]),
+        // ---- Task-space limits: every part of LINK:OFFSET:VALUE checked, the range named.
+        case("solve --frame-speed Flange:0,0,0:0", 2, &["(0, 10000]"]),
+        case("solve --frame-speed Flange:0,0,0:inf", 2, &["(0, 10000]"]),
+        case("solve --frame-speed Flange:0,0,0:x", 2, &["not a number"]),
+        case(
+            "solve --frame-speed Flange:0,0:1",
+            2,
+            &["x,y,z", "[-10, 10]"],
+        ),
+        case("solve --frame-speed Flange:0,0,NaN:1", 2, &["x,y,z"]),
+        case("solve --frame-speed Flange:1", 2, &["LINK:OFFSET:VALUE"]),
+        case(
+            "solve --frame-speed Tool:0,0,0:1",
+            2,
+            &["no link \"Tool\"", "Flange"],
+        ),
+        case(
+            "solve --frame-accel BASE:0,0,0:1",
+            2,
+            &["fixed to the base"],
+        ),
+        case(
+            &["solve"]
+                .into_iter()
+                .chain(std::iter::repeat_n("--frame-speed J5:0,0,0:1", 7))
+                .collect::<Vec<_>>()
+                .join(" "),
+            2,
+            &["given 7 times", "at most 6"],
+        ),
+        case(
+            "solve --frame-accel Flange:0,0,0:1 --frame-accel-error 0.001",
+            2,
+            &["--frame-accel-error", "[0.005, 0.25]"],
+        ),
         case("demo --plot plots", 2, &["demo.svg", "--force"]),
         runner("metrics = \"t.topt\"", "", 2, &["metrics", "is the input"]),
         runner("metrics = \"c.toml\"", "", 2, &["metrics", "is the input"]),

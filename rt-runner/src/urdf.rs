@@ -29,6 +29,22 @@ pub struct UrdfChain {
     pub link_names: Vec<String>,
     /// The core segments, one per moving joint.
     pub segments: Vec<Segment>,
+    /// Every link of the file with the rigid body it belongs to: a frame fixed to a link is
+    /// a frame fixed to that body.
+    pub frames: Vec<LinkFrame>,
+}
+
+/// Where a URDF link sits: on the body moved by joint `body` (`None`: the fixed base), its
+/// frame placed by `placement` relative to that body's first link (a Plücker transform from
+/// the body's frame to the link's; the identity for the body's first link).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinkFrame {
+    /// The link's name.
+    pub name: String,
+    /// The moving joint whose body carries it (`None`: the base).
+    pub body: Option<usize>,
+    /// From the body's frame to the link's.
+    pub placement: Transform,
 }
 
 /// Why a URDF could not be turned into a serial-chain model.
@@ -558,6 +574,8 @@ fn joint_limits(joint: &urdf_rs::Joint) -> Result<JointLimits, UrdfError> {
 struct Body<'a> {
     inertia: Inertia,
     next: Option<(&'a urdf_rs::Joint, Transform)>,
+    /// The body's links and their placements in the body's frame.
+    links: Vec<(&'a str, Transform)>,
 }
 
 /// Collects the rigid body starting at `first` (depth-first over fixed joints).
@@ -570,7 +588,9 @@ fn collect_body<'a>(
     let mut next: Option<(&urdf_rs::Joint, Transform)> = None;
     // (link, transform from the body's first link frame to this link's frame)
     let mut stack = vec![(first, Transform::IDENTITY)];
+    let mut members = Vec::new();
     while let Some((name, x_link)) = stack.pop() {
+        members.push((name, x_link));
         inertia += link_inertia(links[name]).to_parent(&x_link);
         for joint in children.get(name).map(Vec::as_slice).unwrap_or_default() {
             let x_child = origin_transform(&joint.origin).compose(&x_link);
@@ -586,7 +606,11 @@ fn collect_body<'a>(
             }
         }
     }
-    Ok(Body { inertia, next })
+    Ok(Body {
+        inertia,
+        next,
+        links: members,
+    })
 }
 
 fn chain_from_urdf(urdf: &urdf_rs::Robot) -> Result<UrdfChain, UrdfError> {
@@ -651,9 +675,19 @@ fn chain_from_urdf(urdf: &urdf_rs::Robot) -> Result<UrdfChain, UrdfError> {
     let mut segments: Vec<Segment> = Vec::new();
     // The base body's inertia does not matter for a fixed base.
     let mut body = collect_body(base_link, &links, &children)?;
+    let mut frames = Vec::new();
+    let mut record = |body: &Body<'_>, index: Option<usize>| {
+        frames.extend(body.links.iter().map(|(name, placement)| LinkFrame {
+            name: (*name).to_owned(),
+            body: index,
+            placement: *placement,
+        }));
+    };
+    record(&body, None);
     while let Some((joint, origin)) = body.next {
         let link = joint.child.link.as_str();
         body = collect_body(link, &links, &children)?;
+        record(&body, Some(segments.len()));
         let has_mass = body.inertia.mass > 0.0;
         if !has_mass {
             return Err(UrdfError::MissingInertial {
@@ -684,6 +718,7 @@ fn chain_from_urdf(urdf: &urdf_rs::Robot) -> Result<UrdfChain, UrdfError> {
         joint_names,
         link_names,
         segments,
+        frames,
     })
 }
 

@@ -93,6 +93,22 @@ pub const DYN_REF_FD_REL: f64 = 1e-8;
 /// URDF values differs by operation order only (~1e-15 measured); 1e-12 is the bound.
 /// Also the path coefficients against the frame's motion at `(p, p' ṡ, p' s̈ + p'' ṡ²)`.
 pub const FRAME_REF_REL: f64 = 1e-12;
+/// The frame's classical acceleration against the central second difference of its position
+/// along an exported trajectory (samples 0.1 ms apart), median over the samples of
+/// `‖fd − a‖ / (1 + ‖a‖)`: the difference's truncation error is `h²/12` times the fourth
+/// derivative of the position (~1e-8 here), its rounding `4ε‖p‖/h²` (~1e-7); samples that
+/// straddle a gridpoint, where the path acceleration jumps, are a few percent of them and the
+/// median ignores them. 1e-5 still catches a wrong coefficient (errors of order 1).
+pub const FRAME_FD_REL: f64 = 1e-5;
+
+// --- General rows (toptrack_core::topp::general) ----------------------------------------
+
+/// A profile under general rows that restate fixed rows against the fixed rows' profile,
+/// relative to max x: the same stage LPs with their rows in another order, so Seidel's optimum
+/// may differ by rounding at degenerate vertices (a few ulp of x, amplified by the greedy pass
+/// along the stages); 1e-9 is far above that and far below a wrong row (which moves x by 1e-3
+/// or more).
+pub const GENERAL_ROWS_REL: f64 = 1e-9;
 /// RNEA(q, q̇, q̈) = M q̈ + n and RNEA(q, 0, 0) = g, relative to the largest term: one model, two
 /// algorithms, rounding only.
 pub const DYN_IDENTITY_REL: f64 = 1e-12;

@@ -43,6 +43,7 @@ fn solve(
         bounds,
         scheme: Scheme::Collocation,
         interior: None,
+        general: None,
     };
     topp::solve(
         &inst,
@@ -115,6 +116,7 @@ fn constraint_violated_at_one_gridpoint_names_it() {
             bounds: &bounds,
             scheme,
             interior: None,
+            general: None,
         };
         let mut k = vec![Interval::ZERO; n + 1];
         let got = topp::controllable_sets(&inst, Interval::point(0.0), &mut k);
@@ -174,6 +176,7 @@ fn malformed_instances_are_rejected() {
         bounds: &bounds,
         scheme: Scheme::Collocation,
         interior: None,
+        general: None,
     };
     let mut k = vec![Interval::ZERO; 5];
     assert_eq!(
@@ -202,6 +205,7 @@ fn profile_lies_in_controllable_and_reachable_sets() {
         bounds: &bounds,
         scheme: Scheme::Collocation,
         interior: None,
+        general: None,
     };
     let (mut k, mut l) = (vec![Interval::ZERO; n + 1], vec![Interval::ZERO; n + 1]);
     let (mut x, mut u) = (vec![0.0; n + 1], vec![0.0; n]);

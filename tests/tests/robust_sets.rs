@@ -262,6 +262,7 @@ fn backward_passes_match_clarabel() {
             bounds: &bounds,
             scheme,
             interior: None,
+            general: None,
         };
         let mut ours = vec![Interval::ZERO; n + 1];
         let mut exact = vec![Interval::ZERO; n + 1];

@@ -173,7 +173,8 @@ fn split<const SWAP: bool>(r: &Row) -> (f64, f64) {
 }
 
 /// Solve `max obj·v` on the boundary line of row `h` (which must have `max(|a|,|b|) > 0`) over
-/// the frame, the rows `prev` (indices `0..prev.len()`) and the `extra` rows (warm-start rows,
+/// the frame, the rows `prev` (the first slice's indices `0..`, the second's following on) and
+/// the `extra` rows (warm-start rows,
 /// with their indices). `SWAP = false` parametrizes by v0 (`|b| ≥ |a|`), `true` by v1.
 ///
 /// `None` if the line misses the feasible set of those constraints (beyond tolerance).
@@ -182,7 +183,7 @@ pub(super) fn solve_on_line<const SWAP: bool>(
     obj: [f64; 2],
     h: &Row,
     h_id: u16,
-    prev: &[Row],
+    prev: [&[Row]; 2],
     extra: [Option<(u16, &Row)>; 2],
     frame: &Frame,
 ) -> Option<Vertex> {
@@ -252,9 +253,15 @@ pub(super) fn solve_on_line<const SWAP: bool>(
         let (p, q) = split::<SWAP>(r);
         iv.add(p, q, r.c, Active::Row(id), false).ok()?;
     }
-    for (j, r) in prev.iter().enumerate() {
+    let offset = prev[0].len();
+    for (j, r) in prev[0].iter().enumerate() {
         let (p, q) = split::<SWAP>(r);
         iv.add(p, q, r.c, Active::Row(row_id(j)), false).ok()?;
+    }
+    for (j, r) in prev[1].iter().enumerate() {
+        let (p, q) = split::<SWAP>(r);
+        iv.add(p, q, r.c, Active::Row(row_id(offset + j)), false)
+            .ok()?;
     }
 
     if iv.lo.t > iv.hi.t {

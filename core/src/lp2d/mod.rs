@@ -66,7 +66,7 @@ mod halfplane;
 mod seidel;
 mod shuffle;
 
-pub use seidel::{maximize, minimize};
+pub use seidel::{maximize, maximize_parts, minimize, minimize_parts};
 pub use shuffle::shuffle;
 
 /// One inequality `a·v0 + b·v1 + c ≤ 0`.

@@ -41,23 +41,44 @@ use super::{Active, Bounds, LpOutcome, LpSolution, Row};
 /// ```
 #[inline]
 pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 2]) -> LpOutcome {
+    maximize_parts(obj, [rows, &[]], bounds, warm_start)
+}
+
+/// [`maximize`] over the rows of two slices, taken as one: `parts[0]` then `parts[1]`, row
+/// `j` of `parts[1]` having index `parts[0].len() + j` (in `warm_start` and
+/// [`Active::Row`]). A stage LP whose own rows live in a small buffer and whose general rows
+/// (any number, [`crate::topp::general`]) are precomputed elsewhere is solved without copying
+/// either.
+#[inline]
+pub fn maximize_parts(
+    obj: [f64; 2],
+    parts: [&[Row]; 2],
+    bounds: &Bounds,
+    warm_start: [u16; 2],
+) -> LpOutcome {
     let Some(frame) = Frame::new(bounds) else {
         return LpOutcome::Infeasible { row: None };
     };
     let mut cur = initial_vertex(obj, &frame);
 
-    let m = rows.len();
+    let [first, second] = parts;
+    let get = |j: usize| {
+        first
+            .get(j)
+            .or_else(|| second.get(j.wrapping_sub(first.len())))
+    };
+    let m = first.len() + second.len();
     let hint = |w: u16| (w != u16::MAX && usize::from(w) < m).then_some(usize::from(w));
     let w0 = hint(warm_start[0]);
     let w1 = hint(warm_start[1]).filter(|&j| Some(j) != w0);
-    let warm = |w: Option<usize>| w.and_then(|j| rows.get(j).map(|r| (row_id(j), r)));
+    let warm = |w: Option<usize>| w.and_then(|j| get(j).map(|r| (row_id(j), r)));
     let (warm0, warm1) = (warm(w0), warm(w1));
 
     // Warm-start rows: the second one's 1-D LP sees only the first.
     if let Some((id, r)) = warm0
         && cur.violates(r)
     {
-        match step(obj, r, id, &[], [None, None], &frame) {
+        match step(obj, r, id, [&[], &[]], [None, None], &frame) {
             Some(next) => cur = next,
             None => return LpOutcome::Infeasible { row: Some(id) },
         }
@@ -65,7 +86,7 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
     if let Some((id, r)) = warm1
         && cur.violates(r)
     {
-        match step(obj, r, id, &[], [warm0, None], &frame) {
+        match step(obj, r, id, [&[], &[]], [warm0, None], &frame) {
             Some(next) => cur = next,
             None => return LpOutcome::Infeasible { row: Some(id) },
         }
@@ -77,22 +98,30 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
     let extra = [warm0, warm1];
     let [mut v0, mut v1] = cur.v;
     let mut far = cur.far;
-    for (i, r) in rows.iter().enumerate() {
-        // Fast path: strictly satisfied (the vertex is never far in a bounded box).
-        if r.a * v0 + r.b * v1 + r.c <= 0.0 && !far {
-            continue;
+    for (part, rows) in parts.iter().enumerate() {
+        let offset = if part == 0 { 0 } else { first.len() };
+        for (j, r) in rows.iter().enumerate() {
+            // Fast path: strictly satisfied (the vertex is never far in a bounded box).
+            if r.a * v0 + r.b * v1 + r.c <= 0.0 && !far {
+                continue;
+            }
+            let i = offset + j;
+            if !cur.violates(r) || i == s0 || i == s1 {
+                continue;
+            }
+            let id = row_id(i);
+            let prev = if part == 0 {
+                [rows.get(..j).unwrap_or(&[]), &[][..]]
+            } else {
+                [first, rows.get(..j).unwrap_or(&[])]
+            };
+            match step(obj, r, id, prev, extra, &frame) {
+                Some(next) => cur = next,
+                None => return LpOutcome::Infeasible { row: Some(id) },
+            }
+            [v0, v1] = cur.v;
+            far = cur.far;
         }
-        if !cur.violates(r) || i == s0 || i == s1 {
-            continue;
-        }
-        let id = row_id(i);
-        let prev = rows.get(..i).unwrap_or(&[]);
-        match step(obj, r, id, prev, extra, &frame) {
-            Some(next) => cur = next,
-            None => return LpOutcome::Infeasible { row: Some(id) },
-        }
-        [v0, v1] = cur.v;
-        far = cur.far;
     }
 
     if cur.virt {
@@ -119,7 +148,18 @@ pub fn maximize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 
 /// ```
 #[inline]
 pub fn minimize(obj: [f64; 2], rows: &[Row], bounds: &Bounds, warm_start: [u16; 2]) -> LpOutcome {
-    match maximize([-obj[0], -obj[1]], rows, bounds, warm_start) {
+    minimize_parts(obj, [rows, &[]], bounds, warm_start)
+}
+
+/// [`minimize`] over the rows of two slices taken as one, as [`maximize_parts`].
+#[inline]
+pub fn minimize_parts(
+    obj: [f64; 2],
+    parts: [&[Row]; 2],
+    bounds: &Bounds,
+    warm_start: [u16; 2],
+) -> LpOutcome {
+    match maximize_parts([-obj[0], -obj[1]], parts, bounds, warm_start) {
         LpOutcome::Optimal(mut s) => {
             s.value = obj[0] * s.v[0] + obj[1] * s.v[1];
             LpOutcome::Optimal(s)
@@ -184,7 +224,7 @@ fn step(
     obj: [f64; 2],
     h: &Row,
     h_id: u16,
-    prev: &[Row],
+    prev: [&[Row]; 2],
     extra: [Option<(u16, &Row)>; 2],
     frame: &Frame,
 ) -> Option<Vertex> {

@@ -352,6 +352,7 @@ mod tests {
                 bounds: &bounds,
                 scheme,
                 interior: None,
+                general: None,
             };
             let mut k0 = [Interval::ZERO; 51];
             let mut k1 = [Interval::ZERO; 51];
@@ -379,6 +380,7 @@ mod tests {
                 bounds,
                 scheme,
                 interior: None,
+                general: None,
             };
             let mut k = [Interval::ZERO; 21];
             robust_controllable_sets(&inst, &Perturbation::uniform(0.5), terminal, &mut k)
@@ -410,6 +412,7 @@ mod tests {
             bounds: &bounds,
             scheme: Scheme::Collocation,
             interior: None,
+            general: None,
         };
         let mut k = [Interval::ZERO; 21];
         let t = Interval::new(0.0, 1e-8);

@@ -48,13 +48,16 @@ pub fn controllable_sets<const R: usize>(
         let Some(stage) = stage_lp(instance, i, &mut buf) else {
             break;
         };
-        let rows = buf.as_flattened().get(..stage.m).unwrap_or(&[]);
+        let rows = [
+            buf.as_flattened().get(..stage.m).unwrap_or(&[]),
+            instance.general_rows(i),
+        ];
         let y_hi = k_next.hi.min(stage.y_cap);
         let bounds = Bounds {
             lo: [0.0, k_next.lo],
             hi: [stage.x_cap, y_hi],
         };
-        let hi = match lp2d::maximize([1.0, 0.0], rows, &bounds, warm_max) {
+        let hi = match lp2d::maximize_parts([1.0, 0.0], rows, &bounds, warm_max) {
             LpOutcome::Optimal(sol) => {
                 warm_max = warm_start_of(&sol.active);
                 sol.v[0]
@@ -71,7 +74,7 @@ pub fn controllable_sets<const R: usize>(
         let lo = if zero_controllable {
             0.0
         } else {
-            match lp2d::minimize([1.0, 0.0], rows, &bounds, warm_min) {
+            match lp2d::minimize_parts([1.0, 0.0], rows, &bounds, warm_min) {
                 LpOutcome::Optimal(sol) => {
                     warm_min = warm_start_of(&sol.active);
                     sol.v[0].max(0.0)
@@ -111,11 +114,13 @@ const CLEAR_MARGIN: f64 = 1e-6;
 /// lower bound of a row with `cy < 0`; a row with `cy = 0` has `cx x + c ≤ 0`. So `y` lies
 /// in the computed interval and in `[y, y_hi]`. When the test fails, call [`y_interval`].
 #[inline]
-fn clearly_feasible_at(rows: &[Row], x: f64, y: f64) -> bool {
-    rows.iter().fold(y.is_finite(), |ok, r| {
-        let (ax, by) = (r.a * x, r.b * y);
-        let s = ax + by + r.c;
-        ok & (s <= -CLEAR_MARGIN * (ax.abs() + by.abs() + r.c.abs()))
+fn clearly_feasible_at(rows: [&[Row]; 2], x: f64, y: f64) -> bool {
+    rows.iter().fold(y.is_finite(), |ok, part| {
+        part.iter().fold(ok, |ok, r| {
+            let (ax, by) = (r.a * x, r.b * y);
+            let s = ax + by + r.c;
+            ok & (s <= -CLEAR_MARGIN * (ax.abs() + by.abs() + r.c.abs()))
+        })
     })
 }
 
@@ -135,12 +140,12 @@ fn clearly_feasible_at(rows: &[Row], x: f64, y: f64) -> bool {
 /// * every other row bounds y exactly by `−(cx x + c) / cy`;
 /// * the interval may be empty by [`super::X_TOL`] relative.
 #[inline]
-pub(crate) fn y_interval(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
+pub(crate) fn y_interval(rows: [&[Row]; 2], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
     // Every row divided by its y coefficient first (the common case, and the cheap one); only
     // when that comes out empty are the rows with a vanishing y coefficient read as above.
     let (mut lo, mut hi) = (y_lo, y_hi);
     let mut flat = false;
-    for row in rows {
+    for row in rows.iter().flat_map(|part| part.iter()) {
         let rest = row.a * x + row.c;
         if row.b > 0.0 {
             hi = hi.min(-rest / row.b);
@@ -163,7 +168,7 @@ fn within_slack(lo: f64, hi: f64) -> bool {
 }
 
 /// [`y_interval`] with the LP's tolerance on the rows whose y term cannot matter.
-fn y_interval_tolerant(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
+fn y_interval_tolerant(rows: [&[Row]; 2], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (y_lo, y_hi);
     let y_range = 1.0
         + libm::fabs(y_lo)
@@ -172,7 +177,7 @@ fn y_interval_tolerant(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<(f6
         } else {
             0.0
         };
-    for row in rows {
+    for row in rows.iter().flat_map(|part| part.iter()) {
         let ax = row.a * x;
         let rest = ax + row.c;
         let tol = lp2d::ROW_TOL * (libm::fabs(ax) + libm::fabs(row.c));

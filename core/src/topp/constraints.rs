@@ -424,21 +424,15 @@ pub(crate) fn stage_lp<const R: usize>(
         if !lo.is_finite() && !hi.is_finite() {
             continue;
         }
-        let alpha = here.a[k] * inv_2delta;
-        let g0 = Row::new(here.b[k] - alpha, alpha, here.c[k]);
-        push(g0, lo, hi);
-        if with_end {
-            let alpha = end.a[k] * inv_2delta;
-            let g1 = Row::new(-alpha, alpha + end.b[k], end.c[k]);
-            push(g1, lo, hi);
-            if let Some(p) = interior {
-                let alpha = p.mid.a[k] * inv_2delta;
-                let half_b = 0.5 * p.mid.b[k];
-                let gm = Row::new(half_b - alpha, half_b + alpha, p.mid.c[k]);
-                let d = half_difference(g0, g1);
-                push(Row::new(gm.a + d.a, gm.b + d.b, gm.c + d.c), lo, hi);
-                push(Row::new(gm.a - d.a, gm.b - d.b, gm.c - d.c), lo, hi);
-            }
+        let at = |g: &Gridpoint<R>| Row::new(g.a[k], g.b[k], g.c[k]);
+        let forms = stage_forms(
+            at(here),
+            with_end.then(|| at(end)),
+            interior.map(|p| at(p.mid)),
+            inv_2delta,
+        );
+        for g in forms.into_iter().flatten() {
+            push(g, lo, hi);
         }
     }
     let (x_cap, y_cap) = match interior {
@@ -451,6 +445,40 @@ pub(crate) fn stage_lp<const R: usize>(
         None => (here.x_max, end.x_max),
     };
     Some(StageLp { m, x_cap, y_cap })
+}
+
+/// The stage-LP forms in `(x, y)` of one row `a u + b x + c`, given by its coefficients (as a
+/// [`Row`] `(a, b, c)`) at the stage's start, at its end (`None`: collocation without interior
+/// points) and at its midpoint (`None`: no interior points), with `inv_2delta = 1/(2Δ)`:
+/// `g₀`, `g₁` and the midpoint combinations `g_m ± (g₀ − g₁)/2` of [`stage_lp`], in this
+/// order. Each is to be bounded by the row's limits.
+#[inline]
+pub(crate) fn stage_forms(
+    here: Row,
+    end: Option<Row>,
+    mid: Option<Row>,
+    inv_2delta: f64,
+) -> [Option<Row>; 4] {
+    let alpha = here.a * inv_2delta;
+    let g0 = Row::new(here.b - alpha, alpha, here.c);
+    let Some(end) = end else {
+        return [Some(g0), None, None, None];
+    };
+    let alpha = end.a * inv_2delta;
+    let g1 = Row::new(-alpha, alpha + end.b, end.c);
+    let Some(mid) = mid else {
+        return [Some(g0), Some(g1), None, None];
+    };
+    let alpha = mid.a * inv_2delta;
+    let half_b = 0.5 * mid.b;
+    let gm = Row::new(half_b - alpha, half_b + alpha, mid.c);
+    let d = half_difference(g0, g1);
+    [
+        Some(g0),
+        Some(g1),
+        Some(Row::new(gm.a + d.a, gm.b + d.b, gm.c + d.c)),
+        Some(Row::new(gm.a - d.a, gm.b - d.b, gm.c - d.c)),
+    ]
 }
 
 /// `(g₀ − g₁)/2`, coefficient by coefficient.

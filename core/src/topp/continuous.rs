@@ -32,8 +32,10 @@
 //! refinement may grow the grid to.
 
 use super::constraints::{Gridpoint, JointConstraints, RowBounds, Scheme};
+use super::general::{self, GeneralRows, RowCoefficients};
 use super::{Instance, Interval, ToppError};
 use crate::dynamics::{InverseDynamics, Robot};
+use crate::lp2d::Row;
 use crate::path::{Path, PiecewiseCubic};
 
 /// Every constraint holds along the trajectory to `1 + CONTINUOUS_RATIO_EXCESS` of its limit.
@@ -69,6 +71,18 @@ pub trait RowSource<const R: usize> {
 
     /// The path parameters where the rows are not smooth (the path's breakpoints), increasing.
     fn breakpoints(&self) -> &[f64];
+
+    /// The limits `g_k` of the general rows ([`super::general`]), one per row; none by
+    /// default.
+    fn general_limits(&self) -> &[f64] {
+        &[]
+    }
+
+    /// The general rows' coefficients at `s` into `out` (one per limit); `left`: the limit
+    /// from below `s`, as [`Self::fill_left`]. Nothing by default.
+    fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
+        let _ = (s, left, out);
+    }
 }
 
 /// The rows of [`JointConstraints`] along a piecewise-cubic path (torques from `dynamics`).
@@ -134,11 +148,57 @@ pub struct ContinuousBuffers<'a, const R: usize> {
     pub x: &'a mut [f64],
     /// Path accelerations `u_i`.
     pub u: &'a mut [f64],
+    /// The general rows' coefficients and stage rows (empty without general rows).
+    pub general: GeneralBuffers<'a>,
+}
+
+/// Caller-owned buffers of the general rows of a continuous solve, for `m` rows per point and
+/// a capacity of `C` gridpoints: `grid` holds `C·m` coefficients, `midpoints` and `ends`
+/// `(C − 1)·m`, `quarters` `2(C − 1)·m` (stage i's quarter points at `2i·m` and
+/// `(2i + 1)·m`), `stage_rows` `(C − 1)·4m`. Point-major, as [`GeneralRows`].
+#[derive(Debug)]
+pub struct GeneralBuffers<'a> {
+    /// Coefficients at the gridpoints.
+    pub grid: &'a mut [RowCoefficients],
+    /// At the stage midpoints.
+    pub midpoints: &'a mut [RowCoefficients],
+    /// At the stage ends from inside.
+    pub ends: &'a mut [RowCoefficients],
+    /// At the quarter points of each stage.
+    pub quarters: &'a mut [RowCoefficients],
+    /// The stage LP rows ([`general::build_stages`]).
+    pub stage_rows: &'a mut [Row],
+}
+
+impl GeneralBuffers<'_> {
+    /// No general rows.
+    pub fn none() -> Self {
+        GeneralBuffers {
+            grid: &mut [],
+            midpoints: &mut [],
+            ends: &mut [],
+            quarters: &mut [],
+            stage_rows: &mut [],
+        }
+    }
+
+    /// The capacity in gridpoints for `m` rows per point (unlimited for `m = 0`).
+    fn capacity(&self, m: usize) -> usize {
+        if m == 0 {
+            return usize::MAX;
+        }
+        let per_stage = (self.midpoints.len() / m)
+            .min(self.ends.len() / m)
+            .min(self.quarters.len() / (2 * m))
+            .min(self.stage_rows.len() / (4 * m));
+        (self.grid.len() / m).min(per_stage.saturating_add(1))
+    }
 }
 
 impl<const R: usize> ContinuousBuffers<'_, R> {
-    /// The capacity in gridpoints: the smallest that every buffer allows.
-    pub fn capacity(&self) -> usize {
+    /// The capacity in gridpoints for `m` general rows per point: the smallest that every
+    /// buffer allows.
+    pub fn capacity(&self, m: usize) -> usize {
         let per_stage = self
             .midpoints
             .len()
@@ -151,6 +211,7 @@ impl<const R: usize> ContinuousBuffers<'_, R> {
             .min(self.k.len())
             .min(self.x.len())
             .min(per_stage.saturating_add(1))
+            .min(self.general.capacity(m))
     }
 }
 
@@ -212,7 +273,8 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
     s: &[f64],
     buf: &mut ContinuousBuffers<'_, R>,
 ) -> Result<PreparedGrid, ToppError> {
-    let capacity = buf.capacity();
+    let m = source.general_limits().len();
+    let capacity = buf.capacity(m);
     let (n, inserted) = initial_grid(source, s, buf.grid, capacity)?;
     let breaks = source.breakpoints();
     let stages = buf.grid[..=n].windows(2).zip(buf.midpoints.iter_mut());
@@ -223,6 +285,17 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
             source.fill_left(w[1].s, e);
         } else {
             *e = w[1];
+        }
+    }
+    if m > 0 {
+        let g = &mut buf.general;
+        for (i, gp) in buf.grid[..=n].iter().enumerate() {
+            source.fill_general(gp.s, false, &mut g.grid[i * m..(i + 1) * m]);
+        }
+        for i in 0..n {
+            let (a, b) = (buf.grid[i].s, buf.grid[i + 1].s);
+            source.fill_general(0.5 * (a + b), false, &mut g.midpoints[i * m..(i + 1) * m]);
+            source.fill_general(b, breaks.contains(&b), &mut g.ends[i * m..(i + 1) * m]);
         }
     }
     Ok(PreparedGrid {
@@ -247,7 +320,8 @@ pub fn refine<const R: usize, S: RowSource<R>>(
     buf: &mut ContinuousBuffers<'_, R>,
 ) -> Result<ContinuousSolution, ToppError> {
     // Every index below is < `capacity`, which every buffer holds.
-    let capacity = buf.capacity();
+    let m = source.general_limits().len();
+    let capacity = buf.capacity(m);
     let mut n = grid.n_stages;
     if n + 1 > capacity {
         return Err(ToppError::RefinementCapacity {
@@ -259,8 +333,19 @@ pub fn refine<const R: usize, S: RowSource<R>>(
     let mut round = 0;
     loop {
         round += 1;
-        let instance = Instance::new(&buf.grid[..=n], bounds, scheme)
+        let mut instance = Instance::new(&buf.grid[..=n], bounds, scheme)
             .with_interior(&buf.midpoints[..n], &buf.ends[..n]);
+        if m > 0 {
+            let g = &mut buf.general;
+            let rows = GeneralRows {
+                limit: source.general_limits(),
+                grid: &g.grid[..(n + 1) * m],
+                mid: &g.midpoints[..n * m],
+                end: &g.ends[..n * m],
+            };
+            let stages = general::build_stages(&buf.grid[..=n], &rows, scheme, g.stage_rows)?;
+            instance = instance.with_general(stages);
+        }
         super::solve(
             &instance,
             start,
@@ -269,7 +354,7 @@ pub fn refine<const R: usize, S: RowSource<R>>(
             &mut buf.x[..=n],
             &mut buf.u[..n],
         )?;
-        let (max_ratio, max_ratio_s, to_split) = check(source, buf, n, bounds);
+        let (max_ratio, max_ratio_s, to_split) = check(source, buf, n, bounds, m);
         if to_split == 0 {
             return Ok(ContinuousSolution {
                 n_stages: n,
@@ -292,7 +377,7 @@ pub fn refine<const R: usize, S: RowSource<R>>(
                 capacity,
             });
         }
-        split(buf, n, to_split);
+        split(buf, n, to_split, m);
         n += to_split;
         split_total += to_split;
     }
@@ -410,8 +495,10 @@ fn check<const R: usize, S: RowSource<R>>(
     buf: &mut ContinuousBuffers<'_, R>,
     n: usize,
     bounds: &RowBounds<R>,
+    m: usize,
 ) -> (f64, f64, usize) {
     let (mut max_ratio, mut max_s, mut to_split) = (0.0_f64, buf.grid[0].s, 0);
+    let limits = source.general_limits();
     for i in 0..n {
         let here = &buf.grid[i];
         let delta = buf.grid[i + 1].s - here.s;
@@ -421,10 +508,33 @@ fn check<const R: usize, S: RowSource<R>>(
         if q[0].s.is_nan() {
             source.fill(here.s + 0.25 * delta, &mut q[0]);
             source.fill(here.s + 0.75 * delta, &mut q[1]);
+            if m > 0 {
+                let gq = &mut buf.general.quarters[2 * i * m..(2 * i + 2) * m];
+                let (q0, q1) = gq.split_at_mut(m);
+                source.fill_general(here.s + 0.25 * delta, false, q0);
+                source.fill_general(here.s + 0.75 * delta, false, q1);
+            }
         }
         let samples = [here, &q[0], &buf.midpoints[i], &q[1], &buf.ends[i]];
         let (x, y) = (buf.x[i], buf.x[i + 1]);
-        let (ratio, sigma) = stage_max_ratio(&samples, bounds, x, y, buf.u[i]);
+        let (mut ratio, mut sigma) = stage_max_ratio(&samples, bounds, x, y, buf.u[i]);
+        if m > 0 {
+            let g = &buf.general;
+            fn chunk(v: &[RowCoefficients], j: usize, m: usize) -> &[RowCoefficients] {
+                &v[j * m..(j + 1) * m]
+            }
+            let samples = [
+                chunk(g.grid, i, m),
+                chunk(g.quarters, 2 * i, m),
+                chunk(g.midpoints, i, m),
+                chunk(g.quarters, 2 * i + 1, m),
+                chunk(g.ends, i, m),
+            ];
+            let (r, at) = general_stage_max_ratio(&samples, limits, x, y, buf.u[i]);
+            if r > ratio || r.is_nan() {
+                (ratio, sigma) = (r, at);
+            }
+        }
         let split_it = ratio > 1.0 + SPLIT_RATIO_EXCESS
             || velocity_loose(here, &buf.midpoints[i], &buf.ends[i], x, y);
         // `split` reads the marks: a stage to split is marked +∞.
@@ -442,10 +552,18 @@ fn check<const R: usize, S: RowSource<R>>(
 
 /// Split every stage whose ratio exceeds `1 + SPLIT_RATIO_EXCESS` at its midpoint, in place
 /// from the back (`to_split` of them; the buffers hold `n + to_split + 1` gridpoints).
-fn split<const R: usize>(buf: &mut ContinuousBuffers<'_, R>, n: usize, to_split: usize) {
+fn split<const R: usize>(
+    buf: &mut ContinuousBuffers<'_, R>,
+    n: usize,
+    to_split: usize,
+    rows: usize,
+) {
     let mut g = n + to_split; // next gridpoint slot to write
     let mut m = n + to_split; // one past the next midpoint slot to write
     for i in (0..n).rev() {
+        if rows > 0 {
+            split_general(&mut buf.general, rows, i, g, m, buf.stage_ratio[i]);
+        }
         buf.grid[g] = buf.grid[i + 1];
         g -= 1;
         if buf.stage_ratio[i] > 1.0 + SPLIT_RATIO_EXCESS {
@@ -470,6 +588,72 @@ fn split<const R: usize>(buf: &mut ContinuousBuffers<'_, R>, n: usize, to_split:
         }
     }
     debug_assert!(g == 0 && m == 0);
+}
+
+/// [`split`]'s moves of stage i for the general rows' coefficients (`m` per point): `g` the
+/// gridpoint slot and `mid` one past the midpoint slot [`split`] writes next. Every source
+/// is read before its slot can be overwritten: destinations are never below sources, and a
+/// split stage's midpoint is copied to the grid and the first half's end before the
+/// midpoints are rewritten.
+fn split_general(
+    buf: &mut GeneralBuffers<'_>,
+    m: usize,
+    i: usize,
+    g: usize,
+    mid: usize,
+    stage_ratio: f64,
+) {
+    let at = |j: usize| j * m..(j + 1) * m;
+    buf.grid.copy_within(at(i + 1), g * m);
+    if stage_ratio > 1.0 + SPLIT_RATIO_EXCESS {
+        buf.grid[at(g - 1)].copy_from_slice(&buf.midpoints[at(i)]);
+        buf.ends.copy_within(at(i), (mid - 1) * m);
+        buf.ends[at(mid - 2)].copy_from_slice(&buf.midpoints[at(i)]);
+        buf.midpoints[at(mid - 1)].copy_from_slice(&buf.quarters[at(2 * i + 1)]);
+        buf.midpoints[at(mid - 2)].copy_from_slice(&buf.quarters[at(2 * i)]);
+    } else {
+        buf.midpoints.copy_within(at(i), (mid - 1) * m);
+        buf.ends.copy_within(at(i), (mid - 1) * m);
+        buf.quarters
+            .copy_within(2 * i * m..(2 * i + 2) * m, 2 * (mid - 1) * m);
+    }
+}
+
+/// The largest ratio of the general rows (limits `limit`) along one stage from their
+/// coefficients at its five samples, as [`stage_max_ratio`] does for the fixed rows: the row's
+/// value `f` at each sample, and the maximum of the quartic through them where a sample
+/// comes within [`MODEL_BAND`] of the limit. Returns the ratio and its σ.
+pub fn general_stage_max_ratio(
+    samples: &[&[RowCoefficients]; 5],
+    limit: &[f64],
+    x0: f64,
+    x1: f64,
+    u: f64,
+) -> (f64, f64) {
+    let sd_sq: [f64; 5] = core::array::from_fn(|j| (x0 + 0.25 * j as f64 * (x1 - x0)).max(0.0));
+    let mut best = (0.0_f64, 0.0_f64);
+    for (k, &g) in limit.iter().enumerate() {
+        let v: [f64; 5] =
+            core::array::from_fn(|j| samples[j].get(k).map_or(f64::NAN, |c| c.at(u, sd_sq[j])));
+        let (mut r, mut sigma) = (f64::NEG_INFINITY, 0.0);
+        for (j, &vj) in v.iter().enumerate() {
+            let rj = general::ratio(vj, g);
+            if rj > r || rj.is_nan() {
+                (r, sigma) = (rj, 0.25 * j as f64);
+            }
+        }
+        if r >= 1.0 - MODEL_BAND {
+            let (s_max, v_max) = Quartic::through(&v).extremum(true);
+            let rq = general::ratio(v_max, g);
+            if rq > r {
+                (r, sigma) = (rq, s_max);
+            }
+        }
+        if r > best.0 || r.is_nan() {
+            best = (r, sigma);
+        }
+    }
+    best
 }
 
 /// The largest constraint ratio along one stage from its five samples at σ = 0, 1/4, 1/2,

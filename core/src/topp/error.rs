@@ -137,6 +137,10 @@ pub enum ToppError {
         /// Where.
         s: f64,
     },
+    /// General rows ([`super::general`]): a coefficient slice does not match the grid
+    /// (`m` rows per point), a limit or coefficient is not finite, or the stage rows' buffer
+    /// is too short or does not match the instance.
+    GeneralRows,
     /// The sampling period is not positive and finite, or too small for the trajectory's
     /// duration (2⁵² samples or more).
     InvalidSamplePeriod {
@@ -239,6 +243,11 @@ impl fmt::Display for ToppError {
                 "the constraints still reach {ratio:.9} of their limits at s = {s} after \
                  refining the grid {} times",
                 super::continuous::MAX_REFINEMENT_ROUNDS
+            ),
+            ToppError::GeneralRows => write!(
+                f,
+                "general constraint rows: their coefficients must be finite and given for every \
+                 point of the grid (m per point), and their stage rows for every stage"
             ),
             ToppError::InvalidSamplePeriod { dt_s, duration_s } => write!(
                 f,

@@ -69,7 +69,10 @@ pub(crate) fn forward_pass_validated<const R: usize>(
         ) else {
             break;
         };
-        let rows = buf.as_flattened().get(..stage.m).unwrap_or(&[]);
+        let rows = [
+            buf.as_flattened().get(..stage.m).unwrap_or(&[]),
+            instance.general_rows(i),
+        ];
         let y_hi = k_next.hi.min(stage.y_cap);
         let Some(y) = greatest_y(rows, x_i, k_next.lo, y_hi) else {
             return Err(ToppError::NotInControllableSet { stage: i, x: x_i });
@@ -96,7 +99,7 @@ pub(crate) fn forward_pass_validated<const R: usize>(
 /// only be rounding at a degenerate vertex — by the stage LP with `x` fixed, whose tolerance
 /// policy settles parallel and degenerate rows (thesis Alg. 1, line 8, is this LP). `None`
 /// when both say no `y` exists: `x` is outside `K_i`.
-fn greatest_y(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<f64> {
+fn greatest_y(rows: [&[Row]; 2], x: f64, y_lo: f64, y_hi: f64) -> Option<f64> {
     if let Some((_, hi)) = y_interval(rows, x, y_lo, y_hi) {
         return Some(hi);
     }
@@ -104,7 +107,7 @@ fn greatest_y(rows: &[Row], x: f64, y_lo: f64, y_hi: f64) -> Option<f64> {
         lo: [x, y_lo],
         hi: [x, y_hi],
     };
-    match lp2d::maximize([0.0, 1.0], rows, &bounds, [u16::MAX; 2]) {
+    match lp2d::maximize_parts([0.0, 1.0], rows, &bounds, [u16::MAX; 2]) {
         LpOutcome::Optimal(sol) => Some(sol.v[1]),
         LpOutcome::Unbounded => Some(f64::INFINITY),
         LpOutcome::Infeasible { .. } => None,

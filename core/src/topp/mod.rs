@@ -25,7 +25,9 @@
 
 pub mod constraints;
 pub mod continuous;
+pub mod general;
 pub mod profile;
+pub mod task_space;
 
 mod backward_pass;
 mod error;
@@ -42,6 +44,7 @@ pub use continuous::{
 };
 pub use error::{Buffer, ToppError};
 pub use forward_pass::forward_pass;
+pub use general::{GeneralRows, GeneralStages, RowCoefficients};
 pub use reachable::reachable_sets;
 
 /// TOPP-RA in one call (thesis Alg. 1): [`controllable_sets`] into `k`, then
@@ -109,6 +112,9 @@ pub struct Instance<'a, const R: usize> {
     /// hold along the whole stage wherever they are quadratic in s, and to `O(Δ³)` elsewhere;
     /// [`continuous`] checks and refines the rest.
     pub interior: Option<StageInterior<'a, R>>,
+    /// The stage LP rows of any number of general rows ([`general`]), or `None`. Every stage
+    /// LP takes them after its own rows.
+    pub general: Option<GeneralStages<'a>>,
 }
 
 /// The coefficients inside the N stages of an [`Instance`]: at each stage's midpoint
@@ -142,6 +148,25 @@ impl<'a, const R: usize> Instance<'a, R> {
             bounds,
             scheme,
             interior: None,
+            general: None,
+        }
+    }
+
+    /// The same instance with the stage rows of general rows ([`general::build_stages`] on
+    /// this instance's grid, scheme and interior points).
+    pub const fn with_general(self, general: GeneralStages<'a>) -> Self {
+        Instance {
+            general: Some(general),
+            ..self
+        }
+    }
+
+    /// The general rows of stage i (empty without general rows).
+    #[inline]
+    pub fn general_rows(&self, i: usize) -> &'a [crate::lp2d::Row] {
+        match self.general {
+            Some(g) => g.stage(i),
+            None => &[],
         }
     }
 
@@ -190,6 +215,15 @@ impl<'a, const R: usize> Instance<'a, R> {
             prev = gp.s;
             if !gp.is_finite() {
                 return Err(ToppError::NonFinite { gridpoint: i });
+            }
+        }
+        if let Some(g) = self.general {
+            let rows_ok = g.rows.len() == g.per_stage * self.n_stages()
+                && g.rows
+                    .iter()
+                    .all(|r| r.a.is_finite() & r.b.is_finite() & r.c.is_finite());
+            if !rows_ok {
+                return Err(ToppError::GeneralRows);
             }
         }
         if let Some(interior) = self.interior {

@@ -36,13 +36,16 @@ pub fn reachable_sets<const R: usize>(
         let Some(stage) = stage_lp(instance, i, &mut buf) else {
             break;
         };
-        let rows = buf.as_flattened().get(..stage.m).unwrap_or(&[]);
+        let rows = [
+            buf.as_flattened().get(..stage.m).unwrap_or(&[]),
+            instance.general_rows(i),
+        ];
         let bounds = Bounds {
             lo: [l_i.lo, 0.0],
             hi: [l_i.hi.min(stage.x_cap), stage.y_cap],
         };
         let empty = ToppError::ReachableSetEmpty { gridpoint: i + 1 };
-        let hi = match lp2d::maximize([0.0, 1.0], rows, &bounds, warm_max) {
+        let hi = match lp2d::maximize_parts([0.0, 1.0], rows, &bounds, warm_max) {
             LpOutcome::Optimal(sol) => {
                 warm_max = warm_start_of(&sol.active);
                 sol.v[1]
@@ -50,7 +53,7 @@ pub fn reachable_sets<const R: usize>(
             LpOutcome::Unbounded => f64::INFINITY,
             LpOutcome::Infeasible { .. } => return Err(empty),
         };
-        let lo = match lp2d::minimize([0.0, 1.0], rows, &bounds, warm_min) {
+        let lo = match lp2d::minimize_parts([0.0, 1.0], rows, &bounds, warm_min) {
             LpOutcome::Optimal(sol) => {
                 warm_min = warm_start_of(&sol.active);
                 sol.v[1].max(0.0)

@@ -1,0 +1,520 @@
+//! General second-order rows and task-space limits (issue 18 item 2).
+//!
+//! * General rows that restate the joint acceleration limits give the profile the fixed rows
+//!   give, on seeded random paths, both schemes, at the gridpoints and in continuous time: the
+//!   stage LPs, the continuous check and the refinement treat both kinds alike.
+//! * `--frame-speed` and `--frame-accel` on the three shipped robots hold in continuous time:
+//!   the exported trajectory, sampled every 0.1 ms, keeps the frame's speed and acceleration
+//!   norms within `1 +` [`tol::CONTINUOUS_RATIO_EXCESS`] of their limits, computed here from
+//!   the exported q, q̇, q̈ (the acceleration also by finite differences of the frame's
+//!   position, outside the planner's recursion), and the limits bind.
+
+use std::path::PathBuf;
+
+use serde_json::Value;
+use toptrack_core::dynamics::{FrameRef, Robot, Vec3};
+use toptrack_core::lp2d::Row;
+use toptrack_core::path::Path as _;
+use toptrack_core::topp::continuous::GeneralBuffers;
+use toptrack_core::topp::{
+    self, ContinuousBuffers, GeneralRows, Gridpoint, Instance, Interval, JointBounds,
+    JointConstraints, PathRows, RowBounds, RowCoefficients, RowSource, Scheme,
+};
+use toptrack_tests::paths::{PathClass, random_path};
+use toptrack_tests::rng::{Draw, SplitMix64};
+use toptrack_tests::{models_dir, tolerances as tol};
+use toptrack_tools::problem::{HostPath, LimitsAt, uniform_grid};
+use toptrack_tools::solve::{Exports, RobotSolve, SchemeArg, SolveReport, solve_robot};
+use toptrack_tools::task_space::{BallPolytope, DEFAULT_BALL_ERROR, parse_frame_limit};
+
+const D: usize = 4;
+const R: usize = 2 * D;
+
+/// The joint acceleration limits of `limits` as general rows (`q̈_j ≤ hi_j`, `−q̈_j ≤ −lo_j`),
+/// the rest (velocities) as fixed rows.
+struct AccelerationAsGeneral<'a> {
+    path: &'a HostPath<D>,
+    velocity_only: JointConstraints<D>,
+    acceleration: JointBounds<D>,
+    limit: Vec<f64>,
+}
+
+impl<'a> AccelerationAsGeneral<'a> {
+    fn new(path: &'a HostPath<D>, limits: &JointConstraints<D>) -> Self {
+        let acceleration = limits.acceleration.expect("acceleration limits");
+        // The joints with limits (the padded ones have none).
+        let limit = (0..D)
+            .filter(|&j| acceleration.hi[j].is_finite())
+            .flat_map(|j| [acceleration.hi[j], -acceleration.lo[j]])
+            .collect();
+        AccelerationAsGeneral {
+            path,
+            velocity_only: JointConstraints {
+                acceleration: None,
+                ..*limits
+            },
+            acceleration,
+            limit,
+        }
+    }
+}
+
+impl RowSource<R> for AccelerationAsGeneral<'_> {
+    fn fill(&self, s: f64, gp: &mut Gridpoint<R>) {
+        gp.s = s;
+        self.velocity_only
+            .fill::<R, Robot<D>>(None, &self.path.eval(s), gp);
+    }
+    fn fill_left(&self, s: f64, gp: &mut Gridpoint<R>) {
+        gp.s = s;
+        self.velocity_only
+            .fill::<R, Robot<D>>(None, &self.path.eval_left(s), gp);
+    }
+    fn breakpoints(&self) -> &[f64] {
+        self.path.breakpoints()
+    }
+    fn general_limits(&self) -> &[f64] {
+        &self.limit
+    }
+    fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
+        let pt = if left {
+            self.path.eval_left(s)
+        } else {
+            self.path.eval(s)
+        };
+        for j in (0..D).filter(|&j| self.acceleration.hi[j].is_finite()) {
+            let (a, b) = (pt.dq[j], pt.ddq[j]);
+            out[2 * j] = RowCoefficients { a, b, c: 0.0 };
+            out[2 * j + 1] = RowCoefficients {
+                a: -a,
+                b: -b,
+                c: 0.0,
+            };
+        }
+    }
+}
+
+/// Owned buffers of a continuous solve for `m` general rows per point.
+struct Store {
+    grid: Vec<Gridpoint<R>>,
+    mid: Vec<Gridpoint<R>>,
+    end: Vec<Gridpoint<R>>,
+    quarters: Vec<[Gridpoint<R>; 2]>,
+    ratio: Vec<f64>,
+    k: Vec<Interval>,
+    x: Vec<f64>,
+    u: Vec<f64>,
+    g: [Vec<RowCoefficients>; 4],
+    rows: Vec<Row>,
+}
+
+impl Store {
+    fn new(c: usize, m: usize) -> Self {
+        let gp = Gridpoint::new(0.0);
+        let z = RowCoefficients::ZERO;
+        Store {
+            grid: vec![gp; c],
+            mid: vec![gp; c - 1],
+            end: vec![gp; c - 1],
+            quarters: vec![[gp; 2]; c - 1],
+            ratio: vec![0.0; c - 1],
+            k: vec![Interval::ZERO; c],
+            x: vec![0.0; c],
+            u: vec![0.0; c - 1],
+            g: [
+                vec![z; c * m],
+                vec![z; (c - 1) * m],
+                vec![z; (c - 1) * m],
+                vec![z; 2 * (c - 1) * m],
+            ],
+            rows: vec![Row::ZERO; 4 * (c - 1) * m],
+        }
+    }
+
+    fn lend(&mut self) -> ContinuousBuffers<'_, R> {
+        let [g, mid, end, q] = &mut self.g;
+        ContinuousBuffers {
+            grid: &mut self.grid,
+            midpoints: &mut self.mid,
+            ends: &mut self.end,
+            quarters: &mut self.quarters,
+            stage_ratio: &mut self.ratio,
+            k: &mut self.k,
+            x: &mut self.x,
+            u: &mut self.u,
+            general: GeneralBuffers {
+                grid: g,
+                midpoints: mid,
+                ends: end,
+                quarters: q,
+                stage_rows: &mut self.rows,
+            },
+        }
+    }
+}
+
+/// `(s, x)` of a continuous solve of `source`.
+fn continuous<S: RowSource<R>>(
+    source: &S,
+    s: &[f64],
+    bounds: &RowBounds<R>,
+    scheme: Scheme,
+) -> Result<(Vec<f64>, Vec<f64>), topp::ToppError> {
+    let m = source.general_limits().len();
+    let mut store = Store::new(8 * s.len() + 64, m);
+    let mut buf = store.lend();
+    let sol = topp::solve_continuous(
+        source,
+        s,
+        bounds,
+        scheme,
+        Interval::point(0.0),
+        Interval::point(0.0),
+        &mut buf,
+    )?;
+    let n = sol.n_stages;
+    let grid_s = buf.grid[..=n].iter().map(|g| g.s).collect();
+    Ok((grid_s, buf.x[..=n].to_vec()))
+}
+
+/// `x` of a gridpoint-only solve of `source` on `s`.
+fn at_gridpoints<S: RowSource<R>>(
+    source: &S,
+    s: &[f64],
+    bounds: &RowBounds<R>,
+    scheme: Scheme,
+) -> Result<Vec<f64>, topp::ToppError> {
+    let n = s.len() - 1;
+    let mut grid = vec![Gridpoint::<R>::new(0.0); n + 1];
+    for (gp, &si) in grid.iter_mut().zip(s) {
+        source.fill(si, gp);
+    }
+    let limit = source.general_limits();
+    let m = limit.len();
+    let mut coef = vec![RowCoefficients::ZERO; (n + 1) * m];
+    for (&si, out) in s.iter().zip(coef.chunks_mut(m.max(1))) {
+        source.fill_general(si, false, out);
+    }
+    let mut rows = vec![Row::ZERO; 2 * n * m];
+    let mut instance = Instance::new(&grid, bounds, scheme);
+    if m > 0 {
+        let general = GeneralRows {
+            limit,
+            grid: &coef,
+            mid: &[],
+            end: &[],
+        };
+        instance = instance.with_general(topp::general::build_stages(
+            &grid, &general, scheme, &mut rows,
+        )?);
+    }
+    let (mut k, mut x, mut u) = (vec![Interval::ZERO; n + 1], vec![0.0; n + 1], vec![0.0; n]);
+    topp::solve(
+        &instance,
+        Interval::point(0.0),
+        Interval::point(0.0),
+        &mut k,
+        &mut x,
+        &mut u,
+    )?;
+    Ok(x)
+}
+
+fn max_rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let scale = a.iter().chain(b).fold(0.0_f64, |m, v| m.max(v.abs()));
+    a.iter()
+        .zip(b)
+        .map(|(p, q)| (p - q).abs() / scale.max(f64::MIN_POSITIVE))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn general_rows_restating_the_acceleration_limits_give_the_fixed_rows_profile() {
+    let mut rng = SplitMix64::new(0x18_02);
+    let cases = toptrack_tests::torture_cases(40);
+    let mut compared = 0;
+    for case in 0..cases {
+        let dof = 2 + case % 3;
+        let n = [20, 50, 80][case % 3];
+        let path = random_path::<D>(PathClass::Spline, &mut rng, dof, n);
+        let mut velocity = JointBounds::<D>::FREE;
+        let mut acceleration = JointBounds::<D>::FREE;
+        for j in 0..dof {
+            velocity.hi[j] = rng.range(0.5, 3.0);
+            velocity.lo[j] = -rng.range(0.5, 3.0);
+            acceleration.hi[j] = rng.range(1.0, 8.0);
+            acceleration.lo[j] = -rng.range(1.0, 8.0);
+        }
+        let fixed_limits = JointConstraints {
+            velocity,
+            acceleration: Some(acceleration),
+            torque: None,
+        };
+        let fixed = PathRows::kinematic(&path, &fixed_limits);
+        let general = AccelerationAsGeneral::new(&path, &fixed_limits);
+        let fixed_bounds = fixed_limits.row_bounds::<R>().expect("rows fit");
+        let general_bounds = RowBounds::<R>::FREE;
+        let (s0, s1) = path.s_range();
+        let s = uniform_grid(s0, s1, n);
+        for scheme in [Scheme::Interpolation, Scheme::Collocation] {
+            let tag = format!("case {case} ({dof} joints, N {n}, {scheme:?})");
+            let a = at_gridpoints(&fixed, &s, &fixed_bounds, scheme);
+            let b = at_gridpoints(&general, &s, &general_bounds, scheme);
+            match (a, b) {
+                (Ok(a), Ok(b)) => {
+                    let d = max_rel_diff(&a, &b);
+                    assert!(
+                        d <= tol::GENERAL_ROWS_REL,
+                        "{tag}, gridpoints: x differs by {d}"
+                    );
+                    compared += 1;
+                }
+                (Err(e), Err(f)) => assert_eq!(e, f, "{tag}, gridpoints"),
+                (a, b) => panic!("{tag}, gridpoints: {a:?} vs {b:?}"),
+            }
+            let a = continuous(&fixed, &s, &fixed_bounds, scheme);
+            let b = continuous(&general, &s, &general_bounds, scheme);
+            match (a, b) {
+                (Ok((sa, a)), Ok((sb, b))) => {
+                    assert_eq!(sa, sb, "{tag}, continuous: the refined grids differ");
+                    let d = max_rel_diff(&a, &b);
+                    assert!(
+                        d <= tol::GENERAL_ROWS_REL,
+                        "{tag}, continuous: x differs by {d}"
+                    );
+                    compared += 1;
+                }
+                (Err(e), Err(f)) => assert_eq!(e, f, "{tag}, continuous"),
+                (a, b) => panic!("{tag}, continuous: {a:?} vs {b:?}"),
+            }
+        }
+    }
+    assert!(
+        compared >= cases * 3,
+        "only {compared} of {} solves were feasible",
+        cases * 4
+    );
+}
+
+fn out_dir() -> PathBuf {
+    let d = std::env::temp_dir().join(format!("toptrack-task-space-{}", std::process::id()));
+    std::fs::create_dir_all(&d).expect("temp dir");
+    d
+}
+
+/// The exported samples: t and q, q̇, q̈ per sample.
+fn read_export(file: &std::path::Path) -> (Vec<f64>, [Vec<Vec<f64>>; 3]) {
+    let v: Value = toptrack_tests::read_json(file);
+    let rows = |key: &str| -> Vec<Vec<f64>> {
+        v[key]
+            .as_array()
+            .unwrap_or_else(|| panic!("{key}"))
+            .iter()
+            .map(toptrack_tests::json_floats)
+            .collect()
+    };
+    (
+        toptrack_tests::json_floats(&v["t"]),
+        [rows("q"), rows("qd"), rows("qdd")],
+    )
+}
+
+/// Shipped robot, path, the link carrying the tool frame, and limits that bind: speed (m/s)
+/// and acceleration (m/s²) of the frame 0.1 m out along the link's z axis.
+const ROBOTS: [(&str, &str, &str, f64, f64); 3] = [
+    ("denso_vs060.urdf", "thesis_ch6.toml", "Flange", 0.6, 4.0),
+    ("ur5e.urdf", "ur5e_pick_place.toml", "tool0", 0.5, 3.0),
+    ("panda.urdf", "panda_reach.toml", "panda_link8", 0.4, 2.0),
+];
+
+/// The largest frame speed and acceleration ratios of one solve sampled every 0.1 ms, and the
+/// solve's report (its polytope: the default `--frame-accel-error`).
+fn solve_with_frame_limits(
+    robot: &str,
+    path: &str,
+    link: &str,
+    v_max: Option<f64>,
+    a_max: f64,
+    scheme: SchemeArg,
+    enforce: LimitsAt,
+) -> (FrameRatios, SolveReport) {
+    let urdf = models_dir().join(robot);
+    let chain = toptrack_tools::urdf::load_file(&urdf).expect("robot");
+    let spec = |v: f64| format!("{link}:0,0,0.1:{v}");
+    let frame = parse_frame_limit("frame-speed", &spec(1.0), &chain)
+        .expect("frame")
+        .frame;
+    let tag = format!(
+        "{robot} {} {enforce:?} (v {v_max:?}, a {a_max})",
+        scheme.name()
+    );
+    let traj = out_dir().join(format!(
+        "{robot}-{}-{enforce:?}-{v_max:?}.json",
+        scheme.name()
+    ));
+    let opts = RobotSolve {
+        frame_speed: v_max.map(spec).into_iter().collect(),
+        frame_accel: vec![spec(a_max)],
+        enforce,
+        ..RobotSolve::new(60, scheme)
+    };
+    let exports = Exports {
+        trajectory: Some((traj.clone(), tol::CHECK_DT_S)),
+        ..Exports::default()
+    };
+    let path = models_dir().join("../paths").join(path);
+    let report =
+        solve_robot(&urdf, &path, &opts, &exports).unwrap_or_else(|e| panic!("{tag}: {e:#}"));
+    let (t, [q, qd, qdd]) = read_export(&traj);
+    let _ = std::fs::remove_file(&traj);
+    let (speed, accel, facets, fd) = toptrack_tools::with_dof_capacity!(chain.dof(), DD => {
+        frame_norms::<DD>(&chain, frame, &t, &q, &qd, &qdd)
+    }, else unreachable!());
+    assert!(
+        fd <= tol::FRAME_FD_REL,
+        "{tag}: the frame acceleration differs from the finite differences of its position by \
+         {fd}"
+    );
+    let ratios = FrameRatios {
+        speed: speed / v_max.unwrap_or(f64::INFINITY),
+        accel: accel / a_max,
+        facets: facets / a_max,
+    };
+    (ratios, report)
+}
+
+/// What one solve's samples reach, as fractions of the limits.
+struct FrameRatios {
+    /// ‖v‖ / V.
+    speed: f64,
+    /// ‖a‖ / A.
+    accel: f64,
+    /// The polytope rows, `ρ max_k n_k · a / A` (the ball's fraction the planner enforces).
+    facets: f64,
+}
+
+#[test]
+fn frame_speed_and_acceleration_limits_hold_between_gridpoints_on_the_shipped_robots() {
+    let mut exceeded_at_gridpoints_only = 0;
+    for (robot, path, link, v_max, a_max) in ROBOTS {
+        for scheme in [SchemeArg::Interpolation, SchemeArg::Collocation] {
+            // Both limits (the speed binds), and the acceleration alone, tighter.
+            for (v, a) in [(Some(v_max), a_max), (None, 0.5 * a_max)] {
+                let tag = format!("{robot} {} (v {v:?}, a {a})", scheme.name());
+                let (r, report) =
+                    solve_with_frame_limits(robot, path, link, v, a, scheme, LimitsAt::Continuous);
+                let task = report
+                    .task_space
+                    .as_ref()
+                    .expect("task space in the report");
+                assert_eq!(task.accel_facets, 162, "{tag}: the default polytope");
+                let most = 1.0 + tol::CONTINUOUS_RATIO_EXCESS;
+                assert!(
+                    r.speed <= most && r.accel <= most && r.facets <= most,
+                    "{tag}: speed {}, acceleration {} (polytope rows {}) of the limit sampled \
+                     every 0.1 ms",
+                    r.speed,
+                    r.accel,
+                    r.facets
+                );
+                // The limits bind: the speed or the polytope rows reach their limit.
+                assert!(
+                    r.speed >= 1.0 - 1e-6 || r.facets >= 1.0 - 1e-6,
+                    "{tag}: neither limit binds (speed {}, polytope rows {})",
+                    r.speed,
+                    r.facets
+                );
+                assert!(
+                    r.accel >= (1.0 - task.accel_error) * r.facets - 1e-9,
+                    "{tag}: the polytope gives away more than its stated error"
+                );
+                eprintln!(
+                    "{tag}: speed {:.9}, acceleration {:.9} (polytope rows {:.9}) of the limit; \
+                     N {}, {:.4} s",
+                    r.speed, r.accel, r.facets, report.n_stages, report.duration
+                );
+                if v.is_none() && scheme == SchemeArg::Interpolation {
+                    // The same limits at the gridpoints only: the check above can fail.
+                    let (r, _) = solve_with_frame_limits(
+                        robot,
+                        path,
+                        link,
+                        v,
+                        a,
+                        scheme,
+                        LimitsAt::Gridpoints,
+                    );
+                    eprintln!(
+                        "{tag}, at the gridpoints only: polytope rows {:.9}",
+                        r.facets
+                    );
+                    if r.facets > most {
+                        exceeded_at_gridpoints_only += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(
+        exceeded_at_gridpoints_only >= 2,
+        "at the gridpoints only, only {exceeded_at_gridpoints_only} of 3 robots exceed the \
+         acceleration limit between gridpoints: the check would not see a violation"
+    );
+}
+
+/// Largest ‖v‖, ‖a‖ and `ρ max_k n_k · a` (the polytope's rows scaled to the limit) of
+/// `frame` over the samples, and the median relative difference between `a` (rotated to base
+/// axes) and the central second difference of the frame's position.
+fn frame_norms<const DD: usize>(
+    chain: &toptrack_tools::urdf::UrdfChain,
+    frame: FrameRef,
+    t: &[f64],
+    q: &[Vec<f64>],
+    qd: &[Vec<f64>],
+    qdd: &[Vec<f64>],
+) -> (f64, f64, f64, f64) {
+    let robot = chain.robot::<DD>([0.0, 0.0, -9.81]).expect("model");
+    let arr =
+        |v: &[f64]| -> [f64; DD] { core::array::from_fn(|j| v.get(j).copied().unwrap_or(0.0)) };
+    let norm = |v: Vec3| v.dot(v).sqrt();
+    let motion: Vec<_> = (0..t.len())
+        .map(|i| {
+            robot
+                .frame_motion(frame, &arr(&q[i]), &arr(&qd[i]), &arr(&qdd[i]))
+                .expect("frame motion")
+        })
+        .collect();
+    let speed = motion
+        .iter()
+        .map(|m| norm(m.velocity.lin))
+        .fold(0.0, f64::max);
+    let accel = motion
+        .iter()
+        .map(|m| norm(m.acceleration.lin))
+        .fold(0.0, f64::max);
+    // The polytope rows the planner enforces: max_k n_k · a, times ρ.
+    let ball = BallPolytope::with_error(DEFAULT_BALL_ERROR).expect("polytope");
+    let facets = motion
+        .iter()
+        .map(|m| {
+            let a = m.acceleration.lin;
+            ball.normals
+                .iter()
+                .map(|n| Vec3(*n).dot(a))
+                .fold(f64::NEG_INFINITY, f64::max)
+                * ball.rho
+        })
+        .fold(0.0, f64::max);
+    let mut rel: Vec<f64> = (1..t.len() - 1)
+        .filter(|&i| (t[i + 1] - t[i] - (t[i] - t[i - 1])).abs() < 1e-12)
+        .map(|i| {
+            let h = t[i + 1] - t[i];
+            let p = |k: usize| motion[k].position;
+            let fd = (p(i + 1) - p(i) * 2.0 + p(i - 1)) * (1.0 / (h * h));
+            let a = motion[i].rotation.mul_vec(motion[i].acceleration.lin);
+            norm(fd - a) / (1.0 + norm(a))
+        })
+        .collect();
+    rel.sort_by(f64::total_cmp);
+    (speed, accel, facets, rel[rel.len() / 2])
+}
