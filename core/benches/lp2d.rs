@@ -77,5 +77,54 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// A stage LP of general rows (issue 18): `m` tangent rows of an ellipse about a feasible
+/// centre (a polytope slice, as a frame's acceleration ball or a grasp's wrench polytope cut
+/// by the stage's (x, y) plane), their order shuffled, after the `2·6 + 2` joint rows of
+/// [`stage`].
+fn general_stage(rng: &mut Rng, m: usize, rows: &mut Vec<Row>) -> Bounds {
+    let b = stage(rng, 6, rows);
+    let (cx, cy) = (0.5, 0.5); // y = x ≤ 1 ≤ K_hi: every joint row holds there
+    let (rx, ry) = (rng.range(10.0, 80.0), rng.range(1.0, 20.0));
+    for _ in 0..m {
+        let t = rng.range(0.0, std::f64::consts::TAU);
+        let (nx, ny) = (t.cos() / rx, t.sin() / ry);
+        // n · (v − c) ≤ 1
+        rows.push(Row::new(nx, ny, -1.0 - nx * cx - ny * cy));
+    }
+    b
+}
+
+fn bench_general(c: &mut Criterion) {
+    for m in [100usize, 1000, 4000] {
+        let mut rng = Rng(0x18_02 ^ m as u64);
+        let mut lps = Vec::new();
+        for _ in 0..BATCH {
+            let mut rows = Vec::new();
+            let b = general_stage(&mut rng, m, &mut rows);
+            let hi = maximize([1.0, 0.0], &rows, &b, [u16::MAX; 2])
+                .optimal()
+                .expect("feasible by construction");
+            lps.push((rows, b, hi.warm_start()));
+        }
+        let mut group = c.benchmark_group(format!("lp2d/general_rows={m}"));
+        group.throughput(criterion::Throughput::Elements(BATCH as u64));
+        group.bench_function("cold", |bch| {
+            bch.iter(|| {
+                for (rows, b, _) in &lps {
+                    black_box(maximize(black_box([1.0, 0.0]), rows, b, [u16::MAX; 2]));
+                }
+            })
+        });
+        group.bench_function("warm", |bch| {
+            bch.iter(|| {
+                for (rows, b, w) in &lps {
+                    black_box(maximize(black_box([1.0, 0.0]), rows, b, *w));
+                }
+            })
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench, bench_general);
 criterion_main!(benches);

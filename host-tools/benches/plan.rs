@@ -46,5 +46,52 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// A frame acceleration limit (issue 18): the Denso VS-060 on the thesis path, N = 100,
+/// interpolation, its torque limits and a 162-facet polytope of `‖a‖ ≤ 5 m/s²` on the
+/// flange: setup (coefficients) and solve, at the gridpoints only and in continuous time.
+fn bench_task_space(c: &mut Criterion) {
+    use toptrack_tools::problem::{Buffers, LimitsAt, Problem};
+    use toptrack_tools::solve::SchemeArg;
+    use toptrack_tools::task_space::{
+        BallPolytope, DEFAULT_BALL_ERROR, TaskSpace, parse_frame_limit,
+    };
+    let chain = urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let path = PathFile::parse(toptrack_tools::defaults::PATH_TOML).unwrap();
+    let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
+    let limits = toptrack_tools::limits::robot_constraints(
+        &robot.limits(),
+        &toptrack_tools::limits::LimitOptions::default(),
+    )
+    .unwrap();
+    let accel = parse_frame_limit("frame-accel", "Flange:0,0,0.05:5", &chain).unwrap();
+    let task = TaskSpace::new(
+        robot.clone(),
+        Vec::new(),
+        vec![accel],
+        BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap(),
+    );
+    let scheme = SchemeArg::Interpolation.into();
+    let problem = Problem::<6, 12>::for_robot(robot, 6, &path, 100, scheme, limits)
+        .unwrap()
+        .with_task_space(task)
+        .unwrap();
+    let bounds = problem.row_bounds();
+    let mut buf = Buffers::new(&problem);
+    let mut group = c.benchmark_group("solve/frame_accel_162_facets,denso,N=100,interpolation");
+    group.bench_function("setup_at_gridpoints", |b| {
+        b.iter(|| {
+            problem.setup(&mut buf.grid);
+            problem.setup_general(&mut buf.general);
+        })
+    });
+    group.bench_function("solve_at_gridpoints", |b| {
+        b.iter(|| problem.solve_into(&bounds, &mut buf).unwrap())
+    });
+    group.bench_function("setup_and_solve_continuous", |b| {
+        b.iter(|| problem.solve_with(LimitsAt::Continuous).unwrap().duration)
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_task_space);
 criterion_main!(benches);
