@@ -23,6 +23,9 @@ enum Command {
     /// Show a table's header, hashes and summary figures; plot its sets and torques.
     #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Inspect(toptrack_tools::inspect::InspectArgs),
+    /// The wrench polytope of a suction-cup grasp (thesis Ch. 4): exact and approximated.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
+    Grasp(toptrack_tools::grasp::GraspArgs),
     /// Benchmark the core on a directory of instances.
     #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Bench(toptrack_tools::bench::BenchArgs),
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
         Command::Solve(args) => toptrack_tools::solve::run(&args),
         Command::Plan(args) => toptrack_tools::plan::run(&args),
         Command::Inspect(args) => toptrack_tools::inspect::run(&args),
+        Command::Grasp(args) => toptrack_tools::grasp::run(&args),
         Command::Bench(args) => toptrack_tools::bench::run(&args),
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
         Command::Simulate(args) => toptrack_tools::simulate::run(&args),

@@ -202,6 +202,19 @@ fn cases() -> Vec<Case> {
         // A symlink to a regular file is written through (control: exit 0, the link stays).
         case("plan --out table-link.topt", 0, &[]).changes("old.topt"),
         case("demo --keep keep", 2, &["keep/table.topt", "--force"]),
+        // ---- Grasp files and the grasp command.
+        case("grasp missing.toml", 2, &["missing.toml"]),
+        case(
+            "grasp path.toml",
+            2,
+            &["grasp file path.toml", "unknown field `motion`"],
+        ),
+        case("grasp --grasp-vertices 7", 2, &["[8, 2000]"]),
+        case("grasp --samples 10", 2, &["--samples", "100..=1000000"]),
+        case("grasp bad_grasp.toml", 2, &["cup.friction", "[0.001, 2]"]).with(
+            "bad_grasp.toml",
+            toptrack_tools::grasp::THESIS_NOTEBOOK_TOML.replace("friction = 0.3", "friction = 5"),
+        ),
         // ---- Task-space limits: every part of LINK:OFFSET:VALUE checked, the range named.
         case("solve --frame-speed Flange:0,0,0:0", 2, &["(0, 10000]"]),
         case("solve --frame-speed Flange:0,0,0:inf", 2, &["(0, 10000]"]),

@@ -105,3 +105,31 @@ fn bench_json_reports_every_phase() {
         assert_eq!(b["dof"], 6);
     }
 }
+
+#[test]
+fn grasp_json_reports_the_exact_polytope_and_the_approximation() {
+    let v = succeeds_json(
+        toptrack()
+            .args([
+                "grasp",
+                "--json",
+                "--grasp-vertices",
+                "30",
+                "--samples",
+                "1000",
+            ])
+            .arg(host().join("grasps/thesis_notebook.toml")),
+    );
+    assert_eq!(v["facets"], 570);
+    assert_eq!(v["candidates"], 15_625);
+    let vertices = v["vertices"].as_u64().unwrap();
+    assert!((1_250..=1_400).contains(&vertices), "{vertices}");
+    assert!(v["build_ms"].as_f64().unwrap() > 0.0);
+    let a = &v["approximation"];
+    assert_eq!(a["budget"], 30);
+    assert!(a["vertices"].as_u64().unwrap() <= 30);
+    assert!(a["facets"].as_u64().unwrap() > 0);
+    let fraction = a["volume_fraction"].as_f64().unwrap();
+    assert!(fraction > 0.0 && fraction < 1.0, "{fraction}");
+    assert!(a["covered"].as_u64().unwrap() <= a["guiding_samples"].as_u64().unwrap());
+}

@@ -30,6 +30,8 @@ pub enum InputKind {
     RunnerConfig,
     /// A path file (TOML).
     PathFile,
+    /// A grasp file (TOML: a suction cup and the object it holds).
+    GraspFile,
     /// An anchor instance or reference answer (JSON).
     Anchor,
     /// A dynamics samples file (`toptrack rnea --samples`, JSON).
@@ -47,7 +49,7 @@ impl InputKind {
         match self {
             InputKind::Table => 128 * MIB,
             InputKind::Urdf | InputKind::Anchor | InputKind::Samples => 16 * MIB,
-            InputKind::RunnerConfig | InputKind::PathFile => MIB,
+            InputKind::RunnerConfig | InputKind::PathFile | InputKind::GraspFile => MIB,
         }
     }
 
@@ -59,6 +61,7 @@ impl InputKind {
             InputKind::Urdf => "URDF",
             InputKind::RunnerConfig => "runner config",
             InputKind::PathFile => "path file",
+            InputKind::GraspFile => "grasp file",
             InputKind::Anchor => "anchor instance",
             InputKind::Samples => "samples file",
         }

@@ -1,6 +1,6 @@
 //! General second-order rows: any number `m` of one-sided constraints
 //! `f_k = a_k(s) u + b_k(s) x + c_k(s) ≤ g_k` at every gridpoint, beside the `R` two-sided rows
-//! of [`Gridpoint`](super::Gridpoint).
+//! of [`Gridpoint`].
 //!
 //! They are what a polytope `F w ≤ g` on a quantity affine in `(u, x)` becomes: a frame's
 //! acceleration `w = J p′ u + (J p″ + J̇ p′) x` (a polytope approximating a norm ball), or the

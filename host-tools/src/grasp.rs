@@ -1,0 +1,812 @@
+//! The suction-cup grasp model (thesis Ch. 4 §4.2) from a grasp file
+//! (`host-tools/grasps/*.toml`): the polytope `W_c` of the contact wrenches a suction cup can
+//! exert on the object it holds, exact (Eq. 4.5) and by the guided approximation of §4.2.4.
+//!
+//! **The model** (§4.2.3). The cup touches the object at `n` points on a circle of radius `r`
+//! in the cup frame {c} (point k at `(r cos 2πk/n, r sin 2πk/n, 0)`), each pushing with a force
+//! in the linearized friction cone `|f_x| + |f_y| ≤ μ f_z` (Eq. 4.2, in {c}'s axes) with
+//! `0 ≤ f_z ≤ f_max`, and the suction pulls with `f_0 = PA` along −z at the centre (Eq. 4.3).
+//! A wrench `w = (τ, f)` in {c} (moment first, Eq. 4.4) is realizable when such forces sum to
+//! it. Each contact's force set is a pyramid with five vertices (the apex and `(±μ f_max, 0,
+//! f_max)`, `(0, ±μ f_max, f_max)`), so `W_c` is the convex hull of the `5ⁿ` sums of one
+//! vertex per contact plus the suction (the procedure of §4.2.3, steps 1–4: the force polytope
+//! is a product of pyramids, whose vertices are the combinations).
+//!
+//! **The hull** is Qhull's (the `qhull` crate: the reference Quickhull implementation, which
+//! merges coplanar facets, so each row of `F_c w ≤ g_c` is one distinct facet plane). The
+//! moment coordinates are divided by `r` for the hull (forces and moments then have the same
+//! scale; the rows are scaled back). For the thesis cup: 15 625 points, 1 346 vertices, 570
+//! facets — the thesis's 130 000 rows are the facets triangulated (Qhull's `Qt`: 135 725
+//! simplices), so the exact constraint is smaller than the thesis's 3 099-row approximation.
+//!
+//! **The guided approximation** (§4.2.4): the hull of a set `Y` grown from 7 guiding samples
+//! (a simplex) by adding, each round, the vertex of `W_c` furthest beyond the facet of
+//! `hull(Y)` that the most guiding samples violate, until `Y` has the vertex budget. Guiding
+//! samples are wrenches the object may need: the thesis draws them from random trajectories of
+//! its robot; here, without a robot, from random motions of the object (angular velocity up to
+//! [`GUIDE_OMEGA`], angular acceleration up to [`GUIDE_ALPHA`], linear acceleration up to
+//! [`GUIDE_ACCEL`], gravity within [`GUIDE_TILT`] of the cup's +z axis), kept where `W_c`
+//! realizes them. Its size and the fraction of the exact volume it covers are reported
+//! (volumes from the triangulated hulls).
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use serde::Deserialize;
+use toptrack_rt::sim::SplitMix64;
+
+use crate::input::{BadInputExt, InputKind, bad, ensure_input, read_text};
+
+/// A 6-D wrench `(τ_x, τ_y, τ_z, f_x, f_y, f_z)` \[N·m, N\] in the cup frame.
+pub type Wrench = [f64; 6];
+
+/// Largest angular velocity of the guiding motions \[rad/s\].
+pub const GUIDE_OMEGA: f64 = 3.0;
+/// Largest angular acceleration of the guiding motions \[rad/s²\].
+pub const GUIDE_ALPHA: f64 = 20.0;
+/// Largest linear acceleration of the guiding motions \[m/s²\].
+pub const GUIDE_ACCEL: f64 = 8.0;
+/// Largest angle between gravity and the cup's +z axis in the guiding motions \[rad\] (the cup
+/// faces down, tilted by at most 45°).
+pub const GUIDE_TILT: f64 = std::f64::consts::FRAC_PI_4;
+/// Standard gravity of the guiding motions \[m/s²\].
+pub const GRAVITY: f64 = 9.81;
+
+/// A grasp file as written.
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct GraspToml {
+    cup: CupToml,
+    object: ObjectToml,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct CupToml {
+    link: Option<String>,
+    offset_m: [f64; 3],
+    radius_m: f64,
+    contact_points: usize,
+    friction: f64,
+    suction_force_n: f64,
+    max_normal_force_n: f64,
+}
+
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+struct ObjectToml {
+    mass_kg: f64,
+    com_in_cup_m: [f64; 3],
+    inertia_kgm2: Vec<f64>,
+}
+
+/// The suction cup: where it sits and what its contact can do.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cup {
+    /// The URDF link it is fixed to (`None`: the last).
+    pub link: Option<String>,
+    /// The cup frame's origin in that link's frame \[m\] (axes the link's).
+    pub offset: [f64; 3],
+    /// Radius of the contact circle \[m\].
+    pub radius: f64,
+    /// Contact points on it.
+    pub contact_points: usize,
+    /// Friction coefficient μ.
+    pub friction: f64,
+    /// Suction force `f_0 = PA` \[N\].
+    pub suction_force: f64,
+    /// Largest normal force per contact point \[N\].
+    pub max_normal_force: f64,
+}
+
+/// The object held: its mass, centre of mass (its body frame {b}, axes of {c}) and inertia.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Object {
+    /// Mass \[kg\].
+    pub mass: f64,
+    /// {b}'s origin, the centre of mass, in {c} \[m\].
+    pub com_in_cup: [f64; 3],
+    /// Rotational inertia about the centre of mass in {b}'s axes \[kg·m²\], row-major.
+    pub inertia: [[f64; 3]; 3],
+}
+
+/// A grasp: a cup and the object it holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Grasp {
+    /// The cup.
+    pub cup: Cup,
+    /// The object.
+    pub object: Object,
+}
+
+/// Ranges of the grasp file's values (checked, named in the messages).
+const RADIUS_RANGE: (f64, f64) = (1e-4, 0.5);
+const CONTACT_POINTS_RANGE: (usize, usize) = (3, 8);
+const FRICTION_RANGE: (f64, f64) = (1e-3, 2.0);
+const FORCE_RANGE: (f64, f64) = (1e-3, 1e5);
+const MASS_RANGE: (f64, f64) = (1e-4, 100.0);
+const LENGTH_LIMIT: f64 = 2.0;
+
+impl Grasp {
+    /// Read, parse and check a grasp file; errors are bad input naming the file and the key.
+    pub fn load(path: &Path) -> Result<Self> {
+        let text = read_text(path, InputKind::GraspFile)?;
+        Self::parse(&text)
+            .with_context(|| format!("grasp file {}", path.display()))
+            .bad_input()
+    }
+
+    /// Parse and check grasp-file text.
+    pub fn parse(text: &str) -> Result<Self> {
+        let g: GraspToml = toml::from_str(text)?;
+        let c = &g.cup;
+        let in_range = |what: &str, v: f64, (lo, hi): (f64, f64), unit: &str| {
+            crate::input::finite_in(what, v, lo, hi, unit)
+        };
+        in_range("cup.radius_m", c.radius_m, RADIUS_RANGE, " m")?;
+        ensure_input!(
+            (CONTACT_POINTS_RANGE.0..=CONTACT_POINTS_RANGE.1).contains(&c.contact_points),
+            "cup.contact_points = {} is outside [{}, {}] (the exact hull has 5^n candidate \
+             vertices)",
+            c.contact_points,
+            CONTACT_POINTS_RANGE.0,
+            CONTACT_POINTS_RANGE.1
+        );
+        in_range("cup.friction", c.friction, FRICTION_RANGE, "")?;
+        in_range("cup.suction_force_n", c.suction_force_n, FORCE_RANGE, " N")?;
+        in_range(
+            "cup.max_normal_force_n",
+            c.max_normal_force_n,
+            FORCE_RANGE,
+            " N",
+        )?;
+        let o = &g.object;
+        in_range("object.mass_kg", o.mass_kg, MASS_RANGE, " kg")?;
+        for (what, v) in [
+            ("cup.offset_m", c.offset_m),
+            ("object.com_in_cup_m", o.com_in_cup_m),
+        ] {
+            for (k, x) in v.iter().enumerate() {
+                in_range(
+                    &format!("{what}[{k}]"),
+                    *x,
+                    (-LENGTH_LIMIT, LENGTH_LIMIT),
+                    " m",
+                )?;
+            }
+        }
+        let i = &o.inertia_kgm2;
+        let inertia = match i.len() {
+            3 => [[i[0], 0.0, 0.0], [0.0, i[1], 0.0], [0.0, 0.0, i[2]]],
+            9 => [[i[0], i[1], i[2]], [i[3], i[4], i[5]], [i[6], i[7], i[8]]],
+            n => {
+                return Err(bad(format!(
+                    "object.inertia_kgm2 has {n} values: give 3 (the diagonal) or 9 (row-major)"
+                )));
+            }
+        };
+        check_inertia(&inertia)?;
+        Ok(Grasp {
+            cup: Cup {
+                link: c.link.clone(),
+                offset: c.offset_m,
+                radius: c.radius_m,
+                contact_points: c.contact_points,
+                friction: c.friction,
+                suction_force: c.suction_force_n,
+                max_normal_force: c.max_normal_force_n,
+            },
+            object: Object {
+                mass: o.mass_kg,
+                com_in_cup: o.com_in_cup_m,
+                inertia,
+            },
+        })
+    }
+
+    /// The candidate vertices of `W_c`: every sum of one force-pyramid vertex per contact
+    /// point, plus the suction (module docs), `5ⁿ` wrenches.
+    pub fn wrench_candidates(&self) -> Vec<Wrench> {
+        let c = &self.cup;
+        let (mu_f, f) = (c.friction * c.max_normal_force, c.max_normal_force);
+        let pyramid = [
+            [0.0, 0.0, 0.0],
+            [mu_f, 0.0, f],
+            [-mu_f, 0.0, f],
+            [0.0, mu_f, f],
+            [0.0, -mu_f, f],
+        ];
+        let contact: Vec<[Wrench; 5]> = (0..c.contact_points)
+            .map(|k| {
+                let th = std::f64::consts::TAU * k as f64 / c.contact_points as f64;
+                let p = [c.radius * th.cos(), c.radius * th.sin(), 0.0];
+                pyramid.map(|f| point_force_wrench(p, f))
+            })
+            .collect();
+        let mut out = vec![[0.0, 0.0, 0.0, 0.0, 0.0, -c.suction_force]];
+        for vertices in &contact {
+            out = out
+                .iter()
+                .flat_map(|w| vertices.iter().map(move |v| add(w, v)))
+                .collect();
+        }
+        out
+    }
+
+    /// The exact polytope `W_c` (module docs).
+    pub fn exact(&self) -> Result<WrenchPolytope> {
+        WrenchPolytope::hull(&self.wrench_candidates(), self.cup.radius)
+    }
+
+    /// The wrench the cup must exert on the object, in {c}, for the object's motion: angular
+    /// velocity `omega` and acceleration `alpha` (rad/s, rad/s²), the classical acceleration of
+    /// its centre of mass `accel` and gravity `gravity` (m/s²), all in {c}'s axes (thesis
+    /// Eq. 4.9: `w_b = (I α + ω × I ω, m (a − g))` at the centre of mass, moved to {c}).
+    pub fn required_wrench(
+        &self,
+        omega: [f64; 3],
+        alpha: [f64; 3],
+        accel: [f64; 3],
+        gravity: [f64; 3],
+    ) -> Wrench {
+        let o = &self.object;
+        let mul = |v: [f64; 3]| -> [f64; 3] {
+            core::array::from_fn(|r| (0..3).map(|k| o.inertia[r][k] * v[k]).sum())
+        };
+        let i_alpha = mul(alpha);
+        let gyro = cross(omega, mul(omega));
+        let moment: [f64; 3] = core::array::from_fn(|k| i_alpha[k] + gyro[k]);
+        let force: [f64; 3] = core::array::from_fn(|k| o.mass * (accel[k] - gravity[k]));
+        let shift = cross(o.com_in_cup, force);
+        [
+            moment[0] + shift[0],
+            moment[1] + shift[1],
+            moment[2] + shift[2],
+            force[0],
+            force[1],
+            force[2],
+        ]
+    }
+
+    /// `count` guiding samples (module docs) drawn with `seed`, those `exact` realizes.
+    pub fn guiding_samples(&self, exact: &WrenchPolytope, count: usize, seed: u64) -> Vec<Wrench> {
+        let mut rng = SplitMix64::new(seed);
+        let mut ball = |radius: f64| -> [f64; 3] {
+            loop {
+                let v: [f64; 3] = core::array::from_fn(|_| 2.0 * rng.unit() - 1.0);
+                let n2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+                if n2 <= 1.0 {
+                    return v.map(|x| x * radius);
+                }
+            }
+        };
+        let mut out = Vec::with_capacity(count);
+        for _ in 0..count {
+            let (omega, alpha, accel) = (ball(GUIDE_OMEGA), ball(GUIDE_ALPHA), ball(GUIDE_ACCEL));
+            // Gravity within GUIDE_TILT of +z: a direction of the unit ball's cap.
+            let tilt = ball(GUIDE_TILT.sin());
+            let z = (1.0 - tilt[0] * tilt[0] - tilt[1] * tilt[1])
+                .max(0.0)
+                .sqrt();
+            let gravity = [GRAVITY * tilt[0], GRAVITY * tilt[1], GRAVITY * z];
+            let w = self.required_wrench(omega, alpha, accel, gravity);
+            if exact.contains(&w, 0.0) {
+                out.push(w);
+            }
+        }
+        out
+    }
+
+    /// The guided approximation of §4.2.4 (module docs) with at most `budget` vertices, from
+    /// `samples` guiding samples drawn with `seed`.
+    pub fn approximate(
+        &self,
+        exact: &WrenchPolytope,
+        budget: usize,
+        samples: usize,
+        seed: u64,
+    ) -> Result<Approximation> {
+        check_budget(budget)?;
+        let guides = self.guiding_samples(exact, samples, seed);
+        ensure_input!(
+            guides.len() >= 7,
+            "only {} of {samples} guiding samples are realizable by the cup: the grasp cannot hold \
+             the object in most motions (raise the suction force or the friction)",
+            guides.len()
+        );
+        let mut rng = SplitMix64::new(seed ^ 0x9e37_79b9);
+        let mut y: Vec<Wrench> = Vec::new();
+        while y.len() < 7 {
+            let w = guides[(rng.next_u64() % guides.len() as u64) as usize];
+            if !y.contains(&w) {
+                y.push(w);
+            }
+        }
+        let mut hull = WrenchPolytope::hull(&y, self.cup.radius)?;
+        while y.len() < budget {
+            // The facet with the most guiding samples outside it …
+            let worst = hull
+                .facets
+                .iter()
+                .map(|f| guides.iter().filter(|g| f.value(g) > 0.0).count())
+                .enumerate()
+                .max_by_key(|&(_, n)| n);
+            let Some((k, _)) = worst.filter(|&(_, n)| n > 0) else {
+                break; // every guiding sample is covered
+            };
+            let facet = hull.facets[k];
+            // … and the vertex of W_c furthest beyond it.
+            let far = exact
+                .vertices
+                .iter()
+                .filter(|v| !y.contains(v))
+                .map(|v| (facet.value(v), v))
+                .max_by(|a, b| a.0.total_cmp(&b.0));
+            let Some((_, v)) = far.filter(|(d, _)| *d > 0.0) else {
+                break;
+            };
+            y.push(*v);
+            hull = WrenchPolytope::hull(&y, self.cup.radius)?;
+        }
+        let covered = guides.iter().filter(|g| hull.contains(g, 1e-9)).count();
+        Ok(Approximation {
+            polytope: hull,
+            guiding_samples: guides.len(),
+            covered,
+        })
+    }
+}
+
+/// `--grasp-vertices` in [8, 2000]: more than a 6-D simplex's 7.
+fn check_budget(budget: usize) -> Result<()> {
+    ensure_input!(
+        (8..=2000).contains(&budget),
+        "--grasp-vertices = {budget} is outside [8, 2000] (a 6-D simplex has 7)"
+    );
+    Ok(())
+}
+
+/// A guided approximation and how well it covers its guiding samples.
+#[derive(Debug, Clone)]
+pub struct Approximation {
+    /// The polytope (its vertices: the set Y).
+    pub polytope: WrenchPolytope,
+    /// Realizable guiding samples drawn.
+    pub guiding_samples: usize,
+    /// Of those, inside the approximation.
+    pub covered: usize,
+}
+
+/// One facet row `n · w ≤ offset` of a wrench polytope (`n` a unit normal in the hull's
+/// scaled coordinates, moments divided by the cup radius, given here in wrench units).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Facet {
+    /// Coefficients of `(τ, f)`.
+    pub normal: Wrench,
+    /// Offset.
+    pub offset: f64,
+}
+
+impl Facet {
+    /// `n · w − offset` (> 0 outside).
+    pub fn value(&self, w: &Wrench) -> f64 {
+        dot(&self.normal, w) - self.offset
+    }
+}
+
+/// A convex polytope of wrenches: its facet rows and its vertices.
+#[derive(Debug, Clone)]
+pub struct WrenchPolytope {
+    /// One row per distinct facet plane.
+    pub facets: Vec<Facet>,
+    /// The vertices.
+    pub vertices: Vec<Wrench>,
+    /// The cup radius the hull scaled the moments by.
+    radius: f64,
+}
+
+impl WrenchPolytope {
+    /// The convex hull of `points` by Qhull, moments scaled by `1/radius` (module docs):
+    /// merged facets (one per plane), vertices, and the volume of its triangulation.
+    pub fn hull(points: &[Wrench], radius: f64) -> Result<Self> {
+        let scaled: Vec<Wrench> = points.iter().map(|w| scale(w, 1.0 / radius)).collect();
+        let qh = qhull::Qh::builder()
+            .compute(true)
+            .build_from_iter(scaled.iter().map(|p| p.to_vec()))
+            .map_err(|e| anyhow::anyhow!("convex hull of {} wrenches: {e}", points.len()))?;
+        let mut facets = Vec::new();
+        for f in qh.facets() {
+            let n = f.normal().context("a hull facet without a normal")?;
+            anyhow::ensure!(n.len() == 6, "a hull facet of dimension {}", n.len());
+            // Qhull's facet: n · p + offset ≤ 0 inside; in wrench units the moment
+            // coefficients are divided by the radius.
+            let mut normal = [0.0; 6];
+            for k in 0..6 {
+                normal[k] = if k < 3 { n[k] / radius } else { n[k] };
+            }
+            facets.push(Facet {
+                normal,
+                offset: -f.offset(),
+            });
+        }
+        let vertices: Vec<Wrench> = qh
+            .vertices()
+            .filter_map(|v| v.point().map(|p| p.to_vec()))
+            .map(|p| {
+                let w: Wrench = core::array::from_fn(|k| p[k]);
+                scale(&w, radius)
+            })
+            .collect();
+        Ok(WrenchPolytope {
+            facets,
+            vertices,
+            radius,
+        })
+    }
+
+    /// The 6-D volume, in the hull's scaled coordinates (moments divided by the cup radius;
+    /// only ratios of volumes are reported), from Qhull's triangulation of the vertices.
+    pub fn volume(&self) -> Result<f64> {
+        let scaled: Vec<Wrench> = self
+            .vertices
+            .iter()
+            .map(|w| scale(w, 1.0 / self.radius))
+            .collect();
+        triangulated_volume(&scaled)
+    }
+
+    /// Whether `w` satisfies every row to `tol` (relative to the row's scale).
+    pub fn contains(&self, w: &Wrench, tol: f64) -> bool {
+        self.facets
+            .iter()
+            .all(|f| f.value(w) <= tol * (1.0 + f.offset.abs()))
+    }
+}
+
+/// The volume of the convex hull of `points` (6-D, full-dimensional): Qhull's triangulated
+/// hull (`Qt`), each simplicial facet coned to the centroid, `|det| / 6!` each.
+fn triangulated_volume(points: &[Wrench]) -> Result<f64> {
+    let qh = qhull::Qh::builder()
+        .qhull_args(["Qt"])
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .compute(true)
+        .build_from_iter(points.iter().map(|p| p.to_vec()))
+        .map_err(|e| anyhow::anyhow!("triangulated hull of {} wrenches: {e}", points.len()))?;
+    let n = points.len().max(1) as f64;
+    let centre: Wrench = core::array::from_fn(|k| points.iter().map(|p| p[k]).sum::<f64>() / n);
+    let mut volume = 0.0;
+    for f in qh.facets() {
+        let Some(vs) = f.vertices() else { continue };
+        let rows: Vec<Wrench> = vs
+            .iter()
+            .filter_map(|v| v.point())
+            .map(|p| core::array::from_fn(|k| p[k] - centre[k]))
+            .collect();
+        anyhow::ensure!(
+            rows.len() == 6,
+            "a triangulated facet with {} vertices",
+            rows.len()
+        );
+        volume += determinant6(&rows).abs();
+    }
+    Ok(volume / 720.0)
+}
+
+/// The determinant of a 6 × 6 matrix by Gaussian elimination with partial pivoting.
+fn determinant6(rows: &[Wrench]) -> f64 {
+    let mut a: Vec<Wrench> = rows.to_vec();
+    let mut det = 1.0;
+    for col in 0..6 {
+        let Some(pivot) = (col..6).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))
+        else {
+            return 0.0;
+        };
+        if a[pivot][col] == 0.0 {
+            return 0.0;
+        }
+        if pivot != col {
+            a.swap(pivot, col);
+            det = -det;
+        }
+        det *= a[col][col];
+        let pivot_row = a[col];
+        for row in a.iter_mut().skip(col + 1) {
+            let factor = row[col] / pivot_row[col];
+            for (x, p) in row.iter_mut().zip(&pivot_row).skip(col) {
+                *x -= factor * p;
+            }
+        }
+    }
+    det
+}
+
+/// Symmetric, positive definite (checked by Sylvester's criterion) and meeting the triangle
+/// inequality of principal moments.
+fn check_inertia(i: &[[f64; 3]; 3]) -> Result<()> {
+    ensure_input!(
+        i.iter().flatten().all(|v| v.is_finite() && v.abs() <= 1e3),
+        "object.inertia_kgm2: every value must be finite and at most 1000 kg·m² in magnitude"
+    );
+    let sym =
+        (0..3).all(|r| (0..3).all(|c| (i[r][c] - i[c][r]).abs() <= 1e-12 * (1.0 + i[r][c].abs())));
+    ensure_input!(sym, "object.inertia_kgm2 is not symmetric");
+    let m2 = i[0][0] * i[1][1] - i[0][1] * i[1][0];
+    let det = i[0][0] * (i[1][1] * i[2][2] - i[1][2] * i[2][1])
+        - i[0][1] * (i[1][0] * i[2][2] - i[1][2] * i[2][0])
+        + i[0][2] * (i[1][0] * i[2][1] - i[1][1] * i[2][0]);
+    ensure_input!(
+        i[0][0] > 0.0 && m2 > 0.0 && det > 0.0,
+        "object.inertia_kgm2 is not positive definite (a rigid body's inertia is)"
+    );
+    let d = [i[0][0], i[1][1], i[2][2]];
+    ensure_input!(
+        d[0] <= d[1] + d[2] && d[1] <= d[0] + d[2] && d[2] <= d[0] + d[1],
+        "object.inertia_kgm2: each diagonal moment must be at most the sum of the other two \
+         (a rigid body's are)"
+    );
+    Ok(())
+}
+
+fn point_force_wrench(p: [f64; 3], f: [f64; 3]) -> Wrench {
+    let t = cross(p, f);
+    [t[0], t[1], t[2], f[0], f[1], f[2]]
+}
+
+fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+
+fn add(a: &Wrench, b: &Wrench) -> Wrench {
+    core::array::from_fn(|k| a[k] + b[k])
+}
+
+fn dot(a: &Wrench, b: &Wrench) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// Moments times `s`, forces unchanged.
+fn scale(w: &Wrench, s: f64) -> Wrench {
+    core::array::from_fn(|k| if k < 3 { w[k] * s } else { w[k] })
+}
+
+/// The shipped grasp of the thesis experiment.
+pub const THESIS_NOTEBOOK_TOML: &str = include_str!("../grasps/thesis_notebook.toml");
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+
+    /// The thesis grasp and its exact polytope (built once: about 2 s).
+    fn thesis() -> &'static (Grasp, WrenchPolytope) {
+        static EXACT: std::sync::OnceLock<(Grasp, WrenchPolytope)> = std::sync::OnceLock::new();
+        EXACT.get_or_init(|| {
+            let g = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
+            let exact = g.exact().unwrap();
+            (g, exact)
+        })
+    }
+
+    #[test]
+    fn the_guided_approximation_lies_inside_the_exact_polytope_and_covers_its_samples() {
+        let (g, exact) = thesis();
+        let a = g.approximate(exact, 40, 2000, 7).unwrap();
+        let p = &a.polytope;
+        assert!(
+            p.vertices.len() <= 40 && p.vertices.len() >= 30,
+            "{}",
+            p.vertices.len()
+        );
+        for v in &p.vertices {
+            assert!(
+                exact.contains(v, 1e-9),
+                "an approximation vertex outside W_c: {v:?}"
+            );
+        }
+        let covered = g
+            .guiding_samples(exact, 2000, 7)
+            .iter()
+            .filter(|w| p.contains(w, 1e-9))
+            .count();
+        assert_eq!(covered, a.covered);
+        assert!(
+            a.covered * 10 >= a.guiding_samples * 8,
+            "{} of {}",
+            a.covered,
+            a.guiding_samples
+        );
+        let fraction = p.volume().unwrap() / exact.volume().unwrap();
+        assert!(fraction > 0.05 && fraction < 1.0, "{fraction}");
+        // More vertices cover more.
+        let b = g.approximate(exact, 60, 2000, 7).unwrap();
+        assert!(b.covered >= a.covered);
+        assert!(
+            matches!(g.approximate(exact, 7, 2000, 7), Err(e) if format!("{e}").contains("[8, 2000]"))
+        );
+    }
+
+    #[test]
+    fn the_thesis_cup_has_the_known_exact_polytope_and_holds_the_notebook_at_rest() {
+        let (g, exact) = thesis();
+        let candidates = g.wrench_candidates();
+        assert_eq!(candidates.len(), 15_625);
+        // The issue's figures (and Qhull's answer on them): 570 planes, about 1.3 k vertices.
+        assert_eq!(exact.facets.len(), 570);
+        assert!(
+            (1_250..=1_400).contains(&exact.vertices.len()),
+            "{}",
+            exact.vertices.len()
+        );
+        // Every candidate is inside, and every facet is tight on some candidate.
+        for w in &candidates {
+            assert!(exact.contains(w, 1e-9), "{w:?}");
+        }
+        for f in &exact.facets {
+            let closest = candidates
+                .iter()
+                .map(|w| f.value(w))
+                .fold(f64::NEG_INFINITY, f64::max);
+            assert!(closest.abs() <= 1e-9 * (1.0 + f.offset.abs()), "{closest}");
+        }
+        // The notebook hanging still under the cup (gravity along +z of {c}) is held. Pulled
+        // up at 4 g it needs 0.551 · 49 N > the suction's 22 N: it falls; moved sideways at
+        // 2 g the friction of the contacts (μ = 0.3 of 22 − 5.4 N) cannot carry 10.8 N: it
+        // slips.
+        let still = [0.0; 3];
+        let down = [0.0, 0.0, GRAVITY];
+        let hang = g.required_wrench(still, still, still, down);
+        assert!(exact.contains(&hang, 0.0), "{hang:?}");
+        let pull = g.required_wrench(still, still, [0.0, 0.0, -40.0], down);
+        assert!(!exact.contains(&pull, 0.0), "{pull:?}");
+        let slide = g.required_wrench(still, still, [20.0, 0.0, 0.0], down);
+        assert!(!exact.contains(&slide, 0.0), "{slide:?}");
+        let gentle = g.required_wrench(still, still, [2.0, 0.0, 0.0], down);
+        assert!(exact.contains(&gentle, 0.0), "{gentle:?}");
+    }
+
+    #[test]
+    fn bad_grasp_files_name_the_key_and_the_range() {
+        let with = |from: &str, to: &str| THESIS_NOTEBOOK_TOML.replace(from, to);
+        let err = |text: String| format!("{:#}", Grasp::parse(&text).unwrap_err());
+        assert!(err(with("radius_m = 0.0125", "radius_m = 0")).contains("cup.radius_m"));
+        assert!(err(with("contact_points = 6", "contact_points = 12")).contains("[3, 8]"));
+        assert!(err(with("friction = 0.3", "friction = -1")).contains("cup.friction"));
+        assert!(err(with("mass_kg = 0.551", "mass_kg = inf")).contains("object.mass_kg"));
+        assert!(
+            err(with("[9.28e-4, 2.110e-3, 2.980e-3]", "[1, 1, 5]"))
+                .contains("sum of the other two")
+        );
+        assert!(err(with("[9.28e-4, 2.110e-3, 2.980e-3]", "[1, 1]")).contains("3 (the diagonal)"));
+        assert!(err(with("friction = 0.3", "friction = 0.3\nfrictoin = 1")).contains("frictoin"));
+    }
+}
+
+/// Default guiding samples of `toptrack grasp --grasp-vertices` (the thesis does not give its
+/// N_w): of 4 000 random motions about 2 250 are realizable by the thesis cup.
+pub const DEFAULT_GUIDING_SAMPLES: usize = 4000;
+
+/// Arguments of `toptrack grasp`.
+#[derive(clap::Args, Debug)]
+pub struct GraspArgs {
+    /// Grasp file (TOML; see host-tools/grasps/); default: the thesis's cup and notebook.
+    pub grasp: Option<std::path::PathBuf>,
+    /// Also build the guided approximation (thesis §4.2.4) with at most this many vertices
+    /// (the thesis: 60), in [8, 2000].
+    #[arg(long = "grasp-vertices")]
+    pub grasp_vertices: Option<usize>,
+    /// Guiding samples drawn for the approximation, in [100, 1000000].
+    #[arg(long, default_value_t = DEFAULT_GUIDING_SAMPLES)]
+    pub samples: usize,
+    /// Seed of the guiding samples.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The report of `toptrack grasp --json`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct GraspReport {
+    /// Vertices of the exact polytope.
+    pub vertices: usize,
+    /// Its facets (rows of `F_c w ≤ g_c`, one per distinct plane).
+    pub facets: usize,
+    /// Candidate wrenches the hull was built from (`5ⁿ`).
+    pub candidates: usize,
+    /// Time to build the exact polytope \[ms\].
+    pub build_ms: f64,
+    /// The guided approximation, with `--grasp-vertices`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub approximation: Option<ApproximationReport>,
+}
+
+/// The guided approximation in `toptrack grasp --json`.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct ApproximationReport {
+    /// The vertex budget asked for.
+    pub budget: usize,
+    /// Its vertices.
+    pub vertices: usize,
+    /// Its facets (rows).
+    pub facets: usize,
+    /// The fraction of the exact polytope's volume it covers.
+    pub volume_fraction: f64,
+    /// Realizable guiding samples and how many it covers.
+    pub guiding_samples: usize,
+    /// Guiding samples inside it.
+    pub covered: usize,
+    /// Time to build it \[ms\] (the volumes not included).
+    pub build_ms: f64,
+}
+
+/// Run `toptrack grasp`.
+pub fn run(args: &GraspArgs) -> Result<()> {
+    crate::input::in_range("--samples", args.samples, 100..=1_000_000)?;
+    if let Some(budget) = args.grasp_vertices {
+        check_budget(budget)?;
+    }
+    let (grasp, label) = match &args.grasp {
+        Some(p) => (Grasp::load(p)?, p.display().to_string()),
+        None => (
+            Grasp::parse(THESIS_NOTEBOOK_TOML)?,
+            "built-in thesis notebook".to_string(),
+        ),
+    };
+    let t0 = std::time::Instant::now();
+    let candidates = grasp.wrench_candidates().len();
+    let exact = grasp.exact()?;
+    let build_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let approximation = match args.grasp_vertices {
+        None => None,
+        Some(budget) => {
+            let t0 = std::time::Instant::now();
+            let a = grasp.approximate(&exact, budget, args.samples, args.seed)?;
+            let build_ms = t0.elapsed().as_secs_f64() * 1e3;
+            let fraction = a.polytope.volume()? / exact.volume()?;
+            Some(ApproximationReport {
+                budget,
+                vertices: a.polytope.vertices.len(),
+                facets: a.polytope.facets.len(),
+                volume_fraction: fraction,
+                guiding_samples: a.guiding_samples,
+                covered: a.covered,
+                build_ms,
+            })
+        }
+    };
+    let report = GraspReport {
+        vertices: exact.vertices.len(),
+        facets: exact.facets.len(),
+        candidates,
+        build_ms,
+        approximation,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string(&report)?);
+    } else {
+        println!(
+            "{label}: exact wrench polytope: {} vertices, {} facets (from {} candidate \
+             wrenches, {:.0} ms)",
+            report.vertices, report.facets, report.candidates, report.build_ms
+        );
+        if let Some(a) = &report.approximation {
+            println!(
+                "  guided approximation (≤ {} vertices): {} vertices, {} facets, {:.1} % of the \
+                 exact volume, covers {} of {} guiding samples ({:.0} ms)",
+                a.budget,
+                a.vertices,
+                a.facets,
+                100.0 * a.volume_fraction,
+                a.covered,
+                a.guiding_samples,
+                a.build_ms
+            );
+        }
+    }
+    Ok(())
+}
