@@ -69,6 +69,7 @@ fn bench_task_space(c: &mut Criterion) {
         Vec::new(),
         vec![accel],
         BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap(),
+        None,
     );
     let scheme = SchemeArg::Interpolation.into();
     let problem = Problem::<6, 12>::for_robot(robot, 6, &path, 100, scheme, limits)

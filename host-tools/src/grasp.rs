@@ -33,6 +33,9 @@ use std::path::Path;
 
 use anyhow::{Context, Result};
 use serde::Deserialize;
+use toptrack_core::dynamics::{FrameRef, Inertia, Mat3, Robot, Vec3};
+use toptrack_core::path::PathPoint;
+use toptrack_core::topp::RowCoefficients;
 use toptrack_rt::sim::SplitMix64;
 
 use crate::input::{BadInputExt, InputKind, bad, ensure_input, read_text};
@@ -366,6 +369,191 @@ fn check_budget(budget: usize) -> Result<()> {
     Ok(())
 }
 
+/// The grasp's rows along a path (thesis Eq. 4.9–4.10): the object's body frame {b} on the
+/// robot, its inertia, and the polytope's facets in {c}. Along `q = p(s)` the wrench the cup
+/// must exert is affine in `(u, x)` like a torque: with `ω₁`, `v₁` the frame's velocity per
+/// unit ṡ (also its acceleration per unit s̈) and `(α_x, a_x)` its classical acceleration per
+/// unit ṡ², all in {b}'s axes, and `R` its rotation,
+/// `w_b = (I ω₁, m v₁) u + (I α_x + ω₁ × I ω₁, m a_x) x + (0, −m Rᵀ g)`, moved to {c} by
+/// `τ_c = τ_b + p_cb × f_b`. Facet k gives the general row `n_k · w_c ≤ offset_k`.
+#[derive(Debug, Clone)]
+pub struct GraspRows {
+    /// {b}: on the cup's body, at the object's centre of mass, axes of the cup's link.
+    pub frame: FrameRef,
+    /// The object.
+    pub object: Object,
+    /// The polytope's facets (rows) in {c}.
+    pub facets: Vec<Facet>,
+    /// The robot's gravity vector in the base frame \[m/s²\].
+    pub gravity: [f64; 3],
+}
+
+impl GraspRows {
+    /// The grasp on `chain` (its cup link, or the last moving link) with the polytope
+    /// `polytope`; errors name the link when it does not move or is rotated from its body.
+    pub fn new(
+        grasp: &Grasp,
+        chain: &crate::urdf::UrdfChain,
+        polytope: &WrenchPolytope,
+        gravity: [f64; 3],
+    ) -> Result<Self> {
+        let link = match &grasp.cup.link {
+            Some(name) => name.clone(),
+            None => chain
+                .link_names
+                .last()
+                .cloned()
+                .context("the robot has no moving link")?,
+        };
+        let Some(placed) = chain.frames.iter().find(|f| f.name == link) else {
+            let names: Vec<&str> = chain.frames.iter().map(|f| f.name.as_str()).collect();
+            return Err(bad(format!(
+                "cup.link = {link:?}: the robot has no such link; its links are {}",
+                names.join(", ")
+            )));
+        };
+        let Some(body) = placed.body else {
+            return Err(bad(format!(
+                "cup.link = {link:?} is fixed to the base and never moves"
+            )));
+        };
+        let rot = placed.placement.rot.0;
+        let identity =
+            (0..3).all(|r| (0..3).all(|c| (rot[r][c] - f64::from(u8::from(r == c))).abs() < 1e-12));
+        ensure_input!(
+            identity,
+            "cup.link = {link:?} is rotated from the body it is fixed to; name that body's first \
+             link ({}) and give the offset there",
+            chain.link_names.get(body).map_or("?", String::as_str)
+        );
+        let c = &grasp.cup;
+        let com = grasp.object.com_in_cup;
+        let in_link = Vec3([
+            c.offset[0] + com[0],
+            c.offset[1] + com[1],
+            c.offset[2] + com[2],
+        ]);
+        Ok(GraspRows {
+            frame: FrameRef {
+                link: body,
+                offset: placed.placement.point_to_parent(in_link),
+            },
+            object: grasp.object.clone(),
+            facets: polytope.facets.clone(),
+            gravity,
+        })
+    }
+
+    /// The rows' limits (the facets' offsets).
+    pub fn limits(&self) -> Vec<f64> {
+        self.facets.iter().map(|f| f.offset).collect()
+    }
+
+    /// The object's inertia on the robot's link (for the torques).
+    pub fn payload(&self) -> Inertia {
+        let o = &self.object;
+        let i = o.inertia;
+        Inertia::from_com(o.mass, self.frame.offset, Mat3(i))
+    }
+
+    /// The wrench in {c} the cup must exert as `(A, B, C)`: `w_c = A u + B x + C` at the path
+    /// point `pt`.
+    pub fn wrench_coefficients<const D: usize>(
+        &self,
+        robot: &Robot<D>,
+        pt: &PathPoint<D>,
+    ) -> Result<[Wrench; 3]> {
+        let m = robot
+            .frame_motion(self.frame, &pt.q, &pt.dq, &pt.ddq)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let o = &self.object;
+        let inertia = |v: Vec3| -> [f64; 3] {
+            core::array::from_fn(|r| (0..3).map(|k| o.inertia[r][k] * v.0[k]).sum())
+        };
+        let (w1, v1) = (m.velocity.ang, m.velocity.lin);
+        let (ax, lx) = (m.acceleration.ang, m.acceleration.lin);
+        let gyro = cross(w1.0, inertia(w1));
+        let i_ax = inertia(ax);
+        let g_b = m.rotation.tr_mul_vec(Vec3(self.gravity));
+        let at_b = |moment: [f64; 3], force: [f64; 3]| -> Wrench {
+            self.to_cup([
+                moment[0], moment[1], moment[2], force[0], force[1], force[2],
+            ])
+        };
+        let a = at_b(inertia(w1), (v1 * o.mass).0);
+        let b = at_b(core::array::from_fn(|k| i_ax[k] + gyro[k]), (lx * o.mass).0);
+        let c = at_b([0.0; 3], (g_b * -o.mass).0);
+        Ok([a, b, c])
+    }
+
+    /// A wrench at {b} moved to {c} (`τ_c = τ_b + p_cb × f_b`, same axes).
+    fn to_cup(&self, w: Wrench) -> Wrench {
+        let shift = cross(self.object.com_in_cup, [w[3], w[4], w[5]]);
+        [
+            w[0] + shift[0],
+            w[1] + shift[1],
+            w[2] + shift[2],
+            w[3],
+            w[4],
+            w[5],
+        ]
+    }
+
+    /// The general rows' coefficients at `pt` into `out` (one per facet).
+    pub fn fill<const D: usize>(
+        &self,
+        robot: &Robot<D>,
+        pt: &PathPoint<D>,
+        out: &mut [RowCoefficients],
+    ) {
+        let Ok([a, b, c]) = self.wrench_coefficients(robot, pt) else {
+            return;
+        };
+        for (o, f) in out.iter_mut().zip(&self.facets) {
+            *o = RowCoefficients {
+                a: dot(&f.normal, &a),
+                b: dot(&f.normal, &b),
+                c: dot(&f.normal, &c),
+            };
+        }
+    }
+
+    /// The largest row ratio (value over offset, [`toptrack_core::topp::general::ratio`]) at
+    /// the state `(q, q̇, q̈)`: > 1 where the object slips, twists or falls.
+    pub fn ratio_at<const D: usize>(
+        &self,
+        robot: &Robot<D>,
+        q: &[f64; D],
+        qd: &[f64; D],
+        qdd: &[f64; D],
+    ) -> f64 {
+        let Ok(m) = robot.frame_motion(self.frame, q, qd, qdd) else {
+            return f64::NAN;
+        };
+        let o = &self.object;
+        let inertia = |v: Vec3| -> [f64; 3] {
+            core::array::from_fn(|r| (0..3).map(|k| o.inertia[r][k] * v.0[k]).sum())
+        };
+        let w = m.velocity.ang;
+        let g_b = m.rotation.tr_mul_vec(Vec3(self.gravity));
+        let i_alpha = inertia(m.acceleration.ang);
+        let gyro = cross(w.0, inertia(w));
+        let f = (m.acceleration.lin - g_b) * o.mass;
+        let wc = self.to_cup([
+            i_alpha[0] + gyro[0],
+            i_alpha[1] + gyro[1],
+            i_alpha[2] + gyro[2],
+            f.0[0],
+            f.0[1],
+            f.0[2],
+        ]);
+        self.facets
+            .iter()
+            .map(|fc| toptrack_core::topp::general::ratio(dot(&fc.normal, &wc), fc.offset))
+            .fold(0.0, f64::max)
+    }
+}
+
 /// A guided approximation and how well it covers its guiding samples.
 #[derive(Debug, Clone)]
 pub struct Approximation {
@@ -666,6 +854,41 @@ mod tests {
         assert!(!exact.contains(&slide, 0.0), "{slide:?}");
         let gentle = g.required_wrench(still, still, [2.0, 0.0, 0.0], down);
         assert!(exact.contains(&gentle, 0.0), "{gentle:?}");
+    }
+
+    #[test]
+    fn the_wrench_along_a_path_is_affine_in_the_path_acceleration_and_squared_velocity() {
+        let (g, exact) = thesis();
+        let chain = crate::urdf::parse_str(crate::defaults::ROBOT_URDF).unwrap();
+        let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
+        let rows = GraspRows::new(g, &chain, exact, robot.gravity_vector()).unwrap();
+        let path = crate::pathfile::PathFile::parse(crate::defaults::PATH_TOML)
+            .unwrap()
+            .spline::<6>()
+            .unwrap();
+        use toptrack_core::path::Path as _;
+        for (s, u, x) in [(0.1, 0.7, 0.4), (0.5, -2.0, 1.5), (0.83, 0.0, 0.0)] {
+            let pt = path.eval(s);
+            let [a, b, c] = rows.wrench_coefficients(&robot, &pt).unwrap();
+            let sd = f64::sqrt(x);
+            let qd: [f64; 6] = core::array::from_fn(|j| pt.dq[j] * sd);
+            let qdd: [f64; 6] = core::array::from_fn(|j| pt.dq[j] * u + pt.ddq[j] * x);
+            let direct = rows.ratio_at(&robot, &pt.q, &qd, &qdd);
+            let affine: Wrench = core::array::from_fn(|k| a[k] * u + b[k] * x + c[k]);
+            let ratio = rows
+                .facets
+                .iter()
+                .map(|f| toptrack_core::topp::general::ratio(dot(&f.normal, &affine), f.offset))
+                .fold(0.0, f64::max);
+            assert!(
+                (ratio - direct).abs() <= 1e-12 * (1.0 + direct.abs()),
+                "{ratio} {direct}"
+            );
+        }
+        // At rest on the path's first point, the notebook hangs from the cup: held.
+        let pt = path.eval(0.0);
+        let rest = rows.ratio_at(&robot, &pt.q, &[0.0; 6], &[0.0; 6]);
+        assert!(rest < 1.0, "{rest}");
     }
 
     #[test]

@@ -6,10 +6,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
-use toptrack_core::dynamics::InverseDynamics;
+use toptrack_core::dynamics::{InverseDynamics, Robot};
 use toptrack_core::topp::Scheme;
 
 use crate::anchor::AnchorInstance;
+use crate::grasp::{DEFAULT_GUIDING_SAMPLES, Grasp, GraspRows};
 use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
 use crate::problem::{LimitsAt, PhaseTimes, Problem, RefinementReport, SAMPLE_DT_S};
 use crate::task_space::{
@@ -112,6 +113,15 @@ pub struct SolveArgs {
     /// direction, in [0.005, 0.25] (default 0.02: 162 facets; 0.01: 362).
     #[arg(long = "frame-accel-error", default_value_t = crate::task_space::DEFAULT_BALL_ERROR)]
     pub frame_accel_error: f64,
+    /// A suction-cup grasp (TOML, host-tools/grasps/): the object's inertia joins the cup's
+    /// link for the torques, and its contact wrench must stay in the cup's exact wrench
+    /// polytope (thesis Eq. 4.10).
+    #[arg(long, conflicts_with = "instance")]
+    pub grasp: Option<PathBuf>,
+    /// With --grasp: the guided approximation of the polytope with at most this many
+    /// vertices (thesis §4.2.4: 60) instead of the exact one.
+    #[arg(long = "grasp-vertices", requires = "grasp")]
+    pub grasp_vertices: Option<usize>,
     /// The trajectory exports.
     #[command(flatten)]
     pub export: crate::trajectory::ExportArgs,
@@ -178,6 +188,8 @@ pub struct TaskSpaceReport {
     pub accel_error: f64,
     /// General constraint rows per gridpoint.
     pub general_rows: usize,
+    /// The grasp's rows among them (0 without `--grasp`).
+    pub grasp_rows: usize,
 }
 
 impl TaskSpaceReport {
@@ -188,6 +200,7 @@ impl TaskSpaceReport {
             accel_facets: task.ball.normals.len(),
             accel_error: task.ball.error(),
             general_rows: task.general_limits().len(),
+            grasp_rows: task.grasp.as_ref().map_or(0, |g| g.facets.len()),
         }
     }
 }
@@ -237,6 +250,8 @@ pub struct RobotSolve {
     pub frame_accel: Vec<String>,
     /// `--frame-accel-error`.
     pub frame_accel_error: f64,
+    /// `--grasp` and `--grasp-vertices`.
+    pub grasp: Option<(PathBuf, Option<usize>)>,
 }
 
 /// Solve a URDF robot along a path file (files read here).
@@ -275,6 +290,7 @@ impl RobotSolve {
             frame_speed: Vec::new(),
             frame_accel: Vec::new(),
             frame_accel_error: DEFAULT_BALL_ERROR,
+            grasp: None,
         }
     }
 }
@@ -298,14 +314,36 @@ pub fn solve_chain(
     if dof > 8 {
         anyhow::bail!("robot {robot} has {dof} moving joints; at most 8 are supported");
     }
+    let grasp = match &opts.grasp {
+        Some((file, vertices)) => {
+            let g = Grasp::load(file)?;
+            let exact = g.exact()?;
+            let polytope = match vertices {
+                Some(v) => {
+                    g.approximate(&exact, *v, DEFAULT_GUIDING_SAMPLES, 1)?
+                        .polytope
+                }
+                None => exact,
+            };
+            Some((g, polytope))
+        }
+        None => None,
+    };
     with_dof_capacity!(dof, D, R => {
-            let model = chain
+            let mut model = chain
                 .robot::<D>([0.0, 0.0, -opts.gravity])
                 .map_err(|e| anyhow::anyhow!("robot {robot}: {e}"))?;
+            let grasp_rows = grasp
+                .as_ref()
+                .map(|(g, p)| GraspRows::new(g, chain, p, model.gravity_vector()))
+                .transpose()?;
+            if let Some(rows) = &grasp_rows {
+                model = with_link_inertia(&model, rows.frame.link, rows.payload())?;
+            }
             let urdf = model.limits();
             let limits = robot_constraints(&urdf, &opts.limits)?;
             let problem = Problem::<D, R>::for_robot(
-                model,
+                model.clone(),
                 dof,
                 path_file,
                 opts.n_stages,
@@ -313,7 +351,7 @@ pub fn solve_chain(
                 limits,
             )?;
             check_position_limits(&problem.path, &urdf, &chain.joint_names, robot)?;
-            let problem = match task_space::<D>(chain, opts)? {
+            let problem = match task_space::<D>(chain, opts, &model, grasp_rows)? {
                 Some(task) => problem.with_task_space(task)?,
                 None => problem,
             };
@@ -326,8 +364,10 @@ pub fn solve_chain(
 fn task_space<const D: usize>(
     chain: &crate::urdf::UrdfChain,
     opts: &RobotSolve,
+    robot: &Robot<D>,
+    grasp: Option<GraspRows>,
 ) -> Result<Option<TaskSpace<D>>> {
-    if opts.frame_speed.is_empty() && opts.frame_accel.is_empty() {
+    if opts.frame_speed.is_empty() && opts.frame_accel.is_empty() && grasp.is_none() {
         return Ok(None);
     }
     let parse = |flag: &str, specs: &[String]| -> Result<Vec<FrameLimit>> {
@@ -338,11 +378,27 @@ fn task_space<const D: usize>(
     };
     let speeds = parse("frame-speed", &opts.frame_speed)?;
     let accelerations = parse("frame-accel", &opts.frame_accel)?;
-    let robot = chain
-        .robot::<D>([0.0, 0.0, -opts.gravity])
-        .map_err(|e| anyhow::anyhow!("{e}"))?;
     let ball = BallPolytope::with_error(opts.frame_accel_error)?;
-    Ok(Some(TaskSpace::new(robot, speeds, accelerations, ball)))
+    Ok(Some(TaskSpace::new(
+        robot.clone(),
+        speeds,
+        accelerations,
+        ball,
+        grasp,
+    )))
+}
+
+/// `robot` with `inertia` added to the body moved by joint `link` (a held object).
+fn with_link_inertia<const D: usize>(
+    robot: &Robot<D>,
+    link: usize,
+    inertia: toptrack_core::dynamics::Inertia,
+) -> Result<Robot<D>> {
+    let mut segments = *robot.segments();
+    if let Some(seg) = segments.get_mut(link) {
+        seg.inertia += inertia;
+    }
+    Robot::new(segments, robot.gravity_vector()).map_err(|e| anyhow::anyhow!("grasp payload: {e}"))
 }
 
 /// Setup, solve and extract one problem, timing each phase, then write the exports.
@@ -414,6 +470,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     inputs.extend(args.instance.clone());
     inputs.extend(args.robot.clone());
     inputs.extend(args.path.clone());
+    inputs.extend(args.grasp.clone());
     let input_paths: Vec<&std::path::Path> = inputs.iter().map(PathBuf::as_path).collect();
     trajectory::check_requests(&args.export, &[], &input_paths)?;
     let exports = Exports {
@@ -460,6 +517,7 @@ pub fn run(args: &SolveArgs) -> Result<()> {
             frame_speed: args.frame_speed.clone(),
             frame_accel: args.frame_accel.clone(),
             frame_accel_error: args.frame_accel_error,
+            grasp: args.grasp.clone().map(|g| (g, args.grasp_vertices)),
         };
         solve_chain(&chain, &robot, &path_file, &name, &opts, &exports)?
     };
@@ -503,8 +561,13 @@ pub fn run(args: &SolveArgs) -> Result<()> {
                     t.general_rows
                 )
             };
+            let grasp = if t.grasp_rows > 0 {
+                format!(", a grasp of {} rows", t.grasp_rows)
+            } else {
+                String::new()
+            };
             println!(
-                "  task space          {} frame speed, {} frame acceleration limits{accel}",
+                "  task space          {} frame speed, {} frame acceleration limits{accel}{grasp}",
                 t.frame_speed.len(),
                 t.frame_accel.len(),
             );

@@ -16,6 +16,7 @@ use toptrack_core::path::PathPoint;
 use toptrack_core::topp::task_space::{FrameAccelerationLimit, FrameSpeedLimit};
 use toptrack_core::topp::{Gridpoint, RowCoefficients};
 
+use crate::grasp::GraspRows;
 use crate::input::{bad, ensure_input};
 use crate::urdf::UrdfChain;
 
@@ -259,27 +260,35 @@ pub struct TaskSpace<const D: usize> {
     pub accelerations: Vec<FrameLimit>,
     /// The polytope of every acceleration limit.
     pub ball: BallPolytope,
-    /// The general rows' limits: `A/ρ` for each acceleration limit's facets, in order.
+    /// A suction-cup grasp's rows (`--grasp`), after the acceleration limits'.
+    pub grasp: Option<GraspRows>,
+    /// The general rows' limits: `A/ρ` for each acceleration limit's facets, in order, then
+    /// the grasp's facet offsets.
     limits: Vec<f64>,
 }
 
 impl<const D: usize> TaskSpace<D> {
-    /// The limits on `robot`, each acceleration limit by the polytope `ball`.
+    /// The limits on `robot`, each acceleration limit by the polytope `ball`, and a grasp.
     pub fn new(
         robot: Robot<D>,
         speeds: Vec<FrameLimit>,
         accelerations: Vec<FrameLimit>,
         ball: BallPolytope,
+        grasp: Option<GraspRows>,
     ) -> Self {
-        let limits = accelerations
+        let mut limits: Vec<f64> = accelerations
             .iter()
             .flat_map(|a| std::iter::repeat_n(a.max / ball.rho, ball.normals.len()))
             .collect();
+        if let Some(g) = &grasp {
+            limits.extend(g.limits());
+        }
         TaskSpace {
             robot,
             speeds,
             accelerations,
             ball,
+            grasp,
             limits,
         }
     }
@@ -317,7 +326,11 @@ impl<const D: usize> TaskSpace<D> {
     /// The general rows' coefficients at `pt` into `out` (one per row).
     pub fn fill_general(&self, pt: &PathPoint<D>, out: &mut [RowCoefficients]) {
         let m = self.ball.normals.len();
-        for (limit, chunk) in self.accelerations.iter().zip(out.chunks_mut(m)) {
+        let (accel, grasp) = out.split_at_mut((m * self.accelerations.len()).min(out.len()));
+        if let Some(g) = &self.grasp {
+            g.fill(&self.robot, pt, grasp);
+        }
+        for (limit, chunk) in self.accelerations.iter().zip(accel.chunks_mut(m)) {
             if let Ok(c) = self.robot.frame_path_coefficients(limit.frame, pt) {
                 let rows = FrameAccelerationLimit {
                     frame: limit.frame,
@@ -329,10 +342,14 @@ impl<const D: usize> TaskSpace<D> {
         }
     }
 
-    /// The largest `‖v‖/V` and `‖a‖/A` of every limit at the state `(q, q̇, q̈)`: the norms
-    /// themselves, not the polytope (≤ 1 wherever the polytope rows hold).
+    /// The largest `‖v‖/V` and `‖a‖/A` of every limit at the state `(q, q̇, q̈)` (the norms
+    /// themselves, not the polytope: ≤ 1 wherever the polytope rows hold), and the grasp's
+    /// largest row ratio.
     pub fn ratio_at(&self, q: &[f64; D], qd: &[f64; D], qdd: &[f64; D]) -> f64 {
-        let mut ratio: f64 = 0.0;
+        let mut ratio: f64 = self
+            .grasp
+            .as_ref()
+            .map_or(0.0, |g| g.ratio_at(&self.robot, q, qd, qdd));
         let norm = |v: Vec3| v.dot(v).sqrt();
         for l in &self.speeds {
             if let Ok(m) = self.robot.frame_motion(l.frame, q, qd, qdd) {

@@ -518,3 +518,79 @@ fn frame_norms<const DD: usize>(
     rel.sort_by(f64::total_cmp);
     (speed, accel, facets, rel[rel.len() / 2])
 }
+
+/// The thesis grasp (the notebook on the Denso's flange) along the thesis path, N = 100: with
+/// the grasp rows the object's contact wrench stays in the cup's exact polytope along the
+/// whole trajectory (sampled every 0.1 ms, rows within 1 + 1e-6) and the torques, with the
+/// object's inertia on the flange, within their limits; planned without the grasp rows, or
+/// with them at the gridpoints only, it leaves the polytope (the object would slip).
+#[test]
+fn the_thesis_grasp_holds_along_the_trajectory_and_slips_without_its_rows() {
+    use toptrack_core::dynamics::{Inertia, Mat3};
+    use toptrack_tools::grasp::{Grasp, GraspRows};
+    let grasp_file = models_dir().join("../grasps/thesis_notebook.toml");
+    let urdf = models_dir().join("denso_vs060.urdf");
+    let path = models_dir().join("../paths/thesis_ch6.toml");
+    let chain = toptrack_tools::urdf::load_file(&urdf).expect("robot");
+    let robot = chain.robot::<6>([0.0, 0.0, -9.81]).expect("model");
+    let grasp = Grasp::load(&grasp_file).expect("grasp");
+    let exact = grasp.exact().expect("polytope");
+    let rows = GraspRows::new(&grasp, &chain, &exact, robot.gravity_vector()).expect("rows");
+    // The torque model with the notebook, built here: 0.551 kg at the flange's (0, 0, 0.0625).
+    let mut segments = *robot.segments();
+    let o = &grasp.object;
+    segments[5].inertia +=
+        Inertia::from_com(o.mass, Vec3([0.0, 0.0, 0.05 + 0.0125]), Mat3(o.inertia));
+    let loaded = Robot::new(segments, robot.gravity_vector()).expect("loaded model");
+    let tau_max: Vec<f64> = robot.limits().iter().map(|l| l.effort).collect();
+    let out = out_dir();
+    let run = |with_grasp: bool, enforce: LimitsAt| {
+        let traj = out.join(format!("grasp-{with_grasp}-{enforce:?}.json"));
+        let opts = RobotSolve {
+            grasp: with_grasp.then(|| (grasp_file.clone(), None)),
+            enforce,
+            ..RobotSolve::new(100, SchemeArg::Interpolation)
+        };
+        let exports = Exports {
+            trajectory: Some((traj.clone(), tol::CHECK_DT_S)),
+            ..Exports::default()
+        };
+        let report = solve_robot(&urdf, &path, &opts, &exports).expect("solve");
+        let (_, [q, qd, qdd]) = read_export(&traj);
+        let _ = std::fs::remove_file(&traj);
+        let arr = |v: &[f64]| -> [f64; 6] { core::array::from_fn(|j| v[j]) };
+        let (mut grasp_ratio, mut torque_ratio) = (0.0_f64, 0.0_f64);
+        for i in 0..q.len() {
+            let (a, b, c) = (arr(&q[i]), arr(&qd[i]), arr(&qdd[i]));
+            grasp_ratio = grasp_ratio.max(rows.ratio_at(&robot, &a, &b, &c));
+            let tau = loaded.inverse_dynamics(&a, &b, &c);
+            for j in 0..6 {
+                torque_ratio = torque_ratio.max(tau[j].abs() / tau_max[j]);
+            }
+        }
+        (report.duration, grasp_ratio, torque_ratio)
+    };
+    let most = 1.0 + tol::CONTINUOUS_RATIO_EXCESS;
+    let (t_grasp, g, tau) = run(true, LimitsAt::Continuous);
+    assert!(g <= most, "with the grasp rows: {g} of the polytope");
+    assert!(g >= 1.0 - 1e-6, "the grasp rows do not bind: {g}");
+    assert!(
+        tau <= most,
+        "with the notebook on the flange: {tau} of a torque limit"
+    );
+    let (t_free, g_free, _) = run(false, LimitsAt::Continuous);
+    assert!(
+        g_free > 1.1,
+        "without the grasp rows the notebook should slip: {g_free}"
+    );
+    assert!(t_grasp > t_free, "{t_grasp} ≤ {t_free}");
+    let (_, g_grid, _) = run(true, LimitsAt::Gridpoints);
+    assert!(
+        g_grid > most,
+        "at the gridpoints only the rows should be exceeded between them"
+    );
+    eprintln!(
+        "thesis grasp: {t_grasp:.4} s, rows {g:.9} (torques {tau:.6}); without: {t_free:.4} s, \
+         rows {g_free:.3}; at the gridpoints only: rows {g_grid:.6}"
+    );
+}
