@@ -8,6 +8,7 @@ pub mod defaults;
 pub mod demo;
 pub mod demo_plot;
 pub mod dispatch;
+pub mod experiment;
 pub mod grasp;
 pub mod input;
 pub mod inspect;

@@ -26,6 +26,9 @@ enum Command {
     /// The wrench polytope of a suction-cup grasp (thesis Ch. 4): exact and approximated.
     #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Grasp(toptrack_tools::grasp::GraspArgs),
+    /// The thesis's experiments reproduced in simulation (Ch. 4: pick-and-place with a cup).
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
+    Experiment(toptrack_tools::experiment::ExperimentArgs),
     /// Benchmark the core on a directory of instances.
     #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Bench(toptrack_tools::bench::BenchArgs),
@@ -57,6 +60,7 @@ fn main() -> ExitCode {
         Command::Plan(args) => toptrack_tools::plan::run(&args),
         Command::Inspect(args) => toptrack_tools::inspect::run(&args),
         Command::Grasp(args) => toptrack_tools::grasp::run(&args),
+        Command::Experiment(args) => toptrack_tools::experiment::run(&args),
         Command::Bench(args) => toptrack_tools::bench::run(&args),
         Command::Rnea(args) => toptrack_tools::rnea::run(&args),
         Command::Simulate(args) => toptrack_tools::simulate::run(&args),

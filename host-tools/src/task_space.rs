@@ -405,11 +405,7 @@ mod tests {
             // The bound is tight: some direction comes close to the ball.
             assert!(hi > 1.0 - 0.2 * p.error(), "frequency {f}: {hi}");
         }
-        assert!(
-            BallPolytope::with_error(DEFAULT_BALL_ERROR)
-                .unwrap()
-                .error()
-                <= 0.01
-        );
+        let default = BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap();
+        assert!(default.error() <= DEFAULT_BALL_ERROR && default.normals.len() == 162);
     }
 }
