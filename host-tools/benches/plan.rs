@@ -94,5 +94,79 @@ fn bench_task_space(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench, bench_task_space);
+/// Retiming one path of `toptrack experiment pick-place` (issue 18: target ≤ 1 ms): N = 100,
+/// interpolation, the Denso's joint velocity and acceleration limits and the thesis grasp's
+/// rows (exact: 570; the 60-vertex approximation: 2 008), setup (coefficients) and solve at
+/// the gridpoints, and the whole continuous solve; plus building the exact polytope.
+fn bench_grasp(c: &mut Criterion) {
+    use toptrack_core::topp::{JointBounds, JointConstraints, Scheme};
+    use toptrack_tools::experiment::{DENSO_ACCELERATION_LIMITS, experiment, path_toml};
+    use toptrack_tools::grasp::{DEFAULT_GUIDING_SAMPLES, Grasp, GraspRows, THESIS_NOTEBOOK_TOML};
+    use toptrack_tools::problem::{Buffers, LimitsAt, Problem};
+    use toptrack_tools::task_space::{BallPolytope, DEFAULT_BALL_ERROR, TaskSpace};
+    let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
+    let mut group = c.benchmark_group("grasp");
+    group.sample_size(10);
+    group.bench_function("exact_polytope_thesis_cup", |b| {
+        b.iter(|| grasp.exact().unwrap().facets.len())
+    });
+    group.finish();
+    let exact = grasp.exact().unwrap();
+    let approx = grasp
+        .approximate(&exact, 60, DEFAULT_GUIDING_SAMPLES, 1)
+        .unwrap()
+        .polytope;
+    let report = experiment(&grasp, 1, 1).unwrap();
+    let waypoints: Vec<[f64; 6]> = report.paths[0]
+        .waypoints
+        .iter()
+        .map(|w| core::array::from_fn(|j| w[j]))
+        .collect();
+    let path = PathFile::parse(&path_toml("bench", &waypoints)).unwrap();
+    let chain = urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
+    for (name, polytope) in [
+        ("exact_570_rows", &exact),
+        ("approx_60_vertices_2008_rows", &approx),
+    ] {
+        let rows = GraspRows::new(&grasp, &chain, polytope, robot.gravity_vector()).unwrap();
+        let urdf = robot.limits();
+        let limits = JointConstraints {
+            velocity: JointBounds::symmetric(core::array::from_fn(|j| urdf[j].velocity)),
+            acceleration: Some(JointBounds::symmetric(DENSO_ACCELERATION_LIMITS)),
+            torque: None,
+        };
+        let ball = BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap();
+        let task = TaskSpace::new(robot.clone(), Vec::new(), Vec::new(), ball, Some(rows));
+        let problem = Problem::<6, 12>::for_robot(
+            robot.clone(),
+            6,
+            &path,
+            100,
+            Scheme::Interpolation,
+            limits,
+        )
+        .unwrap()
+        .with_task_space(task)
+        .unwrap();
+        let bounds = problem.row_bounds();
+        let mut buf = Buffers::new(&problem);
+        let mut group = c.benchmark_group(format!("retime_pick_place_path/{name},N=100"));
+        group.bench_function("setup_at_gridpoints", |b| {
+            b.iter(|| {
+                problem.setup(&mut buf.grid);
+                problem.setup_general(&mut buf.general);
+            })
+        });
+        group.bench_function("solve_at_gridpoints", |b| {
+            b.iter(|| problem.solve_into(&bounds, &mut buf).unwrap())
+        });
+        group.bench_function("setup_and_solve_continuous", |b| {
+            b.iter(|| problem.solve_with(LimitsAt::Continuous).unwrap().duration)
+        });
+        group.finish();
+    }
+}
+
+criterion_group!(benches, bench, bench_task_space, bench_grasp);
 criterion_main!(benches);

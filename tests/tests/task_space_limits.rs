@@ -594,3 +594,57 @@ fn the_thesis_grasp_holds_along_the_trajectory_and_slips_without_its_rows() {
          rows {g_free:.3}; at the gridpoints only: rows {g_grid:.6}"
     );
 }
+
+/// The pick-and-place experiment (issue 18 item 5) on its default 20 seeded paths: with the
+/// exact grasp rows every trajectory keeps the object (the exact rows within 1 + 1e-6 sampled
+/// every 0.1 ms), with the approximation too, never faster than with the exact rows (the
+/// approximation lies inside the exact polytope); with joint limits only, paths slip. The
+/// waypoints are a path file that `solve --path` reads back.
+#[test]
+fn the_pick_and_place_experiment_holds_the_object_with_the_exact_rows_on_every_path() {
+    use toptrack_tools::experiment::{experiment, path_toml};
+    use toptrack_tools::grasp::{Grasp, THESIS_NOTEBOOK_TOML};
+    let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).expect("grasp");
+    let report = experiment(&grasp, 20, 1).expect("experiment");
+    assert_eq!(report.paths.len(), 20);
+    assert_eq!(report.grasp.facets, 570);
+    let most = 1.0 + tol::CONTINUOUS_RATIO_EXCESS;
+    let mut slipped = 0;
+    for (i, p) in report.paths.iter().enumerate() {
+        assert!(
+            p.max_grasp_ratio_exact <= most,
+            "path {i}: {}",
+            p.max_grasp_ratio_exact
+        );
+        assert!(
+            p.max_grasp_ratio_approx <= most,
+            "path {i}: {}",
+            p.max_grasp_ratio_approx
+        );
+        assert!(
+            p.duration_exact_s <= p.duration_approx_s * (1.0 + 1e-9),
+            "path {i}: the exact rows are slower than the approximation's: {} > {}",
+            p.duration_exact_s,
+            p.duration_approx_s
+        );
+        assert!(
+            p.duration_exact_s >= p.duration_no_grasp_s * (1.0 - 1e-9),
+            "path {i}"
+        );
+        if p.max_grasp_ratio_no_grasp > most {
+            slipped += 1;
+        }
+        let waypoints: Vec<[f64; 6]> = p
+            .waypoints
+            .iter()
+            .map(|w| core::array::from_fn(|j| w[j]))
+            .collect();
+        let file = toptrack_tools::pathfile::PathFile::parse(&path_toml("p", &waypoints))
+            .expect("the path file reads back");
+        assert_eq!(file.spline.waypoints, p.waypoints, "path {i}");
+    }
+    assert!(
+        slipped >= 10,
+        "only {slipped} of 20 paths slip without the grasp rows"
+    );
+}
