@@ -74,10 +74,28 @@ pub struct ExperimentArgs {
     /// Grasp file (default: the thesis's cup and notebook).
     #[arg(long)]
     pub grasp: Option<PathBuf>,
+    /// Plot the first path (joint speeds and the exact grasp-row ratio against time, with the
+    /// grasp rows and without) into this file (.svg or .png).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
 }
+
+/// One retimed trajectory sampled every 1 ms, for the plot.
+#[derive(Debug, Clone, Default)]
+pub struct Trace {
+    /// Time \[s\].
+    pub t: Vec<f64>,
+    /// Joint velocities \[rad/s\].
+    pub qd: Vec<[f64; 6]>,
+    /// The exact grasp rows' largest ratio.
+    pub ratio: Vec<f64>,
+}
+
+/// Samples of the check per plotted sample: 1 ms.
+const PLOT_EVERY: usize = 10;
 
 /// One path of the report.
 #[derive(Debug, Clone, Serialize)]
@@ -118,6 +136,9 @@ pub struct ExperimentReport {
     pub paths: Vec<PathReport>,
     /// The polytopes.
     pub grasp: GraspSummary,
+    /// The first path's trajectories without and with the exact grasp rows (for the plot).
+    #[serde(skip)]
+    pub first: [Trace; 2],
 }
 
 /// The cup frame {c} of `grasp` on the Denso's flange.
@@ -262,14 +283,14 @@ pub fn path_toml(name: &str, waypoints: &[[f64; 6]]) -> String {
     )
 }
 
-/// Retime `path` under the joint limits and, if given, the grasp rows; the duration and the
-/// largest exact grasp-row ratio sampled every [`CHECK_DT_S`].
+/// Retime `path` under the joint limits and, if given, the grasp rows; the duration, the
+/// largest exact grasp-row ratio sampled every [`CHECK_DT_S`], and the trajectory every 1 ms.
 fn retime(
     robot: &Robot<6>,
     path: &PathFile,
     grasp: Option<&GraspRows>,
     exact: &GraspRows,
-) -> Result<(f64, f64)> {
+) -> Result<(f64, f64, Trace)> {
     let urdf = robot.limits();
     let limits = JointConstraints {
         velocity: JointBounds::symmetric(core::array::from_fn(|j| urdf[j].velocity)),
@@ -291,10 +312,17 @@ fn retime(
     }
     let sol = problem.solve_with(LimitsAt::Continuous)?;
     let mut ratio: f64 = 0.0;
-    for smp in problem.sampler(&sol, CHECK_DT_S)? {
-        ratio = ratio.max(exact.ratio_at(robot, &smp.q, &smp.qd, &smp.qdd));
+    let mut trace = Trace::default();
+    for (i, smp) in problem.sampler(&sol, CHECK_DT_S)?.enumerate() {
+        let r = exact.ratio_at(robot, &smp.q, &smp.qd, &smp.qdd);
+        ratio = ratio.max(r);
+        if i % PLOT_EVERY == 0 {
+            trace.t.push(smp.t);
+            trace.qd.push(smp.qd);
+            trace.ratio.push(r);
+        }
     }
-    Ok((sol.duration, ratio))
+    Ok((sol.duration, ratio, trace))
 }
 
 /// Run the experiment (module docs).
@@ -318,6 +346,7 @@ pub fn experiment(grasp: &Grasp, paths: usize, seed: u64) -> Result<ExperimentRe
     let frame = cup_frame(grasp);
     let mut rng = SplitMix64::new(seed);
     let mut out = Vec::with_capacity(paths);
+    let mut first = [Trace::default(), Trace::default()];
     let mut attempts = 0;
     while out.len() < paths {
         attempts += 1;
@@ -332,9 +361,13 @@ pub fn experiment(grasp: &Grasp, paths: usize, seed: u64) -> Result<ExperimentRe
         let path = PathFile::parse(&path_toml(&name, &waypoints))
             .with_context(|| format!("path {name}"))?;
         eprintln!("experiment: path {} of {paths}", out.len() + 1);
-        let (t_free, r_free) = retime(&robot, &path, None, &exact_rows)?;
-        let (t_exact, r_exact) = retime(&robot, &path, Some(&exact_rows), &exact_rows)?;
-        let (t_approx, r_approx) = retime(&robot, &path, Some(&approx_rows), &exact_rows)?;
+        let (t_free, r_free, trace_free) = retime(&robot, &path, None, &exact_rows)?;
+        let (t_exact, r_exact, trace_exact) =
+            retime(&robot, &path, Some(&exact_rows), &exact_rows)?;
+        let (t_approx, r_approx, _) = retime(&robot, &path, Some(&approx_rows), &exact_rows)?;
+        if out.is_empty() {
+            first = [trace_free, trace_exact];
+        }
         out.push(PathReport {
             waypoints: waypoints.iter().map(|w| w.to_vec()).collect(),
             duration_no_grasp_s: t_free,
@@ -353,6 +386,7 @@ pub fn experiment(grasp: &Grasp, paths: usize, seed: u64) -> Result<ExperimentRe
             approx_facets: approx.facets.len(),
             approx_vertices: approx.vertices.len(),
         },
+        first,
     })
 }
 
@@ -364,7 +398,16 @@ pub fn run(args: &ExperimentArgs) -> Result<()> {
         Some(p) => Grasp::load(p)?,
         None => Grasp::parse(THESIS_NOTEBOOK_TOML)?,
     };
+    let inputs: Vec<&std::path::Path> = args.grasp.iter().map(PathBuf::as_path).collect();
+    let rules = crate::input::named_output("plot", &inputs);
+    if let Some(file) = &args.plot {
+        crate::plot::plot_format(file)?;
+        crate::input::check_output(file, &rules)?;
+    }
     let report = experiment(&grasp, args.paths, args.seed)?;
+    if let Some(file) = &args.plot {
+        crate::plot::plot_pick_place(file, &report.first, &rules)?;
+    }
     if args.json {
         println!("{}", serde_json::to_string(&report)?);
         return Ok(());

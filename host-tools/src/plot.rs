@@ -221,11 +221,11 @@ where
 }
 
 /// Both panels' coordinates: `f64` on each axis.
-type Axes = Cartesian2d<RangedCoordf64, RangedCoordf64>;
+pub(crate) type Axes = Cartesian2d<RangedCoordf64, RangedCoordf64>;
 
 /// A chart of both panels' style on `area`: `caption` on top, the axes over the ranges of `x`
 /// and `y`, each described by its text, and a mesh.
-fn panel<'a, DB: DrawingBackend>(
+pub(crate) fn panel<'a, DB: DrawingBackend>(
     area: &'a DrawingArea<DB, Shift>,
     caption: &str,
     x: (Range<f64>, &str),
@@ -254,7 +254,9 @@ where
 }
 
 /// Both panels' legend: upper right, framed, on translucent white.
-fn legend<'a, DB: DrawingBackend + 'a>(chart: &mut ChartContext<'a, DB, Axes>) -> Result<()>
+pub(crate) fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut ChartContext<'a, DB, Axes>,
+) -> Result<()>
 where
     DB::ErrorType: 'static,
 {
@@ -295,4 +297,113 @@ mod tests {
         assert!(dark > 50, "only {dark} dark pixels: glyphs are not drawn");
         assert_eq!(text_pixels("").unwrap_or(1), 0);
     }
+}
+
+/// The experiment's first path (`toptrack experiment pick-place --plot`): joint speeds against
+/// time (solid with the exact grasp rows, dashed without) and the exact grasp rows' largest
+/// ratio (above 1 the object slips), both trajectories; `.svg` or `.png`, atomically.
+pub fn plot_pick_place(
+    file: &Path,
+    traces: &[crate::experiment::Trace; 2],
+    rules: &crate::input::OutputRules<'_>,
+) -> Result<()> {
+    ensure_font()?;
+    let png = plot_format(file)?;
+    let size = (1400, 600);
+    crate::input::write_via(file, rules, |tmp| {
+        if png {
+            let root = BitMapBackend::new(tmp, size).into_drawing_area();
+            draw_pick_place(&root, traces)?;
+            root.present().map_err(|e| anyhow!("{e}"))
+        } else {
+            let root = SVGBackend::new(tmp, size).into_drawing_area();
+            draw_pick_place(&root, traces)?;
+            root.present().map_err(|e| anyhow!("{e}"))
+        }
+    })
+}
+
+fn draw_pick_place<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    traces: &[crate::experiment::Trace; 2],
+) -> Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("plot: {e}");
+    root.fill(&WHITE).map_err(e)?;
+    let (left, right) = root.split_horizontally(700);
+    let t_end = traces
+        .iter()
+        .filter_map(|t| t.t.last().copied())
+        .fold(1e-3, f64::max);
+    let v_top = traces
+        .iter()
+        .flat_map(|t| t.qd.iter().flatten())
+        .fold(1e-3, |a: f64, b| a.max(b.abs()))
+        * 1.1;
+    let mut chart = panel(
+        &left,
+        "joint speeds: with the grasp rows (solid), without (dashed)",
+        (0.0..t_end, "t [s]"),
+        (0.0..v_top, "|q̇_j| [rad/s]"),
+    )?;
+    for j in 0..6 {
+        let c = Palette99::pick(j).to_rgba();
+        let [free, exact] = traces;
+        chart
+            .draw_series(LineSeries::new(
+                exact.t.iter().zip(&exact.qd).map(|(&t, q)| (t, q[j].abs())),
+                c.stroke_width(2),
+            ))
+            .map_err(e)?
+            .label(format!("joint {}", j + 1))
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        chart
+            .draw_series(DashedLineSeries::new(
+                free.t.iter().zip(&free.qd).map(|(&t, q)| (t, q[j].abs())),
+                5,
+                4,
+                c.stroke_width(1),
+            ))
+            .map_err(e)?;
+    }
+    legend(&mut chart)?;
+    let r_top = traces
+        .iter()
+        .flat_map(|t| t.ratio.iter())
+        .fold(1.0, |a: f64, &b| a.max(b))
+        * 1.1;
+    let mut chart = panel(
+        &right,
+        "exact grasp rows: largest ratio (> 1: the object slips)",
+        (0.0..t_end, "t [s]"),
+        (0.0..r_top, "ratio"),
+    )?;
+    chart
+        .draw_series(DashedLineSeries::new(
+            [(0.0, 1.0), (t_end, 1.0)],
+            6,
+            4,
+            BLACK.mix(0.5).stroke_width(1),
+        ))
+        .map_err(e)?;
+    let styles = [
+        ("joint limits only", RGBColor(213, 94, 0)),
+        ("with the exact grasp rows", RGBColor(0, 114, 178)),
+    ];
+    for (trace, (name, c)) in traces.iter().zip(styles) {
+        chart
+            .draw_series(LineSeries::new(
+                // Width 1: the ratio jumps where the largest facet changes, and wider lines
+                // draw miter spikes at such corners.
+                trace.t.iter().zip(&trace.ratio).map(|(&t, &r)| (t, r)),
+                c.stroke_width(1),
+            ))
+            .map_err(e)?
+            .label(name)
+            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+    }
+    legend(&mut chart)?;
+    Ok(())
 }

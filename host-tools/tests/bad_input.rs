@@ -215,6 +215,22 @@ fn cases() -> Vec<Case> {
             "bad_grasp.toml",
             toptrack_tools::grasp::THESIS_NOTEBOOK_TOML.replace("friction = 0.3", "friction = 5"),
         ),
+        case(
+            "experiment pick-place --paths 0",
+            2,
+            &["--paths", "1..=200"],
+        ),
+        case(
+            "experiment pick-place --paths 1 --plot a.txt",
+            2,
+            &[".svg or .png"],
+        ),
+        case(
+            "experiment pick-place --paths 1 --grasp g.svg --plot g.svg",
+            2,
+            &["is the input"],
+        )
+        .with("g.svg", toptrack_tools::grasp::THESIS_NOTEBOOK_TOML),
         // ---- Task-space limits: every part of LINK:OFFSET:VALUE checked, the range named.
         case("solve --frame-speed Flange:0,0,0:0", 2, &["(0, 10000]"]),
         case("solve --frame-speed Flange:0,0,0:inf", 2, &["(0, 10000]"]),
