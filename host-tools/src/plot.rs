@@ -287,18 +287,6 @@ pub fn text_pixels(text: &str) -> Result<usize> {
     Ok(buf.chunks(3).filter(|p| p.iter().all(|&c| c < 128)).count())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn text_renders_with_the_runtime_font() {
-        let dark = text_pixels("TOPT 0.10 rad").unwrap_or_else(|e| panic!("{e:#}"));
-        assert!(dark > 50, "only {dark} dark pixels: glyphs are not drawn");
-        assert_eq!(text_pixels("").unwrap_or(1), 0);
-    }
-}
-
 /// The experiment's first path (`toptrack experiment pick-place --plot`): joint speeds against
 /// time (solid with the exact grasp rows, dashed without) and the exact grasp rows' largest
 /// ratio (above 1 the object slips), both trajectories; `.svg` or `.png`, atomically.
@@ -406,4 +394,16 @@ where
     }
     legend(&mut chart)?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn text_renders_with_the_runtime_font() {
+        let dark = text_pixels("TOPT 0.10 rad").unwrap_or_else(|e| panic!("{e:#}"));
+        assert!(dark > 50, "only {dark} dark pixels: glyphs are not drawn");
+        assert_eq!(text_pixels("").unwrap_or(1), 0);
+    }
 }
