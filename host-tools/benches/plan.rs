@@ -50,7 +50,7 @@ fn bench(c: &mut Criterion) {
 /// interpolation, its torque limits and a 162-facet polytope of `‖a‖ ≤ 5 m/s²` on the
 /// flange: setup (coefficients) and solve, at the gridpoints only and in continuous time.
 fn bench_task_space(c: &mut Criterion) {
-    use toptrack_tools::problem::{Buffers, LimitsAt, Problem};
+    use toptrack_tools::problem::Problem;
     use toptrack_tools::solve::SchemeArg;
     use toptrack_tools::task_space::{
         BallPolytope, DEFAULT_BALL_ERROR, TaskSpace, parse_frame_limit,
@@ -76,9 +76,19 @@ fn bench_task_space(c: &mut Criterion) {
         .unwrap()
         .with_task_space(task)
         .unwrap();
+    bench_phases(
+        c,
+        "solve/frame_accel_162_facets,denso,N=100,interpolation",
+        &problem,
+    );
+}
+
+/// Setup and solve at the gridpoints, and the continuous solve, of one problem.
+fn bench_phases(c: &mut Criterion, name: &str, problem: &toptrack_tools::problem::Problem<6, 12>) {
+    use toptrack_tools::problem::{Buffers, LimitsAt};
     let bounds = problem.row_bounds();
-    let mut buf = Buffers::new(&problem);
-    let mut group = c.benchmark_group("solve/frame_accel_162_facets,denso,N=100,interpolation");
+    let mut buf = Buffers::new(problem);
+    let mut group = c.benchmark_group(name);
     group.bench_function("setup_at_gridpoints", |b| {
         b.iter(|| {
             problem.setup(&mut buf.grid);
@@ -102,7 +112,7 @@ fn bench_grasp(c: &mut Criterion) {
     use toptrack_core::topp::{JointBounds, JointConstraints, Scheme};
     use toptrack_tools::experiment::{DENSO_ACCELERATION_LIMITS, experiment, path_toml};
     use toptrack_tools::grasp::{DEFAULT_GUIDING_SAMPLES, Grasp, GraspRows, THESIS_NOTEBOOK_TOML};
-    use toptrack_tools::problem::{Buffers, LimitsAt, Problem};
+    use toptrack_tools::problem::Problem;
     use toptrack_tools::task_space::{BallPolytope, DEFAULT_BALL_ERROR, TaskSpace};
     let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
     let mut group = c.benchmark_group("grasp");
@@ -149,22 +159,7 @@ fn bench_grasp(c: &mut Criterion) {
         .unwrap()
         .with_task_space(task)
         .unwrap();
-        let bounds = problem.row_bounds();
-        let mut buf = Buffers::new(&problem);
-        let mut group = c.benchmark_group(format!("retime_pick_place_path/{name},N=100"));
-        group.bench_function("setup_at_gridpoints", |b| {
-            b.iter(|| {
-                problem.setup(&mut buf.grid);
-                problem.setup_general(&mut buf.general);
-            })
-        });
-        group.bench_function("solve_at_gridpoints", |b| {
-            b.iter(|| problem.solve_into(&bounds, &mut buf).unwrap())
-        });
-        group.bench_function("setup_and_solve_continuous", |b| {
-            b.iter(|| problem.solve_with(LimitsAt::Continuous).unwrap().duration)
-        });
-        group.finish();
+        bench_phases(c, &format!("retime_pick_place_path/{name},N=100"), &problem);
     }
 }
 

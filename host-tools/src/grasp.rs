@@ -113,6 +113,45 @@ pub struct Object {
     pub inertia: [[f64; 3]; 3],
 }
 
+impl Object {
+    /// `I v`.
+    pub fn inertia_times(&self, v: [f64; 3]) -> [f64; 3] {
+        core::array::from_fn(|r| (0..3).map(|k| self.inertia[r][k] * v[k]).sum())
+    }
+
+    /// A wrench `(τ, f)` at the centre of mass ({b}) moved to the cup frame {c}
+    /// (`τ_c = τ_b + p_cb × f_b`, same axes).
+    pub fn to_cup(&self, moment: [f64; 3], force: [f64; 3]) -> Wrench {
+        let shift = cross(self.com_in_cup, force);
+        [
+            moment[0] + shift[0],
+            moment[1] + shift[1],
+            moment[2] + shift[2],
+            force[0],
+            force[1],
+            force[2],
+        ]
+    }
+
+    /// The wrench the cup must exert on the object, in {c}, for its motion: angular
+    /// velocity `omega` and acceleration `alpha` (rad/s, rad/s²), the classical acceleration of
+    /// its centre of mass `accel` and gravity `gravity` (m/s²), all in {c}'s axes (thesis
+    /// Eq. 4.9: `w_b = (I α + ω × I ω, m (a − g))` at the centre of mass, moved to {c}).
+    pub fn required_wrench(
+        &self,
+        omega: [f64; 3],
+        alpha: [f64; 3],
+        accel: [f64; 3],
+        gravity: [f64; 3],
+    ) -> Wrench {
+        let i_alpha = self.inertia_times(alpha);
+        let gyro = cross(omega, self.inertia_times(omega));
+        let moment = core::array::from_fn(|k| i_alpha[k] + gyro[k]);
+        let force = core::array::from_fn(|k| self.mass * (accel[k] - gravity[k]));
+        self.to_cup(moment, force)
+    }
+}
+
 /// A grasp: a cup and the object it holds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Grasp {
@@ -241,36 +280,6 @@ impl Grasp {
         WrenchPolytope::hull(&self.wrench_candidates(), self.cup.radius)
     }
 
-    /// The wrench the cup must exert on the object, in {c}, for the object's motion: angular
-    /// velocity `omega` and acceleration `alpha` (rad/s, rad/s²), the classical acceleration of
-    /// its centre of mass `accel` and gravity `gravity` (m/s²), all in {c}'s axes (thesis
-    /// Eq. 4.9: `w_b = (I α + ω × I ω, m (a − g))` at the centre of mass, moved to {c}).
-    pub fn required_wrench(
-        &self,
-        omega: [f64; 3],
-        alpha: [f64; 3],
-        accel: [f64; 3],
-        gravity: [f64; 3],
-    ) -> Wrench {
-        let o = &self.object;
-        let mul = |v: [f64; 3]| -> [f64; 3] {
-            core::array::from_fn(|r| (0..3).map(|k| o.inertia[r][k] * v[k]).sum())
-        };
-        let i_alpha = mul(alpha);
-        let gyro = cross(omega, mul(omega));
-        let moment: [f64; 3] = core::array::from_fn(|k| i_alpha[k] + gyro[k]);
-        let force: [f64; 3] = core::array::from_fn(|k| o.mass * (accel[k] - gravity[k]));
-        let shift = cross(o.com_in_cup, force);
-        [
-            moment[0] + shift[0],
-            moment[1] + shift[1],
-            moment[2] + shift[2],
-            force[0],
-            force[1],
-            force[2],
-        ]
-    }
-
     /// `count` guiding samples (module docs) drawn with `seed`, those `exact` realizes.
     pub fn guiding_samples(&self, exact: &WrenchPolytope, count: usize, seed: u64) -> Vec<Wrench> {
         let mut rng = SplitMix64::new(seed);
@@ -292,7 +301,7 @@ impl Grasp {
                 .max(0.0)
                 .sqrt();
             let gravity = [GRAVITY * tilt[0], GRAVITY * tilt[1], GRAVITY * z];
-            let w = self.required_wrench(omega, alpha, accel, gravity);
+            let w = self.object.required_wrench(omega, alpha, accel, gravity);
             if exact.contains(&w, 0.0) {
                 out.push(w);
             }
@@ -467,36 +476,15 @@ impl GraspRows {
             .frame_motion(self.frame, &pt.q, &pt.dq, &pt.ddq)
             .map_err(|e| anyhow::anyhow!("{e}"))?;
         let o = &self.object;
-        let inertia = |v: Vec3| -> [f64; 3] {
-            core::array::from_fn(|r| (0..3).map(|k| o.inertia[r][k] * v.0[k]).sum())
-        };
-        let (w1, v1) = (m.velocity.ang, m.velocity.lin);
-        let (ax, lx) = (m.acceleration.ang, m.acceleration.lin);
-        let gyro = cross(w1.0, inertia(w1));
-        let i_ax = inertia(ax);
+        let (w1, v1) = (m.velocity.ang.0, m.velocity.lin);
+        let (ax, lx) = (m.acceleration.ang.0, m.acceleration.lin);
+        let gyro = cross(w1, o.inertia_times(w1));
+        let i_ax = o.inertia_times(ax);
         let g_b = m.rotation.tr_mul_vec(Vec3(self.gravity));
-        let at_b = |moment: [f64; 3], force: [f64; 3]| -> Wrench {
-            self.to_cup([
-                moment[0], moment[1], moment[2], force[0], force[1], force[2],
-            ])
-        };
-        let a = at_b(inertia(w1), (v1 * o.mass).0);
-        let b = at_b(core::array::from_fn(|k| i_ax[k] + gyro[k]), (lx * o.mass).0);
-        let c = at_b([0.0; 3], (g_b * -o.mass).0);
+        let a = o.to_cup(o.inertia_times(w1), (v1 * o.mass).0);
+        let b = o.to_cup(core::array::from_fn(|k| i_ax[k] + gyro[k]), (lx * o.mass).0);
+        let c = o.to_cup([0.0; 3], (g_b * -o.mass).0);
         Ok([a, b, c])
-    }
-
-    /// A wrench at {b} moved to {c} (`τ_c = τ_b + p_cb × f_b`, same axes).
-    fn to_cup(&self, w: Wrench) -> Wrench {
-        let shift = cross(self.object.com_in_cup, [w[3], w[4], w[5]]);
-        [
-            w[0] + shift[0],
-            w[1] + shift[1],
-            w[2] + shift[2],
-            w[3],
-            w[4],
-            w[5],
-        ]
     }
 
     /// The general rows' coefficients at `pt` into `out` (one per facet).
@@ -530,23 +518,13 @@ impl GraspRows {
         let Ok(m) = robot.frame_motion(self.frame, q, qd, qdd) else {
             return f64::NAN;
         };
-        let o = &self.object;
-        let inertia = |v: Vec3| -> [f64; 3] {
-            core::array::from_fn(|r| (0..3).map(|k| o.inertia[r][k] * v.0[k]).sum())
-        };
-        let w = m.velocity.ang;
         let g_b = m.rotation.tr_mul_vec(Vec3(self.gravity));
-        let i_alpha = inertia(m.acceleration.ang);
-        let gyro = cross(w.0, inertia(w));
-        let f = (m.acceleration.lin - g_b) * o.mass;
-        let wc = self.to_cup([
-            i_alpha[0] + gyro[0],
-            i_alpha[1] + gyro[1],
-            i_alpha[2] + gyro[2],
-            f.0[0],
-            f.0[1],
-            f.0[2],
-        ]);
+        let wc = self.object.required_wrench(
+            m.velocity.ang.0,
+            m.acceleration.ang.0,
+            m.acceleration.lin.0,
+            g_b.0,
+        );
         self.facets
             .iter()
             .map(|fc| toptrack_core::topp::general::ratio(dot(&fc.normal, &wc), fc.offset))
@@ -846,13 +824,19 @@ mod tests {
         // slips.
         let still = [0.0; 3];
         let down = [0.0, 0.0, GRAVITY];
-        let hang = g.required_wrench(still, still, still, down);
+        let hang = g.object.required_wrench(still, still, still, down);
         assert!(exact.contains(&hang, 0.0), "{hang:?}");
-        let pull = g.required_wrench(still, still, [0.0, 0.0, -40.0], down);
+        let pull = g
+            .object
+            .required_wrench(still, still, [0.0, 0.0, -40.0], down);
         assert!(!exact.contains(&pull, 0.0), "{pull:?}");
-        let slide = g.required_wrench(still, still, [20.0, 0.0, 0.0], down);
+        let slide = g
+            .object
+            .required_wrench(still, still, [20.0, 0.0, 0.0], down);
         assert!(!exact.contains(&slide, 0.0), "{slide:?}");
-        let gentle = g.required_wrench(still, still, [2.0, 0.0, 0.0], down);
+        let gentle = g
+            .object
+            .required_wrench(still, still, [2.0, 0.0, 0.0], down);
         assert!(exact.contains(&gentle, 0.0), "{gentle:?}");
     }
 

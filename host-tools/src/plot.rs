@@ -78,20 +78,60 @@ pub fn plot_simulation(
     out: &SimOutcome,
     rules: &crate::input::OutputRules<'_>,
 ) -> Result<()> {
+    write_figure(file, rules, &Simulation(out))
+}
+
+/// A two-panel figure of 1400 × 600 pixels, drawn on any plotters backend.
+trait Figure {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static;
+}
+
+/// `figure` into `file` (`.svg` or `.png` by extension), atomically under `rules`.
+fn write_figure(
+    file: &Path,
+    rules: &crate::input::OutputRules<'_>,
+    figure: &impl Figure,
+) -> Result<()> {
     ensure_font()?;
     let png = plot_format(file)?;
     let size = (1400, 600);
     crate::input::write_via(file, rules, |tmp| {
         if png {
             let root = BitMapBackend::new(tmp, size).into_drawing_area();
-            draw(&root, out)?;
+            figure.draw(&root)?;
             root.present().map_err(|e| anyhow!("{e}"))
         } else {
             let root = SVGBackend::new(tmp, size).into_drawing_area();
-            draw(&root, out)?;
+            figure.draw(&root)?;
             root.present().map_err(|e| anyhow!("{e}"))
         }
     })
+}
+
+/// `toptrack simulate --plot`.
+struct Simulation<'a>(&'a SimOutcome);
+
+impl Figure for Simulation<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw(root, self.0)
+    }
+}
+
+/// `toptrack experiment pick-place --plot`.
+struct PickPlace<'a>(&'a [crate::experiment::Trace; 2]);
+
+impl Figure for PickPlace<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_pick_place(root, self.0)
+    }
 }
 
 /// Whether a `--plot` file is a PNG (`true`) or an SVG (`false`), by its extension; any other
@@ -295,20 +335,7 @@ pub fn plot_pick_place(
     traces: &[crate::experiment::Trace; 2],
     rules: &crate::input::OutputRules<'_>,
 ) -> Result<()> {
-    ensure_font()?;
-    let png = plot_format(file)?;
-    let size = (1400, 600);
-    crate::input::write_via(file, rules, |tmp| {
-        if png {
-            let root = BitMapBackend::new(tmp, size).into_drawing_area();
-            draw_pick_place(&root, traces)?;
-            root.present().map_err(|e| anyhow!("{e}"))
-        } else {
-            let root = SVGBackend::new(tmp, size).into_drawing_area();
-            draw_pick_place(&root, traces)?;
-            root.present().map_err(|e| anyhow!("{e}"))
-        }
-    })
+    write_figure(file, rules, &PickPlace(traces))
 }
 
 fn draw_pick_place<DB: DrawingBackend>(

@@ -15,15 +15,14 @@ use serde_json::Value;
 use toptrack_core::dynamics::{FrameRef, Robot, Vec3};
 use toptrack_core::lp2d::Row;
 use toptrack_core::path::Path as _;
-use toptrack_core::topp::continuous::GeneralBuffers;
 use toptrack_core::topp::{
-    self, ContinuousBuffers, GeneralRows, Gridpoint, Instance, Interval, JointBounds,
-    JointConstraints, PathRows, RowBounds, RowCoefficients, RowSource, Scheme,
+    self, GeneralRows, Gridpoint, Instance, Interval, JointBounds, JointConstraints, PathRows,
+    RowBounds, RowCoefficients, RowSource, Scheme,
 };
 use toptrack_tests::paths::{PathClass, random_path};
 use toptrack_tests::rng::{Draw, SplitMix64};
 use toptrack_tests::{models_dir, tolerances as tol};
-use toptrack_tools::problem::{HostPath, LimitsAt, uniform_grid};
+use toptrack_tools::problem::{ContinuousStore, HostPath, LimitsAt, uniform_grid};
 use toptrack_tools::solve::{Exports, RobotSolve, SchemeArg, SolveReport, solve_robot};
 use toptrack_tools::task_space::{BallPolytope, DEFAULT_BALL_ERROR, parse_frame_limit};
 
@@ -94,65 +93,6 @@ impl RowSource<R> for AccelerationAsGeneral<'_> {
     }
 }
 
-/// Owned buffers of a continuous solve for `m` general rows per point.
-struct Store {
-    grid: Vec<Gridpoint<R>>,
-    mid: Vec<Gridpoint<R>>,
-    end: Vec<Gridpoint<R>>,
-    quarters: Vec<[Gridpoint<R>; 2]>,
-    ratio: Vec<f64>,
-    k: Vec<Interval>,
-    x: Vec<f64>,
-    u: Vec<f64>,
-    g: [Vec<RowCoefficients>; 4],
-    rows: Vec<Row>,
-}
-
-impl Store {
-    fn new(c: usize, m: usize) -> Self {
-        let gp = Gridpoint::new(0.0);
-        let z = RowCoefficients::ZERO;
-        Store {
-            grid: vec![gp; c],
-            mid: vec![gp; c - 1],
-            end: vec![gp; c - 1],
-            quarters: vec![[gp; 2]; c - 1],
-            ratio: vec![0.0; c - 1],
-            k: vec![Interval::ZERO; c],
-            x: vec![0.0; c],
-            u: vec![0.0; c - 1],
-            g: [
-                vec![z; c * m],
-                vec![z; (c - 1) * m],
-                vec![z; (c - 1) * m],
-                vec![z; 2 * (c - 1) * m],
-            ],
-            rows: vec![Row::ZERO; 4 * (c - 1) * m],
-        }
-    }
-
-    fn lend(&mut self) -> ContinuousBuffers<'_, R> {
-        let [g, mid, end, q] = &mut self.g;
-        ContinuousBuffers {
-            grid: &mut self.grid,
-            midpoints: &mut self.mid,
-            ends: &mut self.end,
-            quarters: &mut self.quarters,
-            stage_ratio: &mut self.ratio,
-            k: &mut self.k,
-            x: &mut self.x,
-            u: &mut self.u,
-            general: GeneralBuffers {
-                grid: g,
-                midpoints: mid,
-                ends: end,
-                quarters: q,
-                stage_rows: &mut self.rows,
-            },
-        }
-    }
-}
-
 /// `(s, x)` of a continuous solve of `source`.
 fn continuous<S: RowSource<R>>(
     source: &S,
@@ -161,7 +101,7 @@ fn continuous<S: RowSource<R>>(
     scheme: Scheme,
 ) -> Result<(Vec<f64>, Vec<f64>), topp::ToppError> {
     let m = source.general_limits().len();
-    let mut store = Store::new(8 * s.len() + 64, m);
+    let mut store = ContinuousStore::<R>::new(8 * s.len() + 64, m);
     let mut buf = store.lend();
     let sol = topp::solve_continuous(
         source,
