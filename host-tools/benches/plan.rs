@@ -95,6 +95,9 @@ fn bench_phases(c: &mut Criterion, name: &str, problem: &toptrack_tools::problem
             problem.setup_general(&mut buf.general);
         })
     });
+    // The solve reads the setup's coefficients (also when the setup bench is filtered out).
+    problem.setup(&mut buf.grid);
+    problem.setup_general(&mut buf.general);
     group.bench_function("solve_at_gridpoints", |b| {
         b.iter(|| problem.solve_into(&bounds, &mut buf).unwrap())
     });

@@ -730,8 +730,10 @@ fn add(a: &Wrench, b: &Wrench) -> Wrench {
     core::array::from_fn(|k| a[k] + b[k])
 }
 
+#[inline]
 fn dot(a: &Wrench, b: &Wrench) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    // Two partial sums: the three per facet and row vectorize.
+    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) + (a[3] * b[3] + a[4] * b[4] + a[5] * b[5])
 }
 
 /// Moments times `s`, forces unchanged.

@@ -143,16 +143,17 @@ fn clearly_feasible_at(rows: [&[Row]; 2], x: f64, y: f64) -> bool {
 pub(crate) fn y_interval(rows: [&[Row]; 2], x: f64, y_lo: f64, y_hi: f64) -> Option<(f64, f64)> {
     // Every row divided by its y coefficient first (the common case, and the cheap one); only
     // when that comes out empty are the rows with a vanishing y coefficient read as above.
+    // Branch-free (selects, no sign-dependent jumps: the signs of the y coefficients follow no
+    // pattern, and general rows come by the thousand), so the loop vectorizes.
     let (mut lo, mut hi) = (y_lo, y_hi);
     let mut flat = false;
-    for row in rows.iter().flat_map(|part| part.iter()) {
-        let rest = row.a * x + row.c;
-        if row.b > 0.0 {
-            hi = hi.min(-rest / row.b);
-        } else if row.b < 0.0 {
-            lo = lo.max(-rest / row.b);
-        } else {
-            flat = true;
+    for part in rows {
+        for row in part.iter() {
+            let q = -(row.a * x + row.c) / row.b;
+            let (pos, neg) = (row.b > 0.0, row.b < 0.0);
+            hi = if pos && q < hi { q } else { hi };
+            lo = if neg && q > lo { q } else { lo };
+            flat |= !pos & !neg;
         }
     }
     if !flat && within_slack(lo, hi) {

@@ -635,13 +635,15 @@ pub fn general_stage_max_ratio(
     for (k, &g) in limit.iter().enumerate() {
         let v: [f64; 5] =
             core::array::from_fn(|j| samples[j].get(k).map_or(f64::NAN, |c| c.at(u, sd_sq[j])));
-        let (mut r, mut sigma) = (f64::NEG_INFINITY, 0.0);
+        // The ratio grows with the value (general::ratio), so the largest sample's is the
+        // samples' largest: one division per row.
+        let (mut v_max, mut sigma) = (f64::NEG_INFINITY, 0.0);
         for (j, &vj) in v.iter().enumerate() {
-            let rj = general::ratio(vj, g);
-            if rj > r || rj.is_nan() {
-                (r, sigma) = (rj, 0.25 * j as f64);
+            if vj > v_max || vj.is_nan() {
+                (v_max, sigma) = (vj, 0.25 * j as f64);
             }
         }
+        let mut r = general::ratio(v_max, g);
         if r >= 1.0 - MODEL_BAND {
             let (s_max, v_max) = Quartic::through(&v).extremum(true);
             let rq = general::ratio(v_max, g);
