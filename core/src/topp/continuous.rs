@@ -148,7 +148,7 @@ pub struct ContinuousBuffers<'a, const R: usize> {
     pub x: &'a mut [f64],
     /// Path accelerations `u_i`.
     pub u: &'a mut [f64],
-    /// The general rows' coefficients and stage rows (empty without general rows).
+    /// The general rows' coefficients and stage rows (empty slices without general rows).
     pub general: GeneralBuffers<'a>,
 }
 
@@ -171,17 +171,6 @@ pub struct GeneralBuffers<'a> {
 }
 
 impl GeneralBuffers<'_> {
-    /// No general rows.
-    pub fn none() -> Self {
-        GeneralBuffers {
-            grid: &mut [],
-            midpoints: &mut [],
-            ends: &mut [],
-            quarters: &mut [],
-            stage_rows: &mut [],
-        }
-    }
-
     /// The capacity in gridpoints for `m` rows per point (unlimited for `m = 0`).
     fn capacity(&self, m: usize) -> usize {
         if m == 0 {
