@@ -109,7 +109,7 @@ fn bench_phases(c: &mut Criterion, name: &str, problem: &toptrack_tools::problem
 
 /// Retiming one path of `toptrack experiment pick-place` (issue 18: target ≤ 1 ms): N = 100,
 /// interpolation, the Denso's joint velocity and acceleration limits and the thesis grasp's
-/// rows (exact: 570; the 60-vertex approximation: 2 008), setup (coefficients) and solve at
+/// rows (exact: 570; the 60-vertex approximation: 1 999), setup (coefficients) and solve at
 /// the gridpoints, and the whole continuous solve; plus building the exact polytope.
 fn bench_grasp(c: &mut Criterion) {
     use toptrack_core::topp::{JointBounds, JointConstraints, Scheme};
@@ -140,7 +140,7 @@ fn bench_grasp(c: &mut Criterion) {
     let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
     for (name, polytope) in [
         ("exact_570_rows", &exact),
-        ("approx_60_vertices_2008_rows", &approx),
+        ("approx_60_vertices_1999_rows", &approx),
     ] {
         let rows = GraspRows::new(&grasp, &chain, polytope, robot.gravity_vector()).unwrap();
         let urdf = robot.limits();

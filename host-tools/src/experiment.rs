@@ -18,7 +18,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
-use toptrack_core::dynamics::{FrameRef, Robot, Vec3};
+use toptrack_core::dynamics::{FrameRef, Robot};
 use toptrack_core::topp::{JointBounds, JointConstraints, Scheme};
 use toptrack_rt::sim::SplitMix64;
 
@@ -139,14 +139,6 @@ pub struct ExperimentReport {
     /// The first path's trajectories without and with the exact grasp rows (for the plot).
     #[serde(skip)]
     pub first: [Trace; 2],
-}
-
-/// The cup frame {c} of `grasp` on the Denso's flange.
-fn cup_frame(grasp: &Grasp) -> FrameRef {
-    FrameRef {
-        link: 5,
-        offset: Vec3(grasp.cup.offset),
-    }
 }
 
 /// Joint angles putting the cup's origin at `target` with its z axis straight down (−z of the
@@ -343,7 +335,7 @@ pub fn experiment(grasp: &Grasp, paths: usize, seed: u64) -> Result<ExperimentRe
     let g = robot.gravity_vector();
     let exact_rows = GraspRows::new(grasp, &chain, &exact, g)?;
     let approx_rows = GraspRows::new(grasp, &chain, &approx, g)?;
-    let frame = cup_frame(grasp);
+    let frame = grasp.frame_on(&chain, [0.0; 3])?;
     let mut rng = SplitMix64::new(seed);
     let mut out = Vec::with_capacity(paths);
     let mut first = [Trace::default(), Trace::default()];

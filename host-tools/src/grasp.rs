@@ -246,6 +246,47 @@ impl Grasp {
         })
     }
 
+    /// The frame at `at` in the cup frame {c} (axes of {c}) on `chain`: on the cup's link (or
+    /// the last moving link), through its fixed joints; errors name the link when it does not
+    /// move or is rotated from its body (the friction cones need the link's axes).
+    pub fn frame_on(&self, chain: &crate::urdf::UrdfChain, at: [f64; 3]) -> Result<FrameRef> {
+        let link = match &self.cup.link {
+            Some(name) => name.clone(),
+            None => chain
+                .link_names
+                .last()
+                .cloned()
+                .context("the robot has no moving link")?,
+        };
+        let Some(placed) = chain.frames.iter().find(|f| f.name == link) else {
+            let names: Vec<&str> = chain.frames.iter().map(|f| f.name.as_str()).collect();
+            return Err(bad(format!(
+                "cup.link = {link:?}: the robot has no such link; its links are {}",
+                names.join(", ")
+            )));
+        };
+        let Some(body) = placed.body else {
+            return Err(bad(format!(
+                "cup.link = {link:?} is fixed to the base and never moves"
+            )));
+        };
+        let rot = placed.placement.rot.0;
+        let identity =
+            (0..3).all(|r| (0..3).all(|c| (rot[r][c] - f64::from(u8::from(r == c))).abs() < 1e-12));
+        ensure_input!(
+            identity,
+            "cup.link = {link:?} is rotated from the body it is fixed to; name that body's first \
+             link ({}) and give the offset there",
+            chain.link_names.get(body).map_or("?", String::as_str)
+        );
+        let o = self.cup.offset;
+        let in_link = Vec3([o[0] + at[0], o[1] + at[1], o[2] + at[2]]);
+        Ok(FrameRef {
+            link: body,
+            offset: placed.placement.point_to_parent(in_link),
+        })
+    }
+
     /// The candidate vertices of `W_c`: every sum of one force-pyramid vertex per contact
     /// point, plus the suction (module docs), `5ⁿ` wrenches.
     pub fn wrench_candidates(&self) -> Vec<Wrench> {
@@ -340,7 +381,7 @@ impl Grasp {
             let worst = hull
                 .facets
                 .iter()
-                .map(|f| guides.iter().filter(|g| f.value(g) > 0.0).count())
+                .map(|f| guides.iter().filter(|g| f.beyond(g)).count())
                 .enumerate()
                 .max_by_key(|&(_, n)| n);
             let Some((k, _)) = worst.filter(|&(_, n)| n > 0) else {
@@ -354,7 +395,8 @@ impl Grasp {
                 .filter(|v| !y.contains(v))
                 .map(|v| (facet.value(v), v))
                 .max_by(|a, b| a.0.total_cmp(&b.0));
-            let Some((_, v)) = far.filter(|(d, _)| *d > 0.0) else {
+            let Some((_, v)) = far.filter(|(d, _)| *d > TIE_TOL * (1.0 + facet.offset.abs()))
+            else {
                 break;
             };
             y.push(*v);
@@ -406,47 +448,9 @@ impl GraspRows {
         polytope: &WrenchPolytope,
         gravity: [f64; 3],
     ) -> Result<Self> {
-        let link = match &grasp.cup.link {
-            Some(name) => name.clone(),
-            None => chain
-                .link_names
-                .last()
-                .cloned()
-                .context("the robot has no moving link")?,
-        };
-        let Some(placed) = chain.frames.iter().find(|f| f.name == link) else {
-            let names: Vec<&str> = chain.frames.iter().map(|f| f.name.as_str()).collect();
-            return Err(bad(format!(
-                "cup.link = {link:?}: the robot has no such link; its links are {}",
-                names.join(", ")
-            )));
-        };
-        let Some(body) = placed.body else {
-            return Err(bad(format!(
-                "cup.link = {link:?} is fixed to the base and never moves"
-            )));
-        };
-        let rot = placed.placement.rot.0;
-        let identity =
-            (0..3).all(|r| (0..3).all(|c| (rot[r][c] - f64::from(u8::from(r == c))).abs() < 1e-12));
-        ensure_input!(
-            identity,
-            "cup.link = {link:?} is rotated from the body it is fixed to; name that body's first \
-             link ({}) and give the offset there",
-            chain.link_names.get(body).map_or("?", String::as_str)
-        );
-        let c = &grasp.cup;
         let com = grasp.object.com_in_cup;
-        let in_link = Vec3([
-            c.offset[0] + com[0],
-            c.offset[1] + com[1],
-            c.offset[2] + com[2],
-        ]);
         Ok(GraspRows {
-            frame: FrameRef {
-                link: body,
-                offset: placed.placement.point_to_parent(in_link),
-            },
+            frame: grasp.frame_on(chain, com)?,
             object: grasp.object.clone(),
             facets: polytope.facets.clone(),
             gravity,
@@ -553,10 +557,21 @@ pub struct Facet {
     pub offset: f64,
 }
 
+/// Points within this of a facet, relative to its offset, count as on it when the guided
+/// approximation counts and picks points beyond a facet: exact vertices lie on facets of the
+/// hull, and a rounding's sign must not decide what is added (the result would change with the
+/// order of a dot product's terms).
+const TIE_TOL: f64 = 1e-9;
+
 impl Facet {
     /// `n · w − offset` (> 0 outside).
     pub fn value(&self, w: &Wrench) -> f64 {
         dot(&self.normal, w) - self.offset
+    }
+
+    /// Whether `w` lies beyond the facet by more than [`TIE_TOL`].
+    fn beyond(&self, w: &Wrench) -> bool {
+        self.value(w) > TIE_TOL * (1.0 + self.offset.abs())
     }
 }
 
