@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Fuzz the parsers of the host tools and the runner for a bounded time each:
 # `host-tools/fuzz/run.sh [seconds per target]` (default 15; two targets run at a time).
-# Targets: parse_urdf, parse_runner_config, parse_path_file, parse_anchor (the table has its
-# own, core/fuzz/run.sh).
+# Targets: parse_urdf, parse_runner_config, parse_path_file, parse_anchor, parse_grasp_file (the
+# table has its own, core/fuzz/run.sh).
 # Each corpus is seeded with the shipped files of its kind. Memory is capped (-rss_limit_mb,
 # -malloc_limit_mb): an input that makes a parser allocate without bound is a crash.
 # Installs cargo-fuzz if missing; on a stable toolchain RUSTC_BOOTSTRAP=1 unlocks the
@@ -32,6 +32,7 @@ seed() {   # seed <target> <files…>: copy the files that exist into the target
 seed parse_urdf "$REPO"/host-tools/models/*.urdf "$REPO"/rt-runner/tests/data/*.urdf
 seed parse_path_file "$REPO"/host-tools/paths/*.toml "$REPO"/rt-runner/tests/data/*_path.toml
 seed parse_runner_config "$REPO"/rt-runner/data/*.toml
+seed parse_grasp_file "$REPO"/host-tools/grasps/*.toml
 printf 'transport = "iceoryx2"\n[robot]\nname = "r"\nurdf = "r.urdf"\n[watchdog]\nq_min = [-1, -1]\nq_max = [1, 1]\n[stop]\nhold_ms = 100\n' \
   > corpus/parse_runner_config/seed_minimal.toml
 seed parse_anchor $(ls "$REPO"/../shared/anchors/instances/*.json 2>/dev/null | grep -v toppra || true)
@@ -49,7 +50,7 @@ fuzz() {   # fuzz <target>: run it for SECS, its output in logs/<target>.log
 }
 # Two targets at a time (one per core of the CI machine).
 failed=()
-for pair in "parse_urdf parse_runner_config" "parse_path_file parse_anchor"; do
+for pair in "parse_urdf parse_runner_config" "parse_path_file parse_anchor" "parse_grasp_file"; do
   pids=()
   for target in $pair; do
     fuzz "$target" &

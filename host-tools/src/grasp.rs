@@ -29,19 +29,15 @@
 //! realizes them. Its size and the fraction of the exact volume it covers are reported
 //! (volumes from the triangulated hulls).
 
-use std::path::Path;
-
 use anyhow::{Context, Result};
-use serde::Deserialize;
 use toptrack_core::dynamics::{FrameRef, Inertia, Mat3, Robot, Vec3};
 use toptrack_core::path::PathPoint;
 use toptrack_core::topp::RowCoefficients;
 use toptrack_rt::sim::SplitMix64;
 
-use crate::input::{BadInputExt, InputKind, bad, ensure_input, read_text};
-
-/// A 6-D wrench `(τ_x, τ_y, τ_z, f_x, f_y, f_z)` \[N·m, N\] in the cup frame.
-pub type Wrench = [f64; 6];
+use crate::grasp_file::cross;
+pub use crate::grasp_file::{Cup, Grasp, Object, THESIS_NOTEBOOK_TOML, Wrench};
+use crate::input::{bad, ensure_input};
 
 /// Largest angular velocity of the guiding motions \[rad/s\].
 pub const GUIDE_OMEGA: f64 = 3.0;
@@ -55,197 +51,7 @@ pub const GUIDE_TILT: f64 = std::f64::consts::FRAC_PI_4;
 /// Standard gravity of the guiding motions \[m/s²\].
 pub const GRAVITY: f64 = 9.81;
 
-/// A grasp file as written.
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-struct GraspToml {
-    cup: CupToml,
-    object: ObjectToml,
-}
-
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-struct CupToml {
-    link: Option<String>,
-    offset_m: [f64; 3],
-    radius_m: f64,
-    contact_points: usize,
-    friction: f64,
-    suction_force_n: f64,
-    max_normal_force_n: f64,
-}
-
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-struct ObjectToml {
-    mass_kg: f64,
-    com_in_cup_m: [f64; 3],
-    inertia_kgm2: Vec<f64>,
-}
-
-/// The suction cup: where it sits and what its contact can do.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Cup {
-    /// The URDF link it is fixed to (`None`: the last).
-    pub link: Option<String>,
-    /// The cup frame's origin in that link's frame \[m\] (axes the link's).
-    pub offset: [f64; 3],
-    /// Radius of the contact circle \[m\].
-    pub radius: f64,
-    /// Contact points on it.
-    pub contact_points: usize,
-    /// Friction coefficient μ.
-    pub friction: f64,
-    /// Suction force `f_0 = PA` \[N\].
-    pub suction_force: f64,
-    /// Largest normal force per contact point \[N\].
-    pub max_normal_force: f64,
-}
-
-/// The object held: its mass, centre of mass (its body frame {b}, axes of {c}) and inertia.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Object {
-    /// Mass \[kg\].
-    pub mass: f64,
-    /// {b}'s origin, the centre of mass, in {c} \[m\].
-    pub com_in_cup: [f64; 3],
-    /// Rotational inertia about the centre of mass in {b}'s axes \[kg·m²\], row-major.
-    pub inertia: [[f64; 3]; 3],
-}
-
-impl Object {
-    /// `I v`.
-    pub fn inertia_times(&self, v: [f64; 3]) -> [f64; 3] {
-        core::array::from_fn(|r| (0..3).map(|k| self.inertia[r][k] * v[k]).sum())
-    }
-
-    /// A wrench `(τ, f)` at the centre of mass ({b}) moved to the cup frame {c}
-    /// (`τ_c = τ_b + p_cb × f_b`, same axes).
-    pub fn to_cup(&self, moment: [f64; 3], force: [f64; 3]) -> Wrench {
-        let shift = cross(self.com_in_cup, force);
-        [
-            moment[0] + shift[0],
-            moment[1] + shift[1],
-            moment[2] + shift[2],
-            force[0],
-            force[1],
-            force[2],
-        ]
-    }
-
-    /// The wrench the cup must exert on the object, in {c}, for its motion: angular
-    /// velocity `omega` and acceleration `alpha` (rad/s, rad/s²), the classical acceleration of
-    /// its centre of mass `accel` and gravity `gravity` (m/s²), all in {c}'s axes (thesis
-    /// Eq. 4.9: `w_b = (I α + ω × I ω, m (a − g))` at the centre of mass, moved to {c}).
-    pub fn required_wrench(
-        &self,
-        omega: [f64; 3],
-        alpha: [f64; 3],
-        accel: [f64; 3],
-        gravity: [f64; 3],
-    ) -> Wrench {
-        let i_alpha = self.inertia_times(alpha);
-        let gyro = cross(omega, self.inertia_times(omega));
-        let moment = core::array::from_fn(|k| i_alpha[k] + gyro[k]);
-        let force = core::array::from_fn(|k| self.mass * (accel[k] - gravity[k]));
-        self.to_cup(moment, force)
-    }
-}
-
-/// A grasp: a cup and the object it holds.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Grasp {
-    /// The cup.
-    pub cup: Cup,
-    /// The object.
-    pub object: Object,
-}
-
-/// Ranges of the grasp file's values (checked, named in the messages).
-const RADIUS_RANGE: (f64, f64) = (1e-4, 0.5);
-const CONTACT_POINTS_RANGE: (usize, usize) = (3, 8);
-const FRICTION_RANGE: (f64, f64) = (1e-3, 2.0);
-const FORCE_RANGE: (f64, f64) = (1e-3, 1e5);
-const MASS_RANGE: (f64, f64) = (1e-4, 100.0);
-const LENGTH_LIMIT: f64 = 2.0;
-
 impl Grasp {
-    /// Read, parse and check a grasp file; errors are bad input naming the file and the key.
-    pub fn load(path: &Path) -> Result<Self> {
-        let text = read_text(path, InputKind::GraspFile)?;
-        Self::parse(&text)
-            .with_context(|| format!("grasp file {}", path.display()))
-            .bad_input()
-    }
-
-    /// Parse and check grasp-file text.
-    pub fn parse(text: &str) -> Result<Self> {
-        let g: GraspToml = toml::from_str(text)?;
-        let c = &g.cup;
-        let in_range = |what: &str, v: f64, (lo, hi): (f64, f64), unit: &str| {
-            crate::input::finite_in(what, v, lo, hi, unit)
-        };
-        in_range("cup.radius_m", c.radius_m, RADIUS_RANGE, " m")?;
-        ensure_input!(
-            (CONTACT_POINTS_RANGE.0..=CONTACT_POINTS_RANGE.1).contains(&c.contact_points),
-            "cup.contact_points = {} is outside [{}, {}] (the exact hull has 5^n candidate \
-             vertices)",
-            c.contact_points,
-            CONTACT_POINTS_RANGE.0,
-            CONTACT_POINTS_RANGE.1
-        );
-        in_range("cup.friction", c.friction, FRICTION_RANGE, "")?;
-        in_range("cup.suction_force_n", c.suction_force_n, FORCE_RANGE, " N")?;
-        in_range(
-            "cup.max_normal_force_n",
-            c.max_normal_force_n,
-            FORCE_RANGE,
-            " N",
-        )?;
-        let o = &g.object;
-        in_range("object.mass_kg", o.mass_kg, MASS_RANGE, " kg")?;
-        for (what, v) in [
-            ("cup.offset_m", c.offset_m),
-            ("object.com_in_cup_m", o.com_in_cup_m),
-        ] {
-            for (k, x) in v.iter().enumerate() {
-                in_range(
-                    &format!("{what}[{k}]"),
-                    *x,
-                    (-LENGTH_LIMIT, LENGTH_LIMIT),
-                    " m",
-                )?;
-            }
-        }
-        let i = &o.inertia_kgm2;
-        let inertia = match i.len() {
-            3 => [[i[0], 0.0, 0.0], [0.0, i[1], 0.0], [0.0, 0.0, i[2]]],
-            9 => [[i[0], i[1], i[2]], [i[3], i[4], i[5]], [i[6], i[7], i[8]]],
-            n => {
-                return Err(bad(format!(
-                    "object.inertia_kgm2 has {n} values: give 3 (the diagonal) or 9 (row-major)"
-                )));
-            }
-        };
-        check_inertia(&inertia)?;
-        Ok(Grasp {
-            cup: Cup {
-                link: c.link.clone(),
-                offset: c.offset_m,
-                radius: c.radius_m,
-                contact_points: c.contact_points,
-                friction: c.friction,
-                suction_force: c.suction_force_n,
-                max_normal_force: c.max_normal_force_n,
-            },
-            object: Object {
-                mass: o.mass_kg,
-                com_in_cup: o.com_in_cup_m,
-                inertia,
-            },
-        })
-    }
-
     /// The frame at `at` in the cup frame {c} (axes of {c}) on `chain`: on the cup's link (or
     /// the last moving link), through its fixed joints; errors name the link when it does not
     /// move or is rotated from its body (the friction cones need the link's axes).
@@ -285,35 +91,6 @@ impl Grasp {
             link: body,
             offset: placed.placement.point_to_parent(in_link),
         })
-    }
-
-    /// The candidate vertices of `W_c`: every sum of one force-pyramid vertex per contact
-    /// point, plus the suction (module docs), `5ⁿ` wrenches.
-    pub fn wrench_candidates(&self) -> Vec<Wrench> {
-        let c = &self.cup;
-        let (mu_f, f) = (c.friction * c.max_normal_force, c.max_normal_force);
-        let pyramid = [
-            [0.0, 0.0, 0.0],
-            [mu_f, 0.0, f],
-            [-mu_f, 0.0, f],
-            [0.0, mu_f, f],
-            [0.0, -mu_f, f],
-        ];
-        let contact: Vec<[Wrench; 5]> = (0..c.contact_points)
-            .map(|k| {
-                let th = std::f64::consts::TAU * k as f64 / c.contact_points as f64;
-                let p = [c.radius * th.cos(), c.radius * th.sin(), 0.0];
-                pyramid.map(|f| point_force_wrench(p, f))
-            })
-            .collect();
-        let mut out = vec![[0.0, 0.0, 0.0, 0.0, 0.0, -c.suction_force]];
-        for vertices in &contact {
-            out = out
-                .iter()
-                .flat_map(|w| vertices.iter().map(move |v| add(w, v)))
-                .collect();
-        }
-        out
     }
 
     /// The exact polytope `W_c` (module docs).
@@ -701,50 +478,6 @@ fn determinant6(rows: &[Wrench]) -> f64 {
     det
 }
 
-/// Symmetric, positive definite (checked by Sylvester's criterion) and meeting the triangle
-/// inequality of principal moments.
-fn check_inertia(i: &[[f64; 3]; 3]) -> Result<()> {
-    ensure_input!(
-        i.iter().flatten().all(|v| v.is_finite() && v.abs() <= 1e3),
-        "object.inertia_kgm2: every value must be finite and at most 1000 kg·m² in magnitude"
-    );
-    let sym =
-        (0..3).all(|r| (0..3).all(|c| (i[r][c] - i[c][r]).abs() <= 1e-12 * (1.0 + i[r][c].abs())));
-    ensure_input!(sym, "object.inertia_kgm2 is not symmetric");
-    let m2 = i[0][0] * i[1][1] - i[0][1] * i[1][0];
-    let det = i[0][0] * (i[1][1] * i[2][2] - i[1][2] * i[2][1])
-        - i[0][1] * (i[1][0] * i[2][2] - i[1][2] * i[2][0])
-        + i[0][2] * (i[1][0] * i[2][1] - i[1][1] * i[2][0]);
-    ensure_input!(
-        i[0][0] > 0.0 && m2 > 0.0 && det > 0.0,
-        "object.inertia_kgm2 is not positive definite (a rigid body's inertia is)"
-    );
-    let d = [i[0][0], i[1][1], i[2][2]];
-    ensure_input!(
-        d[0] <= d[1] + d[2] && d[1] <= d[0] + d[2] && d[2] <= d[0] + d[1],
-        "object.inertia_kgm2: each diagonal moment must be at most the sum of the other two \
-         (a rigid body's are)"
-    );
-    Ok(())
-}
-
-fn point_force_wrench(p: [f64; 3], f: [f64; 3]) -> Wrench {
-    let t = cross(p, f);
-    [t[0], t[1], t[2], f[0], f[1], f[2]]
-}
-
-fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-
-fn add(a: &Wrench, b: &Wrench) -> Wrench {
-    core::array::from_fn(|k| a[k] + b[k])
-}
-
 #[inline]
 fn dot(a: &Wrench, b: &Wrench) -> f64 {
     // Two partial sums: the three per facet and row vectorize.
@@ -755,9 +488,6 @@ fn dot(a: &Wrench, b: &Wrench) -> f64 {
 fn scale(w: &Wrench, s: f64) -> Wrench {
     core::array::from_fn(|k| if k < 3 { w[k] * s } else { w[k] })
 }
-
-/// The shipped grasp of the thesis experiment.
-pub const THESIS_NOTEBOOK_TOML: &str = include_str!("../grasps/thesis_notebook.toml");
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used)]

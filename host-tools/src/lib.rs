@@ -10,6 +10,7 @@ pub mod demo_plot;
 pub mod dispatch;
 pub mod experiment;
 pub mod grasp;
+pub mod grasp_file;
 pub mod input;
 pub mod inspect;
 pub mod limits;

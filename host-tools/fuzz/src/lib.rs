@@ -1,6 +1,6 @@
 //! The parsers under fuzz, from the very source files the binaries build: the runner's file
-//! rules, `runner.toml` and URDF loader (`rt-runner/src/`), the host tools' path files and
-//! anchor instances (`host-tools/src/`). The few items those files take from the rest of their
+//! rules, `runner.toml` and URDF loader (`rt-runner/src/`), the host tools' path files, grasp
+//! files and anchor instances (`host-tools/src/`). The few items those files take from the rest of their
 //! crates are restated below with the same values.
 #![allow(missing_docs, dead_code)]
 
@@ -18,6 +18,9 @@ pub mod anchor;
 
 #[path = "../../src/pathfile.rs"]
 pub mod pathfile;
+
+#[path = "../../src/grasp_file.rs"]
+pub mod grasp_file;
 
 /// `toptrack_rt::messages::MAX_DOF` (that module needs iceoryx2).
 pub mod messages {
