@@ -37,7 +37,7 @@ use toptrack_rt::sim::SplitMix64;
 
 use crate::grasp_file::cross;
 pub use crate::grasp_file::{Cup, Grasp, Object, THESIS_NOTEBOOK_TOML, Wrench};
-use crate::input::{bad, ensure_input};
+use crate::input::ensure_input;
 
 /// Largest angular velocity of the guiding motions \[rad/s\].
 pub const GUIDE_OMEGA: f64 = 3.0;
@@ -64,18 +64,7 @@ impl Grasp {
                 .cloned()
                 .context("the robot has no moving link")?,
         };
-        let Some(placed) = chain.frames.iter().find(|f| f.name == link) else {
-            let names: Vec<&str> = chain.frames.iter().map(|f| f.name.as_str()).collect();
-            return Err(bad(format!(
-                "cup.link = {link:?}: the robot has no such link; its links are {}",
-                names.join(", ")
-            )));
-        };
-        let Some(body) = placed.body else {
-            return Err(bad(format!(
-                "cup.link = {link:?} is fixed to the base and never moves"
-            )));
-        };
+        let (body, placed) = crate::task_space::moving_link(chain, &link, "cup.link")?;
         let rot = placed.placement.rot.0;
         let identity =
             (0..3).all(|r| (0..3).all(|c| (rot[r][c] - f64::from(u8::from(r == c))).abs() < 1e-12));

@@ -18,7 +18,7 @@ use toptrack_core::topp::{Gridpoint, RowCoefficients};
 
 use crate::grasp::GraspRows;
 use crate::input::{bad, ensure_input};
-use crate::urdf::UrdfChain;
+use crate::urdf::{LinkFrame, UrdfChain};
 
 /// The acceleration polytope's largest conservative error when nothing else is asked
 /// (`--frame-accel-error`): 2 % of the limit, 162 facets (frequency 4, error 1.78 %; 1 %
@@ -74,19 +74,7 @@ pub fn parse_frame_limit(flag: &str, spec: &str, chain: &UrdfChain) -> Result<Fr
         max.is_finite() && max > 0.0 && max <= MAX_FRAME_LIMIT,
         "--{flag} {spec}: VALUE = {max} is outside (0, {MAX_FRAME_LIMIT}]"
     );
-    let Some(placed) = chain.frames.iter().find(|f| f.name == link) else {
-        let names: Vec<&str> = chain.frames.iter().map(|f| f.name.as_str()).collect();
-        return Err(bad(format!(
-            "--{flag} {spec}: the robot has no link {link:?}; its links are {}",
-            names.join(", ")
-        )));
-    };
-    let Some(body) = placed.body else {
-        return Err(bad(format!(
-            "--{flag} {spec}: link {link:?} is fixed to the base and never moves; name a link \
-             the joints move"
-        )));
-    };
+    let (body, placed) = moving_link(chain, link, &format!("--{flag} {spec}"))?;
     let offset = placed
         .placement
         .point_to_parent(Vec3([xyz[0], xyz[1], xyz[2]]));
@@ -95,6 +83,30 @@ pub fn parse_frame_limit(flag: &str, spec: &str, chain: &UrdfChain) -> Result<Fr
         frame: FrameRef { link: body, offset },
         max,
     })
+}
+
+/// The URDF link `link` of `chain` and the moving joint whose body carries it; errors (bad
+/// input, prefixed with `what`) name the links when there is no such link, and say so when it
+/// is fixed to the base.
+pub fn moving_link<'c>(
+    chain: &'c UrdfChain,
+    link: &str,
+    what: &str,
+) -> Result<(usize, &'c LinkFrame)> {
+    let Some(placed) = chain.frames.iter().find(|f| f.name == link) else {
+        let names: Vec<&str> = chain.frames.iter().map(|f| f.name.as_str()).collect();
+        return Err(bad(format!(
+            "{what}: the robot has no link {link:?}; its links are {}",
+            names.join(", ")
+        )));
+    };
+    let Some(body) = placed.body else {
+        return Err(bad(format!(
+            "{what}: link {link:?} is fixed to the base and never moves; name a link the joints \
+             move"
+        )));
+    };
+    Ok((body, placed))
 }
 
 /// A polytope inside the unit ball: rows `n_k · a ≤ 1 / ρ` with unit normals `n_k` at the
