@@ -24,6 +24,7 @@ fn main() {
                 interpolation: true,
                 duration: false,
                 coverage: false,
+                grasp: false,
             },
         ),
         ("seed_dof2_n4.topt", Shape::full(2, 4, 3)),

@@ -13,6 +13,7 @@
 //! | [`path`] | the geometric path `p(s)`, `p'(s)`, `p''(s)`: cubic splines and piecewise polynomials |
 //! | [`topp`] | TOPP-RA (thesis Alg. 1): constraints per gridpoint, controllable and reachable sets, greedy forward pass, time profiles |
 //! | [`dynamics`] | serial-chain rigid-body dynamics (RNEA, mass matrix, forward dynamics) |
+//! | [`grasp`] | the suction-cup grasp constraint (thesis Ch. 4): the object's required wrench, its polytope, per path point and per tick |
 //! | [`robust`] | robust controllable sets under bounded coefficient perturbations (thesis §6.3) |
 //! | [`hash`] | SHA-256 (FIPS 180-4) and the canonical robot-model hash stored in tables |
 //! | [`tracking`] | the TOPT tracking law (thesis §6.3.3), Online Scaling and trajectory-tracking baselines, safe stop |
@@ -32,6 +33,7 @@ mod fmt;
 
 pub mod dynamics;
 pub mod error;
+pub mod grasp;
 pub mod hash;
 pub mod lp2d;
 pub mod notation;

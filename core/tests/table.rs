@@ -101,6 +101,11 @@ fn assert_same(v: &TableView<'_>, t: &OwnedTable) {
             .as_ref()
             .map(|(h, rows)| (bits(h.iter().copied()), bits(rows.iter().copied())))
     );
+    let grasp = v.grasp().map(|g| {
+        assert_eq!(g.n_facets(), g.facets().len());
+        (g.frame, g.object, g.facets().collect::<Vec<_>>())
+    });
+    assert_eq!(grasp, t.grasp);
     assert_eq!(
         bits(v.section(Section::XNominal).iter()),
         bits(t.x_nominal.iter().copied())
@@ -272,13 +277,8 @@ fn targeted_corruptions_give_their_error() {
             found: 256
         }
     );
-    assert_eq!(
-        case(&|b| set_u32(b, 52, 1)),
-        TableError::BadHeader {
-            field: HeaderField::Reserved,
-            found: 1
-        }
-    );
+    // Grasp facets without the grasp flag (the full shape's grasp flag cleared is a length
+    // error first, so set the count on a table whose flag is clear: checked by the grasp test).
     // CRC: one value changed, CRC not recomputed.
     let e = case(&|b| {
         let off = section_offset(b, Section::Grid) + 8;
@@ -417,6 +417,52 @@ fn targeted_corruptions_give_their_error() {
     assert_eq!(
         case(&|b| set_f64(b, Section::Radius, 3, -1e-3)),
         TableError::NegativeRadius { row: 3 }
+    );
+    // The grasp section: the link (whole, < dof), the mass, a facet normal, a NaN, and the
+    // facet count against the flag and the section's length.
+    let facets = t.grasp.as_ref().map(|g| g.2.len()).unwrap() as u32;
+    for (index, v) in [(0, 2.5), (0, 6.0), (0, -1.0), (4, 0.0)] {
+        assert_eq!(
+            case(&|b| set_f64(b, Section::Grasp, index, v)),
+            TableError::BadGrasp { index },
+            "value {index} = {v}"
+        );
+    }
+    assert_eq!(
+        case(&|b| (17..23).for_each(|k| set_f64(b, Section::Grasp, k, 0.0))),
+        TableError::BadGrasp { index: 17 }
+    );
+    assert_eq!(
+        case(&|b| set_f64(b, Section::Grasp, 3, f64::NAN)),
+        TableError::NonFinite {
+            section: Section::Grasp,
+            index: 3
+        }
+    );
+    assert_eq!(
+        case(&|b| set_u32(b, 52, facets + 1)),
+        TableError::SectionLength {
+            section: Section::Grasp,
+            expected: 8 * (17 + 7 * (facets as u64 + 1)),
+            found: 8 * (17 + 7 * facets as u64)
+        }
+    );
+    assert_eq!(
+        case(&|b| set_u32(b, 52, 0)),
+        TableError::CountOutOfRange {
+            count: Count::GraspFacets,
+            found: 0,
+            max: 1 << 16
+        }
+    );
+    let flags = u32::from_le_bytes(good[20..24].try_into().unwrap());
+    assert_eq!(
+        case(&|b| set_u32(b, 20, flags & !toptrack_core::table::FLAG_GRASP)),
+        TableError::CountOutOfRange {
+            count: Count::GraspFacets,
+            found: facets as u64,
+            max: 0
+        }
     );
     // The coverage section: its head (payload) and a row bound.
     assert_eq!(
@@ -659,9 +705,9 @@ fn shape() -> impl Strategy<Value = (u64, Shape)> {
         1usize..=8,
         1usize..=64,
         1usize..=12,
-        any::<[bool; 5]>(),
+        any::<[bool; 6]>(),
     )
-        .prop_map(|(seed, dof, n, m, [r, a, i, d, c])| {
+        .prop_map(|(seed, dof, n, m, [r, a, i, d, c, g])| {
             (
                 seed,
                 Shape {
@@ -673,6 +719,7 @@ fn shape() -> impl Strategy<Value = (u64, Shape)> {
                     interpolation: i,
                     duration: d,
                     coverage: c,
+                    grasp: g,
                 },
             )
         })

@@ -31,11 +31,11 @@
 
 use anyhow::{Context, Result};
 use toptrack_core::dynamics::{FrameRef, Inertia, Mat3, Robot, Vec3};
+use toptrack_core::grasp::GraspConstraint;
 use toptrack_core::path::PathPoint;
 use toptrack_core::topp::RowCoefficients;
 use toptrack_rt::sim::SplitMix64;
 
-use crate::grasp_file::cross;
 pub use crate::grasp_file::{Cup, Grasp, Object, THESIS_NOTEBOOK_TOML, Wrench};
 use crate::input::ensure_input;
 
@@ -147,7 +147,7 @@ impl Grasp {
             let worst = hull
                 .facets
                 .iter()
-                .map(|f| guides.iter().filter(|g| f.beyond(g)).count())
+                .map(|f| guides.iter().filter(|g| beyond(f, g)).count())
                 .enumerate()
                 .max_by_key(|&(_, n)| n);
             let Some((k, _)) = worst.filter(|&(_, n)| n > 0) else {
@@ -235,26 +235,26 @@ impl GraspRows {
         Inertia::from_com(o.mass, self.frame.offset, Mat3(i))
     }
 
+    /// The grasp as the core's constraint (the planner's rows, the TOPT law's interval).
+    pub fn constraint(&self) -> GraspConstraint<'_> {
+        GraspConstraint {
+            frame: self.frame,
+            object: &self.object,
+            gravity: self.gravity,
+            facets: &self.facets,
+        }
+    }
+
     /// The wrench in {c} the cup must exert as `(A, B, C)`: `w_c = A u + B x + C` at the path
-    /// point `pt`.
+    /// point `pt` ([`GraspConstraint::path_coefficients`]).
     pub fn wrench_coefficients<const D: usize>(
         &self,
         robot: &Robot<D>,
         pt: &PathPoint<D>,
     ) -> Result<[Wrench; 3]> {
-        let m = robot
-            .frame_motion(self.frame, &pt.q, &pt.dq, &pt.ddq)
-            .map_err(|e| anyhow::anyhow!("{e}"))?;
-        let o = &self.object;
-        let (w1, v1) = (m.velocity.ang.0, m.velocity.lin);
-        let (ax, lx) = (m.acceleration.ang.0, m.acceleration.lin);
-        let gyro = cross(w1, o.inertia_times(w1));
-        let i_ax = o.inertia_times(ax);
-        let g_b = m.rotation.tr_mul_vec(Vec3(self.gravity));
-        let a = o.to_cup(o.inertia_times(w1), (v1 * o.mass).0);
-        let b = o.to_cup(core::array::from_fn(|k| i_ax[k] + gyro[k]), (lx * o.mass).0);
-        let c = o.to_cup([0.0; 3], (g_b * -o.mass).0);
-        Ok([a, b, c])
+        self.constraint()
+            .path_coefficients(robot, pt)
+            .map_err(|e| anyhow::anyhow!("{e}"))
     }
 
     /// The general rows' coefficients at `pt` into `out` (one per facet).
@@ -269,9 +269,9 @@ impl GraspRows {
         };
         for (o, f) in out.iter_mut().zip(&self.facets) {
             *o = RowCoefficients {
-                a: dot(&f.normal, &a),
-                b: dot(&f.normal, &b),
-                c: dot(&f.normal, &c),
+                a: f.dot(&a),
+                b: f.dot(&b),
+                c: f.dot(&c),
             };
         }
     }
@@ -285,20 +285,11 @@ impl GraspRows {
         qd: &[f64; D],
         qdd: &[f64; D],
     ) -> f64 {
-        let Ok(m) = robot.frame_motion(self.frame, q, qd, qdd) else {
-            return f64::NAN;
-        };
-        let g_b = m.rotation.tr_mul_vec(Vec3(self.gravity));
-        let wc = self.object.required_wrench(
-            m.velocity.ang.0,
-            m.acceleration.ang.0,
-            m.acceleration.lin.0,
-            g_b.0,
-        );
-        self.facets
-            .iter()
-            .map(|fc| toptrack_core::topp::general::ratio(dot(&fc.normal, &wc), fc.offset))
-            .fold(0.0, f64::max)
+        let grasp = self.constraint();
+        match grasp.wrench(robot, q, qd, qdd) {
+            Ok(w) => grasp.ratio(&w),
+            Err(_) => f64::NAN,
+        }
     }
 }
 
@@ -315,13 +306,7 @@ pub struct Approximation {
 
 /// One facet row `n · w ≤ offset` of a wrench polytope (`n` a unit normal in the hull's
 /// scaled coordinates, moments divided by the cup radius, given here in wrench units).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Facet {
-    /// Coefficients of `(τ, f)`.
-    pub normal: Wrench,
-    /// Offset.
-    pub offset: f64,
-}
+pub use toptrack_core::grasp::WrenchFacet as Facet;
 
 /// Points within this of a facet, relative to its offset, count as on it when the guided
 /// approximation counts and picks points beyond a facet: exact vertices lie on facets of the
@@ -329,16 +314,9 @@ pub struct Facet {
 /// order of a dot product's terms).
 const TIE_TOL: f64 = 1e-9;
 
-impl Facet {
-    /// `n · w − offset` (> 0 outside).
-    pub fn value(&self, w: &Wrench) -> f64 {
-        dot(&self.normal, w) - self.offset
-    }
-
-    /// Whether `w` lies beyond the facet by more than [`TIE_TOL`].
-    fn beyond(&self, w: &Wrench) -> bool {
-        self.value(w) > TIE_TOL * (1.0 + self.offset.abs())
-    }
+/// Whether `w` lies beyond the facet `f` by more than [`TIE_TOL`].
+fn beyond(f: &Facet, w: &Wrench) -> bool {
+    f.value(w) > TIE_TOL * (1.0 + f.offset.abs())
 }
 
 /// A convex polytope of wrenches: its facet rows and its vertices.
@@ -467,12 +445,6 @@ fn determinant6(rows: &[Wrench]) -> f64 {
     det
 }
 
-#[inline]
-fn dot(a: &Wrench, b: &Wrench) -> f64 {
-    // Two partial sums: the three per facet and row vectorize.
-    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]) + (a[3] * b[3] + a[4] * b[4] + a[5] * b[5])
-}
-
 /// Moments times `s`, forces unchanged.
 fn scale(w: &Wrench, s: f64) -> Wrench {
     core::array::from_fn(|k| if k < 3 { w[k] * s } else { w[k] })
@@ -598,7 +570,7 @@ mod tests {
             let ratio = rows
                 .facets
                 .iter()
-                .map(|f| toptrack_core::topp::general::ratio(dot(&f.normal, &affine), f.offset))
+                .map(|f| toptrack_core::topp::general::ratio(f.dot(&affine), f.offset))
                 .fold(0.0, f64::max);
             assert!(
                 (ratio - direct).abs() <= 1e-12 * (1.0 + direct.abs()),

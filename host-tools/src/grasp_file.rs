@@ -9,10 +9,12 @@ use std::path::Path;
 use anyhow::{Context, Result, bail, ensure};
 use serde::Deserialize;
 
+use toptrack_core::grasp::cross;
+
 use crate::input::{BadInputExt, InputKind, read_text};
 
 /// A 6-D wrench `(τ_x, τ_y, τ_z, f_x, f_y, f_z)` \[N·m, N\] in the cup frame.
-pub type Wrench = [f64; 6];
+pub use toptrack_core::grasp::Wrench;
 
 /// A grasp file as written.
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -61,55 +63,9 @@ pub struct Cup {
     pub max_normal_force: f64,
 }
 
-/// The object held: its mass, centre of mass (its body frame {b}, axes of {c}) and inertia.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Object {
-    /// Mass \[kg\].
-    pub mass: f64,
-    /// {b}'s origin, the centre of mass, in {c} \[m\].
-    pub com_in_cup: [f64; 3],
-    /// Rotational inertia about the centre of mass in {b}'s axes \[kg·m²\], row-major.
-    pub inertia: [[f64; 3]; 3],
-}
-
-impl Object {
-    /// `I v`.
-    pub fn inertia_times(&self, v: [f64; 3]) -> [f64; 3] {
-        core::array::from_fn(|r| (0..3).map(|k| self.inertia[r][k] * v[k]).sum())
-    }
-
-    /// A wrench `(τ, f)` at the centre of mass ({b}) moved to the cup frame {c}
-    /// (`τ_c = τ_b + p_cb × f_b`, same axes).
-    pub fn to_cup(&self, moment: [f64; 3], force: [f64; 3]) -> Wrench {
-        let shift = cross(self.com_in_cup, force);
-        [
-            moment[0] + shift[0],
-            moment[1] + shift[1],
-            moment[2] + shift[2],
-            force[0],
-            force[1],
-            force[2],
-        ]
-    }
-
-    /// The wrench the cup must exert on the object, in {c}, for its motion: angular
-    /// velocity `omega` and acceleration `alpha` (rad/s, rad/s²), the classical acceleration of
-    /// its centre of mass `accel` and gravity `gravity` (m/s²), all in {c}'s axes (thesis
-    /// Eq. 4.9: `w_b = (I α + ω × I ω, m (a − g))` at the centre of mass, moved to {c}).
-    pub fn required_wrench(
-        &self,
-        omega: [f64; 3],
-        alpha: [f64; 3],
-        accel: [f64; 3],
-        gravity: [f64; 3],
-    ) -> Wrench {
-        let i_alpha = self.inertia_times(alpha);
-        let gyro = cross(omega, self.inertia_times(omega));
-        let moment = core::array::from_fn(|k| i_alpha[k] + gyro[k]);
-        let force = core::array::from_fn(|k| self.mass * (accel[k] - gravity[k]));
-        self.to_cup(moment, force)
-    }
-}
+/// The object held: its mass, centre of mass (its body frame {b}, axes of {c}) and inertia;
+/// its required wrench (thesis Eq. 4.9) is the core's.
+pub use toptrack_core::grasp::HeldObject as Object;
 
 /// A grasp: a cup and the object it holds.
 #[derive(Debug, Clone, PartialEq)]
@@ -273,14 +229,6 @@ fn check_inertia(i: &[[f64; 3]; 3]) -> Result<()> {
 fn point_force_wrench(p: [f64; 3], f: [f64; 3]) -> Wrench {
     let t = cross(p, f);
     [t[0], t[1], t[2], f[0], f[1], f[2]]
-}
-
-pub(crate) fn cross(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 fn add(a: &Wrench, b: &Wrench) -> Wrench {

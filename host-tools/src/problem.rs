@@ -382,6 +382,11 @@ pub struct Solution<const R: usize> {
     pub refinement: Option<ContinuousSolution>,
     /// Wall-clock time of each phase.
     pub timing: PhaseTimes,
+    /// The stage LP rows of the general (task-space, grasp) rows, `general_per_stage` per
+    /// stage ([`topp::general::build_stages`]); empty without them.
+    pub general: Vec<Row>,
+    /// Rows per stage in `general`.
+    pub general_per_stage: usize,
 }
 
 /// Wall-clock time of each phase of a solve \[µs\].
@@ -440,14 +445,20 @@ impl<const R: usize> Solution<R> {
         self.u.len()
     }
 
-    /// The TOPP-RA instance this solution solves (with its interior points when continuous).
+    /// The TOPP-RA instance this solution solves (with its interior points when continuous,
+    /// and its general rows).
     pub fn instance<'a>(&'a self, bounds: &'a RowBounds<R>, scheme: Scheme) -> Instance<'a, R> {
-        let inst = Instance::new(&self.grid, bounds, scheme);
-        if self.midpoints.is_empty() {
-            inst
-        } else {
-            inst.with_interior(&self.midpoints, &self.ends)
+        let mut inst = Instance::new(&self.grid, bounds, scheme);
+        if !self.midpoints.is_empty() {
+            inst = inst.with_interior(&self.midpoints, &self.ends);
         }
+        if self.general_per_stage > 0 {
+            inst = inst.with_general(topp::general::GeneralStages {
+                per_stage: self.general_per_stage,
+                rows: &self.general,
+            });
+        }
+        inst
     }
 }
 
@@ -556,10 +567,12 @@ impl<const R: usize> ContinuousStore<R> {
     }
 
     /// The first `n` stages' grid, midpoints, sets and profile, with the profile in time.
+    /// `general_per_stage` general LP rows per stage.
     fn into_solution(
         mut self,
         refinement: ContinuousSolution,
         mut timing: PhaseTimes,
+        general_per_stage: usize,
     ) -> Result<Solution<R>, ToppError> {
         let t0 = std::time::Instant::now();
         let n = refinement.n_stages;
@@ -586,6 +599,11 @@ impl<const R: usize> ContinuousStore<R> {
             duration,
             refinement: Some(refinement),
             timing,
+            general: {
+                self.general_stage_rows.truncate(n * general_per_stage);
+                self.general_stage_rows
+            },
+            general_per_stage,
         })
     }
 }
@@ -628,7 +646,10 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 refined
             };
             match refined {
-                Ok(sol) => return store.into_solution(sol, timing),
+                Ok(sol) => {
+                    let per_stage = topp::general::rows_per_stage(self.general_rows(), self.scheme, true);
+                    return store.into_solution(sol, timing, per_stage);
+                }
                 Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
                     capacity = 2 * gridpoints;
                 }
@@ -686,6 +707,12 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             duration,
             refinement: None,
             timing,
+            general_per_stage: if self.general_rows() > 0 {
+                topp::general::rows_per_stage(self.general_rows(), self.scheme, false)
+            } else {
+                0
+            },
+            general: buf.general_stages,
         })
     }
 

@@ -9,7 +9,9 @@ use crate::topp::{Instance, Interval, ToppError};
 ///
 /// `K_N = terminal ∩ [0, x_max,N]`; each `K_i` is [`RobustStage::one_step_set`] of `K_{i+1}`,
 /// conservative and within [`super::X_REL_TOL`] of the exact set (module doc). Takes any grid
-/// of [`crate::topp::Gridpoint`]s (torque rows from the dynamics, or any other rows).
+/// of [`crate::topp::Gridpoint`]s (torque rows from the dynamics, or any other rows), and
+/// the instance's general rows ([`Instance::general_rows`], unperturbed:
+/// [`RobustStage::one_step_set_with`]).
 ///
 /// Errors: [`RobustError::SetEmpty`] with the gridpoint whose set became empty,
 /// [`RobustError::InvalidPerturbation`], and the TOPP-RA checks as
@@ -54,7 +56,7 @@ pub fn robust_controllable_sets<const R: usize>(
         };
         let interior = instance.stage_points(i);
         let stage = RobustStage::new(here, next, interior, instance.bounds, instance.scheme, p);
-        let Some(k_i) = stage.one_step_set(k_next) else {
+        let Some(k_i) = stage.one_step_set_with(k_next, instance.general_rows(i)) else {
             debug!("robust K_{} empty", i);
             return Err(RobustError::SetEmpty { gridpoint: i });
         };
@@ -74,6 +76,7 @@ mod tests {
 
     use super::*;
     use crate::robust::robust_one_step_set;
+    use crate::lp2d::Row;
     use crate::topp::{Gridpoint, RowBounds, Scheme};
 
     /// Tiny deterministic generator for test data (SplitMix64).
@@ -369,6 +372,53 @@ mod tests {
             // The robust sets are strictly smaller somewhere in the middle.
             assert!(k1[25].hi < k0[25].hi * 0.999, "{:?} {:?}", k1[25], k0[25]);
             assert!(k0[0].hi > 1.0);
+        }
+    }
+
+    /// The general rows join the robust sets as they join the nominal ones: with R = 0 the
+    /// robust pass over a grid with general rows gives the nominal controllable sets of the
+    /// same instance (within the root finder's tolerance, never outside), and rows that bind
+    /// make the sets smaller than without them.
+    #[test]
+    fn general_rows_join_the_robust_sets() {
+        use crate::topp::general::{GeneralRows, RowCoefficients, build_stages, rows_per_stage};
+        let (grid, bounds) = smooth_instance(40, None);
+        // Two rows per point: a speed cap `x ≤ 2 + sin 4s` and an acceleration row.
+        let m = 2;
+        let coefficients: Vec<RowCoefficients> = grid
+            .iter()
+            .flat_map(|g| {
+                let s = g.s;
+                [
+                    RowCoefficients { a: 0.0, b: 1.0 / (2.0 + libm::sin(4.0 * s)), c: 0.0 },
+                    RowCoefficients { a: 1.0, b: 0.3 * libm::cos(3.0 * s), c: 0.1 },
+                ]
+            })
+            .collect();
+        let limit = [1.0, 1.5];
+        for scheme in [Scheme::Collocation, Scheme::Interpolation] {
+            let rows = GeneralRows { limit: &limit, grid: &coefficients, mid: &[], end: &[] };
+            let mut stage_rows = std::vec![Row::ZERO; 40 * rows_per_stage(m, scheme, false)];
+            let stages = build_stages(&grid, &rows, scheme, &mut stage_rows).unwrap();
+            let plain = Instance::new(&grid, &bounds, scheme);
+            let inst = plain.with_general(stages);
+            let terminal = Interval::new(0.0, 1e-8);
+            let (mut nominal, mut robust, mut without) =
+                ([Interval::ZERO; 41], [Interval::ZERO; 41], [Interval::ZERO; 41]);
+            crate::topp::controllable_sets(&inst, terminal, &mut nominal).unwrap();
+            robust_controllable_sets(&inst, &Perturbation::NONE, terminal, &mut robust).unwrap();
+            robust_controllable_sets(&plain, &Perturbation::NONE, terminal, &mut without)
+                .unwrap();
+            for i in 0..41 {
+                let (n, r) = (nominal[i], robust[i]);
+                let tol = 1e-8 * (1.0 + n.hi);
+                assert!(r.hi <= n.hi + tol && r.hi >= n.hi - tol, "{scheme:?} K_{i}: {r:?} vs {n:?}");
+                assert!(r.lo >= n.lo - tol && r.lo <= n.lo + tol, "{scheme:?} K_{i}: {r:?} vs {n:?}");
+            }
+            assert!(
+                (0..40).any(|i| robust[i].hi < 0.9 * without[i].hi),
+                "{scheme:?}: the general rows never bind"
+            );
         }
     }
 

@@ -11,7 +11,8 @@
 //! two steps) that only ever moves the *inner* end to points verified feasible. See the module
 //! documentation of [`crate::robust`] for the error bound.
 
-use super::row::RobustRow;
+use super::row::{RobustRow, linear_sublevel};
+use crate::lp2d::Row;
 use super::{Perturbation, X_ABS_TOL, X_HUGE, X_REL_TOL};
 use crate::topp::constraints::{SLOTS_PER_CONSTRAINT, stage_velocity};
 use crate::topp::{Gridpoint, Interval, RowBounds, Scheme, StagePoints};
@@ -195,7 +196,7 @@ impl<const R: usize> RobustStage<R> {
     /// against `x_max`.
     #[inline]
     pub fn u_interval(&self, x: f64, target: Interval) -> Option<Interval> {
-        let (lo, hi) = self.bracket_u(x, target)?;
+        let (lo, hi) = self.bracket_u(x, target, &[])?;
         if lo <= hi {
             Some(Interval::new(lo, hi))
         } else {
@@ -205,11 +206,18 @@ impl<const R: usize> RobustStage<R> {
 
     /// `(max lower ends, min upper ends)`, `None` if a row alone is empty at x.
     #[inline]
-    fn bracket_u(&self, x: f64, target: Interval) -> Option<(f64, f64)> {
+    fn bracket_u(&self, x: f64, target: Interval, rows: &[Row]) -> Option<(f64, f64)> {
         let mut lo = (target.lo - x) * self.inv_2delta;
         let mut hi = (target.hi - x) * self.inv_2delta;
         for row in self.active_rows() {
             let (l, h) = row.u_interval(x)?;
+            lo = lo.max(l);
+            hi = hi.min(h);
+        }
+        // A stage row `α x + β y + γ ≤ 0` with `y = x + 2Δu` is `2Δβ u ≤ −γ − (α + β) x`.
+        let two_delta = 1.0 / self.inv_2delta;
+        for row in rows {
+            let (l, h) = linear_sublevel(two_delta * row.b, -row.c - (row.a + row.b) * x)?;
             lo = lo.max(l);
             hi = hi.min(h);
         }
@@ -218,8 +226,8 @@ impl<const R: usize> RobustStage<R> {
 
     /// `gap(x) = max lower − min upper` (≤ 0 ⇔ feasible); +∞ where a row is empty, NaN → +∞.
     #[inline]
-    fn gap(&self, x: f64, target: Interval) -> f64 {
-        match self.bracket_u(x, target) {
+    fn gap(&self, x: f64, target: Interval, rows: &[Row]) -> f64 {
+        match self.bracket_u(x, target, rows) {
             Some((lo, hi)) => {
                 let g = lo - hi;
                 if g.is_nan() { f64::INFINITY } else { g }
@@ -229,10 +237,16 @@ impl<const R: usize> RobustStage<R> {
     }
 
     /// The x-interval where every row's u-set is non-empty, intersected with `[0, x_max]`.
-    fn x_domain(&self) -> Option<(f64, f64)> {
+    fn x_domain(&self, rows: &[Row]) -> Option<(f64, f64)> {
         let (mut lo, mut hi) = (0.0_f64, self.x_max);
         for row in self.active_rows() {
             let (l, h) = row.x_domain()?;
+            lo = lo.max(l);
+            hi = hi.min(h);
+        }
+        // Stage rows without u (`β = 0`) bound x alone: `(α + β) x ≤ −γ`.
+        for row in rows.iter().filter(|r| r.b == 0.0) {
+            let (l, h) = linear_sublevel(row.a, -row.c)?;
             lo = lo.max(l);
             hi = hi.min(h);
         }
@@ -247,22 +261,30 @@ impl<const R: usize> RobustStage<R> {
     /// `X_REL_TOL · |x| + X_ABS_TOL` of the exact end and never outside it (conservative).
     /// Where nothing bounds x the upper end is capped at the last verified point ≤ [`X_HUGE`].
     pub fn one_step_set(&self, target: Interval) -> Option<Interval> {
+        self.one_step_set_with(target, &[])
+    }
+
+    /// [`Self::one_step_set`] with the stage's general rows too (`rows`, in the stage LP's
+    /// `(x, y)`, [`crate::topp::Instance::general_rows`]), unperturbed: a grasp or task-space
+    /// limit holds on the nominal model inside the robust sets, and the TOPT law enforces it
+    /// at the measured state every tick.
+    pub fn one_step_set_with(&self, target: Interval, rows: &[Row]) -> Option<Interval> {
         let t = Interval::new(target.lo.max(0.0), target.hi.min(self.next_x_max));
         if t.lo.is_nan() || t.hi.is_nan() || t.lo > t.hi {
             return None;
         }
-        let (xa, xb) = self.x_domain()?;
-        let (x_f, g_f) = self.feasible_point(t, xa, xb)?;
+        let (xa, xb) = self.x_domain(rows)?;
+        let (x_f, g_f) = self.feasible_point(t, rows, xa, xb)?;
 
         // Lower end.
         let lo = if x_f == xa {
             xa
         } else {
-            let g_a = self.gap(xa, t);
+            let g_a = self.gap(xa, t, rows);
             if g_a <= 0.0 {
                 xa
             } else {
-                self.boundary(t, x_f, g_f, xa, g_a)
+                self.boundary(t, rows, x_f, g_f, xa, g_a)
             }
         };
 
@@ -279,9 +301,9 @@ impl<const R: usize> RobustStage<R> {
         let mut hi = None;
         for _ in 0..GROWTH_STEPS {
             if trial > xi {
-                let g = self.gap(trial, t);
+                let g = self.gap(trial, t, rows);
                 if g > 0.0 {
-                    hi = Some(self.boundary(t, xi, gi, trial, g));
+                    hi = Some(self.boundary(t, rows, xi, gi, trial, g));
                     break;
                 }
                 (xi, gi) = (trial, g);
@@ -299,7 +321,7 @@ impl<const R: usize> RobustStage<R> {
     /// A feasible x in `[xa, xb]` and its gap: the lowest point, the target's ends and middle,
     /// then golden-section minimization of the convex gap. `None` if none is found (the set
     /// is empty, or thinner than rounding: conservative).
-    fn feasible_point(&self, t: Interval, xa: f64, xb: f64) -> Option<(f64, f64)> {
+    fn feasible_point(&self, t: Interval, rows: &[Row], xa: f64, xb: f64) -> Option<(f64, f64)> {
         let clamp = |x: f64| x.max(xa).min(xb);
         let mut candidates = [xa, clamp(t.lo), f64::NAN, f64::NAN];
         if t.hi.is_finite() {
@@ -310,7 +332,7 @@ impl<const R: usize> RobustStage<R> {
             if x.is_nan() {
                 continue;
             }
-            let g = self.gap(x, t);
+            let g = self.gap(x, t, rows);
             if g <= 0.0 {
                 return Some((x, g));
             }
@@ -319,11 +341,11 @@ impl<const R: usize> RobustStage<R> {
         // beyond xa where the gap rises (convexity: the minimum lies before it).
         let mut b = xb;
         if !b.is_finite() {
-            let mut prev = self.gap(xa, t);
+            let mut prev = self.gap(xa, t, rows);
             let mut x = (4.0 * xa).max(1.0);
             b = X_HUGE;
             for _ in 0..GROWTH_STEPS {
-                let g = self.gap(x, t);
+                let g = self.gap(x, t, rows);
                 if g <= 0.0 {
                     return Some((x, g));
                 }
@@ -339,7 +361,7 @@ impl<const R: usize> RobustStage<R> {
         let mut a = xa;
         let mut c = b - INV_PHI * (b - a);
         let mut d = a + INV_PHI * (b - a);
-        let (mut gc, mut gd) = (self.gap(c, t), self.gap(d, t));
+        let (mut gc, mut gd) = (self.gap(c, t, rows), self.gap(d, t, rows));
         for _ in 0..GOLDEN_ITERS {
             if gc <= 0.0 {
                 return Some((c, gc));
@@ -354,12 +376,12 @@ impl<const R: usize> RobustStage<R> {
                 b = d;
                 (d, gd) = (c, gc);
                 c = b - INV_PHI * (b - a);
-                gc = self.gap(c, t);
+                gc = self.gap(c, t, rows);
             } else {
                 a = c;
                 (c, gc) = (d, gd);
                 d = a + INV_PHI * (b - a);
-                gd = self.gap(d, t);
+                gd = self.gap(d, t, rows);
             }
         }
         None
@@ -369,7 +391,7 @@ impl<const R: usize> RobustStage<R> {
     /// infeasible `x_out` (gap `g_out > 0`), on either side: Illinois regula falsi with a
     /// bisection step whenever the bracket has not halved over the last two steps. Returns the
     /// inner (feasible) end once the bracket is below `X_REL_TOL · |x| + X_ABS_TOL`.
-    fn boundary(&self, t: Interval, x_in: f64, g_in: f64, x_out: f64, g_out: f64) -> f64 {
+    fn boundary(&self, t: Interval, rows: &[Row], x_in: f64, g_in: f64, x_out: f64, g_out: f64) -> f64 {
         let (mut xi, mut gi, mut xo, mut go) = (x_in, g_in, x_out, g_out);
         let mut last_inner: Option<bool> = None;
         let mut width_ref = libm::fabs(xo - xi);
@@ -408,7 +430,7 @@ impl<const R: usize> RobustStage<R> {
             if x == xi || x == xo {
                 break; // adjacent floats
             }
-            let g = self.gap(x, t);
+            let g = self.gap(x, t, rows);
             if g <= 0.0 {
                 (xi, gi) = (x, g);
                 if last_inner == Some(true) {

@@ -43,7 +43,7 @@ pub(crate) fn sublevel(alpha: f64, r: f64, rho_sq: f64, h: f64) -> Option<(f64, 
 
 /// `{v : α v ≤ h}`: [`sublevel`] for `r = 0`.
 #[inline]
-fn linear_sublevel(alpha: f64, h: f64) -> Option<(f64, f64)> {
+pub(crate) fn linear_sublevel(alpha: f64, h: f64) -> Option<(f64, f64)> {
     const INF: f64 = f64::INFINITY;
     if alpha > 0.0 {
         Some((-INF, h / alpha))

@@ -13,6 +13,8 @@ pub enum Count {
     Stages,
     /// Path segments m (breakpoints m + 1).
     Segments,
+    /// Grasp facets F (0 without flag [`super::FLAG_GRASP`]).
+    GraspFacets,
 }
 
 impl Count {
@@ -22,6 +24,7 @@ impl Count {
             Count::Dof => "dof",
             Count::Stages => "stages N",
             Count::Segments => "path segments m",
+            Count::GraspFacets => "grasp facets F",
         }
     }
 }
@@ -171,6 +174,12 @@ pub enum TableError {
         /// Its index in the section.
         index: usize,
     },
+    /// A grasp value is out of its range: the link (whole, < dof), the mass (> 0) or a facet
+    /// normal (non-zero).
+    BadGrasp {
+        /// Its index in the section.
+        index: usize,
+    },
     /// A controllable set is empty (`lo > hi`) or reaches below `x = ṡ² = 0`.
     BadSet {
         /// [`Section::ControllableSets`] or [`Section::RobustSets`].
@@ -292,6 +301,11 @@ impl fmt::Display for TableError {
                 f,
                 "table flags {flags:#x} contain bits this version does not define; {REPLAN}"
             ),
+            TableError::CountOutOfRange { count, found, max: 0 } => write!(
+                f,
+                "table {} = {found} without the flag of its section (must be 0); {CORRUPT}",
+                count.name()
+            ),
             TableError::CountOutOfRange { count, found, max } => write!(
                 f,
                 "table {} = {found} is outside 1..={max}; {REPLAN} with a smaller size",
@@ -364,6 +378,11 @@ impl fmt::Display for TableError {
                 f,
                 "table `robust-set coverage` value {index} is negative (radii, payload and \
                  bounds are ≥ 0); {REPLAN}"
+            ),
+            TableError::BadGrasp { index } => write!(
+                f,
+                "table `grasp` value {index} is out of range (the cup's link is a joint index \
+                 below dof, the mass is > 0, every facet normal is non-zero); {REPLAN}"
             ),
             TableError::BadSet { section, index } => write!(
                 f,

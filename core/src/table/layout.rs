@@ -1,4 +1,4 @@
-//! Byte layout of format version 3: header offsets, flags, sections and their sizes.
+//! Byte layout of format version 4: header offsets, flags, sections and their sizes.
 
 /// The section directory starts here: 16 bytes (offset `u64`, length `u64`) per [`Section`].
 pub(super) const DIRECTORY_OFFSET: usize = 128;
@@ -15,7 +15,8 @@ pub(super) const OFF_SECTION_COUNT: usize = 36;
 pub(super) const OFF_TOTAL_LEN: usize = 40;
 /// Offset of the CRC-32C field (4 bytes), which counts as zero in its own checksum.
 pub const CRC_OFFSET: usize = 48;
-pub(super) const OFF_RESERVED: usize = 52;
+/// Number of grasp facets F ([`Section::Grasp`]; 0 without [`FLAG_GRASP`]).
+pub(super) const OFF_GRASP_FACETS: usize = 52;
 pub(super) const OFF_DURATION: usize = 56;
 pub(super) const OFF_MODEL_HASH: usize = 64;
 pub(super) const OFF_INPUTS_HASH: usize = 96;
@@ -32,12 +33,16 @@ pub const FLAG_DURATION: u32 = 1 << 3;
 /// Flag bit: the [`Section::Coverage`] section is present (non-empty): the radii were derived
 /// from an error radius and a payload.
 pub const FLAG_COVERAGE: u32 = 1 << 4;
-/// Every flag bit format version 3 defines; others must be zero.
+/// Flag bit: the [`Section::Grasp`] section is present (non-empty): a suction-cup grasp whose
+/// wrench the controller keeps inside its polytope.
+pub const FLAG_GRASP: u32 = 1 << 5;
+/// Every flag bit format version 4 defines; others must be zero.
 pub const FLAGS_KNOWN: u32 = FLAG_INTERPOLATION
     | FLAG_ROBUST_SETS
     | FLAG_ACCELERATION_LIMITS
     | FLAG_DURATION
-    | FLAG_COVERAGE;
+    | FLAG_COVERAGE
+    | FLAG_GRASP;
 
 /// A fixed header field whose value is prescribed by the format version.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -46,8 +51,6 @@ pub enum HeaderField {
     HeaderLen,
     /// The number of directory entries (must be [`SECTION_COUNT`]).
     SectionCount,
-    /// The reserved word after the CRC (must be 0).
-    Reserved,
 }
 
 impl HeaderField {
@@ -56,7 +59,6 @@ impl HeaderField {
         match self {
             HeaderField::HeaderLen => "header length",
             HeaderField::SectionCount => "section count",
-            HeaderField::Reserved => "reserved",
         }
     }
 
@@ -65,7 +67,6 @@ impl HeaderField {
         match self {
             HeaderField::HeaderLen => super::HEADER_LEN as u64,
             HeaderField::SectionCount => SECTION_COUNT as u64,
-            HeaderField::Reserved => 0,
         }
     }
 }
@@ -105,14 +106,26 @@ pub enum Section {
     /// [`FLAG_COVERAGE`]): [`COVERAGE_SCALARS`] inputs, then `(a, b, c)` bounds per torque row,
     /// or empty.
     Coverage,
+    /// A suction-cup grasp (flag [`FLAG_GRASP`]): [`GRASP_SCALARS`] values — the cup's link
+    /// (a joint index), the object's frame {b} in that link \[m\], its mass \[kg\], its centre
+    /// of mass in the cup frame \[m\], its rotational inertia (9, row-major) \[kg·m²\] — then
+    /// per facet of the wrench polytope its normal (6) and offset, or empty.
+    Grasp,
 }
 
 /// Number of sections (directory entries).
-pub const SECTION_COUNT: usize = 14;
+pub const SECTION_COUNT: usize = 15;
 
 /// The scalars of [`Section::Coverage`] before the per-row bounds: error radius \[rad\],
 /// error-rate radius \[rad/s\], payload \[kg\], base radius, operating `|u|` and `x`.
 pub const COVERAGE_SCALARS: usize = 6;
+
+/// The scalars of [`Section::Grasp`] before the facets: link, frame offset (3), mass, centre of
+/// mass (3), inertia (9).
+pub const GRASP_SCALARS: usize = 17;
+
+/// The scalars of one grasp facet: normal (6), offset.
+pub const GRASP_FACET_SCALARS: usize = 7;
 
 impl Section {
     /// All sections in directory order.
@@ -131,6 +144,7 @@ impl Section {
         Section::RobustSets,
         Section::Gravity,
         Section::Coverage,
+        Section::Grasp,
     ];
 
     /// Name as printed in messages.
@@ -150,12 +164,19 @@ impl Section {
             Section::RobustSets => "robust controllable sets",
             Section::Gravity => "gravity",
             Section::Coverage => "robust-set coverage",
+            Section::Grasp => "grasp",
         }
     }
 
     /// Number of f64 the section holds for the given counts and flags (u64: no overflow for
     /// counts within the caps).
-    pub const fn scalars(self, dof: u64, n_stages: u64, n_segments: u64, flags: u32) -> u64 {
+    pub const fn scalars(self, counts: Counts, flags: u32) -> u64 {
+        let Counts {
+            dof,
+            n_stages,
+            n_segments,
+            grasp_facets,
+        } = counts;
         match self {
             Section::Grid | Section::XNominal => n_stages + 1,
             Section::UNominal => n_stages,
@@ -178,6 +199,13 @@ impl Section {
                     0
                 }
             }
+            Section::Grasp => {
+                if flags & FLAG_GRASP != 0 {
+                    GRASP_SCALARS as u64 + GRASP_FACET_SCALARS as u64 * grasp_facets
+                } else {
+                    0
+                }
+            }
             Section::ControllableSets => 2 * (n_stages + 1),
             Section::RobustSets => {
                 if flags & FLAG_ROBUST_SETS != 0 {
@@ -190,13 +218,26 @@ impl Section {
     }
 }
 
-/// Total file length of format version 3 with the sections stored contiguously in directory
+/// The header's counts that size the sections.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Counts {
+    /// Joints.
+    pub dof: u64,
+    /// Stages N.
+    pub n_stages: u64,
+    /// Path segments m.
+    pub n_segments: u64,
+    /// Grasp facets F (0 without a grasp).
+    pub grasp_facets: u64,
+}
+
+/// Total file length of format version 4 with the sections stored contiguously in directory
 /// order after the header (what [`super::write`] produces), in bytes.
-pub const fn canonical_len(dof: u64, n_stages: u64, n_segments: u64, flags: u32) -> u64 {
+pub const fn canonical_len(counts: Counts, flags: u32) -> u64 {
     let mut total = super::HEADER_LEN as u64;
     let mut i = 0;
     while i < SECTION_COUNT {
-        total += 8 * Section::ALL[i].scalars(dof, n_stages, n_segments, flags);
+        total += 8 * Section::ALL[i].scalars(counts, flags);
         i += 1;
     }
     total

@@ -8,33 +8,33 @@
 //! where. It never panics and never reads out of bounds, whatever the bytes. Symbols:
 //! [`crate::notation`].
 //!
-//! # Format, version 3
+//! # Format, version 4
 //!
 //! Little-endian throughout. Scalars are IEEE-754 binary64 (`f64`). The file is a fixed
-//! 352-byte header followed by 14 sections, each starting on an 8-byte boundary (offsets are
+//! 368-byte header followed by 15 sections, each starting on an 8-byte boundary (offsets are
 //! relative to the start of the file), in directory order, without overlap. [`write()`] stores
-//! them contiguously, so the file length is exactly `352 + 8 × (number of f64)`.
+//! them contiguously, so the file length is exactly `368 + 8 × (number of f64)`.
 //!
 //! ## Header
 //!
 //! | offset | size | type | field | meaning |
 //! |---:|---:|---|---|---|
 //! | 0 | 8 | `[u8; 8]` | magic | `TOPTRACK` (ASCII) |
-//! | 8 | 4 | `u32` | format version | `3` (version 2 had no coverage section, version 1 no gravity section) |
+//! | 8 | 4 | `u32` | format version | `4` (version 3 had no grasp section, version 2 no coverage section, version 1 no gravity section) |
 //! | 12 | 4 | `u32` | scalar type | `1` = f64 (IEEE-754 binary64, little-endian) |
-//! | 16 | 4 | `u32` | header length | `352` |
-//! | 20 | 4 | `u32` | flags | bit 0: interpolation scheme (clear: collocation); bit 1: robust sets present; bit 2: acceleration limits present; bit 3: nominal duration present; bit 4: coverage present; other bits 0 |
+//! | 16 | 4 | `u32` | header length | `368` |
+//! | 20 | 4 | `u32` | flags | bit 0: interpolation scheme (clear: collocation); bit 1: robust sets present; bit 2: acceleration limits present; bit 3: nominal duration present; bit 4: coverage present; bit 5: grasp present; other bits 0 |
 //! | 24 | 4 | `u32` | dof | joints, 1 ..= 64 |
 //! | 28 | 4 | `u32` | N | stages, 1 ..= 2²⁰ (gridpoints N + 1) |
 //! | 32 | 4 | `u32` | m | path segments, 1 ..= 2²⁰ (breakpoints m + 1) |
-//! | 36 | 4 | `u32` | section count | `14` |
+//! | 36 | 4 | `u32` | section count | `15` |
 //! | 40 | 8 | `u64` | total length | bytes in the file, header included |
 //! | 48 | 4 | `u32` | CRC-32C | Castagnoli, over bytes `0 .. total length` with these 4 bytes counted as zero |
-//! | 52 | 4 | `u32` | reserved | `0` |
+//! | 52 | 4 | `u32` | F | grasp facets, 1 ..= 65 536 with flag bit 5, else 0 |
 //! | 56 | 8 | `f64` | nominal duration | time-optimal duration \[s\] when flag bit 3 is set (finite, > 0); otherwise all-zero bytes |
 //! | 64 | 32 | `[u8; 32]` | robot model hash | computed by the host (SHA-256 of the canonical robot model); compared, never computed, by the core |
 //! | 96 | 32 | `[u8; 32]` | planning inputs hash | computed by the host (SHA-256 of path, limits and options) |
-//! | 128 | 224 | `[(u64, u64); 14]` | section directory | per section in the order below: byte offset, byte length |
+//! | 128 | 240 | `[(u64, u64); 15]` | section directory | per section in the order below: byte offset, byte length |
 //!
 //! ## Sections
 //!
@@ -54,6 +54,7 @@
 //! | 11 | robust controllable sets | 2 (N + 1), or 0 without flag bit 1 | as `K_i` | finite, `0 ≤ lo ≤ hi`, inside `K_i` (within [`SET_TOL`]) |
 //! | 12 | gravity \[m/s²\] | 3 | `g_x, g_y, g_z` in the robot's base frame (the robot model's gravity; covered by the model hash) | finite |
 //! | 13 | robust-set coverage | 6 + 3 · dof, or 0 without flag bit 4 | error radius E \[rad\], error-rate radius \[rad/s\], payload \[kg\], base radius, operating `\|u\|`, `x`; then per torque row the bounds on `\|Δ_a\|, \|Δ_b\|, \|Δ_c\|` (thesis Eq. 6.15) the radii were derived from | finite, ≥ 0 |
+//! | 14 | grasp | 17 + 7 F, or 0 without flag bit 5 | the cup's link (a joint index), the object's frame {b} in it \[m\] (3), mass \[kg\], centre of mass in the cup frame \[m\] (3), rotational inertia \[kg·m²\] (9, row-major); then per facet of the wrench polytope in the cup frame `n_τ (3), n_f (3), g` with `n · w ≤ g` (thesis Eq. 4.10, [`crate::grasp`]); the object's inertia is part of the model hash | finite; link < dof and whole; mass > 0; every normal non-zero |
 //!
 //! Unbounded velocities (`K_hi = +∞`) are not representable: the planner stores a finite cap.
 //!
@@ -86,6 +87,7 @@
 //!     duration_s: Some(1.5),
 //!     gravity: [0.0, 0.0, -9.81],
 //!     coverage: None,
+//!     grasp: None,
 //! };
 //! let mut buf = [0u8; 1024];
 //! let len = table::write(&data, &mut buf)?;
@@ -105,10 +107,11 @@ mod write;
 pub use crc32c::{Crc32c, crc32c};
 pub use error::{Count, Gain, TableError};
 pub use layout::{
-    COVERAGE_SCALARS, CRC_OFFSET, FLAG_ACCELERATION_LIMITS, FLAG_COVERAGE, FLAG_DURATION,
-    FLAG_INTERPOLATION, FLAG_ROBUST_SETS, FLAGS_KNOWN, HeaderField, SECTION_COUNT, Section,
+    COVERAGE_SCALARS, CRC_OFFSET, Counts, FLAG_ACCELERATION_LIMITS, FLAG_COVERAGE, FLAG_DURATION,
+    FLAG_GRASP, FLAG_INTERPOLATION, FLAG_ROBUST_SETS, FLAGS_KNOWN, GRASP_FACET_SCALARS,
+    GRASP_SCALARS, HeaderField, SECTION_COUNT, Section,
 };
-pub use view::{CoverageView, F64s, Intervals, LimitsView, TablePath, TableView};
+pub use view::{CoverageView, F64s, GraspView, Intervals, LimitsView, TablePath, TableView};
 pub use write::{encoded_len, write};
 
 use crate::topp::{Interval, Scheme};
@@ -116,7 +119,7 @@ use crate::topp::{Interval, Scheme};
 /// The first eight bytes of every table file.
 pub const MAGIC: [u8; 8] = *b"TOPTRACK";
 /// The format version this build writes and reads.
-pub const FORMAT_VERSION: u32 = 3;
+pub const FORMAT_VERSION: u32 = 4;
 /// Scalar type tag: IEEE-754 binary64, little-endian.
 pub const SCALAR_F64: u32 = 1;
 /// Length of each stored hash (SHA-256 on the host).
@@ -131,6 +134,9 @@ pub const MAX_DOF: usize = 64;
 pub const MAX_STAGES: usize = 1 << 20;
 /// Largest number of path segments m.
 pub const MAX_SEGMENTS: usize = 1 << 20;
+/// Largest number of grasp facets F (the thesis cup's exact polytope has 570, its 60-vertex
+/// approximation about 2 000 here and 3 099 in the thesis).
+pub const MAX_GRASP_FACETS: usize = 1 << 16;
 
 /// Relative slack of the set-membership checks (`x*_i ∈ K_i`, robust ⊆ nominal):
 /// `x ≥ lo − SET_TOL (1 + |hi|)` and `x ≤ hi + SET_TOL (1 + |hi|)`. The planner's sets are LP
@@ -199,6 +205,21 @@ pub struct TableData<'a> {
     pub gravity: [f64; 3],
     /// What the radii cover, when they were derived from an error radius and a payload.
     pub coverage: Option<Coverage<'a>>,
+    /// The suction-cup grasp the profile keeps, when there is one.
+    pub grasp: Option<TableGrasp<'a>>,
+}
+
+/// A suction-cup grasp in a table ([`Section::Grasp`]): the object's frame {b} on the cup's
+/// link, the object, and the facets of the wrench polytope in the cup frame (thesis Eq. 4.10,
+/// [`crate::grasp`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TableGrasp<'a> {
+    /// {b}: on the cup's link (a joint index < dof), at the object's centre of mass.
+    pub frame: crate::dynamics::FrameRef,
+    /// The object (mass > 0).
+    pub object: &'a crate::grasp::HeldObject,
+    /// The facets, 1 ..= [`MAX_GRASP_FACETS`], normals non-zero.
+    pub facets: &'a [crate::grasp::WrenchFacet],
 }
 
 /// What the perturbation radii of a table cover ([`Section::Coverage`]): the planner's inputs

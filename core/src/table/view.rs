@@ -6,7 +6,7 @@ use super::crc32c::Crc32c;
 use super::error::{Count, Gain, TableError};
 use super::layout::*;
 use super::{FORMAT_VERSION, HASH_LEN, HEADER_LEN, MAGIC, SCALAR_F64};
-use super::{MAX_DOF, MAX_SEGMENTS, MAX_STAGES, S_TOL, SET_TOL};
+use super::{MAX_DOF, MAX_GRASP_FACETS, MAX_SEGMENTS, MAX_STAGES, S_TOL, SET_TOL};
 use crate::path::{Path, PathPoint};
 use crate::topp::{Interval, Scheme};
 
@@ -168,7 +168,40 @@ pub struct TableView<'a> {
     robust_k: Option<Intervals<'a>>,
     gravity: [f64; 3],
     coverage: Option<CoverageView<'a>>,
+    grasp: Option<GraspView<'a>>,
     sections: [F64s<'a>; SECTION_COUNT],
+}
+
+/// A table's suction-cup grasp ([`Section::Grasp`], zero-copy facets; the writer's side is
+/// [`super::TableGrasp`]): checked finite, the link whole and below dof, the mass > 0, every
+/// facet normal non-zero.
+#[derive(Debug, Clone, Copy)]
+pub struct GraspView<'a> {
+    /// {b}: on the cup's link, at the object's centre of mass.
+    pub frame: crate::dynamics::FrameRef,
+    /// The object.
+    pub object: crate::grasp::HeldObject,
+    facets: F64s<'a>,
+}
+
+impl GraspView<'_> {
+    /// Number of facets F.
+    pub fn n_facets(&self) -> usize {
+        self.facets.len() / GRASP_FACET_SCALARS
+    }
+
+    /// The facets in order.
+    pub fn facets(&self) -> impl ExactSizeIterator<Item = crate::grasp::WrenchFacet> + '_ {
+        self.facets
+            .raw
+            .as_chunks::<GRASP_FACET_SCALARS>()
+            .0
+            .iter()
+            .map(|c| crate::grasp::WrenchFacet {
+                normal: core::array::from_fn(|k| c.get(k).map_or(0.0, f)),
+                offset: c.get(6).map_or(0.0, f),
+            })
+    }
 }
 
 /// What the perturbation radii of a table cover ([`Section::Coverage`], zero-copy; the
@@ -242,7 +275,6 @@ fn check_preamble(bytes: &[u8]) -> Result<u64, TableError> {
     for (field, off) in [
         (HeaderField::HeaderLen, OFF_HEADER_LEN),
         (HeaderField::SectionCount, OFF_SECTION_COUNT),
-        (HeaderField::Reserved, OFF_RESERVED),
     ] {
         let v = u64::from(u32_at(bytes, off));
         if v != field.required() {
@@ -272,6 +304,44 @@ fn count(bytes: &[u8], off: usize, which: Count, max: usize) -> Result<usize, Ta
             max: max as u64,
         }),
     }
+}
+
+/// The grasp section of a table with `dof` joints: finite, the link a whole joint index below
+/// `dof`, the mass > 0, every facet normal non-zero.
+fn check_grasp(section: F64s<'_>, dof: usize) -> Result<GraspView<'_>, TableError> {
+    check_finite(section, Section::Grasp)?;
+    let (head, facets) = section
+        .raw
+        .split_at_checked(GRASP_SCALARS)
+        .unwrap_or((section.raw, &[]));
+    let at = |i: usize| head.get(i).map_or(0.0, f);
+    let link = at(0);
+    if !(link >= 0.0 && link < dof as f64 && link == libm::trunc(link)) {
+        return Err(TableError::BadGrasp { index: 0 });
+    }
+    if at(4) <= 0.0 {
+        return Err(TableError::BadGrasp { index: 4 });
+    }
+    for (k, facet) in facets.as_chunks::<GRASP_FACET_SCALARS>().0.iter().enumerate() {
+        if facet.iter().take(6).all(|v| f(v) == 0.0) {
+            return Err(TableError::BadGrasp {
+                index: GRASP_SCALARS + GRASP_FACET_SCALARS * k,
+            });
+        }
+    }
+    let object = crate::grasp::HeldObject {
+        mass: at(4),
+        com_in_cup: [at(5), at(6), at(7)],
+        inertia: core::array::from_fn(|r| core::array::from_fn(|c| at(8 + 3 * r + c))),
+    };
+    Ok(GraspView {
+        frame: crate::dynamics::FrameRef {
+            link: link as usize,
+            offset: crate::dynamics::Vec3([at(1), at(2), at(3)]),
+        },
+        object,
+        facets: F64s { raw: facets },
+    })
 }
 
 /// Finite, strictly increasing.
@@ -464,6 +534,26 @@ impl<'a> TableView<'a> {
         let dof = count(bytes, OFF_DOF, Count::Dof, MAX_DOF)?;
         let n_stages = count(bytes, OFF_STAGES, Count::Stages, MAX_STAGES)?;
         let n_segments = count(bytes, OFF_SEGMENTS, Count::Segments, MAX_SEGMENTS)?;
+        let grasp_facets = if flags & FLAG_GRASP != 0 {
+            count(bytes, OFF_GRASP_FACETS, Count::GraspFacets, MAX_GRASP_FACETS)?
+        } else {
+            match u32_at(bytes, OFF_GRASP_FACETS) {
+                0 => 0,
+                found => {
+                    return Err(TableError::CountOutOfRange {
+                        count: Count::GraspFacets,
+                        found: u64::from(found),
+                        max: 0,
+                    });
+                }
+            }
+        };
+        let counts = Counts {
+            dof: dof as u64,
+            n_stages: n_stages as u64,
+            n_segments: n_segments as u64,
+            grasp_facets: grasp_facets as u64,
+        };
 
         // Directory.
         let mut sections = [F64s::default(); SECTION_COUNT];
@@ -473,8 +563,7 @@ impl<'a> TableView<'a> {
             let entry = DIRECTORY_OFFSET + 16 * i;
             let offset = u64_at(bytes, entry);
             let length = u64_at(bytes, entry + 8);
-            let expected =
-                8 * section.scalars(dof as u64, n_stages as u64, n_segments as u64, flags);
+            let expected = 8 * section.scalars(counts, flags);
             if length != expected {
                 return Err(TableError::SectionLength {
                     section,
@@ -519,6 +608,7 @@ impl<'a> TableView<'a> {
             robust_k,
             gravity,
             coverage,
+            grasp,
         ] = sections;
         let all_sections = sections;
 
@@ -638,6 +728,11 @@ impl<'a> TableView<'a> {
         } else {
             None
         };
+        let grasp = if flags & FLAG_GRASP != 0 {
+            Some(check_grasp(grasp, dof)?)
+        } else {
+            None
+        };
         let k = k_sets;
         let robust_k = r_sets;
 
@@ -675,6 +770,7 @@ impl<'a> TableView<'a> {
             robust_k,
             gravity,
             coverage,
+            grasp,
             sections: all_sections,
         })
     }
@@ -879,6 +975,12 @@ impl<'a> TableView<'a> {
     /// and a payload ([`Section::Coverage`]); `None` for a radius given as such.
     pub const fn coverage(&self) -> Option<CoverageView<'a>> {
         self.coverage
+    }
+
+    /// The suction-cup grasp whose wrench the profile keeps in its polytope
+    /// ([`Section::Grasp`]); `None` without one.
+    pub const fn grasp(&self) -> Option<GraspView<'a>> {
+        self.grasp
     }
 
     /// Path breakpoints `b_0 < … < b_m`.

@@ -3,7 +3,9 @@
 use super::error::{Count, TableError};
 use super::layout::*;
 use super::view::{TableView, file_crc};
-use super::{FORMAT_VERSION, HASH_LEN, HEADER_LEN, MAGIC, MAX_DOF, MAX_SEGMENTS, MAX_STAGES};
+use super::{
+    FORMAT_VERSION, HASH_LEN, HEADER_LEN, MAGIC, MAX_DOF, MAX_GRASP_FACETS, MAX_SEGMENTS, MAX_STAGES,
+};
 use super::{SCALAR_F64, TableData};
 
 /// `found` when it is in `1..=max`, the error for `count` otherwise.
@@ -19,8 +21,8 @@ fn count_in_range(count: Count, found: usize, max: usize) -> Result<usize, Table
     }
 }
 
-/// dof, N, m and flags of `data`, with every slice length checked against them.
-fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> {
+/// The counts and flags of `data`, with every slice length checked against them.
+fn dims(data: &TableData<'_>) -> Result<(Counts, u32), TableError> {
     let dof = count_in_range(Count::Dof, data.dof, MAX_DOF)?;
     let n = count_in_range(Count::Stages, data.grid.len().saturating_sub(1), MAX_STAGES)?;
     let m = count_in_range(
@@ -44,6 +46,13 @@ fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> 
     if data.coverage.is_some() {
         flags |= FLAG_COVERAGE;
     }
+    let grasp_facets = match &data.grasp {
+        Some(g) => {
+            flags |= FLAG_GRASP;
+            count_in_range(Count::GraspFacets, g.facets.len(), MAX_GRASP_FACETS)?
+        }
+        None => 0,
+    };
     let check = |section: Section, expected: usize, given: usize| {
         if expected == given {
             Ok(())
@@ -79,13 +88,19 @@ fn dims(data: &TableData<'_>) -> Result<(usize, usize, usize, u32), TableError> 
     if let Some(c) = &data.coverage {
         check(Section::Coverage, 3 * dof, c.row_bounds.len())?;
     }
-    Ok((dof, n, m, flags))
+    let counts = Counts {
+        dof: dof as u64,
+        n_stages: n as u64,
+        n_segments: m as u64,
+        grasp_facets: grasp_facets as u64,
+    };
+    Ok((counts, flags))
 }
 
 /// Bytes [`write()`] needs for `data` (the file length), or why `data` cannot be written.
 pub fn encoded_len(data: &TableData<'_>) -> Result<usize, TableError> {
-    let (dof, n, m, flags) = dims(data)?;
-    let len = canonical_len(dof as u64, n as u64, m as u64, flags);
+    let (counts, flags) = dims(data)?;
+    let len = canonical_len(counts, flags);
     usize::try_from(len).map_err(|_| TableError::BufferTooSmall {
         needed: usize::MAX,
         len: 0,
@@ -108,14 +123,14 @@ fn put_f64s(dst: &mut [u8], src: impl Iterator<Item = f64>) {
     }
 }
 
-/// Encode `data` into `out` (format version 3, sections contiguous in directory order) and
+/// Encode `data` into `out` (format version 4, sections contiguous in directory order) and
 /// return the number of bytes written, [`encoded_len`].
 ///
 /// The written bytes are then validated with [`TableView::parse`]; if the parser rejects them
 /// (a NaN, a non-increasing grid, `x*` outside K, …) the written bytes are zeroed and its error
 /// is returned, so a writer never leaves a file the parser would refuse.
 pub fn write(data: &TableData<'_>, out: &mut [u8]) -> Result<usize, TableError> {
-    let (dof, n, m, flags) = dims(data)?;
+    let (counts, flags) = dims(data)?;
     let total = encoded_len(data)?;
     let len = out.len();
     let Some(file) = out.get_mut(..total) else {
@@ -130,10 +145,11 @@ pub fn write(data: &TableData<'_>, out: &mut [u8]) -> Result<usize, TableError> 
         (OFF_SCALAR, SCALAR_F64),
         (OFF_HEADER_LEN, HEADER_LEN as u32),
         (OFF_FLAGS, flags),
-        (OFF_DOF, dof as u32),
-        (OFF_STAGES, n as u32),
-        (OFF_SEGMENTS, m as u32),
+        (OFF_DOF, counts.dof as u32),
+        (OFF_STAGES, counts.n_stages as u32),
+        (OFF_SEGMENTS, counts.n_segments as u32),
         (OFF_SECTION_COUNT, SECTION_COUNT as u32),
+        (OFF_GRASP_FACETS, counts.grasp_facets as u32),
     ] {
         put_bytes(file, off, &v.to_le_bytes());
     }
@@ -151,7 +167,7 @@ pub fn write(data: &TableData<'_>, out: &mut [u8]) -> Result<usize, TableError> 
     // Directory and sections.
     let mut offset = HEADER_LEN;
     for (i, section) in Section::ALL.into_iter().enumerate() {
-        let bytes = 8 * section.scalars(dof as u64, n as u64, m as u64, flags) as usize;
+        let bytes = 8 * section.scalars(counts, flags) as usize;
         let entry = DIRECTORY_OFFSET + 16 * i;
         put_bytes(file, entry, &(offset as u64).to_le_bytes());
         put_bytes(file, entry + 8, &(bytes as u64).to_le_bytes());
@@ -193,6 +209,20 @@ pub fn write(data: &TableData<'_>, out: &mut [u8]) -> Result<usize, TableError> 
                         c.operating_point.1,
                     ];
                     put_f64s(dst, head.into_iter().chain(c.row_bounds.iter().copied()));
+                }
+            }
+            Section::Grasp => {
+                if let Some(g) = &data.grasp {
+                    let (o, b) = (g.object, g.frame.offset.0);
+                    let head = [g.frame.link as f64, b[0], b[1], b[2], o.mass]
+                        .into_iter()
+                        .chain(o.com_in_cup)
+                        .chain(o.inertia.into_iter().flatten());
+                    let facets = g
+                        .facets
+                        .iter()
+                        .flat_map(|f| f.normal.into_iter().chain([f.offset]));
+                    put_f64s(dst, head.chain(facets));
                 }
             }
         }

@@ -1,7 +1,9 @@
 //! Random valid tables for tests, benches, the fuzz corpus seed (shared by `#[path]`).
 #![allow(dead_code)]
 
-use toptrack_core::table::{Limits, TableData};
+use toptrack_core::dynamics::{FrameRef, Vec3};
+use toptrack_core::grasp::{HeldObject, WrenchFacet};
+use toptrack_core::table::{Limits, TableData, TableGrasp};
 use toptrack_core::topp::{Interval, Scheme};
 
 /// xorshift64*: deterministic, no dependency.
@@ -36,6 +38,7 @@ pub struct Shape {
     pub interpolation: bool,
     pub duration: bool,
     pub coverage: bool,
+    pub grasp: bool,
 }
 
 impl Shape {
@@ -49,6 +52,7 @@ impl Shape {
             interpolation: false,
             duration: true,
             coverage: true,
+            grasp: true,
         }
     }
 }
@@ -77,6 +81,8 @@ pub struct OwnedTable {
     pub gravity: [f64; 3],
     /// The coverage section: its 6 scalars, then 3 bounds per joint.
     pub coverage: Option<([f64; 6], Vec<f64>)>,
+    /// The grasp section.
+    pub grasp: Option<(FrameRef, HeldObject, Vec<WrenchFacet>)>,
 }
 
 fn limits(rng: &mut Rng, dof: usize, scale: f64) -> (Vec<f64>, Vec<f64>) {
@@ -168,6 +174,27 @@ impl OwnedTable {
                 let head = core::array::from_fn(|_| rng.range(0.0, 2.0));
                 (head, (0..3 * dof).map(|_| rng.range(0.0, 50.0)).collect())
             }),
+            grasp: shape.grasp.then(|| {
+                let frame = FrameRef {
+                    link: (rng.next_u64() % dof as u64) as usize,
+                    offset: Vec3(core::array::from_fn(|_| rng.range(-0.2, 0.2))),
+                };
+                let object = HeldObject {
+                    mass: rng.range(0.01, 5.0),
+                    com_in_cup: core::array::from_fn(|_| rng.range(-0.05, 0.05)),
+                    inertia: core::array::from_fn(|_| {
+                        core::array::from_fn(|_| rng.range(0.0, 1e-2))
+                    }),
+                };
+                let n = 1 + (rng.next_u64() % 40) as usize;
+                let facets = (0..n)
+                    .map(|_| WrenchFacet {
+                        normal: core::array::from_fn(|_| rng.range(-1.0, 1.0)),
+                        offset: rng.range(-5.0, 50.0),
+                    })
+                    .collect();
+                (frame, object, facets)
+            }),
         }
     }
 
@@ -208,6 +235,14 @@ impl OwnedTable {
                     base_radius: h[3],
                     operating_point: (h[4], h[5]),
                     row_bounds: rows,
+                }),
+            grasp: self
+                .grasp
+                .as_ref()
+                .map(|(frame, object, facets)| TableGrasp {
+                    frame: *frame,
+                    object,
+                    facets,
                 }),
         }
     }
