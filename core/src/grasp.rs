@@ -15,7 +15,7 @@
 //! every facet bounds `u` from one side ([`GraspConstraint::u_interval`], the TOPT law's grasp
 //! interval, like its torque interval).
 
-use crate::dynamics::{DynamicsError, FrameRef, Robot, Vec3};
+use crate::dynamics::{DynamicsError, FrameRef, Inertia, Mat3, Robot, Vec3};
 use crate::path::PathPoint;
 use crate::tracking::E_ZERO;
 
@@ -92,6 +92,12 @@ impl HeldObject {
         ]
     }
 
+    /// The object's spatial inertia in the coordinates of the link it is held by, its centre
+    /// of mass at `com_in_link` there (the origin of {b}; axes the link's).
+    pub fn inertia_in_link(&self, com_in_link: Vec3) -> Inertia {
+        Inertia::from_com(self.mass, com_in_link, Mat3(self.inertia))
+    }
+
     /// The wrench the cup must exert on the object, in {c}, for its motion: angular
     /// velocity `omega` and acceleration `alpha` (rad/s, rad/s²), the classical acceleration of
     /// its centre of mass `accel` and gravity `gravity` (m/s²), all in {b}'s axes (thesis
@@ -127,6 +133,21 @@ pub struct GraspConstraint<'a> {
 }
 
 impl GraspConstraint<'_> {
+    /// `robot` holding the object: its inertia added to the cup's link (the model the torque
+    /// rows, the tracking law and the model hash use).
+    ///
+    /// # Errors
+    /// As [`Robot::with_link_inertia`].
+    pub fn robot_holding<const DOF: usize>(
+        &self,
+        robot: &Robot<DOF>,
+    ) -> Result<Robot<DOF>, DynamicsError> {
+        robot.with_link_inertia(
+            self.frame.link,
+            self.object.inertia_in_link(self.frame.offset),
+        )
+    }
+
     /// The wrench the cup must exert at the joint state `(q, q̇, q̈)`, in {c}.
     ///
     /// # Errors
@@ -180,12 +201,28 @@ impl GraspConstraint<'_> {
         Ok([a, b, c])
     }
 
+    /// The wrench as `(w₀, w₁)` with `w(u) = w₀ + u w₁` when the commanded joint acceleration
+    /// is `q̈ = dq_du · u + acc` at the measured `(q, q̇)`: `w₀` the wrench at `q̈ = acc`, `w₁`
+    /// that of `q̈ = acc + dq_du` minus `w₀` (the wrench is exactly affine in `q̈`); `None` for a
+    /// frame off the chain.
+    fn affine_wrench<const DOF: usize>(
+        &self,
+        robot: &Robot<DOF>,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        dq_du: &[f64; DOF],
+        acc: &[f64; DOF],
+    ) -> Option<(Wrench, Wrench)> {
+        let unit: [f64; DOF] = core::array::from_fn(|j| acc[j] + dq_du[j]);
+        let w0 = self.wrench(robot, q, qd, acc).ok()?;
+        let w_unit = self.wrench(robot, q, qd, &unit).ok()?;
+        Some((w0, core::array::from_fn(|k| w_unit[k] - w0[k])))
+    }
+
     /// The path accelerations `u` that keep the grasp when the commanded joint acceleration is
     /// `q̈ = dq_du · u + acc` at the measured `(q, q̇)`: `(lo, hi)`, empty (`lo > hi`) when no
-    /// `u` does. The wrench is `w(u) = w₀ + u w₁` with `w₀` the wrench at `q̈ = acc` and `w₁`
-    /// that of `q̈ = acc + dq_du` minus `w₀` (exactly affine); each facet with
-    /// `|n · w₁| > E_ZERO` bounds `u` on one side, the others must hold at `w₀`. A frame off
-    /// the chain gives the empty interval.
+    /// `u` does. With `w(u) = w₀ + u w₁` each facet with `|n · w₁| > E_ZERO` bounds `u` on one
+    /// side, the others must hold at `w₀`. A frame off the chain gives the empty interval.
     pub fn u_interval<const DOF: usize>(
         &self,
         robot: &Robot<DOF>,
@@ -195,14 +232,9 @@ impl GraspConstraint<'_> {
         acc: &[f64; DOF],
     ) -> (f64, f64) {
         const EMPTY: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
-        let unit: [f64; DOF] = core::array::from_fn(|j| acc[j] + dq_du[j]);
-        let (Ok(w0), Ok(w_unit)) = (
-            self.wrench(robot, q, qd, acc),
-            self.wrench(robot, q, qd, &unit),
-        ) else {
+        let Some((w0, w1)) = self.affine_wrench(robot, q, qd, dq_du, acc) else {
             return EMPTY;
         };
-        let w1: Wrench = core::array::from_fn(|k| w_unit[k] - w0[k]);
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for f in self.facets {
             let (slope, value) = (f.dot(&w1), f.dot(&w0));
@@ -220,13 +252,64 @@ impl GraspConstraint<'_> {
         }
         (lo, hi)
     }
+
+    /// Where no `u` keeps the grasp ([`Self::u_interval`] empty): the `u ∈ [lo, hi]` (finite,
+    /// `lo ≤ hi`) that minimises the worst facet violation `max_k (n_k · w(u) − g_k)`, a convex
+    /// piecewise-linear function of `u`, by golden-section search to `1e-9 (1 + |u|)` (at most
+    /// [`LEAST_VIOLATION_ITERS`] steps of one pass over the facets each; no allocation). The
+    /// TOPT law's choice when the object cannot be held at the measured state: the least slip.
+    #[allow(clippy::too_many_arguments)] // the state and the range of one tick
+    pub fn least_violation<const DOF: usize>(
+        &self,
+        robot: &Robot<DOF>,
+        q: &[f64; DOF],
+        qd: &[f64; DOF],
+        dq_du: &[f64; DOF],
+        acc: &[f64; DOF],
+        lo: f64,
+        hi: f64,
+    ) -> f64 {
+        let Some((w0, w1)) = self.affine_wrench(robot, q, qd, dq_du, acc) else {
+            return lo;
+        };
+        let violation = |u: f64| {
+            self.facets
+                .iter()
+                .map(|f| f.dot(&w1) * u + f.dot(&w0) - f.offset)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        const INV_PHI: f64 = 0.618_033_988_749_894_9;
+        let (mut a, mut b) = (lo, hi);
+        let mut c = b - INV_PHI * (b - a);
+        let mut d = a + INV_PHI * (b - a);
+        let (mut vc, mut vd) = (violation(c), violation(d));
+        for _ in 0..LEAST_VIOLATION_ITERS {
+            if b - a <= 1e-9 * (1.0 + libm::fabs(a).max(libm::fabs(b))) {
+                break;
+            }
+            if vc <= vd {
+                (b, d, vd) = (d, c, vc);
+                c = b - INV_PHI * (b - a);
+                vc = violation(c);
+            } else {
+                (a, c, vc) = (c, d, vd);
+                d = a + INV_PHI * (b - a);
+                vd = violation(d);
+            }
+        }
+        0.5 * (a + b)
+    }
 }
+
+/// Golden-section steps of [`GraspConstraint::least_violation`]: 0.618⁹⁰ ≈ 1.6e-19 of the
+/// range, so `1e-9 (1 + |u|)` is met from any range below 1e9.
+pub const LEAST_VIOLATION_ITERS: usize = 90;
 
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::panic)]
 mod tests {
     use super::*;
-    use crate::dynamics::{Inertia, JointKind, JointLimits, Mat3, Segment, Transform};
+    use crate::dynamics::{JointKind, JointLimits, Segment, Transform};
 
     /// A two-link planar arm with a box-shaped object at 0.1 m past the last joint, and a
     /// polytope of the 12 faces `±w_k ≤ limit_k`.
@@ -322,7 +405,11 @@ mod tests {
         let w = grasp.wrench(&robot, &pt.q, &qd, &qdd).unwrap();
         for k in 0..6 {
             let affine = a[k] * u + b[k] * x + c[k];
-            assert!((affine - w[k]).abs() <= 1e-12 * (1.0 + w[k].abs()), "{k}: {affine} vs {}", w[k]);
+            assert!(
+                (affine - w[k]).abs() <= 1e-12 * (1.0 + w[k].abs()),
+                "{k}: {affine} vs {}",
+                w[k]
+            );
         }
     }
 }

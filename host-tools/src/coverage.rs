@@ -177,11 +177,9 @@ impl Coverage {
 
 /// `robot` with a point mass `mass_kg` at the origin of its last link frame (the flange).
 pub fn with_payload<const D: usize>(robot: &Robot<D>, mass_kg: f64) -> anyhow::Result<Robot<D>> {
-    let mut segments = *robot.segments();
-    if let Some(last) = segments.last_mut() {
-        last.inertia += Inertia::from_com(mass_kg, Vec3::ZERO, Mat3::ZERO);
-    }
-    Robot::new(segments, robot.gravity_vector()).map_err(|e| anyhow::anyhow!("payload: {e}"))
+    robot
+        .with_link_inertia(D - 1, Inertia::from_com(mass_kg, Vec3::ZERO, Mat3::ZERO))
+        .map_err(|e| anyhow::anyhow!("payload: {e}"))
 }
 
 /// The unit directions the smooth terms are maximized over: `±u_j` and `±(u_j ± u_l)/√2`.

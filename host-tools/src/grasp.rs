@@ -30,7 +30,7 @@
 //! (volumes from the triangulated hulls).
 
 use anyhow::{Context, Result};
-use toptrack_core::dynamics::{FrameRef, Inertia, Mat3, Robot, Vec3};
+use toptrack_core::dynamics::{FrameRef, Robot, Vec3};
 use toptrack_core::grasp::GraspConstraint;
 use toptrack_core::path::PathPoint;
 use toptrack_core::topp::RowCoefficients;
@@ -228,11 +228,31 @@ impl GraspRows {
         self.facets.iter().map(|f| f.offset).collect()
     }
 
-    /// The object's inertia on the robot's link (for the torques).
-    pub fn payload(&self) -> Inertia {
-        let o = &self.object;
-        let i = o.inertia;
-        Inertia::from_com(o.mass, self.frame.offset, Mat3(i))
+    /// The grasp file `file` on `chain` with its exact polytope, or with `--grasp-vertices`
+    /// the guided approximation of at most `vertices` vertices (what `solve` and `plan` use).
+    pub fn load(
+        file: &std::path::Path,
+        vertices: Option<usize>,
+        chain: &crate::urdf::UrdfChain,
+        gravity: [f64; 3],
+    ) -> Result<Self> {
+        let g = Grasp::load(file)?;
+        let exact = g.exact()?;
+        let polytope = match vertices {
+            Some(v) => {
+                g.approximate(&exact, v, DEFAULT_GUIDING_SAMPLES, 1)?
+                    .polytope
+            }
+            None => exact,
+        };
+        GraspRows::new(&g, chain, &polytope, gravity)
+    }
+
+    /// `robot` holding the object (its inertia on the cup's link, for the torques).
+    pub fn robot_holding<const D: usize>(&self, robot: &Robot<D>) -> Result<Robot<D>> {
+        self.constraint()
+            .robot_holding(robot)
+            .map_err(|e| anyhow::anyhow!("the grasp's object on the robot: {e}"))
     }
 
     /// The grasp as the core's constraint (the planner's rows, the TOPT law's interval).

@@ -16,7 +16,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, anyhow, bail, ensure};
 use serde::Serialize;
-use toptrack_core::dynamics::{InverseDynamics, JointLimits, Robot};
+use toptrack_core::dynamics::{FrameRef, InverseDynamics, JointLimits, Robot};
+use toptrack_core::grasp::{HeldObject, WrenchFacet};
 use toptrack_core::hash::Sha256;
 use toptrack_core::robust::{self, Perturbation, robust_controllable_sets, robust_one_step_set};
 use toptrack_core::table::{self, Limits, TableData, TableView};
@@ -25,11 +26,13 @@ use toptrack_core::topp::{
 };
 
 use crate::coverage::{Coverage, CoverageInputs};
+use crate::grasp::GraspRows;
 use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
 use crate::pathfile::PathFile;
 use crate::problem::{LimitsAt, Problem, RefinementReport, Solution};
 use crate::solve::SchemeArg;
 use crate::table_summary::{TableSummary, resolve_model};
+use crate::task_space::{BallPolytope, DEFAULT_BALL_ERROR, TaskSpace};
 use crate::trajectory::{self, Profile};
 use crate::urdf::UrdfChain;
 use crate::with_dof_capacity;
@@ -43,6 +46,9 @@ pub const DEFAULT_GRAVITY: f64 = 9.81;
 /// Width of the terminal set `K_N = [ṡ_end², ṡ_end² + w]` (thesis: `[0, 1e-8]`).
 pub const TERMINAL_WIDTH: f64 = 1e-8;
 pub use crate::limits::UNLIMITED_VELOCITY;
+/// The fraction of each grasp facet's offset the robust sets hold back by default
+/// (`--grasp-margin`).
+pub const DEFAULT_GRASP_MARGIN: f64 = 0.05;
 /// Upper end stored for a set that nothing bounds ([`robust::X_HUGE`]).
 pub const X_CAP: f64 = robust::X_HUGE;
 
@@ -125,6 +131,22 @@ pub struct PlanArgs {
     /// otherwise: a plan beyond the robot's rating drives it beyond its rating).
     #[arg(long)]
     pub allow_above_rated: bool,
+    /// A suction-cup grasp (TOML, host-tools/grasps/): the object's inertia joins the cup's
+    /// link for the torques, the profile keeps the object's wrench inside the cup's polytope
+    /// (thesis Ch. 4, between gridpoints too), and the table carries the grasp so the runner's
+    /// TOPT law keeps it every tick.
+    #[arg(long)]
+    pub grasp: Option<PathBuf>,
+    /// With --grasp: the guided approximation of the polytope with at most this many
+    /// vertices (thesis §4.2.4; default: the exact polytope).
+    #[arg(long = "grasp-vertices", requires = "grasp")]
+    pub grasp_vertices: Option<usize>,
+    /// With --grasp: the fraction of every facet's offset the robust sets hold back (the
+    /// polytope shrunk about the origin by it), in [0, 0.5]: room for the tracking law to keep
+    /// the exact grasp at the measured state every tick.
+    #[arg(long = "grasp-margin", requires = "grasp", allow_negative_numbers = true,
+          default_value_t = DEFAULT_GRASP_MARGIN)]
+    pub grasp_margin: f64,
     /// Output table file (written atomically; untouched on error).
     #[arg(long, default_value = "table.topt")]
     pub out: PathBuf,
@@ -165,6 +187,11 @@ pub struct PlanOptions {
     /// Derive the perturbation of each torque row from an error radius and a payload, with
     /// `radius` added on each bound ([`crate::coverage`]); `None`: `radius` as such.
     pub coverage: Option<CoverageInputs>,
+    /// The grasp the profile keeps (the robot given to [`plan_robot`] then holds its object:
+    /// [`GraspRows::robot_holding`]).
+    pub grasp: Option<GraspRows>,
+    /// The fraction of each grasp facet's offset the robust sets hold back.
+    pub grasp_margin: f64,
 }
 
 impl PlanOptions {
@@ -185,6 +212,8 @@ impl PlanOptions {
             no_velocity_limits: true,
             limits: LimitsAt::Continuous,
             coverage: None,
+            grasp: None,
+            grasp_margin: DEFAULT_GRASP_MARGIN,
         }
     }
 
@@ -246,6 +275,8 @@ pub struct PlannedData {
     pub coverage: Option<Coverage>,
     /// Its per-row bounds `(a, b, c)` flat, as the table stores them (empty without).
     pub coverage_bounds: Vec<f64>,
+    /// The grasp: the object's frame, the object and the polytope's facets.
+    pub grasp: Option<(FrameRef, HeldObject, Vec<WrenchFacet>)>,
 }
 
 impl PlannedData {
@@ -285,6 +316,14 @@ impl PlannedData {
                 row_bounds: &self.coverage_bounds,
             }),
             gravity: self.gravity,
+            grasp: self
+                .grasp
+                .as_ref()
+                .map(|(frame, object, facets)| table::TableGrasp {
+                    frame: *frame,
+                    object,
+                    facets,
+                }),
         }
     }
 }
@@ -437,6 +476,16 @@ pub fn plan_robot<const D: usize, const R: usize>(
         limits,
     )?;
     check_position_limits(&problem.path, &urdf, joint_names, robot_label)?;
+    let problem = match &opts.grasp {
+        Some(g) => problem.with_task_space(TaskSpace::new(
+            robot.clone(),
+            Vec::new(),
+            Vec::new(),
+            BallPolytope::with_error(DEFAULT_BALL_ERROR)?,
+            Some(g.clone()),
+        ))?,
+        None => problem,
+    };
     let bounds = problem.row_bounds();
     let m = path_file.motion;
     let start = Interval::point(m.sd_start * m.sd_start);
@@ -465,7 +514,7 @@ pub fn plan_robot<const D: usize, const R: usize>(
     let acc = limits.acceleration;
     let inputs_hash = {
         let mut h = Sha256::new();
-        h.update(b"toptrack-plan-inputs/3");
+        h.update(b"toptrack-plan-inputs/4");
         h.update_u32(dof as u32);
         h.update_u32(opts.n_stages as u32);
         h.update_u32(match opts.scheme {
@@ -500,6 +549,23 @@ pub fn plan_robot<const D: usize, const R: usize>(
             }
         }
         h.update_f64s(&[start.lo, start.hi, terminal.lo, terminal.hi]);
+        match &opts.grasp {
+            Some(g) => {
+                h.update_u32(1);
+                h.update_u32(g.frame.link as u32);
+                let o = &g.object;
+                h.update_f64s(&g.frame.offset.0);
+                h.update_f64s(&[o.mass, opts.grasp_margin]);
+                h.update_f64s(&o.com_in_cup);
+                h.update_f64s(o.inertia.as_flattened());
+                h.update_u64(g.facets.len() as u64);
+                for f in &g.facets {
+                    h.update_f64s(&f.normal);
+                    h.update_f64s(&[f.offset]);
+                }
+            }
+            None => h.update_u32(0),
+        }
         h.finish()
     };
 
@@ -535,7 +601,15 @@ pub fn plan_robot<const D: usize, const R: usize>(
     };
     let mut rk = vec![Interval::ZERO; n + 1];
     {
-        let instance = solution.instance(&bounds, opts.scheme);
+        // The grasp rows (the only general rows a plan has) with their margin.
+        let held_back = solution.general_stages_scaled(opts.scheme, 1.0 - opts.grasp_margin)?;
+        let mut instance = solution.instance(&bounds, opts.scheme);
+        if let Some((rows, per_stage)) = &held_back {
+            instance = instance.with_general(topp::general::GeneralStages {
+                per_stage: *per_stage,
+                rows,
+            });
+        }
         if let Err(e) = robust_controllable_sets(&instance, &pert, terminal, &mut rk) {
             return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts, &pert).into());
         }
@@ -639,6 +713,10 @@ pub fn plan_robot<const D: usize, const R: usize>(
             .flat_map(|c| c.total.iter().flat_map(|r| [r.a, r.b, r.c]))
             .collect(),
         coverage,
+        grasp: opts
+            .grasp
+            .as_ref()
+            .map(|g| (g.frame, g.object, g.facets.clone())),
     };
     let bytes = encode(&data)?;
     let t3 = Instant::now();
@@ -1050,6 +1128,12 @@ pub fn check_args(args: &PlanArgs, chain: &UrdfChain, path_file: &PathFile) -> R
         input::check_gravity(g)?;
     }
     input::check_scale("--tau-scale", args.tau_scale)?;
+    ensure_input!(
+        (0.0..=0.5).contains(&args.grasp_margin),
+        "--grasp-margin = {} is outside [0, 0.5] (the fraction of each grasp facet's offset \
+         the robust sets hold back)",
+        input::num(args.grasp_margin)
+    );
     input::check_scale("--vmax-scale", args.vmax_scale)?;
     let dof = chain.dof();
     input::in_range("the robot's moving joints", dof, 1..=8)?;
@@ -1099,6 +1183,7 @@ pub fn check_args(args: &PlanArgs, chain: &UrdfChain, path_file: &PathFile) -> R
     let mut inputs: Vec<&std::path::Path> = Vec::new();
     inputs.extend(args.robot.as_deref());
     inputs.extend(args.path.as_deref());
+    inputs.extend(args.grasp.as_deref());
     input::check_output(&args.out, &input::named_output("table", &inputs))?;
     Ok(())
 }
@@ -1146,6 +1231,11 @@ pub fn resolve_inputs(args: &PlanArgs) -> Result<(UrdfChain, String, PathFile, P
     }
     opts.no_velocity_limits |= args.no_velocity_limits;
     opts.limits = args.limits;
+    opts.grasp_margin = args.grasp_margin;
+    if let Some(file) = &args.grasp {
+        let gravity = [0.0, 0.0, -opts.gravity];
+        opts.grasp = Some(GraspRows::load(file, args.grasp_vertices, &chain, gravity)?);
+    }
     Ok((chain, label, path_file, opts))
 }
 
@@ -1175,11 +1265,15 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     let mut inputs: Vec<&std::path::Path> = Vec::new();
     inputs.extend(args.robot.as_deref());
     inputs.extend(args.path.as_deref());
+    inputs.extend(args.grasp.as_deref());
     trajectory::check_requests(&args.export, &[&args.out], &inputs)?;
     let plan = with_dof_capacity!(dof, D, R => {
-        let robot = chain
+        let mut robot = chain
             .robot::<D>([0.0, 0.0, -opts.gravity])
             .map_err(|e| anyhow!("robot {label}: {e}"))?;
+        if let Some(g) = &opts.grasp {
+            robot = g.robot_holding(&robot)?;
+        }
         let planned = plan_robot::<D, R>(&robot, &label, &chain.joint_names, &path_file, &opts)?;
         if args.export.trajectory.is_some() {
             trajectory::check_sample_count(planned.solution.duration, args.export.dt)?;

@@ -387,6 +387,23 @@ pub struct Solution<const R: usize> {
     pub general: Vec<Row>,
     /// Rows per stage in `general`.
     pub general_per_stage: usize,
+    /// The general rows' limits and coefficients at the points of the grid, from which
+    /// `general` was built ([`Solution::general_stages_scaled`]); empty without them.
+    pub general_rows: OwnedGeneralRows,
+}
+
+/// General rows, owned ([`GeneralRows`]): the limits and the coefficients at the gridpoints,
+/// the stage midpoints and the stage ends (the last two empty at the gridpoints only).
+#[derive(Debug, Clone, Default)]
+pub struct OwnedGeneralRows {
+    /// The limits `g_k`.
+    pub limit: Vec<f64>,
+    /// At the gridpoints, point-major.
+    pub grid: Vec<RowCoefficients>,
+    /// At the stage midpoints.
+    pub mid: Vec<RowCoefficients>,
+    /// At the stage ends from inside.
+    pub end: Vec<RowCoefficients>,
 }
 
 /// Wall-clock time of each phase of a solve \[µs\].
@@ -440,6 +457,34 @@ fn micros(a: std::time::Instant, b: std::time::Instant) -> f64 {
 }
 
 impl<const R: usize> Solution<R> {
+    /// The stage rows of the general rows with every limit scaled by `factor` (a polytope
+    /// shrunk about the origin for `factor < 1`), `(rows, per stage)`; `None` without general
+    /// rows.
+    ///
+    /// # Errors
+    /// As [`topp::general::build_stages`].
+    pub fn general_stages_scaled(
+        &self,
+        scheme: Scheme,
+        factor: f64,
+    ) -> Result<Option<(Vec<Row>, usize)>, ToppError> {
+        let g = &self.general_rows;
+        if g.limit.is_empty() {
+            return Ok(None);
+        }
+        let limit: Vec<f64> = g.limit.iter().map(|l| l * factor).collect();
+        let rows = GeneralRows {
+            limit: &limit,
+            grid: &g.grid,
+            mid: &g.mid,
+            end: &g.end,
+        };
+        let per_stage = topp::general::rows_per_stage(limit.len(), scheme, rows.has_interior());
+        let mut out = vec![Row::ZERO; self.n_stages() * per_stage];
+        topp::general::build_stages(&self.grid, &rows, scheme, &mut out)?;
+        Ok(Some((out, per_stage)))
+    }
+
     /// Number of stages N.
     pub fn n_stages(&self) -> usize {
         self.u.len()
@@ -567,12 +612,14 @@ impl<const R: usize> ContinuousStore<R> {
     }
 
     /// The first `n` stages' grid, midpoints, sets and profile, with the profile in time.
-    /// `general_per_stage` general LP rows per stage.
+    /// `general_per_stage` general LP rows per stage (4 per general row: interior points), of
+    /// the general rows with limits `limit`.
     fn into_solution(
         mut self,
         refinement: ContinuousSolution,
         mut timing: PhaseTimes,
         general_per_stage: usize,
+        limit: &[f64],
     ) -> Result<Solution<R>, ToppError> {
         let t0 = std::time::Instant::now();
         let n = refinement.n_stages;
@@ -604,6 +651,18 @@ impl<const R: usize> ContinuousStore<R> {
                 self.general_stage_rows
             },
             general_per_stage,
+            general_rows: {
+                let m = general_per_stage / 4;
+                self.general_grid.truncate((n + 1) * m);
+                self.general_midpoints.truncate(n * m);
+                self.general_ends.truncate(n * m);
+                OwnedGeneralRows {
+                    limit: limit.to_vec(),
+                    grid: self.general_grid,
+                    mid: self.general_midpoints,
+                    end: self.general_ends,
+                }
+            },
         })
     }
 }
@@ -628,17 +687,90 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     }
 
     /// Solve with limits in continuous time (module doc): every constraint holds along the
-    /// whole trajectory to `1 + CONTINUOUS_RATIO_EXCESS`; the grid may be refined.
+    /// whole trajectory to `1 + CONTINUOUS_RATIO_EXCESS`; the grid may be refined. With general
+    /// rows, the points where one of them bounds `x` alone inside a stage above the sets'
+    /// upper ends ([`Problem::general_notches`]) join the grid and it is solved once more.
     pub fn solve(&self) -> Result<Solution<R>, ToppError> {
+        let sol = self.solve_on(&self.s)?;
+        let notches = self.general_notches(&sol);
+        if notches.is_empty() {
+            return Ok(sol);
+        }
+        let mut s = self.s.clone();
+        s.extend(notches);
+        s.sort_by(f64::total_cmp);
+        s.dedup();
+        self.solve_on(&s)
+    }
+
+    /// Where a general row stops depending on `u` inside a stage of `sol` and bounds `x` below
+    /// the chord of the controllable sets' upper ends there. Row k, `a_k u + b_k x + c_k ≤ g_k`,
+    /// has its `a_k` change sign between two of a stage's samples (its ends and midpoint) at
+    /// `s*` (by linear interpolation); at `s*` (coefficients evaluated there) it is
+    /// `x ≤ (g_k − c_k)/b_k` whatever `u` (a grasp facet the path's tangent runs along: the
+    /// zero-inertia points of TOPP-RA's torque rows, for a task-space row). A controllable set
+    /// only holds it at the gridpoints, and a tracking law that rides the sets' upper ends
+    /// between them would find no admissible `u` at `s*`: a gridpoint there makes the sets
+    /// hold it. Sorted, at most one per stage (the lowest bound's).
+    pub fn general_notches(&self, sol: &Solution<R>) -> Vec<f64> {
+        let m = self.general_rows();
+        let g = &sol.general_rows;
+        let (Some(task), n) = (&self.task, sol.n_stages()) else {
+            return Vec::new();
+        };
+        if m == 0 || g.grid.len() != (n + 1) * m {
+            return Vec::new();
+        }
+        let mut found = Vec::new();
+        let mut at = vec![RowCoefficients::ZERO; m];
+        for i in 0..n {
+            let (s0, s1) = (sol.s[i], sol.s[i + 1]);
+            let sm = 0.5 * (s0 + s1);
+            let row = |v: &[RowCoefficients], j: usize, k: usize| v.get(j * m + k).map(|c| c.a);
+            let mut lowest: Option<(f64, f64)> = None;
+            for k in 0..m {
+                let a0 = row(&g.grid, i, k);
+                let am = row(&g.mid, i, k);
+                let a1 = row(&g.grid, i + 1, k);
+                let samples: Vec<(f64, f64)> = [(s0, a0), (sm, am), (s1, a1)]
+                    .into_iter()
+                    .filter_map(|(s, a)| a.map(|a| (s, a)))
+                    .collect();
+                for pair in samples.windows(2) {
+                    let [(sa, aa), (sb, ab)] = [pair[0], pair[1]];
+                    if aa * ab >= 0.0 {
+                        continue;
+                    }
+                    let s_star = sa + (sb - sa) * aa / (aa - ab);
+                    task.fill_general(&self.path.eval(s_star), &mut at);
+                    let c = at[k];
+                    if c.b <= 0.0 {
+                        continue;
+                    }
+                    let x_bound = (g.limit[k] - c.c) / c.b;
+                    let chord =
+                        sol.k[i].hi + (sol.k[i + 1].hi - sol.k[i].hi) * (s_star - s0) / (s1 - s0);
+                    if chord > x_bound && lowest.is_none_or(|(_, b)| x_bound < b) {
+                        lowest = Some((s_star, x_bound));
+                    }
+                }
+            }
+            found.extend(lowest.map(|(s, _)| s));
+        }
+        found
+    }
+
+    /// [`Problem::solve`] on the grid `s` (before its refinement).
+    fn solve_on(&self, s: &[f64]) -> Result<Solution<R>, ToppError> {
         let bounds = self.row_bounds();
-        let mut capacity = first_capacity(self.s.len(), self.path.breakpoints().len());
+        let mut capacity = first_capacity(s.len(), self.path.breakpoints().len());
         loop {
             let mut store = ContinuousStore::<R>::new(capacity, self.general_rows());
             let mut timing = PhaseTimes::default();
             let refined = {
                 let mut buf = store.lend();
                 let t0 = std::time::Instant::now();
-                let prepared = topp::prepare_grid(&self.rows(), &self.s, &mut buf);
+                let prepared = topp::prepare_grid(&self.rows(), s, &mut buf);
                 let t1 = std::time::Instant::now();
                 let refined = prepared.and_then(|p| self.refine(p, &bounds, &mut buf));
                 timing.setup = micros(t0, t1);
@@ -647,8 +779,9 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             };
             match refined {
                 Ok(sol) => {
-                    let per_stage = topp::general::rows_per_stage(self.general_rows(), self.scheme, true);
-                    return store.into_solution(sol, timing, per_stage);
+                    let per_stage =
+                        topp::general::rows_per_stage(self.general_rows(), self.scheme, true);
+                    return store.into_solution(sol, timing, per_stage, self.general_limits());
                 }
                 Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
                     capacity = 2 * gridpoints;
@@ -713,6 +846,12 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 0
             },
             general: buf.general_stages,
+            general_rows: OwnedGeneralRows {
+                limit: self.general_limits().to_vec(),
+                grid: buf.general,
+                mid: Vec::new(),
+                end: Vec::new(),
+            },
         })
     }
 

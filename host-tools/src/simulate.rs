@@ -21,7 +21,8 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail, ensure};
 use serde::Serialize;
-use toptrack_core::dynamics::Robot;
+use toptrack_core::dynamics::{FrameRef, Robot};
+use toptrack_core::grasp::{GraspConstraint, HeldObject, WrenchFacet};
 use toptrack_core::path::Path;
 use toptrack_core::table::{F64s, Section, TablePath, TableView};
 use toptrack_core::topp::{Interval, Scheme};
@@ -30,7 +31,8 @@ use toptrack_core::tracking::supervision::{
 };
 use toptrack_core::tracking::{
     DEFAULT_OBSERVER_GAIN, DisturbanceObserver, Gains, NominalProfile, OnlineScaling, PathState,
-    SafeStop, StepOutput, SupervisionLimits, Supervisor, Topt, TorqueBounds, TrajectoryTracking,
+    SafeStop, StepOutput, SupervisionLimits, Supervisor, TickGrasp, Topt, TorqueBounds,
+    TrajectoryTracking,
 };
 
 use crate::coverage::with_payload;
@@ -625,6 +627,13 @@ pub struct ControllerReport {
     pub clamped_ticks: usize,
     /// Max over ticks and joints of |τ_cmd / τ_max| of the commanded (unclamped) torque.
     pub max_torque_ratio: f64,
+    /// With a table's grasp: the largest grasp-row ratio of the object's wrench on the plant
+    /// (its motion under the applied torque, at every tick; > 1: the object slips, twists or
+    /// falls); absent without a grasp.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub max_grasp_ratio: Option<f64>,
+    /// Ticks on which no torque-feasible `u` kept the grasp (TOPT and the stop).
+    pub grasp_unmet_ticks: usize,
     /// Wall time of the controller step \[µs\].
     pub tick_us: TickTimes,
 }
@@ -747,8 +756,13 @@ fn table_robot<const D: usize>(
     // Validate first: a corrupted table is reported as such, not as another robot's.
     let bytes = crate::table_io::read_table(&source.file)?;
     let gravity = TableView::parse(&bytes)?.gravity();
-    let robot = Robot::new(*robot.segments(), gravity)
+    let mut robot = Robot::new(*robot.segments(), gravity)
         .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
+    if let Some(g) = TableView::parse(&bytes)?.grasp() {
+        robot = g
+            .robot_holding(&robot)
+            .map_err(|e| anyhow::anyhow!("the table's grasp on robot {label}: {e}"))?;
+    }
     let loaded = table_for_robot(&source.file, bytes, &robot, label)?;
     Ok((robot, loaded))
 }
@@ -782,6 +796,9 @@ pub struct LoopInputs<const D: usize, P> {
     pub sd_start: f64,
     /// Control period \[s\].
     pub tick_s: f64,
+    /// The grasp TOPT and the stop keep (a table planned with `--grasp`): the object's frame,
+    /// the object, the polytope's facets.
+    pub grasp: Option<(FrameRef, HeldObject, Vec<WrenchFacet>)>,
 }
 
 /// Source (a): plan from [`SimConfig::robot`] and [`SimConfig::path`] as `toptrack plan`
@@ -845,6 +862,7 @@ pub fn planned_inputs<const D: usize>(
         error_radius_rad: data.coverage.as_ref().map(|c| c.inputs.error_radius_rad),
         sd_start: path_file.motion.sd_start,
         tick_s: TICK_S,
+        grasp: None,
     })
 }
 
@@ -886,6 +904,9 @@ pub fn table_inputs<'a, const D: usize>(
         radius: view.radius().iter().fold(0.0, f64::max),
         error_radius_rad: view.coverage().map(|c| c.error_radius_rad),
         tick_s: TICK_S,
+        grasp: view
+            .grasp()
+            .map(|g| (g.frame, g.object, g.facets().collect())),
     })
 }
 
@@ -910,6 +931,7 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
         error_radius_rad,
         sd_start: sd0,
         tick_s,
+        grasp,
     } = inputs;
     let (tb, gains, tick_s) = (*tb, *gains, *tick_s);
     let (s0, s1) = path.s_range();
@@ -921,10 +943,23 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
     let q0: [f64; D] =
         std::array::from_fn(|j| p0.q[j] + cfg.initial_error.get(j).copied().unwrap_or(0.0));
 
-    let topt = Topt::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
+    let grasp = grasp
+        .as_ref()
+        .map(|(frame, object, facets)| GraspConstraint {
+            frame: *frame,
+            object,
+            gravity: robot.gravity_vector(),
+            facets,
+        });
+    let mut topt = Topt::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
     let os = OnlineScaling::new(path, robot, profile, tb, gains, cfg.os_kx, tick_s)?;
     let tt = TrajectoryTracking::new(path, robot, profile, tb, gains, tick_s)?;
-    let stop = SafeStop::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
+    let mut stop = SafeStop::new(path, robot, grid, k_robust, tb, gains, tick_s)?;
+    if let Some(constraint) = grasp {
+        let kept = TickGrasp { robot, constraint };
+        topt = topt.with_grasp(kept);
+        stop = stop.with_grasp(kept);
+    }
     let mut supervisor = cfg
         .supervision
         .map(|sup| Supervisor::<D>::new(sup.limits::<D>(*error_radius_rad)))
@@ -953,6 +988,7 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
         let mut trace = Trace::default();
         let mut times = Vec::with_capacity(2000);
         let (mut infeasible, mut clamped, mut ratio, mut max_err) = (0, 0, 0.0f64, 0.0f64);
+        let (mut grasp_ratio, mut grasp_unmet) = (0.0f64, 0usize);
         let mut ticks = 0usize;
         let mut last: Option<StepOutput<D>> = None;
         let max_ticks = (MAX_SIM_TIME_S / tick_s) as usize;
@@ -1009,6 +1045,17 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
             }
             clamped += usize::from(out.status.clamped);
             ratio = ratio.max(tb.ratio(&out.tau_unclamped));
+            if let Some(g) = &grasp {
+                // The object's wrench on the plant as it moves under the applied torque.
+                let qdd = plant_robot
+                    .forward_dynamics(&meas.q, &meas.qd, &out.tau)
+                    .with_context(|| format!("{} plant at t = {t:.3} s", kind.key()))?;
+                let w = g
+                    .wrench(&plant_robot, &meas.q, &meas.qd, &qdd)
+                    .map_err(|e| anyhow::anyhow!("the grasp on the plant: {e}"))?;
+                grasp_ratio = grasp_ratio.max(g.ratio(&w));
+                grasp_unmet += usize::from(out.status.grasp_unmet);
+            }
             plant
                 .step(&out.tau, tick_s, cfg.substeps)
                 .with_context(|| format!("{} plant at t = {t:.3} s", kind.key()))?;
@@ -1078,6 +1125,8 @@ pub fn closed_loop<const D: usize, P: Path<D>>(
                 infeasible_ticks: infeasible,
                 clamped_ticks: clamped,
                 max_torque_ratio: ratio,
+                max_grasp_ratio: grasp.is_some().then_some(grasp_ratio),
+                grasp_unmet_ticks: grasp_unmet,
                 tick_us: percentiles(&mut times),
             },
         );

@@ -10,7 +10,7 @@ use toptrack_core::dynamics::{InverseDynamics, Robot};
 use toptrack_core::topp::Scheme;
 
 use crate::anchor::AnchorInstance;
-use crate::grasp::{DEFAULT_GUIDING_SAMPLES, Grasp, GraspRows};
+use crate::grasp::GraspRows;
 use crate::limits::{LimitOptions, check_position_limits, robot_constraints};
 use crate::problem::{LimitsAt, PhaseTimes, Problem, RefinementReport, SAMPLE_DT_S};
 use crate::task_space::{
@@ -314,31 +314,17 @@ pub fn solve_chain(
     if dof > 8 {
         anyhow::bail!("robot {robot} has {dof} moving joints; at most 8 are supported");
     }
-    let grasp = match &opts.grasp {
-        Some((file, vertices)) => {
-            let g = Grasp::load(file)?;
-            let exact = g.exact()?;
-            let polytope = match vertices {
-                Some(v) => {
-                    g.approximate(&exact, *v, DEFAULT_GUIDING_SAMPLES, 1)?
-                        .polytope
-                }
-                None => exact,
-            };
-            Some((g, polytope))
-        }
+    let gravity = [0.0, 0.0, -opts.gravity];
+    let grasp_rows = match &opts.grasp {
+        Some((file, vertices)) => Some(GraspRows::load(file, *vertices, chain, gravity)?),
         None => None,
     };
     with_dof_capacity!(dof, D, R => {
             let mut model = chain
-                .robot::<D>([0.0, 0.0, -opts.gravity])
+                .robot::<D>(gravity)
                 .map_err(|e| anyhow::anyhow!("robot {robot}: {e}"))?;
-            let grasp_rows = grasp
-                .as_ref()
-                .map(|(g, p)| GraspRows::new(g, chain, p, model.gravity_vector()))
-                .transpose()?;
             if let Some(rows) = &grasp_rows {
-                model = with_link_inertia(&model, rows.frame.link, rows.payload())?;
+                model = rows.robot_holding(&model)?;
             }
             let urdf = model.limits();
             let limits = robot_constraints(&urdf, &opts.limits)?;
@@ -386,19 +372,6 @@ fn task_space<const D: usize>(
         ball,
         grasp,
     )))
-}
-
-/// `robot` with `inertia` added to the body moved by joint `link` (a held object).
-fn with_link_inertia<const D: usize>(
-    robot: &Robot<D>,
-    link: usize,
-    inertia: toptrack_core::dynamics::Inertia,
-) -> Result<Robot<D>> {
-    let mut segments = *robot.segments();
-    if let Some(seg) = segments.get_mut(link) {
-        seg.inertia += inertia;
-    }
-    Robot::new(segments, robot.gravity_vector()).map_err(|e| anyhow::anyhow!("grasp payload: {e}"))
 }
 
 /// Setup, solve and extract one problem, timing each phase, then write the exports.

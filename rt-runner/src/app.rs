@@ -219,9 +219,15 @@ pub fn load_robot<const DOF: usize>(
             chain.dof()
         )));
     }
-    let robot = chain
+    let mut robot = chain
         .robot::<DOF>(table.gravity())
         .map_err(|x| e(format!("robot.urdf {shown}: {x}")))?;
+    if let Some(g) = table.grasp() {
+        // The planner's model holds the grasped object on the cup's link.
+        robot = g
+            .robot_holding(&robot)
+            .map_err(|x| e(format!("the table's grasp on robot.urdf {shown}: {x}")))?;
+    }
     let hash = robot.model_hash();
     if table.check_model_hash(&hash).is_ok() {
         return Ok(robot);

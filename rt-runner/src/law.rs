@@ -8,13 +8,14 @@
 //! and the robot; [`TableLaw`] borrows it and holds the path state `(s, ṡ)`. Everything is
 //! allocated in [`LawInputs::new`]; [`TableLaw`]'s methods allocate nothing.
 
-use toptrack_core::dynamics::Robot;
+use toptrack_core::dynamics::{FrameRef, Robot};
+use toptrack_core::grasp::{GraspConstraint, HeldObject, WrenchFacet};
 use toptrack_core::path::Path;
 use toptrack_core::table::{TablePath, TableView};
 use toptrack_core::topp::Interval;
 use toptrack_core::tracking::{
     self, DisturbanceObserver, Gains, JointState, PathState, SafeStop, StartRefused, StepOutput,
-    SupervisionLimits, Supervisor, Topt, TorqueBounds, Trip,
+    SupervisionLimits, Supervisor, TickGrasp, Topt, TorqueBounds, Trip,
 };
 
 use crate::controller::{ControlOutput, Controller, JointSample, StepStatus};
@@ -70,6 +71,8 @@ pub struct LawInputs<'t, const DOF: usize> {
     set_kind: SetKind,
     bounds: TorqueBounds<DOF>,
     gains: Gains<DOF>,
+    /// The table's grasp: the object's frame, the object, the polytope's facets.
+    grasp: Option<(FrameRef, HeldObject, Vec<WrenchFacet>)>,
 }
 
 impl<'t, const DOF: usize> LawInputs<'t, DOF> {
@@ -112,6 +115,9 @@ impl<'t, const DOF: usize> LawInputs<'t, DOF> {
             set_kind,
             bounds,
             gains,
+            grasp: table
+                .grasp()
+                .map(|g| (g.frame, g.object, g.facets().collect())),
         })
     }
 
@@ -125,6 +131,12 @@ impl<'t, const DOF: usize> LawInputs<'t, DOF> {
     #[must_use]
     pub const fn bounds(&self) -> &TorqueBounds<DOF> {
         &self.bounds
+    }
+
+    /// The number of grasp facets the law keeps (0: no grasp).
+    #[must_use]
+    pub fn grasp_facets(&self) -> usize {
+        self.grasp.as_ref().map_or(0, |g| g.2.len())
     }
 
     /// The robot model.
@@ -167,6 +179,9 @@ pub struct TableLaw<'a, const DOF: usize> {
     path_start: [f64; DOF],
     /// Whether the "path end outside the terminal set" warning was logged (once per run).
     terminal_miss_logged: bool,
+    /// Ticks on which no torque-feasible `u` kept the table's grasp (the object may have
+    /// slipped; logged at the first).
+    grasp_unmet_ticks: u64,
 }
 
 impl<'a, const DOF: usize> TableLaw<'a, DOF> {
@@ -187,10 +202,23 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
             .map(|gain| DisturbanceObserver::new(gain, dt_s))
             .transpose()
             .map_err(LawError::Tracking)?;
-        let topt = Topt::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
+        let mut topt = Topt::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
             .map_err(LawError::Tracking)?;
-        let stop = SafeStop::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
+        let mut stop = SafeStop::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
             .map_err(LawError::Tracking)?;
+        if let Some((frame, object, facets)) = &i.grasp {
+            let grasp = TickGrasp {
+                robot: &i.robot,
+                constraint: GraspConstraint {
+                    frame: *frame,
+                    object,
+                    gravity: i.robot.gravity_vector(),
+                    facets,
+                },
+            };
+            topt = topt.with_grasp(grasp);
+            stop = stop.with_grasp(grasp);
+        }
         let s_start = i.path.s_range().0;
         let path_start = i.path.eval(s_start).q;
         Ok(Self {
@@ -208,6 +236,7 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
             s_start,
             path_start,
             terminal_miss_logged: false,
+            grasp_unmet_ticks: 0,
         })
     }
 
@@ -221,6 +250,12 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
         Ok(self)
     }
 
+    /// Ticks so far on which no torque-feasible `u` kept the table's grasp.
+    #[must_use]
+    pub const fn grasp_unmet_ticks(&self) -> u64 {
+        self.grasp_unmet_ticks
+    }
+
     /// The path state `(s, ṡ)`.
     #[must_use]
     pub const fn path_state(&self) -> PathState {
@@ -231,6 +266,16 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
     /// unclamped `E u + F` when the core had to clamp it (so that the runner's clamp counts the
     /// tick), else the core's value (equal to within rounding).
     fn apply(&mut self, out: &StepOutput<DOF>, status: StepStatus) -> ControlOutput<DOF> {
+        if out.status.grasp_unmet {
+            if self.grasp_unmet_ticks == 0 {
+                log::warn!(
+                    "s = {:.6}: no torque within the limits keeps the held object's wrench in \
+                     its polytope (the object may slip); the torque limits decide",
+                    self.state.s
+                );
+            }
+            self.grasp_unmet_ticks += 1;
+        }
         let tau = if out.status.clamped {
             out.tau_unclamped
         } else {

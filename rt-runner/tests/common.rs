@@ -38,6 +38,7 @@ pub fn table_bytes() -> Vec<u8> {
         duration_s: Some(1.5),
         gravity: [0.0, 0.0, -9.81],
         coverage: None,
+        grasp: None,
     };
     let mut buf = vec![0u8; 4096];
     let n = table::write(&data, &mut buf).expect("table");

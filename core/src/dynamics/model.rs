@@ -155,6 +155,20 @@ impl<const DOF: usize> Robot<DOF> {
         Ok(Robot { segments, gravity })
     }
 
+    /// The same robot with `inertia` (in the link's coordinates) added to the link moved by
+    /// joint `link`: a held object or a payload.
+    ///
+    /// # Errors
+    /// [`DynamicsError::BadFrame`] when `link ≥ DOF`, and those of [`Robot::new`] for the sum.
+    pub fn with_link_inertia(&self, link: usize, inertia: Inertia) -> Result<Self, DynamicsError> {
+        let mut segments = self.segments;
+        let Some(seg) = segments.get_mut(link) else {
+            return Err(DynamicsError::BadFrame { link });
+        };
+        seg.inertia += inertia;
+        Robot::new(segments, self.gravity.0)
+    }
+
     /// The segments, base to tip.
     pub fn segments(&self) -> &[Segment; DOF] {
         &self.segments

@@ -75,8 +75,8 @@ mod tests {
     use std::vec::Vec;
 
     use super::*;
-    use crate::robust::robust_one_step_set;
     use crate::lp2d::Row;
+    use crate::robust::robust_one_step_set;
     use crate::topp::{Gridpoint, RowBounds, Scheme};
 
     /// Tiny deterministic generator for test data (SplitMix64).
@@ -390,30 +390,51 @@ mod tests {
             .flat_map(|g| {
                 let s = g.s;
                 [
-                    RowCoefficients { a: 0.0, b: 1.0 / (2.0 + libm::sin(4.0 * s)), c: 0.0 },
-                    RowCoefficients { a: 1.0, b: 0.3 * libm::cos(3.0 * s), c: 0.1 },
+                    RowCoefficients {
+                        a: 0.0,
+                        b: 1.0 / (2.0 + libm::sin(4.0 * s)),
+                        c: 0.0,
+                    },
+                    RowCoefficients {
+                        a: 1.0,
+                        b: 0.3 * libm::cos(3.0 * s),
+                        c: 0.1,
+                    },
                 ]
             })
             .collect();
         let limit = [1.0, 1.5];
         for scheme in [Scheme::Collocation, Scheme::Interpolation] {
-            let rows = GeneralRows { limit: &limit, grid: &coefficients, mid: &[], end: &[] };
+            let rows = GeneralRows {
+                limit: &limit,
+                grid: &coefficients,
+                mid: &[],
+                end: &[],
+            };
             let mut stage_rows = std::vec![Row::ZERO; 40 * rows_per_stage(m, scheme, false)];
             let stages = build_stages(&grid, &rows, scheme, &mut stage_rows).unwrap();
             let plain = Instance::new(&grid, &bounds, scheme);
             let inst = plain.with_general(stages);
             let terminal = Interval::new(0.0, 1e-8);
-            let (mut nominal, mut robust, mut without) =
-                ([Interval::ZERO; 41], [Interval::ZERO; 41], [Interval::ZERO; 41]);
+            let (mut nominal, mut robust, mut without) = (
+                [Interval::ZERO; 41],
+                [Interval::ZERO; 41],
+                [Interval::ZERO; 41],
+            );
             crate::topp::controllable_sets(&inst, terminal, &mut nominal).unwrap();
             robust_controllable_sets(&inst, &Perturbation::NONE, terminal, &mut robust).unwrap();
-            robust_controllable_sets(&plain, &Perturbation::NONE, terminal, &mut without)
-                .unwrap();
+            robust_controllable_sets(&plain, &Perturbation::NONE, terminal, &mut without).unwrap();
             for i in 0..41 {
                 let (n, r) = (nominal[i], robust[i]);
                 let tol = 1e-8 * (1.0 + n.hi);
-                assert!(r.hi <= n.hi + tol && r.hi >= n.hi - tol, "{scheme:?} K_{i}: {r:?} vs {n:?}");
-                assert!(r.lo >= n.lo - tol && r.lo <= n.lo + tol, "{scheme:?} K_{i}: {r:?} vs {n:?}");
+                assert!(
+                    r.hi <= n.hi + tol && r.hi >= n.hi - tol,
+                    "{scheme:?} K_{i}: {r:?} vs {n:?}"
+                );
+                assert!(
+                    r.lo >= n.lo - tol && r.lo <= n.lo + tol,
+                    "{scheme:?} K_{i}: {r:?} vs {n:?}"
+                );
             }
             assert!(
                 (0..40).any(|i| robust[i].hi < 0.9 * without[i].hi),

@@ -12,8 +12,8 @@
 //! documentation of [`crate::robust`] for the error bound.
 
 use super::row::{RobustRow, linear_sublevel};
-use crate::lp2d::Row;
 use super::{Perturbation, X_ABS_TOL, X_HUGE, X_REL_TOL};
+use crate::lp2d::Row;
 use crate::topp::constraints::{SLOTS_PER_CONSTRAINT, stage_velocity};
 use crate::topp::{Gridpoint, Interval, RowBounds, Scheme, StagePoints};
 
@@ -391,7 +391,15 @@ impl<const R: usize> RobustStage<R> {
     /// infeasible `x_out` (gap `g_out > 0`), on either side: Illinois regula falsi with a
     /// bisection step whenever the bracket has not halved over the last two steps. Returns the
     /// inner (feasible) end once the bracket is below `X_REL_TOL · |x| + X_ABS_TOL`.
-    fn boundary(&self, t: Interval, rows: &[Row], x_in: f64, g_in: f64, x_out: f64, g_out: f64) -> f64 {
+    fn boundary(
+        &self,
+        t: Interval,
+        rows: &[Row],
+        x_in: f64,
+        g_in: f64,
+        x_out: f64,
+        g_out: f64,
+    ) -> f64 {
         let (mut xi, mut gi, mut xo, mut go) = (x_in, g_in, x_out, g_out);
         let mut last_inner: Option<bool> = None;
         let mut width_ref = libm::fabs(xo - xi);

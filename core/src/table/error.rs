@@ -301,7 +301,11 @@ impl fmt::Display for TableError {
                 f,
                 "table flags {flags:#x} contain bits this version does not define; {REPLAN}"
             ),
-            TableError::CountOutOfRange { count, found, max: 0 } => write!(
+            TableError::CountOutOfRange {
+                count,
+                found,
+                max: 0,
+            } => write!(
                 f,
                 "table {} = {found} without the flag of its section (must be 0); {CORRUPT}",
                 count.name()

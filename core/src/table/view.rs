@@ -185,6 +185,21 @@ pub struct GraspView<'a> {
 }
 
 impl GraspView<'_> {
+    /// `robot` holding the object: its inertia added to the cup's link, the model the planner
+    /// used (and hashed) for a table with a grasp.
+    ///
+    /// # Errors
+    /// As [`crate::dynamics::Robot::with_link_inertia`].
+    pub fn robot_holding<const DOF: usize>(
+        &self,
+        robot: &crate::dynamics::Robot<DOF>,
+    ) -> Result<crate::dynamics::Robot<DOF>, crate::dynamics::DynamicsError> {
+        robot.with_link_inertia(
+            self.frame.link,
+            self.object.inertia_in_link(self.frame.offset),
+        )
+    }
+
     /// Number of facets F.
     pub fn n_facets(&self) -> usize {
         self.facets.len() / GRASP_FACET_SCALARS
@@ -322,7 +337,12 @@ fn check_grasp(section: F64s<'_>, dof: usize) -> Result<GraspView<'_>, TableErro
     if at(4) <= 0.0 {
         return Err(TableError::BadGrasp { index: 4 });
     }
-    for (k, facet) in facets.as_chunks::<GRASP_FACET_SCALARS>().0.iter().enumerate() {
+    for (k, facet) in facets
+        .as_chunks::<GRASP_FACET_SCALARS>()
+        .0
+        .iter()
+        .enumerate()
+    {
         if facet.iter().take(6).all(|v| f(v) == 0.0) {
             return Err(TableError::BadGrasp {
                 index: GRASP_SCALARS + GRASP_FACET_SCALARS * k,
@@ -535,7 +555,12 @@ impl<'a> TableView<'a> {
         let n_stages = count(bytes, OFF_STAGES, Count::Stages, MAX_STAGES)?;
         let n_segments = count(bytes, OFF_SEGMENTS, Count::Segments, MAX_SEGMENTS)?;
         let grasp_facets = if flags & FLAG_GRASP != 0 {
-            count(bytes, OFF_GRASP_FACETS, Count::GraspFacets, MAX_GRASP_FACETS)?
+            count(
+                bytes,
+                OFF_GRASP_FACETS,
+                Count::GraspFacets,
+                MAX_GRASP_FACETS,
+            )?
         } else {
             match u32_at(bytes, OFF_GRASP_FACETS) {
                 0 => 0,

@@ -4,7 +4,8 @@ use super::error::{Count, TableError};
 use super::layout::*;
 use super::view::{TableView, file_crc};
 use super::{
-    FORMAT_VERSION, HASH_LEN, HEADER_LEN, MAGIC, MAX_DOF, MAX_GRASP_FACETS, MAX_SEGMENTS, MAX_STAGES,
+    FORMAT_VERSION, HASH_LEN, HEADER_LEN, MAGIC, MAX_DOF, MAX_GRASP_FACETS, MAX_SEGMENTS,
+    MAX_STAGES,
 };
 use super::{SCALAR_F64, TableData};
 

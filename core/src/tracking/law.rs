@@ -34,7 +34,7 @@
 //! plant's model does not know the maximum error is 0.34 / 0.89 rad, against 1.27 / 2.20 rad
 //! with the thesis rule.
 
-use super::set_tracking::{SetTracking, TickIntervals};
+use super::set_tracking::{SetTracking, TickGrasp, TickIntervals};
 use super::{
     ComputedTorque, Gains, JointState, PathState, S_DONE_TOL, StepOutput, StepStatus, TorqueBounds,
     TrackingDynamics, TrackingError,
@@ -68,6 +68,19 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF,
     ) -> Result<Self, TrackingError> {
         let inputs = SetTracking::new(path, dynamics, grid, k, bounds, gains, dt_s)?;
         Ok(Topt { inputs })
+    }
+
+    /// The controller keeping `grasp` too: every tick the torque-feasible interval of step 3
+    /// is narrowed to the `u` that keep the held object's wrench in its polytope at the
+    /// measured state (the wrench is affine in `u` under computed torque, like `τ`;
+    /// [`crate::grasp::GraspConstraint::u_interval`]). Where no torque-feasible `u` keeps it,
+    /// the law takes the torque-feasible `u` of least slip (within the set interval where they
+    /// meet; [`crate::grasp::GraspConstraint::least_violation`]) and `status.grasp_unmet` says
+    /// so. The sets should come
+    /// from a plan with the same grasp (its rows are in the robust sets, unperturbed).
+    pub fn with_grasp(mut self, grasp: TickGrasp<'a, DOF>) -> Self {
+        self.inputs.grasp = Some(grasp);
+        self
     }
 
     /// The tick \[s\].
@@ -115,11 +128,15 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> Topt<'a, DOF,
         let TickIntervals {
             ct,
             torque: (u_lo, u_hi),
+            grasp_unmet,
             set: (r_lo, r_hi),
         } = self.inputs.intervals(state, state.sd, meas, disturbance);
         let lo = u_lo.max(r_lo);
         let hi = u_hi.min(r_hi);
-        let mut status = StepStatus::default();
+        let mut status = StepStatus {
+            grasp_unmet,
+            ..StepStatus::default()
+        };
         let u = if lo <= hi {
             hi
         } else {

@@ -40,6 +40,7 @@ pub use baselines::{NominalProfile, OnlineScaling, TrajectoryTracking};
 pub use law::Topt;
 pub use observer::{DEFAULT_OBSERVER_GAIN, DisturbanceObserver};
 pub use safe_stop::SafeStop;
+pub use set_tracking::TickGrasp;
 pub use supervision::{StartRefused, SupervisionLimits, Supervisor, Trip};
 
 use crate::dynamics::Robot;
@@ -228,6 +229,9 @@ pub struct ComputedTorque<const DOF: usize> {
     /// The commanded joint acceleration per unit path acceleration, `∂q̈/∂u`: the path tangent
     /// `p'(s)` for [`Self::new`] (so `E = M(q) dq_du`).
     pub dq_du: [f64; DOF],
+    /// The commanded joint acceleration at `u = 0`: `p''(s) ṡ² − K_d ė − K_p e` for
+    /// [`Self::new`] (the commanded `q̈` is `dq_du u + acc`).
+    pub acc: [f64; DOF],
 }
 
 #[allow(non_snake_case)]
@@ -286,6 +290,7 @@ impl<const DOF: usize> ComputedTorque<DOF> {
             E,
             F,
             dq_du: *dq_du,
+            acc: *acc,
         }
     }
 
@@ -493,6 +498,11 @@ pub struct StepStatus {
     /// still `2|u| S_DONE_TOL` above the end velocity of a decelerating profile.) A `done`
     /// tick without it is a terminal-velocity miss the caller should report.
     pub in_terminal_set: bool,
+    /// A grasp is kept ([`Topt::with_grasp`]) and no `u` in the torque-feasible interval
+    /// keeps the object's wrench in its polytope at the measured state: the torque-feasible
+    /// `u` of least slip was taken (inside the set interval where the two meet; the object may
+    /// slip this tick).
+    pub grasp_unmet: bool,
 }
 
 impl StepStatus {
@@ -767,6 +777,7 @@ mod tests {
             E,
             F,
             dq_du: [1.0; 3],
+            acc: [0.0; 3],
         }
     }
 
@@ -862,6 +873,7 @@ mod tests {
             E: [1.0, 2.0],
             F: [0.0, 0.0],
             dq_du: [1.0, 1.0],
+            acc: [0.0, 0.0],
         };
         assert_eq!(ct.path_acceleration(&ct.torque(3.0), 3.0), 3.0);
         // Joint 1 clamped to 3: the power lost along p' is 3 of p'ᵀMp' = 3, so u drops by 1.
@@ -898,6 +910,7 @@ mod tests {
             E: [2.0, -1.0],
             F: [1.0, 0.0],
             dq_du: [1.0, 1.0],
+            acc: [0.0; 2],
         };
         let b = TorqueBounds::symmetric([5.0, 3.0]);
         let (lo, hi) = ct.feasible_u(&b);

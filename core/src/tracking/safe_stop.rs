@@ -8,7 +8,7 @@
 //! which the path can still be *finished*; a stop between gridpoints is a rest state from which
 //! holding is all that is asked (at `ṡ = 0` the computed torque is `g(q)` plus PD terms).
 
-use super::set_tracking::SetTracking;
+use super::set_tracking::{SetTracking, TickGrasp};
 use super::{
     Gains, JointState, PathState, StepOutput, StepStatus, TorqueBounds, TrackingDynamics,
     TrackingError, clip,
@@ -35,6 +35,13 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
     ) -> Result<Self, TrackingError> {
         let inputs = SetTracking::new(path, dynamics, grid, k, bounds, gains, dt_s)?;
         Ok(SafeStop { inputs })
+    }
+
+    /// The stop keeping `grasp` too, as [`super::Topt::with_grasp`]: the deceleration is the
+    /// strongest that keeps the object's wrench in its polytope where one does.
+    pub fn with_grasp(mut self, grasp: TickGrasp<'a, DOF>) -> Self {
+        self.inputs.grasp = Some(grasp);
+        self
     }
 
     /// One tick: the strongest admissible deceleration while `ṡ > 0`, then hold.
@@ -65,7 +72,10 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SafeStop<'a, 
         let sd = state.sd.max(0.0);
         let tick = self.inputs.intervals(state, sd, meas, disturbance);
         let dt_s = self.inputs.dt_s;
-        let mut status = StepStatus::default();
+        let mut status = StepStatus {
+            grasp_unmet: tick.grasp_unmet,
+            ..StepStatus::default()
+        };
         let (u, next) = if sd > 0.0 {
             let (u_lo, u_hi) = tick.torque;
             let (_, r_hi) = tick.set;

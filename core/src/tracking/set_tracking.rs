@@ -1,14 +1,27 @@
 //! What the two set-based controllers, [`super::Topt`] and [`super::SafeStop`], share: their
 //! inputs, checked once, and steps 1–4 of their tick (ARCHITECTURE.md "The TOPT control law"):
 //! the computed torque at the path point, its torque-feasible interval of `u`, and the
-//! interval of `u` that steers `x` into the next set over the remaining distance.
+//! interval of `u` that steers `x` into the next set over the remaining distance, and with a
+//! grasp the interval of `u` that keeps the held object's wrench in its polytope.
 
 use super::{
     ComputedTorque, Gains, JointState, PathState, TorqueBounds, TrackingDynamics, TrackingError,
     next_gridpoint, set_interval, validate,
 };
+use crate::dynamics::Robot;
+use crate::grasp::GraspConstraint;
 use crate::path::Path;
 use crate::topp::Interval;
+
+/// A grasp a set-based controller keeps every tick: the constraint and the robot's kinematics
+/// (the model holding the object; [`GraspConstraint::robot_holding`]).
+#[derive(Debug, Clone, Copy)]
+pub struct TickGrasp<'a, const DOF: usize> {
+    /// The robot whose frame kinematics place the object.
+    pub robot: &'a Robot<DOF>,
+    /// The grasp.
+    pub constraint: GraspConstraint<'a>,
+}
 
 /// The path, the nominal model, the grid `s_0 < … < s_N` with one set `K_i` per gridpoint,
 /// the torque bounds, the gains and the tick of a set-based controller.
@@ -22,14 +35,20 @@ pub(super) struct SetTracking<'a, const DOF: usize, P, D> {
     gains: Gains<DOF>,
     /// Tick \[s\].
     pub(super) dt_s: f64,
+    /// The grasp kept, if any.
+    pub(super) grasp: Option<TickGrasp<'a, DOF>>,
 }
 
 /// Steps 1–4 of one tick.
 pub(super) struct TickIntervals<const DOF: usize> {
     /// `τ(u) = E u + F` at the measured state (thesis Eq. 6.5/6.6).
     pub(super) ct: ComputedTorque<DOF>,
-    /// The torque-feasible `(u_lo, u_hi)` (empty when `u_lo > u_hi`).
+    /// The torque-feasible `(u_lo, u_hi)` (empty when `u_lo > u_hi`), narrowed to the `u` that
+    /// keep the grasp when some of them do.
     pub(super) torque: (f64, f64),
+    /// A grasp is kept and no torque-feasible `u` keeps it: `torque` is then the one point of
+    /// least slip ([`GraspConstraint::least_violation`]).
+    pub(super) grasp_unmet: bool,
     /// `((K_lo,j − x)/(2δ), (K_hi,j − x)/(2δ))` toward the next gridpoint j (thesis Eq. 6.13).
     pub(super) set: (f64, f64),
 }
@@ -55,6 +74,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SetTracking<'
             bounds,
             gains,
             dt_s,
+            grasp: None,
         })
     }
 
@@ -85,10 +105,32 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SetTracking<'
         let pt = self.path.eval(state.s.max(s0).min(s1));
         let mut ct = ComputedTorque::new(self.dynamics, &self.gains, &pt, sd, meas);
         ct.compensate(disturbance);
-        let torque = ct.feasible_u(&self.bounds);
+        let mut torque = ct.feasible_u(&self.bounds);
         let (j, delta) = next_gridpoint(self.grid, state.s, state.sd, self.dt_s);
         let k_j = self.k.get(j).copied().unwrap_or(Interval::ZERO);
         let set = set_interval(k_j, state.x(), delta);
-        TickIntervals { ct, torque, set }
+        let mut grasp_unmet = false;
+        if let Some(g) = &self.grasp {
+            let (q, qd, c) = (&meas.q, &meas.qd, &g.constraint);
+            let (lo, hi) = c.u_interval(g.robot, q, qd, &ct.dq_du, &ct.acc);
+            let both = (torque.0.max(lo), torque.1.min(hi));
+            if both.0 <= both.1 {
+                torque = both;
+            } else if torque.0 <= torque.1 {
+                // No torque-feasible u holds the object: the least slip among them (inside
+                // the set interval where the two meet), as a one-point interval.
+                grasp_unmet = true;
+                let in_set = (torque.0.max(set.0), torque.1.min(set.1));
+                let (a, b) = if in_set.0 <= in_set.1 { in_set } else { torque };
+                let u = c.least_violation(g.robot, q, qd, &ct.dq_du, &ct.acc, a, b);
+                torque = (u, u);
+            }
+        }
+        TickIntervals {
+            ct,
+            torque,
+            grasp_unmet,
+            set,
+        }
     }
 }
