@@ -367,16 +367,59 @@ mod tests {
         }
         assert!((ratio_at(lo) - 1.0).abs() < 1e-12 && (ratio_at(hi) - 1.0).abs() < 1e-12);
         assert!(ratio_at(lo - 1e-6 * width) > 1.0 && ratio_at(hi + 1e-6 * width) > 1.0);
-        // A facet no u can meet empties it.
+        // Facets no wrench meets together (τ_z ≤ −1000 and τ_z ≥ 1000) empty it.
         let mut tight = facets;
-        tight[5].offset = -1e3; // −τ_z ≤ −1000 at any u nearby: only far outside
-        tight[4].offset = -1e3; // τ_z ≤ −1000 and −τ_z ≤ −1000 together: never
+        tight[4].offset = -1e3;
+        tight[5].offset = -1e3;
         let none = GraspConstraint {
             facets: &tight,
             ..grasp
         };
         let (lo, hi) = none.u_interval(&robot, &q, &qd, &dq_du, &acc);
         assert!(lo > hi, "({lo}, {hi})");
+    }
+
+    /// Where no `u` keeps the grasp, the least-violation `u` is the minimiser of the worst
+    /// facet violation, against a brute-force scan of the range.
+    #[test]
+    fn the_least_violation_u_minimises_the_worst_facet_violation() {
+        let (robot, object, mut facets) = arm();
+        // τ_z ≤ −0.05 and τ_z ≥ 0.05: no wrench meets both.
+        facets[4].offset = -0.05;
+        facets[5].offset = -0.05;
+        let grasp = GraspConstraint {
+            frame: FrameRef {
+                link: 1,
+                offset: Vec3([0.1, 0.0, 0.02]),
+            },
+            object: &object,
+            gravity: robot.gravity_vector(),
+            facets: &facets,
+        };
+        let (q, qd) = ([0.3, -0.7], [1.1, -0.4]);
+        let (dq_du, acc) = ([0.8, -1.3], [0.5, 2.0]);
+        let (lo, hi) = grasp.u_interval(&robot, &q, &qd, &dq_du, &acc);
+        assert!(lo > hi, "({lo}, {hi})");
+        let worst = |u: f64| {
+            let qdd = core::array::from_fn(|j| dq_du[j] * u + acc[j]);
+            let w = grasp.wrench(&robot, &q, &qd, &qdd).unwrap();
+            facets
+                .iter()
+                .map(|f| f.value(&w))
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        for (a, b) in [(-50.0, 50.0), (-3.0, -1.0), (2.0, 40.0)] {
+            let u = grasp.least_violation(&robot, &q, &qd, &dq_du, &acc, a, b);
+            assert!((a..=b).contains(&u), "{u} outside [{a}, {b}]");
+            let best = (0..=20_000)
+                .map(|i| worst(a + (b - a) * i as f64 / 20_000.0))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                worst(u) <= best + 1e-9,
+                "[{a}, {b}]: {} at {u}, scan {best}",
+                worst(u)
+            );
+        }
     }
 
     /// Along a path the coefficients give the wrench of `(p, p' ṡ, p' s̈ + p'' ṡ²)`.

@@ -435,7 +435,8 @@ pub struct Planned<const D: usize, const R: usize> {
 /// Plan for a core robot model (`D` = its dof, `R` ≥ the rows its limits need: `2D` holds
 /// torques and accelerations) along a path file: the path must stay within the URDF's
 /// position limits; the nominal profile and both kinds of sets hold the limits between
-/// gridpoints too ([`Problem::solve`]).
+/// gridpoints too ([`Problem::solve`]). With [`PlanOptions::grasp`], `robot` is the bare
+/// robot: it is made to hold the object here ([`GraspRows::robot_holding`]).
 pub fn plan_robot<const D: usize, const R: usize>(
     robot: &Robot<D>,
     robot_label: &str,
@@ -444,6 +445,15 @@ pub fn plan_robot<const D: usize, const R: usize>(
     opts: &PlanOptions,
 ) -> Result<Planned<D, R>> {
     let dof = D;
+    // With a grasp the robot holds its object (the torques, the tracking law, the model hash).
+    let held;
+    let robot = match &opts.grasp {
+        Some(g) => {
+            held = g.robot_holding(robot)?;
+            &held
+        }
+        None => robot,
+    };
     ensure!(
         path_file.dof() == dof,
         "the path has {} joints but robot {robot_label} has {dof}: give one waypoint value per \
@@ -1268,12 +1278,9 @@ pub fn run(args: &PlanArgs) -> Result<()> {
     inputs.extend(args.grasp.as_deref());
     trajectory::check_requests(&args.export, &[&args.out], &inputs)?;
     let plan = with_dof_capacity!(dof, D, R => {
-        let mut robot = chain
+        let robot = chain
             .robot::<D>([0.0, 0.0, -opts.gravity])
             .map_err(|e| anyhow!("robot {label}: {e}"))?;
-        if let Some(g) = &opts.grasp {
-            robot = g.robot_holding(&robot)?;
-        }
         let planned = plan_robot::<D, R>(&robot, &label, &chain.joint_names, &path_file, &opts)?;
         if args.export.trajectory.is_some() {
             trajectory::check_sample_count(planned.solution.duration, args.export.dt)?;
@@ -1293,7 +1300,7 @@ pub fn run(args: &PlanArgs) -> Result<()> {
             x: &planned.solution.x,
             u: &planned.solution.u,
             joint_names: chain.joint_names.clone(),
-            dynamics: Some(&robot as &dyn InverseDynamics<D>),
+            dynamics: planned.problem.model.as_ref().map(|m| m as &dyn InverseDynamics<D>),
         };
         if let Some(file) = &args.export.trajectory {
             trajectory::write_samples(file, &profile, args.export.dt, &inputs)?;

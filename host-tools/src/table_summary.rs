@@ -178,6 +178,9 @@ pub struct TableSummary {
     /// What R covers, when the planner derived it (`plan --error-radius / --payload-kg`);
     /// `null` for a radius given as `--R`.
     pub coverage: Option<CoverageSummary>,
+    /// The suction-cup grasp the table's profile and its tracking law keep (absent without).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grasp: Option<GraspSummary>,
     /// K_p per joint.
     pub kp: Vec<f64>,
     /// K_d per joint.
@@ -199,6 +202,19 @@ pub struct TableSummary {
     /// Limits active along the nominal profile, when a robot model with the table's hash
     /// was at hand.
     pub limits_active: Option<Vec<JointUsage>>,
+}
+
+/// A table's grasp ([`toptrack_core::table::GraspView`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GraspSummary {
+    /// The cup's link (joint index).
+    pub link: usize,
+    /// The object's centre of mass in that link \[m\].
+    pub com_in_link_m: [f64; 3],
+    /// The object's mass \[kg\].
+    pub mass_kg: f64,
+    /// Facets of the wrench polytope.
+    pub facets: usize,
 }
 
 /// What the radii of a table cover ([`toptrack_core::table::CoverageView`]).
@@ -397,6 +413,12 @@ impl TableSummary {
                 operating_point: [c.operating_point.0, c.operating_point.1],
                 row_bounds: (0..dof).filter_map(|k| c.row(k)).collect(),
             }),
+            grasp: view.grasp().map(|g| GraspSummary {
+                link: g.frame.link,
+                com_in_link_m: g.frame.offset.0,
+                mass_kg: g.object.mass,
+                facets: g.n_facets(),
+            }),
             kp: view.kp().iter().collect(),
             kd: view.kd().iter().collect(),
             torque_limits,
@@ -490,6 +512,14 @@ impl TableSummary {
                     );
                 }
             }
+        }
+        if let Some(g) = &self.grasp {
+            let _ = writeln!(
+                o,
+                "  grasp               {} kg on link {} (centre of mass at {:?} m), a wrench \
+                 polytope of {} facets kept by the profile and every tick of the law",
+                g.mass_kg, g.link, g.com_in_link_m, g.facets
+            );
         }
         let _ = writeln!(
             o,

@@ -216,6 +216,24 @@ fn cases() -> Vec<Case> {
             toptrack_tools::grasp::THESIS_NOTEBOOK_TOML.replace("friction = 0.3", "friction = 5"),
         ),
         case(
+            "plan --grasp g.toml --grasp-margin 0.7",
+            2,
+            &["--grasp-margin", "[0, 0.5]"],
+        )
+        .with("g.toml", toptrack_tools::grasp::THESIS_NOTEBOOK_TOML),
+        case("plan --grasp-margin 0.1", 2, &["--grasp"]),
+        case("plan --grasp g.toml --out g.toml", 2, &["is the input"])
+            .with("g.toml", toptrack_tools::grasp::THESIS_NOTEBOOK_TOML),
+        case(
+            "plan --grasp bad_grasp.toml",
+            2,
+            &["cup.friction", "[0.001, 2]"],
+        )
+        .with(
+            "bad_grasp.toml",
+            toptrack_tools::grasp::THESIS_NOTEBOOK_TOML.replace("friction = 0.3", "friction = 5"),
+        ),
+        case(
             "experiment pick-place --paths 0",
             2,
             &["--paths", "1..=200"],

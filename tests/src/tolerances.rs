@@ -109,6 +109,15 @@ pub const FRAME_FD_REL: f64 = 1e-5;
 /// along the stages); 1e-9 is far above that and far below a wrong row (which moves x by 1e-3
 /// or more).
 pub const GENERAL_ROWS_REL: f64 = 1e-9;
+
+/// The grasp rows' ratio of the object's wrench on the simulated plant under the TOPT law with
+/// the table's grasp (`simulate --table`, the disturbance observer on) may exceed 1 by this. The
+/// law's `u` keeps the commanded wrench inside the polytope to rounding (1e-15 with the observer
+/// off), but the observer's estimate of the (here zero) unmodelled torque is not exactly zero
+/// during fast transients, and the torque compensating it moves the plant's acceleration off the
+/// commanded one: measured 4e-6–9e-6 on eight experiment paths. 1e-4 bounds that; a law that did
+/// not keep the grasp reaches 1.3–5 on the same paths.
+pub const GRASP_TRACKING_EXCESS: f64 = 1e-4;
 /// RNEA(q, q̇, q̈) = M q̈ + n and RNEA(q, 0, 0) = g, relative to the largest term: one model, two
 /// algorithms, rounding only.
 pub const DYN_IDENTITY_REL: f64 = 1e-12;
