@@ -1325,12 +1325,13 @@ pub fn run(args: &PlanArgs) -> Result<()> {
         match plan.refinement {
             Some(r) => println!(
                 "limits between gridpoints: {:.9} of the limits at most (s = {:.6}); N {} ({} \
-                 breakpoints inserted, {} stages split, {} solves)",
+                 breakpoints inserted, {} stages split, {} notches, {} solves)",
                 r.max_ratio,
                 r.max_ratio_s,
                 r.n_stages,
                 r.breakpoints_inserted,
                 r.stages_split,
+                r.notches_inserted,
                 r.rounds
             ),
             None => println!(

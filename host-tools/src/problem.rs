@@ -429,6 +429,8 @@ pub struct RefinementReport {
     pub breakpoints_inserted: usize,
     /// Stages split because a limit was still exceeded inside them.
     pub stages_split: usize,
+    /// Gridpoints added at the general rows' notches ([`Problem::general_notches`]).
+    pub notches_inserted: usize,
     /// Solves it took (1: the first profile passed the check).
     pub rounds: usize,
     /// The checked maximum of every constraint ratio over the whole trajectory.
@@ -445,6 +447,10 @@ impl RefinementReport {
             n_stages: r.n_stages,
             breakpoints_inserted: r.breakpoints_inserted,
             stages_split: r.stages_split,
+            // Every other added gridpoint is a notch (each added point adds one stage).
+            notches_inserted: r
+                .n_stages
+                .saturating_sub(n_stages_given + r.breakpoints_inserted + r.stages_split),
             rounds: r.rounds,
             max_ratio: r.max_ratio,
             max_ratio_s: r.max_ratio_s,
@@ -700,7 +706,15 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         s.extend(notches);
         s.sort_by(f64::total_cmp);
         s.dedup();
-        self.solve_on(&s)
+        let mut again = self.solve_on(&s)?;
+        // The report and the timing cover both solves.
+        let first = sol.timing;
+        again.timing.setup += first.setup;
+        again.timing.solve += first.solve + first.extract;
+        if let (Some(r), Some(f)) = (&mut again.refinement, &sol.refinement) {
+            r.rounds += f.rounds;
+        }
+        Ok(again)
     }
 
     /// Where a general row stops depending on `u` inside a stage of `sol` and bounds `x` below

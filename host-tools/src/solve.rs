@@ -499,8 +499,12 @@ pub fn run(args: &SolveArgs) -> Result<()> {
     } else {
         let refined = report.refinement.map_or_else(String::new, |r| {
             format!(
-                " (given {}: {} breakpoints inserted, {} stages split, {} solves)",
-                r.n_stages_given, r.breakpoints_inserted, r.stages_split, r.rounds
+                " (given {}: {} breakpoints inserted, {} stages split, {} notches, {} solves)",
+                r.n_stages_given,
+                r.breakpoints_inserted,
+                r.stages_split,
+                r.notches_inserted,
+                r.rounds
             )
         });
         println!(

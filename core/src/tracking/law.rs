@@ -29,6 +29,12 @@
 //!   ([`ComputedTorque::path_acceleration`]), not by the commanded `u`: `s` never runs ahead of
 //!   the arm on the torque the drives actually get. On unclamped ticks it is `u` exactly.
 //!
+//! - **A grasp (issue 18, [`Topt::with_grasp`]).** The object's wrench is affine in `u` like
+//!   `τ`, so step 3's interval is narrowed to the `u` that keep it in the cup's polytope at the
+//!   measured state; where no torque-feasible `u` does, the one of least slip is taken
+//!   (`status.grasp_unmet`). The thesis's Ch. 6 law has torque rows only; Ch. 4 plans the grasp
+//!   offline and executes the timed trajectory.
+//!
 //! On the thesis scenario (`simulate --scenario thesis-ch6`, Denso VS-060, R = 0.5) Table 6.1
 //! is reproduced as before (1.021 s, 0.09999 rad, no clamp); with a 0.5 kg / 1 kg payload the
 //! plant's model does not know the maximum error is 0.34 / 0.89 rad, against 1.27 / 2.20 rad
