@@ -612,13 +612,11 @@ pub fn plan_robot<const D: usize, const R: usize>(
     let mut rk = vec![Interval::ZERO; n + 1];
     {
         // The grasp rows (the only general rows a plan has) with their margin.
-        let held_back = solution.general_stages_scaled(opts.scheme, 1.0 - opts.grasp_margin)?;
+        let held_back =
+            solution.general_stages_scaled(opts.scheme, &bounds, 1.0 - opts.grasp_margin)?;
         let mut instance = solution.instance(&bounds, opts.scheme);
-        if let Some((rows, per_stage)) = &held_back {
-            instance = instance.with_general(topp::general::GeneralStages {
-                per_stage: *per_stage,
-                rows,
-            });
+        if let Some((rows, ends)) = &held_back {
+            instance = instance.with_general(topp::general::GeneralStages { rows, ends });
         }
         if let Err(e) = robust_controllable_sets(&instance, &pert, terminal, &mut rk) {
             return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts, &pert).into());

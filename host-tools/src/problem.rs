@@ -382,11 +382,11 @@ pub struct Solution<const R: usize> {
     pub refinement: Option<ContinuousSolution>,
     /// Wall-clock time of each phase.
     pub timing: PhaseTimes,
-    /// The stage LP rows of the general (task-space, grasp) rows, `general_per_stage` per
-    /// stage ([`topp::general::build_stages`]); empty without them.
+    /// The stage LP rows of the general (task-space, grasp) rows, stage after stage
+    /// ([`topp::general::build_stages`], pruned); empty without them.
     pub general: Vec<Row>,
-    /// Rows per stage in `general`.
-    pub general_per_stage: usize,
+    /// Where each stage's rows end in `general` (N; empty without general rows).
+    pub general_ends: Vec<usize>,
     /// The general rows' limits and coefficients at the points of the grid, from which
     /// `general` was built ([`Solution::general_stages_scaled`]); empty without them.
     pub general_rows: OwnedGeneralRows,
@@ -464,16 +464,17 @@ fn micros(a: std::time::Instant, b: std::time::Instant) -> f64 {
 
 impl<const R: usize> Solution<R> {
     /// The stage rows of the general rows with every limit scaled by `factor` (a polytope
-    /// shrunk about the origin for `factor < 1`), `(rows, per stage)`; `None` without general
-    /// rows.
+    /// shrunk about the origin for `factor < 1`), pruned against the fixed rows under
+    /// `bounds`: `(rows, stage ends)`; `None` without general rows.
     ///
     /// # Errors
     /// As [`topp::general::build_stages`].
     pub fn general_stages_scaled(
         &self,
         scheme: Scheme,
+        bounds: &RowBounds<R>,
         factor: f64,
-    ) -> Result<Option<(Vec<Row>, usize)>, ToppError> {
+    ) -> Result<Option<(Vec<Row>, Vec<usize>)>, ToppError> {
         let g = &self.general_rows;
         if g.limit.is_empty() {
             return Ok(None);
@@ -485,10 +486,26 @@ impl<const R: usize> Solution<R> {
             mid: &g.mid,
             end: &g.end,
         };
+        let n = self.n_stages();
         let per_stage = topp::general::rows_per_stage(limit.len(), scheme, rows.has_interior());
-        let mut out = vec![Row::ZERO; self.n_stages() * per_stage];
-        topp::general::build_stages(&self.grid, &rows, scheme, &mut out)?;
-        Ok(Some((out, per_stage)))
+        let (mut out, mut ends) = (vec![Row::ZERO; n * per_stage], vec![0; n]);
+        let prune = topp::general::Pruning {
+            bounds,
+            mid: &self.midpoints,
+            end: &self.ends,
+        };
+        let used = topp::general::build_stages(
+            &self.grid,
+            &rows,
+            scheme,
+            Some(prune),
+            &mut out,
+            &mut ends,
+        )?
+        .rows
+        .len();
+        out.truncate(used);
+        Ok(Some((out, ends)))
     }
 
     /// Number of stages N.
@@ -503,10 +520,10 @@ impl<const R: usize> Solution<R> {
         if !self.midpoints.is_empty() {
             inst = inst.with_interior(&self.midpoints, &self.ends);
         }
-        if self.general_per_stage > 0 {
+        if !self.general_ends.is_empty() {
             inst = inst.with_general(topp::general::GeneralStages {
-                per_stage: self.general_per_stage,
                 rows: &self.general,
+                ends: &self.general_ends,
             });
         }
         inst
@@ -533,6 +550,8 @@ pub struct Buffers<const R: usize> {
     pub general: Vec<RowCoefficients>,
     /// Their stage LP rows.
     pub general_stages: Vec<Row>,
+    /// Where each stage's rows end.
+    pub general_ends: Vec<usize>,
 }
 
 impl<const R: usize> Buffers<R> {
@@ -544,6 +563,7 @@ impl<const R: usize> Buffers<R> {
         Buffers {
             general: vec![RowCoefficients::ZERO; (n + 1) * m],
             general_stages: vec![Row::ZERO; n * per_stage],
+            general_ends: vec![0; if m > 0 { n } else { 0 }],
             grid: problem.grid_buffer(),
             k: vec![Interval::ZERO; n + 1],
             x: vec![0.0; n + 1],
@@ -571,6 +591,7 @@ pub struct ContinuousStore<const R: usize> {
     general_ends: Vec<RowCoefficients>,
     general_quarters: Vec<RowCoefficients>,
     general_stage_rows: Vec<Row>,
+    general_stage_ends: Vec<usize>,
 }
 
 impl<const R: usize> ContinuousStore<R> {
@@ -585,6 +606,7 @@ impl<const R: usize> ContinuousStore<R> {
             general_ends: vec![zero; (c - 1) * m],
             general_quarters: vec![zero; 2 * (c - 1) * m],
             general_stage_rows: vec![Row::ZERO; 4 * (c - 1) * m],
+            general_stage_ends: vec![0; if m > 0 { c - 1 } else { 0 }],
             grid: vec![gp; c],
             midpoints: vec![gp; c - 1],
             ends: vec![gp; c - 1],
@@ -613,18 +635,17 @@ impl<const R: usize> ContinuousStore<R> {
                 ends: &mut self.general_ends,
                 quarters: &mut self.general_quarters,
                 stage_rows: &mut self.general_stage_rows,
+                stage_ends: &mut self.general_stage_ends,
             },
         }
     }
 
     /// The first `n` stages' grid, midpoints, sets and profile, with the profile in time.
-    /// `general_per_stage` general LP rows per stage (4 per general row: interior points), of
-    /// the general rows with limits `limit`.
+    /// With the general rows (limits `limit`; none: empty) and their stage rows.
     fn into_solution(
         mut self,
         refinement: ContinuousSolution,
         mut timing: PhaseTimes,
-        general_per_stage: usize,
         limit: &[f64],
     ) -> Result<Solution<R>, ToppError> {
         let t0 = std::time::Instant::now();
@@ -653,12 +674,16 @@ impl<const R: usize> ContinuousStore<R> {
             refinement: Some(refinement),
             timing,
             general: {
-                self.general_stage_rows.truncate(n * general_per_stage);
+                let used = self.general_stage_ends.get(n.wrapping_sub(1)).copied();
+                self.general_stage_rows.truncate(used.unwrap_or(0));
                 self.general_stage_rows
             },
-            general_per_stage,
+            general_ends: {
+                self.general_stage_ends.truncate(n);
+                self.general_stage_ends
+            },
             general_rows: {
-                let m = general_per_stage / 4;
+                let m = limit.len();
                 self.general_grid.truncate((n + 1) * m);
                 self.general_midpoints.truncate(n * m);
                 self.general_ends.truncate(n * m);
@@ -792,11 +817,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 refined
             };
             match refined {
-                Ok(sol) => {
-                    let per_stage =
-                        topp::general::rows_per_stage(self.general_rows(), self.scheme, true);
-                    return store.into_solution(sol, timing, per_stage, self.general_limits());
-                }
+                Ok(sol) => return store.into_solution(sol, timing, self.general_limits()),
                 Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
                     capacity = 2 * gridpoints;
                 }
@@ -854,12 +875,12 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             duration,
             refinement: None,
             timing,
-            general_per_stage: if self.general_rows() > 0 {
-                topp::general::rows_per_stage(self.general_rows(), self.scheme, false)
-            } else {
-                0
+            general: {
+                let mut rows = buf.general_stages;
+                rows.truncate(buf.general_ends.last().copied().unwrap_or(0));
+                rows
             },
-            general: buf.general_stages,
+            general_ends: buf.general_ends,
             general_rows: OwnedGeneralRows {
                 limit: self.general_limits().to_vec(),
                 grid: buf.general,
@@ -931,11 +952,18 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 mid: &[],
                 end: &[],
             };
+            let prune = topp::general::Pruning {
+                bounds,
+                mid: &[],
+                end: &[],
+            };
             let stages = topp::general::build_stages(
                 &buf.grid,
                 &rows,
                 self.scheme,
+                Some(prune),
                 &mut buf.general_stages,
+                &mut buf.general_ends,
             )?;
             instance = instance.with_general(stages);
         }

@@ -135,7 +135,7 @@ fn at_gridpoints<S: RowSource<R>>(
     for (&si, out) in s.iter().zip(coef.chunks_mut(m.max(1))) {
         source.fill_general(si, false, out);
     }
-    let mut rows = vec![Row::ZERO; 2 * n * m];
+    let (mut rows, mut ends) = (vec![Row::ZERO; 2 * n * m], vec![0; n]);
     let mut instance = Instance::new(&grid, bounds, scheme);
     if m > 0 {
         let general = GeneralRows {
@@ -144,8 +144,18 @@ fn at_gridpoints<S: RowSource<R>>(
             mid: &[],
             end: &[],
         };
+        let prune = topp::general::Pruning {
+            bounds,
+            mid: &[],
+            end: &[],
+        };
         instance = instance.with_general(topp::general::build_stages(
-            &grid, &general, scheme, &mut rows,
+            &grid,
+            &general,
+            scheme,
+            Some(prune),
+            &mut rows,
+            &mut ends,
         )?);
     }
     let (mut k, mut x, mut u) = (vec![Interval::ZERO; n + 1], vec![0.0; n + 1], vec![0.0; n]);

@@ -412,7 +412,9 @@ mod tests {
                 end: &[],
             };
             let mut stage_rows = std::vec![Row::ZERO; 40 * rows_per_stage(m, scheme, false)];
-            let stages = build_stages(&grid, &rows, scheme, &mut stage_rows).unwrap();
+            let mut ends = [0; 40];
+            let stages =
+                build_stages(&grid, &rows, scheme, None, &mut stage_rows, &mut ends).unwrap();
             let plain = Instance::new(&grid, &bounds, scheme);
             let inst = plain.with_general(stages);
             let terminal = Interval::new(0.0, 1e-8);

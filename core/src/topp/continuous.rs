@@ -168,6 +168,8 @@ pub struct GeneralBuffers<'a> {
     pub quarters: &'a mut [RowCoefficients],
     /// The stage LP rows ([`general::build_stages`]).
     pub stage_rows: &'a mut [Row],
+    /// Where each stage's rows end (one per stage).
+    pub stage_ends: &'a mut [usize],
 }
 
 impl GeneralBuffers<'_> {
@@ -179,7 +181,8 @@ impl GeneralBuffers<'_> {
         let per_stage = (self.midpoints.len() / m)
             .min(self.ends.len() / m)
             .min(self.quarters.len() / (2 * m))
-            .min(self.stage_rows.len() / (4 * m));
+            .min(self.stage_rows.len() / (4 * m))
+            .min(self.stage_ends.len());
         (self.grid.len() / m).min(per_stage.saturating_add(1))
     }
 }
@@ -332,7 +335,19 @@ pub fn refine<const R: usize, S: RowSource<R>>(
                 mid: &g.midpoints[..n * m],
                 end: &g.ends[..n * m],
             };
-            let stages = general::build_stages(&buf.grid[..=n], &rows, scheme, g.stage_rows)?;
+            let prune = general::Pruning {
+                bounds,
+                mid: &buf.midpoints[..n],
+                end: &buf.ends[..n],
+            };
+            let stages = general::build_stages(
+                &buf.grid[..=n],
+                &rows,
+                scheme,
+                Some(prune),
+                g.stage_rows,
+                g.stage_ends,
+            )?;
             instance = instance.with_general(stages);
         }
         super::solve(

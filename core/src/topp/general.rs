@@ -87,41 +87,163 @@ pub fn rows_per_stage(m: usize, scheme: Scheme, interior: bool) -> usize {
     }
 }
 
-/// The stage LP rows of the general rows, `per_stage` of each stage in order
-/// ([`build_stages`]).
+/// The stage LP rows of the general rows, stage by stage ([`build_stages`]).
 #[derive(Debug, Clone, Copy)]
 pub struct GeneralStages<'a> {
-    /// Rows per stage.
-    pub per_stage: usize,
-    /// Stage i's rows at `i·per_stage .. (i + 1)·per_stage`, each `(…) − g ≤ 0` in `(x, y)`.
+    /// The rows, each `(…) − g ≤ 0` in `(x, y)`, stage after stage.
     pub rows: &'a [Row],
+    /// Stage i's rows end at `ends[i]` (they start at `ends[i − 1]`, 0 for the first).
+    pub ends: &'a [usize],
 }
 
 impl<'a> GeneralStages<'a> {
     /// The rows of stage i (empty past the last).
     #[inline]
     pub fn stage(&self, i: usize) -> &'a [Row] {
-        let start = i.saturating_mul(self.per_stage);
-        self.rows
-            .get(start..start.saturating_add(self.per_stage))
-            .unwrap_or(&[])
+        let start = match i.checked_sub(1) {
+            Some(p) => self.ends.get(p).copied().unwrap_or(usize::MAX),
+            None => 0,
+        };
+        let end = self.ends.get(i).copied().unwrap_or(0);
+        self.rows.get(start..end).unwrap_or(&[])
     }
 }
 
-/// The stage LP rows of `rows` on the N + 1 gridpoints `grid` (only their `s` is read) under
-/// `scheme`, into `out`: for every stage and every row k, `g₀ − g_k ≤ 0`, then (interpolation
-/// or interior points) `g₁ − g_k ≤ 0`, then (interior points) `g_m ± (g₀ − g₁)/2 − g_k ≤ 0`.
-/// With interior points the row then holds on the whole stage wherever it is quadratic along
-/// it, like the fixed rows ([`super::constraints`]).
+/// What [`build_stages`] prunes with: the fixed rows' bounds and the stages' interior points
+/// (empty without them). A general row is left out of a stage when, at each of the stage's
+/// points whose form the stage has (its start, its end, its midpoint), the point's own fixed
+/// rows and `0 ≤ x ≤ x_max` already imply it ([`FixedRegion`]): the stage LP has those fixed
+/// rows, so at the gridpoints nothing changes, and inside a stage the continuous check
+/// ([`super::continuous`]), which evaluates every general row, stays the judge.
+#[derive(Debug, Clone, Copy)]
+pub struct Pruning<'a, const R: usize> {
+    /// The fixed rows' bounds.
+    pub bounds: &'a super::RowBounds<R>,
+    /// The stage midpoints (N), or empty.
+    pub mid: &'a [Gridpoint<R>],
+    /// The stage ends from inside (N), or empty.
+    pub end: &'a [Gridpoint<R>],
+}
+
+/// Vertices a [`FixedRegion`] can hold: the box's 4 and one per clipping half-plane (two per
+/// fixed row); past it the region is not built and nothing is pruned.
+const REGION_VERTICES: usize = 72;
+
+/// `|u|` of the box a [`FixedRegion`] starts from: a bound no real path acceleration meets.
+const U_BOX: f64 = 1e12;
+
+/// The region of `(u, x)` a gridpoint's fixed rows allow with `0 ≤ x ≤ x_max` (a convex
+/// polygon: a box clipped by each bound of each row, Sutherland–Hodgman), and its bounding box.
+/// A general row is implied there when its value minus `tol` is ≤ 0 at every vertex.
+struct FixedRegion {
+    vertices: [(f64, f64); REGION_VERTICES],
+    len: usize,
+    /// `(u_min, u_max, x_max)` of the vertices.
+    bbox: (f64, f64, f64),
+}
+
+impl FixedRegion {
+    /// The region of `gp` under `bounds`; `None` when it cannot be built (an unbounded `x`,
+    /// too many rows, a value not finite): then nothing is pruned at this point.
+    fn of<const R: usize>(gp: &Gridpoint<R>, bounds: &super::RowBounds<R>) -> Option<Self> {
+        let x_max = gp.x_max;
+        if !(x_max.is_finite() && x_max >= 0.0) || 4 + 2 * R > REGION_VERTICES {
+            return None;
+        }
+        let mut r = FixedRegion {
+            vertices: [(0.0, 0.0); REGION_VERTICES],
+            len: 4,
+            bbox: (0.0, 0.0, 0.0),
+        };
+        r.vertices[..4].copy_from_slice(&[
+            (-U_BOX, 0.0),
+            (U_BOX, 0.0),
+            (U_BOX, x_max),
+            (-U_BOX, x_max),
+        ]);
+        for k in 0..R {
+            let (a, b, c) = (gp.a[k], gp.b[k], gp.c[k]);
+            if bounds.hi[k].is_finite() {
+                r.clip(a, b, c - bounds.hi[k]);
+            }
+            if bounds.lo[k].is_finite() {
+                r.clip(-a, -b, bounds.lo[k] - c);
+            }
+        }
+        let v = r.vertices.get(..r.len)?;
+        if v.is_empty() || !v.iter().all(|p| p.0.is_finite() && p.1.is_finite()) {
+            return None;
+        }
+        r.bbox = v.iter().fold(
+            (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
+            |(lo, hi, x), p| (lo.min(p.0), hi.max(p.0), x.max(p.1)),
+        );
+        Some(r)
+    }
+
+    /// Keeps the part where `a u + b x + c ≤ 0`.
+    fn clip(&mut self, a: f64, b: f64, c: f64) {
+        let mut out = [(0.0, 0.0); REGION_VERTICES];
+        let mut n = 0;
+        let f = |p: (f64, f64)| a * p.0 + b * p.1 + c;
+        let v = &self.vertices[..self.len];
+        for (j, &p) in v.iter().enumerate() {
+            let q = v[(j + 1) % v.len()];
+            let (fp, fq) = (f(p), f(q));
+            if fp <= 0.0 && n < REGION_VERTICES {
+                out[n] = p;
+                n += 1;
+            }
+            if (fp <= 0.0) != (fq <= 0.0) && n < REGION_VERTICES {
+                let t = fp / (fp - fq);
+                out[n] = (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1));
+                n += 1;
+            }
+        }
+        self.vertices = out;
+        self.len = n;
+    }
+
+    /// Whether `c.a u + c.b x + c.c ≤ g` holds on the whole region with room: by the bounding
+    /// box first (two products), then vertex by vertex.
+    #[inline]
+    fn implies(&self, c: &RowCoefficients, g: f64) -> bool {
+        let tol = IMPLIED_TOL * (1.0 + libm::fabs(g));
+        let (u_lo, u_hi, x_hi) = self.bbox;
+        let u = if c.a > 0.0 { u_hi } else { u_lo };
+        let x = if c.b > 0.0 { x_hi } else { 0.0 };
+        if c.a * u + c.b * x + c.c - g <= -tol {
+            return true;
+        }
+        self.vertices[..self.len]
+            .iter()
+            .all(|&(u, x)| c.a * u + c.b * x + c.c - g <= -tol)
+    }
+}
+
+/// A general row counts as implied by a point's fixed rows only with this much room, relative
+/// to `1 + |g|`: the region's vertices come from intersections (a few ulp each), and a row that
+/// touches the region is kept.
+const IMPLIED_TOL: f64 = 1e-9;
+
+/// The stage LP rows of `rows` on the N + 1 gridpoints `grid` (their `s`, and with `prune`
+/// their fixed rows) under `scheme`, into `out`, with each stage's end in `ends` (N): for every
+/// stage and every row k, `g₀ − g_k ≤ 0`, then (interpolation or interior points)
+/// `g₁ − g_k ≤ 0`, then (interior points) `g_m ± (g₀ − g₁)/2 − g_k ≤ 0`. With interior points
+/// the row then holds on the whole stage wherever it is quadratic along it, like the fixed rows
+/// ([`super::constraints`]). With `prune` a row the stage's points' fixed rows already imply is
+/// left out of that stage ([`Pruning`]).
 ///
 /// Errors: [`ToppError::GeneralRows`] when a slice has the wrong length, a limit or a
-/// coefficient is not finite, or `out` is shorter than `N ·`[`rows_per_stage`];
-/// [`ToppError::GridTooShort`] for fewer than two gridpoints.
+/// coefficient is not finite, or `out` is shorter than `N ·`[`rows_per_stage`] or `ends` than
+/// N; [`ToppError::GridTooShort`] for fewer than two gridpoints.
 pub fn build_stages<'o, const R: usize>(
     grid: &[Gridpoint<R>],
     rows: &GeneralRows<'_>,
     scheme: Scheme,
+    prune: Option<Pruning<'_, R>>,
     out: &'o mut [Row],
+    ends: &'o mut [usize],
 ) -> Result<GeneralStages<'o>, ToppError> {
     let n = grid.len().saturating_sub(1);
     if n == 0 {
@@ -138,6 +260,12 @@ pub fn build_stages<'o, const R: usize>(
         || rows.mid.len() != points * m
         || rows.end.len() != points * m
         || out.len() < n * per_stage
+        || ends.len() < n
+    {
+        return Err(bad);
+    }
+    if let Some(p) = &prune
+        && (p.mid.len() != points || p.end.len() != points)
     {
         return Err(bad);
     }
@@ -150,7 +278,7 @@ pub fn build_stages<'o, const R: usize>(
     }
     let with_end = scheme == Scheme::Interpolation || interior;
     let as_row = |c: &RowCoefficients| Row::new(c.a, c.b, c.c);
-    let mut slots = out.iter_mut();
+    let mut used = 0;
     for i in 0..n {
         let inv_2delta = 0.5 / (grid[i + 1].s - grid[i].s);
         let here = &rows.grid[i * m..(i + 1) * m];
@@ -160,24 +288,55 @@ pub fn build_stages<'o, const R: usize>(
             &rows.grid[(i + 1) * m..(i + 2) * m]
         };
         let mid = rows.mid.get(i * m..(i + 1) * m);
+        // The fixed regions of the stage's points (`None`: that point prunes nothing).
+        let regions = prune.map(|p| {
+            let end_point = if interior {
+                p.end.get(i)
+            } else {
+                grid.get(i + 1)
+            };
+            [
+                FixedRegion::of(&grid[i], p.bounds),
+                if with_end {
+                    end_point.and_then(|g| FixedRegion::of(g, p.bounds))
+                } else {
+                    None
+                },
+                p.mid.get(i).and_then(|g| FixedRegion::of(g, p.bounds)),
+            ]
+        });
         for k in 0..m {
+            let g = rows.limit[k];
+            if let Some([r0, r1, rm]) = &regions {
+                let implied = |r: &Option<FixedRegion>, c: Option<&RowCoefficients>| match c {
+                    Some(c) => r.as_ref().is_some_and(|r| r.implies(c, g)),
+                    None => true,
+                };
+                if implied(r0, Some(&here[k]))
+                    && implied(r1, with_end.then(|| &end[k]))
+                    && implied(rm, mid.map(|p| &p[k]))
+                {
+                    continue;
+                }
+            }
             let forms = super::constraints::stage_forms(
                 as_row(&here[k]),
                 with_end.then(|| as_row(&end[k])),
                 mid.map(|p| as_row(&p[k])),
                 inv_2delta,
             );
-            for g in forms.into_iter().flatten() {
-                if let Some(slot) = slots.next() {
-                    *slot = Row::new(g.a, g.b, g.c - rows.limit[k]);
+            for f in forms.into_iter().flatten() {
+                if let Some(slot) = out.get_mut(used) {
+                    *slot = Row::new(f.a, f.b, f.c - g);
+                    used += 1;
                 }
             }
         }
+        ends[i] = used;
     }
-    let used = n * per_stage;
     Ok(GeneralStages {
-        per_stage,
         rows: out.get(..used).unwrap_or(&[]),
+        ends: ends.get(..n).unwrap_or(&[]),
     })
 }
 
@@ -230,9 +389,17 @@ mod tests {
             mid: &[],
             end: &[],
         };
-        let mut out = [Row::ZERO; 2];
-        let st = build_stages(&grid, &rows, Scheme::Interpolation, &mut out).unwrap();
-        assert_eq!(st.per_stage, 2);
+        let (mut out, mut ends) = ([Row::ZERO; 2], [0; 1]);
+        let st = build_stages(
+            &grid,
+            &rows,
+            Scheme::Interpolation,
+            None,
+            &mut out,
+            &mut ends,
+        )
+        .unwrap();
+        assert_eq!(st.ends, &[2]);
         // At i, u = y − x: (2 − 1) x + 1 y + 3 − 10; at i + 1 with y: −2 x + (2 + 1) y − 10.
         assert_eq!(
             st.stage(0),
@@ -240,8 +407,74 @@ mod tests {
         );
         assert!(st.stage(1).is_empty());
         let mut out = [Row::ZERO; 1];
-        let st = build_stages(&grid, &rows, Scheme::Collocation, &mut out).unwrap();
+        let st =
+            build_stages(&grid, &rows, Scheme::Collocation, None, &mut out, &mut ends).unwrap();
         assert_eq!(st.stage(0), &[Row::new(1.0, 1.0, -7.0)]);
+    }
+
+    /// With pruning, a row the stage's points' fixed rows and `x ≤ x_max` imply is left out,
+    /// one that cuts their region is kept, and one that only touches it is kept too.
+    #[test]
+    fn pruning_leaves_out_exactly_the_rows_the_fixed_rows_imply() {
+        // Fixed row u ∈ [−2, 3] (a = 1), x ≤ 4, at both gridpoints.
+        let mut grid = [Gridpoint::<1>::new(0.0), Gridpoint::<1>::new(0.5)];
+        for g in &mut grid {
+            g.a[0] = 1.0;
+            g.x_max = 4.0;
+        }
+        let bounds = super::super::RowBounds::<1> {
+            lo: [-2.0],
+            hi: [3.0],
+        };
+        // Rows: u ≤ 5 (implied), x ≤ 3.5 (cuts), u + x ≤ 7 (touches at (3, 4)), −u ≤ 2 + 1e-3
+        // (implied, with room).
+        let limit = [5.0, 3.5, 7.0, 2.001];
+        let at = [
+            coef(1.0, 0.0, 0.0),
+            coef(0.0, 1.0, 0.0),
+            coef(1.0, 1.0, 0.0),
+            coef(-1.0, 0.0, 0.0),
+        ];
+        let points: [RowCoefficients; 8] = core::array::from_fn(|i| at[i % 4]);
+        let rows = GeneralRows {
+            limit: &limit,
+            grid: &points,
+            mid: &[],
+            end: &[],
+        };
+        let (mut out, mut ends) = ([Row::ZERO; 8], [0; 1]);
+        let prune = Pruning {
+            bounds: &bounds,
+            mid: &[],
+            end: &[],
+        };
+        let st = build_stages(
+            &grid,
+            &rows,
+            Scheme::Interpolation,
+            Some(prune),
+            &mut out,
+            &mut ends,
+        )
+        .unwrap();
+        // Rows 1 and 2 kept, two forms each, in order.
+        assert_eq!(st.ends, &[4]);
+        let x_row = Row::new(1.0, 0.0, -3.5); // g₀ of x ≤ 3.5
+        assert_eq!(st.stage(0)[0], x_row);
+        // Without x_max nothing is implied.
+        for g in &mut grid {
+            g.x_max = f64::INFINITY;
+        }
+        let st = build_stages(
+            &grid,
+            &rows,
+            Scheme::Interpolation,
+            Some(prune),
+            &mut out,
+            &mut ends,
+        )
+        .unwrap();
+        assert_eq!(st.ends, &[8]);
     }
 
     #[test]
@@ -256,7 +489,9 @@ mod tests {
                 mid: &[],
                 end: &[],
             };
-            build_stages(&grid, &rows, Scheme::Interpolation, out).map(|s| s.per_stage)
+            let mut ends = [0; 1];
+            build_stages(&grid, &rows, Scheme::Interpolation, None, out, &mut ends)
+                .map(|s| s.rows.len())
         };
         assert_eq!(try_with(&[1.0], &ok, &mut out), Ok(2));
         assert_eq!(
@@ -282,9 +517,23 @@ mod tests {
             mid: &[],
             end: &[],
         };
+        let mut ends = [0; 1];
         assert_eq!(
-            build_stages(&grid[..1], &rows, Scheme::Collocation, &mut out).map(|s| s.per_stage),
+            build_stages(
+                &grid[..1],
+                &rows,
+                Scheme::Collocation,
+                None,
+                &mut out,
+                &mut ends
+            )
+            .map(|s| s.rows.len()),
             Err(ToppError::GridTooShort { gridpoints: 1 })
+        );
+        assert_eq!(
+            build_stages(&grid, &rows, Scheme::Collocation, None, &mut out, &mut [])
+                .map(|s| s.rows.len()),
+            Err(ToppError::GeneralRows)
         );
     }
 

@@ -218,7 +218,10 @@ impl<'a, const R: usize> Instance<'a, R> {
             }
         }
         if let Some(g) = self.general {
-            let rows_ok = g.rows.len() == g.per_stage * self.n_stages()
+            let ends_ok = g.ends.len() == self.n_stages()
+                && g.ends.windows(2).all(|w| w[0] <= w[1])
+                && g.ends.last().is_none_or(|&e| e == g.rows.len());
+            let rows_ok = ends_ok
                 && g.rows
                     .iter()
                     .all(|r| r.a.is_finite() & r.b.is_finite() & r.c.is_finite());
