@@ -217,7 +217,7 @@ impl GraspRows {
         let com = grasp.object.com_in_cup;
         Ok(GraspRows {
             frame: grasp.frame_on(chain, com)?,
-            object: grasp.object.clone(),
+            object: grasp.object,
             facets: polytope.facets.clone(),
             gravity,
         })

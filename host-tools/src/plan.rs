@@ -581,7 +581,7 @@ pub fn plan_robot<const D: usize, const R: usize>(
 
     // Nominal sets and profile, limits between gridpoints included (the setup is inside: the
     // coefficients at the gridpoints and midpoints, then each round).
-    let mut solution = match problem.solve_with(opts.limits) {
+    let mut solution = match problem.solve_for_tracking(opts.limits) {
         Ok(sol) => sol,
         Err(e) => return Err(diagnose_topp(&problem, e, opts).into()),
     };
@@ -615,8 +615,8 @@ pub fn plan_robot<const D: usize, const R: usize>(
         let held_back =
             solution.general_stages_scaled(opts.scheme, &bounds, 1.0 - opts.grasp_margin)?;
         let mut instance = solution.instance(&bounds, opts.scheme);
-        if let Some((rows, ends)) = &held_back {
-            instance = instance.with_general(topp::general::GeneralStages { rows, ends });
+        if let Some(general) = held_back.as_ref().and_then(|g| g.view()) {
+            instance = instance.with_general(general);
         }
         if let Err(e) = robust_controllable_sets(&instance, &pert, terminal, &mut rk) {
             return Err(diagnose_robust(&instance, &rk, e, &limits, terminal, opts, &pert).into());

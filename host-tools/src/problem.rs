@@ -382,14 +382,31 @@ pub struct Solution<const R: usize> {
     pub refinement: Option<ContinuousSolution>,
     /// Wall-clock time of each phase.
     pub timing: PhaseTimes,
-    /// The stage LP rows of the general (task-space, grasp) rows, stage after stage
+    /// The stage LP rows of the general (task-space, grasp) rows
     /// ([`topp::general::build_stages`], pruned); empty without them.
-    pub general: Vec<Row>,
-    /// Where each stage's rows end in `general` (N; empty without general rows).
-    pub general_ends: Vec<usize>,
+    pub general: OwnedStages,
     /// The general rows' limits and coefficients at the points of the grid, from which
     /// `general` was built ([`Solution::general_stages_scaled`]); empty without them.
     pub general_rows: OwnedGeneralRows,
+}
+
+/// Stage LP rows of general rows, owned ([`topp::general::GeneralStages`]).
+#[derive(Debug, Clone, Default)]
+pub struct OwnedStages {
+    /// The rows, stage after stage.
+    pub rows: Vec<Row>,
+    /// Where each stage's rows end (N; empty without general rows).
+    pub ends: Vec<usize>,
+}
+
+impl OwnedStages {
+    /// Borrowed, for [`Instance::with_general`] (`None` without general rows).
+    pub fn view(&self) -> Option<topp::general::GeneralStages<'_>> {
+        (!self.ends.is_empty()).then_some(topp::general::GeneralStages {
+            rows: &self.rows,
+            ends: &self.ends,
+        })
+    }
 }
 
 /// General rows, owned ([`GeneralRows`]): the limits and the coefficients at the gridpoints,
@@ -465,7 +482,7 @@ fn micros(a: std::time::Instant, b: std::time::Instant) -> f64 {
 impl<const R: usize> Solution<R> {
     /// The stage rows of the general rows with every limit scaled by `factor` (a polytope
     /// shrunk about the origin for `factor < 1`), pruned against the fixed rows under
-    /// `bounds`: `(rows, stage ends)`; `None` without general rows.
+    /// `bounds`; `None` without general rows.
     ///
     /// # Errors
     /// As [`topp::general::build_stages`].
@@ -474,7 +491,7 @@ impl<const R: usize> Solution<R> {
         scheme: Scheme,
         bounds: &RowBounds<R>,
         factor: f64,
-    ) -> Result<Option<(Vec<Row>, Vec<usize>)>, ToppError> {
+    ) -> Result<Option<OwnedStages>, ToppError> {
         let g = &self.general_rows;
         if g.limit.is_empty() {
             return Ok(None);
@@ -505,7 +522,7 @@ impl<const R: usize> Solution<R> {
         .rows
         .len();
         out.truncate(used);
-        Ok(Some((out, ends)))
+        Ok(Some(OwnedStages { rows: out, ends }))
     }
 
     /// Number of stages N.
@@ -520,11 +537,8 @@ impl<const R: usize> Solution<R> {
         if !self.midpoints.is_empty() {
             inst = inst.with_interior(&self.midpoints, &self.ends);
         }
-        if !self.general_ends.is_empty() {
-            inst = inst.with_general(topp::general::GeneralStages {
-                rows: &self.general,
-                ends: &self.general_ends,
-            });
+        if let Some(general) = self.general.view() {
+            inst = inst.with_general(general);
         }
         inst
     }
@@ -676,11 +690,11 @@ impl<const R: usize> ContinuousStore<R> {
             general: {
                 let used = self.general_stage_ends.get(n.wrapping_sub(1)).copied();
                 self.general_stage_rows.truncate(used.unwrap_or(0));
-                self.general_stage_rows
-            },
-            general_ends: {
                 self.general_stage_ends.truncate(n);
-                self.general_stage_ends
+                OwnedStages {
+                    rows: self.general_stage_rows,
+                    ends: self.general_stage_ends,
+                }
             },
             general_rows: {
                 let m = limit.len();
@@ -697,6 +711,12 @@ impl<const R: usize> ContinuousStore<R> {
         })
     }
 }
+
+/// [`Problem::general_notches`] evaluates a row at a crossing only when its bound, from the
+/// row interpolated between the stage's samples, is below this times the chord: the
+/// interpolation is off by the row's curvature over half a stage (a few percent on a 100-stage
+/// grid), far less than this.
+const NOTCH_SCREEN: f64 = 1.5;
 
 /// Gridpoints a continuous solve may grow to at first: the given grid and its breakpoints and
 /// a quarter more (a split adds one gridpoint per stage that still exceeds a limit, and few
@@ -718,11 +738,18 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     }
 
     /// Solve with limits in continuous time (module doc): every constraint holds along the
-    /// whole trajectory to `1 + CONTINUOUS_RATIO_EXCESS`; the grid may be refined. With general
-    /// rows, the points where one of them bounds `x` alone inside a stage above the sets'
-    /// upper ends ([`Problem::general_notches`]) join the grid and it is solved once more.
+    /// whole trajectory to `1 + CONTINUOUS_RATIO_EXCESS`; the grid may be refined.
     pub fn solve(&self) -> Result<Solution<R>, ToppError> {
-        let sol = self.solve_on(&self.s)?;
+        self.solve_on(&self.s)
+    }
+
+    /// [`Problem::solve_with`] for a table a tracking law follows: with general rows, the points
+    /// where one of them bounds `x` alone inside a stage above the sets' upper ends
+    /// ([`Problem::general_notches`]) join the grid and it is solved once more, so that the
+    /// sets hold those bounds too (the profile holds them either way: the continuous check
+    /// covers every row along it).
+    pub fn solve_for_tracking(&self, limits: LimitsAt) -> Result<Solution<R>, ToppError> {
+        let sol = self.solve_with(limits)?;
         let notches = self.general_notches(&sol);
         if notches.is_empty() {
             return Ok(sol);
@@ -731,7 +758,10 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         s.extend(notches);
         s.sort_by(f64::total_cmp);
         s.dedup();
-        let mut again = self.solve_on(&s)?;
+        let mut again = match limits {
+            LimitsAt::Continuous => self.solve_on(&s)?,
+            LimitsAt::Gridpoints => Problem { s, ..self.clone() }.solve_at_gridpoints()?,
+        };
         // The report and the timing cover both solves.
         let first = sol.timing;
         again.timing.setup += first.setup;
@@ -765,30 +795,36 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         for i in 0..n {
             let (s0, s1) = (sol.s[i], sol.s[i + 1]);
             let sm = 0.5 * (s0 + s1);
-            let row = |v: &[RowCoefficients], j: usize, k: usize| v.get(j * m + k).map(|c| c.a);
+            let chord_at =
+                |s: f64| sol.k[i].hi + (sol.k[i + 1].hi - sol.k[i].hi) * (s - s0) / (s1 - s0);
             let mut lowest: Option<(f64, f64)> = None;
             for k in 0..m {
-                let a0 = row(&g.grid, i, k);
-                let am = row(&g.mid, i, k);
-                let a1 = row(&g.grid, i + 1, k);
-                let samples: Vec<(f64, f64)> = [(s0, a0), (sm, am), (s1, a1)]
-                    .into_iter()
-                    .filter_map(|(s, a)| a.map(|a| (s, a)))
-                    .collect();
+                let here = g.grid[i * m + k];
+                let next = g.grid[(i + 1) * m + k];
+                let samples = match g.mid.get(i * m + k) {
+                    Some(&mid) => [(s0, here), (sm, mid), (s1, next)],
+                    None => [(s0, here), (s1, next), (s1, next)],
+                };
                 for pair in samples.windows(2) {
-                    let [(sa, aa), (sb, ab)] = [pair[0], pair[1]];
-                    if aa * ab >= 0.0 {
+                    let [(sa, ca), (sb, cb)] = [pair[0], pair[1]];
+                    if ca.a * cb.a >= 0.0 {
                         continue;
                     }
-                    let s_star = sa + (sb - sa) * aa / (aa - ab);
+                    let t = ca.a / (ca.a - cb.a);
+                    let s_star = sa + (sb - sa) * t;
+                    // The bound by interpolating the row between the samples first: only one
+                    // that comes near the chord is evaluated at s*.
+                    let (b, c) = (ca.b + t * (cb.b - ca.b), ca.c + t * (cb.c - ca.c));
+                    if b <= 0.0 || (g.limit[k] - c) / b > NOTCH_SCREEN * chord_at(s_star) {
+                        continue;
+                    }
                     task.fill_general(&self.path.eval(s_star), &mut at);
                     let c = at[k];
                     if c.b <= 0.0 {
                         continue;
                     }
                     let x_bound = (g.limit[k] - c.c) / c.b;
-                    let chord =
-                        sol.k[i].hi + (sol.k[i + 1].hi - sol.k[i].hi) * (s_star - s0) / (s1 - s0);
+                    let chord = chord_at(s_star);
                     if chord > x_bound && lowest.is_none_or(|(_, b)| x_bound < b) {
                         lowest = Some((s_star, x_bound));
                     }
@@ -878,9 +914,11 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             general: {
                 let mut rows = buf.general_stages;
                 rows.truncate(buf.general_ends.last().copied().unwrap_or(0));
-                rows
+                OwnedStages {
+                    rows,
+                    ends: buf.general_ends,
+                }
             },
-            general_ends: buf.general_ends,
             general_rows: OwnedGeneralRows {
                 limit: self.general_limits().to_vec(),
                 grid: buf.general,

@@ -15,6 +15,12 @@
 //! (`g₀`, `g₁`, `g_m ± (g₀ − g₁)/2`, see [`super::constraints`]). Every pass then reads stage
 //! i's rows as one contiguous slice after its own ([`crate::lp2d::maximize_parts`]): Seidel's
 //! loop stays one check per row, in memory order.
+//!
+//! Most rows of a polytope cannot bind at a given point: the point's fixed rows (joint
+//! velocity, acceleration, torque) already confine `(u, x)` to a small polygon, and a facet far
+//! from it is implied. [`build_stages`] with [`Pruning`] leaves those out of the stage (on the
+//! thesis cup's 570 facets along an experiment path, about 92 % of them), so each LP sees the
+//! few dozen rows that can bind.
 
 use super::{Gridpoint, Scheme, ToppError};
 use crate::lp2d::Row;
@@ -112,9 +118,9 @@ impl<'a> GeneralStages<'a> {
 /// What [`build_stages`] prunes with: the fixed rows' bounds and the stages' interior points
 /// (empty without them). A general row is left out of a stage when, at each of the stage's
 /// points whose form the stage has (its start, its end, its midpoint), the point's own fixed
-/// rows and `0 ≤ x ≤ x_max` already imply it ([`FixedRegion`]): the stage LP has those fixed
-/// rows, so at the gridpoints nothing changes, and inside a stage the continuous check
-/// ([`super::continuous`]), which evaluates every general row, stays the judge.
+/// rows and `0 ≤ x ≤ x_max` already imply it (on their region, a polygon): the stage LP has
+/// those fixed rows, so at the gridpoints nothing changes, and inside a stage the continuous
+/// check ([`super::continuous`]), which evaluates every general row, stays the judge.
 #[derive(Debug, Clone, Copy)]
 pub struct Pruning<'a, const R: usize> {
     /// The fixed rows' bounds.
