@@ -118,6 +118,21 @@ impl HeldObject {
     }
 }
 
+/// A commanded motion at one tick: the measured `(q, q̇)` and the commanded joint acceleration
+/// `q̈ = dq_du · u + acc`, affine in the path acceleration `u` (computed torque,
+/// [`crate::tracking::ComputedTorque`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CommandedMotion<const DOF: usize> {
+    /// Measured joint positions.
+    pub q: [f64; DOF],
+    /// Measured joint velocities.
+    pub qd: [f64; DOF],
+    /// `∂q̈/∂u`.
+    pub dq_du: [f64; DOF],
+    /// `q̈` at `u = 0`.
+    pub acc: [f64; DOF],
+}
+
 /// A grasp on a robot: the object's frame {b} on the cup's link, the object, gravity and the
 /// wrench polytope's facets (module docs).
 #[derive(Debug, Clone, Copy)]
@@ -201,38 +216,31 @@ impl GraspConstraint<'_> {
         Ok([a, b, c])
     }
 
-    /// The wrench as `(w₀, w₁)` with `w(u) = w₀ + u w₁` when the commanded joint acceleration
-    /// is `q̈ = dq_du · u + acc` at the measured `(q, q̇)`: `w₀` the wrench at `q̈ = acc`, `w₁`
-    /// that of `q̈ = acc + dq_du` minus `w₀` (the wrench is exactly affine in `q̈`); `None` for a
-    /// frame off the chain.
+    /// The wrench as `(w₀, w₁)` with `w(u) = w₀ + u w₁` under the commanded motion `m`: `w₀`
+    /// the wrench at `q̈ = acc`, `w₁` that of `q̈ = acc + dq_du` minus `w₀` (the wrench is
+    /// exactly affine in `q̈`); `None` for a frame off the chain.
     fn affine_wrench<const DOF: usize>(
         &self,
         robot: &Robot<DOF>,
-        q: &[f64; DOF],
-        qd: &[f64; DOF],
-        dq_du: &[f64; DOF],
-        acc: &[f64; DOF],
+        m: &CommandedMotion<DOF>,
     ) -> Option<(Wrench, Wrench)> {
-        let unit: [f64; DOF] = core::array::from_fn(|j| acc[j] + dq_du[j]);
-        let w0 = self.wrench(robot, q, qd, acc).ok()?;
-        let w_unit = self.wrench(robot, q, qd, &unit).ok()?;
+        let unit: [f64; DOF] = core::array::from_fn(|j| m.acc[j] + m.dq_du[j]);
+        let w0 = self.wrench(robot, &m.q, &m.qd, &m.acc).ok()?;
+        let w_unit = self.wrench(robot, &m.q, &m.qd, &unit).ok()?;
         Some((w0, core::array::from_fn(|k| w_unit[k] - w0[k])))
     }
 
-    /// The path accelerations `u` that keep the grasp when the commanded joint acceleration is
-    /// `q̈ = dq_du · u + acc` at the measured `(q, q̇)`: `(lo, hi)`, empty (`lo > hi`) when no
-    /// `u` does. With `w(u) = w₀ + u w₁` each facet with `|n · w₁| > E_ZERO` bounds `u` on one
-    /// side, the others must hold at `w₀`. A frame off the chain gives the empty interval.
+    /// The path accelerations `u` that keep the grasp under the commanded motion `m`:
+    /// `(lo, hi)`, empty (`lo > hi`) when no `u` does. With `w(u) = w₀ + u w₁` each facet with
+    /// `|n · w₁| > E_ZERO` bounds `u` on one side, the others must hold at `w₀`. A frame off
+    /// the chain gives the empty interval.
     pub fn u_interval<const DOF: usize>(
         &self,
         robot: &Robot<DOF>,
-        q: &[f64; DOF],
-        qd: &[f64; DOF],
-        dq_du: &[f64; DOF],
-        acc: &[f64; DOF],
+        m: &CommandedMotion<DOF>,
     ) -> (f64, f64) {
         const EMPTY: (f64, f64) = (f64::INFINITY, f64::NEG_INFINITY);
-        let Some((w0, w1)) = self.affine_wrench(robot, q, qd, dq_du, acc) else {
+        let Some((w0, w1)) = self.affine_wrench(robot, m) else {
             return EMPTY;
         };
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
@@ -258,18 +266,14 @@ impl GraspConstraint<'_> {
     /// piecewise-linear function of `u`, by golden-section search to `1e-9 (1 + |u|)` (at most
     /// [`LEAST_VIOLATION_ITERS`] steps of one pass over the facets each; no allocation). The
     /// TOPT law's choice when the object cannot be held at the measured state: the least slip.
-    #[allow(clippy::too_many_arguments)] // the state and the range of one tick
     pub fn least_violation<const DOF: usize>(
         &self,
         robot: &Robot<DOF>,
-        q: &[f64; DOF],
-        qd: &[f64; DOF],
-        dq_du: &[f64; DOF],
-        acc: &[f64; DOF],
+        m: &CommandedMotion<DOF>,
         lo: f64,
         hi: f64,
     ) -> f64 {
-        let Some((w0, w1)) = self.affine_wrench(robot, q, qd, dq_du, acc) else {
+        let Some((w0, w1)) = self.affine_wrench(robot, m) else {
             return lo;
         };
         let violation = |u: f64| {
@@ -339,23 +343,39 @@ mod tests {
         (robot, object, facets)
     }
 
+    /// The grasp of [`arm`]'s object, {b} 0.1 m along the last link and 0.02 m up.
+    fn on_arm<'a>(
+        robot: &Robot<2>,
+        object: &'a HeldObject,
+        facets: &'a [WrenchFacet],
+    ) -> GraspConstraint<'a> {
+        GraspConstraint {
+            frame: FrameRef {
+                link: 1,
+                offset: Vec3([0.1, 0.0, 0.02]),
+            },
+            object,
+            gravity: robot.gravity_vector(),
+            facets,
+        }
+    }
+
+    /// A measured state and a commanded `q̈ = dq_du u + acc`.
+    const STATE: CommandedMotion<2> = CommandedMotion {
+        q: [0.3, -0.7],
+        qd: [1.1, -0.4],
+        dq_du: [0.8, -1.3],
+        acc: [0.5, 2.0],
+    };
+
     /// The interval of `u` is exactly where the wrench of `q̈ = dq_du u + acc` meets every
     /// facet: inside at its ends (to rounding), outside just beyond them.
     #[test]
     fn the_u_interval_is_where_every_facet_holds() {
         let (robot, object, facets) = arm();
-        let grasp = GraspConstraint {
-            frame: FrameRef {
-                link: 1,
-                offset: Vec3([0.1, 0.0, 0.02]),
-            },
-            object: &object,
-            gravity: robot.gravity_vector(),
-            facets: &facets,
-        };
-        let (q, qd) = ([0.3, -0.7], [1.1, -0.4]);
-        let (dq_du, acc) = ([0.8, -1.3], [0.5, 2.0]);
-        let (lo, hi) = grasp.u_interval(&robot, &q, &qd, &dq_du, &acc);
+        let grasp = on_arm(&robot, &object, &facets);
+        let CommandedMotion { q, qd, dq_du, acc } = STATE;
+        let (lo, hi) = grasp.u_interval(&robot, &STATE);
         assert!(lo.is_finite() && hi.is_finite() && lo < hi, "({lo}, {hi})");
         let ratio_at = |u: f64| {
             let qdd = core::array::from_fn(|j| dq_du[j] * u + acc[j]);
@@ -375,7 +395,7 @@ mod tests {
             facets: &tight,
             ..grasp
         };
-        let (lo, hi) = none.u_interval(&robot, &q, &qd, &dq_du, &acc);
+        let (lo, hi) = none.u_interval(&robot, &STATE);
         assert!(lo > hi, "({lo}, {hi})");
     }
 
@@ -387,18 +407,9 @@ mod tests {
         // τ_z ≤ −0.05 and τ_z ≥ 0.05: no wrench meets both.
         facets[4].offset = -0.05;
         facets[5].offset = -0.05;
-        let grasp = GraspConstraint {
-            frame: FrameRef {
-                link: 1,
-                offset: Vec3([0.1, 0.0, 0.02]),
-            },
-            object: &object,
-            gravity: robot.gravity_vector(),
-            facets: &facets,
-        };
-        let (q, qd) = ([0.3, -0.7], [1.1, -0.4]);
-        let (dq_du, acc) = ([0.8, -1.3], [0.5, 2.0]);
-        let (lo, hi) = grasp.u_interval(&robot, &q, &qd, &dq_du, &acc);
+        let grasp = on_arm(&robot, &object, &facets);
+        let CommandedMotion { q, qd, dq_du, acc } = STATE;
+        let (lo, hi) = grasp.u_interval(&robot, &STATE);
         assert!(lo > hi, "({lo}, {hi})");
         let worst = |u: f64| {
             let qdd = core::array::from_fn(|j| dq_du[j] * u + acc[j]);
@@ -409,7 +420,7 @@ mod tests {
                 .fold(f64::NEG_INFINITY, f64::max)
         };
         for (a, b) in [(-50.0, 50.0), (-3.0, -1.0), (2.0, 40.0)] {
-            let u = grasp.least_violation(&robot, &q, &qd, &dq_du, &acc, a, b);
+            let u = grasp.least_violation(&robot, &STATE, a, b);
             assert!((a..=b).contains(&u), "{u} outside [{a}, {b}]");
             let best = (0..=20_000)
                 .map(|i| worst(a + (b - a) * i as f64 / 20_000.0))
@@ -426,15 +437,7 @@ mod tests {
     #[test]
     fn path_coefficients_give_the_wrench_along_the_path() {
         let (robot, object, facets) = arm();
-        let grasp = GraspConstraint {
-            frame: FrameRef {
-                link: 1,
-                offset: Vec3([0.1, 0.0, 0.02]),
-            },
-            object: &object,
-            gravity: robot.gravity_vector(),
-            facets: &facets,
-        };
+        let grasp = on_arm(&robot, &object, &facets);
         let pt = PathPoint {
             q: [0.2, 0.9],
             dq: [1.0, -0.6],

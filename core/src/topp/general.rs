@@ -377,6 +377,7 @@ pub fn max_ratio_at(
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::panic)]
 mod tests {
+    extern crate std;
     use super::*;
 
     fn coef(a: f64, b: f64, c: f64) -> RowCoefficients {
@@ -454,33 +455,25 @@ mod tests {
             mid: &[],
             end: &[],
         };
-        let st = build_stages(
-            &grid,
-            &rows,
-            Scheme::Interpolation,
-            Some(prune),
-            &mut out,
-            &mut ends,
-        )
-        .unwrap();
-        // Rows 1 and 2 kept, two forms each, in order.
-        assert_eq!(st.ends, &[4]);
-        let x_row = Row::new(1.0, 0.0, -3.5); // g₀ of x ≤ 3.5
-        assert_eq!(st.stage(0)[0], x_row);
+        let mut kept = |grid: &[Gridpoint<1>]| -> (std::vec::Vec<usize>, Option<Row>) {
+            let st = build_stages(
+                grid,
+                &rows,
+                Scheme::Interpolation,
+                Some(prune),
+                &mut out,
+                &mut ends,
+            );
+            st.map(|st| (st.ends.to_vec(), st.stage(0).first().copied()))
+                .unwrap()
+        };
+        // Rows 1 and 2 kept, two forms each, in order: first g₀ of x ≤ 3.5.
+        assert_eq!(kept(&grid), (std::vec![4], Some(Row::new(1.0, 0.0, -3.5))));
         // Without x_max nothing is implied.
         for g in &mut grid {
             g.x_max = f64::INFINITY;
         }
-        let st = build_stages(
-            &grid,
-            &rows,
-            Scheme::Interpolation,
-            Some(prune),
-            &mut out,
-            &mut ends,
-        )
-        .unwrap();
-        assert_eq!(st.ends, &[8]);
+        assert_eq!(kept(&grid).0, std::vec![8]);
     }
 
     #[test]

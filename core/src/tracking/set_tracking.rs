@@ -9,7 +9,7 @@ use super::{
     next_gridpoint, set_interval, validate,
 };
 use crate::dynamics::Robot;
-use crate::grasp::GraspConstraint;
+use crate::grasp::{CommandedMotion, GraspConstraint};
 use crate::path::Path;
 use crate::topp::Interval;
 
@@ -111,8 +111,14 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SetTracking<'
         let set = set_interval(k_j, state.x(), delta);
         let mut grasp_unmet = false;
         if let Some(g) = &self.grasp {
-            let (q, qd, c) = (&meas.q, &meas.qd, &g.constraint);
-            let (lo, hi) = c.u_interval(g.robot, q, qd, &ct.dq_du, &ct.acc);
+            let c = &g.constraint;
+            let motion = CommandedMotion {
+                q: meas.q,
+                qd: meas.qd,
+                dq_du: ct.dq_du,
+                acc: ct.acc,
+            };
+            let (lo, hi) = c.u_interval(g.robot, &motion);
             let both = (torque.0.max(lo), torque.1.min(hi));
             if both.0 <= both.1 {
                 torque = both;
@@ -122,7 +128,7 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SetTracking<'
                 grasp_unmet = true;
                 let in_set = (torque.0.max(set.0), torque.1.min(set.1));
                 let (a, b) = if in_set.0 <= in_set.1 { in_set } else { torque };
-                let u = c.least_violation(g.robot, q, qd, &ct.dq_du, &ct.acc, a, b);
+                let u = c.least_violation(g.robot, &motion, a, b);
                 torque = (u, u);
             }
         }
