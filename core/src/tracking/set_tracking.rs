@@ -127,7 +127,22 @@ impl<'a, const DOF: usize, P: Path<DOF>, D: TrackingDynamics<DOF>> SetTracking<'
                 // the set interval where the two meet), as a one-point interval.
                 grasp_unmet = true;
                 let in_set = (torque.0.max(set.0), torque.1.min(set.1));
-                let (a, b) = if in_set.0 <= in_set.1 { in_set } else { torque };
+                let (a, b) = if in_set.0 <= in_set.1 {
+                    in_set
+                } else {
+                    // An end no torque bound closes: the other end, nearest the (finite) set.
+                    let lo = if torque.0.is_finite() {
+                        torque.0
+                    } else {
+                        set.0.min(torque.1)
+                    };
+                    let hi = if torque.1.is_finite() {
+                        torque.1
+                    } else {
+                        set.1.max(torque.0)
+                    };
+                    (lo, hi)
+                };
                 let u = c.least_violation(g.robot, &motion, a, b);
                 torque = (u, u);
             }
