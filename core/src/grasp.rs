@@ -98,6 +98,20 @@ impl HeldObject {
         Inertia::from_com(self.mass, com_in_link, Mat3(self.inertia))
     }
 
+    /// `robot` holding the object with its frame {b} at `frame`: its inertia added to the
+    /// cup's link, the model the torque rows, the tracking law and the model hash use (for a
+    /// table with a grasp, the model the planner hashed).
+    ///
+    /// # Errors
+    /// As [`Robot::with_link_inertia`].
+    pub fn robot_holding<const DOF: usize>(
+        &self,
+        robot: &Robot<DOF>,
+        frame: FrameRef,
+    ) -> Result<Robot<DOF>, DynamicsError> {
+        robot.with_link_inertia(frame.link, self.inertia_in_link(frame.offset))
+    }
+
     /// The wrench the cup must exert on the object, in {c}, for its motion: angular
     /// velocity `omega` and acceleration `alpha` (rad/s, rad/s²), the classical acceleration of
     /// its centre of mass `accel` and gravity `gravity` (m/s²), all in {b}'s axes (thesis
@@ -148,8 +162,7 @@ pub struct GraspConstraint<'a> {
 }
 
 impl GraspConstraint<'_> {
-    /// `robot` holding the object: its inertia added to the cup's link (the model the torque
-    /// rows, the tracking law and the model hash use).
+    /// `robot` holding the object ([`HeldObject::robot_holding`] at this grasp's frame).
     ///
     /// # Errors
     /// As [`Robot::with_link_inertia`].
@@ -157,10 +170,7 @@ impl GraspConstraint<'_> {
         &self,
         robot: &Robot<DOF>,
     ) -> Result<Robot<DOF>, DynamicsError> {
-        robot.with_link_inertia(
-            self.frame.link,
-            self.object.inertia_in_link(self.frame.offset),
-        )
+        self.object.robot_holding(robot, self.frame)
     }
 
     /// The wrench the cup must exert at the joint state `(q, q̇, q̈)`, in {c}.

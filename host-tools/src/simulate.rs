@@ -755,12 +755,13 @@ fn table_robot<const D: usize>(
 ) -> Result<(Robot<D>, LoadedTable)> {
     // Validate first: a corrupted table is reported as such, not as another robot's.
     let bytes = crate::table_io::read_table(&source.file)?;
-    let gravity = TableView::parse(&bytes)?.gravity();
-    let mut robot = Robot::new(*robot.segments(), gravity)
+    let view = TableView::parse(&bytes)?;
+    let mut robot = Robot::new(*robot.segments(), view.gravity())
         .map_err(|e| anyhow::anyhow!("robot {label}: {e}"))?;
-    if let Some(g) = TableView::parse(&bytes)?.grasp() {
+    if let Some(g) = view.grasp() {
         robot = g
-            .robot_holding(&robot)
+            .object
+            .robot_holding(&robot, g.frame)
             .map_err(|e| anyhow::anyhow!("the table's grasp on robot {label}: {e}"))?;
     }
     let loaded = table_for_robot(&source.file, bytes, &robot, label)?;

@@ -225,7 +225,8 @@ pub fn load_robot<const DOF: usize>(
     if let Some(g) = table.grasp() {
         // The planner's model holds the grasped object on the cup's link.
         robot = g
-            .robot_holding(&robot)
+            .object
+            .robot_holding(&robot, g.frame)
             .map_err(|x| e(format!("the table's grasp on robot.urdf {shown}: {x}")))?;
     }
     let hash = robot.model_hash();

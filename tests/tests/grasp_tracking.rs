@@ -53,7 +53,10 @@ fn a_grasp_table_drives_a_law_that_keeps_the_object_every_tick() {
     let bare = chain
         .robot::<6>(view.gravity())
         .unwrap_or_else(|e| panic!("{e}"));
-    let holding = g.robot_holding(&bare).unwrap_or_else(|e| panic!("{e}"));
+    let holding = g
+        .object
+        .robot_holding(&bare, g.frame)
+        .unwrap_or_else(|e| panic!("{e}"));
     assert!(view.check_model_hash(&holding.model_hash()).is_ok());
     assert!(view.check_model_hash(&bare.model_hash()).is_err());
 

@@ -185,21 +185,6 @@ pub struct GraspView<'a> {
 }
 
 impl GraspView<'_> {
-    /// `robot` holding the object: its inertia added to the cup's link, the model the planner
-    /// used (and hashed) for a table with a grasp.
-    ///
-    /// # Errors
-    /// As [`crate::dynamics::Robot::with_link_inertia`].
-    pub fn robot_holding<const DOF: usize>(
-        &self,
-        robot: &crate::dynamics::Robot<DOF>,
-    ) -> Result<crate::dynamics::Robot<DOF>, crate::dynamics::DynamicsError> {
-        robot.with_link_inertia(
-            self.frame.link,
-            self.object.inertia_in_link(self.frame.offset),
-        )
-    }
-
     /// Number of facets F.
     pub fn n_facets(&self) -> usize {
         self.facets.len() / GRASP_FACET_SCALARS
