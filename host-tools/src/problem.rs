@@ -343,13 +343,24 @@ impl<const D: usize, const R: usize> RowSource<R> for ProblemRows<'_, D, R> {
 
     fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
         if let Some(task) = &self.problem.task {
-            let path = &self.problem.path;
-            let pt = if left {
-                path.eval_left(s)
-            } else {
-                path.eval(s)
-            };
-            task.fill_general(&pt, out);
+            task.fill_general(&self.problem.point(s, left), out);
+        }
+    }
+
+    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, out: &mut [f64]) {
+        if let Some(task) = &self.problem.task {
+            task.general_values(&self.problem.point(s, left), u, x, out);
+        }
+    }
+}
+
+impl<const D: usize, const R: usize> Problem<D, R> {
+    /// The path at `s`; `left`: the limit from below (a breakpoint of a C¹ path).
+    fn point(&self, s: f64, left: bool) -> toptrack_core::path::PathPoint<D> {
+        if left {
+            self.path.eval_left(s)
+        } else {
+            self.path.eval(s)
         }
     }
 }
@@ -603,14 +614,15 @@ pub struct ContinuousStore<const R: usize> {
     general_grid: Vec<RowCoefficients>,
     general_midpoints: Vec<RowCoefficients>,
     general_ends: Vec<RowCoefficients>,
-    general_quarters: Vec<RowCoefficients>,
+    general_values: Vec<f64>,
     general_stage_rows: Vec<Row>,
     general_stage_ends: Vec<usize>,
 }
 
 impl<const R: usize> ContinuousStore<R> {
-    /// Room for `capacity` gridpoints (≥ 2) and `m` general rows per point.
-    pub fn new(capacity: usize, m: usize) -> Self {
+    /// Room for `capacity` gridpoints (≥ 2), `m` general rows per point and `stage_rows` of
+    /// their stage rows (`4m` per stage at most, far fewer pruned: [`GeneralBuffers`]).
+    pub fn new(capacity: usize, m: usize, stage_rows: usize) -> Self {
         let c = capacity.max(2);
         let gp = Gridpoint::new(0.0);
         let zero = RowCoefficients::ZERO;
@@ -618,8 +630,8 @@ impl<const R: usize> ContinuousStore<R> {
             general_grid: vec![zero; c * m],
             general_midpoints: vec![zero; (c - 1) * m],
             general_ends: vec![zero; (c - 1) * m],
-            general_quarters: vec![zero; 2 * (c - 1) * m],
-            general_stage_rows: vec![Row::ZERO; 4 * (c - 1) * m],
+            general_values: vec![0.0; 5 * m],
+            general_stage_rows: vec![Row::ZERO; stage_rows],
             general_stage_ends: vec![0; if m > 0 { c - 1 } else { 0 }],
             grid: vec![gp; c],
             midpoints: vec![gp; c - 1],
@@ -647,7 +659,7 @@ impl<const R: usize> ContinuousStore<R> {
                 grid: &mut self.general_grid,
                 midpoints: &mut self.general_midpoints,
                 ends: &mut self.general_ends,
-                quarters: &mut self.general_quarters,
+                values: &mut self.general_values,
                 stage_rows: &mut self.general_stage_rows,
                 stage_ends: &mut self.general_stage_ends,
             },
@@ -725,6 +737,15 @@ const NOTCH_SCREEN: f64 = 1.5;
 fn first_capacity(gridpoints: usize, breakpoints: usize) -> usize {
     let n = gridpoints + breakpoints;
     n + n / 4 + 8
+}
+
+/// Stage rows of `m` general rows a continuous solve on `capacity` gridpoints has room for at
+/// first: `m` per stage, a quarter of the most a stage can keep (`4m`): pruning leaves out
+/// most rows (about 92 % of the thesis cup's along an experiment path: 0.3 m kept per stage);
+/// [`Problem::solve`] retries with a quarter more than the core asks for when that is not
+/// enough.
+fn first_stage_rows(capacity: usize, m: usize) -> usize {
+    capacity.saturating_sub(1) * m
 }
 
 impl<const D: usize, const R: usize> Problem<D, R> {
@@ -838,9 +859,11 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     /// [`Problem::solve`] on the grid `s` (before its refinement).
     fn solve_on(&self, s: &[f64]) -> Result<Solution<R>, ToppError> {
         let bounds = self.row_bounds();
+        let m = self.general_rows();
         let mut capacity = first_capacity(s.len(), self.path.breakpoints().len());
+        let mut stage_rows = first_stage_rows(capacity, m);
         loop {
-            let mut store = ContinuousStore::<R>::new(capacity, self.general_rows());
+            let mut store = ContinuousStore::<R>::new(capacity, m, stage_rows);
             let mut timing = PhaseTimes::default();
             let refined = {
                 let mut buf = store.lend();
@@ -856,6 +879,10 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 Ok(sol) => return store.into_solution(sol, timing, self.general_limits()),
                 Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
                     capacity = 2 * gridpoints;
+                    stage_rows = stage_rows.max(first_stage_rows(capacity, m));
+                }
+                Err(ToppError::StageRowCapacity { rows, .. }) if rows > stage_rows => {
+                    stage_rows = rows + rows / 4;
                 }
                 Err(e) => return Err(e),
             }
@@ -942,7 +969,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         let mut pts = [Gridpoint::<R>::new(0.0); 5];
         let limit = self.general_limits();
         let m = limit.len();
-        let mut general = vec![RowCoefficients::ZERO; 5 * m];
+        let mut general = vec![0.0; 5 * m];
         for i in 0..sol.n_stages() {
             let (s0, s1, x0, u) = (sol.s[i], sol.s[i + 1], sol.x[i], sol.u[i]);
             let mut cuts = vec![s0];
@@ -964,12 +991,12 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 if m > 0 {
                     for (j, out) in general.chunks_mut(m).enumerate() {
                         let at = a + 0.25 * j as f64 * (b - a);
-                        rows.fill_general(at, j == 4, out);
+                        let x = topp::continuous::stage_sample_x(xa, xb, j);
+                        rows.general_values(at, j == 4, u, x, out);
                     }
-                    let c: Vec<&[RowCoefficients]> = general.chunks(m).collect();
-                    let samples = [c[0], c[1], c[2], c[3], c[4]];
-                    let (r, sigma) =
-                        topp::continuous::general_stage_max_ratio(&samples, limit, xa, xb, u);
+                    let v: Vec<&[f64]> = general.chunks(m).collect();
+                    let samples = [v[0], v[1], v[2], v[3], v[4]];
+                    let (r, sigma) = topp::continuous::general_stage_max_ratio(&samples, limit);
                     if r > best || r.is_nan() {
                         (best, best_s) = (r, a + sigma * (b - a));
                     }

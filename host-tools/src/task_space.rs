@@ -354,6 +354,28 @@ impl<const D: usize> TaskSpace<D> {
         }
     }
 
+    /// The general rows' values `a_k u + b_k x + c_k` at `pt` into `out` (one per row), as
+    /// from [`TaskSpace::fill_general`] at a fraction of the cost: each polytope's vector once,
+    /// then one product per row.
+    pub fn general_values(&self, pt: &PathPoint<D>, u: f64, x: f64, out: &mut [f64]) {
+        let m = self.ball.normals.len();
+        let (accel, grasp) = out.split_at_mut((m * self.accelerations.len()).min(out.len()));
+        if let Some(g) = &self.grasp {
+            g.values(&self.robot, pt, u, x, grasp);
+        }
+        for (limit, chunk) in self.accelerations.iter().zip(accel.chunks_mut(m)) {
+            match self.robot.frame_path_coefficients(limit.frame, pt) {
+                Ok(c) => {
+                    let a = c.velocity.lin * u + c.acceleration_x.lin * x;
+                    for (o, &n) in chunk.iter_mut().zip(&self.ball.normals) {
+                        *o = Vec3(n).dot(a);
+                    }
+                }
+                Err(_) => chunk.fill(f64::NAN),
+            }
+        }
+    }
+
     /// The largest `‖v‖/V` and `‖a‖/A` of every limit at the state `(q, q̇, q̈)` (the norms
     /// themselves, not the polytope: ≤ 1 wherever the polytope rows hold), and the grasp's
     /// largest row ratio.

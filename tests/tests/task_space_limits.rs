@@ -91,9 +91,14 @@ impl RowSource<R> for AccelerationAsGeneral<'_> {
             };
         }
     }
+    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, out: &mut [f64]) {
+        let mut c = vec![RowCoefficients::ZERO; out.len()];
+        self.fill_general(s, left, &mut c);
+        topp::continuous::values_at(&c, u, x, out);
+    }
 }
 
-/// `(s, x)` of a continuous solve of `source`.
+/// `(s, x)` of a continuous solve of `source`, with room for every stage row.
 fn continuous<S: RowSource<R>>(
     source: &S,
     s: &[f64],
@@ -101,7 +106,20 @@ fn continuous<S: RowSource<R>>(
     scheme: Scheme,
 ) -> Result<(Vec<f64>, Vec<f64>), topp::ToppError> {
     let m = source.general_limits().len();
-    let mut store = ContinuousStore::<R>::new(8 * s.len() + 64, m);
+    continuous_with(source, s, bounds, scheme, 4 * (8 * s.len() + 64) * m)
+}
+
+/// [`continuous`] with room for `stage_rows` of the general rows' stage rows.
+fn continuous_with<S: RowSource<R>>(
+    source: &S,
+    s: &[f64],
+    bounds: &RowBounds<R>,
+    scheme: Scheme,
+    stage_rows: usize,
+) -> Result<(Vec<f64>, Vec<f64>), topp::ToppError> {
+    let m = source.general_limits().len();
+    let capacity = 8 * s.len() + 64;
+    let mut store = ContinuousStore::<R>::new(capacity, m, stage_rows);
     let mut buf = store.lend();
     let sol = topp::solve_continuous(
         source,
@@ -243,6 +261,52 @@ fn general_rows_restating_the_acceleration_limits_give_the_fixed_rows_profile() 
         compared >= cases * 3,
         "only {compared} of {} solves were feasible",
         cases * 4
+    );
+}
+
+/// A continuous solve whose stage rows do not fit says how many it needs (more than it had),
+/// and given that room each time it gets through (as `Problem::solve` does) to the profile of
+/// one with room for all.
+#[test]
+fn too_few_stage_rows_are_refused_with_the_rows_needed() {
+    let mut rng = SplitMix64::new(0x18_03);
+    let path = random_path::<D>(PathClass::Spline, &mut rng, 3, 30);
+    let mut velocity = JointBounds::<D>::FREE;
+    let mut acceleration = JointBounds::<D>::FREE;
+    for j in 0..3 {
+        velocity.hi[j] = 2.0;
+        velocity.lo[j] = -2.0;
+        acceleration.hi[j] = 5.0;
+        acceleration.lo[j] = -5.0;
+    }
+    let limits = JointConstraints {
+        velocity,
+        acceleration: Some(acceleration),
+        torque: None,
+    };
+    let general = AccelerationAsGeneral::new(&path, &limits);
+    let (s0, s1) = path.s_range();
+    let s = uniform_grid(s0, s1, 30);
+    let bounds = RowBounds::<R>::FREE;
+    let scheme = Scheme::Interpolation;
+    let mut room = 0;
+    let mut refused = 0;
+    let solved = loop {
+        match continuous_with(&general, &s, &bounds, scheme, room) {
+            Err(topp::ToppError::StageRowCapacity { rows, capacity }) => {
+                assert_eq!(capacity, room);
+                assert!(rows > room, "{rows} rows needed with room for {room}");
+                room = rows;
+                refused += 1;
+                assert!(refused < 10, "still refused with room for {room}");
+            }
+            other => break other.expect("solves with room"),
+        }
+    };
+    assert!(refused >= 1, "no room for stage rows must be refused");
+    assert_eq!(
+        solved,
+        continuous(&general, &s, &bounds, scheme).expect("room")
     );
 }
 

@@ -83,6 +83,16 @@ pub trait RowSource<const R: usize> {
     fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
         let _ = (s, left, out);
     }
+
+    /// The general rows' values `a_k u + b_k x + c_k` at `s` into `out` (one per limit), as
+    /// from [`Self::fill_general`] but without the coefficients (the check's quarter points:
+    /// for a polytope `F w ≤ g`, one `w` and one product per row instead of three). A source
+    /// with general rows implements it; the default writes NaN, which the check reports as a
+    /// ratio past every limit.
+    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, out: &mut [f64]) {
+        let _ = (s, left, u, x);
+        out.fill(f64::NAN);
+    }
 }
 
 /// The rows of [`JointConstraints`] along a piecewise-cubic path (torques from `dynamics`).
@@ -154,8 +164,9 @@ pub struct ContinuousBuffers<'a, const R: usize> {
 
 /// Caller-owned buffers of the general rows of a continuous solve, for `m` rows per point and
 /// a capacity of `C` gridpoints: `grid` holds `C·m` coefficients, `midpoints` and `ends`
-/// `(C − 1)·m`, `quarters` `2(C − 1)·m` (stage i's quarter points at `2i·m` and
-/// `(2i + 1)·m`), `stage_rows` `(C − 1)·4m`. Point-major, as [`GeneralRows`].
+/// `(C − 1)·m` (point-major, as [`GeneralRows`]), `values` `5m`, and `stage_rows` the rows
+/// the pruned stages keep (at most `(C − 1)·4m`; [`ToppError::StageRowCapacity`] says how
+/// many when they do not fit).
 #[derive(Debug)]
 pub struct GeneralBuffers<'a> {
     /// Coefficients at the gridpoints.
@@ -164,8 +175,8 @@ pub struct GeneralBuffers<'a> {
     pub midpoints: &'a mut [RowCoefficients],
     /// At the stage ends from inside.
     pub ends: &'a mut [RowCoefficients],
-    /// At the quarter points of each stage.
-    pub quarters: &'a mut [RowCoefficients],
+    /// The rows' values at one stage's five samples (the check's).
+    pub values: &'a mut [f64],
     /// The stage LP rows ([`general::build_stages`]).
     pub stage_rows: &'a mut [Row],
     /// Where each stage's rows end (one per stage).
@@ -180,8 +191,6 @@ impl GeneralBuffers<'_> {
         }
         let per_stage = (self.midpoints.len() / m)
             .min(self.ends.len() / m)
-            .min(self.quarters.len() / (2 * m))
-            .min(self.stage_rows.len() / (4 * m))
             .min(self.stage_ends.len());
         (self.grid.len() / m).min(per_stage.saturating_add(1))
     }
@@ -286,8 +295,13 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
         }
         for i in 0..n {
             let (a, b) = (buf.grid[i].s, buf.grid[i + 1].s);
-            source.fill_general(0.5 * (a + b), false, &mut g.midpoints[i * m..(i + 1) * m]);
-            source.fill_general(b, breaks.contains(&b), &mut g.ends[i * m..(i + 1) * m]);
+            let at = |j: usize| j * m..(j + 1) * m;
+            source.fill_general(0.5 * (a + b), false, &mut g.midpoints[at(i)]);
+            if breaks.contains(&b) {
+                source.fill_general(b, true, &mut g.ends[at(i)]);
+            } else {
+                g.ends[at(i)].copy_from_slice(&g.grid[at(i + 1)]);
+            }
         }
     }
     Ok(PreparedGrid {
@@ -301,7 +315,9 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
 ///
 /// Errors: those of [`super::solve`] on the refined instance (infeasibility names a gridpoint
 /// of the refined grid), [`ToppError::RefinementCapacity`] when the grid would outgrow the
-/// buffers, and [`ToppError::NotRefined`] after [`MAX_REFINEMENT_ROUNDS`].
+/// buffers, [`ToppError::StageRowCapacity`] when the general rows' stage rows do not fit,
+/// [`ToppError::GeneralRows`] when `buf.general.values` holds fewer than `5m`, and
+/// [`ToppError::NotRefined`] after [`MAX_REFINEMENT_ROUNDS`].
 pub fn refine<const R: usize, S: RowSource<R>>(
     source: &S,
     grid: PreparedGrid,
@@ -320,6 +336,9 @@ pub fn refine<const R: usize, S: RowSource<R>>(
             gridpoints: n + 1,
             capacity,
         });
+    }
+    if buf.general.values.len() < 5 * m {
+        return Err(ToppError::GeneralRows);
     }
     let mut split_total = 0;
     let mut round = 0;
@@ -384,6 +403,16 @@ pub fn refine<const R: usize, S: RowSource<R>>(
         split(buf, n, to_split, m);
         n += to_split;
         split_total += to_split;
+        if m > 0 {
+            // The halves of a split stage (quarter points still to fill) need the general rows
+            // at their midpoints, the old quarter points.
+            for i in 0..n {
+                if buf.quarters[i][0].s.is_nan() {
+                    let s = 0.5 * (buf.grid[i].s + buf.grid[i + 1].s);
+                    source.fill_general(s, false, &mut buf.general.midpoints[i * m..(i + 1) * m]);
+                }
+            }
+        }
     }
 }
 
@@ -512,29 +541,31 @@ fn check<const R: usize, S: RowSource<R>>(
         if q[0].s.is_nan() {
             source.fill(here.s + 0.25 * delta, &mut q[0]);
             source.fill(here.s + 0.75 * delta, &mut q[1]);
-            if m > 0 {
-                let gq = &mut buf.general.quarters[2 * i * m..(2 * i + 2) * m];
-                let (q0, q1) = gq.split_at_mut(m);
-                source.fill_general(here.s + 0.25 * delta, false, q0);
-                source.fill_general(here.s + 0.75 * delta, false, q1);
-            }
         }
         let samples = [here, &q[0], &buf.midpoints[i], &q[1], &buf.ends[i]];
-        let (x, y) = (buf.x[i], buf.x[i + 1]);
-        let (mut ratio, mut sigma) = stage_max_ratio(&samples, bounds, x, y, buf.u[i]);
+        let (x, y, u) = (buf.x[i], buf.x[i + 1], buf.u[i]);
+        let (mut ratio, mut sigma) = stage_max_ratio(&samples, bounds, x, y, u);
         if m > 0 {
-            let g = &buf.general;
-            fn chunk(v: &[RowCoefficients], j: usize, m: usize) -> &[RowCoefficients] {
-                &v[j * m..(j + 1) * m]
+            // The general rows' values at the five samples: from the coefficients the stage
+            // LP has at its ends and midpoint, from the source at the quarter points (they
+            // depend on the profile, so every round).
+            let g = &mut buf.general;
+            let at = |j: usize| j * m..(j + 1) * m;
+            let known = [Some(&g.grid[at(i)]), None, Some(&g.midpoints[at(i)]), None];
+            let known = known.into_iter().chain([Some(&g.ends[at(i)])]);
+            for (j, (out, c)) in g.values.chunks_mut(m).zip(known).enumerate() {
+                let xj = stage_sample_x(x, y, j);
+                match c {
+                    Some(c) => values_at(c, u, xj, out),
+                    None => {
+                        let s = here.s + 0.25 * j as f64 * delta;
+                        source.general_values(s, false, u, xj, out);
+                    }
+                }
             }
-            let samples = [
-                chunk(g.grid, i, m),
-                chunk(g.quarters, 2 * i, m),
-                chunk(g.midpoints, i, m),
-                chunk(g.quarters, 2 * i + 1, m),
-                chunk(g.ends, i, m),
-            ];
-            let (r, at) = general_stage_max_ratio(&samples, limits, x, y, buf.u[i]);
+            let v = &g.values[..5 * m];
+            let samples = [&v[at(0)], &v[at(1)], &v[at(2)], &v[at(3)], &v[at(4)]];
+            let (r, at) = general_stage_max_ratio(&samples, limits);
             if r > ratio || r.is_nan() {
                 (ratio, sigma) = (r, at);
             }
@@ -596,9 +627,9 @@ fn split<const R: usize>(
 
 /// [`split`]'s moves of stage i for the general rows' coefficients (`m` per point): `g` the
 /// gridpoint slot and `mid` one past the midpoint slot [`split`] writes next. Every source
-/// is read before its slot can be overwritten: destinations are never below sources, and a
-/// split stage's midpoint is copied to the grid and the first half's end before the
-/// midpoints are rewritten.
+/// is read before its slot can be overwritten: destinations are never below sources. A split
+/// stage's midpoint becomes the gridpoint and the first half's end; the halves' own midpoints
+/// are left for [`refine`] to fill.
 fn split_general(
     buf: &mut GeneralBuffers<'_>,
     m: usize,
@@ -610,37 +641,50 @@ fn split_general(
     let at = |j: usize| j * m..(j + 1) * m;
     buf.grid.copy_within(at(i + 1), g * m);
     if stage_ratio > 1.0 + SPLIT_RATIO_EXCESS {
+        // The halves' midpoints are filled after the split ([`refine`]).
         buf.grid[at(g - 1)].copy_from_slice(&buf.midpoints[at(i)]);
         buf.ends.copy_within(at(i), (mid - 1) * m);
         buf.ends[at(mid - 2)].copy_from_slice(&buf.midpoints[at(i)]);
-        buf.midpoints[at(mid - 1)].copy_from_slice(&buf.quarters[at(2 * i + 1)]);
-        buf.midpoints[at(mid - 2)].copy_from_slice(&buf.quarters[at(2 * i)]);
     } else {
         buf.midpoints.copy_within(at(i), (mid - 1) * m);
         buf.ends.copy_within(at(i), (mid - 1) * m);
-        buf.quarters
-            .copy_within(2 * i * m..(2 * i + 2) * m, 2 * (mid - 1) * m);
     }
 }
 
-/// The largest ratio of the general rows (limits `limit`) along one stage from their
-/// coefficients at its five samples, as [`stage_max_ratio`] does for the fixed rows: the row's
-/// value `f` at each sample, and the maximum of the quartic through them where a sample
-/// comes within [`MODEL_BAND`] of the limit. Returns the ratio and its σ.
-pub fn general_stage_max_ratio(
-    samples: &[&[RowCoefficients]; 5],
-    limit: &[f64],
-    x0: f64,
-    x1: f64,
-    u: f64,
-) -> (f64, f64) {
-    let sd_sq: [f64; 5] = core::array::from_fn(|j| (x0 + 0.25 * j as f64 * (x1 - x0)).max(0.0));
+/// `ṡ²` at sample `j` of a stage's five (σ = j/4) from its ends' `x0`, `x1` (never below 0).
+#[inline]
+pub fn stage_sample_x(x0: f64, x1: f64, j: usize) -> f64 {
+    (x0 + 0.25 * j as f64 * (x1 - x0)).max(0.0)
+}
+
+/// The values `a_k u + b_k x + c_k` of the rows `coefficients` into `out`.
+#[inline]
+pub fn values_at(coefficients: &[RowCoefficients], u: f64, x: f64, out: &mut [f64]) {
+    for (o, c) in out.iter_mut().zip(coefficients) {
+        *o = c.at(u, x);
+    }
+}
+
+/// The largest ratio of the general rows (limits `limit`) along one stage from their values at
+/// its five samples (`samples[j][k]`: row k at σ = j/4, its `ṡ²` from [`stage_sample_x`]), as
+/// [`stage_max_ratio`] does for the fixed rows: the largest sample, and the maximum of the
+/// quartic through them where a sample comes within [`MODEL_BAND`] of the limit. Returns the
+/// ratio and its σ.
+pub fn general_stage_max_ratio(samples: &[&[f64]; 5], limit: &[f64]) -> (f64, f64) {
+    let m = limit.len();
+    let [Some(s0), Some(s1), Some(s2), Some(s3), Some(s4)] = samples.map(|s| s.get(..m)) else {
+        return (f64::NAN, 0.0);
+    };
     let mut best = (0.0_f64, 0.0_f64);
     for (k, &g) in limit.iter().enumerate() {
-        let v: [f64; 5] =
-            core::array::from_fn(|j| samples[j].get(k).map_or(f64::NAN, |c| c.at(u, sd_sq[j])));
-        // The ratio grows with the value (general::ratio), so the largest sample's is the
-        // samples' largest: one division per row.
+        let v = [s0[k], s1[k], s2[k], s3[k], s4[k]];
+        // Most rows stay below the band and below the stage's largest ratio so far: one
+        // comparison each (the ratio grows with the value, general::ratio).
+        let screen = general::value_at_ratio(best.0.min(1.0 - MODEL_BAND), g);
+        let largest = v[0].max(v[1]).max(v[2]).max(v[3]).max(v[4]);
+        if largest < screen && !(v[0] + v[1] + v[2] + v[3] + v[4]).is_nan() {
+            continue;
+        }
         let (mut v_max, mut sigma) = (f64::NEG_INFINITY, 0.0);
         for (j, &vj) in v.iter().enumerate() {
             if vj > v_max || vj.is_nan() {

@@ -141,6 +141,14 @@ pub enum ToppError {
     /// (`m` rows per point), a limit or coefficient is not finite, or the stage rows' buffer
     /// is too short or does not match the instance.
     GeneralRows,
+    /// The stage rows of the general rows ([`super::general::build_stages`]) do not fit the
+    /// caller's buffer.
+    StageRowCapacity {
+        /// Rows needed.
+        rows: usize,
+        /// Rows the buffer holds.
+        capacity: usize,
+    },
     /// The sampling period is not positive and finite, or too small for the trajectory's
     /// duration (2⁵² samples or more).
     InvalidSamplePeriod {
@@ -248,6 +256,11 @@ impl fmt::Display for ToppError {
                 f,
                 "general constraint rows: their coefficients must be finite and given for every \
                  point of the grid (m per point), and their stage rows for every stage"
+            ),
+            ToppError::StageRowCapacity { rows, capacity } => write!(
+                f,
+                "the stage rows of the general constraint rows need {rows} rows, the buffer \
+                 holds {capacity}"
             ),
             ToppError::InvalidSamplePeriod { dt_s, duration_s } => write!(
                 f,

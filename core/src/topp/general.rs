@@ -140,28 +140,40 @@ const U_BOX: f64 = 1e12;
 
 /// The region of `(u, x)` a gridpoint's fixed rows allow with `0 ≤ x ≤ x_max` (a convex
 /// polygon: a box clipped by each bound of each row, Sutherland–Hodgman), and its bounding box.
-/// A general row is implied there when its value minus `tol` is ≤ 0 at every vertex.
+/// A general row is implied there when its value minus `tol` is ≤ 0 at every vertex. Built in
+/// place ([`FixedRegion::build`]): [`build_stages`] keeps three and rebuilds them per stage.
 struct FixedRegion {
-    vertices: [(f64, f64); REGION_VERTICES],
+    /// The polygon and the one being clipped into, by turns.
+    vertices: [[(f64, f64); REGION_VERTICES]; 2],
+    /// Which of the two holds the polygon.
+    current: usize,
     len: usize,
     /// `(u_min, u_max, x_max)` of the vertices.
     bbox: (f64, f64, f64),
 }
 
 impl FixedRegion {
-    /// The region of `gp` under `bounds`; `None` when it cannot be built (an unbounded `x`,
-    /// too many rows, a value not finite): then nothing is pruned at this point.
-    fn of<const R: usize>(gp: &Gridpoint<R>, bounds: &super::RowBounds<R>) -> Option<Self> {
+    const EMPTY: Self = FixedRegion {
+        vertices: [[(0.0, 0.0); REGION_VERTICES]; 2],
+        current: 0,
+        len: 0,
+        bbox: (0.0, 0.0, 0.0),
+    };
+
+    /// The region of `gp` under `bounds`, in place; `None` when it cannot be built (an
+    /// unbounded `x`, too many rows, a value not finite): then nothing is pruned at this point.
+    fn build<const R: usize>(
+        &mut self,
+        gp: &Gridpoint<R>,
+        bounds: &super::RowBounds<R>,
+    ) -> Option<&Self> {
         let x_max = gp.x_max;
         if !(x_max.is_finite() && x_max >= 0.0) || 4 + 2 * R > REGION_VERTICES {
             return None;
         }
-        let mut r = FixedRegion {
-            vertices: [(0.0, 0.0); REGION_VERTICES],
-            len: 4,
-            bbox: (0.0, 0.0, 0.0),
-        };
-        r.vertices[..4].copy_from_slice(&[
+        self.current = 0;
+        self.len = 4;
+        self.vertices[0][..4].copy_from_slice(&[
             (-U_BOX, 0.0),
             (U_BOX, 0.0),
             (U_BOX, x_max),
@@ -170,29 +182,38 @@ impl FixedRegion {
         for k in 0..R {
             let (a, b, c) = (gp.a[k], gp.b[k], gp.c[k]);
             if bounds.hi[k].is_finite() {
-                r.clip(a, b, c - bounds.hi[k]);
+                self.clip(a, b, c - bounds.hi[k]);
             }
             if bounds.lo[k].is_finite() {
-                r.clip(-a, -b, bounds.lo[k] - c);
+                self.clip(-a, -b, bounds.lo[k] - c);
             }
         }
-        let v = r.vertices.get(..r.len)?;
+        let v = self.polygon();
         if v.is_empty() || !v.iter().all(|p| p.0.is_finite() && p.1.is_finite()) {
             return None;
         }
-        r.bbox = v.iter().fold(
+        self.bbox = v.iter().fold(
             (f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY),
             |(lo, hi, x), p| (lo.min(p.0), hi.max(p.0), x.max(p.1)),
         );
-        Some(r)
+        Some(self)
     }
 
-    /// Keeps the part where `a u + b x + c ≤ 0`.
+    /// The polygon's vertices.
+    fn polygon(&self) -> &[(f64, f64)] {
+        self.vertices[self.current].get(..self.len).unwrap_or(&[])
+    }
+
+    /// Keeps the part where `a u + b x + c ≤ 0` (into the other buffer).
     fn clip(&mut self, a: f64, b: f64, c: f64) {
-        let mut out = [(0.0, 0.0); REGION_VERTICES];
+        let [first, second] = &mut self.vertices;
+        let (v, out) = if self.current == 0 {
+            (&first[..self.len], second)
+        } else {
+            (&second[..self.len], first)
+        };
         let mut n = 0;
         let f = |p: (f64, f64)| a * p.0 + b * p.1 + c;
-        let v = &self.vertices[..self.len];
         for (j, &p) in v.iter().enumerate() {
             let q = v[(j + 1) % v.len()];
             let (fp, fq) = (f(p), f(q));
@@ -206,25 +227,57 @@ impl FixedRegion {
                 n += 1;
             }
         }
-        self.vertices = out;
         self.len = n;
+        self.current = 1 - self.current;
     }
 
-    /// Whether `c.a u + c.b x + c.c ≤ g` holds on the whole region with room: by the bounding
-    /// box first (two products), then vertex by vertex.
+    /// Whether `c.a u + c.b x + c.c ≤ g − tol` holds on the bounding box (two products).
     #[inline]
-    fn implies(&self, c: &RowCoefficients, g: f64) -> bool {
-        let tol = IMPLIED_TOL * (1.0 + libm::fabs(g));
+    fn box_implies(&self, c: &RowCoefficients, g: f64, tol: f64) -> bool {
         let (u_lo, u_hi, x_hi) = self.bbox;
         let u = if c.a > 0.0 { u_hi } else { u_lo };
         let x = if c.b > 0.0 { x_hi } else { 0.0 };
-        if c.a * u + c.b * x + c.c - g <= -tol {
-            return true;
-        }
-        self.vertices[..self.len]
-            .iter()
-            .all(|&(u, x)| c.a * u + c.b * x + c.c - g <= -tol)
+        c.a * u + c.b * x + c.c - g <= -tol
     }
+
+    /// Whether `c.a u + c.b x + c.c ≤ g − tol` holds on the whole region: by the bounding
+    /// box first, then vertex by vertex.
+    #[inline]
+    fn implies(&self, c: &RowCoefficients, g: f64, tol: f64) -> bool {
+        self.box_implies(c, g, tol)
+            || self
+                .polygon()
+                .iter()
+                .all(|&(u, x)| c.a * u + c.b * x + c.c - g <= -tol)
+    }
+}
+
+/// One of a stage's points for pruning: its region and the general rows' coefficients there
+/// (`None`: the stage does not have this point).
+type PrunePoint<'r, 'c> = Option<(&'r FixedRegion, &'c [RowCoefficients])>;
+
+/// The [`PrunePoint`] of a point (`None`: the stage does not have it) with its fixed rows and
+/// general rows' coefficients, its region built into `region`; `None` when the stage has the
+/// point but it has no region (nothing is pruned).
+fn point<'r, 'c, const R: usize>(
+    region: &'r mut FixedRegion,
+    point: Option<(&Gridpoint<R>, &'c [RowCoefficients])>,
+    bounds: &super::RowBounds<R>,
+) -> Option<PrunePoint<'r, 'c>> {
+    match point {
+        None => Some(None),
+        Some((gp, c)) => region.build(gp, bounds).map(|r| Some((r, c))),
+    }
+}
+
+/// Whether row k (limit `g`) is implied at each of a stage's points (the first where it is
+/// not ends the test).
+#[inline]
+fn implied_at_every_point(points: &[PrunePoint<'_, '_>; 3], k: usize, g: f64) -> bool {
+    let tol = IMPLIED_TOL * (1.0 + libm::fabs(g));
+    points
+        .iter()
+        .all(|p| p.is_none_or(|(r, c)| c.get(k).is_some_and(|c| r.implies(c, g, tol))))
 }
 
 /// A general row counts as implied by a point's fixed rows only with this much room, relative
@@ -240,9 +293,13 @@ const IMPLIED_TOL: f64 = 1e-9;
 /// ([`super::constraints`]). With `prune` a row the stage's points' fixed rows already imply is
 /// left out of that stage ([`Pruning`]).
 ///
+/// `out` needs room for the rows kept: `N ·`[`rows_per_stage`] without `prune`, usually far
+/// fewer with it.
+///
 /// Errors: [`ToppError::GeneralRows`] when a slice has the wrong length, a limit or a
-/// coefficient is not finite, or `out` is shorter than `N ·`[`rows_per_stage`] or `ends` than
-/// N; [`ToppError::GridTooShort`] for fewer than two gridpoints.
+/// coefficient is not finite, or `ends` is shorter than N; [`ToppError::StageRowCapacity`]
+/// when the rows kept do not fit `out` (with the rows needed); [`ToppError::GridTooShort`] for
+/// fewer than two gridpoints.
 pub fn build_stages<'o, const R: usize>(
     grid: &[Gridpoint<R>],
     rows: &GeneralRows<'_>,
@@ -259,13 +316,11 @@ pub fn build_stages<'o, const R: usize>(
     }
     let m = rows.m();
     let interior = rows.has_interior();
-    let per_stage = rows_per_stage(m, scheme, interior);
     let bad = ToppError::GeneralRows;
     let points = if interior { n } else { 0 };
     if rows.grid.len() != (n + 1) * m
         || rows.mid.len() != points * m
         || rows.end.len() != points * m
-        || out.len() < n * per_stage
         || ends.len() < n
     {
         return Err(bad);
@@ -284,6 +339,7 @@ pub fn build_stages<'o, const R: usize>(
     }
     let with_end = scheme == Scheme::Interpolation || interior;
     let as_row = |c: &RowCoefficients| Row::new(c.a, c.b, c.c);
+    let mut regions = [FixedRegion::EMPTY, FixedRegion::EMPTY, FixedRegion::EMPTY];
     let mut used = 0;
     for i in 0..n {
         let inv_2delta = 0.5 / (grid[i + 1].s - grid[i].s);
@@ -294,36 +350,33 @@ pub fn build_stages<'o, const R: usize>(
             &rows.grid[(i + 1) * m..(i + 2) * m]
         };
         let mid = rows.mid.get(i * m..(i + 1) * m);
-        // The fixed regions of the stage's points (`None`: that point prunes nothing).
-        let regions = prune.map(|p| {
+        // Each point the stage has, with its fixed region and coefficients (`None`: a point
+        // the stage does not have); the stage prunes nothing when one of its points has no
+        // region.
+        let prunes = prune.and_then(|p| {
             let end_point = if interior {
                 p.end.get(i)
             } else {
                 grid.get(i + 1)
             };
-            [
-                FixedRegion::of(&grid[i], p.bounds),
-                if with_end {
-                    end_point.and_then(|g| FixedRegion::of(g, p.bounds))
-                } else {
-                    None
-                },
-                p.mid.get(i).and_then(|g| FixedRegion::of(g, p.bounds)),
-            ]
+            let [r0, r1, rm] = &mut regions;
+            Some([
+                point(r0, Some((&grid[i], here)), p.bounds)?,
+                point(
+                    r1,
+                    end_point.filter(|_| with_end).map(|g| (g, end)),
+                    p.bounds,
+                )?,
+                point(rm, p.mid.get(i).zip(mid), p.bounds)?,
+            ])
         });
         for k in 0..m {
             let g = rows.limit[k];
-            if let Some([r0, r1, rm]) = &regions {
-                let implied = |r: &Option<FixedRegion>, c: Option<&RowCoefficients>| match c {
-                    Some(c) => r.as_ref().is_some_and(|r| r.implies(c, g)),
-                    None => true,
-                };
-                if implied(r0, Some(&here[k]))
-                    && implied(r1, with_end.then(|| &end[k]))
-                    && implied(rm, mid.map(|p| &p[k]))
-                {
-                    continue;
-                }
+            if prunes
+                .as_ref()
+                .is_some_and(|p| implied_at_every_point(p, k, g))
+            {
+                continue;
             }
             let forms = super::constraints::stage_forms(
                 as_row(&here[k]),
@@ -334,11 +387,17 @@ pub fn build_stages<'o, const R: usize>(
             for f in forms.into_iter().flatten() {
                 if let Some(slot) = out.get_mut(used) {
                     *slot = Row::new(f.a, f.b, f.c - g);
-                    used += 1;
                 }
+                used += 1;
             }
         }
         ends[i] = used;
+    }
+    if used > out.len() {
+        return Err(ToppError::StageRowCapacity {
+            rows: used,
+            capacity: out.len(),
+        });
     }
     Ok(GeneralStages {
         rows: out.get(..used).unwrap_or(&[]),
@@ -354,6 +413,16 @@ pub fn ratio(f: f64, g: f64) -> f64 {
         f / g
     } else {
         1.0 + (f - g) / libm::fabs(g).max(1.0)
+    }
+}
+
+/// The value `f` whose [`ratio`] to the limit `g` is `rho`.
+#[inline]
+pub fn value_at_ratio(rho: f64, g: f64) -> f64 {
+    if g > 0.0 {
+        rho * g
+    } else {
+        g + (rho - 1.0) * libm::fabs(g).max(1.0)
     }
 }
 
@@ -508,7 +577,10 @@ mod tests {
         );
         assert_eq!(
             try_with(&[1.0], &ok, &mut out[..1]),
-            Err(ToppError::GeneralRows)
+            Err(ToppError::StageRowCapacity {
+                rows: 2,
+                capacity: 1
+            })
         );
         let rows = GeneralRows {
             limit: &[1.0],
@@ -542,6 +614,12 @@ mod tests {
         assert_eq!(ratio(0.0, 0.0), 1.0);
         assert_eq!(ratio(-1.0, 0.0), 0.0);
         assert_eq!(ratio(-1.0, -2.0), 1.5);
+        for (rho, g) in [(0.5, 10.0), (0.99, 0.0), (1.5, -2.0), (0.2, -0.5)] {
+            assert!(
+                (ratio(value_at_ratio(rho, g), g) - rho).abs() < 1e-15,
+                "{rho} {g}"
+            );
+        }
         let (r, k) = max_ratio_at(
             &[1.0, 2.0],
             &[coef(1.0, 0.0, 0.0), coef(0.0, 3.0, 0.0)],
