@@ -681,7 +681,9 @@ pub fn general_stage_max_ratio(samples: &[&[f64]; 5], limit: &[f64]) -> (f64, f6
         // Most rows stay below the band and below the stage's largest ratio so far: one
         // comparison each (the ratio grows with the value, general::ratio).
         let screen = general::value_at_ratio(best.0.min(1.0 - MODEL_BAND), g);
-        let largest = v[0].max(v[1]).max(v[2]).max(v[3]).max(v[4]);
+        // Plain comparisons (one instruction each): a NaN is caught by the sum.
+        let larger = |a: f64, b: f64| if a > b { a } else { b };
+        let largest = larger(larger(larger(v[0], v[1]), larger(v[2], v[3])), v[4]);
         if largest < screen && !(v[0] + v[1] + v[2] + v[3] + v[4]).is_nan() {
             continue;
         }

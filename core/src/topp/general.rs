@@ -50,8 +50,13 @@ impl RowCoefficients {
         self.a * u + self.b * x + self.c
     }
 
-    fn is_finite(&self) -> bool {
-        self.a.is_finite() & self.b.is_finite() & self.c.is_finite()
+    /// Whether every coefficient of `rows` is finite, by one test per row and no branch
+    /// (hundreds of thousands of rows per solve): the sum of a row's three is finite only if
+    /// each is (an infinity or a NaN makes it infinite or NaN; finite values near `f64::MAX`
+    /// whose sum overflows count as not finite too).
+    fn all_finite(rows: &[RowCoefficients]) -> bool {
+        rows.iter()
+            .fold(true, |ok, c| ok & (c.a + c.b + c.c).is_finite())
     }
 }
 
@@ -270,6 +275,42 @@ fn point<'r, 'c, const R: usize>(
     }
 }
 
+/// Rows up to which [`build_stages`] keeps each point's implied rows as bits (a point two
+/// stages share is tested once); past it each stage tests row by row.
+const CACHED_ROWS: usize = 4096;
+
+/// Bits of up to [`CACHED_ROWS`] rows: row k at bit `k % 64` of word `k / 64`.
+type RowBits = [u64; CACHED_ROWS / 64];
+
+/// The rows (limits `limit`, at most [`CACHED_ROWS`]) implied at one of a stage's points into
+/// `out`, of those set in `among` (the others are cleared); all of `among` when the stage does
+/// not have the point. Always true: the bits are written.
+fn implied_bits(
+    point: PrunePoint<'_, '_>,
+    limit: &[f64],
+    among: &RowBits,
+    out: &mut RowBits,
+) -> bool {
+    let Some((region, coefficients)) = point else {
+        *out = *among;
+        return true;
+    };
+    let words = out.iter_mut().zip(among);
+    for ((word, &among), (c, g)) in words.zip(coefficients.chunks(64).zip(limit.chunks(64))) {
+        *word = 0;
+        if among == 0 {
+            continue;
+        }
+        for (bit, (c, &g)) in c.iter().zip(g).enumerate() {
+            if among >> bit & 1 == 1 {
+                let tol = IMPLIED_TOL * (1.0 + libm::fabs(g));
+                *word |= u64::from(region.implies(c, g, tol)) << bit;
+            }
+        }
+    }
+    true
+}
+
 /// Whether row k (limit `g`) is implied at each of a stage's points (the first where it is
 /// not ends the test).
 #[inline]
@@ -333,13 +374,17 @@ pub fn build_stages<'o, const R: usize>(
     let finite = rows.limit.iter().all(|g| g.is_finite())
         && [rows.grid, rows.mid, rows.end]
             .iter()
-            .all(|part| part.iter().all(RowCoefficients::is_finite));
+            .all(|part| RowCoefficients::all_finite(part));
     if !finite {
         return Err(bad);
     }
     let with_end = scheme == Scheme::Interpolation || interior;
     let as_row = |c: &RowCoefficients| Row::new(c.a, c.b, c.c);
     let mut regions = [FixedRegion::EMPTY, FixedRegion::EMPTY, FixedRegion::EMPTY];
+    // The implied rows of the stage's start, end and midpoint ([`implied_bits`]), and whether
+    // `bits[1]` holds the previous stage's end.
+    let mut bits: [RowBits; 3] = [[0; CACHED_ROWS / 64]; 3];
+    let mut previous_end_bits = false;
     let mut used = 0;
     for i in 0..n {
         let inv_2delta = 0.5 / (grid[i + 1].s - grid[i].s);
@@ -350,32 +395,70 @@ pub fn build_stages<'o, const R: usize>(
             &rows.grid[(i + 1) * m..(i + 2) * m]
         };
         let mid = rows.mid.get(i * m..(i + 1) * m);
-        // Each point the stage has, with its fixed region and coefficients (`None`: a point
-        // the stage does not have); the stage prunes nothing when one of its points has no
-        // region.
-        let prunes = prune.and_then(|p| {
-            let end_point = if interior {
+        let end_point = prune.and_then(|p| {
+            if interior {
                 p.end.get(i)
             } else {
                 grid.get(i + 1)
-            };
-            let [r0, r1, rm] = &mut regions;
-            Some([
-                point(r0, Some((&grid[i], here)), p.bounds)?,
-                point(
-                    r1,
-                    end_point.filter(|_| with_end).map(|g| (g, end)),
-                    p.bounds,
-                )?,
-                point(rm, p.mid.get(i).zip(mid), p.bounds)?,
-            ])
+            }
         });
+        // With few enough rows, each point's implied rows as bits, a point two stages share
+        // (the end of one, the start of the next) tested once; else row by row.
+        let mut stage_bits = false;
+        let mut prunes = None;
+        if let Some(p) = prune {
+            let [r0, r1, rm] = &mut regions;
+            let end_point = end_point.filter(|_| with_end).map(|g| (g, end));
+            let mid_point = p.mid.get(i).zip(mid);
+            if m <= CACHED_ROWS {
+                let shared = previous_end_bits
+                    && i > 0
+                    && (!interior
+                        || (p.end.get(i - 1) == Some(&grid[i])
+                            && rows.end.get((i - 1) * m..i * m) == Some(here)));
+                // The start (unless shared) and the end (the next stage's start) for every
+                // row, the midpoint for the rows both imply.
+                let all = [u64::MAX; CACHED_ROWS / 64];
+                let mut ok = true;
+                let [start, end, mid] = &mut bits;
+                if shared {
+                    core::mem::swap(start, end);
+                } else {
+                    ok &= point(r0, Some((&grid[i], here)), p.bounds)
+                        .is_some_and(|q| implied_bits(q, rows.limit, &all, start));
+                }
+                let end_ok = point(r1, end_point, p.bounds)
+                    .is_some_and(|q| implied_bits(q, rows.limit, &all, end));
+                previous_end_bits = end_ok && end_point.is_some();
+                ok &= end_ok;
+                let both: RowBits = core::array::from_fn(|w| start[w] & end[w]);
+                ok &= point(rm, mid_point, p.bounds)
+                    .is_some_and(|q| implied_bits(q, rows.limit, &both, mid));
+                stage_bits = ok;
+            } else {
+                // Each point the stage has, with its fixed region and coefficients; the stage
+                // prunes nothing when one of its points has no region.
+                prunes = match (
+                    point(r0, Some((&grid[i], here)), p.bounds),
+                    point(r1, end_point, p.bounds),
+                    point(rm, mid_point, p.bounds),
+                ) {
+                    (Some(a), Some(b), Some(c)) => Some([a, b, c]),
+                    _ => None,
+                };
+            }
+        }
         for k in 0..m {
             let g = rows.limit[k];
-            if prunes
-                .as_ref()
-                .is_some_and(|p| implied_at_every_point(p, k, g))
-            {
+            let (word, bit) = (k / 64, k % 64);
+            let implied = if stage_bits {
+                bits[2][word] >> bit & 1 == 1
+            } else {
+                prunes
+                    .as_ref()
+                    .is_some_and(|p| implied_at_every_point(p, k, g))
+            };
+            if implied {
                 continue;
             }
             let forms = super::constraints::stage_forms(
@@ -486,6 +569,159 @@ mod tests {
         let st =
             build_stages(&grid, &rows, Scheme::Collocation, None, &mut out, &mut ends).unwrap();
         assert_eq!(st.stage(0), &[Row::new(1.0, 1.0, -7.0)]);
+    }
+
+    /// On random stages (ends shared with the next stage or not, points without a region, few
+    /// rows and more than [`CACHED_ROWS`]), every scheme: the stage rows are exactly the forms
+    /// of the rows not implied at every point of their stage, found row by row.
+    #[test]
+    fn pruned_stages_keep_exactly_the_rows_not_implied_at_every_point() {
+        let mut seed = 0x18_04_u64;
+        let mut unit = move || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let bounds = super::super::RowBounds::<2> {
+            lo: [-3.0, -2.0],
+            hi: [3.0, 2.0],
+        };
+        let n = 6;
+        let mut checked = [0_usize; 2];
+        for (case, &m) in [40, 300, CACHED_ROWS + 7]
+            .iter()
+            .cycle()
+            .take(9)
+            .enumerate()
+        {
+            let point = |s: f64, unit: &mut dyn FnMut() -> f64| {
+                let mut gp = Gridpoint::<2>::new(s);
+                for k in 0..2 {
+                    gp.a[k] = 0.5 + 1.5 * unit();
+                    gp.b[k] = 2.0 * unit() - 1.0;
+                    gp.c[k] = unit() - 0.5;
+                }
+                gp.x_max = if unit() < 0.1 {
+                    f64::INFINITY
+                } else {
+                    1.0 + 3.0 * unit()
+                };
+                gp
+            };
+            let grid: std::vec::Vec<_> = (0..=n).map(|i| point(i as f64, &mut unit)).collect();
+            let coefficients = |count: usize, unit: &mut dyn FnMut() -> f64| {
+                (0..count * m)
+                    .map(|_| coef(2.0 * unit() - 1.0, 2.0 * unit() - 1.0, 2.0 * unit() - 1.0))
+                    .collect::<std::vec::Vec<_>>()
+            };
+            let limit: std::vec::Vec<f64> = (0..m).map(|_| 0.5 + 7.5 * unit()).collect();
+            let at_grid = coefficients(n + 1, &mut unit);
+            let mid_points: std::vec::Vec<_> =
+                (0..n).map(|i| point(i as f64 + 0.5, &mut unit)).collect();
+            let at_mid = coefficients(n, &mut unit);
+            // Stage ends: a copy of the next gridpoint (shared), its fixed rows with general
+            // rows of their own, or a point of their own.
+            let (mut end_points, mut at_end) = (std::vec::Vec::new(), std::vec::Vec::new());
+            for i in 0..n {
+                let draw = unit();
+                if draw < 0.5 {
+                    end_points.push(grid[i + 1]);
+                    at_end.extend_from_slice(&at_grid[(i + 1) * m..(i + 2) * m]);
+                } else if draw < 0.75 {
+                    end_points.push(grid[i + 1]);
+                    at_end.extend(coefficients(1, &mut unit));
+                } else {
+                    end_points.push(point(i as f64 + 1.0, &mut unit));
+                    at_end.extend(coefficients(1, &mut unit));
+                }
+            }
+            for (scheme, interior) in [
+                (Scheme::Interpolation, true),
+                (Scheme::Interpolation, false),
+                (Scheme::Collocation, false),
+            ] {
+                let rows = GeneralRows {
+                    limit: &limit,
+                    grid: &at_grid,
+                    mid: if interior { &at_mid } else { &[] },
+                    end: if interior { &at_end } else { &[] },
+                };
+                let (mid, end) = if interior {
+                    (&mid_points[..], &end_points[..])
+                } else {
+                    (&[][..], &[][..])
+                };
+                let prune = Pruning {
+                    bounds: &bounds,
+                    mid,
+                    end,
+                };
+                let mut out = std::vec![Row::ZERO; n * rows_per_stage(m, scheme, interior)];
+                let mut ends = std::vec![0; n];
+                let st =
+                    build_stages(&grid, &rows, scheme, Some(prune), &mut out, &mut ends).unwrap();
+                let with_end = scheme == Scheme::Interpolation || interior;
+                for i in 0..n {
+                    let at = |v: &[RowCoefficients], j: usize| v[j * m..(j + 1) * m].to_vec();
+                    let (here, next) = (at(&at_grid, i), at(&at_grid, i + 1));
+                    let (end_gp, end_c) = if interior {
+                        (end_points[i], at(&at_end, i))
+                    } else {
+                        (grid[i + 1], next)
+                    };
+                    let mut stage_points = std::vec![(grid[i], here.clone())];
+                    if with_end {
+                        stage_points.push((end_gp, end_c.clone()));
+                    }
+                    if interior {
+                        stage_points.push((mid_points[i], at(&at_mid, i)));
+                    }
+                    let regions: Option<std::vec::Vec<_>> = stage_points
+                        .iter()
+                        .map(|(gp, _)| {
+                            let mut r = FixedRegion::EMPTY;
+                            let built = r.build(gp, &bounds).is_some();
+                            built.then_some(r)
+                        })
+                        .collect();
+                    let mut expected = std::vec::Vec::new();
+                    for k in 0..m {
+                        let g = limit[k];
+                        let tol = IMPLIED_TOL * (1.0 + g.abs());
+                        let implied = regions.as_ref().is_some_and(|r| {
+                            r.iter()
+                                .zip(&stage_points)
+                                .all(|(r, (_, c))| r.implies(&c[k], g, tol))
+                        });
+                        checked[usize::from(implied)] += 1;
+                        if implied {
+                            continue;
+                        }
+                        let row = |c: &RowCoefficients| Row::new(c.a, c.b, c.c);
+                        let forms = super::super::constraints::stage_forms(
+                            row(&here[k]),
+                            with_end.then(|| row(&end_c[k])),
+                            interior.then(|| row(&at_mid[i * m + k])),
+                            0.5,
+                        );
+                        expected.extend(
+                            forms
+                                .into_iter()
+                                .flatten()
+                                .map(|f| Row::new(f.a, f.b, f.c - g)),
+                        );
+                    }
+                    assert_eq!(
+                        st.stage(i),
+                        &expected[..],
+                        "case {case}, m {m}, {scheme:?}, interior {interior}: stage {i}"
+                    );
+                }
+            }
+        }
+        // Both outcomes occur often.
+        assert!(checked.iter().all(|&c| c > 1000), "{checked:?}");
     }
 
     /// With pruning, a row the stage's points' fixed rows and `x ≤ x_max` imply is left out,
