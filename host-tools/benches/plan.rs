@@ -83,7 +83,8 @@ fn bench_task_space(c: &mut Criterion) {
     );
 }
 
-/// Setup and solve at the gridpoints, and the continuous solve, of one problem.
+/// Setup and solve at the gridpoints, and the continuous solve (in fresh memory, and in the
+/// memory of the last solve), of one problem.
 fn bench_phases(c: &mut Criterion, name: &str, problem: &toptrack_tools::problem::Problem<6, 12>) {
     use toptrack_tools::problem::{Buffers, LimitsAt};
     let bounds = problem.row_bounds();
@@ -103,6 +104,20 @@ fn bench_phases(c: &mut Criterion, name: &str, problem: &toptrack_tools::problem
     });
     group.bench_function("setup_and_solve_continuous", |b| {
         b.iter(|| problem.solve_with(LimitsAt::Continuous).unwrap().duration)
+    });
+    // As an online planner retimes: in the memory of its last solve (no fresh pages).
+    let mut memory = problem.solve().ok();
+    group.bench_function("setup_and_solve_continuous_reused_memory", |b| {
+        b.iter(|| {
+            let sol = match memory.take() {
+                Some(m) => problem.solve_reusing(m),
+                None => problem.solve(),
+            }
+            .unwrap();
+            let duration = sol.duration;
+            memory = Some(sol);
+            duration
+        })
     });
     group.finish();
 }

@@ -644,6 +644,53 @@ impl<const R: usize> ContinuousStore<R> {
         }
     }
 
+    /// The buffers of a continuous solve's `sol`, for the next solve ([`Problem::solve_reusing`]):
+    /// their memory stays mapped, so the next solve writes no fresh pages (a planner that
+    /// retimes again and again, online, keeps its memory like this).
+    pub fn reclaim(sol: Solution<R>) -> Self {
+        ContinuousStore {
+            grid: sol.grid,
+            midpoints: sol.midpoints,
+            ends: sol.ends,
+            quarters: Vec::new(),
+            stage_ratio: Vec::new(),
+            k: sol.k,
+            x: sol.x,
+            u: sol.u,
+            general_grid: sol.general_rows.grid,
+            general_midpoints: sol.general_rows.mid,
+            general_ends: sol.general_rows.end,
+            general_values: Vec::new(),
+            general_stage_rows: sol.general.rows,
+            general_stage_ends: sol.general.ends,
+        }
+    }
+
+    /// The buffers resized for [`ContinuousStore::new`]'s `(capacity, m, stage_rows)`: what they
+    /// hold is kept (a solve writes every entry before it reads it), only a longer buffer's
+    /// new entries are written.
+    fn refit(mut self, capacity: usize, m: usize, stage_rows: usize) -> Self {
+        let c = capacity.max(2);
+        let gp = Gridpoint::new(0.0);
+        let zero = RowCoefficients::ZERO;
+        self.general_grid.resize(c * m, zero);
+        self.general_midpoints.resize((c - 1) * m, zero);
+        self.general_ends.resize((c - 1) * m, zero);
+        self.general_values.resize(5 * m, 0.0);
+        self.general_stage_rows.resize(stage_rows, Row::ZERO);
+        self.general_stage_ends
+            .resize(if m > 0 { c - 1 } else { 0 }, 0);
+        self.grid.resize(c, gp);
+        self.midpoints.resize(c - 1, gp);
+        self.ends.resize(c - 1, gp);
+        self.quarters.resize(c - 1, [gp; 2]);
+        self.stage_ratio.resize(c - 1, 0.0);
+        self.k.resize(c, Interval::ZERO);
+        self.x.resize(c, 0.0);
+        self.u.resize(c - 1, 0.0);
+        self
+    }
+
     /// The buffers, lent to the core.
     pub fn lend(&mut self) -> ContinuousBuffers<'_, R> {
         ContinuousBuffers {
@@ -740,13 +787,22 @@ fn first_capacity(gridpoints: usize, breakpoints: usize) -> usize {
 }
 
 /// Stage rows of `m` general rows a continuous solve on `capacity` gridpoints has room for at
-/// first: `m` per stage, a quarter of the most a stage can keep (`4m`): pruning leaves out
-/// most rows (about 92 % of the thesis cup's along an experiment path: 0.3 m kept per stage);
-/// [`Problem::solve`] retries with a quarter more than the core asks for when that is not
-/// enough.
+/// first: the most every stage can keep (`4m`) when that fits in [`STAGE_ROWS_BUDGET`] (a
+/// retry redoes the whole solve), else a quarter of it: where there are that many rows,
+/// pruning leaves out most (about 92 % of the thesis cup's 570 along an experiment path: 0.3 m
+/// kept per stage). [`Problem::solve`] retries with a quarter more than the core asks for
+/// when that is not enough.
 fn first_stage_rows(capacity: usize, m: usize) -> usize {
-    capacity.saturating_sub(1) * m
+    let all = capacity.saturating_sub(1) * 4 * m;
+    if all * std::mem::size_of::<Row>() <= STAGE_ROWS_BUDGET {
+        all
+    } else {
+        all / 4
+    }
 }
+
+/// Bytes of stage rows [`first_stage_rows`] allows for room for every row.
+const STAGE_ROWS_BUDGET: usize = 4 << 20;
 
 impl<const D: usize, const R: usize> Problem<D, R> {
     /// Solve with the constraints held where `limits` says: [`Problem::solve`] or
@@ -761,7 +817,13 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     /// Solve with limits in continuous time (module doc): every constraint holds along the
     /// whole trajectory to `1 + CONTINUOUS_RATIO_EXCESS`; the grid may be refined.
     pub fn solve(&self) -> Result<Solution<R>, ToppError> {
-        self.solve_on(&self.s)
+        self.solve_on(&self.s, None)
+    }
+
+    /// [`Problem::solve`] in the memory of an earlier continuous solve, `previous` (of any
+    /// problem; see [`ContinuousStore::reclaim`]).
+    pub fn solve_reusing(&self, previous: Solution<R>) -> Result<Solution<R>, ToppError> {
+        self.solve_on(&self.s, Some(ContinuousStore::reclaim(previous)))
     }
 
     /// [`Problem::solve_with`] for a table a tracking law follows: with general rows, the points
@@ -780,7 +842,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         s.sort_by(f64::total_cmp);
         s.dedup();
         let mut again = match limits {
-            LimitsAt::Continuous => self.solve_on(&s)?,
+            LimitsAt::Continuous => self.solve_on(&s, None)?,
             LimitsAt::Gridpoints => Problem { s, ..self.clone() }.solve_at_gridpoints()?,
         };
         // The report and the timing cover both solves.
@@ -857,13 +919,20 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     }
 
     /// [`Problem::solve`] on the grid `s` (before its refinement).
-    fn solve_on(&self, s: &[f64]) -> Result<Solution<R>, ToppError> {
+    fn solve_on(
+        &self,
+        s: &[f64],
+        mut memory: Option<ContinuousStore<R>>,
+    ) -> Result<Solution<R>, ToppError> {
         let bounds = self.row_bounds();
         let m = self.general_rows();
         let mut capacity = first_capacity(s.len(), self.path.breakpoints().len());
         let mut stage_rows = first_stage_rows(capacity, m);
         loop {
-            let mut store = ContinuousStore::<R>::new(capacity, m, stage_rows);
+            let mut store = match memory.take() {
+                Some(store) => store.refit(capacity, m, stage_rows),
+                None => ContinuousStore::<R>::new(capacity, m, stage_rows),
+            };
             let mut timing = PhaseTimes::default();
             let refined = {
                 let mut buf = store.lend();
@@ -880,9 +949,11 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
                     capacity = 2 * gridpoints;
                     stage_rows = stage_rows.max(first_stage_rows(capacity, m));
+                    memory = Some(store);
                 }
                 Err(ToppError::StageRowCapacity { rows, .. }) if rows > stage_rows => {
                     stage_rows = rows + rows / 4;
+                    memory = Some(store);
                 }
                 Err(e) => return Err(e),
             }

@@ -662,3 +662,62 @@ fn the_pick_and_place_experiment_holds_the_object_with_the_exact_rows_on_every_p
         "only {slipped} of 20 paths slip without the grasp rows"
     );
 }
+
+/// A continuous solve in the memory of an earlier one (`Problem::solve_reusing`: no fresh
+/// pages for an online planner) gives the solve in fresh memory, bit for bit, whatever the
+/// earlier problem was: its own, one with fewer stages and no general rows, one with more.
+#[test]
+fn a_solve_in_reused_memory_is_the_solve_in_fresh_memory() {
+    use toptrack_tools::pathfile::PathFile;
+    use toptrack_tools::problem::Problem;
+    use toptrack_tools::task_space::TaskSpace;
+    let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let path = PathFile::parse(toptrack_tools::defaults::PATH_TOML).unwrap();
+    let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
+    let limits = toptrack_tools::limits::robot_constraints(
+        &robot.limits(),
+        &toptrack_tools::limits::LimitOptions::default(),
+    )
+    .unwrap();
+    let problem = |n: usize, accel: bool| {
+        let p =
+            Problem::<6, 12>::for_robot(robot.clone(), 6, &path, n, Scheme::Interpolation, limits)
+                .unwrap();
+        if !accel {
+            return p;
+        }
+        let a = parse_frame_limit("frame-accel", "Flange:0,0,0.05:5", &chain).unwrap();
+        let ball = BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap();
+        p.with_task_space(TaskSpace::new(
+            robot.clone(),
+            Vec::new(),
+            vec![a],
+            ball,
+            None,
+        ))
+        .unwrap()
+    };
+    let key = |s: &toptrack_tools::problem::Solution<12>| {
+        (
+            s.s.clone(),
+            s.x.clone(),
+            s.u.clone(),
+            s.k.clone(),
+            s.general.rows.clone(),
+            s.general.ends.clone(),
+            s.general_rows.grid.clone(),
+            s.refinement,
+        )
+    };
+    let target = problem(100, true);
+    let fresh = target.solve().unwrap();
+    assert!(!fresh.general.rows.is_empty());
+    for earlier in [problem(100, true), problem(30, false), problem(250, true)] {
+        let memory = earlier.solve().unwrap();
+        let again = target.solve_reusing(memory).unwrap();
+        assert_eq!(key(&again), key(&fresh));
+        assert_eq!(again.duration, fresh.duration);
+        // And once more in its own memory.
+        assert_eq!(key(&target.solve_reusing(again).unwrap()), key(&fresh));
+    }
+}
