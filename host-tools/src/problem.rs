@@ -841,15 +841,15 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         s.extend(notches);
         s.sort_by(f64::total_cmp);
         s.dedup();
+        // The report and the timing cover both solves; the second in the first's memory.
+        let (first, first_refinement) = (sol.timing, sol.refinement);
         let mut again = match limits {
-            LimitsAt::Continuous => self.solve_on(&s, None)?,
+            LimitsAt::Continuous => self.solve_on(&s, Some(ContinuousStore::reclaim(sol)))?,
             LimitsAt::Gridpoints => Problem { s, ..self.clone() }.solve_at_gridpoints()?,
         };
-        // The report and the timing cover both solves.
-        let first = sol.timing;
         again.timing.setup += first.setup;
         again.timing.solve += first.solve + first.extract;
-        if let (Some(r), Some(f)) = (&mut again.refinement, &sol.refinement) {
+        if let (Some(r), Some(f)) = (&mut again.refinement, &first_refinement) {
             r.rounds += f.rounds;
         }
         Ok(again)
