@@ -623,25 +623,23 @@ impl<const R: usize> ContinuousStore<R> {
     /// Room for `capacity` gridpoints (≥ 2), `m` general rows per point and `stage_rows` of
     /// their stage rows (`4m` per stage at most, far fewer pruned: [`GeneralBuffers`]).
     pub fn new(capacity: usize, m: usize, stage_rows: usize) -> Self {
-        let c = capacity.max(2);
-        let gp = Gridpoint::new(0.0);
-        let zero = RowCoefficients::ZERO;
         ContinuousStore {
-            general_grid: vec![zero; c * m],
-            general_midpoints: vec![zero; (c - 1) * m],
-            general_ends: vec![zero; (c - 1) * m],
-            general_values: vec![0.0; 5 * m],
-            general_stage_rows: vec![Row::ZERO; stage_rows],
-            general_stage_ends: vec![0; if m > 0 { c - 1 } else { 0 }],
-            grid: vec![gp; c],
-            midpoints: vec![gp; c - 1],
-            ends: vec![gp; c - 1],
-            quarters: vec![[gp; 2]; c - 1],
-            stage_ratio: vec![0.0; c - 1],
-            k: vec![Interval::ZERO; c],
-            x: vec![0.0; c],
-            u: vec![0.0; c - 1],
+            grid: Vec::new(),
+            midpoints: Vec::new(),
+            ends: Vec::new(),
+            quarters: Vec::new(),
+            stage_ratio: Vec::new(),
+            k: Vec::new(),
+            x: Vec::new(),
+            u: Vec::new(),
+            general_grid: Vec::new(),
+            general_midpoints: Vec::new(),
+            general_ends: Vec::new(),
+            general_values: Vec::new(),
+            general_stage_rows: Vec::new(),
+            general_stage_ends: Vec::new(),
         }
+        .refit(capacity, m, stage_rows)
     }
 
     /// The buffers of a continuous solve's `sol`, for the next solve ([`Problem::solve_reusing`]):

@@ -20,8 +20,9 @@
 //!    (exact for the quadratic rows, `O(Δ⁵)` for the others) and maximized on `[0, 1]`.
 //! 3. **Refine.** Stages whose maximum exceeds `1 + `[`SPLIT_RATIO_EXCESS`] are split at their
 //!    midpoint (its coefficients and those of the quarter points, already computed, become the
-//!    new gridpoint and midpoints), and the problem is solved again; at most
-//!    [`MAX_REFINEMENT_ROUNDS`] rounds.
+//!    new gridpoint and midpoints; the general rows, whose quarter points the check evaluates
+//!    as values only, are filled at the new midpoints), and the problem is solved again; at
+//!    most [`MAX_REFINEMENT_ROUNDS`] rounds.
 //!
 //! The rows are conservative only where a limit is active at one end of a stage and not at the
 //! other (a switch point), by at most a quarter of the row's curvature over the stage, so the
@@ -719,7 +720,7 @@ pub fn stage_max_ratio<const R: usize>(
     x1: f64,
     u: f64,
 ) -> (f64, f64) {
-    let sd_sq = |j: usize| (x0 + 0.25 * j as f64 * (x1 - x0)).max(0.0);
+    let sd_sq = |j: usize| stage_sample_x(x0, x1, j);
     let mut best = (0.0_f64, 0.0_f64);
     let mut keep = |r: f64, sigma: f64| {
         if r > best.0 || r.is_nan() {

@@ -264,12 +264,12 @@ type PrunePoint<'r, 'c> = Option<(&'r FixedRegion, &'c [RowCoefficients])>;
 /// The [`PrunePoint`] of a point (`None`: the stage does not have it) with its fixed rows and
 /// general rows' coefficients, its region built into `region`; `None` when the stage has the
 /// point but it has no region (nothing is pruned).
-fn point<'r, 'c, const R: usize>(
+fn prune_point<'r, 'c, const R: usize>(
     region: &'r mut FixedRegion,
-    point: Option<(&Gridpoint<R>, &'c [RowCoefficients])>,
+    at: Option<(&Gridpoint<R>, &'c [RowCoefficients])>,
     bounds: &super::RowBounds<R>,
 ) -> Option<PrunePoint<'r, 'c>> {
-    match point {
+    match at {
         None => Some(None),
         Some((gp, c)) => region.build(gp, bounds).map(|r| Some((r, c))),
     }
@@ -284,16 +284,11 @@ type RowBits = [u64; CACHED_ROWS / 64];
 
 /// The rows (limits `limit`, at most [`CACHED_ROWS`]) implied at one of a stage's points into
 /// `out`, of those set in `among` (the others are cleared); all of `among` when the stage does
-/// not have the point. Always true: the bits are written.
-fn implied_bits(
-    point: PrunePoint<'_, '_>,
-    limit: &[f64],
-    among: &RowBits,
-    out: &mut RowBits,
-) -> bool {
+/// not have the point.
+fn implied_bits(point: PrunePoint<'_, '_>, limit: &[f64], among: &RowBits, out: &mut RowBits) {
     let Some((region, coefficients)) = point else {
         *out = *among;
-        return true;
+        return;
     };
     let words = out.iter_mut().zip(among);
     for ((word, &among), (c, g)) in words.zip(coefficients.chunks(64).zip(limit.chunks(64))) {
@@ -308,7 +303,6 @@ fn implied_bits(
             }
         }
     }
-    true
 }
 
 /// Whether row k (limit `g`) is implied at each of a stage's points (the first where it is
@@ -395,21 +389,26 @@ pub fn build_stages<'o, const R: usize>(
             &rows.grid[(i + 1) * m..(i + 2) * m]
         };
         let mid = rows.mid.get(i * m..(i + 1) * m);
-        let end_point = prune.and_then(|p| {
-            if interior {
-                p.end.get(i)
-            } else {
-                grid.get(i + 1)
-            }
-        });
         // With few enough rows, each point's implied rows as bits, a point two stages share
         // (the end of one, the start of the next) tested once; else row by row.
         let mut stage_bits = false;
         let mut prunes = None;
         if let Some(p) = prune {
             let [r0, r1, rm] = &mut regions;
-            let end_point = end_point.filter(|_| with_end).map(|g| (g, end));
+            let start_point = Some((&grid[i], here));
+            let end_gridpoint = if interior {
+                p.end.get(i)
+            } else {
+                grid.get(i + 1)
+            };
+            let end_point = end_gridpoint.filter(|_| with_end).map(|g| (g, end));
             let mid_point = p.mid.get(i).zip(mid);
+            // Builds the point's region and writes its bits; false where it has no region.
+            let test = |region: &mut FixedRegion, at, among: &RowBits, out: &mut RowBits| {
+                prune_point(region, at, p.bounds)
+                    .map(|q| implied_bits(q, rows.limit, among, out))
+                    .is_some()
+            };
             if m <= CACHED_ROWS {
                 let shared = previous_end_bits
                     && i > 0
@@ -424,24 +423,21 @@ pub fn build_stages<'o, const R: usize>(
                 if shared {
                     core::mem::swap(start, end);
                 } else {
-                    ok &= point(r0, Some((&grid[i], here)), p.bounds)
-                        .is_some_and(|q| implied_bits(q, rows.limit, &all, start));
+                    ok &= test(r0, start_point, &all, start);
                 }
-                let end_ok = point(r1, end_point, p.bounds)
-                    .is_some_and(|q| implied_bits(q, rows.limit, &all, end));
+                let end_ok = test(r1, end_point, &all, end);
                 previous_end_bits = end_ok && end_point.is_some();
                 ok &= end_ok;
                 let both: RowBits = core::array::from_fn(|w| start[w] & end[w]);
-                ok &= point(rm, mid_point, p.bounds)
-                    .is_some_and(|q| implied_bits(q, rows.limit, &both, mid));
+                ok &= test(rm, mid_point, &both, mid);
                 stage_bits = ok;
             } else {
                 // Each point the stage has, with its fixed region and coefficients; the stage
                 // prunes nothing when one of its points has no region.
                 prunes = match (
-                    point(r0, Some((&grid[i], here)), p.bounds),
-                    point(r1, end_point, p.bounds),
-                    point(rm, mid_point, p.bounds),
+                    prune_point(r0, start_point, p.bounds),
+                    prune_point(r1, end_point, p.bounds),
+                    prune_point(rm, mid_point, p.bounds),
                 ) {
                     (Some(a), Some(b), Some(c)) => Some([a, b, c]),
                     _ => None,
