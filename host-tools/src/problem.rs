@@ -406,6 +406,8 @@ pub struct Solution<const R: usize> {
 pub struct OwnedStages {
     /// The rows, stage after stage.
     pub rows: Vec<Row>,
+    /// Their keys ([`topp::general::row_key`]).
+    pub keys: Vec<u32>,
     /// Where each stage's rows end (N; empty without general rows).
     pub ends: Vec<usize>,
 }
@@ -415,6 +417,7 @@ impl OwnedStages {
     pub fn view(&self) -> Option<topp::general::GeneralStages<'_>> {
         (!self.ends.is_empty()).then_some(topp::general::GeneralStages {
             rows: &self.rows,
+            keys: &self.keys,
             ends: &self.ends,
         })
     }
@@ -517,6 +520,7 @@ impl<const R: usize> Solution<R> {
         let n = self.n_stages();
         let per_stage = topp::general::rows_per_stage(limit.len(), scheme, rows.has_interior());
         let (mut out, mut ends) = (vec![Row::ZERO; n * per_stage], vec![0; n]);
+        let mut keys = vec![0; out.len()];
         let prune = topp::general::Pruning {
             bounds,
             mid: &self.midpoints,
@@ -528,12 +532,18 @@ impl<const R: usize> Solution<R> {
             scheme,
             Some(prune),
             &mut out,
+            &mut keys,
             &mut ends,
         )?
         .rows
         .len();
         out.truncate(used);
-        Ok(Some(OwnedStages { rows: out, ends }))
+        keys.truncate(used);
+        Ok(Some(OwnedStages {
+            rows: out,
+            keys,
+            ends,
+        }))
     }
 
     /// Number of stages N.
@@ -575,6 +585,8 @@ pub struct Buffers<const R: usize> {
     pub general: Vec<RowCoefficients>,
     /// Their stage LP rows.
     pub general_stages: Vec<Row>,
+    /// The stage rows' keys.
+    pub general_keys: Vec<u32>,
     /// Where each stage's rows end.
     pub general_ends: Vec<usize>,
 }
@@ -588,6 +600,7 @@ impl<const R: usize> Buffers<R> {
         Buffers {
             general: vec![RowCoefficients::ZERO; (n + 1) * m],
             general_stages: vec![Row::ZERO; n * per_stage],
+            general_keys: vec![0; n * per_stage],
             general_ends: vec![0; if m > 0 { n } else { 0 }],
             grid: problem.grid_buffer(),
             k: vec![Interval::ZERO; n + 1],
@@ -616,6 +629,7 @@ pub struct ContinuousStore<const R: usize> {
     general_ends: Vec<RowCoefficients>,
     general_values: Vec<f64>,
     general_stage_rows: Vec<Row>,
+    general_stage_keys: Vec<u32>,
     general_stage_ends: Vec<usize>,
 }
 
@@ -637,6 +651,7 @@ impl<const R: usize> ContinuousStore<R> {
             general_ends: Vec::new(),
             general_values: Vec::new(),
             general_stage_rows: Vec::new(),
+            general_stage_keys: Vec::new(),
             general_stage_ends: Vec::new(),
         }
         .refit(capacity, m, stage_rows)
@@ -660,6 +675,7 @@ impl<const R: usize> ContinuousStore<R> {
             general_ends: sol.general_rows.end,
             general_values: Vec::new(),
             general_stage_rows: sol.general.rows,
+            general_stage_keys: sol.general.keys,
             general_stage_ends: sol.general.ends,
         }
     }
@@ -676,6 +692,7 @@ impl<const R: usize> ContinuousStore<R> {
         self.general_ends.resize((c - 1) * m, zero);
         self.general_values.resize(5 * m, 0.0);
         self.general_stage_rows.resize(stage_rows, Row::ZERO);
+        self.general_stage_keys.resize(stage_rows, 0);
         self.general_stage_ends
             .resize(if m > 0 { c - 1 } else { 0 }, 0);
         self.grid.resize(c, gp);
@@ -706,6 +723,7 @@ impl<const R: usize> ContinuousStore<R> {
                 ends: &mut self.general_ends,
                 values: &mut self.general_values,
                 stage_rows: &mut self.general_stage_rows,
+                stage_keys: &mut self.general_stage_keys,
                 stage_ends: &mut self.general_stage_ends,
             },
         }
@@ -747,9 +765,11 @@ impl<const R: usize> ContinuousStore<R> {
             general: {
                 let used = self.general_stage_ends.get(n.wrapping_sub(1)).copied();
                 self.general_stage_rows.truncate(used.unwrap_or(0));
+                self.general_stage_keys.truncate(used.unwrap_or(0));
                 self.general_stage_ends.truncate(n);
                 OwnedStages {
                     rows: self.general_stage_rows,
+                    keys: self.general_stage_keys,
                     ends: self.general_stage_ends,
                 }
             },
@@ -1008,10 +1028,13 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             refinement: None,
             timing,
             general: {
-                let mut rows = buf.general_stages;
-                rows.truncate(buf.general_ends.last().copied().unwrap_or(0));
+                let (mut rows, mut keys) = (buf.general_stages, buf.general_keys);
+                let used = buf.general_ends.last().copied().unwrap_or(0);
+                rows.truncate(used);
+                keys.truncate(used);
                 OwnedStages {
                     rows,
+                    keys,
                     ends: buf.general_ends,
                 }
             },
@@ -1097,6 +1120,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 self.scheme,
                 Some(prune),
                 &mut buf.general_stages,
+                &mut buf.general_keys,
                 &mut buf.general_ends,
             )?;
             instance = instance.with_general(stages);

@@ -154,6 +154,7 @@ fn at_gridpoints<S: RowSource<R>>(
         source.fill_general(si, false, out);
     }
     let (mut rows, mut ends) = (vec![Row::ZERO; 2 * n * m], vec![0; n]);
+    let mut keys = vec![0; rows.len()];
     let mut instance = Instance::new(&grid, bounds, scheme);
     if m > 0 {
         let general = GeneralRows {
@@ -173,6 +174,7 @@ fn at_gridpoints<S: RowSource<R>>(
             scheme,
             Some(prune),
             &mut rows,
+            &mut keys,
             &mut ends,
         )?);
     }

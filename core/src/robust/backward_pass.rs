@@ -412,9 +412,17 @@ mod tests {
                 end: &[],
             };
             let mut stage_rows = std::vec![Row::ZERO; 40 * rows_per_stage(m, scheme, false)];
-            let mut ends = [0; 40];
-            let stages =
-                build_stages(&grid, &rows, scheme, None, &mut stage_rows, &mut ends).unwrap();
+            let (mut keys, mut ends) = (std::vec![0; stage_rows.len()], [0; 40]);
+            let stages = build_stages(
+                &grid,
+                &rows,
+                scheme,
+                None,
+                &mut stage_rows,
+                &mut keys,
+                &mut ends,
+            )
+            .unwrap();
             let plain = Instance::new(&grid, &bounds, scheme);
             let inst = plain.with_general(stages);
             let terminal = Interval::new(0.0, 1e-8);

@@ -41,8 +41,7 @@ pub fn controllable_sets<const R: usize>(
     }
 
     let mut buf = stage_rows_buffer::<R>();
-    let mut warm_max = [u16::MAX; 2];
-    let mut warm_min = [u16::MAX; 2];
+    let (mut warm_max, mut warm_min) = (WarmStart::NONE, WarmStart::NONE);
     let mut k_next = k_n;
     for i in (0..n).rev() {
         let Some(stage) = stage_lp(instance, i, &mut buf) else {
@@ -57,9 +56,10 @@ pub fn controllable_sets<const R: usize>(
             lo: [0.0, k_next.lo],
             hi: [stage.x_cap, y_hi],
         };
-        let hi = match lp2d::maximize_parts([1.0, 0.0], rows, &bounds, warm_max) {
+        let hint = warm_max.hint(instance, i, stage.m);
+        let hi = match lp2d::maximize_parts([1.0, 0.0], rows, &bounds, hint) {
             LpOutcome::Optimal(sol) => {
-                warm_max = warm_start_of(&sol.active);
+                warm_max = WarmStart::of(&sol.active, instance, i, stage.m);
                 sol.v[0]
             }
             LpOutcome::Unbounded => f64::INFINITY,
@@ -74,9 +74,10 @@ pub fn controllable_sets<const R: usize>(
         let lo = if zero_controllable {
             0.0
         } else {
-            match lp2d::minimize_parts([1.0, 0.0], rows, &bounds, warm_min) {
+            let hint = warm_min.hint(instance, i, stage.m);
+            match lp2d::minimize_parts([1.0, 0.0], rows, &bounds, hint) {
                 LpOutcome::Optimal(sol) => {
-                    warm_min = warm_start_of(&sol.active);
+                    warm_min = WarmStart::of(&sol.active, instance, i, stage.m);
                     sol.v[0].max(0.0)
                 }
                 // A maximum exists, so the minimum over the same set (x ≥ 0) does too; treat
@@ -92,12 +93,60 @@ pub fn controllable_sets<const R: usize>(
     Ok(())
 }
 
-/// The rows of an optimum as a warm start for the next stage's LP.
-pub(crate) fn warm_start_of(active: &[lp2d::Active; 2]) -> [u16; 2] {
-    active.map(|a| match a {
-        lp2d::Active::Row(r) => r,
-        _ => u16::MAX,
-    })
+/// The active rows of one stage's LP optimum, carried to the next stage's LP as its warm
+/// start: a stage's own rows by their index (the same order at every stage,
+/// [`super::constraints`]), a general row by its key ([`super::general::row_key`]), since the
+/// pruning keeps different general rows, at different places, at different stages.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct WarmStart([WarmRow; 2]);
+
+#[derive(Debug, Clone, Copy)]
+enum WarmRow {
+    None,
+    Own(u16),
+    General(u32),
+}
+
+impl WarmStart {
+    /// No warm start.
+    pub(crate) const NONE: Self = WarmStart([WarmRow::None; 2]);
+
+    /// The active rows of an optimum of stage i's LP, whose first `own` rows are the stage's
+    /// own (the general rows follow).
+    pub(crate) fn of<const R: usize>(
+        active: &[lp2d::Active; 2],
+        instance: &Instance<'_, R>,
+        i: usize,
+        own: usize,
+    ) -> Self {
+        WarmStart(active.map(|a| {
+            match a {
+                lp2d::Active::Row(r) if usize::from(r) < own => WarmRow::Own(r),
+                lp2d::Active::Row(r) => instance
+                    .general_key(i, usize::from(r) - own)
+                    .map_or(WarmRow::None, WarmRow::General),
+                _ => WarmRow::None,
+            }
+        }))
+    }
+
+    /// The warm start of stage i's LP (whose first `own` rows are the stage's own): a general
+    /// row this stage does not keep is none.
+    pub(crate) fn hint<const R: usize>(
+        self,
+        instance: &Instance<'_, R>,
+        i: usize,
+        own: usize,
+    ) -> [u16; 2] {
+        self.0.map(|w| match w {
+            WarmRow::None => u16::MAX,
+            WarmRow::Own(r) => r,
+            WarmRow::General(key) => instance
+                .general_position(i, key)
+                .and_then(|j| u16::try_from(own + j).ok())
+                .unwrap_or(u16::MAX),
+        })
+    }
 }
 
 /// Relative margin of [`clearly_feasible_at`]: far above the rounding of a row's evaluation

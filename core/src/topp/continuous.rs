@@ -165,9 +165,9 @@ pub struct ContinuousBuffers<'a, const R: usize> {
 
 /// Caller-owned buffers of the general rows of a continuous solve, for `m` rows per point and
 /// a capacity of `C` gridpoints: `grid` holds `C·m` coefficients, `midpoints` and `ends`
-/// `(C − 1)·m` (point-major, as [`GeneralRows`]), `values` `5m`, and `stage_rows` the rows
-/// the pruned stages keep (at most `(C − 1)·4m`; [`ToppError::StageRowCapacity`] says how
-/// many when they do not fit).
+/// `(C − 1)·m` (point-major, as [`GeneralRows`]), `values` `5m`, and `stage_rows` and
+/// `stage_keys` the rows the pruned stages keep (at most `(C − 1)·4m`;
+/// [`ToppError::StageRowCapacity`] says how many when they do not fit).
 #[derive(Debug)]
 pub struct GeneralBuffers<'a> {
     /// Coefficients at the gridpoints.
@@ -180,6 +180,8 @@ pub struct GeneralBuffers<'a> {
     pub values: &'a mut [f64],
     /// The stage LP rows ([`general::build_stages`]).
     pub stage_rows: &'a mut [Row],
+    /// Their keys (as many as `stage_rows`).
+    pub stage_keys: &'a mut [u32],
     /// Where each stage's rows end (one per stage).
     pub stage_ends: &'a mut [usize],
 }
@@ -366,6 +368,7 @@ pub fn refine<const R: usize, S: RowSource<R>>(
                 scheme,
                 Some(prune),
                 g.stage_rows,
+                g.stage_keys,
                 g.stage_ends,
             )?;
             instance = instance.with_general(stages);

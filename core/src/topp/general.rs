@@ -49,15 +49,14 @@ impl RowCoefficients {
     pub fn at(&self, u: f64, x: f64) -> f64 {
         self.a * u + self.b * x + self.c
     }
+}
 
-    /// Whether every coefficient of `rows` is finite, by one test per row and no branch
-    /// (hundreds of thousands of rows per solve): the sum of a row's three is finite only if
-    /// each is (an infinity or a NaN makes it infinite or NaN; finite values near `f64::MAX`
-    /// whose sum overflows count as not finite too).
-    fn all_finite(rows: &[RowCoefficients]) -> bool {
-        rows.iter()
-            .fold(true, |ok, c| ok & (c.a + c.b + c.c).is_finite())
-    }
+/// Whether a row's value `v` minus the room `tol` is ≤ 0 and `v` is finite: an infinite or NaN
+/// coefficient makes every value it enters infinite or NaN, so such a row is never implied
+/// and reaches the stage rows, whose finiteness [`build_stages`] checks.
+#[inline]
+fn below(v: f64, tol: f64) -> bool {
+    (-f64::MAX..=-tol).contains(&v)
 }
 
 /// The general rows of an instance: limits and coefficients at every point.
@@ -103,22 +102,54 @@ pub fn rows_per_stage(m: usize, scheme: Scheme, interior: bool) -> usize {
 pub struct GeneralStages<'a> {
     /// The rows, each `(…) − g ≤ 0` in `(x, y)`, stage after stage.
     pub rows: &'a [Row],
+    /// Each row's key ([`row_key`]: which general row, which form), increasing within a stage.
+    pub keys: &'a [u32],
     /// Stage i's rows end at `ends[i]` (they start at `ends[i − 1]`, 0 for the first).
     pub ends: &'a [usize],
 }
 
 impl<'a> GeneralStages<'a> {
-    /// The rows of stage i (empty past the last).
+    /// The index range of stage i's rows (empty past the last).
     #[inline]
-    pub fn stage(&self, i: usize) -> &'a [Row] {
+    fn range(&self, i: usize) -> core::ops::Range<usize> {
         let start = match i.checked_sub(1) {
             Some(p) => self.ends.get(p).copied().unwrap_or(usize::MAX),
             None => 0,
         };
         let end = self.ends.get(i).copied().unwrap_or(0);
-        self.rows.get(start..end).unwrap_or(&[])
+        start..end.max(start)
+    }
+
+    /// The rows of stage i (empty past the last).
+    #[inline]
+    pub fn stage(&self, i: usize) -> &'a [Row] {
+        self.rows.get(self.range(i)).unwrap_or(&[])
+    }
+
+    /// The keys of stage i's rows (empty past the last).
+    #[inline]
+    pub fn stage_keys(&self, i: usize) -> &'a [u32] {
+        self.keys.get(self.range(i)).unwrap_or(&[])
+    }
+
+    /// The place among stage i's rows of the row with `key`, if the stage keeps it: a row
+    /// active at one stage's optimum, found at the next to warm-start its LP (the pruning
+    /// keeps different rows at different stages, so places differ).
+    #[inline]
+    pub fn position(&self, i: usize, key: u32) -> Option<usize> {
+        self.stage_keys(i).binary_search(&key).ok()
     }
 }
+
+/// The key of form `form` (0 `g₀`, 1 `g₁`, 2 and 3 the midpoint combinations; the order of
+/// [`build_stages`]) of general row `k`: `4k + form`.
+#[inline]
+pub fn row_key(k: usize, form: usize) -> u32 {
+    u32::try_from(4 * k + form).unwrap_or(u32::MAX)
+}
+
+/// General rows per point [`row_key`] can tell apart.
+pub const MAX_GENERAL_ROWS: usize = (u32::MAX / 4) as usize;
 
 /// What [`build_stages`] prunes with: the fixed rows' bounds and the stages' interior points
 /// (empty without them). A general row is left out of a stage when, at each of the stage's
@@ -236,24 +267,29 @@ impl FixedRegion {
         self.current = 1 - self.current;
     }
 
-    /// Whether `c.a u + c.b x + c.c ≤ g − tol` holds on the bounding box (two products).
+    /// Whether `c.a u + c.b x + c.c ≤ g − tol` holds on the bounding box (two products), the
+    /// value finite ([`below`]).
     #[inline]
     fn box_implies(&self, c: &RowCoefficients, g: f64, tol: f64) -> bool {
         let (u_lo, u_hi, x_hi) = self.bbox;
         let u = if c.a > 0.0 { u_hi } else { u_lo };
         let x = if c.b > 0.0 { x_hi } else { 0.0 };
-        c.a * u + c.b * x + c.c - g <= -tol
+        below(c.a * u + c.b * x + c.c - g, tol)
     }
 
-    /// Whether `c.a u + c.b x + c.c ≤ g − tol` holds on the whole region: by the bounding
-    /// box first, then vertex by vertex.
+    /// Whether `c.a u + c.b x + c.c ≤ g − tol` holds at every vertex, the values finite.
+    #[inline]
+    fn vertices_imply(&self, c: &RowCoefficients, g: f64, tol: f64) -> bool {
+        self.polygon()
+            .iter()
+            .all(|&(u, x)| below(c.a * u + c.b * x + c.c - g, tol))
+    }
+
+    /// Whether `c.a u + c.b x + c.c ≤ g − tol` holds on the whole region, the values finite:
+    /// by the bounding box first, then vertex by vertex.
     #[inline]
     fn implies(&self, c: &RowCoefficients, g: f64, tol: f64) -> bool {
-        self.box_implies(c, g, tol)
-            || self
-                .polygon()
-                .iter()
-                .all(|&(u, x)| c.a * u + c.b * x + c.c - g <= -tol)
+        self.box_implies(c, g, tol) || self.vertices_imply(c, g, tol)
     }
 }
 
@@ -296,12 +332,21 @@ fn implied_bits(point: PrunePoint<'_, '_>, limit: &[f64], among: &RowBits, out: 
         if among == 0 {
             continue;
         }
+        // The bounding box for every row of the word, without a branch; then the vertices for
+        // the rows of `among` the box leaves open.
+        let mut boxed = 0;
         for (bit, (c, &g)) in c.iter().zip(g).enumerate() {
-            if among >> bit & 1 == 1 {
-                let tol = IMPLIED_TOL * (1.0 + libm::fabs(g));
-                *word |= u64::from(region.implies(c, g, tol)) << bit;
+            boxed |= u64::from(region.box_implies(c, g, implied_tol(g))) << bit;
+        }
+        let mut open = among & !boxed;
+        while open != 0 {
+            let bit = open.trailing_zeros() as usize;
+            open &= open - 1;
+            if let (Some(c), Some(&g)) = (c.get(bit), g.get(bit)) {
+                *word |= u64::from(region.vertices_imply(c, g, implied_tol(g))) << bit;
             }
         }
+        *word |= among & boxed;
     }
 }
 
@@ -309,7 +354,7 @@ fn implied_bits(point: PrunePoint<'_, '_>, limit: &[f64], among: &RowBits, out: 
 /// not ends the test).
 #[inline]
 fn implied_at_every_point(points: &[PrunePoint<'_, '_>; 3], k: usize, g: f64) -> bool {
-    let tol = IMPLIED_TOL * (1.0 + libm::fabs(g));
+    let tol = implied_tol(g);
     points
         .iter()
         .all(|p| p.is_none_or(|(r, c)| c.get(k).is_some_and(|c| r.implies(c, g, tol))))
@@ -320,27 +365,36 @@ fn implied_at_every_point(points: &[PrunePoint<'_, '_>; 3], k: usize, g: f64) ->
 /// touches the region is kept.
 const IMPLIED_TOL: f64 = 1e-9;
 
+/// The room [`IMPLIED_TOL`] of a row with limit `g`.
+#[inline]
+fn implied_tol(g: f64) -> f64 {
+    IMPLIED_TOL * (1.0 + libm::fabs(g))
+}
+
 /// The stage LP rows of `rows` on the N + 1 gridpoints `grid` (their `s`, and with `prune`
-/// their fixed rows) under `scheme`, into `out`, with each stage's end in `ends` (N): for every
+/// their fixed rows) under `scheme`, into `out` and their keys ([`row_key`]) into `keys`, with
+/// each stage's end in `ends` (N): for every
 /// stage and every row k, `g₀ − g_k ≤ 0`, then (interpolation or interior points)
 /// `g₁ − g_k ≤ 0`, then (interior points) `g_m ± (g₀ − g₁)/2 − g_k ≤ 0`. With interior points
 /// the row then holds on the whole stage wherever it is quadratic along it, like the fixed rows
 /// ([`super::constraints`]). With `prune` a row the stage's points' fixed rows already imply is
 /// left out of that stage ([`Pruning`]).
 ///
-/// `out` needs room for the rows kept: `N ·`[`rows_per_stage`] without `prune`, usually far
-/// fewer with it.
+/// `out` and `keys` need room for the rows kept: `N ·`[`rows_per_stage`] without `prune`,
+/// usually far fewer with it.
 ///
 /// Errors: [`ToppError::GeneralRows`] when a slice has the wrong length, a limit or a
-/// coefficient is not finite, or `ends` is shorter than N; [`ToppError::StageRowCapacity`]
-/// when the rows kept do not fit `out` (with the rows needed); [`ToppError::GridTooShort`] for
-/// fewer than two gridpoints.
+/// coefficient is not finite, `ends` is shorter than N, or there are more than
+/// [`MAX_GENERAL_ROWS`] rows; [`ToppError::StageRowCapacity`] when the rows kept do not fit
+/// `out` or `keys` (with the rows needed); [`ToppError::GridTooShort`] for fewer than two
+/// gridpoints.
 pub fn build_stages<'o, const R: usize>(
     grid: &[Gridpoint<R>],
     rows: &GeneralRows<'_>,
     scheme: Scheme,
     prune: Option<Pruning<'_, R>>,
     out: &'o mut [Row],
+    keys: &'o mut [u32],
     ends: &'o mut [usize],
 ) -> Result<GeneralStages<'o>, ToppError> {
     let n = grid.len().saturating_sub(1);
@@ -357,6 +411,7 @@ pub fn build_stages<'o, const R: usize>(
         || rows.mid.len() != points * m
         || rows.end.len() != points * m
         || ends.len() < n
+        || m > MAX_GENERAL_ROWS
     {
         return Err(bad);
     }
@@ -365,11 +420,9 @@ pub fn build_stages<'o, const R: usize>(
     {
         return Err(bad);
     }
-    let finite = rows.limit.iter().all(|g| g.is_finite())
-        && [rows.grid, rows.mid, rows.end]
-            .iter()
-            .all(|part| RowCoefficients::all_finite(part));
-    if !finite {
+    // The coefficients' finiteness is checked on the rows kept: a row with a coefficient that
+    // is not finite is never implied ([`below`]), and each of its points enters a form kept.
+    if !rows.limit.iter().all(|g| g.is_finite()) {
         return Err(bad);
     }
     let with_end = scheme == Scheme::Interpolation || interior;
@@ -463,23 +516,36 @@ pub fn build_stages<'o, const R: usize>(
                 mid.map(|p| as_row(&p[k])),
                 inv_2delta,
             );
-            for f in forms.into_iter().flatten() {
-                if let Some(slot) = out.get_mut(used) {
+            for (form, f) in forms.into_iter().enumerate() {
+                let Some(f) = f else { continue };
+                if let (Some(slot), Some(key)) = (out.get_mut(used), keys.get_mut(used)) {
                     *slot = Row::new(f.a, f.b, f.c - g);
+                    *key = row_key(k, form);
                 }
                 used += 1;
             }
         }
         ends[i] = used;
     }
-    if used > out.len() {
+    let capacity = out.len().min(keys.len());
+    if used > capacity {
         return Err(ToppError::StageRowCapacity {
             rows: used,
-            capacity: out.len(),
+            capacity,
         });
     }
+    // One test per row and no branch: the sum of a row's coefficients is finite only if each
+    // is (finite values near `f64::MAX` whose sum overflows count as not finite too).
+    let kept = out.get(..used).unwrap_or(&[]);
+    if !kept
+        .iter()
+        .fold(true, |ok, r| ok & (r.a + r.b + r.c).is_finite())
+    {
+        return Err(bad);
+    }
     Ok(GeneralStages {
-        rows: out.get(..used).unwrap_or(&[]),
+        rows: kept,
+        keys: keys.get(..used).unwrap_or(&[]),
         ends: ends.get(..n).unwrap_or(&[]),
     })
 }
@@ -544,17 +610,21 @@ mod tests {
             mid: &[],
             end: &[],
         };
-        let (mut out, mut ends) = ([Row::ZERO; 2], [0; 1]);
+        let (mut out, mut keys, mut ends) = ([Row::ZERO; 2], [0; 2], [0; 1]);
         let st = build_stages(
             &grid,
             &rows,
             Scheme::Interpolation,
             None,
             &mut out,
+            &mut keys,
             &mut ends,
         )
         .unwrap();
         assert_eq!(st.ends, &[2]);
+        assert_eq!(st.stage_keys(0), &[row_key(0, 0), row_key(0, 1)]);
+        assert_eq!(st.position(0, row_key(0, 1)), Some(1));
+        assert_eq!(st.position(0, row_key(0, 2)), None);
         // At i, u = y − x: (2 − 1) x + 1 y + 3 − 10; at i + 1 with y: −2 x + (2 + 1) y − 10.
         assert_eq!(
             st.stage(0),
@@ -562,8 +632,16 @@ mod tests {
         );
         assert!(st.stage(1).is_empty());
         let mut out = [Row::ZERO; 1];
-        let st =
-            build_stages(&grid, &rows, Scheme::Collocation, None, &mut out, &mut ends).unwrap();
+        let st = build_stages(
+            &grid,
+            &rows,
+            Scheme::Collocation,
+            None,
+            &mut out,
+            &mut keys,
+            &mut ends,
+        )
+        .unwrap();
         assert_eq!(st.stage(0), &[Row::new(1.0, 1.0, -7.0)]);
     }
 
@@ -654,9 +732,18 @@ mod tests {
                     end,
                 };
                 let mut out = std::vec![Row::ZERO; n * rows_per_stage(m, scheme, interior)];
+                let mut keys = std::vec![0; out.len()];
                 let mut ends = std::vec![0; n];
-                let st =
-                    build_stages(&grid, &rows, scheme, Some(prune), &mut out, &mut ends).unwrap();
+                let st = build_stages(
+                    &grid,
+                    &rows,
+                    scheme,
+                    Some(prune),
+                    &mut out,
+                    &mut keys,
+                    &mut ends,
+                )
+                .unwrap();
                 let with_end = scheme == Scheme::Interpolation || interior;
                 for i in 0..n {
                     let at = |v: &[RowCoefficients], j: usize| v[j * m..(j + 1) * m].to_vec();
@@ -681,10 +768,10 @@ mod tests {
                             built.then_some(r)
                         })
                         .collect();
-                    let mut expected = std::vec::Vec::new();
+                    let (mut expected, mut expected_keys) = (std::vec::Vec::new(), std::vec![]);
                     for k in 0..m {
                         let g = limit[k];
-                        let tol = IMPLIED_TOL * (1.0 + g.abs());
+                        let tol = implied_tol(g);
                         let implied = regions.as_ref().is_some_and(|r| {
                             r.iter()
                                 .zip(&stage_points)
@@ -701,18 +788,20 @@ mod tests {
                             interior.then(|| row(&at_mid[i * m + k])),
                             0.5,
                         );
-                        expected.extend(
-                            forms
-                                .into_iter()
-                                .flatten()
-                                .map(|f| Row::new(f.a, f.b, f.c - g)),
-                        );
+                        for (form, f) in forms.into_iter().enumerate() {
+                            if let Some(f) = f {
+                                expected.push(Row::new(f.a, f.b, f.c - g));
+                                expected_keys.push(row_key(k, form));
+                            }
+                        }
                     }
-                    assert_eq!(
-                        st.stage(i),
-                        &expected[..],
-                        "case {case}, m {m}, {scheme:?}, interior {interior}: stage {i}"
-                    );
+                    let what =
+                        || std::format!("case {case}, m {m}, {scheme:?}, {interior}: stage {i}");
+                    assert_eq!(st.stage(i), &expected[..], "{}", what());
+                    assert_eq!(st.stage_keys(i), &expected_keys[..], "{}", what());
+                    for (j, &key) in expected_keys.iter().enumerate() {
+                        assert_eq!(st.position(i, key), Some(j), "{}", what());
+                    }
                 }
             }
         }
@@ -750,7 +839,7 @@ mod tests {
             mid: &[],
             end: &[],
         };
-        let (mut out, mut ends) = ([Row::ZERO; 8], [0; 1]);
+        let (mut out, mut keys, mut ends) = ([Row::ZERO; 8], [0; 8], [0; 1]);
         let prune = Pruning {
             bounds: &bounds,
             mid: &[],
@@ -763,6 +852,7 @@ mod tests {
                 Scheme::Interpolation,
                 Some(prune),
                 &mut out,
+                &mut keys,
                 &mut ends,
             );
             st.map(|st| (st.ends.to_vec(), st.stage(0).first().copied()))
@@ -789,9 +879,17 @@ mod tests {
                 mid: &[],
                 end: &[],
             };
-            let mut ends = [0; 1];
-            build_stages(&grid, &rows, Scheme::Interpolation, None, out, &mut ends)
-                .map(|s| s.rows.len())
+            let (mut keys, mut ends) = ([0; 8], [0; 1]);
+            build_stages(
+                &grid,
+                &rows,
+                Scheme::Interpolation,
+                None,
+                out,
+                &mut keys,
+                &mut ends,
+            )
+            .map(|s| s.rows.len())
         };
         assert_eq!(try_with(&[1.0], &ok, &mut out), Ok(2));
         assert_eq!(
@@ -820,23 +918,25 @@ mod tests {
             mid: &[],
             end: &[],
         };
-        let mut ends = [0; 1];
+        let (mut keys, mut ends) = ([0; 8], [0; 1]);
+        let mut build = |grid: &[Gridpoint<1>], keys: &mut [u32], ends: &mut [usize]| {
+            build_stages(grid, &rows, Scheme::Collocation, None, &mut out, keys, ends)
+                .map(|s| s.rows.len())
+        };
         assert_eq!(
-            build_stages(
-                &grid[..1],
-                &rows,
-                Scheme::Collocation,
-                None,
-                &mut out,
-                &mut ends
-            )
-            .map(|s| s.rows.len()),
+            build(&grid[..1], &mut keys, &mut ends),
             Err(ToppError::GridTooShort { gridpoints: 1 })
         );
         assert_eq!(
-            build_stages(&grid, &rows, Scheme::Collocation, None, &mut out, &mut [])
-                .map(|s| s.rows.len()),
+            build(&grid, &mut keys, &mut []),
             Err(ToppError::GeneralRows)
+        );
+        assert_eq!(
+            build(&grid, &mut [], &mut ends),
+            Err(ToppError::StageRowCapacity {
+                rows: 1,
+                capacity: 0
+            })
         );
     }
 

@@ -170,6 +170,18 @@ impl<'a, const R: usize> Instance<'a, R> {
         }
     }
 
+    /// The key ([`general::row_key`]) of stage i's general row `j`.
+    #[inline]
+    pub(crate) fn general_key(&self, i: usize, j: usize) -> Option<u32> {
+        self.general.and_then(|g| g.stage_keys(i).get(j).copied())
+    }
+
+    /// The place among stage i's general rows of the row with `key`, if the stage keeps it.
+    #[inline]
+    pub(crate) fn general_position(&self, i: usize, key: u32) -> Option<usize> {
+        self.general.and_then(|g| g.position(i, key))
+    }
+
     /// The same instance with the stages' interior points (N midpoints and N ends).
     pub const fn with_interior(self, mid: &'a [Gridpoint<R>], end: &'a [Gridpoint<R>]) -> Self {
         Instance {

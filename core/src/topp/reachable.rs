@@ -1,7 +1,7 @@
 //! Forward propagation of reachable sets (thesis §3.6.1, admissible velocity propagation):
 //! `L_0 = start`, `L_{i+1}` = the `x_{i+1}` that admissible motions from `L_i` arrive with.
 
-use super::backward_pass::warm_start_of;
+use super::backward_pass::WarmStart;
 use super::constraints::{stage_lp, stage_rows_buffer};
 use super::{Buffer, Instance, Interval, ToppError, check_len};
 use crate::lp2d::{self, Bounds, LpOutcome};
@@ -31,7 +31,7 @@ pub fn reachable_sets<const R: usize>(
         *slot = l_i;
     }
     let mut buf = stage_rows_buffer::<R>();
-    let (mut warm_max, mut warm_min) = ([u16::MAX; 2], [u16::MAX; 2]);
+    let (mut warm_max, mut warm_min) = (WarmStart::NONE, WarmStart::NONE);
     for i in 0..n {
         let Some(stage) = stage_lp(instance, i, &mut buf) else {
             break;
@@ -45,17 +45,19 @@ pub fn reachable_sets<const R: usize>(
             hi: [l_i.hi.min(stage.x_cap), stage.y_cap],
         };
         let empty = ToppError::ReachableSetEmpty { gridpoint: i + 1 };
-        let hi = match lp2d::maximize_parts([0.0, 1.0], rows, &bounds, warm_max) {
+        let hint = warm_max.hint(instance, i, stage.m);
+        let hi = match lp2d::maximize_parts([0.0, 1.0], rows, &bounds, hint) {
             LpOutcome::Optimal(sol) => {
-                warm_max = warm_start_of(&sol.active);
+                warm_max = WarmStart::of(&sol.active, instance, i, stage.m);
                 sol.v[1]
             }
             LpOutcome::Unbounded => f64::INFINITY,
             LpOutcome::Infeasible { .. } => return Err(empty),
         };
-        let lo = match lp2d::minimize_parts([0.0, 1.0], rows, &bounds, warm_min) {
+        let hint = warm_min.hint(instance, i, stage.m);
+        let lo = match lp2d::minimize_parts([0.0, 1.0], rows, &bounds, hint) {
             LpOutcome::Optimal(sol) => {
-                warm_min = warm_start_of(&sol.active);
+                warm_min = WarmStart::of(&sol.active, instance, i, stage.m);
                 sol.v[1].max(0.0)
             }
             _ => return Err(empty),
