@@ -296,24 +296,17 @@ impl GraspRows {
         }
     }
 
-    /// The general rows' values at `pt` and `(u, x)` into `out` (one per facet): the wrench
-    /// `A u + B x + C` once, then each facet's normal times it.
-    pub fn values<const D: usize>(
+    /// The wrench `A u + B x + C` at `pt` and `(u, x)` ([`GraspRows::wrench_coefficients`]):
+    /// row k's value is `facets[k]` times it.
+    pub fn wrench_at<const D: usize>(
         &self,
         robot: &Robot<D>,
         pt: &PathPoint<D>,
         u: f64,
         x: f64,
-        out: &mut [f64],
-    ) {
-        let Ok([a, b, c]) = self.wrench_coefficients(robot, pt) else {
-            out.fill(f64::NAN);
-            return;
-        };
-        let w: Wrench = core::array::from_fn(|j| a[j] * u + b[j] * x + c[j]);
-        for (o, f) in out.iter_mut().zip(&self.facets) {
-            *o = f.dot(&w);
-        }
+    ) -> Result<Wrench> {
+        let [a, b, c] = self.wrench_coefficients(robot, pt)?;
+        Ok(core::array::from_fn(|j| a[j] * u + b[j] * x + c[j]))
     }
 
     /// The largest row ratio (value over offset, [`toptrack_core::topp::general::ratio`]) at

@@ -347,9 +347,10 @@ impl<const D: usize, const R: usize> RowSource<R> for ProblemRows<'_, D, R> {
         }
     }
 
-    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, out: &mut [f64]) {
-        if let Some(task) = &self.problem.task {
-            task.general_values(&self.problem.point(s, left), u, x, out);
+    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
+        match &self.problem.task {
+            Some(task) => task.general_values(&self.problem.point(s, left), u, x, rows, out),
+            None => out.fill(f64::NAN),
         }
     }
 }
@@ -628,6 +629,7 @@ pub struct ContinuousStore<const R: usize> {
     general_midpoints: Vec<RowCoefficients>,
     general_ends: Vec<RowCoefficients>,
     general_values: Vec<f64>,
+    general_near: Vec<u32>,
     general_stage_rows: Vec<Row>,
     general_stage_keys: Vec<u32>,
     general_stage_ends: Vec<usize>,
@@ -650,6 +652,7 @@ impl<const R: usize> ContinuousStore<R> {
             general_midpoints: Vec::new(),
             general_ends: Vec::new(),
             general_values: Vec::new(),
+            general_near: Vec::new(),
             general_stage_rows: Vec::new(),
             general_stage_keys: Vec::new(),
             general_stage_ends: Vec::new(),
@@ -674,6 +677,7 @@ impl<const R: usize> ContinuousStore<R> {
             general_midpoints: sol.general_rows.mid,
             general_ends: sol.general_rows.end,
             general_values: Vec::new(),
+            general_near: Vec::new(),
             general_stage_rows: sol.general.rows,
             general_stage_keys: sol.general.keys,
             general_stage_ends: sol.general.ends,
@@ -691,6 +695,7 @@ impl<const R: usize> ContinuousStore<R> {
         self.general_midpoints.resize((c - 1) * m, zero);
         self.general_ends.resize((c - 1) * m, zero);
         self.general_values.resize(5 * m, 0.0);
+        self.general_near.resize(m, 0);
         self.general_stage_rows.resize(stage_rows, Row::ZERO);
         self.general_stage_keys.resize(stage_rows, 0);
         self.general_stage_ends
@@ -722,6 +727,7 @@ impl<const R: usize> ContinuousStore<R> {
                 midpoints: &mut self.general_midpoints,
                 ends: &mut self.general_ends,
                 values: &mut self.general_values,
+                near: &mut self.general_near,
                 stage_rows: &mut self.general_stage_rows,
                 stage_keys: &mut self.general_stage_keys,
                 stage_ends: &mut self.general_stage_ends,
@@ -1062,6 +1068,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         let limit = self.general_limits();
         let m = limit.len();
         let mut general = vec![0.0; 5 * m];
+        let every_row: Vec<u32> = (0..m).filter_map(|k| u32::try_from(k).ok()).collect();
         for i in 0..sol.n_stages() {
             let (s0, s1, x0, u) = (sol.s[i], sol.s[i + 1], sol.x[i], sol.u[i]);
             let mut cuts = vec![s0];
@@ -1084,7 +1091,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                     for (j, out) in general.chunks_mut(m).enumerate() {
                         let at = a + 0.25 * j as f64 * (b - a);
                         let x = topp::continuous::stage_sample_x(xa, xb, j);
-                        rows.general_values(at, j == 4, u, x, out);
+                        rows.general_values(at, j == 4, u, x, &every_row, out);
                     }
                     let v: Vec<&[f64]> = general.chunks(m).collect();
                     let samples = [v[0], v[1], v[2], v[3], v[4]];

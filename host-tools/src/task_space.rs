@@ -354,25 +354,43 @@ impl<const D: usize> TaskSpace<D> {
         }
     }
 
-    /// The general rows' values `a_k u + b_k x + c_k` at `pt` into `out` (one per row), as
-    /// from [`TaskSpace::fill_general`] at a fraction of the cost: each polytope's vector once,
-    /// then one product per row.
-    pub fn general_values(&self, pt: &PathPoint<D>, u: f64, x: f64, out: &mut [f64]) {
+    /// The values `a_k u + b_k x + c_k` at `pt` of the general rows `rows` (indices, in the
+    /// order of [`TaskSpace::fill_general`]) into `out` (`out[j]` of row `rows[j]`), at a
+    /// fraction of the cost of the coefficients: each polytope's vector once (for a run of rows
+    /// of one polytope), then one product per row. NaN for a row that does not exist or whose
+    /// frame cannot be evaluated.
+    pub fn general_values(&self, pt: &PathPoint<D>, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
         let m = self.ball.normals.len();
-        let (accel, grasp) = out.split_at_mut((m * self.accelerations.len()).min(out.len()));
-        if let Some(g) = &self.grasp {
-            g.values(&self.robot, pt, u, x, grasp);
-        }
-        for (limit, chunk) in self.accelerations.iter().zip(accel.chunks_mut(m)) {
-            match self.robot.frame_path_coefficients(limit.frame, pt) {
-                Ok(c) => {
-                    let a = c.velocity.lin * u + c.acceleration_x.lin * x;
-                    for (o, &n) in chunk.iter_mut().zip(&self.ball.normals) {
-                        *o = Vec3(n).dot(a);
-                    }
+        let accel_rows = m * self.accelerations.len();
+        // The vector of the polytope the last row was on: (frame limit, acceleration).
+        let mut acceleration: Option<(usize, Option<Vec3>)> = None;
+        let mut wrench = None;
+        for (o, &k) in out.iter_mut().zip(rows) {
+            let k = k as usize;
+            *o = if k < accel_rows {
+                let (limit, normal) = (k / m, k % m);
+                if acceleration.is_none_or(|(l, _)| l != limit) {
+                    let c = self
+                        .robot
+                        .frame_path_coefficients(self.accelerations[limit].frame, pt);
+                    let a = c
+                        .ok()
+                        .map(|c| c.velocity.lin * u + c.acceleration_x.lin * x);
+                    acceleration = Some((limit, a));
                 }
-                Err(_) => chunk.fill(f64::NAN),
-            }
+                match acceleration {
+                    Some((_, Some(a))) => Vec3(self.ball.normals[normal]).dot(a),
+                    _ => f64::NAN,
+                }
+            } else if let Some(g) = &self.grasp {
+                let w = wrench.get_or_insert_with(|| g.wrench_at(&self.robot, pt, u, x).ok());
+                match (w, g.facets.get(k - accel_rows)) {
+                    (Some(w), Some(f)) => f.dot(w),
+                    _ => f64::NAN,
+                }
+            } else {
+                f64::NAN
+            };
         }
     }
 

@@ -91,10 +91,12 @@ impl RowSource<R> for AccelerationAsGeneral<'_> {
             };
         }
     }
-    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, out: &mut [f64]) {
-        let mut c = vec![RowCoefficients::ZERO; out.len()];
+    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
+        let mut c = vec![RowCoefficients::ZERO; self.limit.len()];
         self.fill_general(s, left, &mut c);
-        topp::continuous::values_at(&c, u, x, out);
+        for (o, &k) in out.iter_mut().zip(rows) {
+            *o = c[k as usize].at(u, x);
+        }
     }
 }
 

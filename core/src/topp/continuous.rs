@@ -15,7 +15,8 @@
 //!    (joint accelerations on a cubic path, exactly) and every smooth row up to `O(Δ³)`, plus
 //!    two velocity rows of the same kind — see the stage LP in [`super::constraints`].
 //! 2. **Check.** For each stage of the solved profile the constraints are evaluated at
-//!    `σ = 1/4, 3/4` besides the ends and the midpoint; each row that comes within
+//!    `σ = 1/4, 3/4` besides the ends and the midpoint (a general row only where it comes
+//!    within [`FAR_BAND`] of its limit at those three); each row that comes within
 //!    [`MODEL_BAND`] of its limit is interpolated through the five samples by a quartic in σ
 //!    (exact for the quadratic rows, `O(Δ⁵)` for the others) and maximized on `[0, 1]`.
 //! 3. **Refine.** Stages whose maximum exceeds `1 + `[`SPLIT_RATIO_EXCESS`] are split at their
@@ -52,6 +53,15 @@ pub const SPLIT_RATIO_EXCESS: f64 = 5e-7;
 /// a sixteenth of the stage, orders of magnitude below this band.
 pub const MODEL_BAND: f64 = 1e-2;
 
+/// General rows whose values at a stage's ends and midpoint, and the quadratic through them,
+/// stay below `1 − FAR_BAND` of their limit are not sampled at the quarter points: there a
+/// smooth row departs from that quadratic by its third-order term over the stage, while the
+/// check's quartic is trusted to `O(Δ⁵)` of the row, far below [`SPLIT_RATIO_EXCESS`], which
+/// takes a third-order term far below this band. On the thesis grasp's experiment path (570
+/// rows, N = 100) 97 % of the rows' stages are left out so, and no row left out comes within
+/// [`MODEL_BAND`] of its limit at a quarter point.
+pub const FAR_BAND: f64 = 0.25;
+
 /// Refinement rounds before [`ToppError::NotRefined`]: each split divides a stage's
 /// remaining excess by about 8 (it is `O(Δ³)`), so two or three rounds suffice in practice.
 pub const MAX_REFINEMENT_ROUNDS: usize = 40;
@@ -85,13 +95,14 @@ pub trait RowSource<const R: usize> {
         let _ = (s, left, out);
     }
 
-    /// The general rows' values `a_k u + b_k x + c_k` at `s` into `out` (one per limit), as
-    /// from [`Self::fill_general`] but without the coefficients (the check's quarter points:
-    /// for a polytope `F w ≤ g`, one `w` and one product per row instead of three). A source
-    /// with general rows implements it; the default writes NaN, which the check reports as a
-    /// ratio past every limit.
-    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, out: &mut [f64]) {
-        let _ = (s, left, u, x);
+    /// The values `a_k u + b_k x + c_k` at `s` of the general rows `rows` (indices, each below
+    /// the number of limits) into `out` (`out[j]` of row `rows[j]`), as from
+    /// [`Self::fill_general`] but without the coefficients (the check's quarter points: for a
+    /// polytope `F w ≤ g`, one `w` and one product per row instead of three). A source with
+    /// general rows implements it; the default writes NaN, which the check reports as a ratio
+    /// past every limit.
+    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
+        let _ = (s, left, u, x, rows);
         out.fill(f64::NAN);
     }
 }
@@ -165,7 +176,7 @@ pub struct ContinuousBuffers<'a, const R: usize> {
 
 /// Caller-owned buffers of the general rows of a continuous solve, for `m` rows per point and
 /// a capacity of `C` gridpoints: `grid` holds `C·m` coefficients, `midpoints` and `ends`
-/// `(C − 1)·m` (point-major, as [`GeneralRows`]), `values` `5m`, and `stage_rows` and
+/// `(C − 1)·m` (point-major, as [`GeneralRows`]), `values` `5m`, `near` `m`, and `stage_rows` and
 /// `stage_keys` the rows the pruned stages keep (at most `(C − 1)·4m`;
 /// [`ToppError::StageRowCapacity`] says how many when they do not fit).
 #[derive(Debug)]
@@ -178,6 +189,8 @@ pub struct GeneralBuffers<'a> {
     pub ends: &'a mut [RowCoefficients],
     /// The rows' values at one stage's five samples (the check's).
     pub values: &'a mut [f64],
+    /// The rows the check samples at a stage's quarter points ([`FAR_BAND`]).
+    pub near: &'a mut [u32],
     /// The stage LP rows ([`general::build_stages`]).
     pub stage_rows: &'a mut [Row],
     /// Their keys (as many as `stage_rows`).
@@ -319,7 +332,8 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
 /// Errors: those of [`super::solve`] on the refined instance (infeasibility names a gridpoint
 /// of the refined grid), [`ToppError::RefinementCapacity`] when the grid would outgrow the
 /// buffers, [`ToppError::StageRowCapacity`] when the general rows' stage rows do not fit,
-/// [`ToppError::GeneralRows`] when `buf.general.values` holds fewer than `5m`, and
+/// [`ToppError::GeneralRows`] when `buf.general.values` holds fewer than `5m` or
+/// `buf.general.near` fewer than `m`, and
 /// [`ToppError::NotRefined`] after [`MAX_REFINEMENT_ROUNDS`].
 pub fn refine<const R: usize, S: RowSource<R>>(
     source: &S,
@@ -340,7 +354,7 @@ pub fn refine<const R: usize, S: RowSource<R>>(
             capacity,
         });
     }
-    if buf.general.values.len() < 5 * m {
+    if buf.general.values.len() < 5 * m || buf.general.near.len() < m {
         return Err(ToppError::GeneralRows);
     }
     let mut split_total = 0;
@@ -535,7 +549,6 @@ fn check<const R: usize, S: RowSource<R>>(
     m: usize,
 ) -> (f64, f64, usize) {
     let (mut max_ratio, mut max_s, mut to_split) = (0.0_f64, buf.grid[0].s, 0);
-    let limits = source.general_limits();
     for i in 0..n {
         let here = &buf.grid[i];
         let delta = buf.grid[i + 1].s - here.s;
@@ -550,26 +563,8 @@ fn check<const R: usize, S: RowSource<R>>(
         let (x, y, u) = (buf.x[i], buf.x[i + 1], buf.u[i]);
         let (mut ratio, mut sigma) = stage_max_ratio(&samples, bounds, x, y, u);
         if m > 0 {
-            // The general rows' values at the five samples: from the coefficients the stage
-            // LP has at its ends and midpoint, from the source at the quarter points (they
-            // depend on the profile, so every round).
-            let g = &mut buf.general;
-            let at = |j: usize| j * m..(j + 1) * m;
-            let known = [Some(&g.grid[at(i)]), None, Some(&g.midpoints[at(i)]), None];
-            let known = known.into_iter().chain([Some(&g.ends[at(i)])]);
-            for (j, (out, c)) in g.values.chunks_mut(m).zip(known).enumerate() {
-                let xj = stage_sample_x(x, y, j);
-                match c {
-                    Some(c) => values_at(c, u, xj, out),
-                    None => {
-                        let s = here.s + 0.25 * j as f64 * delta;
-                        source.general_values(s, false, u, xj, out);
-                    }
-                }
-            }
-            let v = &g.values[..5 * m];
-            let samples = [&v[at(0)], &v[at(1)], &v[at(2)], &v[at(3)], &v[at(4)]];
-            let (r, at) = general_stage_max_ratio(&samples, limits);
+            let profile = [x, y, u];
+            let (r, at) = general_stage_check(source, &mut buf.general, i, here.s, delta, profile);
             if r > ratio || r.is_nan() {
                 (ratio, sigma) = (r, at);
             }
@@ -661,6 +656,74 @@ pub fn stage_sample_x(x0: f64, x1: f64, j: usize) -> f64 {
     (x0 + 0.25 * j as f64 * (x1 - x0)).max(0.0)
 }
 
+/// The largest ratio of the general rows along stage i (from `s0`, `delta` long, with the
+/// profile `[x, y, u]`) and its σ: their values at the stage's ends and midpoint from the
+/// coefficients the stage LP has; the rows that come within [`FAR_BAND`] of their limit there,
+/// or whose quadratic through those three values does, also at the quarter points, from the
+/// source (they depend on the profile, so every round), and through [`row_stage_max_ratio`];
+/// the others by their largest value.
+fn general_stage_check<const R: usize, S: RowSource<R>>(
+    source: &S,
+    g: &mut GeneralBuffers<'_>,
+    i: usize,
+    s0: f64,
+    delta: f64,
+    [x, y, u]: [f64; 3],
+) -> (f64, f64) {
+    let limits = source.general_limits();
+    let m = limits.len();
+    let at = |j: usize| j * m..(j + 1) * m;
+    let (known, quarters) = g.values.split_at_mut(3 * m);
+    let points = [&g.grid[at(i)], &g.midpoints[at(i)], &g.ends[at(i)]];
+    for (j, (out, c)) in known.chunks_mut(m).zip(points).enumerate() {
+        values_at(c, u, stage_sample_x(x, y, 2 * j), out);
+    }
+    let (v0, rest) = known.split_at(m);
+    let (vm, v1) = rest.split_at(m);
+    let mut best = (0.0_f64, 0.0_f64);
+    let mut near = 0;
+    for (k, &limit) in limits.iter().enumerate() {
+        let (f0, fm, f1) = (v0[k], vm[k], v1[k]);
+        // Plain comparisons (one instruction each): a NaN fails the screen below.
+        let larger = |a: f64, b: f64| if a > b { a } else { b };
+        let largest = larger(larger(f0, fm), f1);
+        // On [0, 1] the quadratic through the three exceeds the largest by at most an eighth
+        // of their second difference (its vertex is within a quarter of a sample).
+        let bound = largest + 0.125 * libm::fabs(f0 - 2.0 * fm + f1);
+        let far = bound < general::value_at_ratio(1.0 - FAR_BAND, limit);
+        if far {
+            if largest > general::value_at_ratio(best.0, limit) {
+                let sigma = if largest == f0 {
+                    0.0
+                } else if largest == fm {
+                    0.5
+                } else {
+                    1.0
+                };
+                best = (general::ratio(largest, limit), sigma);
+            }
+        } else if let (Some(slot), Ok(k)) = (g.near.get_mut(near), u32::try_from(k)) {
+            *slot = k;
+            near += 1;
+        }
+    }
+    let near = g.near.get(..near).unwrap_or(&[]);
+    let (q1, q3) = quarters.split_at_mut(m);
+    for (j, out) in [(1, &mut q1[..near.len()]), (3, &mut q3[..near.len()])] {
+        let s = s0 + 0.25 * j as f64 * delta;
+        source.general_values(s, false, u, stage_sample_x(x, y, j), near, out);
+    }
+    for (n, &k) in near.iter().enumerate() {
+        let k = k as usize;
+        let v = [v0[k], q1[n], vm[k], q3[n], v1[k]];
+        let (r, sigma) = row_stage_max_ratio(&v, limits[k]);
+        if r > best.0 || r.is_nan() {
+            best = (r, sigma);
+        }
+    }
+    best
+}
+
 /// The values `a_k u + b_k x + c_k` of the rows `coefficients` into `out`.
 #[inline]
 pub fn values_at(coefficients: &[RowCoefficients], u: f64, x: f64, out: &mut [f64]) {
@@ -691,25 +754,33 @@ pub fn general_stage_max_ratio(samples: &[&[f64]; 5], limit: &[f64]) -> (f64, f6
         if largest < screen && !(v[0] + v[1] + v[2] + v[3] + v[4]).is_nan() {
             continue;
         }
-        let (mut v_max, mut sigma) = (f64::NEG_INFINITY, 0.0);
-        for (j, &vj) in v.iter().enumerate() {
-            if vj > v_max || vj.is_nan() {
-                (v_max, sigma) = (vj, 0.25 * j as f64);
-            }
-        }
-        let mut r = general::ratio(v_max, g);
-        if r >= 1.0 - MODEL_BAND {
-            let (s_max, v_max) = Quartic::through(&v).extremum(true);
-            let rq = general::ratio(v_max, g);
-            if rq > r {
-                (r, sigma) = (rq, s_max);
-            }
-        }
+        let (r, sigma) = row_stage_max_ratio(&v, g);
         if r > best.0 || r.is_nan() {
             best = (r, sigma);
         }
     }
     best
+}
+
+/// The largest ratio of one general row (limit `g`) along a stage from its values `v` at the
+/// five samples, and its σ: the largest sample, or the maximum of the quartic through them
+/// where a sample comes within [`MODEL_BAND`] of the limit.
+fn row_stage_max_ratio(v: &[f64; 5], g: f64) -> (f64, f64) {
+    let (mut v_max, mut sigma) = (f64::NEG_INFINITY, 0.0);
+    for (j, &vj) in v.iter().enumerate() {
+        if vj > v_max || vj.is_nan() {
+            (v_max, sigma) = (vj, 0.25 * j as f64);
+        }
+    }
+    let mut r = general::ratio(v_max, g);
+    if r >= 1.0 - MODEL_BAND {
+        let (s_max, v_max) = Quartic::through(v).extremum(true);
+        let rq = general::ratio(v_max, g);
+        if rq > r {
+            (r, sigma) = (rq, s_max);
+        }
+    }
+    (r, sigma)
 }
 
 /// The largest constraint ratio along one stage from its five samples at σ = 0, 1/4, 1/2,
@@ -904,5 +975,106 @@ mod tests {
             (m - fine).abs() < 1e-12 && (g(s) - m).abs() < 1e-12,
             "{s} {m} {fine}"
         );
+    }
+
+    /// Constant rows (the values are the constant terms) and quarter values from a table,
+    /// recording which rows the check asks for.
+    struct QuarterTable {
+        /// At σ = 1/4 and 3/4.
+        quarter: [[f64; 3]; 2],
+        asked: core::cell::RefCell<heapless::Vec<u32, 8>>,
+    }
+
+    impl RowSource<1> for QuarterTable {
+        fn fill(&self, s: f64, gp: &mut Gridpoint<1>) {
+            gp.s = s;
+        }
+        fn fill_left(&self, s: f64, gp: &mut Gridpoint<1>) {
+            gp.s = s;
+        }
+        fn breakpoints(&self) -> &[f64] {
+            &[]
+        }
+        fn general_limits(&self) -> &[f64] {
+            &[1.0, 1.0, 1.0]
+        }
+        fn general_values(&self, s: f64, _: bool, _: f64, _: f64, rows: &[u32], out: &mut [f64]) {
+            for (o, &k) in out.iter_mut().zip(rows) {
+                *o = self.quarter[usize::from(s > 0.5)][k as usize];
+                self.asked.borrow_mut().push(k).unwrap();
+            }
+        }
+    }
+
+    /// Only the rows that come within [`FAR_BAND`] at a stage's ends and midpoint, or whose
+    /// quadratic through those values does, are sampled at the quarter points, and a row that
+    /// rises between its samples is found by the quartic through all five.
+    #[test]
+    fn the_check_samples_the_quarter_points_of_the_rows_near_their_limits_only() {
+        // Row 0 far (0.1, 0.2, 0.1); row 1 near, 1.02 − 2 (σ − 0.4)², above its limit between
+        // samples; row 2 (0.74, 0.74, 0.3): all below 0.75, but its quadratic peaks above.
+        let c = |v: f64| RowCoefficients {
+            a: 0.0,
+            b: 0.0,
+            c: v,
+        };
+        let (mut grid, mut mid, mut end) = (
+            [c(0.1), c(0.7), c(0.74)],
+            [c(0.2), c(1.0), c(0.74)],
+            [c(0.1), c(0.3), c(0.3)],
+        );
+        let quadratic_peak = {
+            let (f0, fm, f1) = (0.74, 0.74, 0.3);
+            let (b, a) = (-3.0 * f0 + 4.0 * fm - f1, 2.0 * f0 - 4.0 * fm + 2.0 * f1);
+            f0 - b * b / (4.0 * a)
+        };
+        assert!(quadratic_peak > 1.0 - FAR_BAND && 0.74 < 1.0 - FAR_BAND);
+        let mut grid_both = [RowCoefficients::ZERO; 6];
+        grid_both[..3].copy_from_slice(&grid);
+        grid_both[3..].copy_from_slice(&end);
+        let (mut values, mut near) = ([0.0; 15], [0; 3]);
+        let source = QuarterTable {
+            quarter: [[0.5, 0.975, 0.795], [0.5, 0.775, 0.685]],
+            asked: core::cell::RefCell::new(heapless::Vec::new()),
+        };
+        let mut buffers = GeneralBuffers {
+            grid: &mut grid_both,
+            midpoints: &mut mid,
+            ends: &mut end,
+            values: &mut values,
+            near: &mut near,
+            stage_rows: &mut [],
+            stage_keys: &mut [],
+            stage_ends: &mut [],
+        };
+        let (ratio, sigma) =
+            general_stage_check(&source, &mut buffers, 0, 0.0, 1.0, [1.0, 1.0, 0.0]);
+        assert_eq!(&source.asked.borrow()[..], &[1, 2, 1, 2]);
+        // Row 1's quartic is its parabola: 1.02 at σ = 0.4.
+        assert!(
+            (ratio - 1.02).abs() < 1e-12 && (sigma - 0.4).abs() < 1e-6,
+            "{ratio} {sigma}"
+        );
+        // All three far: none sampled, the largest value reported.
+        grid = [c(0.1); 3];
+        grid[2] = c(0.3);
+        mid = [c(0.1); 3];
+        end = [c(0.1); 3];
+        grid_both[..3].copy_from_slice(&grid);
+        grid_both[3..].copy_from_slice(&end);
+        source.asked.borrow_mut().clear();
+        let mut buffers = GeneralBuffers {
+            grid: &mut grid_both,
+            midpoints: &mut mid,
+            ends: &mut end,
+            values: &mut values,
+            near: &mut near,
+            stage_rows: &mut [],
+            stage_keys: &mut [],
+            stage_ends: &mut [],
+        };
+        let result = general_stage_check(&source, &mut buffers, 0, 0.0, 1.0, [1.0, 1.0, 0.0]);
+        assert!(source.asked.borrow().is_empty());
+        assert_eq!(result, (0.3, 0.0));
     }
 }
