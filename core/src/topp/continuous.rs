@@ -1006,6 +1006,28 @@ mod tests {
         }
     }
 
+    /// [`general_stage_check`] of one stage (from 0, 1 long, `x = y = 1`, `u = 0`) whose rows'
+    /// values at its start, midpoint and end are `values` (constant rows).
+    fn check_stage(source: &QuarterTable, values: [[f64; 3]; 3]) -> (f64, f64) {
+        let c = |v: [f64; 3]| v.map(|c| RowCoefficients { a: 0.0, b: 0.0, c });
+        let [start, mut mid, mut end] = values.map(c);
+        let mut grid = [RowCoefficients::ZERO; 6];
+        grid[..3].copy_from_slice(&start);
+        grid[3..].copy_from_slice(&end);
+        let (mut samples, mut near) = ([0.0; 15], [0; 3]);
+        let mut buffers = GeneralBuffers {
+            grid: &mut grid,
+            midpoints: &mut mid,
+            ends: &mut end,
+            values: &mut samples,
+            near: &mut near,
+            stage_rows: &mut [],
+            stage_keys: &mut [],
+            stage_ends: &mut [],
+        };
+        general_stage_check(source, &mut buffers, 0, 0.0, 1.0, [1.0, 1.0, 0.0])
+    }
+
     /// Only the rows that come within [`FAR_BAND`] at a stage's ends and midpoint, or whose
     /// quadratic through those values does, are sampled at the quarter points, and a row that
     /// rises between its samples is found by the quartic through all five.
@@ -1013,42 +1035,18 @@ mod tests {
     fn the_check_samples_the_quarter_points_of_the_rows_near_their_limits_only() {
         // Row 0 far (0.1, 0.2, 0.1); row 1 near, 1.02 − 2 (σ − 0.4)², above its limit between
         // samples; row 2 (0.74, 0.74, 0.3): all below 0.75, but its quadratic peaks above.
-        let c = |v: f64| RowCoefficients {
-            a: 0.0,
-            b: 0.0,
-            c: v,
-        };
-        let (mut grid, mut mid, mut end) = (
-            [c(0.1), c(0.7), c(0.74)],
-            [c(0.2), c(1.0), c(0.74)],
-            [c(0.1), c(0.3), c(0.3)],
-        );
         let quadratic_peak = {
             let (f0, fm, f1) = (0.74, 0.74, 0.3);
             let (b, a) = (-3.0 * f0 + 4.0 * fm - f1, 2.0 * f0 - 4.0 * fm + 2.0 * f1);
             f0 - b * b / (4.0 * a)
         };
         assert!(quadratic_peak > 1.0 - FAR_BAND && 0.74 < 1.0 - FAR_BAND);
-        let mut grid_both = [RowCoefficients::ZERO; 6];
-        grid_both[..3].copy_from_slice(&grid);
-        grid_both[3..].copy_from_slice(&end);
-        let (mut values, mut near) = ([0.0; 15], [0; 3]);
         let source = QuarterTable {
             quarter: [[0.5, 0.975, 0.795], [0.5, 0.775, 0.685]],
             asked: core::cell::RefCell::new(heapless::Vec::new()),
         };
-        let mut buffers = GeneralBuffers {
-            grid: &mut grid_both,
-            midpoints: &mut mid,
-            ends: &mut end,
-            values: &mut values,
-            near: &mut near,
-            stage_rows: &mut [],
-            stage_keys: &mut [],
-            stage_ends: &mut [],
-        };
-        let (ratio, sigma) =
-            general_stage_check(&source, &mut buffers, 0, 0.0, 1.0, [1.0, 1.0, 0.0]);
+        let values = [[0.1, 0.7, 0.74], [0.2, 1.0, 0.74], [0.1, 0.3, 0.3]];
+        let (ratio, sigma) = check_stage(&source, values);
         assert_eq!(&source.asked.borrow()[..], &[1, 2, 1, 2]);
         // Row 1's quartic is its parabola: 1.02 at σ = 0.4.
         assert!(
@@ -1056,24 +1054,8 @@ mod tests {
             "{ratio} {sigma}"
         );
         // All three far: none sampled, the largest value reported.
-        grid = [c(0.1); 3];
-        grid[2] = c(0.3);
-        mid = [c(0.1); 3];
-        end = [c(0.1); 3];
-        grid_both[..3].copy_from_slice(&grid);
-        grid_both[3..].copy_from_slice(&end);
         source.asked.borrow_mut().clear();
-        let mut buffers = GeneralBuffers {
-            grid: &mut grid_both,
-            midpoints: &mut mid,
-            ends: &mut end,
-            values: &mut values,
-            near: &mut near,
-            stage_rows: &mut [],
-            stage_keys: &mut [],
-            stage_ends: &mut [],
-        };
-        let result = general_stage_check(&source, &mut buffers, 0, 0.0, 1.0, [1.0, 1.0, 0.0]);
+        let result = check_stage(&source, [[0.1, 0.1, 0.3], [0.1; 3], [0.1; 3]]);
         assert!(source.asked.borrow().is_empty());
         assert_eq!(result, (0.3, 0.0));
     }
