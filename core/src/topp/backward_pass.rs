@@ -247,3 +247,53 @@ fn y_interval_tolerant(rows: [&[Row]; 2], x: f64, y_lo: f64, y_hi: f64) -> Optio
         None
     }
 }
+
+#[cfg(test)]
+#[allow(clippy::unwrap_used)]
+mod tests {
+    use super::*;
+    use crate::lp2d::{Active, Row};
+    use crate::topp::general::{GeneralStages, row_key};
+    use crate::topp::{Gridpoint, RowBounds, Scheme};
+
+    /// A general row active at one stage's optimum warm-starts the next stage's LP at its own
+    /// place there, whatever rows the pruning kept around it; a row that stage does not keep,
+    /// and no row, give no warm start; a stage's own row keeps its index.
+    #[test]
+    fn a_warm_start_follows_a_general_row_to_its_place_at_the_next_stage() {
+        let grid = [0.0, 0.5, 1.0].map(Gridpoint::<1>::new);
+        let bounds = RowBounds::<1> {
+            lo: [-1.0],
+            hi: [1.0],
+        };
+        // Stage 0 keeps rows 2 and 7 (two forms each), stage 1 rows 1, 2 and 7.
+        let keys = [
+            (2, 0),
+            (2, 1),
+            (7, 0),
+            (7, 1),
+            (1, 0),
+            (1, 1),
+            (2, 0),
+            (2, 1),
+            (7, 0),
+            (7, 1),
+        ]
+        .map(|(k, form)| row_key(k, form));
+        let rows = [Row::ZERO; 10];
+        let stages = GeneralStages {
+            rows: &rows,
+            keys: &keys,
+            ends: &[4, 10],
+        };
+        let instance = Instance::new(&grid, &bounds, Scheme::Interpolation).with_general(stages);
+        let own = 3_u16;
+        let at = |active: [Active; 2]| {
+            WarmStart::of(&active, &instance, 1, usize::from(own)).hint(&instance, 0, 3)
+        };
+        // Row 7's g₁, the 6th general row of stage 1, is the 4th of stage 0.
+        assert_eq!(at([Active::Row(own + 5), Active::Row(2)]), [own + 3, 2]);
+        // Row 1 is not kept at stage 0.
+        assert_eq!(at([Active::Row(own), Active::None]), [u16::MAX; 2]);
+    }
+}

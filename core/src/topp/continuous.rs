@@ -688,7 +688,7 @@ fn general_stage_check<const R: usize, S: RowSource<R>>(
         let larger = |a: f64, b: f64| if a > b { a } else { b };
         let largest = larger(larger(f0, fm), f1);
         // On [0, 1] the quadratic through the three exceeds the largest by at most an eighth
-        // of their second difference (its vertex is within a quarter of a sample).
+        // of their second difference (its vertex lies within σ = 1/4 of a sample).
         let bound = largest + 0.125 * libm::fabs(f0 - 2.0 * fm + f1);
         let far = bound < general::value_at_ratio(1.0 - FAR_BAND, limit);
         if far {

@@ -373,8 +373,8 @@ fn implied_tol(g: f64) -> f64 {
 
 /// The stage LP rows of `rows` on the N + 1 gridpoints `grid` (their `s`, and with `prune`
 /// their fixed rows) under `scheme`, into `out` and their keys ([`row_key`]) into `keys`, with
-/// each stage's end in `ends` (N): for every
-/// stage and every row k, `g₀ − g_k ≤ 0`, then (interpolation or interior points)
+/// each stage's end in `ends` (N): for every stage and every row k, `g₀ − g_k ≤ 0`, then
+/// (interpolation or interior points)
 /// `g₁ − g_k ≤ 0`, then (interior points) `g_m ± (g₀ − g₁)/2 − g_k ≤ 0`. With interior points
 /// the row then holds on the whole stage wherever it is quadratic along it, like the fixed rows
 /// ([`super::constraints`]). With `prune` a row the stage's points' fixed rows already imply is
@@ -384,7 +384,8 @@ fn implied_tol(g: f64) -> f64 {
 /// usually far fewer with it.
 ///
 /// Errors: [`ToppError::GeneralRows`] when a slice has the wrong length, a limit or a
-/// coefficient is not finite, `ends` is shorter than N, or there are more than
+/// coefficient a stage uses is not finite (or a row kept overflows), `ends` is shorter than N,
+/// or there are more than
 /// [`MAX_GENERAL_ROWS`] rows; [`ToppError::StageRowCapacity`] when the rows kept do not fit
 /// `out` or `keys` (with the rows needed); [`ToppError::GridTooShort`] for fewer than two
 /// gridpoints.
@@ -421,7 +422,8 @@ pub fn build_stages<'o, const R: usize>(
         return Err(bad);
     }
     // The coefficients' finiteness is checked on the rows kept: a row with a coefficient that
-    // is not finite is never implied ([`below`]), and each of its points enters a form kept.
+    // is not finite at a point the stage tests is never implied there ([`below`]), so the
+    // stage keeps a form with that coefficient.
     if !rows.limit.iter().all(|g| g.is_finite()) {
         return Err(bad);
     }
