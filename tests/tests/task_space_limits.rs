@@ -667,6 +667,89 @@ fn the_pick_and_place_experiment_holds_the_object_with_the_exact_rows_on_every_p
     );
 }
 
+/// The premise of the check's far band (`topp::continuous::FAR_BAND`), on every path of the
+/// pick-and-place experiment: a grasp row whose values at a stage's ends and midpoint, and the
+/// quadratic through them, stay below `1 − FAR_BAND` of its limit (the check then does not
+/// sample it at the quarter points) does not come within `MODEL_BAND` of its limit there.
+#[test]
+fn a_grasp_row_far_from_its_limit_at_a_stages_ends_and_midpoint_stays_far_between() {
+    use toptrack_core::topp::continuous::{FAR_BAND, MODEL_BAND, stage_sample_x};
+    use toptrack_core::topp::general::{ratio, value_at_ratio};
+    use toptrack_tools::experiment::{DENSO_ACCELERATION_LIMITS, experiment, path_toml};
+    use toptrack_tools::grasp::{Grasp, GraspRows, THESIS_NOTEBOOK_TOML};
+    use toptrack_tools::pathfile::PathFile;
+    use toptrack_tools::problem::Problem;
+    use toptrack_tools::task_space::TaskSpace;
+    let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
+    let report = experiment(&grasp, 20, 1).unwrap();
+    let exact = grasp.exact().unwrap();
+    let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
+    let rows = GraspRows::new(&grasp, &chain, &exact, robot.gravity_vector()).unwrap();
+    let urdf = robot.limits();
+    let limits = JointConstraints {
+        velocity: JointBounds::symmetric(core::array::from_fn(|j| urdf[j].velocity)),
+        acceleration: Some(JointBounds::symmetric(DENSO_ACCELERATION_LIMITS)),
+        torque: None,
+    };
+    let (mut screened, mut stages) = (0_usize, 0_usize);
+    for (i, p) in report.paths.iter().enumerate() {
+        let waypoints: Vec<[f64; 6]> = p
+            .waypoints
+            .iter()
+            .map(|w| core::array::from_fn(|j| w[j]))
+            .collect();
+        let path = PathFile::parse(&path_toml("p", &waypoints)).unwrap();
+        let ball = BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap();
+        let task = TaskSpace::new(
+            robot.clone(),
+            Vec::new(),
+            Vec::new(),
+            ball,
+            Some(rows.clone()),
+        );
+        let problem = Problem::<6, 12>::for_robot(
+            robot.clone(),
+            6,
+            &path,
+            100,
+            Scheme::Interpolation,
+            limits,
+        )
+        .unwrap()
+        .with_task_space(task)
+        .unwrap();
+        let sol = problem.solve().unwrap();
+        let source = problem.rows();
+        let limit = source.general_limits();
+        let every_row: Vec<u32> = (0..limit.len() as u32).collect();
+        let mut v = vec![vec![0.0; limit.len()]; 5];
+        for st in 0..sol.n_stages() {
+            let (a, b) = (sol.s[st], sol.s[st + 1]);
+            for (j, out) in v.iter_mut().enumerate() {
+                let x = stage_sample_x(sol.x[st], sol.x[st + 1], j);
+                let s = a + 0.25 * j as f64 * (b - a);
+                source.general_values(s, j == 4, sol.u[st], x, &every_row, out);
+            }
+            for (k, &g) in limit.iter().enumerate() {
+                let (f0, fm, f1) = (v[0][k], v[2][k], v[4][k]);
+                let bound = f0.max(fm).max(f1) + (f0 - 2.0 * fm + f1).abs() / 8.0;
+                stages += 1;
+                if bound < value_at_ratio(1.0 - FAR_BAND, g) {
+                    screened += 1;
+                    let quarter = ratio(v[1][k], g).max(ratio(v[3][k], g));
+                    assert!(
+                        quarter < 1.0 - MODEL_BAND,
+                        "path {i}, stage {st}, row {k}: {quarter} at a quarter point"
+                    );
+                }
+            }
+        }
+    }
+    // Most rows' stages are far (97 % on the bench's path).
+    assert!(screened * 10 > stages * 9, "{screened} of {stages}");
+}
+
 /// A continuous solve in the memory of an earlier one (`Problem::solve_reusing`: no fresh
 /// pages for an online planner) gives the solve in fresh memory, bit for bit, whatever the
 /// earlier problem was: its own, one with fewer stages and no general rows, one with more.
