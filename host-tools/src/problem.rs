@@ -1056,8 +1056,10 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     /// The largest constraint ratio over the whole trajectory of `sol` and where: every
     /// stage (cut at the path's breakpoints) checked as the continuous solve checks it
     /// ([`toptrack_core::topp::continuous::stage_max_ratio`]: five samples per piece, a quartic
-    /// through them where a row comes near its limit). For any solution, also one found at
-    /// the gridpoints only.
+    /// through them where a row comes near its limit), every general row at all five (the
+    /// solve's check leaves out those far from their limits,
+    /// [`toptrack_core::topp::continuous::FAR_BAND`]). For any solution, also one found at the
+    /// gridpoints only.
     pub fn max_ratio_continuous(&self, sol: &Solution<R>) -> (f64, f64) {
         use toptrack_core::topp::RowSource as _;
         let bounds = self.row_bounds();

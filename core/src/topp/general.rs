@@ -14,7 +14,9 @@
 //! into each stage's LP rows in `(x, y)` once per solve, by the same forms as the fixed rows
 //! (`g₀`, `g₁`, `g_m ± (g₀ − g₁)/2`, see [`super::constraints`]). Every pass then reads stage
 //! i's rows as one contiguous slice after its own ([`crate::lp2d::maximize_parts`]): Seidel's
-//! loop stays one check per row, in memory order.
+//! loop stays one check per row, in memory order. Each row has a key ([`row_key`]: which row,
+//! which form), so that a row active at one stage's optimum warm-starts the next stage's LP
+//! at its own place there.
 //!
 //! Most rows of a polytope cannot bind at a given point: the point's fixed rows (joint
 //! velocity, acceleration, torque) already confine `(u, x)` to a small polygon, and a facet far
