@@ -127,11 +127,8 @@ fn bench_phases(c: &mut Criterion, name: &str, problem: &toptrack_tools::problem
 /// rows (exact: 570; the 60-vertex approximation: 1 999), setup (coefficients) and solve at
 /// the gridpoints, and the whole continuous solve; plus building the exact polytope.
 fn bench_grasp(c: &mut Criterion) {
-    use toptrack_core::topp::{JointBounds, JointConstraints, Scheme};
-    use toptrack_tools::experiment::{DENSO_ACCELERATION_LIMITS, experiment, path_toml};
+    use toptrack_tools::experiment::{experiment, path_toml, retime_problem};
     use toptrack_tools::grasp::{DEFAULT_GUIDING_SAMPLES, Grasp, GraspRows, THESIS_NOTEBOOK_TOML};
-    use toptrack_tools::problem::Problem;
-    use toptrack_tools::task_space::{BallPolytope, DEFAULT_BALL_ERROR, TaskSpace};
     let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
     let mut group = c.benchmark_group("grasp");
     group.sample_size(10);
@@ -158,25 +155,7 @@ fn bench_grasp(c: &mut Criterion) {
         ("approx_60_vertices_1999_rows", &approx),
     ] {
         let rows = GraspRows::new(&grasp, &chain, polytope, robot.gravity_vector()).unwrap();
-        let urdf = robot.limits();
-        let limits = JointConstraints {
-            velocity: JointBounds::symmetric(core::array::from_fn(|j| urdf[j].velocity)),
-            acceleration: Some(JointBounds::symmetric(DENSO_ACCELERATION_LIMITS)),
-            torque: None,
-        };
-        let ball = BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap();
-        let task = TaskSpace::new(robot.clone(), Vec::new(), Vec::new(), ball, Some(rows));
-        let problem = Problem::<6, 12>::for_robot(
-            robot.clone(),
-            6,
-            &path,
-            100,
-            Scheme::Interpolation,
-            limits,
-        )
-        .unwrap()
-        .with_task_space(task)
-        .unwrap();
+        let problem = retime_problem(&robot, &path, Some(&rows)).unwrap();
         bench_phases(c, &format!("retime_pick_place_path/{name},N=100"), &problem);
     }
 }

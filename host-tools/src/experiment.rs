@@ -275,14 +275,14 @@ pub fn path_toml(name: &str, waypoints: &[[f64; 6]]) -> String {
     )
 }
 
-/// Retime `path` under the joint limits and, if given, the grasp rows; the duration, the
-/// largest exact grasp-row ratio sampled every [`CHECK_DT_S`], and the trajectory every 1 ms.
-fn retime(
+/// The problem of one retime: `path` on [`N_STAGES`] stages, interpolation, the URDF's joint
+/// velocities and [`DENSO_ACCELERATION_LIMITS`], and, if given, the grasp rows (what the
+/// benchmarks and tests of the retime solve too).
+pub fn retime_problem(
     robot: &Robot<6>,
     path: &PathFile,
     grasp: Option<&GraspRows>,
-    exact: &GraspRows,
-) -> Result<(f64, f64, Trace)> {
+) -> Result<Problem<6, 12>> {
     let urdf = robot.limits();
     let limits = JointConstraints {
         velocity: JointBounds::symmetric(core::array::from_fn(|j| urdf[j].velocity)),
@@ -302,6 +302,18 @@ fn retime(
         let task = TaskSpace::new(robot.clone(), Vec::new(), Vec::new(), ball, Some(g.clone()));
         problem = problem.with_task_space(task)?;
     }
+    Ok(problem)
+}
+
+/// Retime `path` under the joint limits and, if given, the grasp rows; the duration, the
+/// largest exact grasp-row ratio sampled every [`CHECK_DT_S`], and the trajectory every 1 ms.
+fn retime(
+    robot: &Robot<6>,
+    path: &PathFile,
+    grasp: Option<&GraspRows>,
+    exact: &GraspRows,
+) -> Result<(f64, f64, Trace)> {
+    let problem = retime_problem(robot, path, grasp)?;
     let sol = problem.solve_with(LimitsAt::Continuous)?;
     let mut ratio: f64 = 0.0;
     let mut trace = Trace::default();

@@ -675,23 +675,15 @@ fn the_pick_and_place_experiment_holds_the_object_with_the_exact_rows_on_every_p
 fn a_grasp_row_far_from_its_limit_at_a_stages_ends_and_midpoint_stays_far_between() {
     use toptrack_core::topp::continuous::{FAR_BAND, MODEL_BAND, stage_sample_x};
     use toptrack_core::topp::general::{ratio, value_at_ratio};
-    use toptrack_tools::experiment::{DENSO_ACCELERATION_LIMITS, experiment, path_toml};
+    use toptrack_tools::experiment::{experiment, path_toml, retime_problem};
     use toptrack_tools::grasp::{Grasp, GraspRows, THESIS_NOTEBOOK_TOML};
     use toptrack_tools::pathfile::PathFile;
-    use toptrack_tools::problem::Problem;
-    use toptrack_tools::task_space::TaskSpace;
     let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
     let report = experiment(&grasp, 20, 1).unwrap();
     let exact = grasp.exact().unwrap();
     let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
     let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
     let rows = GraspRows::new(&grasp, &chain, &exact, robot.gravity_vector()).unwrap();
-    let urdf = robot.limits();
-    let limits = JointConstraints {
-        velocity: JointBounds::symmetric(core::array::from_fn(|j| urdf[j].velocity)),
-        acceleration: Some(JointBounds::symmetric(DENSO_ACCELERATION_LIMITS)),
-        torque: None,
-    };
     let (mut screened, mut stages) = (0_usize, 0_usize);
     for (i, p) in report.paths.iter().enumerate() {
         let waypoints: Vec<[f64; 6]> = p
@@ -700,25 +692,7 @@ fn a_grasp_row_far_from_its_limit_at_a_stages_ends_and_midpoint_stays_far_betwee
             .map(|w| core::array::from_fn(|j| w[j]))
             .collect();
         let path = PathFile::parse(&path_toml("p", &waypoints)).unwrap();
-        let ball = BallPolytope::with_error(DEFAULT_BALL_ERROR).unwrap();
-        let task = TaskSpace::new(
-            robot.clone(),
-            Vec::new(),
-            Vec::new(),
-            ball,
-            Some(rows.clone()),
-        );
-        let problem = Problem::<6, 12>::for_robot(
-            robot.clone(),
-            6,
-            &path,
-            100,
-            Scheme::Interpolation,
-            limits,
-        )
-        .unwrap()
-        .with_task_space(task)
-        .unwrap();
+        let problem = retime_problem(&robot, &path, Some(&rows)).unwrap();
         let sol = problem.solve().unwrap();
         let source = problem.rows();
         let limit = source.general_limits();
