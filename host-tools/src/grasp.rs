@@ -33,7 +33,7 @@ use anyhow::{Context, Result};
 use toptrack_core::dynamics::{FrameRef, Robot, Vec3};
 use toptrack_core::grasp::GraspConstraint;
 use toptrack_core::path::PathPoint;
-use toptrack_core::topp::RowCoefficients;
+use toptrack_core::topp::VectorCoefficients;
 use toptrack_rt::sim::SplitMix64;
 
 pub use crate::grasp_file::{Cup, Grasp, Object, THESIS_NOTEBOOK_TOML, Wrench};
@@ -277,22 +277,19 @@ impl GraspRows {
             .map_err(|e| anyhow::anyhow!("{e}"))
     }
 
-    /// The general rows' coefficients at `pt` into `out` (one per facet).
-    pub fn fill<const D: usize>(
+    /// The vector the general rows bound at `pt`, the wrench ([`GraspRows::wrench_coefficients`]);
+    /// NaN where it cannot be evaluated (the solve then refuses the rows).
+    pub fn vector<const D: usize>(
         &self,
         robot: &Robot<D>,
         pt: &PathPoint<D>,
-        out: &mut [RowCoefficients],
-    ) {
-        let Ok([a, b, c]) = self.wrench_coefficients(robot, pt) else {
-            return;
-        };
-        for (o, f) in out.iter_mut().zip(&self.facets) {
-            *o = RowCoefficients {
-                a: f.dot(&a),
-                b: f.dot(&b),
-                c: f.dot(&c),
-            };
+    ) -> VectorCoefficients {
+        match self.wrench_coefficients(robot, pt) {
+            Ok([a, b, c]) => VectorCoefficients { a, b, c },
+            Err(_) => VectorCoefficients {
+                a: [f64::NAN; 6],
+                ..VectorCoefficients::ZERO
+            },
         }
     }
 

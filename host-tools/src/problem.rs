@@ -17,8 +17,8 @@ use toptrack_core::topp::continuous::GeneralBuffers;
 use toptrack_core::topp::profile::{self, Sampler};
 use toptrack_core::topp::{
     self, ContinuousBuffers, ContinuousSolution, GeneralRows, Gridpoint, Instance, Interval,
-    JointBounds, JointConstraints, PreparedGrid, RowBounds, RowCoefficients, RowSource, Scheme,
-    ToppError,
+    JointBounds, JointConstraints, Polytopes, PreparedGrid, RowBounds, RowSource, Scheme,
+    ToppError, VectorCoefficients,
 };
 
 use crate::anchor::{AnchorInstance, Family};
@@ -224,6 +224,18 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         self.task.as_ref().map_or(&[], |t| t.general_limits())
     }
 
+    /// The general rows' polytopes.
+    pub fn general_polytopes(&self) -> Polytopes<'_> {
+        self.task
+            .as_ref()
+            .map_or(Polytopes::NONE, |t| t.polytopes())
+    }
+
+    /// The vectors the general rows bound, per point (V).
+    pub fn general_vectors(&self) -> usize {
+        self.general_polytopes().vectors()
+    }
+
     /// Torque-limited planning for a URDF robot along a path file with `n_stages` uniform
     /// stages: `limits` as resolved by the caller (the URDF's and the command line's).
     pub fn for_robot(
@@ -294,14 +306,17 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         }
     }
 
-    /// Setup of the general rows: their coefficients at every gridpoint into `general`
-    /// ([`Problem::general_rows`] per gridpoint, point-major).
-    pub fn setup_general(&self, general: &mut [RowCoefficients]) {
-        let (Some(task), m) = (&self.task, self.general_rows()) else {
+    /// Setup of the general rows: their vectors' coefficients at every gridpoint into `general`
+    /// ([`Problem::general_vectors`] per gridpoint, point-major).
+    pub fn setup_general(&self, general: &mut [VectorCoefficients]) {
+        let (Some(task), nv) = (&self.task, self.general_vectors()) else {
             return;
         };
+        if nv == 0 {
+            return;
+        }
         let mut cursor = 0;
-        for (&s, out) in self.s.iter().zip(general.chunks_mut(m)) {
+        for (&s, out) in self.s.iter().zip(general.chunks_mut(nv)) {
             task.fill_general(&self.path.eval_with_cursor(s, &mut cursor), out);
         }
     }
@@ -337,20 +352,13 @@ impl<const D: usize, const R: usize> RowSource<R> for ProblemRows<'_, D, R> {
         self.problem.path.breakpoints()
     }
 
-    fn general_limits(&self) -> &[f64] {
-        self.problem.general_limits()
+    fn general_polytopes(&self) -> Polytopes<'_> {
+        self.problem.general_polytopes()
     }
 
-    fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
+    fn fill_general(&self, s: f64, left: bool, out: &mut [VectorCoefficients]) {
         if let Some(task) = &self.problem.task {
             task.fill_general(&self.problem.point(s, left), out);
-        }
-    }
-
-    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
-        match &self.problem.task {
-            Some(task) => task.general_values(&self.problem.point(s, left), u, x, rows, out),
-            None => out.fill(f64::NAN),
         }
     }
 }
@@ -397,7 +405,7 @@ pub struct Solution<const R: usize> {
     /// The stage LP rows of the general (task-space, grasp) rows
     /// ([`topp::general::build_stages`], pruned); empty without them.
     pub general: OwnedStages,
-    /// The general rows' limits and coefficients at the points of the grid, from which
+    /// The general rows' polytopes and vectors at the points of the grid, from which
     /// `general` was built ([`Solution::general_stages_scaled`]); empty without them.
     pub general_rows: OwnedGeneralRows,
 }
@@ -424,18 +432,51 @@ impl OwnedStages {
     }
 }
 
-/// General rows, owned ([`GeneralRows`]): the limits and the coefficients at the gridpoints,
-/// the stage midpoints and the stage ends (the last two empty at the gridpoints only).
+/// General rows, owned ([`GeneralRows`]): the polytopes and the vectors' coefficients at the
+/// gridpoints, the stage midpoints and the stage ends (the last two empty at the gridpoints
+/// only).
 #[derive(Debug, Clone, Default)]
 pub struct OwnedGeneralRows {
+    /// The rows' normals ([`Polytopes::normals`]).
+    pub normals: Vec<[f64; topp::general::VECTOR_DIM]>,
     /// The limits `g_k`.
     pub limit: Vec<f64>,
+    /// Where each vector's rows end.
+    pub vector_ends: Vec<usize>,
     /// At the gridpoints, point-major.
-    pub grid: Vec<RowCoefficients>,
+    pub grid: Vec<VectorCoefficients>,
     /// At the stage midpoints.
-    pub mid: Vec<RowCoefficients>,
+    pub mid: Vec<VectorCoefficients>,
     /// At the stage ends from inside.
-    pub end: Vec<RowCoefficients>,
+    pub end: Vec<VectorCoefficients>,
+}
+
+impl OwnedGeneralRows {
+    /// Owned copies of `polytopes` with the vectors `grid`, `mid`, `end`.
+    fn new(
+        polytopes: &Polytopes<'_>,
+        grid: Vec<VectorCoefficients>,
+        mid: Vec<VectorCoefficients>,
+        end: Vec<VectorCoefficients>,
+    ) -> Self {
+        OwnedGeneralRows {
+            normals: polytopes.normals.to_vec(),
+            limit: polytopes.limit.to_vec(),
+            vector_ends: polytopes.vector_ends.to_vec(),
+            grid,
+            mid,
+            end,
+        }
+    }
+
+    /// The polytopes.
+    pub fn polytopes(&self) -> Polytopes<'_> {
+        Polytopes {
+            normals: &self.normals,
+            limit: &self.limit,
+            vector_ends: &self.vector_ends,
+        }
+    }
 }
 
 /// Wall-clock time of each phase of a solve \[µs\].
@@ -513,7 +554,10 @@ impl<const R: usize> Solution<R> {
         }
         let limit: Vec<f64> = g.limit.iter().map(|l| l * factor).collect();
         let rows = GeneralRows {
-            limit: &limit,
+            polytopes: Polytopes {
+                limit: &limit,
+                ..g.polytopes()
+            },
             grid: &g.grid,
             mid: &g.mid,
             end: &g.end,
@@ -582,8 +626,8 @@ pub struct Buffers<const R: usize> {
     pub t: Vec<f64>,
     /// Path velocities at the gridpoints, `ṡ = √x`.
     pub sd: Vec<f64>,
-    /// The general rows' coefficients at the gridpoints (point-major).
-    pub general: Vec<RowCoefficients>,
+    /// The general rows' vectors at the gridpoints (point-major).
+    pub general: Vec<VectorCoefficients>,
     /// Their stage LP rows.
     pub general_stages: Vec<Row>,
     /// The stage rows' keys.
@@ -596,10 +640,10 @@ impl<const R: usize> Buffers<R> {
     /// Buffers for `problem`.
     pub fn new<const D: usize>(problem: &Problem<D, R>) -> Self {
         let n = problem.n_stages();
-        let m = problem.general_rows();
+        let (m, nv) = (problem.general_rows(), problem.general_vectors());
         let per_stage = topp::general::rows_per_stage(m, problem.scheme, false);
         Buffers {
-            general: vec![RowCoefficients::ZERO; (n + 1) * m],
+            general: vec![VectorCoefficients::ZERO; (n + 1) * nv],
             general_stages: vec![Row::ZERO; n * per_stage],
             general_keys: vec![0; n * per_stage],
             general_ends: vec![0; if m > 0 { n } else { 0 }],
@@ -625,9 +669,10 @@ pub struct ContinuousStore<const R: usize> {
     k: Vec<Interval>,
     x: Vec<f64>,
     u: Vec<f64>,
-    general_grid: Vec<RowCoefficients>,
-    general_midpoints: Vec<RowCoefficients>,
-    general_ends: Vec<RowCoefficients>,
+    general_grid: Vec<VectorCoefficients>,
+    general_midpoints: Vec<VectorCoefficients>,
+    general_ends: Vec<VectorCoefficients>,
+    general_vectors: Vec<VectorCoefficients>,
     general_values: Vec<f64>,
     general_near: Vec<u32>,
     general_stage_rows: Vec<Row>,
@@ -636,9 +681,10 @@ pub struct ContinuousStore<const R: usize> {
 }
 
 impl<const R: usize> ContinuousStore<R> {
-    /// Room for `capacity` gridpoints (≥ 2), `m` general rows per point and `stage_rows` of
-    /// their stage rows (`4m` per stage at most, far fewer pruned: [`GeneralBuffers`]).
-    pub fn new(capacity: usize, m: usize, stage_rows: usize) -> Self {
+    /// Room for `capacity` gridpoints (≥ 2), `m` general rows on `v` vectors per point and
+    /// `stage_rows` of their stage rows (`4m` per stage at most, far fewer pruned:
+    /// [`GeneralBuffers`]).
+    pub fn new(capacity: usize, m: usize, v: usize, stage_rows: usize) -> Self {
         ContinuousStore {
             grid: Vec::new(),
             midpoints: Vec::new(),
@@ -651,13 +697,14 @@ impl<const R: usize> ContinuousStore<R> {
             general_grid: Vec::new(),
             general_midpoints: Vec::new(),
             general_ends: Vec::new(),
+            general_vectors: Vec::new(),
             general_values: Vec::new(),
             general_near: Vec::new(),
             general_stage_rows: Vec::new(),
             general_stage_keys: Vec::new(),
             general_stage_ends: Vec::new(),
         }
-        .refit(capacity, m, stage_rows)
+        .refit(capacity, m, v, stage_rows)
     }
 
     /// The buffers of a continuous solve's `sol`, for the next solve ([`Problem::solve_reusing`]):
@@ -676,6 +723,7 @@ impl<const R: usize> ContinuousStore<R> {
             general_grid: sol.general_rows.grid,
             general_midpoints: sol.general_rows.mid,
             general_ends: sol.general_rows.end,
+            general_vectors: Vec::new(),
             general_values: Vec::new(),
             general_near: Vec::new(),
             general_stage_rows: sol.general.rows,
@@ -684,16 +732,17 @@ impl<const R: usize> ContinuousStore<R> {
         }
     }
 
-    /// The buffers resized for [`ContinuousStore::new`]'s `(capacity, m, stage_rows)`: what they
-    /// hold is kept (a solve writes every entry before it reads it), only a longer buffer's
-    /// new entries are written.
-    fn refit(mut self, capacity: usize, m: usize, stage_rows: usize) -> Self {
+    /// The buffers resized for [`ContinuousStore::new`]'s `(capacity, m, v, stage_rows)`: what
+    /// they hold is kept (a solve writes every entry before it reads it), only a longer
+    /// buffer's new entries are written.
+    fn refit(mut self, capacity: usize, m: usize, v: usize, stage_rows: usize) -> Self {
         let c = capacity.max(2);
         let gp = Gridpoint::new(0.0);
-        let zero = RowCoefficients::ZERO;
-        self.general_grid.resize(c * m, zero);
-        self.general_midpoints.resize((c - 1) * m, zero);
-        self.general_ends.resize((c - 1) * m, zero);
+        let zero = VectorCoefficients::ZERO;
+        self.general_grid.resize(c * v, zero);
+        self.general_midpoints.resize((c - 1) * v, zero);
+        self.general_ends.resize((c - 1) * v, zero);
+        self.general_vectors.resize(v, zero);
         self.general_values.resize(5 * m, 0.0);
         self.general_near.resize(m, 0);
         self.general_stage_rows.resize(stage_rows, Row::ZERO);
@@ -726,6 +775,7 @@ impl<const R: usize> ContinuousStore<R> {
                 grid: &mut self.general_grid,
                 midpoints: &mut self.general_midpoints,
                 ends: &mut self.general_ends,
+                vectors: &mut self.general_vectors,
                 values: &mut self.general_values,
                 near: &mut self.general_near,
                 stage_rows: &mut self.general_stage_rows,
@@ -736,12 +786,12 @@ impl<const R: usize> ContinuousStore<R> {
     }
 
     /// The first `n` stages' grid, midpoints, sets and profile, with the profile in time.
-    /// With the general rows (limits `limit`; none: empty) and their stage rows.
+    /// With the general rows (`polytopes`; none: empty) and their stage rows.
     fn into_solution(
         mut self,
         refinement: ContinuousSolution,
         mut timing: PhaseTimes,
-        limit: &[f64],
+        polytopes: &Polytopes<'_>,
     ) -> Result<Solution<R>, ToppError> {
         let t0 = std::time::Instant::now();
         let n = refinement.n_stages;
@@ -780,16 +830,16 @@ impl<const R: usize> ContinuousStore<R> {
                 }
             },
             general_rows: {
-                let m = limit.len();
-                self.general_grid.truncate((n + 1) * m);
-                self.general_midpoints.truncate(n * m);
-                self.general_ends.truncate(n * m);
-                OwnedGeneralRows {
-                    limit: limit.to_vec(),
-                    grid: self.general_grid,
-                    mid: self.general_midpoints,
-                    end: self.general_ends,
-                }
+                let nv = polytopes.vectors();
+                self.general_grid.truncate((n + 1) * nv);
+                self.general_midpoints.truncate(n * nv);
+                self.general_ends.truncate(n * nv);
+                OwnedGeneralRows::new(
+                    polytopes,
+                    self.general_grid,
+                    self.general_midpoints,
+                    self.general_ends,
+                )
             },
         })
     }
@@ -889,27 +939,29 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     /// between them would find no admissible `u` at `s*`: a gridpoint there makes the sets
     /// hold it. Sorted, at most one per stage (the lowest bound's).
     pub fn general_notches(&self, sol: &Solution<R>) -> Vec<f64> {
-        let m = self.general_rows();
         let g = &sol.general_rows;
+        let polytopes = g.polytopes();
+        let nv = polytopes.vectors();
         let (Some(task), n) = (&self.task, sol.n_stages()) else {
             return Vec::new();
         };
-        if m == 0 || g.grid.len() != (n + 1) * m {
+        if nv == 0 || g.grid.len() != (n + 1) * nv {
             return Vec::new();
         }
         let mut found = Vec::new();
-        let mut at = vec![RowCoefficients::ZERO; m];
+        let mut at = vec![VectorCoefficients::ZERO; nv];
         for i in 0..n {
             let (s0, s1) = (sol.s[i], sol.s[i + 1]);
             let sm = 0.5 * (s0 + s1);
             let chord_at =
                 |s: f64| sol.k[i].hi + (sol.k[i + 1].hi - sol.k[i].hi) * (s - s0) / (s1 - s0);
             let mut lowest: Option<(f64, f64)> = None;
-            for k in 0..m {
-                let here = g.grid[i * m + k];
-                let next = g.grid[(i + 1) * m + k];
-                let samples = match g.mid.get(i * m + k) {
-                    Some(&mid) => [(s0, here), (sm, mid), (s1, next)],
+            for (k, normal) in polytopes.normals.iter().enumerate() {
+                let v = polytopes.vector_of(k);
+                let row = |w: &[VectorCoefficients], j: usize| w[j * nv + v].row(normal);
+                let (here, next) = (row(&g.grid, i), row(&g.grid, i + 1));
+                let samples = match g.mid.get(i * nv + v) {
+                    Some(mid) => [(s0, here), (sm, mid.row(normal)), (s1, next)],
                     None => [(s0, here), (s1, next), (s1, next)],
                 };
                 for pair in samples.windows(2) {
@@ -926,7 +978,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                         continue;
                     }
                     task.fill_general(&self.path.eval(s_star), &mut at);
-                    let c = at[k];
+                    let c = at[v].row(normal);
                     if c.b <= 0.0 {
                         continue;
                     }
@@ -949,13 +1001,13 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         mut memory: Option<ContinuousStore<R>>,
     ) -> Result<Solution<R>, ToppError> {
         let bounds = self.row_bounds();
-        let m = self.general_rows();
+        let (m, nv) = (self.general_rows(), self.general_vectors());
         let mut capacity = first_capacity(s.len(), self.path.breakpoints().len());
         let mut stage_rows = first_stage_rows(capacity, m);
         loop {
             let mut store = match memory.take() {
-                Some(store) => store.refit(capacity, m, stage_rows),
-                None => ContinuousStore::<R>::new(capacity, m, stage_rows),
+                Some(store) => store.refit(capacity, m, nv, stage_rows),
+                None => ContinuousStore::<R>::new(capacity, m, nv, stage_rows),
             };
             let mut timing = PhaseTimes::default();
             let refined = {
@@ -969,7 +1021,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 refined
             };
             match refined {
-                Ok(sol) => return store.into_solution(sol, timing, self.general_limits()),
+                Ok(sol) => return store.into_solution(sol, timing, &self.general_polytopes()),
                 Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
                     capacity = 2 * gridpoints;
                     stage_rows = stage_rows.max(first_stage_rows(capacity, m));
@@ -1044,12 +1096,12 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                     ends: buf.general_ends,
                 }
             },
-            general_rows: OwnedGeneralRows {
-                limit: self.general_limits().to_vec(),
-                grid: buf.general,
-                mid: Vec::new(),
-                end: Vec::new(),
-            },
+            general_rows: OwnedGeneralRows::new(
+                &self.general_polytopes(),
+                buf.general,
+                Vec::new(),
+                Vec::new(),
+            ),
         })
     }
 
@@ -1067,10 +1119,10 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         let breaks = self.path.breakpoints();
         let (mut best, mut best_s) = (0.0_f64, sol.s.first().copied().unwrap_or(0.0));
         let mut pts = [Gridpoint::<R>::new(0.0); 5];
-        let limit = self.general_limits();
-        let m = limit.len();
+        let polytopes = self.general_polytopes();
+        let m = polytopes.m();
         let mut general = vec![0.0; 5 * m];
-        let every_row: Vec<u32> = (0..m).filter_map(|k| u32::try_from(k).ok()).collect();
+        let mut vectors = vec![VectorCoefficients::ZERO; polytopes.vectors()];
         for i in 0..sol.n_stages() {
             let (s0, s1, x0, u) = (sol.s[i], sol.s[i + 1], sol.x[i], sol.u[i]);
             let mut cuts = vec![s0];
@@ -1093,11 +1145,13 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                     for (j, out) in general.chunks_mut(m).enumerate() {
                         let at = a + 0.25 * j as f64 * (b - a);
                         let x = topp::continuous::stage_sample_x(xa, xb, j);
-                        rows.general_values(at, j == 4, u, x, &every_row, out);
+                        rows.fill_general(at, j == 4, &mut vectors);
+                        polytopes.values_at(&vectors, u, x, out);
                     }
                     let v: Vec<&[f64]> = general.chunks(m).collect();
                     let samples = [v[0], v[1], v[2], v[3], v[4]];
-                    let (r, sigma) = topp::continuous::general_stage_max_ratio(&samples, limit);
+                    let (r, sigma) =
+                        topp::continuous::general_stage_max_ratio(&samples, polytopes.limit);
                     if r > best || r.is_nan() {
                         (best, best_s) = (r, a + sigma * (b - a));
                     }
@@ -1110,10 +1164,10 @@ impl<const D: usize, const R: usize> Problem<D, R> {
     /// Solve at the gridpoints into `buf` (after [`Problem::setup`] into `buf.grid`).
     pub fn solve_into(&self, bounds: &RowBounds<R>, buf: &mut Buffers<R>) -> Result<(), ToppError> {
         let mut instance = Instance::new(&buf.grid, bounds, self.scheme);
-        let limit = self.general_limits();
-        if !limit.is_empty() {
+        let polytopes = self.general_polytopes();
+        if polytopes.m() > 0 {
             let rows = GeneralRows {
-                limit,
+                polytopes,
                 grid: &buf.general,
                 mid: &[],
                 end: &[],
@@ -1173,18 +1227,18 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             );
             ratio = ratio.max(r);
         }
-        let limit = self.general_limits();
-        if !limit.is_empty() {
+        let polytopes = self.general_polytopes();
+        if polytopes.m() > 0 {
             let rows = self.rows();
-            let mut c = vec![RowCoefficients::ZERO; limit.len()];
+            let mut w = vec![VectorCoefficients::ZERO; polytopes.vectors()];
             for i in 0..sol.n_stages() {
                 let (u, x) = (sol.u[i], sol.x[i]);
-                rows.fill_general(sol.s[i], false, &mut c);
-                ratio = ratio.max(topp::general::max_ratio_at(limit, &c, u, x).0);
+                rows.fill_general(sol.s[i], false, &mut w);
+                ratio = ratio.max(polytopes.max_ratio_at(&w, u, x).0);
                 if self.scheme == Scheme::Interpolation {
-                    rows.fill_general(sol.s[i + 1], false, &mut c);
+                    rows.fill_general(sol.s[i + 1], false, &mut w);
                     let y = sol.x[i + 1];
-                    ratio = ratio.max(topp::general::max_ratio_at(limit, &c, u, y).0);
+                    ratio = ratio.max(polytopes.max_ratio_at(&w, u, y).0);
                 }
             }
         }

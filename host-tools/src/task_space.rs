@@ -6,15 +6,16 @@
 //! ([`toptrack_core::topp::task_space::FrameSpeedLimit`]). The acceleration limit `‖a‖ ≤ A`,
 //! a ball, is approximated from inside by a polytope whose facets are tangent-plane rows
 //! `n_k · a ≤ A / ρ` ([`BallPolytope`]), general rows of the core
-//! ([`toptrack_core::topp::task_space::FrameAccelerationLimit`]): every acceleration it admits
+//! ([`toptrack_core::topp::task_space::acceleration_vector`]): every acceleration it admits
 //! is within the ball, and it admits every acceleration up to `A / ρ` in any direction, so it
 //! is conservative by at most `1 − 1/ρ` of the limit — the stated error.
 
 use anyhow::Result;
 use toptrack_core::dynamics::{FrameRef, Robot, Vec3};
 use toptrack_core::path::PathPoint;
-use toptrack_core::topp::task_space::{FrameAccelerationLimit, FrameSpeedLimit};
-use toptrack_core::topp::{Gridpoint, RowCoefficients};
+use toptrack_core::topp::general::VECTOR_DIM;
+use toptrack_core::topp::task_space::{FrameSpeedLimit, acceleration_normal, acceleration_vector};
+use toptrack_core::topp::{Gridpoint, Polytopes, VectorCoefficients};
 
 use crate::grasp::GraspRows;
 use crate::input::{bad, ensure_input};
@@ -277,6 +278,11 @@ pub struct TaskSpace<const D: usize> {
     /// The general rows' limits: `A/ρ` for each acceleration limit's facets, in order, then
     /// the grasp's facet offsets.
     limits: Vec<f64>,
+    /// Their normals: each acceleration limit's facets (a linear acceleration's three
+    /// components), then the grasp's (a wrench).
+    normals: Vec<[f64; VECTOR_DIM]>,
+    /// Where each vector's rows end: one vector per acceleration limit, then the grasp's.
+    vector_ends: Vec<usize>,
 }
 
 impl<const D: usize> TaskSpace<D> {
@@ -292,8 +298,16 @@ impl<const D: usize> TaskSpace<D> {
             .iter()
             .flat_map(|a| std::iter::repeat_n(a.max / ball.rho, ball.normals.len()))
             .collect();
+        let mut normals: Vec<[f64; VECTOR_DIM]> = Vec::with_capacity(limits.len());
+        let mut vector_ends = Vec::new();
+        for _ in &accelerations {
+            normals.extend(ball.normals.iter().map(|&n| acceleration_normal(n)));
+            vector_ends.push(normals.len());
+        }
         if let Some(g) = &grasp {
             limits.extend(g.limits());
+            normals.extend(g.facets.iter().map(|f| f.normal));
+            vector_ends.push(normals.len());
         }
         TaskSpace {
             robot,
@@ -302,6 +316,17 @@ impl<const D: usize> TaskSpace<D> {
             ball,
             grasp,
             limits,
+            normals,
+            vector_ends,
+        }
+    }
+
+    /// The general rows' polytopes: each acceleration limit's, then the grasp's.
+    pub fn polytopes(&self) -> Polytopes<'_> {
+        Polytopes {
+            normals: &self.normals,
+            limit: &self.limits,
+            vector_ends: &self.vector_ends,
         }
     }
 
@@ -335,61 +360,21 @@ impl<const D: usize> TaskSpace<D> {
         }
     }
 
-    /// The general rows' coefficients at `pt` into `out` (one per row).
-    pub fn fill_general(&self, pt: &PathPoint<D>, out: &mut [RowCoefficients]) {
-        let m = self.ball.normals.len();
-        let (accel, grasp) = out.split_at_mut((m * self.accelerations.len()).min(out.len()));
-        if let Some(g) = &self.grasp {
-            g.fill(&self.robot, pt, grasp);
+    /// The general rows' vectors at `pt` into `out` (one per vector of
+    /// [`TaskSpace::polytopes`]); NaN for a frame that cannot be evaluated (the solve then
+    /// refuses the rows).
+    pub fn fill_general(&self, pt: &PathPoint<D>, out: &mut [VectorCoefficients]) {
+        let (accel, grasp) = out.split_at_mut(self.accelerations.len().min(out.len()));
+        if let (Some(g), Some(o)) = (&self.grasp, grasp.first_mut()) {
+            *o = g.vector(&self.robot, pt);
         }
-        for (limit, chunk) in self.accelerations.iter().zip(accel.chunks_mut(m)) {
-            if let Ok(c) = self.robot.frame_path_coefficients(limit.frame, pt) {
-                let rows = FrameAccelerationLimit {
-                    frame: limit.frame,
-                    normals: &self.ball.normals,
-                    limit: &[],
-                };
-                rows.fill(&c, chunk);
-            }
-        }
-    }
-
-    /// The values `a_k u + b_k x + c_k` at `pt` of the general rows `rows` (indices, in the
-    /// order of [`TaskSpace::fill_general`]) into `out` (`out[j]` of row `rows[j]`), at a
-    /// fraction of the cost of the coefficients: each polytope's vector once (for a run of rows
-    /// of one polytope), then one product per row. NaN for a row that does not exist or whose
-    /// frame cannot be evaluated.
-    pub fn general_values(&self, pt: &PathPoint<D>, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
-        let m = self.ball.normals.len();
-        let accel_rows = m * self.accelerations.len();
-        // The vector of the polytope the last row was on: (frame limit, acceleration).
-        let mut acceleration: Option<(usize, Option<Vec3>)> = None;
-        let mut wrench = None;
-        for (o, &k) in out.iter_mut().zip(rows) {
-            let k = k as usize;
-            *o = if k < accel_rows {
-                let (limit, normal) = (k / m, k % m);
-                if acceleration.is_none_or(|(l, _)| l != limit) {
-                    let c = self
-                        .robot
-                        .frame_path_coefficients(self.accelerations[limit].frame, pt);
-                    let a = c
-                        .ok()
-                        .map(|c| c.velocity.lin * u + c.acceleration_x.lin * x);
-                    acceleration = Some((limit, a));
-                }
-                match acceleration {
-                    Some((_, Some(a))) => Vec3(self.ball.normals[normal]).dot(a),
-                    _ => f64::NAN,
-                }
-            } else if let Some(g) = &self.grasp {
-                let w = wrench.get_or_insert_with(|| g.wrench_at(&self.robot, pt, u, x).ok());
-                match (w, g.facets.get(k - accel_rows)) {
-                    (Some(w), Some(f)) => f.dot(w),
-                    _ => f64::NAN,
-                }
-            } else {
-                f64::NAN
+        for (limit, o) in self.accelerations.iter().zip(accel) {
+            *o = match self.robot.frame_path_coefficients(limit.frame, pt) {
+                Ok(c) => acceleration_vector(&c),
+                Err(_) => VectorCoefficients {
+                    a: [f64::NAN; VECTOR_DIM],
+                    ..VectorCoefficients::ZERO
+                },
             };
         }
     }

@@ -17,7 +17,7 @@ use toptrack_core::lp2d::Row;
 use toptrack_core::path::Path as _;
 use toptrack_core::topp::{
     self, GeneralRows, Gridpoint, Instance, Interval, JointBounds, JointConstraints, PathRows,
-    RowBounds, RowCoefficients, RowSource, Scheme,
+    Polytopes, RowBounds, RowSource, Scheme, VectorCoefficients,
 };
 use toptrack_tests::paths::{PathClass, random_path};
 use toptrack_tests::rng::{Draw, SplitMix64};
@@ -29,31 +29,37 @@ use toptrack_tools::task_space::{BallPolytope, DEFAULT_BALL_ERROR, parse_frame_l
 const D: usize = 4;
 const R: usize = 2 * D;
 
-/// The joint acceleration limits of `limits` as general rows (`q̈_j ≤ hi_j`, `−q̈_j ≤ −lo_j`),
-/// the rest (velocities) as fixed rows.
+/// The joint acceleration limits of `limits` as general rows (`q̈_j ≤ hi_j`, `−q̈_j ≤ −lo_j`: a
+/// box polytope on the vector `q̈ = p′ u + p″ x`), the rest (velocities) as fixed rows.
 struct AccelerationAsGeneral<'a> {
     path: &'a HostPath<D>,
     velocity_only: JointConstraints<D>,
-    acceleration: JointBounds<D>,
     limit: Vec<f64>,
+    normals: Vec<[f64; topp::general::VECTOR_DIM]>,
+    /// One vector.
+    vector_ends: [usize; 1],
 }
 
 impl<'a> AccelerationAsGeneral<'a> {
     fn new(path: &'a HostPath<D>, limits: &JointConstraints<D>) -> Self {
         let acceleration = limits.acceleration.expect("acceleration limits");
         // The joints with limits (the padded ones have none).
-        let limit = (0..D)
-            .filter(|&j| acceleration.hi[j].is_finite())
+        let joints = (0..D).filter(|&j| acceleration.hi[j].is_finite());
+        let limit = joints
+            .clone()
             .flat_map(|j| [acceleration.hi[j], -acceleration.lo[j]])
             .collect();
+        let unit = |j: usize, sign: f64| core::array::from_fn(|i| if i == j { sign } else { 0.0 });
+        let normals: Vec<_> = joints.flat_map(|j| [unit(j, 1.0), unit(j, -1.0)]).collect();
         AccelerationAsGeneral {
             path,
             velocity_only: JointConstraints {
                 acceleration: None,
                 ..*limits
             },
-            acceleration,
             limit,
+            vector_ends: [normals.len()],
+            normals,
         }
     }
 }
@@ -72,31 +78,23 @@ impl RowSource<R> for AccelerationAsGeneral<'_> {
     fn breakpoints(&self) -> &[f64] {
         self.path.breakpoints()
     }
-    fn general_limits(&self) -> &[f64] {
-        &self.limit
+    fn general_polytopes(&self) -> Polytopes<'_> {
+        Polytopes {
+            normals: &self.normals,
+            limit: &self.limit,
+            vector_ends: &self.vector_ends,
+        }
     }
-    fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
+    fn fill_general(&self, s: f64, left: bool, out: &mut [VectorCoefficients]) {
         let pt = if left {
             self.path.eval_left(s)
         } else {
             self.path.eval(s)
         };
-        for j in (0..D).filter(|&j| self.acceleration.hi[j].is_finite()) {
-            let (a, b) = (pt.dq[j], pt.ddq[j]);
-            out[2 * j] = RowCoefficients { a, b, c: 0.0 };
-            out[2 * j + 1] = RowCoefficients {
-                a: -a,
-                b: -b,
-                c: 0.0,
-            };
-        }
-    }
-    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
-        let mut c = vec![RowCoefficients::ZERO; self.limit.len()];
-        self.fill_general(s, left, &mut c);
-        for (o, &k) in out.iter_mut().zip(rows) {
-            *o = c[k as usize].at(u, x);
-        }
+        let mut w = VectorCoefficients::ZERO;
+        w.a[..D].copy_from_slice(&pt.dq);
+        w.b[..D].copy_from_slice(&pt.ddq);
+        out[0] = w;
     }
 }
 
@@ -107,7 +105,7 @@ fn continuous<S: RowSource<R>>(
     bounds: &RowBounds<R>,
     scheme: Scheme,
 ) -> Result<(Vec<f64>, Vec<f64>), topp::ToppError> {
-    let m = source.general_limits().len();
+    let m = source.general_polytopes().m();
     continuous_with(source, s, bounds, scheme, 4 * (8 * s.len() + 64) * m)
 }
 
@@ -119,9 +117,10 @@ fn continuous_with<S: RowSource<R>>(
     scheme: Scheme,
     stage_rows: usize,
 ) -> Result<(Vec<f64>, Vec<f64>), topp::ToppError> {
-    let m = source.general_limits().len();
+    let polytopes = source.general_polytopes();
     let capacity = 8 * s.len() + 64;
-    let mut store = ContinuousStore::<R>::new(capacity, m, stage_rows);
+    let mut store =
+        ContinuousStore::<R>::new(capacity, polytopes.m(), polytopes.vectors(), stage_rows);
     let mut buf = store.lend();
     let sol = topp::solve_continuous(
         source,
@@ -149,10 +148,10 @@ fn at_gridpoints<S: RowSource<R>>(
     for (gp, &si) in grid.iter_mut().zip(s) {
         source.fill(si, gp);
     }
-    let limit = source.general_limits();
-    let m = limit.len();
-    let mut coef = vec![RowCoefficients::ZERO; (n + 1) * m];
-    for (&si, out) in s.iter().zip(coef.chunks_mut(m.max(1))) {
+    let polytopes = source.general_polytopes();
+    let (m, nv) = (polytopes.m(), polytopes.vectors());
+    let mut coef = vec![VectorCoefficients::ZERO; (n + 1) * nv];
+    for (&si, out) in s.iter().zip(coef.chunks_mut(nv.max(1))) {
         source.fill_general(si, false, out);
     }
     let (mut rows, mut ends) = (vec![Row::ZERO; 2 * n * m], vec![0; n]);
@@ -160,7 +159,7 @@ fn at_gridpoints<S: RowSource<R>>(
     let mut instance = Instance::new(&grid, bounds, scheme);
     if m > 0 {
         let general = GeneralRows {
-            limit,
+            polytopes,
             grid: &coef,
             mid: &[],
             end: &[],
@@ -695,15 +694,17 @@ fn a_grasp_row_far_from_its_limit_at_a_stages_ends_and_midpoint_stays_far_betwee
         let problem = retime_problem(&robot, &path, Some(&rows)).unwrap();
         let sol = problem.solve().unwrap();
         let source = problem.rows();
-        let limit = source.general_limits();
-        let every_row: Vec<u32> = (0..limit.len() as u32).collect();
+        let polytopes = source.general_polytopes();
+        let limit = polytopes.limit;
+        let mut w = vec![VectorCoefficients::ZERO; polytopes.vectors()];
         let mut v = vec![vec![0.0; limit.len()]; 5];
         for st in 0..sol.n_stages() {
             let (a, b) = (sol.s[st], sol.s[st + 1]);
             for (j, out) in v.iter_mut().enumerate() {
                 let x = stage_sample_x(sol.x[st], sol.x[st + 1], j);
                 let s = a + 0.25 * j as f64 * (b - a);
-                source.general_values(s, j == 4, sol.u[st], x, &every_row, out);
+                source.fill_general(s, j == 4, &mut w);
+                polytopes.values_at(&w, sol.u[st], x, out);
             }
             for (k, &g) in limit.iter().enumerate() {
                 let (f0, fm, f1) = (v[0][k], v[2][k], v[4][k]);

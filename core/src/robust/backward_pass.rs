@@ -381,11 +381,15 @@ mod tests {
     /// make the sets smaller than without them.
     #[test]
     fn general_rows_join_the_robust_sets() {
-        use crate::topp::general::{GeneralRows, RowCoefficients, build_stages, rows_per_stage};
+        use crate::topp::general::{
+            FIRST_COMPONENT, GeneralRows, Polytopes, RowCoefficients, VectorCoefficients,
+            build_stages, rows_per_stage,
+        };
         let (grid, bounds) = smooth_instance(40, None);
         // Two rows per point: a speed cap `x ≤ 2 + sin 4s` and an acceleration row.
         let m = 2;
-        let coefficients: Vec<RowCoefficients> = grid
+        // Each row on a vector of its own.
+        let coefficients: Vec<VectorCoefficients> = grid
             .iter()
             .flat_map(|g| {
                 let s = g.s;
@@ -401,12 +405,17 @@ mod tests {
                         c: 0.1,
                     },
                 ]
+                .map(VectorCoefficients::of_row)
             })
             .collect();
         let limit = [1.0, 1.5];
         for scheme in [Scheme::Collocation, Scheme::Interpolation] {
             let rows = GeneralRows {
-                limit: &limit,
+                polytopes: Polytopes {
+                    normals: &[FIRST_COMPONENT; 2],
+                    limit: &limit,
+                    vector_ends: &[1, 2],
+                },
                 grid: &coefficients,
                 mid: &[],
                 end: &[],

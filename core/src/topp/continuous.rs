@@ -21,8 +21,9 @@
 //!    (exact for the quadratic rows, `O(Δ⁵)` for the others) and maximized on `[0, 1]`.
 //! 3. **Refine.** Stages whose maximum exceeds `1 + `[`SPLIT_RATIO_EXCESS`] are split at their
 //!    midpoint (its coefficients and those of the quarter points, already computed, become the
-//!    new gridpoint and midpoints; the general rows, whose quarter points the check evaluates
-//!    as values only, are filled at the new midpoints), and the problem is solved again; at
+//!    new gridpoint and midpoints; the general rows' vectors, which the check evaluates at the
+//!    quarter points as values only, are filled at the new midpoints), and the problem is
+//!    solved again; at
 //!    most [`MAX_REFINEMENT_ROUNDS`] rounds.
 //!
 //! The rows are conservative only where a limit is active at one end of a stage and not at the
@@ -34,7 +35,7 @@
 //! refinement may grow the grid to.
 
 use super::constraints::{Gridpoint, JointConstraints, RowBounds, Scheme};
-use super::general::{self, GeneralRows, RowCoefficients};
+use super::general::{self, GeneralRows, Polytopes, VectorCoefficients};
 use super::{Instance, Interval, ToppError};
 use crate::dynamics::{InverseDynamics, Robot};
 use crate::lp2d::Row;
@@ -83,27 +84,16 @@ pub trait RowSource<const R: usize> {
     /// The path parameters where the rows are not smooth (the path's breakpoints), increasing.
     fn breakpoints(&self) -> &[f64];
 
-    /// The limits `g_k` of the general rows ([`super::general`]), one per row; none by
-    /// default.
-    fn general_limits(&self) -> &[f64] {
-        &[]
+    /// The polytopes of the general rows ([`super::general`]); none by default.
+    fn general_polytopes(&self) -> Polytopes<'_> {
+        Polytopes::NONE
     }
 
-    /// The general rows' coefficients at `s` into `out` (one per limit); `left`: the limit
-    /// from below `s`, as [`Self::fill_left`]. Nothing by default.
-    fn fill_general(&self, s: f64, left: bool, out: &mut [RowCoefficients]) {
+    /// The coefficients of the general rows' vectors at `s` into `out` (one per vector of
+    /// [`Self::general_polytopes`]); `left`: the limit from below `s`, as [`Self::fill_left`].
+    /// Nothing by default.
+    fn fill_general(&self, s: f64, left: bool, out: &mut [VectorCoefficients]) {
         let _ = (s, left, out);
-    }
-
-    /// The values `a_k u + b_k x + c_k` at `s` of the general rows `rows` (indices, each below
-    /// the number of limits) into `out` (`out[j]` of row `rows[j]`), as from
-    /// [`Self::fill_general`] but without the coefficients (the check's quarter points: for a
-    /// polytope `F w ≤ g`, one `w` and one product per row instead of three). A source with
-    /// general rows implements it; the default writes NaN, which the check reports as a ratio
-    /// past every limit.
-    fn general_values(&self, s: f64, left: bool, u: f64, x: f64, rows: &[u32], out: &mut [f64]) {
-        let _ = (s, left, u, x, rows);
-        out.fill(f64::NAN);
     }
 }
 
@@ -174,19 +164,21 @@ pub struct ContinuousBuffers<'a, const R: usize> {
     pub general: GeneralBuffers<'a>,
 }
 
-/// Caller-owned buffers of the general rows of a continuous solve, for `m` rows per point and
-/// a capacity of `C` gridpoints: `grid` holds `C·m` coefficients, `midpoints` and `ends`
-/// `(C − 1)·m` (point-major, as [`GeneralRows`]), `values` `5m`, `near` `m`, and `stage_rows` and
-/// `stage_keys` the rows the pruned stages keep (at most `(C − 1)·4m`;
-/// [`ToppError::StageRowCapacity`] says how many when they do not fit).
+/// Caller-owned buffers of the general rows of a continuous solve, for `m` rows on `V` vectors
+/// per point and a capacity of `C` gridpoints: `grid` holds `C·V` vectors' coefficients,
+/// `midpoints` and `ends` `(C − 1)·V` (point-major, as [`GeneralRows`]), `vectors` `V`, `values`
+/// `5m`, `near` `m`, and `stage_rows` and `stage_keys` the rows the pruned stages keep (at most
+/// `(C − 1)·4m`; [`ToppError::StageRowCapacity`] says how many when they do not fit).
 #[derive(Debug)]
 pub struct GeneralBuffers<'a> {
-    /// Coefficients at the gridpoints.
-    pub grid: &'a mut [RowCoefficients],
+    /// The vectors' coefficients at the gridpoints.
+    pub grid: &'a mut [VectorCoefficients],
     /// At the stage midpoints.
-    pub midpoints: &'a mut [RowCoefficients],
+    pub midpoints: &'a mut [VectorCoefficients],
     /// At the stage ends from inside.
-    pub ends: &'a mut [RowCoefficients],
+    pub ends: &'a mut [VectorCoefficients],
+    /// At one quarter point (the check's).
+    pub vectors: &'a mut [VectorCoefficients],
     /// The rows' values at one stage's five samples (the check's).
     pub values: &'a mut [f64],
     /// The rows the check samples at a stage's quarter points ([`FAR_BAND`]).
@@ -200,22 +192,22 @@ pub struct GeneralBuffers<'a> {
 }
 
 impl GeneralBuffers<'_> {
-    /// The capacity in gridpoints for `m` rows per point (unlimited for `m = 0`).
-    fn capacity(&self, m: usize) -> usize {
-        if m == 0 {
+    /// The capacity in gridpoints for `v` vectors per point (unlimited for `v = 0`).
+    fn capacity(&self, v: usize) -> usize {
+        if v == 0 {
             return usize::MAX;
         }
-        let per_stage = (self.midpoints.len() / m)
-            .min(self.ends.len() / m)
+        let per_stage = (self.midpoints.len() / v)
+            .min(self.ends.len() / v)
             .min(self.stage_ends.len());
-        (self.grid.len() / m).min(per_stage.saturating_add(1))
+        (self.grid.len() / v).min(per_stage.saturating_add(1))
     }
 }
 
 impl<const R: usize> ContinuousBuffers<'_, R> {
-    /// The capacity in gridpoints for `m` general rows per point: the smallest that every
-    /// buffer allows.
-    pub fn capacity(&self, m: usize) -> usize {
+    /// The capacity in gridpoints for `v` vectors of general rows per point: the smallest that
+    /// every buffer allows.
+    pub fn capacity(&self, v: usize) -> usize {
         let per_stage = self
             .midpoints
             .len()
@@ -228,7 +220,7 @@ impl<const R: usize> ContinuousBuffers<'_, R> {
             .min(self.k.len())
             .min(self.x.len())
             .min(per_stage.saturating_add(1))
-            .min(self.general.capacity(m))
+            .min(self.general.capacity(v))
     }
 }
 
@@ -290,8 +282,8 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
     s: &[f64],
     buf: &mut ContinuousBuffers<'_, R>,
 ) -> Result<PreparedGrid, ToppError> {
-    let m = source.general_limits().len();
-    let capacity = buf.capacity(m);
+    let nv = source.general_polytopes().vectors();
+    let capacity = buf.capacity(nv);
     let (n, inserted) = initial_grid(source, s, buf.grid, capacity)?;
     let breaks = source.breakpoints();
     let stages = buf.grid[..=n].windows(2).zip(buf.midpoints.iter_mut());
@@ -304,14 +296,14 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
             *e = w[1];
         }
     }
-    if m > 0 {
+    if nv > 0 {
         let g = &mut buf.general;
         for (i, gp) in buf.grid[..=n].iter().enumerate() {
-            source.fill_general(gp.s, false, &mut g.grid[i * m..(i + 1) * m]);
+            source.fill_general(gp.s, false, &mut g.grid[i * nv..(i + 1) * nv]);
         }
         for i in 0..n {
             let (a, b) = (buf.grid[i].s, buf.grid[i + 1].s);
-            let at = |j: usize| j * m..(j + 1) * m;
+            let at = |j: usize| j * nv..(j + 1) * nv;
             source.fill_general(0.5 * (a + b), false, &mut g.midpoints[at(i)]);
             if breaks.contains(&b) {
                 source.fill_general(b, true, &mut g.ends[at(i)]);
@@ -332,8 +324,9 @@ pub fn prepare_grid<const R: usize, S: RowSource<R>>(
 /// Errors: those of [`super::solve`] on the refined instance (infeasibility names a gridpoint
 /// of the refined grid), [`ToppError::RefinementCapacity`] when the grid would outgrow the
 /// buffers, [`ToppError::StageRowCapacity`] when the general rows' stage rows do not fit,
-/// [`ToppError::GeneralRows`] when `buf.general.values` holds fewer than `5m` or
-/// `buf.general.near` fewer than `m`, and
+/// [`ToppError::GeneralRows`] when the polytopes are not consistent, `buf.general.values` holds
+/// fewer than `5m`, `buf.general.near` fewer than `m` or `buf.general.vectors` fewer than `V`,
+/// and
 /// [`ToppError::NotRefined`] after [`MAX_REFINEMENT_ROUNDS`].
 pub fn refine<const R: usize, S: RowSource<R>>(
     source: &S,
@@ -345,8 +338,9 @@ pub fn refine<const R: usize, S: RowSource<R>>(
     buf: &mut ContinuousBuffers<'_, R>,
 ) -> Result<ContinuousSolution, ToppError> {
     // Every index below is < `capacity`, which every buffer holds.
-    let m = source.general_limits().len();
-    let capacity = buf.capacity(m);
+    let polytopes = source.general_polytopes();
+    let (m, nv) = (polytopes.m(), polytopes.vectors());
+    let capacity = buf.capacity(nv);
     let mut n = grid.n_stages;
     if n + 1 > capacity {
         return Err(ToppError::RefinementCapacity {
@@ -354,7 +348,12 @@ pub fn refine<const R: usize, S: RowSource<R>>(
             capacity,
         });
     }
-    if buf.general.values.len() < 5 * m || buf.general.near.len() < m {
+    let g = &buf.general;
+    if !polytopes.is_consistent()
+        || g.values.len() < 5 * m
+        || g.near.len() < m
+        || g.vectors.len() < nv
+    {
         return Err(ToppError::GeneralRows);
     }
     let mut split_total = 0;
@@ -366,10 +365,10 @@ pub fn refine<const R: usize, S: RowSource<R>>(
         if m > 0 {
             let g = &mut buf.general;
             let rows = GeneralRows {
-                limit: source.general_limits(),
-                grid: &g.grid[..(n + 1) * m],
-                mid: &g.midpoints[..n * m],
-                end: &g.ends[..n * m],
+                polytopes,
+                grid: &g.grid[..(n + 1) * nv],
+                mid: &g.midpoints[..n * nv],
+                end: &g.ends[..n * nv],
             };
             let prune = general::Pruning {
                 bounds,
@@ -395,7 +394,7 @@ pub fn refine<const R: usize, S: RowSource<R>>(
             &mut buf.x[..=n],
             &mut buf.u[..n],
         )?;
-        let (max_ratio, max_ratio_s, to_split) = check(source, buf, n, bounds, m);
+        let (max_ratio, max_ratio_s, to_split) = check(source, buf, n, bounds, m > 0);
         if to_split == 0 {
             return Ok(ContinuousSolution {
                 n_stages: n,
@@ -418,16 +417,17 @@ pub fn refine<const R: usize, S: RowSource<R>>(
                 capacity,
             });
         }
-        split(buf, n, to_split, m);
+        split(buf, n, to_split, nv);
         n += to_split;
         split_total += to_split;
-        if m > 0 {
-            // The halves of a split stage (quarter points still to fill) need the general rows
-            // at their midpoints, the old quarter points.
+        if nv > 0 {
+            // The halves of a split stage (quarter points still to fill) need the general rows'
+            // vectors at their midpoints, the old quarter points.
             for i in 0..n {
                 if buf.quarters[i][0].s.is_nan() {
                     let s = 0.5 * (buf.grid[i].s + buf.grid[i + 1].s);
-                    source.fill_general(s, false, &mut buf.general.midpoints[i * m..(i + 1) * m]);
+                    let at = i * nv..(i + 1) * nv;
+                    source.fill_general(s, false, &mut buf.general.midpoints[at]);
                 }
             }
         }
@@ -546,7 +546,7 @@ fn check<const R: usize, S: RowSource<R>>(
     buf: &mut ContinuousBuffers<'_, R>,
     n: usize,
     bounds: &RowBounds<R>,
-    m: usize,
+    general: bool,
 ) -> (f64, f64, usize) {
     let (mut max_ratio, mut max_s, mut to_split) = (0.0_f64, buf.grid[0].s, 0);
     for i in 0..n {
@@ -562,7 +562,7 @@ fn check<const R: usize, S: RowSource<R>>(
         let samples = [here, &q[0], &buf.midpoints[i], &q[1], &buf.ends[i]];
         let (x, y, u) = (buf.x[i], buf.x[i + 1], buf.u[i]);
         let (mut ratio, mut sigma) = stage_max_ratio(&samples, bounds, x, y, u);
-        if m > 0 {
+        if general {
             let profile = [x, y, u];
             let (r, at) = general_stage_check(source, &mut buf.general, i, here.s, delta, profile);
             if r > ratio || r.is_nan() {
@@ -590,13 +590,13 @@ fn split<const R: usize>(
     buf: &mut ContinuousBuffers<'_, R>,
     n: usize,
     to_split: usize,
-    rows: usize,
+    vectors: usize,
 ) {
     let mut g = n + to_split; // next gridpoint slot to write
     let mut m = n + to_split; // one past the next midpoint slot to write
     for i in (0..n).rev() {
-        if rows > 0 {
-            split_general(&mut buf.general, rows, i, g, m, buf.stage_ratio[i]);
+        if vectors > 0 {
+            split_general(&mut buf.general, vectors, i, g, m, buf.stage_ratio[i]);
         }
         buf.grid[g] = buf.grid[i + 1];
         g -= 1;
@@ -624,7 +624,7 @@ fn split<const R: usize>(
     debug_assert!(g == 0 && m == 0);
 }
 
-/// [`split`]'s moves of stage i for the general rows' coefficients (`m` per point): `g` the
+/// [`split`]'s moves of stage i for the general rows' vectors (`m` per point): `g` the
 /// gridpoint slot and `mid` one past the midpoint slot [`split`] writes next. Every source
 /// is read before its slot can be overwritten: destinations are never below sources. A split
 /// stage's midpoint becomes the gridpoint and the first half's end; the halves' own midpoints
@@ -658,10 +658,10 @@ pub fn stage_sample_x(x0: f64, x1: f64, j: usize) -> f64 {
 
 /// The largest ratio of the general rows along stage i (from `s0`, `delta` long, with the
 /// profile `[x, y, u]`) and its σ: their values at the stage's ends and midpoint from the
-/// coefficients the stage LP has; the rows that come within [`FAR_BAND`] of their limit there,
-/// or whose quadratic through those three values does, also at the quarter points, from the
-/// source (they depend on the profile, so every round), and through [`row_stage_max_ratio`];
-/// the others by their largest value.
+/// vectors the stage LP was built from; the rows that come within [`FAR_BAND`] of their limit
+/// there, or whose quadratic through those three values does, also at the quarter points (the
+/// vectors from the source, only when there is such a row; the values depend on the profile,
+/// so every round), and through [`row_stage_max_ratio`]; the others by their largest value.
 fn general_stage_check<const R: usize, S: RowSource<R>>(
     source: &S,
     g: &mut GeneralBuffers<'_>,
@@ -670,13 +670,14 @@ fn general_stage_check<const R: usize, S: RowSource<R>>(
     delta: f64,
     [x, y, u]: [f64; 3],
 ) -> (f64, f64) {
-    let limits = source.general_limits();
-    let m = limits.len();
-    let at = |j: usize| j * m..(j + 1) * m;
+    let polytopes = source.general_polytopes();
+    let limits = polytopes.limit;
+    let (m, nv) = (polytopes.m(), polytopes.vectors());
+    let at = |j: usize| j * nv..(j + 1) * nv;
     let (known, quarters) = g.values.split_at_mut(3 * m);
     let points = [&g.grid[at(i)], &g.midpoints[at(i)], &g.ends[at(i)]];
-    for (j, (out, c)) in known.chunks_mut(m).zip(points).enumerate() {
-        values_at(c, u, stage_sample_x(x, y, 2 * j), out);
+    for (j, (out, w)) in known.chunks_mut(m).zip(points).enumerate() {
+        polytopes.values_at(w, u, stage_sample_x(x, y, 2 * j), out);
     }
     let (v0, rest) = known.split_at(m);
     let (vm, v1) = rest.split_at(m);
@@ -708,10 +709,14 @@ fn general_stage_check<const R: usize, S: RowSource<R>>(
         }
     }
     let near = g.near.get(..near).unwrap_or(&[]);
+    if near.is_empty() {
+        return best;
+    }
     let (q1, q3) = quarters.split_at_mut(m);
     for (j, out) in [(1, &mut q1[..near.len()]), (3, &mut q3[..near.len()])] {
         let s = s0 + 0.25 * j as f64 * delta;
-        source.general_values(s, false, u, stage_sample_x(x, y, j), near, out);
+        source.fill_general(s, false, g.vectors);
+        polytopes.values_of(g.vectors, u, stage_sample_x(x, y, j), near, out);
     }
     for (n, &k) in near.iter().enumerate() {
         let k = k as usize;
@@ -722,14 +727,6 @@ fn general_stage_check<const R: usize, S: RowSource<R>>(
         }
     }
     best
-}
-
-/// The values `a_k u + b_k x + c_k` of the rows `coefficients` into `out`.
-#[inline]
-pub fn values_at(coefficients: &[RowCoefficients], u: f64, x: f64, out: &mut [f64]) {
-    for (o, c) in out.iter_mut().zip(coefficients) {
-        *o = c.at(u, x);
-    }
 }
 
 /// The largest ratio of the general rows (limits `limit`) along one stage from their values at
@@ -977,13 +974,15 @@ mod tests {
         );
     }
 
-    /// Constant rows (the values are the constant terms) and quarter values from a table,
-    /// recording which rows the check asks for.
+    /// Three constant rows, each on a vector of its own (the values are the constant terms),
+    /// with the quarter values from a table; counts the check's quarter points.
     struct QuarterTable {
         /// At σ = 1/4 and 3/4.
         quarter: [[f64; 3]; 2],
-        asked: core::cell::RefCell<heapless::Vec<u32, 8>>,
+        asked: core::cell::Cell<usize>,
     }
+
+    const NORMALS: [[f64; general::VECTOR_DIM]; 3] = [general::FIRST_COMPONENT; 3];
 
     impl RowSource<1> for QuarterTable {
         fn fill(&self, s: f64, gp: &mut Gridpoint<1>) {
@@ -995,37 +994,53 @@ mod tests {
         fn breakpoints(&self) -> &[f64] {
             &[]
         }
-        fn general_limits(&self) -> &[f64] {
-            &[1.0, 1.0, 1.0]
+        fn general_polytopes(&self) -> Polytopes<'_> {
+            Polytopes {
+                normals: &NORMALS,
+                limit: &[1.0, 1.0, 1.0],
+                vector_ends: &[1, 2, 3],
+            }
         }
-        fn general_values(&self, s: f64, _: bool, _: f64, _: f64, rows: &[u32], out: &mut [f64]) {
-            for (o, &k) in out.iter_mut().zip(rows) {
-                *o = self.quarter[usize::from(s > 0.5)][k as usize];
-                self.asked.borrow_mut().push(k).unwrap();
+        fn fill_general(&self, s: f64, _: bool, out: &mut [VectorCoefficients]) {
+            self.asked.set(self.asked.get() + 1);
+            for (o, &c) in out.iter_mut().zip(&self.quarter[usize::from(s > 0.5)]) {
+                *o = constant(c);
             }
         }
     }
 
+    /// A vector whose first component is `c`.
+    fn constant(c: f64) -> VectorCoefficients {
+        VectorCoefficients::of_row(general::RowCoefficients { a: 0.0, b: 0.0, c })
+    }
+
     /// [`general_stage_check`] of one stage (from 0, 1 long, `x = y = 1`, `u = 0`) whose rows'
-    /// values at its start, midpoint and end are `values` (constant rows).
-    fn check_stage(source: &QuarterTable, values: [[f64; 3]; 3]) -> (f64, f64) {
-        let c = |v: [f64; 3]| v.map(|c| RowCoefficients { a: 0.0, b: 0.0, c });
-        let [start, mut mid, mut end] = values.map(c);
-        let mut grid = [RowCoefficients::ZERO; 6];
+    /// values at its start, midpoint and end are `values` (constant rows), and the rows it
+    /// samples at the quarter points.
+    fn check_stage(
+        source: &QuarterTable,
+        values: [[f64; 3]; 3],
+    ) -> ((f64, f64), heapless::Vec<u32, 3>) {
+        let [start, mut mid, mut end] = values.map(|v| v.map(constant));
+        let mut grid = [VectorCoefficients::ZERO; 6];
         grid[..3].copy_from_slice(&start);
         grid[3..].copy_from_slice(&end);
-        let (mut samples, mut near) = ([0.0; 15], [0; 3]);
+        let (mut samples, mut near) = ([0.0; 15], [u32::MAX; 3]);
+        let mut vectors = [VectorCoefficients::ZERO; 3];
         let mut buffers = GeneralBuffers {
             grid: &mut grid,
             midpoints: &mut mid,
             ends: &mut end,
+            vectors: &mut vectors,
             values: &mut samples,
             near: &mut near,
             stage_rows: &mut [],
             stage_keys: &mut [],
             stage_ends: &mut [],
         };
-        general_stage_check(source, &mut buffers, 0, 0.0, 1.0, [1.0, 1.0, 0.0])
+        let result = general_stage_check(source, &mut buffers, 0, 0.0, 1.0, [1.0, 1.0, 0.0]);
+        let sampled = near.iter().copied().filter(|&k| k != u32::MAX).collect();
+        (result, sampled)
     }
 
     /// Only the rows that come within [`FAR_BAND`] at a stage's ends and midpoint, or whose
@@ -1043,20 +1058,20 @@ mod tests {
         assert!(quadratic_peak > 1.0 - FAR_BAND && 0.74 < 1.0 - FAR_BAND);
         let source = QuarterTable {
             quarter: [[0.5, 0.975, 0.795], [0.5, 0.775, 0.685]],
-            asked: core::cell::RefCell::new(heapless::Vec::new()),
+            asked: core::cell::Cell::new(0),
         };
         let values = [[0.1, 0.7, 0.74], [0.2, 1.0, 0.74], [0.1, 0.3, 0.3]];
-        let (ratio, sigma) = check_stage(&source, values);
-        assert_eq!(&source.asked.borrow()[..], &[1, 2, 1, 2]);
+        let ((ratio, sigma), sampled) = check_stage(&source, values);
+        assert_eq!((source.asked.get(), &sampled[..]), (2, &[1, 2][..]));
         // Row 1's quartic is its parabola: 1.02 at σ = 0.4.
         assert!(
             (ratio - 1.02).abs() < 1e-12 && (sigma - 0.4).abs() < 1e-6,
             "{ratio} {sigma}"
         );
-        // All three far: none sampled, the largest value reported.
-        source.asked.borrow_mut().clear();
-        let result = check_stage(&source, [[0.1, 0.1, 0.3], [0.1; 3], [0.1; 3]]);
-        assert!(source.asked.borrow().is_empty());
+        // All three far: no quarter point filled, the largest value reported.
+        source.asked.set(0);
+        let (result, sampled) = check_stage(&source, [[0.1, 0.1, 0.3], [0.1; 3], [0.1; 3]]);
+        assert_eq!((source.asked.get(), sampled.len()), (0, 0));
         assert_eq!(result, (0.3, 0.0));
     }
 }

@@ -9,8 +9,12 @@
 //! Eq. 3.5). Row `k` of the polytope gives `a_k = F_k · w_a`, `b_k = F_k · w_b`,
 //! `c_k = F_k · w_c` from the path coefficients `w = w_a u + w_b x + w_c`, and the limit `g_k`.
 //! Hundreds to thousands of rows per gridpoint are usual, so they do not live in the
-//! fixed-size gridpoint: the caller keeps their coefficients, point-major
-//! ([`RowCoefficients`], row `k` of point `i` at `i·m + k`), and [`build_stages`] turns them
+//! fixed-size gridpoint, and neither do their coefficients: the polytopes are constant
+//! ([`Polytopes`]: normals, limits, which vector each row bounds), and at each point the caller
+//! keeps only the coefficients of the vectors, point-major ([`VectorCoefficients`], vector `v`
+//! of point `i` at `i·V + v`; 18 numbers per vector however many rows bound it). A row's
+//! coefficients at a point are three dot products ([`VectorCoefficients::row`]), computed where
+//! they are needed and never stored. [`build_stages`] turns them
 //! into each stage's LP rows in `(x, y)` once per solve, by the same forms as the fixed rows
 //! (`g₀`, `g₁`, `g_m ± (g₀ − g₁)/2`, see [`super::constraints`]). Every pass then reads stage
 //! i's rows as one contiguous slice after its own ([`crate::lp2d::maximize_parts`]): Seidel's
@@ -26,6 +30,213 @@
 
 use super::{Gridpoint, Scheme, ToppError};
 use crate::lp2d::Row;
+
+/// Components of the vector a polytope of general rows bounds, at most: a wrench (force and
+/// moment). A shorter vector (a linear acceleration) leaves the rest zero.
+pub const VECTOR_DIM: usize = 6;
+
+/// The coefficients of one vector at one point, `w = a u + b x + c`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct VectorCoefficients {
+    /// Coefficient of the path acceleration u.
+    pub a: [f64; VECTOR_DIM],
+    /// Coefficient of the squared path velocity x.
+    pub b: [f64; VECTOR_DIM],
+    /// Constant term.
+    pub c: [f64; VECTOR_DIM],
+}
+
+impl VectorCoefficients {
+    /// All zero.
+    pub const ZERO: Self = VectorCoefficients {
+        a: [0.0; VECTOR_DIM],
+        b: [0.0; VECTOR_DIM],
+        c: [0.0; VECTOR_DIM],
+    };
+
+    /// A vector whose first component is the row `r` (and the rest zero): any rows, each with
+    /// coefficients of its own, are general rows so, one vector each with the normal
+    /// [`FIRST_COMPONENT`].
+    pub fn of_row(r: RowCoefficients) -> Self {
+        let mut v = Self::ZERO;
+        (v.a[0], v.b[0], v.c[0]) = (r.a, r.b, r.c);
+        v
+    }
+
+    /// The coefficients of the row `normal · w`, each a sum in component order (the pruning
+    /// forms them so too, many rows in turn).
+    #[inline]
+    pub fn row(&self, normal: &[f64; VECTOR_DIM]) -> RowCoefficients {
+        Projector::new(self).row(normal)
+    }
+
+    /// The vector at `(u, x)`.
+    #[inline]
+    pub fn at(&self, u: f64, x: f64) -> [f64; VECTOR_DIM] {
+        core::array::from_fn(|j| self.a[j] * u + self.b[j] * x + self.c[j])
+    }
+}
+
+/// A vector's coefficients laid out for the rows' coefficients of many normals in turn: the
+/// pairs `(a_d, b_d)` side by side, so that a row's `a` and `b` are one pair of products and
+/// sums per component (two lanes of one SIMD register) and the layout stays in registers
+/// across rows.
+struct Projector {
+    ab: [[f64; 2]; VECTOR_DIM],
+    c: [f64; VECTOR_DIM],
+}
+
+impl Projector {
+    #[inline]
+    fn new(w: &VectorCoefficients) -> Self {
+        Projector {
+            ab: core::array::from_fn(|d| [w.a[d], w.b[d]]),
+            c: w.c,
+        }
+    }
+
+    /// The coefficients of the row `normal · w`, each a sum in component order.
+    #[inline]
+    fn row(&self, normal: &[f64; VECTOR_DIM]) -> RowCoefficients {
+        let (mut ab, mut c) = ([0.0; 2], 0.0);
+        for ((n, p), w) in normal.iter().zip(&self.ab).zip(&self.c) {
+            ab = [ab[0] + n * p[0], ab[1] + n * p[1]];
+            c += n * w;
+        }
+        RowCoefficients {
+            a: ab[0],
+            b: ab[1],
+            c,
+        }
+    }
+}
+
+/// The normal that picks a vector's first component ([`VectorCoefficients::of_row`]).
+pub const FIRST_COMPONENT: [f64; VECTOR_DIM] = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+
+/// `n · w` of a normal and a vector, in two partial sums of three (they vectorize; a wrench
+/// facet's product, [`crate::grasp::WrenchFacet::dot`], is summed so too).
+#[inline]
+pub fn dot(n: &[f64; VECTOR_DIM], w: &[f64; VECTOR_DIM]) -> f64 {
+    (n[0] * w[0] + n[1] * w[1] + n[2] * w[2]) + (n[3] * w[3] + n[4] * w[4] + n[5] * w[5])
+}
+
+/// The general rows' polytopes, constant along the path: row k is `normals[k] · w ≤ limit[k]`
+/// for the vector `w` it bounds; the rows of vector v are those from `vector_ends[v − 1]` (0 for
+/// the first) to `vector_ends[v]`, so that each polytope's rows are contiguous and the last
+/// vector's end is `m`.
+#[derive(Debug, Clone, Copy)]
+pub struct Polytopes<'a> {
+    /// The rows' normals (`m`).
+    pub normals: &'a [[f64; VECTOR_DIM]],
+    /// The rows' limits `g_k` (`m`).
+    pub limit: &'a [f64],
+    /// Where each vector's rows end (`V`, increasing, the last `m`).
+    pub vector_ends: &'a [usize],
+}
+
+impl<'a> Polytopes<'a> {
+    /// No general rows.
+    pub const NONE: Polytopes<'static> = Polytopes {
+        normals: &[],
+        limit: &[],
+        vector_ends: &[],
+    };
+
+    /// Rows, m.
+    pub fn m(&self) -> usize {
+        self.limit.len()
+    }
+
+    /// Vectors, V.
+    pub fn vectors(&self) -> usize {
+        self.vector_ends.len()
+    }
+
+    /// Whether the lengths agree: a normal per limit, the vectors' ends increasing to m
+    /// (none when m = 0), at most [`MAX_GENERAL_ROWS`] rows.
+    pub fn is_consistent(&self) -> bool {
+        let m = self.m();
+        let increasing = self
+            .vector_ends
+            .iter()
+            .try_fold(0, |prev, &e| (e > prev).then_some(e));
+        self.normals.len() == m && m <= MAX_GENERAL_ROWS && increasing.unwrap_or(usize::MAX) == m
+    }
+
+    /// Each vector with its rows: `(v, rows)`.
+    pub fn blocks(&self) -> impl Iterator<Item = (usize, core::ops::Range<usize>)> + 'a {
+        let ends = self.vector_ends;
+        ends.iter().enumerate().map(move |(v, &end)| {
+            let start = v.checked_sub(1).and_then(|p| ends.get(p)).copied();
+            (v, start.unwrap_or(0)..end)
+        })
+    }
+
+    /// The vector row k bounds.
+    #[inline]
+    pub fn vector_of(&self, k: usize) -> usize {
+        self.vector_ends.partition_point(|&e| e <= k)
+    }
+
+    /// Every row's value at `(u, x)` at a point with vector coefficients `vectors` (V) into
+    /// `out` (m): each vector once, then one product per row.
+    pub fn values_at(&self, vectors: &[VectorCoefficients], u: f64, x: f64, out: &mut [f64]) {
+        for ((_, rows), v) in self.blocks().zip(vectors) {
+            let w = v.at(u, x);
+            let (Some(out), Some(normals)) = (out.get_mut(rows.clone()), self.normals.get(rows))
+            else {
+                continue;
+            };
+            for (o, n) in out.iter_mut().zip(normals) {
+                *o = dot(n, &w);
+            }
+        }
+    }
+
+    /// The values at `(u, x)` of the rows `rows` (indices below m, increasing) into `out`
+    /// (`out[j]` of row `rows[j]`), as [`Polytopes::values_at`]; NaN for a row out of range.
+    pub fn values_of(
+        &self,
+        vectors: &[VectorCoefficients],
+        u: f64,
+        x: f64,
+        rows: &[u32],
+        out: &mut [f64],
+    ) {
+        // The vector of the last row and its value.
+        let mut current: Option<(usize, [f64; VECTOR_DIM])> = None;
+        for (o, &k) in out.iter_mut().zip(rows) {
+            let k = k as usize;
+            let v = self.vector_of(k);
+            if current.is_none_or(|(c, _)| c != v) {
+                current = vectors.get(v).map(|c| (v, c.at(u, x)));
+            }
+            *o = match (current, self.normals.get(k)) {
+                (Some((_, w)), Some(n)) => dot(n, &w),
+                _ => f64::NAN,
+            };
+        }
+    }
+
+    /// The largest ratio ([`ratio`]) of the rows at `(u, x)` at a point with vector coefficients
+    /// `vectors`, and its row.
+    pub fn max_ratio_at(&self, vectors: &[VectorCoefficients], u: f64, x: f64) -> (f64, usize) {
+        let mut best = (0.0_f64, 0);
+        for ((_, rows), v) in self.blocks().zip(vectors) {
+            let w = v.at(u, x);
+            for k in rows {
+                if let (Some(n), Some(&g)) = (self.normals.get(k), self.limit.get(k)) {
+                    let r = ratio(dot(n, &w), g);
+                    if r > best.0 || r.is_nan() {
+                        best = (r, k);
+                    }
+                }
+            }
+        }
+        best
+    }
+}
 
 /// The coefficients of one general row at one point: `f = a u + b x + c`.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -61,24 +272,30 @@ fn below(v: f64, tol: f64) -> bool {
     (-f64::MAX..=-tol).contains(&v)
 }
 
-/// The general rows of an instance: limits and coefficients at every point.
+/// The general rows of an instance: their polytopes and the vectors' coefficients at every
+/// point.
 #[derive(Debug, Clone, Copy)]
 pub struct GeneralRows<'a> {
-    /// The limits `g_k` (`m` of them; finite).
-    pub limit: &'a [f64],
-    /// Coefficients at the N + 1 gridpoints, point-major (`(N + 1)·m`).
-    pub grid: &'a [RowCoefficients],
-    /// Coefficients at the N stage midpoints (`N·m`), or empty: no interior points.
-    pub mid: &'a [RowCoefficients],
-    /// Coefficients at the N stage ends from inside the stage (`N·m`, see
-    /// [`super::StageInterior::end`]), or empty: no interior points.
-    pub end: &'a [RowCoefficients],
+    /// The polytopes (limits finite).
+    pub polytopes: Polytopes<'a>,
+    /// The vectors' coefficients at the N + 1 gridpoints, point-major (`(N + 1)·V`).
+    pub grid: &'a [VectorCoefficients],
+    /// At the N stage midpoints (`N·V`), or empty: no interior points.
+    pub mid: &'a [VectorCoefficients],
+    /// At the N stage ends from inside the stage (`N·V`, see [`super::StageInterior::end`]), or
+    /// empty: no interior points.
+    pub end: &'a [VectorCoefficients],
 }
 
 impl GeneralRows<'_> {
     /// Rows per point, m.
     pub fn m(&self) -> usize {
-        self.limit.len()
+        self.polytopes.m()
+    }
+
+    /// Vectors per point, V.
+    pub fn vectors(&self) -> usize {
+        self.polytopes.vectors()
     }
 
     /// Whether there are interior points.
@@ -295,16 +512,16 @@ impl FixedRegion {
     }
 }
 
-/// One of a stage's points for pruning: its region and the general rows' coefficients there
+/// One of a stage's points for pruning: its region and the vectors' coefficients there
 /// (`None`: the stage does not have this point).
-type PrunePoint<'r, 'c> = Option<(&'r FixedRegion, &'c [RowCoefficients])>;
+type PrunePoint<'r, 'c> = Option<(&'r FixedRegion, &'c [VectorCoefficients])>;
 
 /// The [`PrunePoint`] of a point (`None`: the stage does not have it) with its fixed rows and
-/// general rows' coefficients, its region built into `region`; `None` when the stage has the
+/// vectors' coefficients, its region built into `region`; `None` when the stage has the
 /// point but it has no region (nothing is pruned).
 fn prune_point<'r, 'c, const R: usize>(
     region: &'r mut FixedRegion,
-    at: Option<(&Gridpoint<R>, &'c [RowCoefficients])>,
+    at: Option<(&Gridpoint<R>, &'c [VectorCoefficients])>,
     bounds: &super::RowBounds<R>,
 ) -> Option<PrunePoint<'r, 'c>> {
     match at {
@@ -320,46 +537,51 @@ const CACHED_ROWS: usize = 4096;
 /// Bits of up to [`CACHED_ROWS`] rows: row k at bit `k % 64` of word `k / 64`.
 type RowBits = [u64; CACHED_ROWS / 64];
 
-/// The rows (limits `limit`, at most [`CACHED_ROWS`]) implied at one of a stage's points into
+/// The rows of `polytopes` (at most [`CACHED_ROWS`]) implied at one of a stage's points into
 /// `out`, of those set in `among` (the others are cleared); all of `among` when the stage does
-/// not have the point.
-fn implied_bits(point: PrunePoint<'_, '_>, limit: &[f64], among: &RowBits, out: &mut RowBits) {
-    let Some((region, coefficients)) = point else {
+/// not have the point. A row's coefficients are computed only for the rows of `among`.
+fn implied_bits(
+    point: PrunePoint<'_, '_>,
+    polytopes: &Polytopes<'_>,
+    among: &RowBits,
+    out: &mut RowBits,
+) {
+    let Some((region, vectors)) = point else {
         *out = *among;
         return;
     };
-    let words = out.iter_mut().zip(among);
-    for ((word, &among), (c, g)) in words.zip(coefficients.chunks(64).zip(limit.chunks(64))) {
-        *word = 0;
-        if among == 0 {
-            continue;
-        }
-        // The bounding box for every row of the word, without a branch; then the vertices for
-        // the rows of `among` the box leaves open.
-        let mut boxed = 0;
-        for (bit, (c, &g)) in c.iter().zip(g).enumerate() {
-            boxed |= u64::from(region.box_implies(c, g, implied_tol(g))) << bit;
-        }
-        let mut open = among & !boxed;
-        while open != 0 {
-            let bit = open.trailing_zeros() as usize;
-            open &= open - 1;
-            if let (Some(c), Some(&g)) = (c.get(bit), g.get(bit)) {
-                *word |= u64::from(region.vertices_imply(c, g, implied_tol(g))) << bit;
+    *out = [0; CACHED_ROWS / 64];
+    for ((_, rows), w) in polytopes.blocks().zip(vectors) {
+        let w = Projector::new(w);
+        for k in rows {
+            let (word, bit) = (k / 64, k % 64);
+            let (Some(&a), Some(n), Some(&g)) = (
+                among.get(word),
+                polytopes.normals.get(k),
+                polytopes.limit.get(k),
+            ) else {
+                continue;
+            };
+            if a >> bit & 1 == 1 && region.implies(&w.row(n), g, implied_tol(g)) {
+                out[word] |= 1 << bit;
             }
         }
-        *word |= among & boxed;
     }
 }
 
-/// Whether row k (limit `g`) is implied at each of a stage's points (the first where it is
-/// not ends the test).
+/// Whether row k (normal `n`, limit `g`, of vector v) is implied at each of a stage's points
+/// (the first where it is not ends the test).
 #[inline]
-fn implied_at_every_point(points: &[PrunePoint<'_, '_>; 3], k: usize, g: f64) -> bool {
+fn implied_at_every_point(
+    points: &[PrunePoint<'_, '_>; 3],
+    v: usize,
+    n: &[f64; VECTOR_DIM],
+    g: f64,
+) -> bool {
     let tol = implied_tol(g);
     points
         .iter()
-        .all(|p| p.is_none_or(|(r, c)| c.get(k).is_some_and(|c| r.implies(c, g, tol))))
+        .all(|p| p.is_none_or(|(r, w)| w.get(v).is_some_and(|w| r.implies(&w.row(n), g, tol))))
 }
 
 /// A general row counts as implied by a point's fixed rows only with this much room, relative
@@ -385,10 +607,11 @@ fn implied_tol(g: f64) -> f64 {
 /// `out` and `keys` need room for the rows kept: `N ·`[`rows_per_stage`] without `prune`,
 /// usually far fewer with it.
 ///
-/// Errors: [`ToppError::GeneralRows`] when a slice has the wrong length, a limit or a
-/// coefficient a stage uses is not finite (or a row kept overflows), `ends` is shorter than N,
-/// or there are more than
-/// [`MAX_GENERAL_ROWS`] rows; [`ToppError::StageRowCapacity`] when the rows kept do not fit
+/// Errors: [`ToppError::GeneralRows`] when the polytopes are not consistent
+/// ([`Polytopes::is_consistent`]), a slice has the wrong length, a limit is not finite, a row
+/// kept has a coefficient that is not finite (a vector's coefficient or a normal that is not
+/// finite, or a product that overflows), or `ends` is shorter than N;
+/// [`ToppError::StageRowCapacity`] when the rows kept do not fit
 /// `out` or `keys` (with the rows needed); [`ToppError::GridTooShort`] for fewer than two
 /// gridpoints.
 pub fn build_stages<'o, const R: usize>(
@@ -406,15 +629,16 @@ pub fn build_stages<'o, const R: usize>(
             gridpoints: grid.len(),
         });
     }
-    let m = rows.m();
+    let polytopes = &rows.polytopes;
+    let (m, nv) = (rows.m(), rows.vectors());
     let interior = rows.has_interior();
     let bad = ToppError::GeneralRows;
     let points = if interior { n } else { 0 };
-    if rows.grid.len() != (n + 1) * m
-        || rows.mid.len() != points * m
-        || rows.end.len() != points * m
+    if !polytopes.is_consistent()
+        || rows.grid.len() != (n + 1) * nv
+        || rows.mid.len() != points * nv
+        || rows.end.len() != points * nv
         || ends.len() < n
-        || m > MAX_GENERAL_ROWS
     {
         return Err(bad);
     }
@@ -426,11 +650,11 @@ pub fn build_stages<'o, const R: usize>(
     // The coefficients' finiteness is checked on the rows kept: a row with a coefficient that
     // is not finite at a point the stage tests is never implied there ([`below`]), so the
     // stage keeps a form with that coefficient.
-    if !rows.limit.iter().all(|g| g.is_finite()) {
+    if !polytopes.limit.iter().all(|g| g.is_finite()) {
         return Err(bad);
     }
     let with_end = scheme == Scheme::Interpolation || interior;
-    let as_row = |c: &RowCoefficients| Row::new(c.a, c.b, c.c);
+    let as_row = |c: RowCoefficients| Row::new(c.a, c.b, c.c);
     let mut regions = [FixedRegion::EMPTY, FixedRegion::EMPTY, FixedRegion::EMPTY];
     // The implied rows of the stage's start, end and midpoint ([`implied_bits`]), and whether
     // `bits[1]` holds the previous stage's end.
@@ -439,13 +663,14 @@ pub fn build_stages<'o, const R: usize>(
     let mut used = 0;
     for i in 0..n {
         let inv_2delta = 0.5 / (grid[i + 1].s - grid[i].s);
-        let here = &rows.grid[i * m..(i + 1) * m];
+        let at = |j: usize| j * nv..(j + 1) * nv;
+        let here = &rows.grid[at(i)];
         let end = if interior {
-            &rows.end[i * m..(i + 1) * m]
+            &rows.end[at(i)]
         } else {
-            &rows.grid[(i + 1) * m..(i + 2) * m]
+            &rows.grid[at(i + 1)]
         };
-        let mid = rows.mid.get(i * m..(i + 1) * m);
+        let mid = rows.mid.get(at(i));
         // With few enough rows, each point's implied rows as bits, a point two stages share
         // (the end of one, the start of the next) tested once; else row by row.
         let mut stage_bits = false;
@@ -463,7 +688,7 @@ pub fn build_stages<'o, const R: usize>(
             // Builds the point's region and writes its bits; false where it has no region.
             let test = |region: &mut FixedRegion, at, among: &RowBits, out: &mut RowBits| {
                 prune_point(region, at, p.bounds)
-                    .map(|q| implied_bits(q, rows.limit, among, out))
+                    .map(|q| implied_bits(q, polytopes, among, out))
                     .is_some()
             };
             if m <= CACHED_ROWS {
@@ -471,7 +696,7 @@ pub fn build_stages<'o, const R: usize>(
                     && i > 0
                     && (!interior
                         || (p.end.get(i - 1) == Some(&grid[i])
-                            && rows.end.get((i - 1) * m..i * m) == Some(here)));
+                            && rows.end.get(at(i - 1)) == Some(here)));
                 // The start (unless shared) and the end (the next stage's start) for every
                 // row, the midpoint for the rows both imply.
                 let all = [u64::MAX; CACHED_ROWS / 64];
@@ -501,32 +726,35 @@ pub fn build_stages<'o, const R: usize>(
                 };
             }
         }
-        for k in 0..m {
-            let g = rows.limit[k];
-            let (word, bit) = (k / 64, k % 64);
-            let implied = if stage_bits {
-                bits[2][word] >> bit & 1 == 1
-            } else {
-                prunes
-                    .as_ref()
-                    .is_some_and(|p| implied_at_every_point(p, k, g))
-            };
-            if implied {
-                continue;
-            }
-            let forms = super::constraints::stage_forms(
-                as_row(&here[k]),
-                with_end.then(|| as_row(&end[k])),
-                mid.map(|p| as_row(&p[k])),
-                inv_2delta,
-            );
-            for (form, f) in forms.into_iter().enumerate() {
-                let Some(f) = f else { continue };
-                if let (Some(slot), Some(key)) = (out.get_mut(used), keys.get_mut(used)) {
-                    *slot = Row::new(f.a, f.b, f.c - g);
-                    *key = row_key(k, form);
+        for (v, block) in polytopes.blocks() {
+            for k in block {
+                let (n_k, g) = (&polytopes.normals[k], polytopes.limit[k]);
+                let (word, bit) = (k / 64, k % 64);
+                let implied = if stage_bits {
+                    bits[2][word] >> bit & 1 == 1
+                } else {
+                    prunes
+                        .as_ref()
+                        .is_some_and(|p| implied_at_every_point(p, v, n_k, g))
+                };
+                if implied {
+                    continue;
                 }
-                used += 1;
+                let row_of = |w: &[VectorCoefficients]| as_row(w[v].row(n_k));
+                let forms = super::constraints::stage_forms(
+                    row_of(here),
+                    with_end.then(|| row_of(end)),
+                    mid.map(row_of),
+                    inv_2delta,
+                );
+                for (form, f) in forms.into_iter().enumerate() {
+                    let Some(f) = f else { continue };
+                    if let (Some(slot), Some(key)) = (out.get_mut(used), keys.get_mut(used)) {
+                        *slot = Row::new(f.a, f.b, f.c - g);
+                        *key = row_key(k, form);
+                    }
+                    used += 1;
+                }
             }
         }
         ends[i] = used;
@@ -575,31 +803,65 @@ pub fn value_at_ratio(rho: f64, g: f64) -> f64 {
     }
 }
 
-/// The largest ratio of the general rows at one point, at `(u, x)`, and its row.
-pub fn max_ratio_at(
-    limit: &[f64],
-    coefficients: &[RowCoefficients],
-    u: f64,
-    x: f64,
-) -> (f64, usize) {
-    let mut best = (0.0_f64, 0);
-    for (k, (g, c)) in limit.iter().zip(coefficients).enumerate() {
-        let r = ratio(c.at(u, x), *g);
-        if r > best.0 || r.is_nan() {
-            best = (r, k);
-        }
-    }
-    best
-}
-
 #[cfg(test)]
 #[allow(clippy::unwrap_used, clippy::panic)]
 mod tests {
     extern crate std;
     use super::*;
 
-    fn coef(a: f64, b: f64, c: f64) -> RowCoefficients {
-        RowCoefficients { a, b, c }
+    /// A row given by its own coefficients: a vector of its own ([`VectorCoefficients::of_row`]).
+    fn coef(a: f64, b: f64, c: f64) -> VectorCoefficients {
+        VectorCoefficients::of_row(RowCoefficients { a, b, c })
+    }
+
+    /// The normals and vector ends of `m` rows each on a vector of its own ([`coef`]).
+    fn own_vectors(m: usize) -> (std::vec::Vec<[f64; VECTOR_DIM]>, std::vec::Vec<usize>) {
+        (std::vec![FIRST_COMPONENT; m], (1..=m).collect())
+    }
+
+    #[test]
+    fn a_rows_coefficients_and_values_are_its_normal_times_its_vectors() {
+        let w = VectorCoefficients {
+            a: [1.0, 2.0, 0.0, 0.0, 0.0, -1.0],
+            b: [0.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+            c: [3.0, 0.0, 0.0, 0.0, 2.0, 0.0],
+        };
+        let n = [2.0, 1.0, 0.0, 0.0, 0.5, 1.0];
+        assert_eq!(
+            w.row(&n),
+            RowCoefficients {
+                a: 3.0,
+                b: 1.0,
+                c: 7.0
+            }
+        );
+        assert_eq!(w.at(2.0, 1.0), [5.0, 5.0, 1.0, 0.0, 2.0, -2.0]);
+        // Two vectors: rows 0 and 1 on the first, row 2 on the second.
+        let second = coef(1.0, 1.0, 1.0);
+        let normals = [n, FIRST_COMPONENT, [4.0, 0.0, 0.0, 0.0, 0.0, 0.0]];
+        let polytopes = Polytopes {
+            normals: &normals,
+            limit: &[10.0, 1.0, 100.0],
+            vector_ends: &[2, 3],
+        };
+        assert!(polytopes.is_consistent());
+        assert_eq!(polytopes.vector_of(1), 0);
+        assert_eq!(polytopes.vector_of(2), 1);
+        let mut out = [0.0; 3];
+        polytopes.values_at(&[w, second], 2.0, 1.0, &mut out);
+        // 2·5 + 5 + 0.5·2 − 2 = 14; 5; 4·(2 + 1 + 1) = 16.
+        assert_eq!(out, [14.0, 5.0, 16.0]);
+        let mut some = [0.0; 2];
+        polytopes.values_of(&[w, second], 2.0, 1.0, &[0, 2], &mut some);
+        assert_eq!(some, [14.0, 16.0]);
+        assert_eq!(polytopes.max_ratio_at(&[w, second], 2.0, 1.0), (5.0, 1));
+        for ends in [&[3][..], &[1, 1, 3], &[2], &[1, 2, 3, 4], &[]] {
+            let p = Polytopes {
+                vector_ends: ends,
+                ..polytopes
+            };
+            assert_eq!(p.is_consistent(), ends == [3], "{ends:?}");
+        }
     }
 
     #[test]
@@ -608,8 +870,13 @@ mod tests {
         let grid = [Gridpoint::<1>::new(0.0), Gridpoint::<1>::new(0.5)];
         let limit = [10.0];
         let points = [coef(1.0, 2.0, 3.0), coef(2.0, 1.0, 0.0)];
+        let (normals, vector_ends) = own_vectors(1);
         let rows = GeneralRows {
-            limit: &limit,
+            polytopes: Polytopes {
+                normals: &normals,
+                limit: &limit,
+                vector_ends: &vector_ends,
+            },
             grid: &points,
             mid: &[],
             end: &[],
@@ -650,8 +917,9 @@ mod tests {
     }
 
     /// On random stages (ends shared with the next stage or not, points without a region, few
-    /// rows and more than [`CACHED_ROWS`]), every scheme: the stage rows are exactly the forms
-    /// of the rows not implied at every point of their stage, found row by row.
+    /// rows and more than [`CACHED_ROWS`], polytopes on one to three vectors), every scheme:
+    /// the stage rows are exactly the forms of the rows not implied at every point of their
+    /// stage, found row by row from each row's coefficients.
     #[test]
     fn pruned_stages_keep_exactly_the_rows_not_implied_at_every_point() {
         let mut seed = 0x18_04_u64;
@@ -688,12 +956,29 @@ mod tests {
                 gp
             };
             let grid: std::vec::Vec<_> = (0..=n).map(|i| point(i as f64, &mut unit)).collect();
+            // One to three vectors, the rows split among them; normals scaled so that a row's
+            // coefficients spread like a vector component's.
+            let nv = 1 + case % 3;
+            let vector_ends: std::vec::Vec<usize> = (1..=nv).map(|v| v * m / nv).collect();
+            let normals: std::vec::Vec<[f64; VECTOR_DIM]> = (0..m)
+                .map(|_| core::array::from_fn(|_| (2.0 * unit() - 1.0) / 2.0))
+                .collect();
             let coefficients = |count: usize, unit: &mut dyn FnMut() -> f64| {
-                (0..count * m)
-                    .map(|_| coef(2.0 * unit() - 1.0, 2.0 * unit() - 1.0, 2.0 * unit() - 1.0))
+                let mut component = || core::array::from_fn(|_| 2.0 * unit() - 1.0);
+                (0..count * nv)
+                    .map(|_| VectorCoefficients {
+                        a: component(),
+                        b: component(),
+                        c: component(),
+                    })
                     .collect::<std::vec::Vec<_>>()
             };
             let limit: std::vec::Vec<f64> = (0..m).map(|_| 0.5 + 7.5 * unit()).collect();
+            let polytopes = Polytopes {
+                normals: &normals,
+                limit: &limit,
+                vector_ends: &vector_ends,
+            };
             let at_grid = coefficients(n + 1, &mut unit);
             let mid_points: std::vec::Vec<_> =
                 (0..n).map(|i| point(i as f64 + 0.5, &mut unit)).collect();
@@ -705,7 +990,7 @@ mod tests {
                 let draw = unit();
                 if draw < 0.5 {
                     end_points.push(grid[i + 1]);
-                    at_end.extend_from_slice(&at_grid[(i + 1) * m..(i + 2) * m]);
+                    at_end.extend_from_slice(&at_grid[(i + 1) * nv..(i + 2) * nv]);
                 } else if draw < 0.75 {
                     end_points.push(grid[i + 1]);
                     at_end.extend(coefficients(1, &mut unit));
@@ -720,7 +1005,7 @@ mod tests {
                 (Scheme::Collocation, false),
             ] {
                 let rows = GeneralRows {
-                    limit: &limit,
+                    polytopes,
                     grid: &at_grid,
                     mid: if interior { &at_mid } else { &[] },
                     end: if interior { &at_end } else { &[] },
@@ -750,7 +1035,12 @@ mod tests {
                 .unwrap();
                 let with_end = scheme == Scheme::Interpolation || interior;
                 for i in 0..n {
-                    let at = |v: &[RowCoefficients], j: usize| v[j * m..(j + 1) * m].to_vec();
+                    // Each row's coefficients at point j of `v`.
+                    let at = |v: &[VectorCoefficients], j: usize| -> std::vec::Vec<_> {
+                        (0..m)
+                            .map(|k| v[j * nv + polytopes.vector_of(k)].row(&normals[k]))
+                            .collect()
+                    };
                     let (here, next) = (at(&at_grid, i), at(&at_grid, i + 1));
                     let (end_gp, end_c) = if interior {
                         (end_points[i], at(&at_end, i))
@@ -789,7 +1079,7 @@ mod tests {
                         let forms = super::super::constraints::stage_forms(
                             row(&here[k]),
                             with_end.then(|| row(&end_c[k])),
-                            interior.then(|| row(&at_mid[i * m + k])),
+                            interior.then(|| row(&at(&at_mid, i)[k])),
                             0.5,
                         );
                         for (form, f) in forms.into_iter().enumerate() {
@@ -836,9 +1126,14 @@ mod tests {
             coef(1.0, 1.0, 0.0),
             coef(-1.0, 0.0, 0.0),
         ];
-        let points: [RowCoefficients; 8] = core::array::from_fn(|i| at[i % 4]);
+        let points: [VectorCoefficients; 8] = core::array::from_fn(|i| at[i % 4]);
+        let (normals, vector_ends) = own_vectors(4);
         let rows = GeneralRows {
-            limit: &limit,
+            polytopes: Polytopes {
+                normals: &normals,
+                limit: &limit,
+                vector_ends: &vector_ends,
+            },
             grid: &points,
             mid: &[],
             end: &[],
@@ -874,11 +1169,16 @@ mod tests {
     #[test]
     fn wrong_lengths_and_non_finite_values_are_refused() {
         let grid = [Gridpoint::<1>::new(0.0), Gridpoint::<1>::new(1.0)];
-        let ok = [RowCoefficients::ZERO; 2];
+        let ok = [VectorCoefficients::ZERO; 2];
         let mut out = [Row::ZERO; 8];
-        let try_with = |limit: &[f64], points: &[RowCoefficients], out: &mut [Row]| {
+        let (normals, vector_ends) = own_vectors(1);
+        let try_with = |limit: &[f64], points: &[VectorCoefficients], out: &mut [Row]| {
             let rows = GeneralRows {
-                limit,
+                polytopes: Polytopes {
+                    normals: &normals,
+                    limit,
+                    vector_ends: &vector_ends,
+                },
                 grid: points,
                 mid: &[],
                 end: &[],
@@ -904,7 +1204,7 @@ mod tests {
             try_with(&[f64::INFINITY], &ok, &mut out),
             Err(ToppError::GeneralRows)
         );
-        let nan = [coef(f64::NAN, 0.0, 0.0), RowCoefficients::ZERO];
+        let nan = [coef(f64::NAN, 0.0, 0.0), VectorCoefficients::ZERO];
         assert_eq!(
             try_with(&[1.0], &nan, &mut out),
             Err(ToppError::GeneralRows)
@@ -916,13 +1216,42 @@ mod tests {
                 capacity: 1
             })
         );
+        // A normal that is not finite makes the row's coefficients so.
+        let bad_normal = [[f64::INFINITY, 0.0, 0.0, 0.0, 0.0, 0.0]];
         let rows = GeneralRows {
-            limit: &[1.0],
-            grid: &ok,
+            polytopes: Polytopes {
+                normals: &bad_normal,
+                limit: &[1.0],
+                vector_ends: &vector_ends,
+            },
+            grid: &[coef(1.0, 1.0, 1.0); 2],
             mid: &[],
             end: &[],
         };
         let (mut keys, mut ends) = ([0; 8], [0; 1]);
+        assert_eq!(
+            build_stages(
+                &grid,
+                &rows,
+                Scheme::Collocation,
+                None,
+                &mut out,
+                &mut keys,
+                &mut ends
+            )
+            .map(|s| s.rows.len()),
+            Err(ToppError::GeneralRows)
+        );
+        let rows = GeneralRows {
+            polytopes: Polytopes {
+                normals: &normals,
+                limit: &[1.0],
+                vector_ends: &vector_ends,
+            },
+            grid: &ok,
+            mid: &[],
+            end: &[],
+        };
         let mut build = |grid: &[Gridpoint<1>], keys: &mut [u32], ends: &mut [usize]| {
             build_stages(grid, &rows, Scheme::Collocation, None, &mut out, keys, ends)
                 .map(|s| s.rows.len())
@@ -956,12 +1285,5 @@ mod tests {
                 "{rho} {g}"
             );
         }
-        let (r, k) = max_ratio_at(
-            &[1.0, 2.0],
-            &[coef(1.0, 0.0, 0.0), coef(0.0, 3.0, 0.0)],
-            0.5,
-            1.0,
-        );
-        assert_eq!((r, k), (1.5, 1));
     }
 }

@@ -44,7 +44,7 @@ pub use continuous::{
 };
 pub use error::{Buffer, ToppError};
 pub use forward_pass::forward_pass;
-pub use general::{GeneralRows, GeneralStages, RowCoefficients};
+pub use general::{GeneralRows, GeneralStages, Polytopes, RowCoefficients, VectorCoefficients};
 pub use reachable::reachable_sets;
 
 /// TOPP-RA in one call (thesis Alg. 1): [`controllable_sets`] into `k`, then

@@ -7,7 +7,7 @@
 //! Norms do not depend on the axes, and neither does a polytope approximating a ball about the
 //! origin in every direction alike; a limit per axis of the base would need the rotation.
 
-use super::general::RowCoefficients;
+use super::general::{VECTOR_DIM, VectorCoefficients};
 use crate::dynamics::{FramePathCoefficients, FrameRef, Vec3};
 
 /// `‖v‖ ≤ max` for the linear velocity of `frame` \[m/s\].
@@ -29,30 +29,21 @@ impl FrameSpeedLimit {
     }
 }
 
-/// `n_k · a ≤ limit_k` for the classical linear acceleration `a` of `frame` \[m/s²\], one
-/// general row per facet of the polytope.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FrameAccelerationLimit<'a> {
-    /// The frame.
-    pub frame: FrameRef,
-    /// The facets' normals `n_k` (frame axes).
-    pub normals: &'a [[f64; 3]],
-    /// The facets' offsets \[m/s²\], one per normal.
-    pub limit: &'a [f64],
+/// The vector the general rows `n_k · a ≤ limit_k` of a frame's linear acceleration limit
+/// bound at one path point (one row per facet of a polytope, normals by
+/// [`acceleration_normal`]), the classical linear acceleration `a` \[m/s²\]: `J_v p′` for u,
+/// `J_v p″ + J̇_v p′ + ω₁ × v₁` for x, no constant (the first three components).
+pub fn acceleration_vector(c: &FramePathCoefficients) -> VectorCoefficients {
+    let pad = |v: Vec3| core::array::from_fn(|j| v.0.get(j).copied().unwrap_or(0.0));
+    VectorCoefficients {
+        a: pad(c.velocity.lin),
+        b: pad(c.acceleration_x.lin),
+        c: [0.0; VECTOR_DIM],
+    }
 }
 
-impl FrameAccelerationLimit<'_> {
-    /// The rows' coefficients at one path point into `out` (one per facet): `n_k · J_v p′`
-    /// for u, `n_k · (J_v p″ + J̇_v p′ + ω₁ × v₁)` for x, no constant.
-    pub fn fill(&self, c: &FramePathCoefficients, out: &mut [RowCoefficients]) {
-        let (du, dx) = (c.velocity.lin, c.acceleration_x.lin);
-        for (o, &n) in out.iter_mut().zip(self.normals) {
-            let n = Vec3(n);
-            *o = RowCoefficients {
-                a: n.dot(du),
-                b: n.dot(dx),
-                c: 0.0,
-            };
-        }
-    }
+/// The general row normal of a facet normal `n` of an acceleration polytope (the first three
+/// components, for [`acceleration_vector`]).
+pub fn acceleration_normal(n: [f64; 3]) -> [f64; VECTOR_DIM] {
+    core::array::from_fn(|j| n.get(j).copied().unwrap_or(0.0))
 }
