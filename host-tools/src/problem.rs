@@ -956,10 +956,15 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             let chord_at =
                 |s: f64| sol.k[i].hi + (sol.k[i + 1].hi - sol.k[i].hi) * (s - s0) / (s1 - s0);
             let mut lowest: Option<(f64, f64)> = None;
-            for (k, normal) in polytopes.normals.iter().enumerate() {
-                let v = polytopes.vector_of(k);
-                let row = |w: &[VectorCoefficients], j: usize| w[j * nv + v].row(normal);
-                let (here, next) = (row(&g.grid, i), row(&g.grid, i + 1));
+            let every_row = polytopes
+                .blocks()
+                .flat_map(|(v, rows)| rows.map(move |k| (v, k)));
+            for (v, k) in every_row {
+                let normal = &polytopes.normals[k];
+                let (here, next) = (
+                    g.grid[i * nv + v].row(normal),
+                    g.grid[(i + 1) * nv + v].row(normal),
+                );
                 let samples = match g.mid.get(i * nv + v) {
                     Some(mid) => [(s0, here), (sm, mid.row(normal)), (s1, next)],
                     None => [(s0, here), (s1, next), (s1, next)],

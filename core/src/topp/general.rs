@@ -553,16 +553,15 @@ fn implied_bits(
     *out = [0; CACHED_ROWS / 64];
     for ((_, rows), w) in polytopes.blocks().zip(vectors) {
         let w = Projector::new(w);
-        for k in rows {
+        let (Some(normals), Some(limits)) = (
+            polytopes.normals.get(rows.clone()),
+            polytopes.limit.get(rows.clone()),
+        ) else {
+            continue;
+        };
+        for (k, (n, &g)) in rows.zip(normals.iter().zip(limits)) {
             let (word, bit) = (k / 64, k % 64);
-            let (Some(&a), Some(n), Some(&g)) = (
-                among.get(word),
-                polytopes.normals.get(k),
-                polytopes.limit.get(k),
-            ) else {
-                continue;
-            };
-            if a >> bit & 1 == 1 && region.implies(&w.row(n), g, implied_tol(g)) {
+            if among[word] >> bit & 1 == 1 && region.implies(&w.row(n), g, implied_tol(g)) {
                 out[word] |= 1 << bit;
             }
         }
