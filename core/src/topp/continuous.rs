@@ -624,29 +624,29 @@ fn split<const R: usize>(
     debug_assert!(g == 0 && m == 0);
 }
 
-/// [`split`]'s moves of stage i for the general rows' vectors (`m` per point): `g` the
+/// [`split`]'s moves of stage i for the general rows' vectors (`nv` per point): `g` the
 /// gridpoint slot and `mid` one past the midpoint slot [`split`] writes next. Every source
 /// is read before its slot can be overwritten: destinations are never below sources. A split
 /// stage's midpoint becomes the gridpoint and the first half's end; the halves' own midpoints
 /// are left for [`refine`] to fill.
 fn split_general(
     buf: &mut GeneralBuffers<'_>,
-    m: usize,
+    nv: usize,
     i: usize,
     g: usize,
     mid: usize,
     stage_ratio: f64,
 ) {
-    let at = |j: usize| j * m..(j + 1) * m;
-    buf.grid.copy_within(at(i + 1), g * m);
+    let at = |j: usize| j * nv..(j + 1) * nv;
+    buf.grid.copy_within(at(i + 1), g * nv);
     if stage_ratio > 1.0 + SPLIT_RATIO_EXCESS {
         // The halves' midpoints are filled after the split ([`refine`]).
         buf.grid[at(g - 1)].copy_from_slice(&buf.midpoints[at(i)]);
-        buf.ends.copy_within(at(i), (mid - 1) * m);
+        buf.ends.copy_within(at(i), (mid - 1) * nv);
         buf.ends[at(mid - 2)].copy_from_slice(&buf.midpoints[at(i)]);
     } else {
-        buf.midpoints.copy_within(at(i), (mid - 1) * m);
-        buf.ends.copy_within(at(i), (mid - 1) * m);
+        buf.midpoints.copy_within(at(i), (mid - 1) * nv);
+        buf.ends.copy_within(at(i), (mid - 1) * nv);
     }
 }
 

@@ -14,7 +14,7 @@
 //! keeps only the coefficients of the vectors, point-major ([`VectorCoefficients`], vector `v`
 //! of point `i` at `i·V + v`; 18 numbers per vector however many rows bound it). A row's
 //! coefficients at a point are three dot products ([`VectorCoefficients::row`]), computed where
-//! they are needed and never stored. [`build_stages`] turns them
+//! they are needed and never stored. [`build_stages`] turns the rows
 //! into each stage's LP rows in `(x, y)` once per solve, by the same forms as the fixed rows
 //! (`g₀`, `g₁`, `g_m ± (g₀ − g₁)/2`, see [`super::constraints`]). Every pass then reads stage
 //! i's rows as one contiguous slice after its own ([`crate::lp2d::maximize_parts`]): Seidel's
