@@ -563,32 +563,41 @@ impl<const R: usize> Solution<R> {
             end: &g.end,
         };
         let n = self.n_stages();
-        let per_stage = topp::general::rows_per_stage(limit.len(), scheme, rows.has_interior());
-        let (mut out, mut ends) = (vec![Row::ZERO; n * per_stage], vec![0; n]);
-        let mut keys = vec![0; out.len()];
         let prune = topp::general::Pruning {
             bounds,
             mid: &self.midpoints,
             end: &self.ends,
         };
-        let used = topp::general::build_stages(
-            &self.grid,
-            &rows,
-            scheme,
-            Some(prune),
-            &mut out,
-            &mut keys,
-            &mut ends,
-        )?
-        .rows
-        .len();
-        out.truncate(used);
-        keys.truncate(used);
-        Ok(Some(OwnedStages {
-            rows: out,
-            keys,
-            ends,
-        }))
+        // Room for the rows the solve kept and a quarter more (shrunk limits leave out fewer
+        // rows), not for all `N ·`[`topp::general::rows_per_stage`] (megabytes of fresh pages):
+        // the build counts the rows it needs when they do not fit, and a second one fits them.
+        let kept = self.general.rows.len();
+        let mut room = kept + kept / 4 + 64;
+        loop {
+            let (mut out, mut keys, mut ends) = (vec![Row::ZERO; room], vec![0; room], vec![0; n]);
+            match topp::general::build_stages(
+                &self.grid,
+                &rows,
+                scheme,
+                Some(prune),
+                &mut out,
+                &mut keys,
+                &mut ends,
+            ) {
+                Ok(stages) => {
+                    let used = stages.rows.len();
+                    out.truncate(used);
+                    keys.truncate(used);
+                    return Ok(Some(OwnedStages {
+                        rows: out,
+                        keys,
+                        ends,
+                    }));
+                }
+                Err(ToppError::StageRowCapacity { rows, .. }) if rows > room => room = rows,
+                Err(e) => return Err(e),
+            }
+        }
     }
 
     /// Number of stages N.
@@ -732,31 +741,40 @@ impl<const R: usize> ContinuousStore<R> {
         }
     }
 
-    /// The buffers resized for [`ContinuousStore::new`]'s `(capacity, m, v, stage_rows)`: what
-    /// they hold is kept (a solve writes every entry before it reads it), only a longer
-    /// buffer's new entries are written.
+    /// The stage rows these buffers have room for without allocating.
+    fn stage_rows_room(&self) -> usize {
+        self.general_stage_rows
+            .capacity()
+            .min(self.general_stage_keys.capacity())
+    }
+
+    /// The buffers resized for [`ContinuousStore::new`]'s `(capacity, m, v, stage_rows)` by
+    /// [`fit`].
     fn refit(mut self, capacity: usize, m: usize, v: usize, stage_rows: usize) -> Self {
         let c = capacity.max(2);
         let gp = Gridpoint::new(0.0);
         let zero = VectorCoefficients::ZERO;
-        self.general_grid.resize(c * v, zero);
-        self.general_midpoints.resize((c - 1) * v, zero);
-        self.general_ends.resize((c - 1) * v, zero);
-        self.general_vectors.resize(v, zero);
-        self.general_values.resize(5 * m, 0.0);
-        self.general_near.resize(m, 0);
-        self.general_stage_rows.resize(stage_rows, Row::ZERO);
-        self.general_stage_keys.resize(stage_rows, 0);
-        self.general_stage_ends
-            .resize(if m > 0 { c - 1 } else { 0 }, 0);
-        self.grid.resize(c, gp);
-        self.midpoints.resize(c - 1, gp);
-        self.ends.resize(c - 1, gp);
-        self.quarters.resize(c - 1, [gp; 2]);
-        self.stage_ratio.resize(c - 1, 0.0);
-        self.k.resize(c, Interval::ZERO);
-        self.x.resize(c, 0.0);
-        self.u.resize(c - 1, 0.0);
+        fit(&mut self.general_grid, c * v, zero);
+        fit(&mut self.general_midpoints, (c - 1) * v, zero);
+        fit(&mut self.general_ends, (c - 1) * v, zero);
+        fit(&mut self.general_vectors, v, zero);
+        fit(&mut self.general_values, 5 * m, 0.0);
+        fit(&mut self.general_near, m, 0);
+        fit(&mut self.general_stage_rows, stage_rows, Row::ZERO);
+        fit(&mut self.general_stage_keys, stage_rows, 0);
+        fit(
+            &mut self.general_stage_ends,
+            if m > 0 { c - 1 } else { 0 },
+            0,
+        );
+        fit(&mut self.grid, c, gp);
+        fit(&mut self.midpoints, c - 1, gp);
+        fit(&mut self.ends, c - 1, gp);
+        fit(&mut self.quarters, c - 1, [gp; 2]);
+        fit(&mut self.stage_ratio, c - 1, 0.0);
+        fit(&mut self.k, c, Interval::ZERO);
+        fit(&mut self.x, c, 0.0);
+        fit(&mut self.u, c - 1, 0.0);
         self
     }
 
@@ -843,6 +861,16 @@ impl<const R: usize> ContinuousStore<R> {
             },
         })
     }
+}
+
+/// `v` resized to `len` entries: in place while its memory holds them (only new entries are
+/// written), else in fresh memory, what it holds dropped (a solve writes every entry before it
+/// reads it: growing in place would copy megabytes of stage rows for nothing).
+fn fit<T: Clone>(v: &mut Vec<T>, len: usize, fill: T) {
+    if len > v.capacity() {
+        *v = Vec::new();
+    }
+    v.resize(len, fill);
 }
 
 /// [`Problem::general_notches`] evaluates a row at a crossing only when its bound, from the
@@ -956,41 +984,41 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             let chord_at =
                 |s: f64| sol.k[i].hi + (sol.k[i + 1].hi - sol.k[i].hi) * (s - s0) / (s1 - s0);
             let mut lowest: Option<(f64, f64)> = None;
-            let every_row = polytopes
-                .blocks()
-                .flat_map(|(v, rows)| rows.map(move |k| (v, k)));
-            for (v, k) in every_row {
-                let normal = &polytopes.normals[k];
-                let (here, next) = (
-                    g.grid[i * nv + v].row(normal),
-                    g.grid[(i + 1) * nv + v].row(normal),
-                );
+            for (v, rows) in polytopes.blocks() {
+                let (here, next) = (&g.grid[i * nv + v], &g.grid[(i + 1) * nv + v]);
                 let samples = match g.mid.get(i * nv + v) {
-                    Some(mid) => [(s0, here), (sm, mid.row(normal)), (s1, next)],
+                    Some(mid) => [(s0, here), (sm, mid), (s1, next)],
                     None => [(s0, here), (s1, next), (s1, next)],
                 };
-                for pair in samples.windows(2) {
-                    let [(sa, ca), (sb, cb)] = [pair[0], pair[1]];
-                    if ca.a * cb.a >= 0.0 {
-                        continue;
-                    }
-                    let t = ca.a / (ca.a - cb.a);
-                    let s_star = sa + (sb - sa) * t;
-                    // The bound by interpolating the row between the samples first: only one
-                    // that comes near the chord is evaluated at s*.
-                    let (b, c) = (ca.b + t * (cb.b - ca.b), ca.c + t * (cb.c - ca.c));
-                    if b <= 0.0 || (g.limit[k] - c) / b > NOTCH_SCREEN * chord_at(s_star) {
-                        continue;
-                    }
-                    task.fill_general(&self.path.eval(s_star), &mut at);
-                    let c = at[v].row(normal);
-                    if c.b <= 0.0 {
-                        continue;
-                    }
-                    let x_bound = (g.limit[k] - c.c) / c.b;
-                    let chord = chord_at(s_star);
-                    if chord > x_bound && lowest.is_none_or(|(_, b)| x_bound < b) {
-                        lowest = Some((s_star, x_bound));
+                let u_coefficients = samples.map(|(_, w)| &w.a);
+                for (k, normal) in rows.clone().zip(&polytopes.normals[rows]) {
+                    // The row's u coefficient first (one dot product per sample): most rows keep
+                    // its sign along a stage, and only a row that changes it is formed whole.
+                    let a = u_coefficients.map(|w| topp::general::dot(normal, w));
+                    for j in 0..2 {
+                        if a[j] * a[j + 1] >= 0.0 {
+                            continue;
+                        }
+                        let ((sa, wa), (sb, wb)) = (samples[j], samples[j + 1]);
+                        let (ca, cb) = (wa.row(normal), wb.row(normal));
+                        let t = a[j] / (a[j] - a[j + 1]);
+                        let s_star = sa + (sb - sa) * t;
+                        // The bound by interpolating the row between the samples first: only one
+                        // that comes near the chord is evaluated at s*.
+                        let (b, c) = (ca.b + t * (cb.b - ca.b), ca.c + t * (cb.c - ca.c));
+                        if b <= 0.0 || (g.limit[k] - c) / b > NOTCH_SCREEN * chord_at(s_star) {
+                            continue;
+                        }
+                        task.fill_general(&self.path.eval(s_star), &mut at);
+                        let c = at[v].row(normal);
+                        if c.b <= 0.0 {
+                            continue;
+                        }
+                        let x_bound = (g.limit[k] - c.c) / c.b;
+                        let chord = chord_at(s_star);
+                        if chord > x_bound && lowest.is_none_or(|(_, b)| x_bound < b) {
+                            lowest = Some((s_star, x_bound));
+                        }
                     }
                 }
             }
@@ -1008,7 +1036,10 @@ impl<const D: usize, const R: usize> Problem<D, R> {
         let bounds = self.row_bounds();
         let (m, nv) = (self.general_rows(), self.general_vectors());
         let mut capacity = first_capacity(s.len(), self.path.breakpoints().len());
-        let mut stage_rows = first_stage_rows(capacity, m);
+        // In the memory of an earlier solve of these rows: at least the room it ended with (a
+        // retry redoes the whole solve).
+        let earlier = memory.as_ref().map_or(0, ContinuousStore::stage_rows_room);
+        let mut stage_rows = first_stage_rows(capacity, m).max(earlier);
         loop {
             let mut store = match memory.take() {
                 Some(store) => store.refit(capacity, m, nv, stage_rows),

@@ -666,6 +666,29 @@ fn the_pick_and_place_experiment_holds_the_object_with_the_exact_rows_on_every_p
     );
 }
 
+/// The retime problems (`experiment::retime_problem`, the exact grasp rows) of the first
+/// `paths` paths of the pick-and-place experiment (seed 1).
+fn experiment_retimes(paths: usize) -> Vec<toptrack_tools::problem::Problem<6, 12>> {
+    use toptrack_tools::experiment::{experiment, path_toml, retime_problem};
+    use toptrack_tools::grasp::{Grasp, GraspRows, THESIS_NOTEBOOK_TOML};
+    use toptrack_tools::pathfile::PathFile;
+    let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
+    let report = experiment(&grasp, paths, 1).unwrap();
+    let exact = grasp.exact().unwrap();
+    let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
+    let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
+    let rows = GraspRows::new(&grasp, &chain, &exact, robot.gravity_vector()).unwrap();
+    let problem = |waypoints: &[Vec<f64>]| {
+        let waypoints: Vec<[f64; 6]> = waypoints
+            .iter()
+            .map(|w| core::array::from_fn(|j| w[j]))
+            .collect();
+        let path = PathFile::parse(&path_toml("p", &waypoints)).unwrap();
+        retime_problem(&robot, &path, Some(&rows)).unwrap()
+    };
+    report.paths.iter().map(|p| problem(&p.waypoints)).collect()
+}
+
 /// The premise of the check's far band (`topp::continuous::FAR_BAND`), on every path of the
 /// pick-and-place experiment: a grasp row whose values at a stage's ends and midpoint, and the
 /// quadratic through them, stay below `1 − FAR_BAND` of its limit (the check then does not
@@ -674,24 +697,8 @@ fn the_pick_and_place_experiment_holds_the_object_with_the_exact_rows_on_every_p
 fn a_grasp_row_far_from_its_limit_at_a_stages_ends_and_midpoint_stays_far_between() {
     use toptrack_core::topp::continuous::{FAR_BAND, MODEL_BAND, stage_sample_x};
     use toptrack_core::topp::general::{ratio, value_at_ratio};
-    use toptrack_tools::experiment::{experiment, path_toml, retime_problem};
-    use toptrack_tools::grasp::{Grasp, GraspRows, THESIS_NOTEBOOK_TOML};
-    use toptrack_tools::pathfile::PathFile;
-    let grasp = Grasp::parse(THESIS_NOTEBOOK_TOML).unwrap();
-    let report = experiment(&grasp, 20, 1).unwrap();
-    let exact = grasp.exact().unwrap();
-    let chain = toptrack_tools::urdf::parse_str(toptrack_tools::defaults::ROBOT_URDF).unwrap();
-    let robot = chain.robot::<6>([0.0, 0.0, -9.81]).unwrap();
-    let rows = GraspRows::new(&grasp, &chain, &exact, robot.gravity_vector()).unwrap();
     let (mut screened, mut stages) = (0_usize, 0_usize);
-    for (i, p) in report.paths.iter().enumerate() {
-        let waypoints: Vec<[f64; 6]> = p
-            .waypoints
-            .iter()
-            .map(|w| core::array::from_fn(|j| w[j]))
-            .collect();
-        let path = PathFile::parse(&path_toml("p", &waypoints)).unwrap();
-        let problem = retime_problem(&robot, &path, Some(&rows)).unwrap();
+    for (i, problem) in experiment_retimes(20).iter().enumerate() {
         let sol = problem.solve().unwrap();
         let source = problem.rows();
         let polytopes = source.general_polytopes();
@@ -723,6 +730,129 @@ fn a_grasp_row_far_from_its_limit_at_a_stages_ends_and_midpoint_stays_far_betwee
     }
     // Most rows' stages are far (97 % on the bench's path).
     assert!(screened * 10 > stages * 9, "{screened} of {stages}");
+}
+
+/// The robust sets' grasp rows (`Solution::general_stages_scaled`: every limit scaled, pruned
+/// by the fixed rows) are the rows a build with room for every stage row keeps, whether the
+/// first guess of their number (the nominal solve's, a quarter more) holds them or not; at
+/// scale 1 they are the nominal solve's own stage rows.
+#[test]
+fn scaled_grasp_rows_are_those_a_build_with_room_for_every_row_keeps() {
+    use toptrack_core::topp::general::rows_per_stage;
+    use toptrack_core::topp::general::{GeneralRows, Polytopes, Pruning, build_stages};
+    let problem = &experiment_retimes(1)[0];
+    let (bounds, scheme) = (problem.row_bounds(), problem.scheme);
+    let sol = problem.solve().unwrap();
+    let nominal = sol.general.rows.len();
+    let mut retried = false;
+    for factor in [1.0, 0.7, 0.3, 0.05] {
+        let scaled = sol
+            .general_stages_scaled(scheme, &bounds, factor)
+            .unwrap()
+            .expect("grasp rows");
+        let g = &sol.general_rows;
+        let limit: Vec<f64> = g.limit.iter().map(|l| l * factor).collect();
+        let rows = GeneralRows {
+            polytopes: Polytopes {
+                limit: &limit,
+                ..g.polytopes()
+            },
+            grid: &g.grid,
+            mid: &g.mid,
+            end: &g.end,
+        };
+        let n = sol.n_stages();
+        let all = n * rows_per_stage(limit.len(), scheme, rows.has_interior());
+        let (mut out, mut keys, mut ends) = (vec![Row::ZERO; all], vec![0; all], vec![0; n]);
+        let prune = Pruning {
+            bounds: &bounds,
+            mid: &sol.midpoints,
+            end: &sol.ends,
+        };
+        let want = build_stages(
+            &sol.grid,
+            &rows,
+            scheme,
+            Some(prune),
+            &mut out,
+            &mut keys,
+            &mut ends,
+        )
+        .unwrap();
+        assert_eq!(scaled.rows, want.rows, "factor {factor}");
+        assert_eq!(scaled.keys, want.keys, "factor {factor}");
+        assert_eq!(scaled.ends, want.ends, "factor {factor}");
+        if factor == 1.0 {
+            assert_eq!(scaled.rows, sol.general.rows);
+            assert_eq!(scaled.keys, sol.general.keys);
+        }
+        retried |= want.rows.len() > nominal + nominal / 4 + 64;
+    }
+    assert!(
+        retried,
+        "no scale outgrew the first guess: the retry went untested"
+    );
+}
+
+/// Every notch `Problem::general_notches` adds on an experiment path (the tracking table's
+/// extra gridpoints) is strictly inside a stage, one per stage at most, and there a grasp row,
+/// evaluated at the notch, changes the sign of its `u` coefficient within the stage, has it near
+/// zero there and bounds `x` alone below the chord of the controllable sets' upper ends.
+#[test]
+fn each_grasp_notch_is_a_row_that_bounds_x_alone_below_the_sets() {
+    use toptrack_core::topp::continuous::RowSource;
+    let mut notches = 0;
+    for (path_index, problem) in experiment_retimes(4).iter().enumerate() {
+        let sol = problem.solve().unwrap();
+        let found = problem.general_notches(&sol);
+        let source = problem.rows();
+        let polytopes = source.general_polytopes();
+        let mut w = vec![VectorCoefficients::ZERO; polytopes.vectors()];
+        let mut last_stage = None;
+        for &s_star in &found {
+            let i = sol.s.partition_point(|&s| s <= s_star) - 1;
+            assert!(
+                sol.s[i] < s_star && s_star < sol.s[i + 1],
+                "path {path_index}: notch {s_star} on a gridpoint"
+            );
+            assert!(
+                last_stage < Some(i),
+                "path {path_index}: two notches in stage {i}"
+            );
+            last_stage = Some(i);
+            let (s0, s1) = (sol.s[i], sol.s[i + 1]);
+            let chord = sol.k[i].hi + (sol.k[i + 1].hi - sol.k[i].hi) * (s_star - s0) / (s1 - s0);
+            let coefficients_at = |s: f64, w: &mut Vec<VectorCoefficients>| {
+                source.fill_general(s, false, w);
+                let mut out = Vec::new();
+                for (v, block) in polytopes.blocks() {
+                    for k in block {
+                        out.push((k, w[v].row(&polytopes.normals[k])));
+                    }
+                }
+                out
+            };
+            let (at0, at1) = (coefficients_at(s0, &mut w), coefficients_at(s1, &mut w));
+            let at_mid = coefficients_at(0.5 * (s0 + s1), &mut w);
+            let binding = coefficients_at(s_star, &mut w).into_iter().any(|(k, c)| {
+                let a = [at0[k].1.a, at_mid[k].1.a, at1[k].1.a];
+                let sign_change = a[0] * a[1] < 0.0 || a[1] * a[2] < 0.0;
+                // Found by interpolating `a` linearly between two samples half a stage apart,
+                // the crossing is off by `a`'s curvature there: a few percent of its range.
+                let near_zero = c.a.abs() <= 0.05 * a.iter().fold(0.0_f64, |m, v| m.max(v.abs()));
+                sign_change && near_zero && c.b > 0.0 && (polytopes.limit[k] - c.c) / c.b < chord
+            });
+            assert!(
+                binding,
+                "path {path_index}: no row at notch {s_star} (stage {i}) bounds x below the chord {chord}"
+            );
+            notches += 1;
+        }
+    }
+    assert!(
+        notches > 0,
+        "no notch on these paths: the test checks nothing"
+    );
 }
 
 /// A continuous solve in the memory of an earlier one (`Problem::solve_reusing`: no fresh
