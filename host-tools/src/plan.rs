@@ -487,13 +487,17 @@ pub fn plan_robot<const D: usize, const R: usize>(
     )?;
     check_position_limits(&problem.path, &urdf, joint_names, robot_label)?;
     let problem = match &opts.grasp {
-        Some(g) => problem.with_task_space(TaskSpace::new(
-            robot.clone(),
-            Vec::new(),
-            Vec::new(),
-            BallPolytope::with_error(DEFAULT_BALL_ERROR)?,
-            Some(g.clone()),
-        ))?,
+        Some(g) => problem.with_task_space(
+            TaskSpace::new(
+                robot.clone(),
+                Vec::new(),
+                Vec::new(),
+                BallPolytope::with_error(DEFAULT_BALL_ERROR)?,
+                Some(g.clone()),
+            )
+            // The robust sets' margin rows are then the nominal solve's, shifted.
+            .pruned_for_scale(1.0 - opts.grasp_margin),
+        )?,
         None => problem,
     };
     let bounds = problem.row_bounds();

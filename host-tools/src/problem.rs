@@ -231,6 +231,12 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             .map_or(Polytopes::NONE, |t| t.polytopes())
     }
 
+    /// The limits the pruning tests the general rows against, when not their own
+    /// ([`TaskSpace::pruned_for_scale`]).
+    pub fn general_prune_limits(&self) -> Option<&[f64]> {
+        self.task.as_ref().and_then(TaskSpace::prune_limits)
+    }
+
     /// The vectors the general rows bound, per point (V).
     pub fn general_vectors(&self) -> usize {
         self.general_polytopes().vectors()
@@ -356,6 +362,10 @@ impl<const D: usize, const R: usize> RowSource<R> for ProblemRows<'_, D, R> {
         self.problem.general_polytopes()
     }
 
+    fn general_prune_limits(&self) -> Option<&[f64]> {
+        self.problem.general_prune_limits()
+    }
+
     fn fill_general(&self, s: f64, left: bool, out: &mut [VectorCoefficients]) {
         if let Some(task) = &self.problem.task {
             task.fill_general(&self.problem.point(s, left), out);
@@ -441,6 +451,9 @@ pub struct OwnedGeneralRows {
     pub normals: Vec<[f64; topp::general::VECTOR_DIM]>,
     /// The limits `g_k`.
     pub limit: Vec<f64>,
+    /// The limits the stage rows were pruned against (each at most `g_k`: `limit` itself,
+    /// unless [`TaskSpace::pruned_for_scale`]).
+    pub prune_limit: Vec<f64>,
     /// Where each vector's rows end.
     pub vector_ends: Vec<usize>,
     /// At the gridpoints, point-major.
@@ -452,9 +465,11 @@ pub struct OwnedGeneralRows {
 }
 
 impl OwnedGeneralRows {
-    /// Owned copies of `polytopes` with the vectors `grid`, `mid`, `end`.
+    /// Owned copies of `polytopes`, pruned against `prune_limit` (`None`: their own limits),
+    /// with the vectors `grid`, `mid`, `end`.
     fn new(
         polytopes: &Polytopes<'_>,
+        prune_limit: Option<&[f64]>,
         grid: Vec<VectorCoefficients>,
         mid: Vec<VectorCoefficients>,
         end: Vec<VectorCoefficients>,
@@ -462,6 +477,7 @@ impl OwnedGeneralRows {
         OwnedGeneralRows {
             normals: polytopes.normals.to_vec(),
             limit: polytopes.limit.to_vec(),
+            prune_limit: prune_limit.unwrap_or(polytopes.limit).to_vec(),
             vector_ends: polytopes.vector_ends.to_vec(),
             grid,
             mid,
@@ -538,7 +554,9 @@ fn micros(a: std::time::Instant, b: std::time::Instant) -> f64 {
 impl<const R: usize> Solution<R> {
     /// The stage rows of the general rows with every limit scaled by `factor` (a polytope
     /// shrunk about the origin for `factor < 1`), pruned against the fixed rows under
-    /// `bounds`; `None` without general rows.
+    /// `bounds`; `None` without general rows. `scheme` and `bounds` are the solve's: when it
+    /// pruned against limits no looser than the scaled ones ([`TaskSpace::pruned_for_scale`]),
+    /// its own stage rows, shifted, are these (no pruning, no row formed).
     ///
     /// # Errors
     /// As [`topp::general::build_stages`].
@@ -563,10 +581,35 @@ impl<const R: usize> Solution<R> {
             end: &g.end,
         };
         let n = self.n_stages();
+        // Stage rows pruned against limits no looser than the scaled ones keep every row a
+        // build under those keeps: each is `form − g_k`, so the scaled one is it shifted.
+        let shifted = g
+            .limit
+            .iter()
+            .zip(&g.prune_limit)
+            .all(|(&l, &t)| t <= l.min(factor * l));
+        if shifted && self.general.ends.len() == n {
+            let rows = self
+                .general
+                .rows
+                .iter()
+                .zip(&self.general.keys)
+                .map(|(r, &key)| {
+                    let l = g.limit[key as usize / 4];
+                    Row::new(r.a, r.b, r.c + (l - factor * l))
+                })
+                .collect();
+            return Ok(Some(OwnedStages {
+                rows,
+                keys: self.general.keys.clone(),
+                ends: self.general.ends.clone(),
+            }));
+        }
         let prune = topp::general::Pruning {
             bounds,
             mid: &self.midpoints,
             end: &self.ends,
+            limit: None,
         };
         // Room for the rows the solve kept and a quarter more (shrunk limits leave out fewer
         // rows), not for all `N ·`[`topp::general::rows_per_stage`] (megabytes of fresh pages):
@@ -810,6 +853,7 @@ impl<const R: usize> ContinuousStore<R> {
         refinement: ContinuousSolution,
         mut timing: PhaseTimes,
         polytopes: &Polytopes<'_>,
+        prune_limit: Option<&[f64]>,
     ) -> Result<Solution<R>, ToppError> {
         let t0 = std::time::Instant::now();
         let n = refinement.n_stages;
@@ -854,6 +898,7 @@ impl<const R: usize> ContinuousStore<R> {
                 self.general_ends.truncate(n * nv);
                 OwnedGeneralRows::new(
                     polytopes,
+                    prune_limit,
                     self.general_grid,
                     self.general_midpoints,
                     self.general_ends,
@@ -1057,7 +1102,11 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 refined
             };
             match refined {
-                Ok(sol) => return store.into_solution(sol, timing, &self.general_polytopes()),
+                Ok(sol) => {
+                    let (polytopes, pruned) =
+                        (self.general_polytopes(), self.general_prune_limits());
+                    return store.into_solution(sol, timing, &polytopes, pruned);
+                }
                 Err(ToppError::RefinementCapacity { gridpoints, .. }) if gridpoints > capacity => {
                     capacity = 2 * gridpoints;
                     stage_rows = stage_rows.max(first_stage_rows(capacity, m));
@@ -1134,6 +1183,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
             },
             general_rows: OwnedGeneralRows::new(
                 &self.general_polytopes(),
+                self.general_prune_limits(),
                 buf.general,
                 Vec::new(),
                 Vec::new(),
@@ -1212,6 +1262,7 @@ impl<const D: usize, const R: usize> Problem<D, R> {
                 bounds,
                 mid: &[],
                 end: &[],
+                limit: self.general_prune_limits(),
             };
             let stages = topp::general::build_stages(
                 &buf.grid,

@@ -283,6 +283,9 @@ pub struct TaskSpace<const D: usize> {
     normals: Vec<[f64; VECTOR_DIM]>,
     /// Where each vector's rows end: one vector per acceleration limit, then the grasp's.
     vector_ends: Vec<usize>,
+    /// The limits the pruning tests the rows against ([`TaskSpace::pruned_for_scale`]), or
+    /// `None` for their own.
+    prune_limits: Option<Vec<f64>>,
 }
 
 impl<const D: usize> TaskSpace<D> {
@@ -318,7 +321,23 @@ impl<const D: usize> TaskSpace<D> {
             limits,
             normals,
             vector_ends,
+            prune_limits: None,
         }
+    }
+
+    /// The same rows, each pruned against its limit scaled by `factor` where that is tighter
+    /// (`min(g, factor·g)`; `toptrack_core::topp::general::Pruning::limit`): a solve's stage
+    /// rows then hold, shifted, those of the polytopes scaled by `factor` too (the robust
+    /// sets' margin, [`crate::problem::Solution::general_stages_scaled`]), and the solve keeps a
+    /// few more rows (those its own limits imply and the scaled ones do not).
+    pub fn pruned_for_scale(mut self, factor: f64) -> Self {
+        self.prune_limits = Some(self.limits.iter().map(|&g| g.min(factor * g)).collect());
+        self
+    }
+
+    /// The limits the pruning tests the rows against, when not their own.
+    pub fn prune_limits(&self) -> Option<&[f64]> {
+        self.prune_limits.as_deref()
     }
 
     /// The general rows' polytopes: each acceleration limit's, then the grasp's.

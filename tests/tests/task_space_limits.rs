@@ -168,6 +168,7 @@ fn at_gridpoints<S: RowSource<R>>(
             bounds,
             mid: &[],
             end: &[],
+            limit: None,
         };
         instance = instance.with_general(topp::general::build_stages(
             &grid,
@@ -768,6 +769,7 @@ fn scaled_grasp_rows_are_those_a_build_with_room_for_every_row_keeps() {
             bounds: &bounds,
             mid: &sol.midpoints,
             end: &sol.ends,
+            limit: None,
         };
         let want = build_stages(
             &sol.grid,
@@ -792,6 +794,51 @@ fn scaled_grasp_rows_are_those_a_build_with_room_for_every_row_keeps() {
         retried,
         "no scale outgrew the first guess: the retry went untested"
     );
+}
+
+/// A solve whose pruning tests the grasp rows against their limits scaled by the robust sets'
+/// margin (`TaskSpace::pruned_for_scale`, what `plan` does) gives the profile of the plain
+/// solve, and its stage rows, shifted, are the margin rows a build under the scaled limits
+/// keeps (`Solution::general_stages_scaled` then forms no row).
+#[test]
+fn a_solve_pruned_for_the_margin_gives_the_margin_rows_shifted_and_the_same_profile() {
+    let factor = 0.95;
+    let plain = &experiment_retimes(1)[0];
+    let pruned = toptrack_tools::problem::Problem {
+        task: plain.task.clone().map(|t| t.pruned_for_scale(factor)),
+        ..plain.clone()
+    };
+    let (a, b) = (plain.solve().unwrap(), pruned.solve().unwrap());
+    assert_eq!(a.s, b.s, "the same grid");
+    assert!(
+        (a.duration - b.duration).abs() <= 1e-9 * a.duration,
+        "{} vs {}",
+        a.duration,
+        b.duration
+    );
+    assert!(
+        b.general.rows.len() > a.general.rows.len(),
+        "no row kept for the margin"
+    );
+    let (bounds, scheme) = (plain.row_bounds(), plain.scheme);
+    let built = a
+        .general_stages_scaled(scheme, &bounds, factor)
+        .unwrap()
+        .unwrap();
+    let shifted = b
+        .general_stages_scaled(scheme, &bounds, factor)
+        .unwrap()
+        .unwrap();
+    assert_eq!(shifted.keys, built.keys);
+    assert_eq!(shifted.ends, built.ends);
+    for (j, (s, w)) in shifted.rows.iter().zip(&built.rows).enumerate() {
+        // Shifted, the constant is off by the rounding of one subtraction.
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * (1.0 + y.abs());
+        assert!(
+            s.a == w.a && s.b == w.b && close(s.c, w.c),
+            "row {j}: {s:?} vs {w:?}"
+        );
+    }
 }
 
 /// Every notch `Problem::general_notches` adds on an experiment path (the tracking table's

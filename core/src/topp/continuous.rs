@@ -89,6 +89,12 @@ pub trait RowSource<const R: usize> {
         Polytopes::NONE
     }
 
+    /// The limits the pruning tests the general rows against ([`general::Pruning::limit`]):
+    /// their own by default.
+    fn general_prune_limits(&self) -> Option<&[f64]> {
+        None
+    }
+
     /// The coefficients of the general rows' vectors at `s` into `out` (one per vector of
     /// [`Self::general_polytopes`]); `left`: the limit from below `s`, as [`Self::fill_left`].
     /// Nothing by default.
@@ -374,6 +380,7 @@ pub fn refine<const R: usize, S: RowSource<R>>(
                 bounds,
                 mid: &buf.midpoints[..n],
                 end: &buf.ends[..n],
+                limit: source.general_prune_limits(),
             };
             let stages = general::build_stages(
                 &buf.grid[..=n],

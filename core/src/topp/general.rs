@@ -384,6 +384,11 @@ pub struct Pruning<'a, const R: usize> {
     pub mid: &'a [Gridpoint<R>],
     /// The stage ends from inside (N), or empty.
     pub end: &'a [Gridpoint<R>],
+    /// The limits a row is tested against, one per row, each at most the row's own (a row
+    /// implied under a tighter limit is implied under its own), or `None` for the rows' own.
+    /// Rows kept under tighter limits are those a build under them keeps as well: shifted by
+    /// the difference, the stage rows of a shrunk polytope (the robust sets' margin).
+    pub limit: Option<&'a [f64]>,
 }
 
 /// Vertices a [`FixedRegion`] can hold: the box's 4 and one per clipping half-plane (two per
@@ -609,7 +614,8 @@ fn implied_tol(g: f64) -> f64 {
 /// Errors: [`ToppError::GeneralRows`] when the polytopes are not consistent
 /// ([`Polytopes::is_consistent`]), a slice has the wrong length, a limit is not finite, a row
 /// kept has a coefficient that is not finite (a vector's coefficient or a normal that is not
-/// finite, or a product that overflows), or `ends` is shorter than N;
+/// finite, or a product that overflows), `ends` is shorter than N, or the pruning's limits
+/// ([`Pruning::limit`]) are not one finite value per row at most its own;
 /// [`ToppError::StageRowCapacity`] when the rows kept do not fit
 /// `out` or `keys` (with the rows needed); [`ToppError::GridTooShort`] for fewer than two
 /// gridpoints.
@@ -646,6 +652,23 @@ pub fn build_stages<'o, const R: usize>(
     {
         return Err(bad);
     }
+    // The polytopes with the limits the pruning tests the rows against.
+    let tested = match prune.and_then(|p| p.limit) {
+        Some(l)
+            if l.len() != m
+                || !l
+                    .iter()
+                    .zip(polytopes.limit)
+                    .all(|(t, g)| t.is_finite() && t <= g) =>
+        {
+            return Err(bad);
+        }
+        Some(l) => Polytopes {
+            limit: l,
+            ..*polytopes
+        },
+        None => *polytopes,
+    };
     // The coefficients' finiteness is checked on the rows kept: a row with a coefficient that
     // is not finite at a point the stage tests is never implied there ([`below`]), so the
     // stage keeps a form with that coefficient.
@@ -687,7 +710,7 @@ pub fn build_stages<'o, const R: usize>(
             // Builds the point's region and writes its bits; false where it has no region.
             let test = |region: &mut FixedRegion, at, among: &RowBits, out: &mut RowBits| {
                 prune_point(region, at, p.bounds)
-                    .map(|q| implied_bits(q, polytopes, among, out))
+                    .map(|q| implied_bits(q, &tested, among, out))
                     .is_some()
             };
             if m <= CACHED_ROWS {
@@ -734,7 +757,7 @@ pub fn build_stages<'o, const R: usize>(
                 } else {
                     prunes
                         .as_ref()
-                        .is_some_and(|p| implied_at_every_point(p, v, n_k, g))
+                        .is_some_and(|p| implied_at_every_point(p, v, n_k, tested.limit[k]))
                 };
                 if implied {
                     continue;
@@ -998,10 +1021,18 @@ mod tests {
                     at_end.extend(coefficients(1, &mut unit));
                 }
             }
-            for (scheme, interior) in [
-                (Scheme::Interpolation, true),
-                (Scheme::Interpolation, false),
-                (Scheme::Collocation, false),
+            // Limits the pruning tests against, tighter than the rows' own.
+            let tighter: std::vec::Vec<f64> = limit
+                .iter()
+                .map(|&g| g - unit() * (0.5 * g.abs() + 0.1))
+                .collect();
+            for (scheme, interior, tested) in [
+                (Scheme::Interpolation, true, None),
+                (Scheme::Interpolation, true, Some(&tighter[..])),
+                (Scheme::Interpolation, false, None),
+                (Scheme::Interpolation, false, Some(&tighter[..])),
+                (Scheme::Collocation, false, None),
+                (Scheme::Collocation, false, Some(&tighter[..])),
             ] {
                 let rows = GeneralRows {
                     polytopes,
@@ -1018,6 +1049,7 @@ mod tests {
                     bounds: &bounds,
                     mid,
                     end,
+                    limit: tested,
                 };
                 let mut out = std::vec![Row::ZERO; n * rows_per_stage(m, scheme, interior)];
                 let mut keys = std::vec![0; out.len()];
@@ -1063,12 +1095,14 @@ mod tests {
                         .collect();
                     let (mut expected, mut expected_keys) = (std::vec::Vec::new(), std::vec![]);
                     for k in 0..m {
+                        // Tested against the pruning's limit, formed with the row's own.
                         let g = limit[k];
-                        let tol = implied_tol(g);
+                        let t = tested.map_or(g, |l| l[k]);
+                        let tol = implied_tol(t);
                         let implied = regions.as_ref().is_some_and(|r| {
                             r.iter()
                                 .zip(&stage_points)
-                                .all(|(r, (_, c))| r.implies(&c[k], g, tol))
+                                .all(|(r, (_, c))| r.implies(&c[k], t, tol))
                         });
                         checked[usize::from(implied)] += 1;
                         if implied {
@@ -1088,8 +1122,13 @@ mod tests {
                             }
                         }
                     }
-                    let what =
-                        || std::format!("case {case}, m {m}, {scheme:?}, {interior}: stage {i}");
+                    let what = || {
+                        std::format!(
+                            "case {case}, m {m}, {scheme:?}, {interior}, tighter limits {}: \
+                             stage {i}",
+                            tested.is_some()
+                        )
+                    };
                     assert_eq!(st.stage(i), &expected[..], "{}", what());
                     assert_eq!(st.stage_keys(i), &expected_keys[..], "{}", what());
                     for (j, &key) in expected_keys.iter().enumerate() {
@@ -1142,6 +1181,7 @@ mod tests {
             bounds: &bounds,
             mid: &[],
             end: &[],
+            limit: None,
         };
         let mut kept = |grid: &[Gridpoint<1>]| -> (std::vec::Vec<usize>, Option<Row>) {
             let st = build_stages(
@@ -1270,6 +1310,38 @@ mod tests {
                 capacity: 0
             })
         );
+        // The pruning's limits: one finite value per row, none above the row's own.
+        let bounds = super::super::RowBounds::<1>::FREE;
+        let mut with_limits = |limit: &[f64]| {
+            let prune = Pruning {
+                bounds: &bounds,
+                mid: &[],
+                end: &[],
+                limit: Some(limit),
+            };
+            let (mut keys, mut ends) = ([0; 8], [0; 1]);
+            build_stages(
+                &grid,
+                &rows,
+                Scheme::Collocation,
+                Some(prune),
+                &mut out,
+                &mut keys,
+                &mut ends,
+            )
+            .map(|s| s.rows.len())
+        };
+        assert!(with_limits(&[1.0]).is_ok());
+        assert!(with_limits(&[0.5]).is_ok());
+        for bad in [
+            &[1.5][..],
+            &[f64::NAN],
+            &[f64::NEG_INFINITY],
+            &[0.5, 0.5],
+            &[],
+        ] {
+            assert_eq!(with_limits(bad), Err(ToppError::GeneralRows), "{bad:?}");
+        }
     }
 
     #[test]
