@@ -200,7 +200,31 @@ fn the_topt_law_refuses_a_table_of_another_robot() {
 #[test]
 fn killing_the_peer_stops_within_three_cycles_then_faults() {
     let _g = serial();
-    let (stderr, _, j) = scenario(&name("kill_peer"), &["--die-after", "200"], "", &[], 4);
+    // The premise: the peer answers every cycle until it is killed. A stall of the machine (a
+    // VM's stolen time: 3 ms wake jitter was seen in CI) can starve it for three cycles
+    // first; the runner then rightly stops on stale states, holds and exits 0, before the
+    // kill. Such a run says nothing of the kill and is run again, twice at most.
+    let mut attempt = 0;
+    let (stderr, j) = loop {
+        attempt += 1;
+        let robot = name(&format!("kill_peer_{attempt}"));
+        let p = peer(&robot, &["--die-after", "200"]);
+        let (r, m) = runner(&robot, "", &[]);
+        let (ro, _) = finish(r, p);
+        let stderr = String::from_utf8_lossy(&ro.stderr).into_owned();
+        let j = json(&m);
+        let starved_before_the_kill =
+            ro.status.code() == Some(0) && j["cycles"].as_u64().is_some_and(|c| c < 200);
+        if starved_before_the_kill && attempt < 3 {
+            eprintln!(
+                "attempt {attempt}: stopped before the kill ({}): again",
+                j["trigger"]
+            );
+            continue;
+        }
+        assert_exit(&ro, 4);
+        break (stderr, j);
+    };
     assert_eq!(j["final_state"], "Fault");
     assert_eq!(
         j["trigger"], "no fresh joint state for 3 cycles",
