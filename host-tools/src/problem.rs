@@ -570,16 +570,6 @@ impl<const R: usize> Solution<R> {
         if g.limit.is_empty() {
             return Ok(None);
         }
-        let limit: Vec<f64> = g.limit.iter().map(|l| l * factor).collect();
-        let rows = GeneralRows {
-            polytopes: Polytopes {
-                limit: &limit,
-                ..g.polytopes()
-            },
-            grid: &g.grid,
-            mid: &g.mid,
-            end: &g.end,
-        };
         let n = self.n_stages();
         // Stage rows pruned against limits no looser than the scaled ones keep every row a
         // build under those keeps: each is `form − g_k`, so the scaled one is it shifted.
@@ -595,7 +585,7 @@ impl<const R: usize> Solution<R> {
                 .iter()
                 .zip(&self.general.keys)
                 .map(|(r, &key)| {
-                    let l = g.limit[key as usize / 4];
+                    let l = g.limit[topp::general::key_row(key)];
                     Row::new(r.a, r.b, r.c + (l - factor * l))
                 })
                 .collect();
@@ -605,6 +595,16 @@ impl<const R: usize> Solution<R> {
                 ends: self.general.ends.clone(),
             }));
         }
+        let limit: Vec<f64> = g.limit.iter().map(|l| l * factor).collect();
+        let rows = GeneralRows {
+            polytopes: Polytopes {
+                limit: &limit,
+                ..g.polytopes()
+            },
+            grid: &g.grid,
+            mid: &g.mid,
+            end: &g.end,
+        };
         let prune = topp::general::Pruning {
             bounds,
             mid: &self.midpoints,

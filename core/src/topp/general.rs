@@ -367,6 +367,12 @@ pub fn row_key(k: usize, form: usize) -> u32 {
     u32::try_from(4 * k + form).unwrap_or(u32::MAX)
 }
 
+/// The general row a key of [`row_key`] belongs to.
+#[inline]
+pub fn key_row(key: u32) -> usize {
+    key as usize / 4
+}
+
 /// General rows per point [`row_key`] can tell apart.
 pub const MAX_GENERAL_ROWS: usize = (u32::MAX / 4) as usize;
 
@@ -1341,6 +1347,15 @@ mod tests {
             &[],
         ] {
             assert_eq!(with_limits(bad), Err(ToppError::GeneralRows), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn a_key_names_its_row() {
+        for k in [0, 1, 569, MAX_GENERAL_ROWS - 1] {
+            for form in 0..4 {
+                assert_eq!(key_row(row_key(k, form)), k, "row {k}, form {form}");
+            }
         }
     }
 
