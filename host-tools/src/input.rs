@@ -31,7 +31,8 @@ Exit codes:
      which and the allowed range), an arm away from the path's start; nothing was written
   3  safety stop: a run that lost the path was stopped along it and held (runner, demo,
      simulate)
-  4  fault: the safe state was commanded (runner, demo)";
+  4  fault: the safe state was commanded (runner, demo; simulate: a stopped run whose stop
+     lost the path too)";
 
 /// Exit code of a run that failed on its own terms.
 pub const EXIT_FAILED: u8 = 1;

@@ -1180,8 +1180,10 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
         crate::plot::plot_simulation(plot, &outcome, &crate::input::named_output("plot", &inputs))?;
     }
     let r = &outcome.report;
-    // A run that supervision stopped is a safety stop (exit 3); one in which no controller
-    // reached the path end failed on its own terms (exit 1); both after the report.
+    // A run that supervision stopped is a safety stop (exit 3), or a fault (exit 4) when the
+    // stop lost the path too and ended in the safe state, as the runner's (README,
+    // "Supervision"); one in which no controller reached the path end failed on its own terms
+    // (exit 1); all after the report.
     let verdict = || -> Result<()> {
         let stops: Vec<String> = r
             .controllers
@@ -1189,12 +1191,20 @@ pub fn run(args: &SimulateArgs) -> Result<()> {
             .filter_map(|(k, c)| c.stop_reason.as_ref().map(|why| format!("{k}: {why}")))
             .collect();
         if !stops.is_empty() {
+            let (code, how) = if r.controllers.values().any(|c| c.safe_state) {
+                (
+                    crate::input::EXIT_FAULT,
+                    "the path-preserving stop, then the safe state",
+                )
+            } else {
+                (
+                    crate::input::EXIT_SAFETY_STOP,
+                    "the path-preserving stop, then hold",
+                )
+            };
             return Err(anyhow::Error::new(crate::input::EndedRun {
-                code: crate::input::EXIT_SAFETY_STOP,
-                message: format!(
-                    "stopped by supervision (the path-preserving stop, then hold): {}",
-                    stops.join("; ")
-                ),
+                code,
+                message: format!("stopped by supervision ({how}): {}", stops.join("; ")),
             }));
         }
         if r.controllers.values().all(|c| !c.done) {

@@ -510,11 +510,12 @@ fn cases() -> Vec<Case> {
             &["--plant-payload-kg", "[0, 10000]"],
         ),
         case("simulate --os-kx=-10", 2, &["--os-kx"]),
-        // A lost path: supervision stops it (exit 3); unsupervised the run fails (exit 1).
+        // A lost path: supervision stops it (exit 4: 100 kg falls during the stop too, to the
+        // safe state); unsupervised the run fails (exit 1).
         case(
             "simulate --controller topt --plant-payload-kg 100 --json",
-            3,
-            &["stopped by supervision", "following error"],
+            4,
+            &["stopped by supervision", "following error", "safe state"],
         ),
         case(
             "simulate --controller topt --plant-payload-kg 100 --supervision off --json",

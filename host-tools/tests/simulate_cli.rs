@@ -107,35 +107,46 @@ fn bad_input_is_explained() {
     assert!(err.contains(".svg or .png"), "{err}");
 }
 
-/// Supervision as a user meets it (issue 17 item 4): a run that loses the path is stopped,
-/// reported with its reason in the JSON and exits 3; a start away from p(0) is refused with
-/// exit 2 before anything runs.
+/// Supervision as a user meets it (issue 17 item 4), with the runner's exit codes: a run that
+/// loses the path is stopped, reported with its reason in the JSON and exits 3 when the stop
+/// holds (2 kg unmodelled), 4 when the arm cannot carry the payload and the stop loses the path
+/// too (5 kg: the safe state); a start away from p(0) is refused with exit 2 before anything
+/// runs.
 #[test]
-fn a_lost_path_stops_with_exit_3_and_a_far_start_is_refused_with_exit_2() {
-    let out = toptrack()
-        .current_dir(repo_root())
-        .args([
-            "simulate",
-            "--scenario",
-            "thesis-ch6",
-            "--controller",
-            "topt",
-            "--plant-payload-kg",
-            "5",
-            "--json",
-        ])
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(3), "{out:?}");
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let c = &v["controllers"]["topt"];
-    assert_eq!(c["stopped"], true, "{c}");
-    assert_eq!(c["done"], false, "{c}");
-    assert_eq!(c["stop_kind"], "following_error", "{c}");
-    let why = c["stop_reason"].as_str().unwrap();
-    assert!(why.contains("following error"), "{why}");
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(stderr.contains("stopped by supervision"), "{stderr}");
+fn a_lost_path_stops_with_exit_3_or_4_and_a_far_start_is_refused_with_exit_2() {
+    for (kg, code, safe_state, how) in [
+        ("2", 3, false, "then hold"),
+        ("5", 4, true, "then the safe state"),
+    ] {
+        let out = toptrack()
+            .current_dir(repo_root())
+            .args([
+                "simulate",
+                "--scenario",
+                "thesis-ch6",
+                "--controller",
+                "topt",
+                "--plant-payload-kg",
+                kg,
+                "--json",
+            ])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(code), "{kg} kg: {out:?}");
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let c = &v["controllers"]["topt"];
+        assert_eq!(c["stopped"], true, "{c}");
+        assert_eq!(c["done"], false, "{c}");
+        assert_eq!(c["safe_state"], safe_state, "{c}");
+        assert_eq!(c["stop_kind"], "following_error", "{c}");
+        let why = c["stop_reason"].as_str().unwrap();
+        assert!(why.contains("following error"), "{why}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            stderr.contains("stopped by supervision") && stderr.contains(how),
+            "{kg} kg: {stderr}"
+        );
+    }
 
     let out = toptrack()
         .current_dir(repo_root())
