@@ -118,6 +118,8 @@ pub enum Reason {
     StopComplete,
     /// The hold time elapsed (leaving the loop).
     HoldElapsed,
+    /// The next motion starts from the hold ([`Runner::start_next`]).
+    NextMotion,
     /// SIGINT/SIGTERM.
     Signal,
     /// The configured cycle limit was reached.
@@ -215,6 +217,7 @@ impl fmt::Display for Reason {
             Self::PathFinished => write!(f, "path finished"),
             Self::StopComplete => write!(f, "stop complete, holding"),
             Self::HoldElapsed => write!(f, "hold time elapsed"),
+            Self::NextMotion => write!(f, "next motion"),
             Self::Signal => write!(f, "SIGINT/SIGTERM"),
             Self::CycleLimit => write!(f, "cycle limit reached"),
             Self::StaleState { cycles } => write!(f, "no fresh joint state for {cycles} cycles"),
@@ -429,6 +432,14 @@ pub struct Runner<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> {
     lockstep_waits: u64,
     s: f64,
     last_cmd: JointCommand,
+    /// Motions back to back ([`Runner::serve_motions`]).
+    serving: bool,
+    /// The loop left: the safe state was commanded (after the hold, or a fault).
+    left: bool,
+    /// The next cycle's deadline and the last wake-up, ns (0: the loop has not run): the pacing
+    /// goes on across [`Runner::run_while`] calls.
+    deadline: u64,
+    last_wake: u64,
 }
 
 impl<const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> fmt::Debug
@@ -472,7 +483,129 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             lockstep_waits: 0,
             s: 0.0,
             last_cmd: JointCommand::safe(DOF as u32),
+            serving: false,
+            left: false,
+            deadline: 0,
+            last_wake: 0,
         }
+    }
+
+    /// Motions back to back ([`crate::motion::serve`]): a motion that comes to rest (its path
+    /// end, or a stop, then `ṡ = 0`) ends [`Runner::run_while`] at once, held, without the hold
+    /// time or the safe state; in `Done` the hold goes on until [`Runner::start_next`] or a
+    /// signal.
+    pub fn serve_motions(&mut self) {
+        self.serving = true;
+    }
+
+    /// The same runner (bus, clock, state, counters, pacing) with `ctrl` as its law, and the law
+    /// it had: how a motion's law takes over from the hold and hands back to it. Allocates
+    /// nothing.
+    pub fn with_controller<C2: Controller<DOF>>(self, ctrl: C2) -> (Runner<'f, DOF, B, C2, K>, C) {
+        let Self {
+            bus,
+            ctrl: old,
+            clock,
+            params,
+            metrics,
+            stop_flag,
+            state,
+            trigger,
+            transitions,
+            cycle,
+            last,
+            last_seq,
+            frozen_for,
+            stale,
+            released,
+            armed_cycles,
+            hold,
+            cmd_seq,
+            last_state_seq,
+            clamped_ticks,
+            fallback_ticks,
+            duplicates,
+            lockstep_waits,
+            s,
+            last_cmd,
+            serving,
+            left,
+            deadline,
+            last_wake,
+        } = self;
+        let runner = Runner {
+            bus,
+            ctrl,
+            clock,
+            params,
+            metrics,
+            stop_flag,
+            state,
+            trigger,
+            transitions,
+            cycle,
+            last,
+            last_seq,
+            frozen_for,
+            stale,
+            released,
+            armed_cycles,
+            hold,
+            cmd_seq,
+            last_state_seq,
+            clamped_ticks,
+            fallback_ticks,
+            duplicates,
+            lockstep_waits,
+            s,
+            last_cmd,
+            serving,
+            left,
+            deadline,
+            last_wake,
+        };
+        (runner, old)
+    }
+
+    /// From the hold (`Done`, not left) onto the law's path: the law's start check on the last
+    /// state, then `Done → Tracking` with a new trigger, hold count and transition record.
+    /// The next cycle tracks; the cycle before held, so no cycle goes without a command.
+    ///
+    /// # Errors
+    /// The law's refusal ([`Controller::check_start`]); the runner keeps holding.
+    ///
+    /// # Panics
+    /// Unless the runner is in `Done`, has not left and has a state: the caller's bug.
+    pub fn start_next(&mut self) -> Result<(), StartRefused> {
+        assert!(
+            self.state == RunState::Done && !self.left,
+            "start_next from {:?}",
+            self.state
+        );
+        let last = self.last.expect("a runner in Done has had a state");
+        self.ctrl.check_start(&last)?;
+        self.ctrl.start(&last);
+        self.trigger = None;
+        self.hold = 0;
+        self.transitions.clear();
+        self.transition(RunState::Tracking, Reason::NextMotion);
+        Ok(())
+    }
+
+    /// Ends the motions back to back: in `Done`, the hold time then elapses as after a single
+    /// table.
+    pub fn end_hold(&mut self) {
+        self.serving = false;
+    }
+
+    /// The last fresh joint state, if any.
+    pub const fn last_state(&self) -> Option<&JointSample<DOF>> {
+        self.last.as_ref()
+    }
+
+    /// Whether the run is over: a fault, or the hold ended and the safe state was commanded.
+    pub const fn is_over(&self) -> bool {
+        self.left || matches!(self.state, RunState::Fault)
     }
 
     /// Current state.
@@ -799,17 +932,24 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                     self.transition(RunState::Fault, Reason::ControllerFailed);
                 } else {
                     self.s = out.s;
-                    if self.state == RunState::Stopping && out.status == StepStatus::Holding {
+                    let at_rest =
+                        self.state == RunState::Stopping && out.status == StepStatus::Holding;
+                    if at_rest {
                         self.transition(RunState::Done, Reason::StopComplete);
                     }
                     self.send(now, Some(&out));
+                    if at_rest && self.serving {
+                        // Held: the next motion, or the hold law, takes over.
+                        self.cycle += 1;
+                        return true;
+                    }
                     if self.state == RunState::Done {
                         self.hold += 1;
-                        if self.hold >= self.params.hold_cycles
-                            || (signal && self.trigger != Some(Reason::Signal))
-                        {
+                        let elapsed = self.hold >= self.params.hold_cycles && !self.serving;
+                        if elapsed || (signal && self.trigger != Some(Reason::Signal)) {
                             log::info!("cycle {}: leaving: {}", self.cycle, Reason::HoldElapsed);
                             self.bus.safe_state();
+                            self.left = true;
                             self.cycle += 1;
                             return true;
                         }
@@ -836,7 +976,14 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
     /// the bus: it is caught here, logged, and the drives are put into their safe state
     /// (a safe-state command, then [`Bus::safe_state`]); the run ends in `Fault` (exit code 4).
     pub fn run(&mut self) -> Outcome {
-        let looped = std::panic::catch_unwind(AssertUnwindSafe(|| self.run_loop()));
+        self.run_while(|_| true)
+    }
+
+    /// [`Runner::run`] until the run is over or, before a cycle, `go_on` says no: the hold
+    /// until the next motion is ready ([`crate::motion::serve`]). Call again to go on; the
+    /// pacing goes on from where it stopped.
+    pub fn run_while(&mut self, mut go_on: impl FnMut(&Self) -> bool) -> Outcome {
+        let looped = std::panic::catch_unwind(AssertUnwindSafe(|| self.run_loop(&mut go_on)));
         match looped {
             Ok(outcome) => outcome,
             Err(payload) => {
@@ -862,15 +1009,21 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
         }
     }
 
-    fn run_loop(&mut self) -> Outcome {
+    fn run_loop(&mut self, go_on: &mut impl FnMut(&Self) -> bool) -> Outcome {
         if self.state == RunState::Idle {
             self.bring_up();
         }
         let period = self.params.period_ns;
-        let start = self.clock.now_ns();
-        let mut deadline = start + period;
-        let mut last_wake = start;
+        if self.deadline == 0 {
+            let start = self.clock.now_ns();
+            self.deadline = start + period;
+            self.last_wake = start;
+        }
+        let (mut deadline, mut last_wake) = (self.deadline, self.last_wake);
         loop {
+            if !go_on(self) {
+                break;
+            }
             self.clock.sleep_until(deadline);
             let wake = self.clock.now_ns();
             let done = self.cycle(wake);
@@ -896,6 +1049,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                 m.missed_deadlines += missed;
                 deadline += missed * period;
             }
+            (self.deadline, self.last_wake) = (deadline, last_wake);
             if done {
                 break;
             }

@@ -3,10 +3,15 @@
 //! over the table's path, grid, sets, torque limits and gains, with the robot's dynamics from its
 //! URDF ([`crate::app::load_robot`]).
 //!
-//! Two pieces, because the core controllers borrow what they run on: [`LawInputs`] owns the
-//! copies of the table's grid and sets (the table stores them unaligned, the core wants slices)
-//! and the robot; [`TableLaw`] borrows it and holds the path state `(s, ṡ)`. Everything is
-//! allocated in [`LawInputs::new`]; [`TableLaw`]'s methods allocate nothing.
+//! Two pieces, because the core controllers borrow what they run on: [`LawInputs`] is the
+//! table's path and a [`LawData`], the copies of the table's grid and sets (the table stores
+//! them unaligned, the core wants slices), limits, gains, grasp and the robot, owned or
+//! borrowed; [`TableLaw`] borrows it and holds the path state `(s, ṡ)`. Everything is
+//! allocated in [`LawData::new`]; [`LawData::inputs`] and [`TableLaw`]'s methods allocate
+//! nothing, so a motion built off the RT thread ([`crate::motion::Motion`]) becomes a law on
+//! it.
+
+use std::borrow::Cow;
 
 use toptrack_core::dynamics::{FrameRef, Robot};
 use toptrack_core::grasp::{GraspConstraint, HeldObject, WrenchFacet};
@@ -60,11 +65,17 @@ impl core::fmt::Display for LawError {
 
 impl std::error::Error for LawError {}
 
-/// What [`TableLaw`] borrows: the table's path, a copy of its grid and sets, its torque limits
-/// and gains, and the robot model.
+/// What [`TableLaw`] borrows: the table's path and its [`LawData`].
 #[derive(Debug, Clone)]
 pub struct LawInputs<'t, const DOF: usize> {
     path: TablePath<'t, DOF>,
+    data: Cow<'t, LawData<DOF>>,
+}
+
+/// A copy of what the law needs from a table besides its path: grid and sets, torque limits,
+/// gains, grasp, and the robot model.
+#[derive(Debug, Clone)]
+pub struct LawData<const DOF: usize> {
     robot: Robot<DOF>,
     grid: Vec<f64>,
     sets: Vec<Interval>,
@@ -76,17 +87,68 @@ pub struct LawInputs<'t, const DOF: usize> {
 }
 
 impl<'t, const DOF: usize> LawInputs<'t, DOF> {
-    /// Copies what the law needs out of `table`: robust sets when stored, else the nominal ones
-    /// (logged as a warning).
+    /// Copies what the law needs out of `table` ([`LawData::new`]) beside its path.
     ///
     /// # Errors
     /// [`LawError::Dof`] when the table does not have `DOF` joints.
     pub fn new(table: &TableView<'t>, robot: Robot<DOF>) -> Result<Self, LawError> {
+        let data = LawData::new(table, robot)?;
+        Ok(Self {
+            path: path_of(table)?,
+            data: Cow::Owned(data),
+        })
+    }
+
+    /// Which sets are used.
+    #[must_use]
+    pub fn set_kind(&self) -> SetKind {
+        self.data.set_kind
+    }
+
+    /// The torque limits.
+    #[must_use]
+    pub fn bounds(&self) -> &TorqueBounds<DOF> {
+        &self.data.bounds
+    }
+
+    /// The number of grasp facets the law keeps (0: no grasp).
+    #[must_use]
+    pub fn grasp_facets(&self) -> usize {
+        self.data.grasp.as_ref().map_or(0, |g| g.2.len())
+    }
+
+    /// The robot model.
+    #[must_use]
+    pub fn robot(&self) -> &Robot<DOF> {
+        &self.data.robot
+    }
+
+    /// The path.
+    #[must_use]
+    pub const fn path(&self) -> &TablePath<'t, DOF> {
+        &self.path
+    }
+}
+
+/// `table`'s path with `DOF` joints.
+fn path_of<'t, const DOF: usize>(table: &TableView<'t>) -> Result<TablePath<'t, DOF>, LawError> {
+    table.path::<DOF>().map_err(|_| LawError::Dof {
+        table: table.dof(),
+        law: DOF,
+    })
+}
+
+impl<const DOF: usize> LawData<DOF> {
+    /// Copies what the law needs out of `table`: robust sets when stored, else the nominal ones
+    /// (logged as a warning). Allocates.
+    ///
+    /// # Errors
+    /// [`LawError::Dof`] when the table does not have `DOF` joints.
+    pub fn new(table: &TableView<'_>, robot: Robot<DOF>) -> Result<Self, LawError> {
         let dof_err = LawError::Dof {
             table: table.dof(),
             law: DOF,
         };
-        let path = table.path::<DOF>().map_err(|_| dof_err.clone())?;
         let array = |v: toptrack_core::table::F64s<'_>| v.to_array::<DOF>().ok_or(dof_err.clone());
         let limits = table.torque_limits();
         let bounds = TorqueBounds {
@@ -108,7 +170,6 @@ impl<'t, const DOF: usize> LawInputs<'t, DOF> {
             }
         };
         Ok(Self {
-            path,
             robot,
             grid: table.grid().iter().collect(),
             sets,
@@ -121,34 +182,22 @@ impl<'t, const DOF: usize> LawInputs<'t, DOF> {
         })
     }
 
-    /// Which sets are used.
+    /// The table's gains `(K_p, K_d)`.
     #[must_use]
-    pub const fn set_kind(&self) -> SetKind {
-        self.set_kind
+    pub const fn gains(&self) -> ([f64; DOF], [f64; DOF]) {
+        (self.gains.kp, self.gains.kd)
     }
 
-    /// The torque limits.
-    #[must_use]
-    pub const fn bounds(&self) -> &TorqueBounds<DOF> {
-        &self.bounds
-    }
-
-    /// The number of grasp facets the law keeps (0: no grasp).
-    #[must_use]
-    pub fn grasp_facets(&self) -> usize {
-        self.grasp.as_ref().map_or(0, |g| g.2.len())
-    }
-
-    /// The robot model.
-    #[must_use]
-    pub const fn robot(&self) -> &Robot<DOF> {
-        &self.robot
-    }
-
-    /// The path.
-    #[must_use]
-    pub const fn path(&self) -> &TablePath<'t, DOF> {
-        &self.path
+    /// The law's inputs over `table` (the table this data was copied from): its path and this
+    /// data, borrowed. Allocates nothing.
+    ///
+    /// # Errors
+    /// [`LawError::Dof`] when the table does not have `DOF` joints.
+    pub fn inputs<'t>(&'t self, table: &TableView<'t>) -> Result<LawInputs<'t, DOF>, LawError> {
+        Ok(LawInputs {
+            path: path_of(table)?,
+            data: Cow::Borrowed(self),
+        })
     }
 }
 
@@ -197,14 +246,14 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
         dt_s: f64,
         observer_gain: Option<f64>,
     ) -> Result<Self, LawError> {
-        let i = inputs;
+        let (path, i) = (&inputs.path, &*inputs.data);
         let observer = observer_gain
             .map(|gain| DisturbanceObserver::new(gain, dt_s))
             .transpose()
             .map_err(LawError::Tracking)?;
-        let mut topt = Topt::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
+        let mut topt = Topt::new(path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
             .map_err(LawError::Tracking)?;
-        let mut stop = SafeStop::new(&i.path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
+        let mut stop = SafeStop::new(path, &i.robot, &i.grid, &i.sets, i.bounds, i.gains, dt_s)
             .map_err(LawError::Tracking)?;
         if let Some((frame, object, facets)) = &i.grasp {
             let grasp = TickGrasp {
@@ -219,8 +268,8 @@ impl<'a, const DOF: usize> TableLaw<'a, DOF> {
             topt = topt.with_grasp(grasp);
             stop = stop.with_grasp(grasp);
         }
-        let s_start = i.path.s_range().0;
-        let path_start = i.path.eval(s_start).q;
+        let s_start = path.s_range().0;
+        let path_start = path.eval(s_start).q;
         Ok(Self {
             topt,
             stop,

@@ -4,7 +4,7 @@
 //! Layout: [`config`] (TOML), [`rt`] (the only `unsafe`: mlockall, SCHED_FIFO, affinity, the
 //! clock), [`cycle`] (state machine, watchdog, the loop), [`bus`] (transports), [`messages`]
 //! (`#[repr(C)]` wire types), [`controller`] (the control-law seam), [`law`] (the TOPT law on a
-//! table), [`telemetry`] (metrics histograms and the lock-free logger), [`urdf`] (URDF → core
+//! table), [`motion`] (motions back to back: the handoff, the hold between them), [`telemetry`] (metrics histograms and the lock-free logger), [`urdf`] (URDF → core
 //! robot model, shared with the host tools), [`sim`] (the simulated robot: plant, CAN drives), [`app`] (start-up and shutdown around the loop),
 //! [`cli`] (the command line, also run by `toptrack runner`), [`cpu`] (the start-up check that
 //! the CPU has the instructions the build uses), [`files`] (the bounded reader and the safe
@@ -21,6 +21,7 @@ pub mod cycle;
 pub mod files;
 pub mod law;
 pub mod messages;
+pub mod motion;
 pub mod rt;
 pub mod sim;
 pub mod telemetry;

@@ -1,7 +1,8 @@
 //! Proof that the loop does not allocate after start-up: a counting global allocator, armed only on
 //! the runner's thread while it runs N cycles (real monotonic clock, logging on): with the PD-hold
 //! law against the replay bus and safety events, and with the real TOPT law ([`TableLaw`]) over a
-//! whole path, stop and hold against the rigid-body plant.
+//! whole path, stop and hold against the rigid-body plant, and over motions back to back
+//! ([`toptrack_rt::motion::serve`]: two motions, a refusal, the holds between).
 
 mod common;
 
@@ -124,4 +125,82 @@ fn the_topt_law_allocates_nothing_over_a_path_stop_and_hold() {
     assert!(outcome.cycles > 2000, "{outcome:?}");
     assert_eq!(n, 0, "{n} allocations in {} cycles", outcome.cycles);
     assert!(r.ctrl.trace().len() > 2000, "the probe traced the path");
+}
+
+#[test]
+fn motions_back_to_back_allocate_nothing_on_the_rt_thread() {
+    use toptrack_core::tracking::SupervisionLimits;
+    use toptrack_rt::motion::{HoldLaw, LawSettings, Motion, MotionEvent, handoff, serve};
+    static STOP_SERVE: AtomicBool = AtomicBool::new(false);
+    toptrack_rt::telemetry::init_logger(log::LevelFilter::Trace);
+    let table = TableView::parse(common::LAW_TABLE).unwrap();
+    let period_s = 200e-6;
+    let cfg = toptrack_rt::config::Config::from_toml(
+        "transport = \"replay\"\nperiod_us = 200\n[robot]\nname = \"law\"\n[stop]\nhold_ms = 20\n",
+    )
+    .unwrap();
+    let params = toptrack_rt::app::params::<2>(&cfg, &table, None).unwrap();
+    let q0 = table.path::<2>().unwrap().eval(0.0).q;
+    let hold = HoldLaw::new(
+        common::law_robot(),
+        (
+            table.kp().to_array().unwrap(),
+            table.kd().to_array().unwrap(),
+        ),
+        q0,
+        0.0,
+        SupervisionLimits::default(),
+    );
+    let bus = common::PlantBus::new(common::law_robot(), q0, period_s, 0);
+    let runner = Runner::new(bus, hold, MonotonicClock, params, &STOP_SERVE);
+    // Two motions (the path ends where it starts) and one refused at the hold.
+    let (mut queue, mut feed) = handoff::<2>(3);
+    let strict = SupervisionLimits {
+        start_tolerance_rad: 1e-9,
+        ..SupervisionLimits::default()
+    };
+    for (id, sup) in [
+        (1, SupervisionLimits::default()),
+        (2, SupervisionLimits::default()),
+        (3, strict),
+    ] {
+        let m = Motion::new(id, common::LAW_TABLE.to_vec(), common::law_robot(), sup).unwrap();
+        queue.submit(Box::new(m)).unwrap();
+    }
+    let mut events = Vec::with_capacity(16);
+    let mut idle = 0u32;
+    let (r, n) = counted(|| {
+        serve(
+            runner,
+            &mut feed,
+            LawSettings {
+                dt_s: period_s,
+                observer_gain: Some(DEFAULT_OBSERVER_GAIN),
+            },
+            |r| {
+                idle += u32::from(r.state() == RunState::Done);
+                idle < 100
+            },
+            |e| events.push(e),
+        )
+    });
+    while toptrack_rt::telemetry::pop_line().is_some() {}
+    let ended = events
+        .iter()
+        .filter(|e| matches!(e, MotionEvent::Ended { outcome, .. } if outcome.exit_code() == 0))
+        .count();
+    assert_eq!(ended, 2, "{events:?}");
+    assert!(
+        events.iter().any(|e| matches!(
+            e,
+            MotionEvent::Refused {
+                id: 3,
+                start: Some(_)
+            }
+        )),
+        "{events:?}"
+    );
+    assert!(r.is_over() && r.cycles() > 4000, "{:?}", r.outcome());
+    assert_eq!(n, 0, "{n} allocations in {} cycles", r.cycles());
+    assert_eq!(queue.reclaim().len(), 3);
 }
