@@ -14,6 +14,7 @@ pub mod grasp_file;
 pub mod input;
 pub mod inspect;
 pub mod limits;
+pub mod motion;
 pub mod pathfile;
 pub mod plan;
 pub mod planar;

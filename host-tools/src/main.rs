@@ -44,6 +44,10 @@ enum Command {
     /// The whole system on the built-in default: plan, sim-robot and runner processes.
     #[command(after_help = toptrack_tools::input::EXIT_CODES)]
     Demo(toptrack_tools::demo::DemoArgs),
+    /// A client of a runner's motion service (`toptrack runner --serve`): send a motion,
+    /// ask the state.
+    #[command(after_help = toptrack_tools::input::EXIT_CODES)]
+    Motion(toptrack_tools::motion::MotionArgs),
     /// The 1 kHz runner (the `toptrack-rt` command line), started by `toptrack demo`.
     #[command(hide = true)]
     Runner {
@@ -66,6 +70,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => toptrack_tools::simulate::run(&args),
         Command::SimRobot(args) => toptrack_tools::sim_robot::run(&args),
         Command::Demo(args) => toptrack_tools::demo::run(&args),
+        Command::Motion(args) => toptrack_tools::motion::run(&args),
         Command::Runner { args } => {
             return ExitCode::from(toptrack_rt::cli::main(args.into_iter()));
         }

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
 
-use common::toptrack;
+use common::{toptrack, wait};
 use toptrack_tools::demo::runner_config;
 use toptrack_tools::pathfile::PathFile;
 use toptrack_tools::plan::{PlanOptions, plan_chain};
@@ -103,18 +103,6 @@ fn runner(s: &Setup) -> Child {
 
 fn runner_log(s: &Setup) -> String {
     std::fs::read_to_string(s.dir.join("runner.log")).unwrap_or_default()
-}
-
-fn wait(mut c: Child, timeout: Duration) -> Output {
-    let t0 = Instant::now();
-    while c.try_wait().unwrap().is_none() {
-        if t0.elapsed() > timeout {
-            let _ = c.kill();
-            panic!("process timed out: {:?}", c.wait_with_output().unwrap());
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    c.wait_with_output().unwrap()
 }
 
 /// Wait until the runner has logged that it tracks, then a little more: the path is under way

@@ -2,7 +2,7 @@
 //! `mlockall`, the RT thread, metrics output. `main.rs` only parses flags and calls [`run`].
 
 use std::path::Path;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use serde::Serialize;
 use toptrack_core::dynamics::Robot;
@@ -14,6 +14,7 @@ use crate::bus::iceoryx2::Iceoryx2Bus;
 use crate::config::{Config, Transport, parse_hash};
 use crate::controller::Controller;
 use crate::cycle::{MonotonicClock, Outcome, Params, RunState, Runner};
+use crate::motion::{HoldLaw, Motion};
 use crate::telemetry::{LogDrain, MetricsReport, TraceSample, TrackingErrorProbe, TrackingSummary};
 use crate::{files, rt, telemetry};
 
@@ -363,6 +364,157 @@ where
         metrics,
     })
 }
+
+/// What a motion service run did ([`serve_motions`]).
+#[derive(Debug, Clone, Serialize)]
+pub struct ServeReport {
+    /// Motions that ran to their end, held (exit code 0).
+    pub finished: u64,
+    /// Motions that ended otherwise (a stop, a fault).
+    pub stopped: u64,
+    /// Motions refused (at submission or at their start).
+    pub refused: u64,
+    /// `"Done"` / `"Fault"` at the end.
+    pub final_state: String,
+    /// The process exit code: the last motion's, as a single table's run.
+    pub exit_code: u8,
+    /// Cycles run.
+    pub cycles: u64,
+    /// Timing.
+    pub metrics: MetricsReport,
+}
+
+/// Runs `first`, then every motion a client submits over the motion service
+/// ([`crate::service`]), back to back ([`crate::motion::serve`]), until a signal or a fault.
+/// `make` turns a submitted table into a motion (off the RT thread: this thread answers the
+/// service). `params` are the loop's (the torque clamp follows each motion's table).
+///
+/// # Errors
+/// Start-up failures (the RT thread, the service).
+pub fn serve_motions<const DOF: usize>(
+    cfg: &Config,
+    params: Params<DOF>,
+    first: Motion<DOF>,
+    hold: HoldLaw<DOF>,
+    mut make: impl FnMut(u64, &[u8]) -> Result<Motion<DOF>, String>,
+) -> Result<ServeReport, AppError> {
+    if let Err(errno) = rt::install_stop_signals() {
+        log::warn!("cannot install SIGINT/SIGTERM handlers (errno {errno})");
+    }
+    if cfg.lock_memory
+        && let Err(errno) = rt::lock_memory()
+    {
+        log::warn!("mlockall failed (errno {errno}): running best-effort, page faults possible");
+    }
+    let mut server =
+        crate::service::MotionServer::open(&cfg.robot.name).map_err(|x| e(x.to_string()))?;
+    let (mut queue, mut feed) = crate::motion::handoff::<DOF>(MOTION_QUEUE_DEPTH);
+    let (mut events_tx, mut events_rx) = rtrb::RingBuffer::new(4 * MOTION_QUEUE_DEPTH + 8);
+    let first_id = first.id;
+    queue
+        .submit(Box::new(first))
+        .map_err(|_| e("the motion queue refused the first motion"))?;
+    let settings = crate::motion::LawSettings {
+        dt_s: cfg.period_us as f64 * 1e-6,
+        observer_gain: cfg.law.observer_gain(),
+    };
+    let stop: &'static AtomicBool = &rt::STOP_REQUESTED;
+    let rt_done = AtomicBool::new(false);
+    let (cpu, prio) = (cfg.cpu, cfg.priority);
+    let mut counts = (0u64, 0u64, 0u64);
+    let result = std::thread::scope(|scope| {
+        let rt_thread = std::thread::Builder::new()
+            .name("toptrack-rt".into())
+            .stack_size(1 << 20)
+            .spawn_scoped(
+                scope,
+                || -> Result<(crate::cycle::Outcome, MetricsReport), AppError> {
+                    let _ = rt::setup_current_thread(cpu, prio);
+                    let bus = match open_bus(cfg, DOF) {
+                        Ok(bus) => bus,
+                        Err(x) => {
+                            rt_done.store(true, Ordering::Release);
+                            return Err(x);
+                        }
+                    };
+                    let runner = Runner::new(bus, hold, MonotonicClock, params, stop);
+                    let runner = crate::motion::serve(
+                        runner,
+                        &mut feed,
+                        settings,
+                        |_| !stop.load(Ordering::Relaxed),
+                        |event| {
+                            // Wait-free; a full ring loses a reply, never a cycle.
+                            let _ = events_tx.push(event);
+                        },
+                    );
+                    rt_done.store(true, Ordering::Release);
+                    Ok((runner.outcome(), runner.metrics.report()))
+                },
+            )
+            .map_err(|x| e(format!("cannot spawn the RT thread: {x}")))?;
+        log::info!(
+            "serving motions on {} (first motion {first_id})",
+            crate::service::motion_service(&cfg.robot.name)
+        );
+        loop {
+            let over = rt_done.load(Ordering::Acquire);
+            let polled = server.poll(|id, bytes| {
+                let queued = make(id, bytes).and_then(|motion| {
+                    queue.submit(Box::new(motion)).map_err(|m| {
+                        format!(
+                            "the queue is full ({MOTION_QUEUE_DEPTH} motions wait): motion {} \
+                             refused, send it again when one has started",
+                            m.id
+                        )
+                    })
+                });
+                if let Err(why) = &queued {
+                    log::warn!("motion {id} refused: {why}");
+                    counts.2 += 1;
+                }
+                queued
+            });
+            if let Err(x) = polled {
+                log::error!("{x}");
+            }
+            while let Ok(event) = events_rx.pop() {
+                match event {
+                    crate::motion::MotionEvent::Ended { outcome, .. } => {
+                        if outcome.exit_code() == 0 {
+                            counts.0 += 1;
+                        } else {
+                            counts.1 += 1;
+                        }
+                    }
+                    crate::motion::MotionEvent::Refused { .. } => counts.2 += 1,
+                    crate::motion::MotionEvent::Started { .. } => {}
+                }
+                server.report(&event);
+            }
+            drop(queue.reclaim());
+            if over {
+                server.close("the runner stopped (signal or fault): the motion did not run");
+                break;
+            }
+            std::thread::sleep(std::time::Duration::from_millis(1));
+        }
+        rt_thread.join().map_err(|_| e("the RT thread panicked"))?
+    });
+    let (outcome, metrics) = result?;
+    Ok(ServeReport {
+        finished: counts.0,
+        stopped: counts.1,
+        refused: counts.2,
+        final_state: format!("{:?}", outcome.final_state),
+        exit_code: outcome.exit_code(),
+        cycles: outcome.cycles,
+        metrics,
+    })
+}
+
+/// Motions a client may queue behind the running one.
+pub const MOTION_QUEUE_DEPTH: usize = 8;
 
 /// Start the logger thread at the config's level.
 ///

@@ -12,12 +12,20 @@ use crate::config::{Config, Transport};
 use crate::controller::PdHold;
 use crate::files;
 use crate::law::{LawInputs, SetKind, TableLaw};
+use crate::motion::{HoldLaw, Motion};
+use crate::service::MAX_TABLE_BYTES;
+use toptrack_core::path::Path as _;
 
 const USAGE: &str = "\
 toptrack-rt — the 1 kHz TOPT runner for a robot controller PC
 
 USAGE:
     toptrack-rt --table <t.topt> --config <runner.toml> [OPTIONS]
+    toptrack-rt --serve --table <first.topt> --config <runner.toml> [OPTIONS]
+        the motion service: the table's motion, then every motion a client submits
+        (`toptrack motion send`, iceoryx2 toptrack/<robot>/motion), back to back, each
+        from the hold of the one before, until SIGINT/SIGTERM or a fault; exit code: the
+        last motion's
 
 OPTIONS (override the config file):
     --transport <iceoryx2|can>   --robot <name>        --period-us <µs>
@@ -54,13 +62,16 @@ struct Args {
     table: PathBuf,
     config: PathBuf,
     overrides: Vec<(String, String)>,
+    /// `--serve`: the table is the first motion of a motion service.
+    serve: bool,
 }
 
 fn parse_args(mut it: impl Iterator<Item = String>) -> Result<Option<Args>> {
-    let (mut table, mut config, mut overrides) = (None, None, Vec::new());
+    let (mut table, mut config, mut overrides, mut serve) = (None, None, Vec::new(), false);
     while let Some(a) = it.next() {
         match a.as_str() {
             "-h" | "--help" => return Ok(None),
+            "--serve" => serve = true,
             "--no-mlock" => overrides.push((a, String::new())),
             _ if a.starts_with("--") => {
                 let v = it.next().with_context(|| format!("{a} needs a value"))?;
@@ -79,6 +90,7 @@ fn parse_args(mut it: impl Iterator<Item = String>) -> Result<Option<Args>> {
         table,
         config,
         overrides,
+        serve,
     }))
 }
 
@@ -234,6 +246,74 @@ macro_rules! dispatch {
     };
 }
 
+macro_rules! serve_dispatch {
+    ($dof:expr, $cfg:expr, $table:expr, $bytes:expr, [$($n:literal),*]) => {
+        match $dof {
+            $($n => run_serve::<$n>($cfg, $table, $bytes),)*
+            d => unreachable!("dof {d} was checked"),
+        }
+    };
+}
+
+/// `--serve`: the table's motion, then every motion a client submits
+/// ([`crate::service`]), back to back, until a signal or a fault.
+fn run_serve<const DOF: usize>(cfg: &Config, table: &TableView<'_>, bytes: &[u8]) -> Result<u8> {
+    let robot = app::load_robot::<DOF>(cfg, table)?;
+    let limits = robot.limits();
+    let window = core::array::from_fn(|j| [limits[j].lower, limits[j].upper]);
+    let mut params = app::params::<DOF>(cfg, table, Some(window))?;
+    // Any motion's speeds up to the robot's rated ones, not only the first table's.
+    if cfg.watchdog.qd_max.is_none() {
+        for (qd, l) in params.qd_max.iter_mut().zip(&limits) {
+            if l.velocity.is_finite() && l.velocity > 0.0 {
+                *qd = qd.max(l.velocity * cfg.watchdog.velocity_margin);
+            }
+        }
+    }
+    let make = |id: u64, bytes: &[u8]| -> Result<Motion<DOF>, String> {
+        ensure_motion(bytes.len() <= MAX_TABLE_BYTES, || {
+            format!(
+                "the table has {} bytes, at most {MAX_TABLE_BYTES}",
+                bytes.len()
+            )
+        })?;
+        let t = TableView::parse(bytes).map_err(|e| format!("the table does not parse: {e}"))?;
+        ensure_motion(t.dof() == DOF, || {
+            format!("the table has {} joints, the runner's robot {DOF}", t.dof())
+        })?;
+        let robot = app::load_robot::<DOF>(cfg, &t).map_err(|e| e.to_string())?;
+        let covered = t.coverage().map(|c| c.error_radius_rad);
+        let supervision = cfg.watchdog.supervision::<DOF>(covered);
+        Motion::new(id, bytes.to_vec(), robot, supervision).map_err(|e| e.to_string())
+    };
+    let first = make(0, bytes).map_err(anyhow::Error::msg)?;
+    let inputs = LawInputs::new(table, robot.clone())?;
+    let (s0, _) = inputs.path().s_range();
+    let gains = |v: toptrack_core::table::F64s<'_>| v.to_array::<DOF>().unwrap_or([0.0; DOF]);
+    let hold = HoldLaw::new(
+        robot,
+        (gains(table.kp()), gains(table.kd())),
+        inputs.path().eval(s0).q,
+        s0,
+        cfg.watchdog.supervision::<DOF>(None),
+    );
+    let report = app::serve_motions(cfg, params, first, hold, make)?;
+    eprintln!(
+        "motion service ended: {} finished, {} stopped, {} refused; final state {}, {} cycles\n{}",
+        report.finished,
+        report.stopped,
+        report.refused,
+        report.final_state,
+        report.cycles,
+        report.metrics
+    );
+    Ok(report.exit_code)
+}
+
+fn ensure_motion(ok: bool, why: impl FnOnce() -> String) -> Result<(), String> {
+    if ok { Ok(()) } else { Err(why()) }
+}
+
 fn run(args: impl Iterator<Item = String>) -> Result<u8> {
     let Some(args) = parse_args(args)? else {
         println!("{USAGE}");
@@ -261,6 +341,15 @@ fn run(args: impl Iterator<Item = String>) -> Result<u8> {
         Law::Hold(_) => app::UrdfUse::Ignored,
     };
     let table = app::check_table(&cfg, &bytes, urdf)?;
+    if args.serve {
+        ensure!(
+            law == Law::Topt,
+            "--serve runs the TOPT law: drop --controller hold"
+        );
+        let code = serve_dispatch!(table.dof(), &cfg, &table, &bytes, [1, 2, 3, 4, 5, 6, 7, 8]);
+        drain.finish();
+        return code;
+    }
     let report = dispatch!(law, table.dof(), &cfg, &table, [1, 2, 3, 4, 5, 6, 7, 8]);
     drain.finish();
     let report = report?;

@@ -80,6 +80,23 @@ pub fn law_robot() -> toptrack_core::dynamics::Robot<2> {
         .expect("test robot")
 }
 
+/// The hold at `p(0)` of `LAW_TABLE` with its gains and the default supervision: the law a
+/// motion service starts with (`toptrack_rt::motion::serve`).
+pub fn law_hold() -> toptrack_rt::motion::HoldLaw<2> {
+    let table = TableView::parse(LAW_TABLE).unwrap();
+    let q0 = toptrack_core::path::Path::eval(&table.path::<2>().unwrap(), 0.0).q;
+    toptrack_rt::motion::HoldLaw::new(
+        law_robot(),
+        (
+            table.kp().to_array().unwrap(),
+            table.kd().to_array().unwrap(),
+        ),
+        q0,
+        0.0,
+        toptrack_core::tracking::SupervisionLimits::default(),
+    )
+}
+
 /// A bus whose robot is the rigid-body model itself: each poll integrates the forward dynamics
 /// `q̈ = M⁻¹(τ − C q̇ − g)` over one period under the last torque command (zero-order hold,
 /// semi-implicit Euler in `SUBSTEPS` sub-steps), then reports the state. Allocation-free after

@@ -42,18 +42,8 @@ fn runner(stop: &AtomicBool) -> Runner<'_, 2, PlantBus<2>, HoldLaw<2>, MockClock
     .unwrap();
     let params = toptrack_rt::app::params::<2>(&cfg, &table, None).unwrap();
     let q0 = inputs.path().eval(0.0).q;
-    let hold = HoldLaw::new(
-        common::law_robot(),
-        (
-            table.kp().to_array().unwrap(),
-            table.kd().to_array().unwrap(),
-        ),
-        q0,
-        0.0,
-        SupervisionLimits::default(),
-    );
     let bus = PlantBus::new(common::law_robot(), q0, DT, 20_000);
-    Runner::new(bus, hold, MockClock::new(), params, stop)
+    Runner::new(bus, common::law_hold(), MockClock::new(), params, stop)
 }
 
 #[test]

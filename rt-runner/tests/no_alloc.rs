@@ -130,7 +130,7 @@ fn the_topt_law_allocates_nothing_over_a_path_stop_and_hold() {
 #[test]
 fn motions_back_to_back_allocate_nothing_on_the_rt_thread() {
     use toptrack_core::tracking::SupervisionLimits;
-    use toptrack_rt::motion::{HoldLaw, LawSettings, Motion, MotionEvent, handoff, serve};
+    use toptrack_rt::motion::{LawSettings, Motion, MotionEvent, handoff, serve};
     static STOP_SERVE: AtomicBool = AtomicBool::new(false);
     toptrack_rt::telemetry::init_logger(log::LevelFilter::Trace);
     let table = TableView::parse(common::LAW_TABLE).unwrap();
@@ -141,18 +141,8 @@ fn motions_back_to_back_allocate_nothing_on_the_rt_thread() {
     .unwrap();
     let params = toptrack_rt::app::params::<2>(&cfg, &table, None).unwrap();
     let q0 = table.path::<2>().unwrap().eval(0.0).q;
-    let hold = HoldLaw::new(
-        common::law_robot(),
-        (
-            table.kp().to_array().unwrap(),
-            table.kd().to_array().unwrap(),
-        ),
-        q0,
-        0.0,
-        SupervisionLimits::default(),
-    );
     let bus = common::PlantBus::new(common::law_robot(), q0, period_s, 0);
-    let runner = Runner::new(bus, hold, MonotonicClock, params, &STOP_SERVE);
+    let runner = Runner::new(bus, common::law_hold(), MonotonicClock, params, &STOP_SERVE);
     // Two motions (the path ends where it starts) and one refused at the hold.
     let (mut queue, mut feed) = handoff::<2>(3);
     let strict = SupervisionLimits {

@@ -31,6 +31,19 @@ pub fn temp_dir(tag: &str) -> PathBuf {
     dir
 }
 
+/// Waits for `c` to exit within `timeout` (killed and a panic with its output otherwise).
+pub fn wait(mut c: std::process::Child, timeout: std::time::Duration) -> Output {
+    let t0 = std::time::Instant::now();
+    while c.try_wait().unwrap().is_none() {
+        if t0.elapsed() > timeout {
+            let _ = c.kill();
+            panic!("process timed out: {:?}", c.wait_with_output().unwrap());
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    c.wait_with_output().unwrap()
+}
+
 fn run(cmd: &mut Command) -> Output {
     cmd.output()
         .unwrap_or_else(|e| panic!("cannot run {cmd:?}: {e}"))
