@@ -3,8 +3,9 @@
 //!
 //! `send --table T.topt` queues the table's motion and prints the runner's answer (accepted, or
 //! refused and why); with `--wait` it waits for the motion's end and exits with the motion's
-//! exit code (0 its path end, held; 3 a safety stop; 4 a fault), 2 when refused. `status`
-//! prints the runner's state, the running or last motion and the queue.
+//! exit code (0 its path end, held; 1 cancelled; 3 a safety stop; 4 a fault), 2 when refused.
+//! `cancel` stops the running motion along its path (exit 2 when none runs). `status` prints
+//! the runner's state, the running or last motion and the queue.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -41,6 +42,15 @@ pub enum MotionCommand {
         wait: bool,
         /// How long to wait for the runner's answers, in s (0.1..=3600).
         #[arg(long, default_value_t = 60.0)]
+        timeout_s: f64,
+    },
+    /// Stop the running motion along its path (it ends held, exit code 1).
+    Cancel {
+        /// The runner's robot name.
+        #[arg(long)]
+        robot: String,
+        /// How long to wait for the answer, in s (0.1..=3600).
+        #[arg(long, default_value_t = 2.0)]
         timeout_s: f64,
     },
     /// The runner's state.
@@ -98,10 +108,11 @@ fn describe(r: &MotionReply) -> String {
     let text = r.text();
     let state = service::state::name(r.state);
     match r.kind {
-        reply::ACCEPTED => format!(
+        reply::ACCEPTED if text.is_empty() => format!(
             "motion {}: accepted ({} queued; runner {state})",
             r.id, r.queued
         ),
+        reply::ACCEPTED => format!("motion {}: accepted, {text} (runner {state})", r.id),
         reply::REFUSED => format!("motion {}: refused: {text}", r.id),
         reply::STARTED => format!("motion {}: started", r.id),
         reply::ENDED => format!(
@@ -161,6 +172,17 @@ pub fn run(args: &MotionArgs) -> Result<()> {
                     _ => {}
                 }
             }
+        }
+        MotionCommand::Cancel { robot, timeout_s } => {
+            let timeout = check_timeout(*timeout_s)?;
+            let client = MotionClient::open(robot)?;
+            let pending = client.send(op::CANCEL, 0, &[])?;
+            let r = wait_reply(&pending, Instant::now() + timeout, robot, "cancel", None)?;
+            println!("{}", describe(&r));
+            if r.kind == reply::REFUSED {
+                return Err(bad(format!("nothing to cancel: {}", r.text())));
+            }
+            Ok(())
         }
         MotionCommand::Status { robot, timeout_s } => {
             let timeout = check_timeout(*timeout_s)?;

@@ -420,6 +420,7 @@ pub fn serve_motions<const DOF: usize>(
     };
     let stop: &'static AtomicBool = &rt::STOP_REQUESTED;
     let rt_done = AtomicBool::new(false);
+    let cancel = AtomicBool::new(false);
     let (cpu, prio) = (cfg.cpu, cfg.priority);
     let mut counts = (0u64, 0u64, 0u64);
     let result = std::thread::scope(|scope| {
@@ -441,6 +442,7 @@ pub fn serve_motions<const DOF: usize>(
                     let runner = crate::motion::serve(
                         runner,
                         &mut feed,
+                        &cancel,
                         settings,
                         |_| !stop.load(Ordering::Relaxed),
                         |event| {
@@ -459,22 +461,25 @@ pub fn serve_motions<const DOF: usize>(
         );
         loop {
             let over = rt_done.load(Ordering::Acquire);
-            let polled = server.poll(|id, bytes| {
-                let queued = make(id, bytes).and_then(|motion| {
-                    queue.submit(Box::new(motion)).map_err(|m| {
-                        format!(
-                            "the queue is full ({MOTION_QUEUE_DEPTH} motions wait): motion {} \
+            let polled = server.poll(
+                |id, bytes| {
+                    let queued = make(id, bytes).and_then(|motion| {
+                        queue.submit(Box::new(motion)).map_err(|m| {
+                            format!(
+                                "the queue is full ({MOTION_QUEUE_DEPTH} motions wait): motion {} \
                              refused, send it again when one has started",
-                            m.id
-                        )
-                    })
-                });
-                if let Err(why) = &queued {
-                    log::warn!("motion {id} refused: {why}");
-                    counts.2 += 1;
-                }
-                queued
-            });
+                                m.id
+                            )
+                        })
+                    });
+                    if let Err(why) = &queued {
+                        log::warn!("motion {id} refused: {why}");
+                        counts.2 += 1;
+                    }
+                    queued
+                },
+                &cancel,
+            );
             if let Err(x) = polled {
                 log::error!("{x}");
             }

@@ -120,6 +120,8 @@ pub enum Reason {
     HoldElapsed,
     /// The next motion starts from the hold ([`Runner::start_next`]).
     NextMotion,
+    /// The running motion was cancelled ([`Runner::serve_motions`]).
+    Cancelled,
     /// SIGINT/SIGTERM.
     Signal,
     /// The configured cycle limit was reached.
@@ -218,6 +220,7 @@ impl fmt::Display for Reason {
             Self::StopComplete => write!(f, "stop complete, holding"),
             Self::HoldElapsed => write!(f, "hold time elapsed"),
             Self::NextMotion => write!(f, "next motion"),
+            Self::Cancelled => write!(f, "cancelled by a client"),
             Self::Signal => write!(f, "SIGINT/SIGTERM"),
             Self::CycleLimit => write!(f, "cycle limit reached"),
             Self::StaleState { cycles } => write!(f, "no fresh joint state for {cycles} cycles"),
@@ -372,7 +375,7 @@ pub struct Outcome {
 }
 
 impl Outcome {
-    /// 0: path finished and held; 1: stopped by a signal or the cycle limit (held);
+    /// 0: path finished and held; 1: stopped by a signal, the cycle limit or a cancel (held);
     /// 2: refused to arm (the arm is away from the path's start; nothing was commanded);
     /// 3: stopped by a safety trigger (held); 4: fault (safe state).
     #[must_use]
@@ -380,7 +383,7 @@ impl Outcome {
         match (self.final_state, self.trigger) {
             (_, Some(Reason::StartRefused(_))) => 2,
             (RunState::Done, Some(Reason::PathFinished)) => 0,
-            (RunState::Done, Some(Reason::Signal | Reason::CycleLimit)) => 1,
+            (RunState::Done, Some(Reason::Signal | Reason::CycleLimit | Reason::Cancelled)) => 1,
             (RunState::Done, _) => 3,
             _ => 4,
         }
@@ -434,6 +437,9 @@ pub struct Runner<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> {
     last_cmd: JointCommand,
     /// Motions back to back ([`Runner::serve_motions`]).
     serving: bool,
+    /// Set off the RT thread to stop the running motion along its path
+    /// ([`Runner::serve_motions`]).
+    cancel: Option<&'f AtomicBool>,
     /// The loop left: the safe state was commanded (after the hold, or a fault).
     left: bool,
     /// The next cycle's deadline and the last wake-up, ns (0: the loop has not run): the pacing
@@ -484,6 +490,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             s: 0.0,
             last_cmd: JointCommand::safe(DOF as u32),
             serving: false,
+            cancel: None,
             left: false,
             deadline: 0,
             last_wake: 0,
@@ -493,9 +500,11 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
     /// Motions back to back ([`crate::motion::serve`]): a motion that comes to rest (its path
     /// end, or a stop, then `ṡ = 0`) ends [`Runner::run_while`] at once, held, without the hold
     /// time or the safe state; in `Done` the hold goes on until [`Runner::start_next`] or a
-    /// signal.
-    pub fn serve_motions(&mut self) {
+    /// signal. `cancel`, set from another thread, stops the running motion along its path
+    /// ([`Reason::Cancelled`]); the runner clears it when a motion starts.
+    pub fn serve_motions(&mut self, cancel: &'f AtomicBool) {
         self.serving = true;
+        self.cancel = Some(cancel);
     }
 
     /// The same runner (bus, clock, state, counters, pacing) with `ctrl` as its law, and the law
@@ -529,6 +538,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             s,
             last_cmd,
             serving,
+            cancel,
             left,
             deadline,
             last_wake,
@@ -560,6 +570,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
             s,
             last_cmd,
             serving,
+            cancel,
             left,
             deadline,
             last_wake,
@@ -584,6 +595,9 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
         );
         let last = self.last.expect("a runner in Done has had a state");
         self.ctrl.check_start(&last)?;
+        if let Some(c) = self.cancel {
+            c.store(false, Ordering::Relaxed);
+        }
         self.ctrl.start(&last);
         self.trigger = None;
         self.hold = 0;
@@ -885,6 +899,11 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                 Some(Reason::StaleState { cycles: self.stale })
             } else if signal {
                 Some(Reason::Signal)
+            } else if self
+                .cancel
+                .is_some_and(|c| c.swap(false, Ordering::Relaxed))
+            {
+                Some(Reason::Cancelled)
             } else if limit {
                 Some(Reason::CycleLimit)
             } else {

@@ -17,6 +17,8 @@
 //! only when its start check passes on the measured state; a refused motion leaves the hold as
 //! it was.
 
+use std::sync::atomic::AtomicBool;
+
 use toptrack_core::dynamics::Robot;
 use toptrack_core::path::Path as _;
 use toptrack_core::table::TableView;
@@ -311,7 +313,9 @@ pub struct LawSettings {
 }
 
 /// Runs the motions of `feed` back to back on `runner` until the run is over: a fault, or a
-/// signal (the hold then ends after the runner's hold time, with the safe state). The first
+/// signal (the hold then ends after the runner's hold time, with the safe state). `cancel`,
+/// set from another thread, stops the running motion along its path (it ends held, exit code
+/// 1, [`crate::cycle::Reason::Cancelled`]). The first
 /// motion arms the runner as a single table would; each next one starts from the hold of the
 /// one before ([`Runner::start_next`]), the hold law ([`HoldLaw`]) holding in between. Between
 /// motions, `idle(runner)` says whether to keep waiting (`false`: end the run, held, then
@@ -322,12 +326,13 @@ pub struct LawSettings {
 pub fn serve<'f, const DOF: usize, B: Bus, K: Clock>(
     runner: Runner<'f, DOF, B, HoldLaw<DOF>, K>,
     feed: &mut MotionFeed<DOF>,
+    cancel: &'f AtomicBool,
     settings: LawSettings,
     mut idle: impl FnMut(&Runner<'f, DOF, B, HoldLaw<DOF>, K>) -> bool,
     mut report: impl FnMut(MotionEvent),
 ) -> Runner<'f, DOF, B, HoldLaw<DOF>, K> {
     let mut runner = runner;
-    runner.serve_motions();
+    runner.serve_motions(cancel);
     loop {
         if runner.state() == RunState::Idle {
             while !feed.has_ready() {
@@ -403,6 +408,9 @@ pub fn serve<'f, const DOF: usize, B: Bus, K: Clock>(
         drop(inputs);
         feed.give_back(motion);
         report(MotionEvent::Ended { id, outcome });
+        if runner.is_over() {
+            return runner;
+        }
     }
 }
 

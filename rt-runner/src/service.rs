@@ -9,7 +9,8 @@
 //! motion: [`reply::ACCEPTED`] or [`reply::REFUSED`] at once (why, in the message), then
 //! [`reply::STARTED`] and [`reply::ENDED`] (the motion's exit code, as the runner's: 0 its path
 //! end, held; 3 a safety stop; …) or a late [`reply::REFUSED`] (the arm was not at the motion's
-//! start). [`op::STATUS`] answers with the runner's state, the running motion and the queue.
+//! start). [`op::STATUS`] answers with the runner's state, the running motion and the queue;
+//! [`op::CANCEL`] stops the running motion along its path (it ends held, exit code 1).
 //!
 //! Layout rules as [`crate::messages`]: `u64`/`u32`/`f64` and byte arrays, no padding.
 
@@ -29,6 +30,8 @@ pub mod op {
     pub const SUBMIT: u32 = 1;
     /// The runner's state ([`super::reply::STATUS`]).
     pub const STATUS: u32 = 2;
+    /// Stop the running motion along its path (it ends held, exit code 1).
+    pub const CANCEL: u32 = 3;
 }
 
 /// What a [`MotionReply`] says.
@@ -202,6 +205,7 @@ pub struct MotionServer {
     state: u32,
     last: (u64, f64),
     queued: u32,
+    running: Option<u64>,
     _node: Node,
 }
 
@@ -230,18 +234,20 @@ impl MotionServer {
             state: state::IDLE,
             last: (0, 0.0),
             queued: 0,
+            running: None,
             _node: node,
         })
     }
 
     /// Answers every waiting request: a submission goes to `submit` (`Ok`: queued, `Err`: why
-    /// not); a status request is answered here.
+    /// not); a cancel sets `cancel` while a motion runs; a status request is answered here.
     ///
     /// # Errors
     /// iceoryx2 fails to receive.
     pub fn poll(
         &mut self,
         mut submit: impl FnMut(u64, &[u8]) -> Result<(), String>,
+        cancel: &core::sync::atomic::AtomicBool,
     ) -> Result<(), ServiceError> {
         // A client that went away: its requests are dropped before their port could be
         // handed to another client's.
@@ -252,18 +258,31 @@ impl MotionServer {
                 op::SUBMIT => match submit(header.id, request.payload()) {
                     Ok(()) => {
                         self.queued += 1;
-                        self.reply(&request, header.id, reply::ACCEPTED, 0, "queued");
+                        self.reply(&request, header.id, reply::ACCEPTED, 0, "");
                         self.active.push((header.id, request));
                     }
                     Err(why) => self.reply(&request, header.id, reply::REFUSED, 2, &why),
                 },
-                op::STATUS => self.reply(&request, self.last.0, reply::STATUS, 0, ""),
+                op::STATUS => {
+                    let id = self.running.unwrap_or(self.last.0);
+                    self.reply(&request, id, reply::STATUS, 0, "");
+                }
+                op::CANCEL => match self.running {
+                    Some(id) => {
+                        cancel.store(true, core::sync::atomic::Ordering::Relaxed);
+                        self.reply(&request, id, reply::ACCEPTED, 0, "stopping along the path");
+                    }
+                    None => {
+                        let why = format!("no motion runs (runner {})", state::name(self.state));
+                        self.reply(&request, self.last.0, reply::REFUSED, 2, &why);
+                    }
+                },
                 other => self.reply(
                     &request,
                     header.id,
                     reply::REFUSED,
                     2,
-                    &format!("unknown request op {other} (1 submit, 2 status)"),
+                    &format!("unknown request op {other} (1 submit, 2 status, 3 cancel)"),
                 ),
             }
         }
@@ -276,6 +295,7 @@ impl MotionServer {
             MotionEvent::Started { id } => {
                 self.queued = self.queued.saturating_sub(1);
                 self.state = state::TRACKING;
+                self.running = Some(*id);
                 (*id, reply::STARTED, 0, String::new(), false)
             }
             MotionEvent::Refused { id, start } => {
@@ -293,6 +313,7 @@ impl MotionServer {
                     state::OVER
                 };
                 self.last = (*id, outcome.s);
+                self.running = None;
                 let why = outcome.trigger.map(|t| t.to_string()).unwrap_or_default();
                 (*id, reply::ENDED, u32::from(outcome.exit_code()), why, true)
             }

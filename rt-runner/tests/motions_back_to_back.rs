@@ -1,12 +1,13 @@
 //! Motions back to back (issue 19, `toptrack_rt::motion`), closed in-process around the
 //! rigid-body model of the test robot ([`common::PlantBus`], mock clock): the committed table,
 //! whose path ends where it starts, runs twice from one runner, the second from the hold of the
-//! first; a motion whose start check fails on the held arm is refused and the hold goes on; no
-//! cycle goes without a torque command between arming and the end, none leaves the limits.
+//! first; a cancelled motion stops along its path and holds; a motion whose start check fails on
+//! the held arm is refused and the hold goes on; no cycle goes without a torque command between
+//! arming and the end, none leaves the limits.
 
 mod common;
 
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use common::PlantBus;
 use toptrack_core::path::Path as _;
@@ -47,9 +48,10 @@ fn runner(stop: &AtomicBool) -> Runner<'_, 2, PlantBus<2>, HoldLaw<2>, MockClock
 }
 
 #[test]
-fn two_motions_run_back_to_back_from_one_hold_and_a_far_start_is_refused_holding() {
+fn motions_run_back_to_back_from_one_hold_a_cancel_stops_one_and_a_far_start_is_refused() {
     static STOP: AtomicBool = AtomicBool::new(false);
-    let (mut queue, mut feed) = handoff::<2>(3);
+    static CANCEL: AtomicBool = AtomicBool::new(false);
+    let (mut queue, mut feed) = handoff::<2>(4);
     let strict = SupervisionLimits {
         // The held arm is a few µrad off p(0): a start tolerance of 1 nrad refuses it.
         start_tolerance_rad: 1e-9,
@@ -59,17 +61,19 @@ fn two_motions_run_back_to_back_from_one_hold_and_a_far_start_is_refused_holding
         motion(1, SupervisionLimits::default()),
         motion(2, SupervisionLimits::default()),
         motion(3, strict),
+        motion(4, SupervisionLimits::default()),
     ] {
         queue.submit(m).unwrap();
     }
-    // Depth 3: a fourth is refused.
-    assert_eq!(queue.submit(motion(4, strict)).unwrap_err().id, 4);
+    // Depth 4: a fifth is refused.
+    assert_eq!(queue.submit(motion(5, strict)).unwrap_err().id, 5);
 
     let mut events = Vec::new();
     let mut idle_cycles = 0;
     let r = serve(
         runner(&STOP),
         &mut feed,
+        &CANCEL,
         LawSettings {
             dt_s: DT,
             observer_gain: None,
@@ -79,7 +83,13 @@ fn two_motions_run_back_to_back_from_one_hold_and_a_far_start_is_refused_holding
             idle_cycles += usize::from(r.state() == RunState::Done);
             idle_cycles < 200
         },
-        |e| events.push(e),
+        |e| {
+            // Motion 2 is cancelled as it starts: it stops near p(0), where motion 4 starts.
+            if e == (MotionEvent::Started { id: 2 }) {
+                CANCEL.store(true, Ordering::Relaxed);
+            }
+            events.push(e);
+        },
     );
 
     let started: Vec<u64> = events
@@ -89,7 +99,7 @@ fn two_motions_run_back_to_back_from_one_hold_and_a_far_start_is_refused_holding
             _ => None,
         })
         .collect();
-    assert_eq!(started, [1, 2], "{events:?}");
+    assert_eq!(started, [1, 2, 4], "{events:?}");
     let ended: Vec<_> = events
         .iter()
         .filter_map(|e| match e {
@@ -97,12 +107,26 @@ fn two_motions_run_back_to_back_from_one_hold_and_a_far_start_is_refused_holding
             _ => None,
         })
         .collect();
-    assert_eq!(ended.len(), 2, "{events:?}");
+    assert_eq!(
+        ended.iter().map(|e| e.0).collect::<Vec<_>>(),
+        [1, 2, 4],
+        "{events:?}"
+    );
     for (id, o) in &ended {
-        assert_eq!(o.trigger, Some(Reason::PathFinished), "motion {id}: {o:?}");
-        assert_eq!(o.exit_code(), 0, "motion {id}: {o:?}");
+        let (trigger, code) = if *id == 2 {
+            (Reason::Cancelled, 1)
+        } else {
+            (Reason::PathFinished, 0)
+        };
+        assert_eq!(o.trigger, Some(trigger), "motion {id}: {o:?}");
+        assert_eq!(o.exit_code(), code, "motion {id}: {o:?}");
         assert_eq!(o.clamped_ticks, 0, "motion {id}: {o:?}");
     }
+    assert!(
+        ended[1].1.s < 0.01,
+        "cancelled at its start: {:?}",
+        ended[1].1
+    );
     let refusals: Vec<_> = events
         .iter()
         .filter_map(|e| match e {
@@ -145,5 +169,5 @@ fn two_motions_run_back_to_back_from_one_hold_and_a_far_start_is_refused_holding
     let off = ((r.bus.q[0] - q0[0]).powi(2) + (r.bus.q[1] - q0[1]).powi(2)).sqrt();
     assert!(off < 1e-3, "{off} rad off p(0)");
     // Every motion came back through the feed.
-    assert_eq!(queue.reclaim().len(), 3);
+    assert_eq!(queue.reclaim().len(), 4);
 }

@@ -132,6 +132,7 @@ fn motions_back_to_back_allocate_nothing_on_the_rt_thread() {
     use toptrack_core::tracking::SupervisionLimits;
     use toptrack_rt::motion::{LawSettings, Motion, MotionEvent, handoff, serve};
     static STOP_SERVE: AtomicBool = AtomicBool::new(false);
+    static CANCEL_SERVE: AtomicBool = AtomicBool::new(false);
     toptrack_rt::telemetry::init_logger(log::LevelFilter::Trace);
     let table = TableView::parse(common::LAW_TABLE).unwrap();
     let period_s = 200e-6;
@@ -163,6 +164,7 @@ fn motions_back_to_back_allocate_nothing_on_the_rt_thread() {
         serve(
             runner,
             &mut feed,
+            &CANCEL_SERVE,
             LawSettings {
                 dt_s: period_s,
                 observer_gain: Some(DEFAULT_OBSERVER_GAIN),
