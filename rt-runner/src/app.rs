@@ -316,14 +316,7 @@ where
             .name("toptrack-rt".into())
             .stack_size(1 << 20)
             .spawn_scoped(scope, move || -> Result<(Outcome, MetricsReport, TrackingSummary, Vec<TraceSample>, bool), AppError> {
-                let rep = rt::setup_current_thread(cpu, prio);
-                if let Err(errno) = rep.fifo {
-                    log::warn!("SCHED_FIFO priority {prio} refused (errno {errno}: needs CAP_SYS_NICE / RLIMIT_RTPRIO): running best-effort at normal priority");
-                }
-                if let (Err(errno), Some(c)) = (rep.pinned, cpu) {
-                    log::warn!("cannot pin to CPU {c} (errno {errno}): running unpinned");
-                }
-                let fifo = rt::current_policy() == libc::SCHED_FIFO;
+                let fifo = setup_rt_thread(cpu, prio);
                 let bus = open_bus(cfg, DOF)?;
                 let ctrl = TrackingErrorProbe::new(make_ctrl(), path, dt_s, trace_cycles);
                 let mut runner = Runner::new(bus, ctrl, MonotonicClock, params, stop);
@@ -363,6 +356,22 @@ where
         trace,
         metrics,
     })
+}
+
+/// SCHED_FIFO at `prio` and the pin to `cpu` for the calling (RT) thread, each refusal
+/// warned about once; whether the thread runs SCHED_FIFO.
+fn setup_rt_thread(cpu: Option<usize>, prio: i32) -> bool {
+    let rep = rt::setup_current_thread(cpu, prio);
+    if let Err(errno) = rep.fifo {
+        log::warn!(
+            "SCHED_FIFO priority {prio} refused (errno {errno}: needs CAP_SYS_NICE / \
+             RLIMIT_RTPRIO): running best-effort at normal priority"
+        );
+    }
+    if let (Err(errno), Some(c)) = (rep.pinned, cpu) {
+        log::warn!("cannot pin to CPU {c} (errno {errno}): running unpinned");
+    }
+    rt::current_policy() == libc::SCHED_FIFO
 }
 
 /// What a motion service run did ([`serve_motions`]).
@@ -430,7 +439,7 @@ pub fn serve_motions<const DOF: usize>(
             .spawn_scoped(
                 scope,
                 || -> Result<(crate::cycle::Outcome, MetricsReport), AppError> {
-                    let _ = rt::setup_current_thread(cpu, prio);
+                    setup_rt_thread(cpu, prio);
                     let bus = match open_bus(cfg, DOF) {
                         Ok(bus) => bus,
                         Err(x) => {

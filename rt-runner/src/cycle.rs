@@ -901,7 +901,7 @@ impl<'f, const DOF: usize, B: Bus, C: Controller<DOF>, K: Clock> Runner<'f, DOF,
                 Some(Reason::Signal)
             } else if self
                 .cancel
-                .is_some_and(|c| c.swap(false, Ordering::Relaxed))
+                .is_some_and(|c| c.load(Ordering::Relaxed) && c.swap(false, Ordering::Relaxed))
             {
                 Some(Reason::Cancelled)
             } else if limit {
